@@ -1,0 +1,27 @@
+# segway_core: the pure math (model, analysis, control, simulation). Eigen and SUNDIALS
+# only: no DDS, logging or file I/O inside.
+add_library(segway_core
+  model/segway_params.cpp
+  model/segway_model.cpp
+  analysis/linearization.cpp
+  analysis/frobenius.cpp
+  analysis/controllability.cpp
+  analysis/lyapunov.cpp
+  analysis/basin.cpp
+  control/pole_placement.cpp
+  control/control_law.cpp
+  sim/simulator.cpp)
+add_library(segway::core ALIAS segway_core)
+target_include_directories(segway_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(segway_core PUBLIC cxx_std_20)
+target_link_libraries(segway_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsoldense_shared
+          SUNDIALS::sunmatrixdense_shared Threads::Threads segway_warnings)
+
+add_subdirectory(config)
+add_subdirectory(logging)
+add_subdirectory(timing)
+if(SEGWAY_BUILD_DDS)
+  add_subdirectory(dds)
+endif()

@@ -1,0 +1,343 @@
+#include "config/config.h"
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+namespace segway::config {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+/// Reads one YAML map, remembering which keys were used so that the rest can be refused.
+class MapReader {
+ public:
+  MapReader(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
+    if (node_ && !node_.IsNull() && !node_.IsMap()) throw ConfigError(display(), "must be a map");
+  }
+  ~MapReader() = default;
+  MapReader(const MapReader&) = delete;
+  MapReader& operator=(const MapReader&) = delete;
+
+  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  bool has(const std::string& key) const { return node_ && node_.IsMap() && node_[key]; }
+
+  YAML::Node child(const std::string& key) {
+    used_.insert(key);
+    return has(key) ? node_[key] : YAML::Node();
+  }
+
+  double number(const std::string& key, double fallback) {
+    if (!has(key)) return absent(key, fallback);
+    const YAML::Node n = child(key);
+    return to_number(n, key_path(key));
+  }
+  int integer(const std::string& key, int fallback) {
+    const double v = number(key, fallback);
+    if (v != std::floor(v) || std::abs(v) > 2e9) throw ConfigError(key_path(key), "must be a whole number");
+    return static_cast<int>(v);
+  }
+  bool boolean(const std::string& key, bool fallback) {
+    if (!has(key)) return absent(key, fallback);
+    const YAML::Node n = child(key);
+    try {
+      return n.as<bool>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(key_path(key), "must be true or false");
+    }
+  }
+  std::string string(const std::string& key, const std::string& fallback) {
+    if (!has(key)) return absent(key, fallback);
+    const YAML::Node n = child(key);
+    if (!n.IsScalar()) throw ConfigError(key_path(key), "must be a string");
+    return n.as<std::string>();
+  }
+
+  template <class T>
+  T absent(const std::string& key, T fallback) {
+    used_.insert(key);
+    return fallback;
+  }
+
+  /// Refuses every key that no reader asked for.
+  void finish() const {
+    if (!node_ || !node_.IsMap()) return;
+    for (const auto& kv : node_) {
+      const std::string k = kv.first.as<std::string>();
+      if (!used_.count(k)) throw ConfigError(key_path(k), "unknown key");
+    }
+  }
+
+  static double to_number(const YAML::Node& n, const std::string& where) {
+    if (!n.IsScalar()) throw ConfigError(where, "must be a number");
+    const std::string s = n.as<std::string>();
+    if (s == ".nan" || s == ".NaN" || s == "nan" || s == "NaN") throw ConfigError(where, "must be a finite number (got NaN)");
+    double v = 0;
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(where, "must be a number (got '" + s + "')");
+    }
+    if (!std::isfinite(v)) throw ConfigError(where, "must be a finite number (got " + s + ")");
+    return v;
+  }
+
+ private:
+  std::string display() const { return path_.empty() ? "<root>" : path_; }
+  YAML::Node node_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+void rule(bool ok, const std::string& key, const std::string& what, double value) {
+  if (ok) return;
+  std::ostringstream s;
+  s << "must be " << what << " (got " << value << ")";
+  throw ConfigError(key, s.str());
+}
+
+// YAML key of each SegwayParams field, so that model validation errors name the key.
+const std::map<std::string, std::string>& field_keys() {
+  static const std::map<std::string, std::string> keys = {
+      {"M", "plant.wheel.mass"},          {"R", "plant.wheel.radius"},
+      {"rho", "plant.wheel.radius_of_gyration"}, {"m1", "plant.link1.mass"},
+      {"rho1", "plant.link1.radius_of_gyration"}, {"r1", "plant.link1.com_distance"},
+      {"l", "plant.link1.length"},        {"m2", "plant.link2.mass"},
+      {"rho2", "plant.link2.radius_of_gyration"}, {"r2", "plant.link2.com_distance"},
+      {"g", "plant.gravity"},             {"c0", "plant.spring.stiffness"},
+      {"b0", "plant.spring.damping"},     {"u0", "plant.motor.u0"},
+      {"c_u", "plant.motor.c_u"},         {"c_v", "plant.motor.c_v"},
+      {"stall_torque", "plant.motor.nameplate.stall_torque"},
+      {"rated_torque", "plant.motor.nameplate.rated_torque"},
+      {"nominal_speed", "plant.motor.nameplate.nominal_speed"},
+      {"nominal_voltage", "plant.motor.nameplate.nominal_voltage"}};
+  return keys;
+}
+
+[[noreturn]] void rethrow_with_key(const std::invalid_argument& e) {
+  const std::string msg = e.what();
+  const std::string field = msg.substr(0, msg.find(' '));
+  const auto it = field_keys().find(field);
+  const std::string key = it == field_keys().end() ? field : it->second;
+  throw ConfigError(key, msg.substr(msg.find(' ') + 1));
+}
+
+SegwayParams read_plant(const YAML::Node& node) {
+  SegwayParams p;
+  MapReader plant(node, "plant");
+  {
+    MapReader w(plant.child("wheel"), "plant.wheel");
+    p.M = w.number("mass", p.M);
+    p.R = w.number("radius", p.R);
+    p.rho = w.number("radius_of_gyration", p.rho);
+    w.finish();
+  }
+  {
+    MapReader k(plant.child("link1"), "plant.link1");
+    p.m1 = k.number("mass", p.m1);
+    p.rho1 = k.number("radius_of_gyration", p.rho1);
+    p.r1 = k.number("com_distance", p.r1);
+    p.l = k.number("length", p.l);
+    k.finish();
+  }
+  {
+    MapReader k(plant.child("link2"), "plant.link2");
+    p.m2 = k.number("mass", p.m2);
+    p.rho2 = k.number("radius_of_gyration", p.rho2);
+    p.r2 = k.number("com_distance", p.r2);
+    k.finish();
+  }
+  p.g = plant.number("gravity", p.g);
+  {
+    MapReader s(plant.child("spring"), "plant.spring");
+    p.c0 = s.number("stiffness", p.c0);
+    p.b0 = s.number("damping", p.b0);
+    s.finish();
+  }
+  {
+    MapReader m(plant.child("motor"), "plant.motor");
+    if (m.has("nameplate")) {
+      if (m.has("c_u") || m.has("c_v") || m.has("u0"))
+        throw ConfigError("plant.motor", "give either nameplate or u0/c_u/c_v, not both");
+      MapReader n(m.child("nameplate"), "plant.motor.nameplate");
+      MotorNameplate plate;
+      plate.stall_torque = n.number("stall_torque", plate.stall_torque);
+      plate.rated_torque = n.number("rated_torque", plate.rated_torque);
+      plate.nominal_speed = n.number("nominal_speed", plate.nominal_speed);
+      plate.nominal_voltage = n.number("nominal_voltage", plate.nominal_voltage);
+      n.finish();
+      try {
+        p.motor = motor_from_nameplate(plate);
+      } catch (const std::invalid_argument& e) {
+        rethrow_with_key(e);
+      }
+    } else {
+      p.motor.u0 = m.number("u0", p.motor.u0);
+      p.motor.c_u = m.number("c_u", p.motor.c_u);
+      p.motor.c_v = m.number("c_v", p.motor.c_v);
+    }
+    m.finish();
+  }
+  plant.finish();
+  try {
+    validate(p);
+  } catch (const std::invalid_argument& e) {
+    rethrow_with_key(e);
+  }
+  return p;
+}
+
+ControllerConfig read_controller(const YAML::Node& node) {
+  ControllerConfig c;
+  MapReader r(node, "controller");
+  c.law = r.string("law", c.law);
+  if (c.law != "pole_placement")
+    throw ConfigError("controller.law", "unknown law '" + c.law + "' (known: pole_placement)");
+  c.lambda0 = r.number("lambda0", c.lambda0);
+  rule(c.lambda0 > 0, "controller.lambda0", "> 0", c.lambda0);
+  c.saturate = r.boolean("saturate", c.saturate);
+  const YAML::Node poles = r.child("poles");
+  if (poles && !poles.IsNull()) {
+    if (!poles.IsSequence()) throw ConfigError("controller.poles", "must be a list of 6 poles");
+    for (std::size_t i = 0; i < poles.size(); ++i) {
+      const std::string where = "controller.poles[" + std::to_string(i) + "]";
+      const YAML::Node p = poles[i];
+      if (p.IsSequence()) {
+        if (p.size() != 2) throw ConfigError(where, "a complex pole is [re, im]");
+        c.poles.emplace_back(MapReader::to_number(p[0], where), MapReader::to_number(p[1], where));
+      } else {
+        c.poles.emplace_back(MapReader::to_number(p, where), 0.0);
+      }
+      rule(c.poles.back().real() < 0, where, "in the open left half-plane (Re < 0)", c.poles.back().real());
+    }
+    if (!c.poles.empty() && c.poles.size() != 6) throw ConfigError("controller.poles", "must hold exactly 6 poles");
+  }
+  r.finish();
+  return c;
+}
+
+SimulatorOptions read_simulation(const YAML::Node& node, Vector6& x0) {
+  SimulatorOptions o;
+  MapReader r(node, "simulation");
+  o.rtol = r.number("rtol", o.rtol);
+  rule(o.rtol > 0 && o.rtol < 1, "simulation.rtol", "in (0, 1)", o.rtol);
+  o.atol = r.number("atol", o.atol);
+  rule(o.atol > 0, "simulation.atol", "> 0", o.atol);
+  {
+    MapReader s(r.child("initial_state"), "simulation.initial_state");
+    x0[kPhi0] = s.number("phi0_deg", 0.0) * kDeg;
+    x0[kPhi1] = s.number("phi1_deg", 0.0) * kDeg;
+    x0[kPhi2] = s.number("phi2_deg", 0.0) * kDeg;
+    x0[kOmega0] = s.number("omega0", 0.0);
+    x0[kOmega1] = s.number("omega1", 0.0);
+    x0[kOmega2] = s.number("omega2", 0.0);
+    rule(std::abs(x0[kPhi1]) < 90 * kDeg, "simulation.initial_state.phi1_deg", "within ±90", x0[kPhi1] / kDeg);
+    rule(std::abs(x0[kPhi2]) < 90 * kDeg, "simulation.initial_state.phi2_deg", "within ±90", x0[kPhi2] / kDeg);
+    s.finish();
+  }
+  r.finish();
+  return o;
+}
+
+LoopConfig read_loop(const YAML::Node& node) {
+  LoopConfig l;
+  MapReader r(node, "loop");
+  l.period_us = r.integer("period_us", l.period_us);
+  rule(l.period_us >= 100 && l.period_us <= 1000000, "loop.period_us", "in [100, 1000000]", l.period_us);
+  l.deadline_us = r.integer("deadline_us", l.period_us + 2000);
+  // Fast DDS 2.9 truncates deadlines to whole ms: one of ≤ 1 ms fires continuously and one
+  // equal to the period reports false misses.
+  rule(l.deadline_us >= l.period_us + 1000 && l.deadline_us > 1000, "loop.deadline_us",
+       ">= period_us + 1000 and > 1000 (Fast DDS truncates deadlines to whole ms)", l.deadline_us);
+  l.command_timeout_us = r.integer("command_timeout_us", l.command_timeout_us);
+  rule(l.command_timeout_us >= l.period_us, "loop.command_timeout_us", ">= period_us", l.command_timeout_us);
+  r.finish();
+  return l;
+}
+
+SupervisorConfig read_supervisor(const YAML::Node& node) {
+  SupervisorConfig s;
+  MapReader r(node, "supervisor");
+  s.margin_degraded = r.number("margin_degraded", s.margin_degraded);
+  s.margin_safe_stop = r.number("margin_safe_stop", s.margin_safe_stop);
+  rule(s.margin_degraded > 0 && s.margin_degraded <= s.margin_safe_stop, "supervisor.margin_degraded",
+       "in (0, margin_safe_stop]", s.margin_degraded);
+  rule(s.margin_safe_stop > 0, "supervisor.margin_safe_stop", "> 0", s.margin_safe_stop);
+  s.command_loss_safe_stop_ms = r.integer("command_loss_safe_stop_ms", s.command_loss_safe_stop_ms);
+  rule(s.command_loss_safe_stop_ms > 0, "supervisor.command_loss_safe_stop_ms", "> 0", s.command_loss_safe_stop_ms);
+  s.status_period_us = r.integer("status_period_us", s.status_period_us);
+  rule(s.status_period_us >= 1000, "supervisor.status_period_us", ">= 1000", s.status_period_us);
+  r.finish();
+  return s;
+}
+
+DdsConfig read_dds(const YAML::Node& node) {
+  DdsConfig d;
+  MapReader r(node, "dds");
+  d.domain = r.integer("domain", d.domain);
+  rule(d.domain >= 0 && d.domain <= 232, "dds.domain", "in [0, 232]", d.domain);
+  d.qos_file = r.string("qos_file", d.qos_file);
+  d.profile = r.string("profile", d.profile);
+  r.finish();
+  return d;
+}
+
+/// "a.b.c=value": sets node[a][b][c] = value, parsed as YAML (so 1e3, true, [1, 2] work).
+void apply_override(YAML::Node& root, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) throw ConfigError(assignment, "an override is key.path=value");
+  const std::string path = assignment.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path, std::string("value does not parse: ") + e.what());
+  }
+  std::vector<std::string> parts;
+  std::stringstream ss(path);
+  for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
+  // yaml-cpp nodes are handles: walk with copies, assign at the leaf.
+  std::vector<YAML::Node> chain{root};
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    chain.push_back(next);
+  }
+  chain.back()[parts.back()] = value;
+}
+
+}  // namespace
+
+SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError("<file>", std::string("not valid YAML: ") + e.what());
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  for (const auto& o : overrides) apply_override(root, o);
+  SegwayConfig c;
+  MapReader r(root, "");
+  c.plant = read_plant(r.child("plant"));
+  c.controller = read_controller(r.child("controller"));
+  c.simulation = read_simulation(r.child("simulation"), c.initial_state);
+  c.loop = read_loop(r.child("loop"));
+  c.supervisor = read_supervisor(r.child("supervisor"));
+  c.dds = read_dds(r.child("dds"));
+  r.finish();
+  return c;
+}
+
+SegwayConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError("<file>", "cannot read config file '" + path + "'");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parse_config(buffer.str(), overrides);
+}
+
+}  // namespace segway::config

@@ -1,0 +1,72 @@
+#pragma once
+/// @file
+/// The project's YAML configuration (deploy/config/segway.yaml): parsing and validation.
+/// Unknown keys and impossible values are refused with a ConfigError naming the key; nothing
+/// falls back to a default silently.
+
+#include <complex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "model/segway_model.h"
+#include "sim/simulator.h"
+
+namespace segway::config {
+
+/// A configuration problem; what() names the key (dotted path) and the rule.
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string key, const std::string& message)
+      : std::runtime_error(key + ": " + message), key_(std::move(key)) {}
+  const std::string& key() const { return key_; }
+
+ private:
+  std::string key_;
+};
+
+struct ControllerConfig {
+  std::string law = "pole_placement";    ///< the only law so far
+  double lambda0 = 3.0;                  ///< all poles at −λ0 [1/s] unless poles is given
+  std::vector<std::complex<double>> poles;  ///< six explicit poles (optional)
+  bool saturate = true;                  ///< apply |u| ≤ u0 in the controller too
+};
+
+struct LoopConfig {
+  int period_us = 1000;          ///< control period
+  int deadline_us = 3000;        ///< DDS deadline (≥ period + 1 ms, see README)
+  int command_timeout_us = 3000; ///< a command answering an older state than this is stale
+};
+
+struct SupervisorConfig {
+  double margin_degraded = 0.8;  ///< controllability margin at which RUN becomes DEGRADED
+  double margin_safe_stop = 1.0; ///< margin at which the state cannot be recovered: SAFE_STOP
+  int command_loss_safe_stop_ms = 500;  ///< no valid command this long: SAFE_STOP
+  int status_period_us = 10000;  ///< SafetyStatus publication period
+};
+
+struct DdsConfig {
+  int domain = 0;
+  std::string qos_file = "deploy/qos/segway_qos.xml";
+  std::string profile = "default";  ///< QoS/transport profile family in qos_file
+};
+
+struct SegwayConfig {
+  SegwayParams plant;
+  ControllerConfig controller;
+  SimulatorOptions simulation;
+  Vector6 initial_state = Vector6::Zero();  ///< [rad, rad/s]
+  LoopConfig loop;
+  SupervisorConfig supervisor;
+  DdsConfig dds;
+};
+
+/// Loads the file, applies "dotted.key=value" overrides (applied on the YAML tree before
+/// validation, so they obey the same rules), validates everything.
+/// @throws ConfigError
+SegwayConfig load_config(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// The same from YAML text (for tests and for the --set of the tools).
+SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::string>& overrides = {});
+
+}  // namespace segway::config

@@ -1,0 +1,64 @@
+#pragma once
+/// @file
+/// Nonlinear dynamics of the wheel with a two-link elastic pendulum, eqs. (1)-(7).
+/// State x = (φ0, φ1, φ2, ω0, ω1, ω2): wheel rotation and link deflections from the
+/// vertical (counter-clockwise, rad) and their rates (rad/s). Wheel centre x_O = −R·φ0.
+
+#include <Eigen/Dense>
+
+#include "model/segway_params.h"
+
+namespace segway {
+
+using Vector3 = Eigen::Vector3d;
+using Vector6 = Eigen::Matrix<double, 6, 1>;
+using Matrix3 = Eigen::Matrix3d;
+using Matrix6 = Eigen::Matrix<double, 6, 6>;
+
+/// Index of each state component, for readability at call sites.
+enum StateIndex : int { kPhi0 = 0, kPhi1 = 1, kPhi2 = 2, kOmega0 = 3, kOmega1 = 4, kOmega2 = 5 };
+
+/// |u| ≤ u0, eq. (6).
+inline double saturate(double u, double u0) { return u > u0 ? u0 : (u < -u0 ? -u0 : u); }
+
+/// The plant. Immutable after construction; every member function is const, reads only
+/// its arguments and allocates nothing, so it may run on the control path.
+class SegwayModel {
+ public:
+  /// @throws std::invalid_argument when a parameter is not physical (see validate()).
+  explicit SegwayModel(const SegwayParams& params);
+
+  const SegwayParams& params() const { return p_; }
+  const InertiaCoefficients& coefficients() const { return a_; }
+
+  /// Kinetic-energy matrix A(φ) of eq. (1), symmetric positive definite.
+  Matrix3 mass_matrix(const Vector3& phi) const;
+  /// The velocity-squared terms B(φ)·φ'² of eq. (4), derived from (1); B's first column is 0.
+  Vector3 velocity_terms(const Vector3& phi, const Vector3& omega) const;
+  /// (∂Π/∂φ)ᵀ of eq. (2).
+  Vector3 potential_gradient(const Vector3& phi) const;
+  /// (∂Φ/∂φ')ᵀ of eq. (3).
+  Vector3 dissipation_gradient(const Vector3& omega) const;
+  /// Motor torque, eq. (5) with dissipative back-EMF: L = c_u·u − c_v(ω1 − ω0). u is used as
+  /// given: saturate it first where the bound (6) applies.
+  double motor_torque(double u, const Vector3& omega) const;
+  /// Generalised force Q = (−L, L, 0) from δW = L(δφ1 − δφ0).
+  Vector3 generalized_force(double u, const Vector3& omega) const;
+
+  /// Eq. (7): ẋ = (ω, A⁻¹(Q − Bφ'² − ∂Π/∂φ − ∂Φ/∂φ')).
+  Vector6 derivative(const Vector6& x, double u) const;
+
+  double kinetic_energy(const Vector6& x) const;    ///< T, eq. (1)
+  double potential_energy(const Vector6& x) const;  ///< Π, eq. (2), zero reference at y = 0
+  double total_energy(const Vector6& x) const { return kinetic_energy(x) + potential_energy(x); }
+  /// Power dissipated by the joint and the back-EMF: 2Φ + c_v(ω1 − ω0)² ≥ 0.
+  double dissipated_power(const Vector6& x) const;
+  /// Power the voltage puts in: c_u·u·(ω1 − ω0). dE/dt = input_power − dissipated_power.
+  double input_power(const Vector6& x, double u) const;
+
+ private:
+  SegwayParams p_;
+  InertiaCoefficients a_;
+};
+
+}  // namespace segway

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Reproduces the paper's figures with segway-analysis: Fig. 2 (strip and basin), Fig. 3
+# (limit angle against c0), Fig. 4 (transient), into OUT (default docs/figures), and prints
+# the key numbers.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-docs/figures}
+mkdir -p "$out"
+A=build/tools/segway_analysis/segway-analysis
+
+echo "== linear analysis at the paper's values (c0 = 100, b0 = 5, c_v = 4, u0 = 24 V)"
+$A linearize --json > "$out/linearize.json"
+/usr/bin/python3 - "$out/linearize.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+ev = ", ".join(f"{e['re']:.4g}{'+' if e['im'] >= 0 else '-'}{abs(e['im']):.3g}i" if e['im'] else f"{e['re']:.4g}" for e in j["eigenvalues"])
+print(f"eigenvalues of A6: {ev}")
+print(f"unstable: {j['unstable_count']}, lambda1 = {j['lambda1']:.4f} 1/s, beta = {j['beta']:.5f}")
+print(f"strip |e.q| < {j['strip_bound']:.4f}; limit angle phi1_0 = {j['limit_angle_deg']:.3f} deg, omega1_0 = {j['limit_rate']:.4f} rad/s")
+print(f"c0 -> inf asymptote: {j['stiff_limit']['limit_angle_deg']:.3f} deg; rigid pendulum tilt limit {j['rigid_pendulum']['tilt_limit_deg']:.3f} deg")
+print("pole placement at -3: K =", " ".join(f"{k:.4g}" for k in j["controller"]["K"]))
+PY
+
+echo "== Fig. 3: limit angle against c0 (100..500) for b0 = 5, 15, 25"
+$A limit-angle --c0 100:500:10 --b0 5,15,25 --csv "$out/fig3_limit_angle.csv" --plot "$out/fig3_limit_angle.png"
+grep -E '^(100|500|inf),' "$out/fig3_limit_angle.csv" | sed 's/^/  /'
+
+echo "== Fig. 4: transient from phi1 = 12.7, phi2 = -13.5 deg, omega0 = 6 1/s, lambda0 = 3, no voltage bound"
+$A transient --lambda0 3 --phi1 12.7 --phi2 -13.5 --omega0 6 --duration 10 \
+  --csv "$out/fig4_transient.csv" --plot "$out/fig4_transient.png"
+echo "   the same with |u| <= u0 (lambda0 = 3, then lambda0 = 2):"
+$A transient --saturate --lambda0 3 --duration 10 --csv "$out/fig4_saturated_l3.csv" --plot "$out/fig4_saturated_l3.png"
+$A transient --saturate --lambda0 2 --duration 10 --csv "$out/fig4_saturated_l2.csv" --plot "$out/fig4_saturated_l2.png"
+
+echo "== Fig. 2: controllability strip and basin of attraction (|u| <= u0), 101x101, 20 s horizon"
+for l in 3 2; do
+  $A doa --lambda0 $l --grid 101x101 --horizon 20 --csv "$out/fig2_doa_l$l.csv" --plot "$out/fig2_doa_l$l.png"
+done

@@ -1,0 +1,44 @@
+#include "alloc_counter.h"
+
+#include <cstdlib>
+#include <new>
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void __libc_free(void*);
+}
+
+namespace {
+thread_local std::size_t g_allocations = 0;
+thread_local int g_active = 0;
+inline void note() {
+  if (g_active) {
+    ++g_allocations;
+    if (std::getenv("SEGWAY_ALLOC_ABORT")) std::abort();  // find the culprit under gdb
+  }
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) {
+  note();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+  note();
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+  note();
+  return __libc_realloc(p, n);
+}
+void free(void* p) { __libc_free(p); }
+}
+
+namespace segway::test {
+AllocationCounter::AllocationCounter() : start_(g_allocations) { ++g_active; }
+AllocationCounter::~AllocationCounter() { --g_active; }
+std::size_t AllocationCounter::count() const { return g_allocations - start_; }
+}  // namespace segway::test

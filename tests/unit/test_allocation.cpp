@@ -1,0 +1,44 @@
+// The control path allocates nothing: one controller step and one 1 ms plant step.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <vector>
+
+#include "alloc_counter.h"
+#include "control/make_controller.h"
+#include "sim/simulator.h"
+
+using namespace segway;
+
+TEST(Allocation, CounterSeesAllocations) {  // the guard itself works
+  test::AllocationCounter c;
+  std::vector<int> v(static_cast<std::size_t>(std::rand() % 5 + 3));  // not elided
+  EXPECT_GT(v.size(), 2u);
+  EXPECT_GE(c.count(), 1u);
+}
+
+TEST(Allocation, ControllerStepAllocatesNothing) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_pole_placement(m, 3.0, {}, true);
+  const ControlLaw& l = law;
+  Vector6 x;
+  x << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2;
+  double sink = 0;
+  test::AllocationCounter c;
+  for (int i = 0; i < 1000; ++i) sink += l.voltage(x);
+  EXPECT_EQ(c.count(), 0u);
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+TEST(Allocation, PlantStepAllocatesNothing) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_pole_placement(m, 2.0, {}, true);
+  Simulator sim(m);
+  Vector6 x0;
+  x0 << 0.0, 0.2, -0.2, 6.0, 0.0, 0.0;
+  sim.reset(0.0, x0);
+  ASSERT_EQ(sim.step(1.0, 1e-3), StepStatus::kOk);  // first step after reset
+  test::AllocationCounter c;
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(sim.step(law.voltage(sim.state()), 1e-3), StepStatus::kOk);
+  EXPECT_EQ(c.count(), 0u);
+}

@@ -1,0 +1,135 @@
+#!/usr/bin/python3
+"""PNG figures for segway-analysis and for demo runs (Debian's python3-matplotlib).
+
+Usage: plot_figures.py KIND CSV PNG [--title T]
+KIND: limit-angle (Fig. 3), transient (Fig. 4), doa (Fig. 2), telemetry (a demo run).
+"""
+import argparse
+import csv
+import math
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        sys.exit(f"plot_figures: {path} has no rows")
+    return rows
+
+
+def col(rows, name):
+    return [float(r[name]) for r in rows]
+
+
+def limit_angle(rows, png, title):
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    b0s = sorted({float(r["b0"]) for r in rows})
+    for i, b0 in enumerate(b0s):
+        sub = [r for r in rows if float(r["b0"]) == b0]
+        finite = [r for r in sub if r["c0"] != "inf" and r["limit_angle_deg"] != "nan"]
+        rigid = [r for r in sub if r["c0"] == "inf"]
+        line, = ax.plot(col(finite, "c0"), col(finite, "limit_angle_deg"), marker="o", ms=3,
+                        label=f"{i + 1}) b0 = {b0:g} N·m·s")
+        if rigid and i == 0:
+            ax.axhline(float(rigid[0]["limit_angle_deg"]), color="gray", ls="--",
+                       label=f"rigid pendulum (c0 → ∞): {float(rigid[0]['limit_angle_deg']):.2f}°")
+    ax.set_xlabel("inter-link stiffness c0 [N·m/rad]")
+    ax.set_ylabel("limit angle φ1⁰ [deg]")
+    ax.set_title(title or "Fig. 3: limit angle of the first link against the joint stiffness")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+
+
+def transient(rows, png, title):
+    t = col(rows, "t")
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    axes[0].plot(t, col(rows, "phi1_deg"), label="φ1")
+    axes[0].plot(t, col(rows, "phi2_deg"), label="φ2")
+    axes[0].set_ylabel("angle [deg]")
+    axes[1].plot(t, col(rows, "phi0"), label="φ0 (wheel)")
+    axes[1].set_ylabel("φ0 [rad]")
+    for name, lab in (("omega0", "ω0"), ("omega1", "ω1"), ("omega2", "ω2")):
+        axes[2].plot(t, col(rows, name), label=lab)
+    axes[2].set_ylabel("rate [rad/s]")
+    axes[3].plot(t, col(rows, "u"), color="k", label="u")
+    axes[3].set_ylabel("voltage [V]")
+    axes[3].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right")
+    axes[0].set_title(title or "Fig. 4: transient of the nonlinear closed loop")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
+def doa(rows, png, title):
+    phi = sorted({float(r["phi1_deg"]) for r in rows})
+    om = sorted({float(r["omega1"]) for r in rows})
+    n, m = len(phi), len(om)
+    succ = [[0.0] * n for _ in range(m)]
+    strip = [[0.0] * n for _ in range(m)]
+    for k, r in enumerate(rows):
+        j, i = divmod(k, n)
+        succ[j][i] = float(r["success"])
+        strip[j][i] = float(r["inside_strip"])
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    ax.contourf(phi, om, succ, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.55)
+    ax.contour(phi, om, strip, levels=[0.5], colors=["tab:red"], linewidths=2)
+    ax.plot([], [], color="tab:green", lw=8, alpha=0.55, label="basin of attraction (simulated)")
+    ax.plot([], [], color="tab:red", lw=2, label="controllability strip |e·q| < u0|β|/λ1")
+    ax.set_xlabel("φ1 [deg]")
+    ax.set_ylabel("ω1 [rad/s]")
+    ax.set_title(title or "Fig. 2: controllability domain and basin of attraction", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+
+
+def telemetry(rows, png, title):
+    t = col(rows, "t")
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    axes[0].plot(t, [math.degrees(v) for v in col(rows, "phi1")], label="φ1")
+    axes[0].plot(t, [math.degrees(v) for v in col(rows, "phi2")], label="φ2")
+    axes[0].set_ylabel("angle [deg]")
+    axes[1].plot(t, col(rows, "omega0"), label="ω0")
+    axes[1].plot(t, col(rows, "omega1"), label="ω1")
+    axes[1].plot(t, col(rows, "omega2"), label="ω2")
+    axes[1].set_ylabel("rate [rad/s]")
+    axes[2].plot(t, col(rows, "u"), color="k", label="u applied")
+    axes[2].set_ylabel("voltage [V]")
+    rtt = [(a, float(r["rtt_us"])) for a, r in zip(t, rows) if r["rtt_us"] not in ("", "nan")]
+    if rtt:
+        axes[3].plot([a for a, _ in rtt], [b for _, b in rtt], ".", ms=1, label="loop round trip")
+    axes[3].set_ylabel("RTT [µs]")
+    axes[3].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right")
+    axes[0].set_title(title or "Three-process run over Fast DDS")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "telemetry"])
+    ap.add_argument("csv")
+    ap.add_argument("png")
+    ap.add_argument("--title", default="")
+    a = ap.parse_args()
+    rows = read(a.csv)
+    {"limit-angle": limit_angle, "transient": transient, "doa": doa, "telemetry": telemetry}[a.kind](
+        rows, a.png, a.title)
+
+
+if __name__ == "__main__":
+    main()
