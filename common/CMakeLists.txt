@@ -22,6 +22,8 @@ target_link_libraries(segway_core
 add_subdirectory(config)
 add_subdirectory(logging)
 add_subdirectory(timing)
+add_subdirectory(rt)
+add_subdirectory(service)
 if(SEGWAY_BUILD_DDS)
   add_subdirectory(dds)
 endif()

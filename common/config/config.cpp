@@ -1,6 +1,7 @@
 #include "config/config.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
@@ -255,6 +256,8 @@ LoopConfig read_loop(const YAML::Node& node) {
        ">= period_us + 1000 and > 1000 (Fast DDS truncates deadlines to whole ms)", l.deadline_us);
   l.command_timeout_us = r.integer("command_timeout_us", l.command_timeout_us);
   rule(l.command_timeout_us >= l.period_us, "loop.command_timeout_us", ">= period_us", l.command_timeout_us);
+  l.max_command_v = r.number("max_command_v", l.max_command_v);
+  rule(l.max_command_v > 0, "loop.max_command_v", "> 0", l.max_command_v);
   r.finish();
   return l;
 }
@@ -337,7 +340,11 @@ SegwayConfig load_config(const std::string& path, const std::vector<std::string>
   if (!in) throw ConfigError("<file>", "cannot read config file '" + path + "'");
   std::stringstream buffer;
   buffer << in.rdbuf();
-  return parse_config(buffer.str(), overrides);
+  SegwayConfig c = parse_config(buffer.str(), overrides);
+  // A relative QoS file is relative to the config file's folder, so any working directory works.
+  const std::filesystem::path qos(c.dds.qos_file);
+  if (qos.is_relative()) c.dds.qos_file = (std::filesystem::path(path).parent_path() / qos).lexically_normal().string();
+  return c;
 }
 
 }  // namespace segway::config

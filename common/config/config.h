@@ -36,6 +36,7 @@ struct LoopConfig {
   int period_us = 1000;          ///< control period
   int deadline_us = 3000;        ///< DDS deadline (≥ period + 1 ms, see README)
   int command_timeout_us = 3000; ///< a command answering an older state than this is stale
+  double max_command_v = 1000.0; ///< |u| beyond this is not a voltage but a fault: rejected
 };
 
 struct SupervisorConfig {
@@ -47,7 +48,7 @@ struct SupervisorConfig {
 
 struct DdsConfig {
   int domain = 0;
-  std::string qos_file = "deploy/qos/segway_qos.xml";
+  std::string qos_file = "../qos/segway_qos.xml";  ///< relative: to the config file's folder
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
 };
 
@@ -62,7 +63,8 @@ struct SegwayConfig {
 };
 
 /// Loads the file, applies "dotted.key=value" overrides (applied on the YAML tree before
-/// validation, so they obey the same rules), validates everything.
+/// validation, so they obey the same rules), validates everything. A relative dds.qos_file
+/// is taken relative to the config file's folder.
 /// @throws ConfigError
 SegwayConfig load_config(const std::string& path, const std::vector<std::string>& overrides = {});
 

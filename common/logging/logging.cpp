@@ -84,9 +84,9 @@ void EventLog::emit(std::string_view event, std::string_view fields_json) {
   if (!logger_) return;
   const std::int64_t mono = timing::monotonic_ns();
   if (fields_json.empty())
-    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}"}})", mono, process_, event);
+    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}")", mono, process_, event);
   else
-    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}",{}}})", mono, process_, event, fields_json);
+    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}",{})", mono, process_, event, fields_json);
 }
 
 void EventLog::flush() {

@@ -26,6 +26,7 @@ loop:
   period_us: 1000           # 1 kHz
   deadline_us: 3000         # DDS deadline: ≥ period + 1 ms (Fast DDS truncates to whole ms)
   command_timeout_us: 3000  # a command answering a state older than this is stale: 0 V
+  max_command_v: 1000.0     # a demand beyond this is a fault, rejected (up to it, clamped to u0)
 
 supervisor:
   margin_degraded: 0.8      # |e·q| / (u0|β|/λ1) at which RUN becomes DEGRADED
@@ -35,5 +36,5 @@ supervisor:
 
 dds:
   domain: 0
-  qos_file: deploy/qos/segway_qos.xml
+  qos_file: ../qos/segway_qos.xml   # relative to this file's folder
   profile: default

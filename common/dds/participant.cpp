@@ -1,0 +1,139 @@
+#include "dds/participant.h"
+
+#include <mutex>
+#include <set>
+#include <stdexcept>
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+
+#include "logging/logging.h"
+
+namespace segway::dds {
+
+void load_profiles(const std::string& xml_file) {
+  static std::mutex mutex;
+  static std::set<std::string> loaded;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (loaded.count(xml_file)) return;
+  if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(xml_file) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("Fast DDS refused the QoS profile file '" + xml_file + "' (missing or not valid XML)");
+  loaded.insert(xml_file);
+}
+
+eprosima::fastrtps::Duration_t duration_ns(std::int64_t ns) {
+  return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ns / 1000000000),
+                                        static_cast<std::uint32_t>(ns % 1000000000));
+}
+
+namespace {
+std::string topic_field(const std::string& topic) { return "\"topic\":\"" + logging::json_escape(topic) + "\""; }
+}  // namespace
+
+void CountingWriterListener::emit(std::string_view event, const std::string& fields) const {
+  if (sink_) sink_(event, topic_field(topic_) + (fields.empty() ? "" : "," + fields));
+}
+void CountingReaderListener::emit(std::string_view event, const std::string& fields) const {
+  if (sink_) sink_(event, topic_field(topic_) + (fields.empty() ? "" : "," + fields));
+}
+
+void CountingWriterListener::on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) {
+  counters.matched.store(s.current_count);
+  emit(s.current_count_change > 0 ? "matched" : "unmatched",
+       "\"side\":\"writer\",\"current_count\":" + std::to_string(s.current_count));
+}
+void CountingWriterListener::on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus&) {
+  if (counters.matched.load() <= 0) return;  // nobody to miss it
+  const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
+  if (n <= 20 || n % 100 == 0) emit("deadline_missed", "\"side\":\"writer\",\"count\":" + std::to_string(n));
+}
+void CountingWriterListener::on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) {
+  counters.incompatible_qos.fetch_add(1);
+  emit("incompatible_qos", "\"side\":\"writer\",\"policy_id\":" + std::to_string(s.last_policy_id));
+}
+void CountingWriterListener::on_liveliness_lost(fdds::DataWriter*, const fdds::LivelinessLostStatus& s) {
+  counters.liveliness_changes.fetch_add(1);
+  emit("liveliness_lost", "\"side\":\"writer\",\"total\":" + std::to_string(s.total_count));
+}
+
+void CountingReaderListener::on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) {
+  counters.matched.store(s.current_count);
+  emit(s.current_count_change > 0 ? "matched" : "unmatched",
+       "\"side\":\"reader\",\"current_count\":" + std::to_string(s.current_count));
+}
+void CountingReaderListener::on_requested_deadline_missed(fdds::DataReader*,
+                                                          const fdds::RequestedDeadlineMissedStatus&) {
+  if (!started_.load() || counters.matched.load() <= 0) return;  // stream not running
+  const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
+  if (n <= 20 || n % 100 == 0) emit("deadline_missed", "\"side\":\"reader\",\"count\":" + std::to_string(n));
+}
+void CountingReaderListener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
+  counters.liveliness_changes.fetch_add(1);
+  counters.alive_writers.store(s.alive_count);
+  emit("liveliness_changed", "\"side\":\"reader\",\"alive\":" + std::to_string(s.alive_count) +
+                                 ",\"not_alive\":" + std::to_string(s.not_alive_count));
+}
+void CountingReaderListener::on_requested_incompatible_qos(fdds::DataReader*,
+                                                           const fdds::RequestedIncompatibleQosStatus& s) {
+  counters.incompatible_qos.fetch_add(1);
+  emit("incompatible_qos", "\"side\":\"reader\",\"policy_id\":" + std::to_string(s.last_policy_id));
+}
+
+Participant::Participant(int domain, std::string family, const std::string& name) : family_(std::move(family)) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos pqos;
+  const std::string profile = family_ + ".participant";
+  if (factory->get_participant_qos_from_profile(profile, pqos) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("no participant profile '" + profile + "' in the loaded QoS files");
+  pqos.name(name);
+  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain), pqos);
+  if (!participant_) throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(domain));
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    throw std::runtime_error("cannot create the DDS publisher/subscriber");
+  }
+}
+
+Participant::~Participant() {
+  if (!participant_) return;
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::topic(const std::string& name, fdds::TypeSupport type) {
+  if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("cannot register the type of topic '" + name + "'");
+  fdds::Topic* t = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (!t) throw std::runtime_error("cannot create topic '" + name + "'");
+  return t;
+}
+
+fdds::DataWriter* Participant::writer(fdds::Topic* topic, const std::string& endpoint,
+                                      fdds::DataWriterListener* listener, std::int64_t deadline_ns,
+                                      std::int32_t ownership_strength) {
+  const std::string profile = family_ + "." + endpoint;
+  fdds::DataWriterQos q;
+  if (publisher_->get_datawriter_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("no data_writer profile '" + profile + "' in the loaded QoS files");
+  if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
+  if (ownership_strength >= 0) q.ownership_strength().value = static_cast<std::uint32_t>(ownership_strength);
+  fdds::DataWriter* w = publisher_->create_datawriter(topic, q, listener, fdds::StatusMask::all());
+  if (!w) throw std::runtime_error("cannot create the writer of '" + topic->get_name() + "' with profile '" + profile + "'");
+  return w;
+}
+
+fdds::DataReader* Participant::reader(fdds::Topic* topic, const std::string& endpoint,
+                                      fdds::DataReaderListener* listener, std::int64_t deadline_ns) {
+  const std::string profile = family_ + "." + endpoint;
+  fdds::DataReaderQos q;
+  if (subscriber_->get_datareader_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("no data_reader profile '" + profile + "' in the loaded QoS files");
+  if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
+  fdds::DataReader* r = subscriber_->create_datareader(topic, q, listener, fdds::StatusMask::all());
+  if (!r) throw std::runtime_error("cannot create the reader of '" + topic->get_name() + "' with profile '" + profile + "'");
+  return r;
+}
+
+}  // namespace segway::dds

@@ -1,0 +1,130 @@
+#pragma once
+/// @file
+/// RAII ownership of the Fast DDS entities of one service, with every QoS taken from the XML
+/// profiles in deploy/qos/ (transports included), and listeners that count what the loop
+/// must know: deadline misses, matches, liveliness changes.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+namespace segway::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+
+/// Topic names of the loop (see idl/README.md).
+inline constexpr const char* kStateTopic = "segway/state";
+inline constexpr const char* kCommandTopic = "segway/command";
+inline constexpr const char* kSafetyTopic = "segway/safety";
+
+/// Loads an XML profile file into the process (once per file).
+/// @throws std::runtime_error naming the file when Fast DDS refuses it.
+void load_profiles(const std::string& xml_file);
+
+/// Receives the events the listeners see: (event name, JSON fields without braces).
+using EventSink = std::function<void(std::string_view event, const std::string& fields)>;
+
+/// Counters shared by the writer and reader listeners of one endpoint. Lock-free.
+struct EndpointCounters {
+  std::atomic<std::uint32_t> deadline_missed{0};
+  std::atomic<std::int32_t> matched{0};
+  std::atomic<std::uint32_t> liveliness_changes{0};
+  std::atomic<std::int32_t> alive_writers{0};
+  std::atomic<std::uint32_t> incompatible_qos{0};
+};
+
+/// Writer listener: counts offered-deadline misses and matches and reports them. Every writer
+/// with a deadline needs one (Fast DDS 2.9 dereferences it on a miss). Events of a flood of
+/// misses are thinned (the first 20, then one in 100); the counters count every one.
+class CountingWriterListener : public fdds::DataWriterListener {
+ public:
+  CountingWriterListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(std::move(sink)) {}
+  void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override;
+  void on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus& s) override;
+  void on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) override;
+  void on_liveliness_lost(fdds::DataWriter*, const fdds::LivelinessLostStatus& s) override;
+  EndpointCounters counters;
+
+ protected:
+  void emit(std::string_view event, const std::string& fields) const;
+  std::string topic_;
+  EventSink sink_;
+};
+
+/// Reader listener: counts requested-deadline misses, matches and liveliness changes.
+/// Services derive from it and override on_data_available(), calling note_sample() for each
+/// valid sample. Deadline misses count only while the stream runs (after its first sample,
+/// with a writer matched): Fast DDS also fires before the first sample and after the writer left.
+class CountingReaderListener : public fdds::DataReaderListener {
+ public:
+  CountingReaderListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(std::move(sink)) {}
+  void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override;
+  void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus& s) override;
+  void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override;
+  void on_requested_incompatible_qos(fdds::DataReader*, const fdds::RequestedIncompatibleQosStatus& s) override;
+  EndpointCounters counters;
+  const std::string& topic() const { return topic_; }
+  /// Marks the stream as running; after deadline misses, reports that samples resumed.
+  void note_sample() {
+    started_.store(true, std::memory_order_relaxed);
+    const std::uint32_t missed = counters.deadline_missed.load(std::memory_order_relaxed);
+    if (missed != misses_at_last_sample_) {
+      misses_at_last_sample_ = missed;
+      emit("resumed", "\"side\":\"reader\",\"deadline_misses\":" + std::to_string(missed));
+    }
+  }
+
+ protected:
+  std::atomic<bool> started_{false};
+  std::uint32_t misses_at_last_sample_ = 0;  // touched by the listener thread only
+  void emit(std::string_view event, const std::string& fields) const;
+  std::string topic_;
+  EventSink sink_;
+};
+
+/// One service's participant with its publisher, subscriber, topics, writers and readers.
+/// QoS come from the profiles "<family>.participant" and "<family>.<endpoint>" (endpoint e.g.
+/// "state.writer"); only the deadline is set here, from the control period in the config.
+class Participant {
+ public:
+  /// @throws std::runtime_error naming the profile or entity that could not be created.
+  Participant(int domain, std::string family, const std::string& name);
+  ~Participant();
+  // Owns the DomainParticipant and everything it contains; they must be deleted exactly once.
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  /// Registers the type (once) and creates the topic.
+  fdds::Topic* topic(const std::string& name, fdds::TypeSupport type);
+
+  fdds::DataWriter* writer(fdds::Topic* topic, const std::string& endpoint, fdds::DataWriterListener* listener,
+                           std::int64_t deadline_ns, std::int32_t ownership_strength = -1);
+  fdds::DataReader* reader(fdds::Topic* topic, const std::string& endpoint, fdds::DataReaderListener* listener,
+                           std::int64_t deadline_ns);
+
+  fdds::DomainParticipant* get() const { return participant_; }
+  const std::string& family() const { return family_; }
+
+ private:
+  std::string family_;
+  fdds::DomainParticipant* participant_ = nullptr;
+  fdds::Publisher* publisher_ = nullptr;
+  fdds::Subscriber* subscriber_ = nullptr;
+};
+
+/// Duration of Fast DDS from nanoseconds.
+eprosima::fastrtps::Duration_t duration_ns(std::int64_t ns);
+
+}  // namespace segway::dds

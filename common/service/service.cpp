@@ -1,0 +1,74 @@
+#include "service/service.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+namespace segway::service {
+namespace {
+std::atomic<bool> g_stop{false};
+std::atomic<std::uint64_t> g_resets{0};
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
+extern "C" void on_reset_signal(int) { g_resets.fetch_add(1); }
+}  // namespace
+
+void add_standard_options(CLI::App& app, StandardOptions& o) {
+  app.add_option("--config", o.config, "YAML configuration file")->capture_default_str();
+  app.add_option("--set", o.sets, "override a config key: key.path=value (repeatable)");
+  app.add_option("--domain", o.domain, "DDS domain id (default: dds.domain of the config)")->check(CLI::Range(0, 232));
+  app.add_option("--qos-file", o.qos_file, "Fast DDS XML profiles (default: dds.qos_file of the config)");
+  app.add_option("--qos-profile", o.qos_profile, "profile family in the XML, e.g. default, udp (default: dds.profile)");
+  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
+  app.add_option("--log-file", o.log_file, "also write the log to this file");
+  app.add_option("--events", o.events_file, "JSON-lines event log (matches, deadline misses, mode changes, rejections)");
+  app.add_option("--summary", o.summary_file, "write a JSON summary of the run here at exit");
+}
+
+config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o) {
+  try {
+    logging::setup(name, o.log_level, o.log_file);
+  } catch (const std::exception& e) {
+    std::cerr << name << ": " << e.what() << "\n";
+    std::exit(kExitUsage);
+  }
+  try {
+    std::vector<std::string> sets = o.sets;
+    if (o.domain >= 0) sets.push_back("dds.domain=" + std::to_string(o.domain));
+    if (!o.qos_file.empty()) sets.push_back("dds.qos_file=" + std::filesystem::absolute(o.qos_file).string());
+    if (!o.qos_profile.empty()) sets.push_back("dds.profile=" + o.qos_profile);
+    return config::load_config(o.config, sets);
+  } catch (const config::ConfigError& e) {
+    std::cerr << name << ": config error: " << e.what() << "\n";
+    logging::shutdown();
+    std::exit(kExitUsage);
+  }
+}
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  sa.sa_handler = on_reset_signal;
+  sigaction(SIGUSR1, &sa, nullptr);
+}
+
+bool stop_requested() { return g_stop.load(std::memory_order_relaxed); }
+std::uint64_t reset_requests() { return g_resets.load(std::memory_order_relaxed); }
+
+void write_file(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error("cannot write " + tmp);
+    out << text;
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot rename " + tmp + " to " + path);
+}
+
+}  // namespace segway::service

@@ -1,0 +1,51 @@
+#pragma once
+/// @file
+/// What the three services share: the standard options (--config, --domain, --qos-profile,
+/// --log-level, --events, ...), config loading with exit code 2 on refusal, logging set-up,
+/// signal handling for a clean shutdown, and a small JSON writer for summaries.
+
+#include <atomic>
+#include <csignal>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "config/config.h"
+#include "logging/logging.h"
+
+namespace segway::service {
+
+/// Exit codes of every executable.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;  ///< bad arguments or configuration
+
+struct StandardOptions {
+  std::string config = "deploy/config/segway.yaml";
+  std::vector<std::string> sets;
+  int domain = -1;           ///< -1: from the config
+  std::string qos_file;      ///< empty: from the config
+  std::string qos_profile;   ///< empty: from the config
+  std::string log_level = "info";
+  std::string log_file;
+  std::string events_file;
+  std::string summary_file;
+};
+
+/// Adds the standard options to app.
+void add_standard_options(CLI::App& app, StandardOptions& o);
+
+/// Loads the config with --set overrides and --domain/--qos-* applied, sets up logging.
+/// On a ConfigError prints "<name>: config error: <key>: <rule>" and exits with kExitUsage.
+config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o);
+
+/// SIGINT/SIGTERM set the flag; SIGUSR1 increments the reset counter (supervisor reset).
+void install_signal_handlers();
+bool stop_requested();
+std::uint64_t reset_requests();
+
+/// Writes text to a file atomically (temp file + rename). @throws std::runtime_error.
+void write_file(const std::string& path, const std::string& text);
+
+}  // namespace segway::service

@@ -1,0 +1,103 @@
+#include "controller_node.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+namespace segway::controller {
+
+bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept {
+  Vector6 x;
+  for (int i = 0; i < 3; ++i) {
+    x[i] = state.phi()[i];
+    x[3 + i] = state.omega()[i];
+  }
+  if (!x.allFinite()) return false;
+  command.voltage(law_.voltage(x));
+  command.state_seq(state.seq());
+  command.state_stamp_ns(state.stamp_ns());
+  command.command_seq(++command_seq_);
+  command.controller_id(controller_id_);
+  return true;
+}
+
+class ControllerNode::StateListener final : public dds::CountingReaderListener {
+ public:
+  StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, dds::EventSink sink)
+      : CountingReaderListener(dds::kStateTopic, std::move(sink)), node_(node), step_(law, id) {}
+
+  void on_data_available(dds::fdds::DataReader* reader) override {
+    dds::fdds::SampleInfo info;
+    auto& k = node_.counters_;
+    while (reader->take_next_sample(&state_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      note_sample();
+      ++k.states;
+      if (have_last_ && state_.seq() > last_seq_ + 1 && state_.seq() != last_seq_) k.lost_states += state_.seq() - last_seq_ - 1;
+      last_seq_ = state_.seq();
+      have_last_ = true;
+      if (!step_(state_, command_)) {
+        const std::uint64_t n = ++k.rejected_states;
+        if (n <= 20 || n % 1000 == 0) {
+          char f[128];
+          std::snprintf(f, sizeof f, R"("reason":"non_finite_state","seq":%llu,"count":%llu)",
+                        static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(n));
+          emit("state_rejected", f);
+        }
+        continue;
+      }
+      if (node_.command_writer_ && node_.command_writer_->write(&command_))
+        ++k.commands;
+      else
+        ++k.write_failures;
+    }
+  }
+
+ private:
+  ControllerNode& node_;
+  ControlStep step_;
+  msg::PlantState state_{};
+  msg::VoltageCommand command_{};
+  std::uint64_t last_seq_ = 0;
+  bool have_last_ = false;
+};
+
+ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
+                               const ControllerOptions& options, logging::EventLog& events)
+    : events_(events) {
+  dds::load_profiles(cfg.dds.qos_file);
+  const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
+  command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
+  state_listener_ = std::make_unique<StateListener>(*this, law, options.controller_id, sink);
+  participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller");
+  auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+  auto* command_topic =
+      participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+  const std::int64_t deadline = cfg.loop.deadline_us * 1000LL;
+  // The writer exists before the reader, so the first state already has somewhere to go.
+  command_writer_ = participant_->writer(command_topic, "command.writer", command_listener_.get(), deadline,
+                                         options.ownership_strength);
+  state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
+}
+
+ControllerNode::~ControllerNode() {
+  // Stop callbacks before the writer goes: the participant deletes everything it contains.
+  participant_.reset();
+}
+
+std::string ControllerNode::summary_json() const {
+  nlohmann::json j;
+  j["process"] = "controller";
+  j["states_received"] = counters_.states.load();
+  j["commands_sent"] = counters_.commands.load();
+  j["states_rejected"] = counters_.rejected_states.load();
+  j["states_lost"] = counters_.lost_states.load();
+  j["write_failures"] = counters_.write_failures.load();
+  j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
+                          {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()}};
+  j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace segway::controller

@@ -1,0 +1,65 @@
+#pragma once
+/// @file
+/// The controller's DDS side: on every PlantState, the configured law from common/ computes
+/// the voltage and the command is written at once, from the listener, without allocating.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "config/config.h"
+#include "control/control_law.h"
+#include "dds/participant.h"
+#include "logging/logging.h"
+#include "segway.h"
+#include "segwayPubSubTypes.h"
+
+namespace segway::controller {
+
+struct ControllerOptions {
+  std::uint32_t controller_id = 1;
+  std::int32_t ownership_strength = -1;  ///< -1: as in the XML profile
+};
+
+/// The part of a control step that is not DDS: validate the state, compute, fill the command.
+/// Pure and allocation-free, so a test can prove the control path allocates nothing.
+class ControlStep {
+ public:
+  ControlStep(const ControlLaw& law, std::uint32_t controller_id) : law_(law), controller_id_(controller_id) {}
+  /// False (and nothing written) when the state is not usable (non-finite).
+  bool operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept;
+
+ private:
+  const ControlLaw& law_;
+  const std::uint32_t controller_id_;
+  std::uint64_t command_seq_ = 0;
+};
+
+struct ControllerCounters {
+  std::atomic<std::uint64_t> states{0}, commands{0}, rejected_states{0}, write_failures{0}, lost_states{0};
+};
+
+class ControllerNode {
+ public:
+  ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law, const ControllerOptions& options,
+                 logging::EventLog& events);
+  ~ControllerNode();
+  ControllerNode(const ControllerNode&) = delete;  // owns DDS entities
+  ControllerNode& operator=(const ControllerNode&) = delete;
+
+  std::string summary_json() const;
+  const ControllerCounters& counters() const { return counters_; }
+
+ private:
+  class StateListener;
+  ControllerCounters counters_;
+  logging::EventLog& events_;
+  std::unique_ptr<dds::CountingWriterListener> command_listener_;
+  std::unique_ptr<StateListener> state_listener_;
+  std::unique_ptr<dds::Participant> participant_;
+  dds::fdds::DataWriter* command_writer_ = nullptr;
+  dds::fdds::DataReader* state_reader_ = nullptr;
+};
+
+}  // namespace segway::controller

@@ -1,0 +1,55 @@
+// segway-plant: the segway as a DDS plant. Publishes PlantState every control period and
+// obeys VoltageCommand and SafetyStatus; the simulation backend integrates the nonlinear
+// model with SUNDIALS CVODE.
+#include <iostream>
+
+#include <spdlog/spdlog.h>
+
+#include "plant_node.h"
+#include "service/service.h"
+#include "simulated_plant.h"
+
+int main(int argc, char** argv) {
+  using namespace segway;
+  CLI::App app{"segway-plant: the simulated segway behind the DDS plant topics (see idl/README.md)"};
+  service::StandardOptions std_opts;
+  service::add_standard_options(app, std_opts);
+  plant::PlantOptions o;
+  app.add_flag("--lockstep", o.lockstep, "wait for the answer to each state: deterministic, faster than real time");
+  app.add_option("--duration", o.duration, "plant time to run [s] (0: until SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--telemetry", o.telemetry_file, "CSV of every period: t, phi, omega, u, rtt_us, flags");
+  app.add_option("--match-timeout-ms", o.match_timeout_ms, "how long to wait for the peers")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--lockstep-timeout-ms", o.lockstep_timeout_ms, "lockstep: longest wait for one answer")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  bool no_wait = false;
+  app.add_flag("--no-wait", no_wait, "start the loop without waiting for a controller");
+  app.add_flag("--wait-for-supervisor", o.wait_for_supervisor, "also wait for the supervisor before starting");
+  app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority of the loop thread (needs CAP_SYS_NICE)")
+      ->check(CLI::Range(0, 99))->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? service::kExitOk : service::kExitUsage;
+  }
+  o.wait_for_controller = !no_wait;
+  const config::SegwayConfig cfg = service::load_or_exit("segway-plant", std_opts);
+  service::install_signal_handlers();
+  int rc = service::kExitFailure;
+  try {
+    logging::EventLog events("plant", std_opts.events_file);
+    const SegwayModel model(cfg.plant);
+    plant::SimulatedPlant backend(model, cfg.simulation);
+    plant::PlantNode node(cfg, backend, o, events);
+    rc = node.run();
+    const std::string summary = node.summary_json();
+    if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, summary);
+    spdlog::info("plant done (exit {})", rc);
+  } catch (const std::exception& e) {
+    spdlog::critical("segway-plant: {}", e.what());
+    rc = service::kExitFailure;
+  }
+  logging::shutdown();
+  return rc;
+}

@@ -1,0 +1,419 @@
+#include "plant_node.h"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "service/service.h"
+#include "timing/periodic.h"
+
+namespace segway::plant {
+
+namespace {
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+/// Emits the first few events of a kind, then one in every 1000, so a flood of bad input
+/// cannot flood the log.
+bool worth_reporting(std::uint64_t n) { return n <= 20 || n % 1000 == 0; }
+}  // namespace
+
+// ---------------------------------------------------------------------------- listeners
+
+class PlantNode::CommandListener final : public dds::CountingReaderListener {
+ public:
+  CommandListener(PlantNode& node, dds::EventSink sink)
+      : CountingReaderListener(dds::kCommandTopic, std::move(sink)), node_(node) {}
+
+  void on_data_available(dds::fdds::DataReader* reader) override {
+    dds::fdds::SampleInfo info;
+    while (reader->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      note_sample();
+      const std::int64_t now = timing::monotonic_ns();
+      accept(sample_, now);
+    }
+  }
+
+ private:
+  void reject(std::atomic<std::uint64_t>& counter, const char* why) {
+    const std::uint64_t n = ++counter;
+    if (worth_reporting(n)) {
+      char fields[256];
+      std::snprintf(fields, sizeof fields,
+                    R"("reason":"%s","voltage":%.17g,"state_seq":%llu,"controller_id":%u,"count":%llu)", why,
+                    std::isfinite(sample_.voltage()) ? sample_.voltage() : 0.0,
+                    static_cast<unsigned long long>(sample_.state_seq()), sample_.controller_id(),
+                    static_cast<unsigned long long>(n));
+      emit("command_rejected", fields);
+    }
+  }
+
+  void accept(const msg::VoltageCommand& c, std::int64_t now) {
+    auto& k = node_.command_counters_;
+    ++k.received;
+    const double u = c.voltage();
+    if (!std::isfinite(u)) return reject(k.non_finite, "non_finite");
+    if (std::abs(u) > node_.cfg_.loop.max_command_v) return reject(k.out_of_range, "out_of_range");
+    // It must answer a state this plant published, with that state's stamp.
+    const std::uint64_t seq = c.state_seq();
+    if (!node_.any_published_.load() || seq > node_.published_seq_.load() ||
+        node_.stamps_[seq % kStampRing].load() != c.state_stamp_ns())
+      return reject(k.unknown_state, "unknown_state");
+    if (!node_.options_.lockstep && now - c.state_stamp_ns() > node_.cfg_.loop.command_timeout_us * 1000LL)
+      return reject(k.stale, "stale");
+    node_.rtt_.record(now - c.state_stamp_ns());
+    ++k.accepted;
+    node_.command_slot_.store(AcceptedCommand{u, now, seq, c.state_stamp_ns(), c.controller_id()});
+  }
+
+  PlantNode& node_;
+  msg::VoltageCommand sample_{};
+};
+
+class PlantNode::SafetyListener final : public dds::CountingReaderListener {
+ public:
+  SafetyListener(PlantNode& node, dds::EventSink sink)
+      : CountingReaderListener(dds::kSafetyTopic, std::move(sink)), node_(node) {}
+
+  void on_data_available(dds::fdds::DataReader* reader) override {
+    dds::fdds::SampleInfo info;
+    while (reader->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      note_sample();
+      const bool latched = node_.safe_stop_.load();
+      if (sample_.mode() == msg::MODE_SAFE_STOP && !latched) {
+        node_.safe_stop_reset_count_.store(sample_.reset_count());
+        node_.safe_stop_.store(true);
+        ++node_.safe_stop_events_;
+        const std::string reason(sample_.reason().data(), strnlen(sample_.reason().data(), sample_.reason().size()));
+        emit("safe_stop_latched", "\"reason\":\"" + logging::json_escape(reason) + "\"");
+        spdlog::warn("SAFE_STOP from the supervisor ({}): 0 V until reset", reason);
+      } else if (latched && sample_.mode() != msg::MODE_SAFE_STOP &&
+                 sample_.reset_count() > node_.safe_stop_reset_count_.load()) {
+        node_.safe_stop_.store(false);
+        emit("safe_stop_cleared", "\"reset_count\":" + std::to_string(sample_.reset_count()));
+        spdlog::info("SAFE_STOP cleared by reset {}", sample_.reset_count());
+      }
+    }
+  }
+
+ private:
+  PlantNode& node_;
+  msg::SafetyStatus sample_{};
+};
+
+// ---------------------------------------------------------------------------- node
+
+PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, const PlantOptions& options,
+                     logging::EventLog& events)
+    : cfg_(cfg),
+      backend_(backend),
+      options_(options),
+      events_(events),
+      period_(cfg.loop.period_us * 1e-6),
+      period_ns_(cfg.loop.period_us * 1000LL),
+      rtt_(200000),
+      stamps_(std::make_unique<std::atomic<std::int64_t>[]>(kStampRing)),
+      telemetry_(1 << 16) {
+  for (std::size_t i = 0; i < kStampRing; ++i) stamps_[i].store(-1);
+  dds::load_profiles(cfg_.dds.qos_file);
+  const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
+  state_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kStateTopic, sink);
+  command_listener_ = std::make_unique<CommandListener>(*this, sink);
+  safety_listener_ = std::make_unique<SafetyListener>(*this, sink);
+  participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-plant");
+  auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+  auto* command_topic =
+      participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+  auto* safety_topic = participant_->topic(dds::kSafetyTopic, dds::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
+  // The same deadlines in lockstep (the controllers request them); a lockstep round trip is
+  // far shorter than the deadline unless something stalls.
+  const std::int64_t deadline = cfg_.loop.deadline_us * 1000LL;
+  state_writer_ = participant_->writer(state_topic, "state.writer", state_listener_.get(), deadline);
+  command_reader_ = participant_->reader(command_topic, "command.reader", command_listener_.get(), deadline);
+  safety_reader_ = participant_->reader(safety_topic, "safety.reader", safety_listener_.get(),
+                                        std::max<std::int64_t>(3LL * cfg_.supervisor.status_period_us * 1000, 0));
+  if (!options_.telemetry_file.empty()) telemetry_thread_ = std::thread([this] { telemetry_writer(); });
+}
+
+PlantNode::~PlantNode() {
+  telemetry_done_.store(true);
+  if (telemetry_thread_.joinable()) telemetry_thread_.join();
+}
+
+bool PlantNode::wait_for_peers() {
+  const std::int64_t give_up = timing::monotonic_ns() + options_.match_timeout_ms * 1000000LL;
+  auto ready = [&] {
+    const bool controller = !options_.wait_for_controller ||
+                            (command_listener_->counters.matched.load() > 0 && state_listener_->counters.matched.load() > 0);
+    const bool supervisor = !options_.wait_for_supervisor || safety_listener_->counters.matched.load() > 0;
+    return controller && supervisor;
+  };
+  while (!ready()) {
+    if (service::stop_requested()) return false;
+    if (timing::monotonic_ns() > give_up) {
+      spdlog::error("no {} matched within {} ms", options_.wait_for_controller ? "controller" : "supervisor",
+                    options_.match_timeout_ms);
+      return false;
+    }
+    timing::sleep_until_ns(timing::monotonic_ns() + 5000000);
+  }
+  // Matching is seen on our side first; give the peers the same moment to see us.
+  timing::sleep_until_ns(timing::monotonic_ns() + 200000000);
+  return true;
+}
+
+void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags) {
+  state_sample_.seq(seq);
+  state_sample_.sim_time(m.t);
+  for (int i = 0; i < 3; ++i) {
+    state_sample_.phi()[i] = m.x[i];
+    state_sample_.omega()[i] = m.x[3 + i];
+  }
+  state_sample_.applied_voltage(u);
+  state_sample_.status_flags(flags);
+  const std::int64_t stamp = timing::monotonic_ns();
+  state_sample_.stamp_ns(stamp);
+  // Record the stamp before the state can be answered.
+  stamps_[seq % kStampRing].store(stamp);
+  published_seq_.store(seq);
+  any_published_.store(true);
+  state_writer_->write(&state_sample_);
+  ++states_published_;
+}
+
+void PlantNode::record(const Measurement& m, double u, double rtt_us, std::uint32_t flags) {
+  max_abs_phi1_ = std::max(max_abs_phi1_, std::abs(m.x[kPhi1]));
+  max_abs_phi2_ = std::max(max_abs_phi2_, std::abs(m.x[kPhi2]));
+  fell_ |= std::abs(m.x[kPhi1]) > M_PI / 2 || std::abs(m.x[kPhi2]) > M_PI / 2;
+  last_ = m;
+  if (!options_.telemetry_file.empty()) {
+    TelemetryRow row{m.t, {m.x[0], m.x[1], m.x[2], m.x[3], m.x[4], m.x[5]}, u, rtt_us, flags};
+    telemetry_.push(row);
+  }
+}
+
+void PlantNode::telemetry_writer() {
+  std::ofstream out(options_.telemetry_file);
+  if (!out) {
+    spdlog::error("cannot write telemetry to {}", options_.telemetry_file);
+    return;
+  }
+  out << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n";
+  char line[512];
+  TelemetryRow r{};
+  for (;;) {
+    const bool done = telemetry_done_.load();
+    while (telemetry_.pop(r)) {
+      // Full precision: the lockstep test compares these rows with an offline run to 1e-9.
+      std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.1f,%u\n", r.t, r.x[0], r.x[1],
+                    r.x[2], r.x[3], r.x[4], r.x[5], r.u, r.rtt_us, r.flags);
+      out << line;
+    }
+    if (done) break;
+    timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
+  }
+}
+
+int PlantNode::run() {
+  if (options_.rt_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = options_.rt_priority;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0)
+      spdlog::warn("cannot run the loop at SCHED_FIFO {} (needs CAP_SYS_NICE); running at normal priority",
+                   options_.rt_priority);
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) spdlog::warn("mlockall failed: page faults may delay the loop");
+  }
+  Measurement m;
+  if (backend_.start(cfg_.initial_state) != BackendStatus::kOk || backend_.read(m) != BackendStatus::kOk) {
+    spdlog::error("the plant backend failed to start");
+    return service::kExitFailure;
+  }
+  last_ = m;
+  spdlog::info("waiting for {}{}", options_.wait_for_controller ? "a controller" : "",
+               options_.wait_for_supervisor ? " and the supervisor" : "");
+  if (!wait_for_peers()) return service::stop_requested() ? service::kExitOk : service::kExitFailure;
+  events_.emit("loop_start", std::string("\"mode\":\"") + (options_.lockstep ? "lockstep" : "real_time") +
+                                 "\",\"period_us\":" + std::to_string(cfg_.loop.period_us));
+  spdlog::info("loop starts: {} at {} µs", options_.lockstep ? "lockstep" : "real time", cfg_.loop.period_us);
+  const std::int64_t t0 = timing::monotonic_ns();
+  const int rc = options_.lockstep ? run_lockstep() : run_real_time();
+  wall_seconds_ = static_cast<double>(timing::monotonic_ns() - t0) * 1e-9;
+  events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_));
+  return rc;
+}
+
+int PlantNode::run_real_time() {
+  const double u0 = cfg_.plant.motor.u0;
+  const long steps = options_.duration > 0 ? std::lround(options_.duration / period_) : -1;
+  const std::int64_t timeout_ns = cfg_.loop.command_timeout_us * 1000LL;
+  Measurement m;
+  backend_.read(m);
+  std::uint64_t seq = 0;
+  double u = 0.0;                 // voltage being applied
+  AcceptedCommand cmd{};          // newest valid command
+  std::uint64_t seen_version = command_slot_.version();
+  bool have_command = false;
+  std::uint32_t flags = 0;
+  timing::PeriodicTimer timer(period_ns_);
+  std::int64_t tick = timing::monotonic_ns();  // the instant the published state was sampled
+  publish(seq, m, u, flags);
+  record(m, u, NAN, flags);
+  while (!service::stop_requested() && (steps < 0 || static_cast<long>(seq) < steps)) {
+    const std::int64_t next_tick = timer.wait();
+    // The newest command, applied from its arrival on (zero-order hold between arrivals).
+    double split = 0.0;
+    double u_next = u;
+    double rtt_us = NAN;
+    const std::uint64_t version = command_slot_.load(cmd);
+    if (version != seen_version) {
+      seen_version = version;
+      have_command = true;
+      u_next = cmd.voltage;
+      split = std::clamp(static_cast<double>(cmd.arrival_ns - tick) * 1e-9, 0.0, period_);
+      rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
+    }
+    flags = 0;
+    if (!have_command || next_tick - cmd.state_stamp_ns > timeout_ns) {
+      u_next = 0.0;  // no fresh valid command: the motor is not driven
+      flags |= msg::STATE_COMMAND_STALE;
+      ++stale_periods_;
+    }
+    if (std::abs(u_next) > u0) {
+      flags |= msg::STATE_VOLTAGE_SATURATED;
+      ++saturated_periods_;
+      u_next = saturate(u_next, u0);
+    }
+    if (safe_stop_.load(std::memory_order_relaxed)) {
+      u = u_next = 0.0;
+      flags |= msg::STATE_SAFE_STOP;
+    }
+    const bool ok = backend_.write(u, split) == BackendStatus::kOk &&
+                    backend_.write(u_next, period_ - split) == BackendStatus::kOk &&
+                    backend_.read(m) == BackendStatus::kOk;
+    if (!ok) {
+      ++backend_faults_;
+      flags |= msg::STATE_SOLVER_FAILURE;
+    }
+    u = u_next;
+    tick = next_tick;
+    publish(++seq, m, u, flags);
+    record(m, u, rtt_us, flags);
+    if (!ok) {
+      spdlog::error("plant backend fault at t = {:.3f} s", m.t);
+      break;
+    }
+  }
+  overruns_ = timer.overruns();
+  return backend_faults_ ? service::kExitFailure : service::kExitOk;
+}
+
+int PlantNode::run_lockstep() {
+  const double u0 = cfg_.plant.motor.u0;
+  const long steps = options_.duration > 0 ? std::lround(options_.duration / period_) : -1;
+  Measurement m;
+  backend_.read(m);
+  std::uint64_t seq = 0;
+  AcceptedCommand cmd{};
+  std::uint32_t flags = msg::STATE_LOCKSTEP;
+  double u = 0.0;
+  publish(seq, m, u, flags);
+  record(m, u, NAN, flags);
+  while (!service::stop_requested() && (steps < 0 || static_cast<long>(seq) < steps)) {
+    // Wait for the answer to this state; best effort may lose one, so re-send now and then.
+    const std::int64_t start = timing::monotonic_ns();
+    std::int64_t resend = start + 50000000;
+    for (;;) {
+      if (command_slot_.version() > 0) {
+        command_slot_.load(cmd);
+        if (cmd.state_seq == seq) break;
+      }
+      const std::int64_t now = timing::monotonic_ns();
+      if (service::stop_requested()) return service::kExitOk;
+      if (now - start > options_.lockstep_timeout_ms * 1000000LL) {
+        spdlog::error("lockstep: no answer to state {} within {} ms", seq, options_.lockstep_timeout_ms);
+        return service::kExitFailure;
+      }
+      if (now > resend) {
+        state_writer_->write(&state_sample_);
+        resend = now + 50000000;
+      }
+      timing::sleep_until_ns(now + 20000);
+    }
+    flags = msg::STATE_LOCKSTEP;
+    u = cmd.voltage;
+    if (std::abs(u) > u0) {
+      flags |= msg::STATE_VOLTAGE_SATURATED;
+      ++saturated_periods_;
+      u = saturate(u, u0);
+    }
+    if (safe_stop_.load(std::memory_order_relaxed)) {
+      u = 0.0;
+      flags |= msg::STATE_SAFE_STOP;
+    }
+    const double rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
+    if (backend_.write(u, period_) != BackendStatus::kOk || backend_.read(m) != BackendStatus::kOk) {
+      ++backend_faults_;
+      spdlog::error("plant backend fault at t = {:.3f} s", m.t);
+      return service::kExitFailure;
+    }
+    publish(++seq, m, u, flags);
+    record(m, u, rtt_us, flags);
+  }
+  return service::kExitOk;
+}
+
+std::string PlantNode::summary_json() const {
+  using nlohmann::json;
+  const auto& k = command_counters_;
+  const double p50 = rtt_.quantile_us(0.5), p99 = rtt_.quantile_us(0.99);
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  const bool settled = std::abs(last_.x[kPhi1]) < 1.0 / kRadToDeg && std::abs(last_.x[kPhi2]) < 1.0 / kRadToDeg &&
+                       std::abs(last_.x[kOmega1]) < 0.05 && std::abs(last_.x[kOmega2]) < 0.05;
+  json j;
+  j["process"] = "plant";
+  j["mode"] = options_.lockstep ? "lockstep" : "real_time";
+  j["period_us"] = cfg_.loop.period_us;
+  j["stabilized"] = settled && !fell_ && !safe_stop_.load();
+  j["fell"] = fell_;
+  j["safe_stop"] = safe_stop_.load();
+  j["safe_stop_events"] = safe_stop_events_.load();
+  j["max_abs_phi1_deg"] = max_abs_phi1_ * kRadToDeg;
+  j["max_abs_phi2_deg"] = max_abs_phi2_ * kRadToDeg;
+  j["final_state"] = {{"t", last_.t},
+                      {"phi0", last_.x[0]},
+                      {"phi1_deg", last_.x[1] * kRadToDeg},
+                      {"phi2_deg", last_.x[2] * kRadToDeg},
+                      {"omega0", last_.x[3]},
+                      {"omega1", last_.x[4]},
+                      {"omega2", last_.x[5]}};
+  j["rtt_us"] = {{"count", rtt_.count()}, {"p50", num(p50)}, {"p99", num(p99)}, {"max", num(rtt_.count() ? rtt_.max_us() : NAN)}};
+  j["states_published"] = states_published_;
+  j["commands_received"] = k.accepted.load();
+  j["commands_on_wire"] = k.received.load();
+  j["commands_rejected"] = {{"non_finite", k.non_finite.load()},
+                            {"out_of_range", k.out_of_range.load()},
+                            {"stale", k.stale.load()},
+                            {"unknown_state", k.unknown_state.load()}};
+  j["stale_periods"] = stale_periods_;
+  j["saturated_periods"] = saturated_periods_;
+  j["loop_overruns"] = overruns_;
+  j["backend_faults"] = backend_faults_;
+  j["telemetry_rows_dropped"] = telemetry_.dropped();
+  j["wall_seconds"] = wall_seconds_;
+  j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
+                          {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
+                          {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};
+  j["liveliness_changes"] = {{dds::kCommandTopic, command_listener_->counters.liveliness_changes.load()},
+                             {dds::kSafetyTopic, safety_listener_->counters.liveliness_changes.load()}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace segway::plant

@@ -1,0 +1,130 @@
+#pragma once
+/// @file
+/// The plant's DDS side: publishes PlantState every control period, takes VoltageCommand and
+/// SafetyStatus, and drives a PlantBackend. The loop thread never allocates, locks or logs:
+/// commands arrive through a seqlock, telemetry leaves through a lock-free ring.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "config/config.h"
+#include "dds/participant.h"
+#include "logging/logging.h"
+#include "plant_backend.h"
+#include "rt/latency_histogram.h"
+#include "rt/seqlock.h"
+#include "rt/spsc_ring.h"
+#include "segway.h"
+#include "segwayPubSubTypes.h"
+
+namespace segway::plant {
+
+struct PlantOptions {
+  bool lockstep = false;          ///< wait for each answer; plant time runs as fast as the loop
+  double duration = 0;            ///< plant time to run [s]; 0: until SIGINT/SIGTERM
+  int lockstep_timeout_ms = 5000; ///< lockstep: give up when a state gets no answer this long
+  int match_timeout_ms = 30000;   ///< wait this long for the peers named below
+  bool wait_for_controller = true;
+  bool wait_for_supervisor = false;
+  std::string telemetry_file;     ///< CSV, written by a background thread
+  int rt_priority = 0;            ///< SCHED_FIFO priority of the loop thread (0: normal)
+};
+
+/// A command that passed validation, as the loop sees it.
+struct AcceptedCommand {
+  double voltage = 0;
+  std::int64_t arrival_ns = 0;   ///< plant monotonic clock
+  std::uint64_t state_seq = 0;
+  std::int64_t state_stamp_ns = 0;
+  std::uint32_t controller_id = 0;
+};
+
+/// Counters of the command path (atomics: written by the DDS thread, read at the end).
+struct CommandCounters {
+  std::atomic<std::uint64_t> received{0}, accepted{0}, non_finite{0}, out_of_range{0}, stale{0}, unknown_state{0};
+};
+
+/// One telemetry row per control period.
+struct TelemetryRow {
+  double t;
+  double x[6];
+  double u;
+  double rtt_us;  ///< NaN when no new command was applied this period
+  std::uint32_t flags;
+};
+
+class PlantNode {
+ public:
+  /// @throws std::runtime_error when the DDS entities cannot be created.
+  PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, const PlantOptions& options,
+            logging::EventLog& events);
+  ~PlantNode();
+  PlantNode(const PlantNode&) = delete;  // owns DDS entities and a writer thread
+  PlantNode& operator=(const PlantNode&) = delete;
+
+  /// Runs until the duration, a stop signal or a fault. Returns the exit code.
+  int run();
+  /// The run's summary as JSON text (after run()).
+  std::string summary_json() const;
+
+ private:
+  class CommandListener;
+  class SafetyListener;
+
+  bool wait_for_peers();
+  void publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags);
+  int run_real_time();
+  int run_lockstep();
+  void record(const Measurement& m, double u, double rtt_us, std::uint32_t flags);
+  void telemetry_writer();
+
+  const config::SegwayConfig cfg_;
+  PlantBackend& backend_;
+  const PlantOptions options_;
+  logging::EventLog& events_;
+  const double period_;
+  const std::int64_t period_ns_;
+
+  // Shared with the listeners.
+  rt::SeqLock<AcceptedCommand> command_slot_;
+  CommandCounters command_counters_;
+  rt::LatencyHistogram rtt_;
+  static constexpr std::size_t kStampRing = 1024;
+  std::unique_ptr<std::atomic<std::int64_t>[]> stamps_;  ///< stamp of state seq, by seq % kStampRing
+  std::atomic<std::uint64_t> published_seq_{0};
+  std::atomic<bool> any_published_{false};
+  std::atomic<bool> safe_stop_{false};
+  std::atomic<std::uint64_t> safe_stop_reset_count_{0};
+  std::atomic<std::uint32_t> safe_stop_events_{0};
+
+  // Loop statistics (loop thread only, read after the run).
+  std::uint64_t states_published_ = 0;
+  std::uint64_t stale_periods_ = 0;
+  std::uint64_t saturated_periods_ = 0;
+  std::uint64_t backend_faults_ = 0;
+  std::uint64_t overruns_ = 0;
+  double max_abs_phi1_ = 0, max_abs_phi2_ = 0;
+  Measurement last_{};
+  bool fell_ = false;
+  double wall_seconds_ = 0;
+
+  // Telemetry hand-off.
+  rt::SpscRing<TelemetryRow> telemetry_;
+  std::atomic<bool> telemetry_done_{false};
+  std::thread telemetry_thread_;
+
+  // DDS (declared last: destroyed first, so no listener outlives what it touches).
+  msg::PlantState state_sample_{};
+  std::unique_ptr<dds::CountingWriterListener> state_listener_;
+  std::unique_ptr<CommandListener> command_listener_;
+  std::unique_ptr<SafetyListener> safety_listener_;
+  std::unique_ptr<dds::Participant> participant_;
+  dds::fdds::DataWriter* state_writer_ = nullptr;
+  dds::fdds::DataReader* command_reader_ = nullptr;
+  dds::fdds::DataReader* safety_reader_ = nullptr;
+};
+
+}  // namespace segway::plant

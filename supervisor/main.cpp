@@ -1,0 +1,41 @@
+// segway-supervisor: the safety monitor. Watches state and command topics, computes the
+// controllability margin |e·q| / (u0|β|/λ1) of every state, publishes SafetyStatus.
+// SIGUSR1 is the operator's reset of a latched SAFE_STOP.
+#include <spdlog/spdlog.h>
+
+#include "analysis/controllability.h"
+#include "service/service.h"
+#include "supervisor_node.h"
+
+int main(int argc, char** argv) {
+  using namespace segway;
+  CLI::App app{"segway-supervisor: safety monitor of the segway loop (SIGUSR1 resets a latched SAFE_STOP)"};
+  service::StandardOptions std_opts;
+  service::add_standard_options(app, std_opts);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? service::kExitOk : service::kExitUsage;
+  }
+  const config::SegwayConfig cfg = service::load_or_exit("segway-supervisor", std_opts);
+  service::install_signal_handlers();
+  int rc = service::kExitOk;
+  try {
+    logging::EventLog events("supervisor", std_opts.events_file);
+    const auto analysis = analyze_controllability(SegwayModel(cfg.plant));
+    if (analysis.strip)
+      spdlog::info("controllability strip: lambda1 = {:.4f} 1/s, bound {:.4f}, limit angle {:.3f} deg",
+                   analysis.strip->lambda1, analysis.strip->bound, analysis.strip->limit_angle * 180 / M_PI);
+    else
+      spdlog::warn("no controllability strip ({}): the margin is not monitored", analysis.reason);
+    supervisor::SupervisorNode node(cfg, analysis.strip, events);
+    node.run();
+    if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());
+    spdlog::info("supervisor done");
+  } catch (const std::exception& e) {
+    spdlog::critical("segway-supervisor: {}", e.what());
+    rc = service::kExitFailure;
+  }
+  logging::shutdown();
+  return rc;
+}

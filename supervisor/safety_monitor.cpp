@@ -1,0 +1,56 @@
+#include "safety_monitor.h"
+
+#include <cmath>
+#include <cstdio>
+
+namespace segway::supervisor {
+
+const char* mode_name(Mode m) {
+  switch (m) {
+    case Mode::kRun: return "RUN";
+    case Mode::kDegraded: return "DEGRADED";
+    case Mode::kSafeStop: return "SAFE_STOP";
+  }
+  return "?";
+}
+
+Mode SafetyMonitor::update(const Observation& o) {
+  if (latched_) return mode_;
+  char buf[96];
+  auto set = [&](Mode m, const std::string& why) {
+    mode_ = m;
+    reason_ = why;
+    latched_ = m == Mode::kSafeStop;
+    return mode_;
+  };
+  const std::int64_t command_loss_ns = cfg_.command_loss_safe_stop_ms * 1000000LL;
+  // SAFE_STOP: the state cannot be recovered, or the loop has lost its controller.
+  if (o.any_state) {
+    if (o.abs_phi_max > M_PI / 2) return set(Mode::kSafeStop, "fallen: a link is past horizontal");
+    if (std::isfinite(o.margin) && o.margin >= cfg_.margin_safe_stop) {
+      std::snprintf(buf, sizeof buf, "outside the controllability strip (margin %.3f)", o.margin);
+      return set(Mode::kSafeStop, buf);
+    }
+    const bool states_flowing = o.now_ns - o.last_state_ns < command_loss_ns;
+    const std::int64_t since = o.any_command ? o.last_command_ns : o.first_state_ns;
+    if (states_flowing && o.now_ns - since > command_loss_ns) {
+      std::snprintf(buf, sizeof buf, "no valid command for %d ms", cfg_.command_loss_safe_stop_ms);
+      return set(Mode::kSafeStop, buf);
+    }
+  }
+  // DEGRADED: late or missing data, or close to the edge of the strip.
+  if (o.deadline_misses > last_misses_) degraded_until_ns_ = o.now_ns + 100000000;  // hold 100 ms
+  last_misses_ = o.deadline_misses;
+  if (!o.any_state) return set(Mode::kDegraded, "waiting for the plant");
+  if (o.now_ns - o.last_state_ns > 3 * period_ns_ + 2000000) return set(Mode::kDegraded, "plant state late");
+  if (!o.any_command || o.now_ns - o.last_command_ns > 3 * period_ns_ + 2000000)
+    return set(Mode::kDegraded, "command late");
+  if (o.now_ns < degraded_until_ns_) return set(Mode::kDegraded, "deadline missed");
+  if (std::isfinite(o.margin) && o.margin >= cfg_.margin_degraded) {
+    std::snprintf(buf, sizeof buf, "near the edge of the strip (margin %.3f)", o.margin);
+    return set(Mode::kDegraded, buf);
+  }
+  return set(Mode::kRun, "ok");
+}
+
+}  // namespace segway::supervisor

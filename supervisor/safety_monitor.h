@@ -1,0 +1,56 @@
+#pragma once
+/// @file
+/// The supervisor's decision, apart from DDS: from what was observed (state age and margin,
+/// command age, deadline misses) to RUN / DEGRADED / SAFE_STOP. SAFE_STOP latches until reset.
+
+#include <cstdint>
+#include <string>
+
+#include "config/config.h"
+
+namespace segway::supervisor {
+
+enum class Mode : std::uint8_t { kRun = 0, kDegraded = 1, kSafeStop = 2 };
+const char* mode_name(Mode m);
+
+/// What the listeners saw, sampled by the status loop.
+struct Observation {
+  std::int64_t now_ns = 0;
+  bool any_state = false;
+  std::int64_t last_state_ns = 0;
+  double margin = 0;          ///< controllability margin of the last state (NaN: no strip)
+  double abs_phi_max = 0;     ///< max(|φ1|, |φ2|) of the last state [rad]
+  bool any_command = false;
+  std::int64_t last_command_ns = 0;
+  std::int64_t first_state_ns = 0;
+  std::uint64_t deadline_misses = 0;  ///< total over the watched topics
+};
+
+class SafetyMonitor {
+ public:
+  SafetyMonitor(const config::SupervisorConfig& cfg, std::int64_t period_ns)
+      : cfg_(cfg), period_ns_(period_ns) {}
+
+  /// Updates and returns the mode; reason() says why.
+  Mode update(const Observation& o);
+  /// Operator reset: clears the latch (the next update() decides afresh).
+  void reset() {
+    latched_ = false;
+    ++reset_count_;
+  }
+  Mode mode() const { return mode_; }
+  const std::string& reason() const { return reason_; }
+  std::uint64_t reset_count() const { return reset_count_; }
+
+ private:
+  config::SupervisorConfig cfg_;
+  std::int64_t period_ns_;
+  Mode mode_ = Mode::kDegraded;
+  bool latched_ = false;
+  std::string reason_ = "waiting for the plant";
+  std::uint64_t reset_count_ = 0;
+  std::uint64_t last_misses_ = 0;
+  std::int64_t degraded_until_ns_ = 0;
+};
+
+}  // namespace segway::supervisor

@@ -1,0 +1,180 @@
+#include "supervisor_node.h"
+
+#include <cmath>
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "service/service.h"
+#include "timing/periodic.h"
+
+namespace segway::supervisor {
+
+namespace {
+void atomic_max(std::atomic<double>& a, double v) {
+  double cur = a.load();
+  while (v > cur && !a.compare_exchange_weak(cur, v)) {
+  }
+}
+}  // namespace
+
+class SupervisorNode::StateListener final : public dds::CountingReaderListener {
+ public:
+  StateListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kStateTopic, std::move(sink)), node_(node) {}
+  void on_data_available(dds::fdds::DataReader* reader) override {
+    dds::fdds::SampleInfo info;
+    while (reader->take_next_sample(&s_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      note_sample();
+      const std::int64_t now = timing::monotonic_ns();
+      Vector6 x;
+      for (int i = 0; i < 3; ++i) {
+        x[i] = s_.phi()[i];
+        x[3 + i] = s_.omega()[i];
+      }
+      const double margin = node_.strip_ && x.allFinite() ? node_.strip_->margin(x) : NAN;
+      const double phi_max = x.allFinite() ? std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2])) : INFINITY;
+      node_.margin_.store(margin);
+      if (std::isfinite(margin)) atomic_max(node_.max_margin_, margin);
+      node_.abs_phi_max_.store(phi_max);
+      node_.last_state_seq_.store(s_.seq());
+      node_.last_state_ns_.store(now);
+      if (!node_.any_state_.exchange(true)) node_.first_state_ns_.store(now);
+      ++node_.states_;
+    }
+  }
+
+ private:
+  SupervisorNode& node_;
+  msg::PlantState s_{};
+};
+
+class SupervisorNode::CommandListener final : public dds::CountingReaderListener {
+ public:
+  CommandListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kCommandTopic, std::move(sink)), node_(node) {}
+  void on_data_available(dds::fdds::DataReader* reader) override {
+    dds::fdds::SampleInfo info;
+    while (reader->take_next_sample(&c_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      note_sample();
+      ++node_.commands_;
+      if (!std::isfinite(c_.voltage()) || std::abs(c_.voltage()) > node_.cfg_.loop.max_command_v) {
+        ++node_.bad_commands_;  // the plant rejects it too; it does not count as a live controller
+        continue;
+      }
+      node_.last_command_ns_.store(timing::monotonic_ns());
+      node_.any_command_.store(true);
+    }
+  }
+
+ private:
+  SupervisorNode& node_;
+  msg::VoltageCommand c_{};
+};
+
+SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityStrip> strip,
+                               logging::EventLog& events)
+    : cfg_(cfg), strip_(std::move(strip)), events_(events), monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL) {
+  dds::load_profiles(cfg_.dds.qos_file);
+  const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
+  safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
+  state_listener_ = std::make_unique<StateListener>(*this, sink);
+  command_listener_ = std::make_unique<CommandListener>(*this, sink);
+  participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-supervisor");
+  auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+  auto* command_topic =
+      participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+  auto* safety_topic = participant_->topic(dds::kSafetyTopic, dds::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
+  const std::int64_t deadline = cfg_.loop.deadline_us * 1000LL;
+  safety_writer_ = participant_->writer(safety_topic, "safety.writer", safety_listener_.get(),
+                                        3LL * cfg_.supervisor.status_period_us * 1000);
+  participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
+  participant_->reader(command_topic, "command.reader", command_listener_.get(), deadline);
+}
+
+SupervisorNode::~SupervisorNode() { participant_.reset(); }
+
+void SupervisorNode::publish(const Observation& o) {
+  status_.mode(static_cast<std::uint8_t>(monitor_.mode()));
+  std::memset(status_.reason().data(), 0, status_.reason().size());
+  std::strncpy(status_.reason().data(), monitor_.reason().c_str(), status_.reason().size() - 1);
+  status_.stamp_ns(o.now_ns);
+  status_.last_state_seq(last_state_seq_.load());
+  status_.controllability_margin(o.margin);
+  status_.reset_count(monitor_.reset_count());
+  status_.states_seen(states_.load());
+  status_.commands_seen(commands_.load());
+  status_.state_deadline_misses(state_listener_->counters.deadline_missed.load());
+  status_.command_deadline_misses(command_listener_->counters.deadline_missed.load());
+  status_.liveliness_changes(state_listener_->counters.liveliness_changes.load() +
+                             command_listener_->counters.liveliness_changes.load());
+  safety_writer_->write(&status_);
+  ++statuses_;
+}
+
+void SupervisorNode::run() {
+  timing::PeriodicTimer timer(cfg_.supervisor.status_period_us * 1000LL);
+  std::uint64_t resets_seen = 0;
+  Mode previous = monitor_.mode();
+  std::string previous_reason = monitor_.reason();
+  events_.emit("mode", std::string("\"mode\":\"") + mode_name(previous) + "\",\"reason\":\"" +
+                           logging::json_escape(previous_reason) + "\"");
+  while (!service::stop_requested()) {
+    if (service::reset_requests() != resets_seen) {
+      resets_seen = service::reset_requests();
+      monitor_.reset();
+      events_.emit("reset", "\"reset_count\":" + std::to_string(monitor_.reset_count()));
+      spdlog::warn("operator reset {}", monitor_.reset_count());
+    }
+    Observation o;
+    o.now_ns = timing::monotonic_ns();
+    o.any_state = any_state_.load();
+    o.last_state_ns = last_state_ns_.load();
+    o.first_state_ns = first_state_ns_.load();
+    o.margin = margin_.load();
+    o.abs_phi_max = abs_phi_max_.load();
+    o.any_command = any_command_.load();
+    o.last_command_ns = last_command_ns_.load();
+    o.deadline_misses = state_listener_->counters.deadline_missed.load() + command_listener_->counters.deadline_missed.load();
+    const Mode m = monitor_.update(o);
+    if (m != previous || (m != Mode::kRun && monitor_.reason() != previous_reason && m == Mode::kSafeStop)) {
+      ++mode_changes_;
+      events_.emit("mode_change", std::string("\"from\":\"") + mode_name(previous) + "\",\"to\":\"" + mode_name(m) +
+                                      "\",\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
+      if (m == Mode::kSafeStop) {
+        safe_stop_reason_ = monitor_.reason();
+        spdlog::error("SAFE_STOP: {}", monitor_.reason());
+      } else {
+        spdlog::info("{} -> {}: {}", mode_name(previous), mode_name(m), monitor_.reason());
+      }
+      previous = m;
+      previous_reason = monitor_.reason();
+    }
+    publish(o);
+    timer.wait();
+  }
+}
+
+std::string SupervisorNode::summary_json() const {
+  nlohmann::json j;
+  j["process"] = "supervisor";
+  j["final_mode"] = mode_name(monitor_.mode());
+  j["final_reason"] = monitor_.reason();
+  j["safe_stop_reason"] = safe_stop_reason_;
+  j["mode_changes"] = mode_changes_;
+  j["states_seen"] = states_.load();
+  j["commands_seen"] = commands_.load();
+  j["bad_commands"] = bad_commands_.load();
+  j["statuses_published"] = statuses_;
+  j["max_margin"] = max_margin_.load();
+  j["strip_available"] = strip_.has_value();
+  j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
+                          {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
+                          {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};
+  j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()},
+                             {dds::kCommandTopic, command_listener_->counters.liveliness_changes.load()}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace segway::supervisor

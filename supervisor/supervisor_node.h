@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// The supervisor's DDS side: watches the state and command topics, computes the
+/// controllability margin of every state, and publishes SafetyStatus periodically and on
+/// every mode change.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "analysis/controllability.h"
+#include "config/config.h"
+#include "dds/participant.h"
+#include "logging/logging.h"
+#include "safety_monitor.h"
+#include "segway.h"
+#include "segwayPubSubTypes.h"
+
+namespace segway::supervisor {
+
+class SupervisorNode {
+ public:
+  SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityStrip> strip, logging::EventLog& events);
+  ~SupervisorNode();
+  SupervisorNode(const SupervisorNode&) = delete;  // owns DDS entities
+  SupervisorNode& operator=(const SupervisorNode&) = delete;
+
+  /// Publishes status every status period until a stop signal; SIGUSR1 resets the latch.
+  void run();
+  std::string summary_json() const;
+
+ private:
+  class StateListener;
+  class CommandListener;
+  void publish(const Observation& o);
+
+  const config::SegwayConfig cfg_;
+  const std::optional<ControllabilityStrip> strip_;
+  logging::EventLog& events_;
+  SafetyMonitor monitor_;
+
+  // Written by the listeners.
+  std::atomic<bool> any_state_{false}, any_command_{false};
+  std::atomic<std::int64_t> first_state_ns_{0}, last_state_ns_{0}, last_command_ns_{0};
+  std::atomic<std::uint64_t> last_state_seq_{0}, states_{0}, commands_{0}, bad_commands_{0};
+  std::atomic<double> margin_{0.0}, max_margin_{0.0}, abs_phi_max_{0.0};
+
+  std::uint64_t mode_changes_ = 0;
+  std::uint64_t statuses_ = 0;
+  std::string safe_stop_reason_;
+  msg::SafetyStatus status_{};
+
+  std::unique_ptr<dds::CountingWriterListener> safety_listener_;
+  std::unique_ptr<StateListener> state_listener_;
+  std::unique_ptr<CommandListener> command_listener_;
+  std::unique_ptr<dds::Participant> participant_;
+  dds::fdds::DataWriter* safety_writer_ = nullptr;
+};
+
+}  // namespace segway::supervisor

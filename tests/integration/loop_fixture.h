@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// Starts the three real services on a private domain, as a user would, for one test.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "process.h"
+
+namespace segway::test {
+
+namespace fs = std::filesystem;
+
+struct Loop {
+  fs::path dir;
+  int domain;
+  std::vector<std::string> common;  // config and overrides for every service
+  std::unique_ptr<Process> supervisor, controller, plant;
+
+  Loop(const std::string& name, int domain_id, std::vector<std::string> sets = {})
+      : dir(fs::path(SEGWAY_TEST_OUT) / name), domain(domain_id) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    common = {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domain)};
+    for (const auto& s : sets) {
+      common.push_back("--set");
+      common.push_back(s);
+    }
+  }
+  std::string path(const std::string& file) const { return (dir / file).string(); }
+
+  std::vector<std::string> args(const std::string& bin, const std::string& who, std::vector<std::string> extra = {}) const {
+    std::vector<std::string> a{bin};
+    a.insert(a.end(), common.begin(), common.end());
+    a.insert(a.end(), {"--events", path(who + ".jsonl"), "--summary", path(who + ".json")});
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  void start_supervisor() { supervisor = std::make_unique<Process>(args(SEGWAY_SUPERVISOR_BIN, "supervisor"), path("supervisor.log")); }
+  void start_controller() { controller = std::make_unique<Process>(args(SEGWAY_CONTROLLER_BIN, "controller"), path("controller.log")); }
+  void start_plant(std::vector<std::string> extra) {
+    extra.insert(extra.end(), {"--telemetry", path("telemetry.csv")});
+    plant = std::make_unique<Process>(args(SEGWAY_PLANT_BIN, "plant", extra), path("plant.log"));
+  }
+  nlohmann::json summary(const std::string& who) const { return nlohmann::json::parse(read_file(path(who + ".json"))); }
+  std::string log(const std::string& who) const { return read_file(path(who + ".log")); }
+
+  /// Events of one process, parsed.
+  std::vector<nlohmann::json> events(const std::string& who) const {
+    std::vector<nlohmann::json> out;
+    std::ifstream in(path(who + ".jsonl"));
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+    return out;
+  }
+};
+
+}  // namespace segway::test

@@ -1,0 +1,131 @@
+// Bad input: each service refuses a bad config (exit 2, message naming the key), and the
+// plant rejects and counts bad commands on the wire without applying them.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "dds/participant.h"
+#include "process.h"
+#include "segway.h"
+#include "segwayPubSubTypes.h"
+
+using segway::test::Process;
+using segway::test::read_file;
+namespace fs = std::filesystem;
+
+namespace {
+const std::vector<std::string> kServices = {SEGWAY_PLANT_BIN, SEGWAY_CONTROLLER_BIN, SEGWAY_SUPERVISOR_BIN};
+
+fs::path work_dir(const std::string& name) {
+  const fs::path d = fs::path(SEGWAY_TEST_OUT) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string write_config(const fs::path& dir, const std::string& yaml) {
+  const std::string p = (dir / "bad.yaml").string();
+  std::ofstream(p) << yaml;
+  return p;
+}
+
+void expect_refused(const fs::path& dir, const std::vector<std::string>& args, const std::string& key) {
+  for (const auto& bin : kServices) {
+    const std::string log = (dir / (fs::path(bin).filename().string() + ".log")).string();
+    std::vector<std::string> argv{bin};
+    argv.insert(argv.end(), args.begin(), args.end());
+    Process p(argv, log);
+    EXPECT_EQ(p.wait(20), 2) << bin << " should refuse: " << read_file(log);
+    const std::string out = read_file(log);
+    EXPECT_NE(out.find(key), std::string::npos) << bin << " output does not name " << key << ": " << out;
+  }
+}
+}  // namespace
+
+TEST(BadConfig, UnknownKeyIsRefusedByEveryService) {
+  const auto dir = work_dir("bad_unknown_key");
+  const auto cfg = write_config(dir, "plant:\n  spring: {stiffnes: 100}\n");
+  expect_refused(dir, {"--config", cfg}, "plant.spring.stiffnes");
+}
+
+TEST(BadConfig, ImpossibleValueIsRefusedByEveryService) {
+  const auto dir = work_dir("bad_value");
+  const auto cfg = write_config(dir, "plant:\n  link2: {mass: -50}\n");
+  expect_refused(dir, {"--config", cfg}, "plant.link2.mass");
+}
+
+TEST(BadConfig, ImpossibleOverrideIsRefusedByEveryService) {
+  const auto dir = work_dir("bad_override");
+  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.motor.u0=0"},
+                 "plant.motor.u0");
+}
+
+TEST(BadConfig, MissingFileAndBadArgumentsExitTwo) {
+  const auto dir = work_dir("bad_args");
+  expect_refused(dir, {"--config", (dir / "nope.yaml").string()}, "nope.yaml");
+  expect_refused(dir, {"--no-such-option"}, "no-such-option");
+}
+
+TEST(BadConfig, HelpExitsZero) {
+  const auto dir = work_dir("help");
+  for (const auto& bin : kServices) {
+    Process p({bin, "--help"}, (dir / "help.log").string());
+    EXPECT_EQ(p.wait(10), 0) << bin;
+    EXPECT_NE(read_file((dir / "help.log").string()).find("--qos-profile"), std::string::npos);
+  }
+}
+
+TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
+  const auto dir = work_dir("bad_commands");
+  const int domain = 61;
+  const std::string summary = (dir / "plant.json").string();
+  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domain),
+                 "--no-wait", "--duration", "2", "--summary", summary, "--events", (dir / "plant.jsonl").string(),
+                 "--telemetry", (dir / "telemetry.csv").string()},
+                (dir / "plant.log").string());
+  // A rogue controller: NaN, absurd voltages and answers to states that never existed.
+  {
+    namespace sd = segway::dds;
+    namespace msg = segway::msg;
+    sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+    sd::Participant participant(domain, "default", "rogue");
+    auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    sd::CountingWriterListener listener(sd::kCommandTopic, {});
+    auto* writer = participant.writer(topic, "command.writer", &listener, 3000000);  // the plant requests 3 ms
+    msg::VoltageCommand c;
+    const auto until = segway::test::monotonic_ns() + 1500000000LL;
+    int i = 0;
+    while (segway::test::monotonic_ns() < until) {
+      switch (i++ % 3) {
+        case 0: c.voltage(std::numeric_limits<double>::quiet_NaN()); c.state_seq(1); c.state_stamp_ns(1); break;
+        case 1: c.voltage(1e6); c.state_seq(1); c.state_stamp_ns(1); break;
+        case 2: c.voltage(10.0); c.state_seq(999999999); c.state_stamp_ns(12345); break;
+      }
+      writer->write(&c);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  ASSERT_EQ(plant.wait(30), 0) << read_file((dir / "plant.log").string());
+  const auto j = nlohmann::json::parse(read_file(summary));
+  EXPECT_GT(j["commands_rejected"]["non_finite"].get<int>(), 10);
+  EXPECT_GT(j["commands_rejected"]["out_of_range"].get<int>(), 10);
+  EXPECT_GT(j["commands_rejected"]["unknown_state"].get<int>(), 10);
+  EXPECT_EQ(j["commands_received"].get<int>(), 0) << "nothing valid was sent";
+  // Nothing was applied: every period ran at 0 V.
+  std::ifstream tel((dir / "telemetry.csv").string());
+  std::string line;
+  std::getline(tel, line);
+  int rows = 0;
+  while (std::getline(tel, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    for (int k = 0; k < 8; ++k) std::getline(ss, cell, ',');
+    EXPECT_EQ(std::stod(cell), 0.0) << line;
+    ++rows;
+  }
+  EXPECT_GT(rows, 1000);
+  EXPECT_NE(read_file((dir / "plant.jsonl").string()).find("\"command_rejected\""), std::string::npos);
+}

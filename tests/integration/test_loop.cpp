@@ -1,0 +1,175 @@
+// The three processes over Fast DDS: lockstep equals the offline simulation, real time at
+// 1 kHz stabilizes from the Fig. 4 state under the voltage bound, SIGSTOP of the controller
+// is seen as a missed deadline, a state outside the strip makes the supervisor stop the motor.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "config/config.h"
+#include "control/make_controller.h"
+#include "loop_fixture.h"
+#include "sim/sampled_loop.h"
+
+using segway::test::Loop;
+using segway::test::read_file;
+
+namespace {
+
+// The demo's controller: pole placement at -2 catches the Fig. 4 state with |u| <= 24 V
+// (the paper's -3 needs 57 V there; see docs/paper-reproduction.md).
+const std::vector<std::string> kDemo = {"controller.lambda0=2"};
+
+std::vector<std::vector<double>> read_csv(const std::string& path) {
+  std::vector<std::vector<double>> rows;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<double> r;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) r.push_back(cell == "nan" ? NAN : std::stod(cell));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
+  Loop loop("lockstep", 71, kDemo);
+  loop.start_controller();
+  loop.start_plant({"--lockstep", "--duration", "3"});
+  ASSERT_EQ(loop.plant->wait(120), 0) << loop.log("plant");
+  loop.controller->stop();
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  ASSERT_EQ(rows.size(), 3001u);
+
+  // The same scenario offline: same config, same law, same sampled loop.
+  const auto cfg = segway::config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", kDemo);
+  const segway::SegwayModel model(cfg.plant);
+  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
+  segway::Simulator sim(model, cfg.simulation);
+  sim.reset(0.0, cfg.initial_state);
+  std::vector<segway::LoopSample> offline;
+  segway::run_sampled_loop(sim, law, cfg.loop.period_us * 1e-6, 3000, true,
+                           [&](const segway::LoopSample& s) { offline.push_back(s); });
+  ASSERT_EQ(offline.size(), rows.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    EXPECT_NEAR(rows[k][0], offline[k].t, 1e-12);
+    for (int i = 0; i < 6; ++i) worst = std::max(worst, std::abs(rows[k][1 + i] - offline[k].x[i]));
+  }
+  EXPECT_LT(worst, 1e-9) << "largest state difference between DDS lockstep and offline";
+  RecordProperty("max_state_difference", std::to_string(worst));
+  const auto s = loop.summary("plant");
+  EXPECT_EQ(s["states_published"].get<int>(), 3001);
+  EXPECT_EQ(s["commands_received"].get<int>(), 3000);
+}
+
+TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
+  Loop loop("real_time", 72, kDemo);
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "10", "--wait-for-supervisor"});
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  const auto s = loop.summary("plant");
+  std::cout << "plant summary: " << s.dump() << "\n";
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  EXPECT_FALSE(s["safe_stop"].get<bool>());
+  EXPECT_LT(s["max_abs_phi1_deg"].get<double>(), 20.0);
+  EXPECT_EQ(s["states_published"].get<int>(), 10001);
+  EXPECT_GT(s["commands_received"].get<int>(), 9500) << "nearly every state answered";
+  EXPECT_GT(s["rtt_us"]["count"].get<int>(), 9500);
+  EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "the median round trip fits the period";
+  RecordProperty("rtt_p50_us", std::to_string(s["rtt_us"]["p50"].get<double>()));
+  RecordProperty("rtt_p99_us", std::to_string(s["rtt_us"]["p99"].get<double>()));
+  RecordProperty("rtt_max_us", std::to_string(s["rtt_us"]["max"].get<double>()));
+  // The voltage bound was in force: the applied voltage never exceeded u0.
+  for (const auto& r : read_csv(loop.path("telemetry.csv"))) ASSERT_LE(std::abs(r[7]), 24.0 + 1e-12);
+  const auto sup = loop.summary("supervisor");
+  EXPECT_EQ(sup["safe_stop_reason"], "") << sup.dump(2);
+  EXPECT_LT(sup["max_margin"].get<double>(), 0.8) << "the Fig. 4 state starts at margin 0.74 and only recovers";
+}
+
+TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
+  Loop loop("deadline", 73, kDemo);
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "10", "--wait-for-supervisor"});
+  // Let the loop run for 4 s, then stall the controller for 200 ms.
+  for (int i = 0; i < 1000 && read_file(loop.path("plant.jsonl")).find("loop_start") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(4000));
+  const std::int64_t stopped_at = segway::test::monotonic_ns();
+  loop.controller->signal(SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const std::int64_t continued_at = segway::test::monotonic_ns();
+  loop.controller->signal(SIGCONT);
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+
+  const std::int64_t deadline_ns = 3000000, period_ns = 1000000;
+  auto first_after = [&](const std::string& who, const std::string& event, const std::string& topic, std::int64_t t0) {
+    for (const auto& e : loop.events(who))
+      if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0)
+        return e["mono_ns"].get<std::int64_t>();
+    return std::int64_t{-1};
+  };
+  for (const std::string who : {"plant", "supervisor"}) {
+    const std::int64_t missed = first_after(who, "deadline_missed", "segway/command", stopped_at);
+    ASSERT_GE(missed, 0) << who << " reported no missed command deadline";
+    const double latency_ms = double(missed - stopped_at) * 1e-6;
+    std::cout << who << ": command deadline miss reported " << latency_ms << " ms after SIGSTOP\n";
+    RecordProperty(who + "_miss_report_ms", std::to_string(latency_ms));
+    EXPECT_LE(missed - stopped_at, deadline_ns + 3 * period_ns) << who;
+    EXPECT_LT(missed, continued_at) << who << ": reported while the controller was stopped";
+    EXPECT_GE(first_after(who, "resumed", "segway/command", continued_at), 0) << who << ": the events show the resumption";
+  }
+  // The supervisor went DEGRADED and came back to RUN; the plant never latched SAFE_STOP.
+  bool degraded = false, back_to_run = false;
+  for (const auto& e : loop.events("supervisor")) {
+    if (e["event"] != "mode_change") continue;
+    if (e["to"] == "DEGRADED" && e["mono_ns"].get<std::int64_t>() >= stopped_at) degraded = true;
+    if (degraded && e["to"] == "RUN") back_to_run = true;
+  }
+  EXPECT_TRUE(degraded);
+  EXPECT_TRUE(back_to_run);
+  const auto s = loop.summary("plant");
+  EXPECT_GT(s["deadline_misses"]["segway/command"].get<int>(), 10) << "a 200 ms stall is many 3 ms deadlines";
+  EXPECT_GT(s["stale_periods"].get<int>(), 150) << "0 V while the controller was stopped";
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+}
+
+TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
+  // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
+  Loop loop("safe_stop", 74, {"controller.lambda0=2", "simulation.initial_state.phi1_deg=40",
+                              "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "1.5", "--wait-for-supervisor"});
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  const auto sup = loop.summary("supervisor");
+  EXPECT_EQ(sup["final_mode"], "SAFE_STOP");
+  EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("controllability strip"), std::string::npos) << sup.dump();
+  const auto s = loop.summary("plant");
+  EXPECT_TRUE(s["safe_stop"].get<bool>());
+  // From the latch on, the plant applies 0 V.
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  std::size_t first_stop = rows.size();
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    if ((static_cast<int>(rows[k][9]) & 1) != 0) {
+      first_stop = k;
+      break;
+    }
+  ASSERT_LT(first_stop, rows.size());
+  EXPECT_LT(first_stop, 200u) << "latched within 200 ms";
+  for (std::size_t k = first_stop; k < rows.size(); ++k) ASSERT_EQ(rows[k][7], 0.0) << "row " << k;
+}
