@@ -70,6 +70,7 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, law, options.controller_id, sink);
+  command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller");
   auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* command_topic =

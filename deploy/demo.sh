@@ -1,7 +1,52 @@
 #!/usr/bin/env bash
-# README command 1: install what is missing, build Release into build/, run the main job.
+# README command 1: installs what is missing, builds Release into build/, and runs the main
+# job: the plant, the controller and the supervisor as three processes over Fast DDS on a
+# private domain, from the paper's Fig. 4 state with the voltage bound |u| <= u0 in force.
+#
+#   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--lambda0 L] [--qos-profile NAME]
+#                  [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
+#
+# --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0=2 profile=default figures=0 rt=20
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --duration) duration=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --domain) domain=$2; shift 2 ;;
+    --lambda0) lambda0=$2; shift 2 ;;
+    --qos-profile) profile=$2; shift 2 ;;
+    --figures) figures=1; shift ;;
+    --rt-priority) rt=$2; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
 deploy/install-deps.sh
 deploy/build.sh
-exec deploy/figures.sh "$@"
+A=build/tools/segway_analysis/segway-analysis
+
+echo "== the linear analysis at the paper's values"
+$A linearize --json --lambda0 "$lambda0" >/tmp/segway-demo-linearize.$$.json
+/usr/bin/python3 - /tmp/segway-demo-linearize.$$.json <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"  one unstable eigenvalue lambda1 = {j['lambda1']:.4f} 1/s; controllability strip |e.q| < {j['strip_bound']:.4f};"
+      f" limit angle phi1_0 = {j['limit_angle_deg']:.2f} deg (c0 -> inf: {j['stiff_limit']['limit_angle_deg']:.2f} deg)")
+PY
+rm -f /tmp/segway-demo-linearize.$$.json
+
+note="controller: pole placement, all six poles at -$lambda0 1/s, saturated to |u| <= u0 = 24 V."
+if [ "$lambda0" = 2 ]; then
+  note="$note The paper's lambda0 = 3 cannot catch this state with 24 V (it demands up to 57 V and the pendulum falls; see docs/paper-reproduction.md), so the demo uses lambda0 = 2."
+fi
+echo "== three processes over Fast DDS (domain $domain, profile $profile), $duration s at 1 kHz"
+echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
+fastdds shm clean >/dev/null 2>&1 || true
+rc=0
+deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
+  -- --set controller.lambda0="$lambda0" || rc=$?
+/usr/bin/python3 deploy/summarize.py "$out" --note "$note"
+if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
+exit "$rc"

@@ -246,6 +246,10 @@ int PlantNode::run() {
   const std::int64_t t0 = timing::monotonic_ns();
   const int rc = options_.lockstep ? run_lockstep() : run_real_time();
   wall_seconds_ = static_cast<double>(timing::monotonic_ns() - t0) * 1e-9;
+  // End of the stream: readers see the state writer go at once, rather than a run of
+  // missed deadlines while this process shuts down.
+  participant_->delete_writer(state_writer_);
+  state_writer_ = nullptr;
   events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_));
   return rc;
 }

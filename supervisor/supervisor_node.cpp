@@ -81,6 +81,7 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, sink);
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
+  command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-supervisor");
   auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* command_topic =
@@ -138,6 +139,9 @@ void SupervisorNode::run() {
     o.last_command_ns = last_command_ns_.load();
     o.deadline_misses = state_listener_->counters.deadline_missed.load() + command_listener_->counters.deadline_missed.load();
     const Mode m = monitor_.update(o);
+    // Account time only while the plant is running (states fresher than 100 ms).
+    if (o.any_state && o.now_ns - o.last_state_ns < 100000000)
+      mode_seconds_[static_cast<int>(m)] += cfg_.supervisor.status_period_us * 1e-6;
     if (m != previous || (m != Mode::kRun && monitor_.reason() != previous_reason && m == Mode::kSafeStop)) {
       ++mode_changes_;
       events_.emit("mode_change", std::string("\"from\":\"") + mode_name(previous) + "\",\"to\":\"" + mode_name(m) +
@@ -163,6 +167,7 @@ std::string SupervisorNode::summary_json() const {
   j["final_reason"] = monitor_.reason();
   j["safe_stop_reason"] = safe_stop_reason_;
   j["mode_changes"] = mode_changes_;
+  j["mode_seconds"] = {{"RUN", mode_seconds_[0]}, {"DEGRADED", mode_seconds_[1]}, {"SAFE_STOP", mode_seconds_[2]}};
   j["states_seen"] = states_.load();
   j["commands_seen"] = commands_.load();
   j["bad_commands"] = bad_commands_.load();

@@ -48,6 +48,7 @@ class SupervisorNode {
   std::atomic<double> margin_{0.0}, max_margin_{0.0}, abs_phi_max_{0.0};
 
   std::uint64_t mode_changes_ = 0;
+  double mode_seconds_[3] = {0, 0, 0};  ///< time spent in RUN, DEGRADED, SAFE_STOP while states flowed
   std::uint64_t statuses_ = 0;
   std::string safe_stop_reason_;
   msg::SafetyStatus status_{};

@@ -43,6 +43,7 @@ void CountingWriterListener::on_publication_matched(fdds::DataWriter*, const fdd
 }
 void CountingWriterListener::on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus&) {
   if (counters.matched.load() <= 0) return;  // nobody to miss it
+  if (gate_ && gate_->matched.load() <= 0) return;
   const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
   if (n <= 20 || n % 100 == 0) emit("deadline_missed", "\"side\":\"writer\",\"count\":" + std::to_string(n));
 }
@@ -63,6 +64,7 @@ void CountingReaderListener::on_subscription_matched(fdds::DataReader*, const fd
 void CountingReaderListener::on_requested_deadline_missed(fdds::DataReader*,
                                                           const fdds::RequestedDeadlineMissedStatus&) {
   if (!started_.load() || counters.matched.load() <= 0) return;  // stream not running
+  if (gate_ && gate_->matched.load() <= 0) return;
   const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
   if (n <= 20 || n % 100 == 0) emit("deadline_missed", "\"side\":\"reader\",\"count\":" + std::to_string(n));
 }
@@ -122,6 +124,10 @@ fdds::DataWriter* Participant::writer(fdds::Topic* topic, const std::string& end
   fdds::DataWriter* w = publisher_->create_datawriter(topic, q, listener, fdds::StatusMask::all());
   if (!w) throw std::runtime_error("cannot create the writer of '" + topic->get_name() + "' with profile '" + profile + "'");
   return w;
+}
+
+void Participant::delete_writer(fdds::DataWriter* writer) {
+  if (writer) publisher_->delete_datawriter(writer);
 }
 
 fdds::DataReader* Participant::reader(fdds::Topic* topic, const std::string& endpoint,

@@ -55,9 +55,13 @@ class CountingWriterListener : public fdds::DataWriterListener {
   void on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus& s) override;
   void on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) override;
   void on_liveliness_lost(fdds::DataWriter*, const fdds::LivelinessLostStatus& s) override;
+  /// Count misses only while `upstream` (the endpoint whose data drives this one) is matched:
+  /// a controller's command writer is not late when no plant is there to answer.
+  void gate_on(const EndpointCounters* upstream) { gate_ = upstream; }
   EndpointCounters counters;
 
  protected:
+  const EndpointCounters* gate_ = nullptr;
   void emit(std::string_view event, const std::string& fields) const;
   std::string topic_;
   EventSink sink_;
@@ -74,6 +78,8 @@ class CountingReaderListener : public fdds::DataReaderListener {
   void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus& s) override;
   void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override;
   void on_requested_incompatible_qos(fdds::DataReader*, const fdds::RequestedIncompatibleQosStatus& s) override;
+  /// As CountingWriterListener::gate_on.
+  void gate_on(const EndpointCounters* upstream) { gate_ = upstream; }
   EndpointCounters counters;
   const std::string& topic() const { return topic_; }
   /// Marks the stream as running; after deadline misses, reports that samples resumed.
@@ -88,6 +94,7 @@ class CountingReaderListener : public fdds::DataReaderListener {
 
  protected:
   std::atomic<bool> started_{false};
+  const EndpointCounters* gate_ = nullptr;
   std::uint32_t misses_at_last_sample_ = 0;  // touched by the listener thread only
   void emit(std::string_view event, const std::string& fields) const;
   std::string topic_;
@@ -113,6 +120,9 @@ class Participant {
                            std::int64_t deadline_ns, std::int32_t ownership_strength = -1);
   fdds::DataReader* reader(fdds::Topic* topic, const std::string& endpoint, fdds::DataReaderListener* listener,
                            std::int64_t deadline_ns);
+
+  /// Deletes a writer now (its readers see it unmatched at once), e.g. at the end of a stream.
+  void delete_writer(fdds::DataWriter* writer);
 
   fdds::DomainParticipant* get() const { return participant_; }
   const std::string& family() const { return family_; }

@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# Starts the three services as separate processes, the way they run on a real machine:
+# supervisor first, then the controller, then the plant (which waits for both).
+#
+#   deploy/launch.sh run   RUN_DIR [options] [-- --set key=value ...]   # start, wait for the plant, stop the rest
+#   deploy/launch.sh start RUN_DIR [options] [-- ...]                   # start and return
+#   deploy/launch.sh stop  RUN_DIR                                      # SIGINT each (plant first)
+# options: --domain N (default 0)  --config FILE  --duration S (plant time; 0: until stopped)
+#          --bin BUILD_DIR (default build/)  --qos-profile NAME
+#          --rt-priority P  run every process (all its threads) at SCHED_FIFO P with chrt, when
+#                           permitted (root or CAP_SYS_NICE); 0: normal scheduling
+#
+# Each service writes RUN_DIR/<name>.log, <name>.jsonl (events), <name>.json (summary) and
+# RUN_DIR/<name>.exit (its exit code, with `run`); the plant also writes telemetry.csv.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+cmd=${1:?usage: launch.sh run|start|stop RUN_DIR [options]}
+run=${2:?run directory}
+shift 2
+
+stop_all() {
+  for n in plant controller supervisor; do
+    [ -f "$run/$n.pid" ] || continue
+    local pid
+    pid=$(cat "$run/$n.pid")
+    kill -INT "$pid" 2>/dev/null || true
+    for _ in $(seq 200); do kill -0 "$pid" 2>/dev/null || break; sleep 0.05; done
+    if kill -0 "$pid" 2>/dev/null; then
+      echo "launch.sh: $n did not stop on SIGINT within 10 s; killing it" >&2
+      kill -KILL "$pid" 2>/dev/null || true
+    fi
+    local rc=0
+    wait "$pid" 2>/dev/null || rc=$?
+    # Exit codes are known only to the shell that started the process (`run`).
+    [ "$cmd" = run ] && echo "$rc" >"$run/$n.exit"
+    rm -f "$run/$n.pid"
+  done
+}
+
+if [ "$cmd" = stop ]; then
+  stop_all
+  exit 0
+fi
+[ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
+
+domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0
+extra=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --domain) domain=$2; shift 2 ;;
+    --config) config=$2; shift 2 ;;
+    --duration) duration=$2; shift 2 ;;
+    --bin) bin=$2; shift 2 ;;
+    --qos-profile) profile=$2; shift 2 ;;
+    --rt-priority) rt=$2; shift 2 ;;
+    --) shift; extra=("$@"); break ;;
+    *) echo "launch.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+done
+mkdir -p "$run"
+common=(--config "$config" --domain "$domain")
+[ -n "$profile" ] && common+=(--qos-profile "$profile")
+common+=("${extra[@]}")
+
+launcher=()
+if [ "$rt" -gt 0 ]; then
+  if chrt -f "$rt" true 2>/dev/null; then
+    launcher=(chrt -f "$rt")
+  else
+    echo "launch.sh: SCHED_FIFO $rt not permitted here; running at normal priority" >&2
+  fi
+fi
+start_one() {  # name executable args...
+  local name=$1 exe=$2
+  shift 2
+  "${launcher[@]}" "$exe" "${common[@]}" --events "$run/$name.jsonl" --summary "$run/$name.json" "$@" >"$run/$name.log" 2>&1 &
+  echo $! >"$run/$name.pid"
+}
+start_one supervisor "$bin/supervisor/segway-supervisor"
+start_one controller "$bin/controller_service/segway-controller"
+start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
+  --wait-for-supervisor
+sleep 0.3
+for n in supervisor controller plant; do
+  pid=$(cat "$run/$n.pid")
+  if ! kill -0 "$pid" 2>/dev/null; then
+    rc=0
+    wait "$pid" 2>/dev/null || rc=$?
+    echo "launch.sh: $n exited at once (code $rc):" >&2
+    tail -5 "$run/$n.log" >&2
+    rm -f "$run/$n.pid"
+    stop_all
+    exit "$rc"
+  fi
+done
+[ "$cmd" = start ] && exit 0
+
+trap 'stop_all; exit 130' INT TERM
+plant_rc=0
+wait "$(cat "$run/plant.pid")" || plant_rc=$?
+echo "$plant_rc" >"$run/plant.exit"
+rm -f "$run/plant.pid"
+stop_all
+exit "$plant_rc"
