@@ -1,0 +1,83 @@
+// Benchmarks of the math on the control path and of the basin map. Run by deploy/bench.sh,
+// which reports every result as a ratio to BM_Baseline measured in the same run (the
+// machines are shared and noisy; ratios travel better than nanoseconds).
+#include <benchmark/benchmark.h>
+
+#include "analysis/basin.h"
+#include "control/make_controller.h"
+#include "sim/simulator.h"
+
+using namespace segway;
+
+namespace {
+Vector6 fig4_state() {
+  Vector6 x;
+  x << 0.0, 0.2217, -0.2356, 6.0, 0.0, 0.0;
+  return x;
+}
+}  // namespace
+
+// The unit of machine speed: a 6x6 matrix-vector product and a dot product.
+static void BM_Baseline(benchmark::State& state) {
+  Matrix6 A = Matrix6::Random();
+  Vector6 x = Vector6::Random();
+  for (auto _ : state) {
+    x = (A * x).normalized();
+    benchmark::DoNotOptimize(x);
+  }
+}
+BENCHMARK(BM_Baseline);
+
+static void BM_RhsEvaluation(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  Vector6 x = fig4_state();
+  for (auto _ : state) {
+    Vector6 dx = m.derivative(x, 3.0);
+    benchmark::DoNotOptimize(dx);
+    x[kOmega2] += 1e-12;
+  }
+}
+BENCHMARK(BM_RhsEvaluation);
+
+static void BM_ControllerStep(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_pole_placement(m, 2.0, {}, true);
+  const ControlLaw& l = law;
+  Vector6 x = fig4_state();
+  for (auto _ : state) {
+    double u = l.voltage(x);
+    benchmark::DoNotOptimize(u);
+    x[kOmega2] += 1e-12;
+  }
+}
+BENCHMARK(BM_ControllerStep);
+
+// One 1 ms plant step of the closed loop: the voltage changes every step, so CVODE is
+// re-initialised every step, as in the plant service.
+static void BM_PlantStep1ms(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_pole_placement(m, 2.0, {}, true);
+  Simulator sim(m);
+  sim.reset(0.0, fig4_state());
+  long k = 0;
+  for (auto _ : state) {
+    if (++k % 10000 == 0) sim.reset(0.0, fig4_state());  // stay in the interesting part
+    benchmark::DoNotOptimize(sim.step(law.voltage(sim.state()), 1e-3));
+  }
+}
+BENCHMARK(BM_PlantStep1ms);
+
+static void BM_BasinMap101x101(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_pole_placement(m, 3.0, {}, true);
+  const auto strip = *analyze_controllability(m).strip;
+  BasinGrid g{.phi1_min = -1.5 * strip.limit_angle, .phi1_max = 1.5 * strip.limit_angle,
+              .omega1_min = -1.5 * strip.limit_rate, .omega1_max = 1.5 * strip.limit_rate,
+              .n_phi1 = 101, .n_omega1 = 101, .horizon = 20.0, .threads = 2};
+  double coverage = 0;
+  for (auto _ : state) coverage = compute_basin(m, law, strip, g).coverage();
+  state.counters["coverage"] = coverage;
+}
+BENCHMARK(BM_BasinMap101x101)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
+
+BENCHMARK_MAIN();

@@ -1,0 +1,82 @@
+// The controller's control path allocates nothing: the control step (validate, compute,
+// fill the command) and, after warm-up, the DDS write of the command.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "alloc_counter.h"
+#include "control/make_controller.h"
+#include "controller_node.h"
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+
+#include "dds/participant.h"
+
+using namespace segway;
+namespace sd = segway::dds;
+
+TEST(ControlPath, ControlStepAllocatesNothing) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_pole_placement(m, 2.0, {}, true);
+  controller::ControlStep step(law, 7);
+  msg::PlantState s;
+  s.seq(41);
+  s.stamp_ns(123456789);
+  s.phi() = {0.01, 0.2, -0.2};
+  s.omega() = {6.0, 0.0, 0.0};
+  msg::VoltageCommand c;
+  std::size_t allocations = 0;
+  {
+    test::AllocationCounter counter;
+    for (int i = 0; i < 1000; ++i) ASSERT_TRUE(step(s, c));
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(c.state_seq(), 41u);
+  EXPECT_EQ(c.state_stamp_ns(), 123456789);
+  EXPECT_EQ(c.controller_id(), 7u);
+  EXPECT_DOUBLE_EQ(c.voltage(), law.voltage((Vector6() << 0.01, 0.2, -0.2, 6.0, 0.0, 0.0).finished()));
+  s.omega()[1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(step(s, c)) << "a non-finite state is refused";
+}
+
+TEST(ControlPath, CommandWriteAllocatesNothingAfterWarmUp) {
+  // No in-process shortcut: the write goes through the transport (shared memory or UDP), as
+  // between the services.
+  eprosima::fastrtps::LibrarySettingsAttributes library;
+  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+  for (const std::string family : {"default", "udp"}) {
+    sd::Participant p(91, family, "alloc-test");
+    auto* topic = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    sd::CountingWriterListener wl(sd::kCommandTopic, {});
+    sd::CountingReaderListener rl(sd::kCommandTopic, {});
+    auto* writer = p.writer(topic, "command.writer", &wl, 3000000);
+    auto* reader = p.reader(topic, "command.reader", &rl, 3000000);
+    for (int i = 0; i < 200 && rl.counters.matched.load() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_GT(rl.counters.matched.load(), 0) << family;
+    msg::VoltageCommand c;
+    for (int i = 0; i < 200; ++i) {  // warm-up: lazily created resources
+      c.command_seq(static_cast<std::uint64_t>(i));
+      writer->write(&c);
+    }
+    std::size_t allocations = 0;
+    {
+      test::AllocationCounter counter;
+      for (int i = 0; i < 1000; ++i) {
+        c.command_seq(static_cast<std::uint64_t>(1000 + i));
+        writer->write(&c);
+      }
+      allocations = counter.count();
+    }
+    // And the commands did go through.
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    msg::VoltageCommand got;
+    sd::fdds::SampleInfo info;
+    ASSERT_EQ(reader->take_next_sample(&got, &info), ReturnCode_t::RETCODE_OK) << family;
+    EXPECT_GE(got.command_seq(), 1000u) << family;
+    std::cout << family << ": " << allocations << " allocations in 1000 writes\n";
+    RecordProperty(family + "_allocations_per_1000_writes", std::to_string(allocations));
+    EXPECT_EQ(allocations, 0u) << family;
+  }
+}
