@@ -36,3 +36,16 @@ echo "== Fig. 2: controllability strip and basin of attraction (|u| <= u0), 101x
 for l in 3 2; do
   $A doa --lambda0 $l --grid 101x101 --horizon 20 --csv "$out/fig2_doa_l$l.csv" --plot "$out/fig2_doa_l$l.png"
 done
+
+echo "== how the spring changes it: strip and basin (pole placement at -2, |u| <= u0) for c0 x b0"
+printf "%8s %6s %10s %16s %14s\n" c0 b0 lambda1 limit_angle_deg coverage | tee "$out/spring_sweep.txt"
+for c0 in 100 300 500; do
+  for b0 in 5 25; do
+    line=$($A doa --c0 $c0 --b0 $b0 --lambda0 2 --grid 101x101 --horizon 20 --csv "$out/doa_c${c0}_b${b0}.csv" 2>/dev/null)
+    lam=$(echo "$line" | sed -n 's/.*lambda1 = \([0-9.]*\).*/\1/p')
+    ang=$(echo "$line" | sed -n 's/.*phi1_0 = \([0-9.]*\) deg.*/\1/p')
+    cov=$(echo "$line" | sed -n 's/.*coverage = \([0-9.]*\)$/\1/p')
+    printf "%8s %6s %10s %16s %14s\n" "$c0" "$b0" "$lam" "$ang" "$cov" | tee -a "$out/spring_sweep.txt"
+    rm -f "$out/doa_c${c0}_b${b0}.csv"
+  done
+done

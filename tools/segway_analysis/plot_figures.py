@@ -38,7 +38,7 @@ def limit_angle(rows, png, title):
                         label=f"{i + 1}) b0 = {b0:g} N·m·s")
         if rigid and i == 0:
             ax.axhline(float(rigid[0]["limit_angle_deg"]), color="gray", ls="--",
-                       label=f"rigid pendulum (c0 → ∞): {float(rigid[0]['limit_angle_deg']):.2f}°")
+                       label=f"c0 → ∞ asymptote: {float(rigid[0]['limit_angle_deg']):.2f}°")
     ax.set_xlabel("inter-link stiffness c0 [N·m/rad]")
     ax.set_ylabel("limit angle φ1⁰ [deg]")
     ax.set_title(title or "Fig. 3: limit angle of the first link against the joint stiffness")
