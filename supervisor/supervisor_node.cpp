@@ -118,9 +118,8 @@ void SupervisorNode::run() {
   timing::PeriodicTimer timer(cfg_.supervisor.status_period_us * 1000LL);
   std::uint64_t resets_seen = 0;
   Mode previous = monitor_.mode();
-  std::string previous_reason = monitor_.reason();
   events_.emit("mode", std::string("\"mode\":\"") + mode_name(previous) + "\",\"reason\":\"" +
-                           logging::json_escape(previous_reason) + "\"");
+                           logging::json_escape(monitor_.reason()) + "\"");
   while (!service::stop_requested()) {
     if (service::reset_requests() != resets_seen) {
       resets_seen = service::reset_requests();
@@ -142,7 +141,7 @@ void SupervisorNode::run() {
     // Account time only while the plant is running (states fresher than 100 ms).
     if (o.any_state && o.now_ns - o.last_state_ns < 100000000)
       mode_seconds_[static_cast<int>(m)] += cfg_.supervisor.status_period_us * 1e-6;
-    if (m != previous || (m != Mode::kRun && monitor_.reason() != previous_reason && m == Mode::kSafeStop)) {
+    if (m != previous) {
       ++mode_changes_;
       events_.emit("mode_change", std::string("\"from\":\"") + mode_name(previous) + "\",\"to\":\"" + mode_name(m) +
                                       "\",\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
@@ -153,7 +152,6 @@ void SupervisorNode::run() {
         spdlog::info("{} -> {}: {}", mode_name(previous), mode_name(m), monitor_.reason());
       }
       previous = m;
-      previous_reason = monitor_.reason();
     }
     publish(o);
     timer.wait();

@@ -4,15 +4,18 @@ include(GoogleTest)
 add_library(segway_alloc_counter STATIC ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
 target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tests/support)
 
-add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_allocation.cpp)
-target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config GTest::gtest_main)
+add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_allocation.cpp
+                                 test_rt.cpp)
+target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt
+                      GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(segway_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 if(SEGWAY_BUILD_DDS)
   # The DDS side of the control path, with the same allocation counter.
-  add_executable(segway_control_path_tests test_control_path_dds.cpp)
-  target_link_libraries(segway_control_path_tests PRIVATE segway_alloc_counter segway_controller_node GTest::gtest_main)
+  add_executable(segway_control_path_tests test_control_path_dds.cpp test_safety_monitor.cpp)
+  target_link_libraries(segway_control_path_tests PRIVATE segway_alloc_counter segway_controller_node
+                        segway_supervisor_node GTest::gtest_main)
   target_compile_definitions(segway_control_path_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(segway_control_path_tests PROPERTIES LABELS "unit;rt" DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(segway_control_path_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endif()

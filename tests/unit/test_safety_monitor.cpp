@@ -1,0 +1,86 @@
+// The supervisor's decision logic, apart from DDS.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "safety_monitor.h"
+
+using namespace segway::supervisor;
+
+namespace {
+constexpr std::int64_t kMs = 1000000;
+segway::config::SupervisorConfig cfg() { return {}; }  // 0.8 / 1.0 / 500 ms / 10 ms
+
+Observation healthy(std::int64_t now) {
+  Observation o;
+  o.now_ns = now;
+  o.any_state = o.any_command = true;
+  o.first_state_ns = 0;
+  o.last_state_ns = now - kMs / 2;
+  o.last_command_ns = now - kMs / 2;
+  o.margin = 0.3;
+  o.abs_phi_max = 0.1;
+  return o;
+}
+}  // namespace
+
+TEST(SafetyMonitor, WaitsThenRuns) {
+  SafetyMonitor m(cfg(), kMs);
+  Observation o;
+  o.now_ns = 10 * kMs;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "waiting for the plant");
+  EXPECT_EQ(m.update(healthy(20 * kMs)), Mode::kRun);
+}
+
+TEST(SafetyMonitor, DegradedNearTheEdgeAndOnDeadlineMisses) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(100 * kMs);
+  o.margin = 0.85;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  o = healthy(110 * kMs);
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  o = healthy(120 * kMs);
+  o.deadline_misses = 1;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "deadline missed");
+  o = healthy(200 * kMs);
+  o.deadline_misses = 1;
+  EXPECT_EQ(m.update(o), Mode::kDegraded) << "held for 100 ms";
+  o = healthy(230 * kMs);
+  o.deadline_misses = 1;
+  EXPECT_EQ(m.update(o), Mode::kRun);
+}
+
+TEST(SafetyMonitor, LateCommandIsDegradedAndLostCommandIsSafeStop) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(1000 * kMs);
+  o.last_command_ns = o.now_ns - 50 * kMs;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "command late");
+  o.last_command_ns = o.now_ns - 501 * kMs;
+  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+}
+
+TEST(SafetyMonitor, OutsideTheStripLatchesUntilReset) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(10 * kMs);
+  o.margin = 1.02;
+  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+  EXPECT_NE(m.reason().find("controllability strip"), std::string::npos);
+  EXPECT_EQ(m.update(healthy(20 * kMs)), Mode::kSafeStop) << "latched";
+  EXPECT_EQ(m.reset_count(), 0u);
+  m.reset();
+  EXPECT_EQ(m.reset_count(), 1u);
+  EXPECT_EQ(m.update(healthy(30 * kMs)), Mode::kRun);
+}
+
+TEST(SafetyMonitor, FallenIsSafeStopAndNoStripMeansNoMarginCheck) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(10 * kMs);
+  o.margin = NAN;  // two unstable modes: no strip
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  o.abs_phi_max = 1.7;
+  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+  EXPECT_NE(m.reason().find("fallen"), std::string::npos);
+}
