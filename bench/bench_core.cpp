@@ -5,17 +5,10 @@
 
 #include "analysis/basin.h"
 #include "control/make_controller.h"
+#include "model/paper_scenarios.h"
 #include "sim/simulator.h"
 
 using namespace segway;
-
-namespace {
-Vector6 fig4_state() {
-  Vector6 x;
-  x << 0.0, 0.2217, -0.2356, 6.0, 0.0, 0.0;
-  return x;
-}
-}  // namespace
 
 // The unit of machine speed: a 6x6 matrix-vector product and a dot product.
 static void BM_Baseline(benchmark::State& state) {
@@ -30,7 +23,7 @@ BENCHMARK(BM_Baseline);
 
 static void BM_RhsEvaluation(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
-  Vector6 x = fig4_state();
+  Vector6 x = fig4_initial_state();
   for (auto _ : state) {
     Vector6 dx = m.derivative(x, 3.0);
     benchmark::DoNotOptimize(dx);
@@ -43,7 +36,7 @@ static void BM_ControllerStep(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
   const auto law = make_pole_placement(m, 2.0, {}, true);
   const ControlLaw& l = law;
-  Vector6 x = fig4_state();
+  Vector6 x = fig4_initial_state();
   for (auto _ : state) {
     double u = l.voltage(x);
     benchmark::DoNotOptimize(u);
@@ -58,10 +51,10 @@ static void BM_PlantStep1ms(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
   const auto law = make_pole_placement(m, 2.0, {}, true);
   Simulator sim(m);
-  sim.reset(0.0, fig4_state());
+  sim.reset(0.0, fig4_initial_state());
   long k = 0;
   for (auto _ : state) {
-    if (++k % 10000 == 0) sim.reset(0.0, fig4_state());  // stay in the interesting part
+    if (++k % 10000 == 0) sim.reset(0.0, fig4_initial_state());  // stay in the interesting part
     benchmark::DoNotOptimize(sim.step(law.voltage(sim.state()), 1e-3));
   }
 }

@@ -21,11 +21,7 @@ int main(int argc, char** argv) {
   app.add_option("--ownership-strength", o.ownership_strength,
                  "ownership strength of the command writer (for EXCLUSIVE ownership profiles)")
       ->check(CLI::NonNegativeNumber);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? service::kExitOk : service::kExitUsage;
-  }
+  service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit("segway-controller", std_opts);
   service::install_signal_handlers();
   int rc = service::kExitOk;

@@ -28,11 +28,7 @@ int main(int argc, char** argv) {
   app.add_flag("--wait-for-supervisor", o.wait_for_supervisor, "also wait for the supervisor before starting");
   app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority of the loop thread (needs CAP_SYS_NICE)")
       ->check(CLI::Range(0, 99))->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? service::kExitOk : service::kExitUsage;
-  }
+  service::parse_or_exit(app, argc, argv);
   o.wait_for_controller = !no_wait;
   const config::SegwayConfig cfg = service::load_or_exit("segway-plant", std_opts);
   service::install_signal_handlers();

@@ -12,11 +12,7 @@ int main(int argc, char** argv) {
   CLI::App app{"segway-supervisor: safety monitor of the segway loop (SIGUSR1 resets a latched SAFE_STOP)"};
   service::StandardOptions std_opts;
   service::add_standard_options(app, std_opts);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? service::kExitOk : service::kExitUsage;
-  }
+  service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit("segway-supervisor", std_opts);
   service::install_signal_handlers();
   int rc = service::kExitOk;

@@ -28,6 +28,14 @@ void add_standard_options(CLI::App& app, StandardOptions& o) {
   app.add_option("--summary", o.summary_file, "write a JSON summary of the run here at exit");
 }
 
+void parse_or_exit(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    std::exit(app.exit(e) == 0 ? kExitOk : kExitUsage);
+  }
+}
+
 config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o) {
   try {
     logging::setup(name, o.log_level, o.log_file);

@@ -36,6 +36,9 @@ struct StandardOptions {
 /// Adds the standard options to app.
 void add_standard_options(CLI::App& app, StandardOptions& o);
 
+/// Parses the command line; on --help exits 0, on a bad argument prints why and exits 2.
+void parse_or_exit(CLI::App& app, int argc, char** argv);
+
 /// Loads the config with --set overrides and --domain/--qos-* applied, sets up logging.
 /// On a ConfigError prints "<name>: config error: <key>: <rule>" and exits with kExitUsage.
 config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o);

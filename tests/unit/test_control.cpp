@@ -4,17 +4,10 @@
 #include "analysis/basin.h"
 #include "control/make_controller.h"
 #include "control/pole_placement.h"
+#include "model/paper_scenarios.h"
 #include "sim/sampled_loop.h"
 
 using namespace segway;
-
-namespace {
-Vector6 fig4_state() {
-  Vector6 x;
-  x << 0.0, 12.7 * M_PI / 180, -13.5 * M_PI / 180, 6.0, 0.0, 0.0;
-  return x;
-}
-}  // namespace
 
 TEST(PolePlacement, DistinctPolesLandWhereAsked) {
   const LinearModel lin = linearize(SegwayModel(SegwayParams{}));
@@ -56,7 +49,7 @@ TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
   const SegwayModel m{SegwayParams{}};
   const auto law = make_pole_placement(m, 3.0, {}, false);
   Simulator sim(m);
-  sim.reset(0.0, fig4_state());
+  sim.reset(0.0, fig4_initial_state());
   double max_u = 0;
   ASSERT_EQ(run_sampled_loop(sim, law, 1e-3, 10000, false, [&](const LoopSample& s) { max_u = std::max(max_u, std::abs(s.u)); }),
             StepStatus::kOk);
@@ -70,7 +63,7 @@ TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
   for (const auto& [lambda0, should_catch] : {std::pair{3.0, false}, std::pair{2.0, true}}) {
     const auto law = make_pole_placement(m, lambda0, {}, true);
     Simulator sim(m);
-    sim.reset(0.0, fig4_state());
+    sim.reset(0.0, fig4_initial_state());
     double max_phi = 0;
     run_sampled_loop(sim, law, 1e-3, 10000, true, [&](const LoopSample& s) { max_phi = std::max(max_phi, std::abs(s.x[kPhi1])); });
     EXPECT_EQ(max_phi < M_PI / 2 && sim.state().norm() < 1e-2, should_catch) << "lambda0 = " << lambda0;

@@ -2,18 +2,13 @@
 #include <gtest/gtest.h>
 
 #include "analysis/linearization.h"
+#include "model/paper_scenarios.h"
 #include "model/segway_model.h"
 #include "sim/simulator.h"
 
 using namespace segway;
 
 namespace {
-
-Vector6 fig4_state() {
-  Vector6 x;
-  x << 0.0, 12.7 * M_PI / 180, -13.5 * M_PI / 180, 6.0, 0.0, 0.0;
-  return x;
-}
 
 SegwayParams conservative() {
   SegwayParams p;
@@ -54,7 +49,7 @@ TEST(Model, VelocityTermsMatchTheLagrangian) {
 TEST(Model, EnergyIsConservedWithoutDampingOrVoltage) {
   const SegwayModel m{conservative()};
   Simulator sim(m, {.rtol = 1e-12, .atol = 1e-14});
-  Vector6 x0 = fig4_state();
+  Vector6 x0 = fig4_initial_state();
   x0[kOmega1] = 0.5;
   sim.reset(0.0, x0);
   const double e0 = m.total_energy(x0);
@@ -69,7 +64,7 @@ TEST(Model, EnergyIsConservedWithoutDampingOrVoltage) {
 TEST(Model, EnergyNeverIncreasesWithDampingAndItsRateIsMinusTheDissipation) {
   const SegwayModel m{SegwayParams{}};
   Simulator sim(m);
-  sim.reset(0.0, fig4_state());
+  sim.reset(0.0, fig4_initial_state());
   double e_prev = m.total_energy(sim.state());
   for (int k = 0; k < 2000; ++k) {
     ASSERT_EQ(sim.step(0.0, 0.005), StepStatus::kOk);
@@ -78,7 +73,7 @@ TEST(Model, EnergyNeverIncreasesWithDampingAndItsRateIsMinusTheDissipation) {
     e_prev = e;
   }
   // Pointwise: dE/dt along the vector field = −(2Φ + c_v(ω1−ω0)²).
-  for (const Vector6& x : {fig4_state(), Vector6((Vector6() << 0.1, 0.3, -0.2, 2, -1, 3).finished())}) {
+  for (const Vector6& x : {fig4_initial_state(), Vector6((Vector6() << 0.1, 0.3, -0.2, 2, -1, 3).finished())}) {
     const Vector6 dx = m.derivative(x, 0.0);
     const double h = 1e-6;
     const double dE = (m.total_energy(x + h * dx) - m.total_energy(x - h * dx)) / (2 * h);
@@ -90,7 +85,7 @@ TEST(Model, EnergyNeverIncreasesWithDampingAndItsRateIsMinusTheDissipation) {
 TEST(Model, WithVoltageEnergyChangesByTheMotorsWork) {
   const SegwayModel m{SegwayParams{}};
   Simulator sim(m, {.rtol = 1e-11, .atol = 1e-13});
-  sim.reset(0.0, fig4_state());
+  sim.reset(0.0, fig4_initial_state());
   const double u = 10.0, dt = 1e-4;
   double work = 0, lost = 0;
   const double e0 = m.total_energy(sim.state());
