@@ -25,7 +25,7 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
 class ControllerNode::StateListener final : public dds::CountingReaderListener {
  public:
   StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, dds::EventSink sink)
-      : CountingReaderListener(dds::kStateTopic, std::move(sink)), node_(node), step_(law, id) {}
+      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
@@ -39,12 +39,9 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
       have_last_ = true;
       if (!step_(state_, command_)) {
         const std::uint64_t n = ++k.rejected_states;
-        if (n <= 20 || n % 1000 == 0) {
-          char f[128];
-          std::snprintf(f, sizeof f, R"("reason":"non_finite_state","seq":%llu,"count":%llu)",
-                        static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(n));
-          emit("state_rejected", f);
-        }
+        if (n <= 20 || n % 1000 == 0)
+          emit("state_rejected", R"("reason":"non_finite_state","seq":%llu,"count":%llu)",
+               static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(n));
         continue;
       }
       if (node_.command_writer_ && node_.command_writer_->write(&command_))
@@ -67,7 +64,7 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
                                const ControllerOptions& options, logging::EventLog& events)
     : events_(events) {
   dds::load_profiles(cfg.dds.qos_file);
-  const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
+  const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, law, options.controller_id, sink);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes

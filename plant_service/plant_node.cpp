@@ -29,7 +29,7 @@ bool worth_reporting(std::uint64_t n) { return n <= 20 || n % 1000 == 0; }
 class PlantNode::CommandListener final : public dds::CountingReaderListener {
  public:
   CommandListener(PlantNode& node, dds::EventSink sink)
-      : CountingReaderListener(dds::kCommandTopic, std::move(sink)), node_(node) {}
+      : CountingReaderListener(dds::kCommandTopic, sink), node_(node) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
@@ -44,15 +44,16 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
  private:
   void reject(std::atomic<std::uint64_t>& counter, const char* why) {
     const std::uint64_t n = ++counter;
-    if (worth_reporting(n)) {
-      char fields[256];
-      std::snprintf(fields, sizeof fields,
-                    R"("reason":"%s","voltage":%.17g,"state_seq":%llu,"controller_id":%u,"count":%llu)", why,
-                    std::isfinite(sample_.voltage()) ? sample_.voltage() : 0.0,
-                    static_cast<unsigned long long>(sample_.state_seq()), sample_.controller_id(),
-                    static_cast<unsigned long long>(n));
-      emit("command_rejected", fields);
-    }
+    if (!worth_reporting(n)) return;
+    const double u = sample_.voltage();
+    const auto seq = static_cast<unsigned long long>(sample_.state_seq());
+    const auto count = static_cast<unsigned long long>(n);
+    if (std::isfinite(u))
+      emit("command_rejected", R"("reason":"%s","voltage":%.17g,"state_seq":%llu,"controller_id":%u,"count":%llu)",
+           why, u, seq, sample_.controller_id(), count);
+    else  // JSON has no NaN or infinity
+      emit("command_rejected", R"("reason":"%s","voltage":null,"state_seq":%llu,"controller_id":%u,"count":%llu)",
+           why, seq, sample_.controller_id(), count);
   }
 
   void accept(const msg::VoltageCommand& c, std::int64_t now) {
@@ -80,7 +81,7 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
 class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  public:
   SafetyListener(PlantNode& node, dds::EventSink sink)
-      : CountingReaderListener(dds::kSafetyTopic, std::move(sink)), node_(node) {}
+      : CountingReaderListener(dds::kSafetyTopic, sink), node_(node) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
@@ -93,12 +94,12 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
         node_.safe_stop_.store(true);
         ++node_.safe_stop_events_;
         const std::string reason(sample_.reason().data(), strnlen(sample_.reason().data(), sample_.reason().size()));
-        emit("safe_stop_latched", "\"reason\":\"" + logging::json_escape(reason) + "\"");
+        emit("safe_stop_latched", R"("reason":"%s")", logging::json_escape(reason).c_str());
         spdlog::warn("SAFE_STOP from the supervisor ({}): 0 V until reset", reason);
       } else if (latched && sample_.mode() != msg::MODE_SAFE_STOP &&
                  sample_.reset_count() > node_.safe_stop_reset_count_.load()) {
         node_.safe_stop_.store(false);
-        emit("safe_stop_cleared", "\"reset_count\":" + std::to_string(sample_.reset_count()));
+        emit("safe_stop_cleared", R"("reset_count":%llu)", static_cast<unsigned long long>(sample_.reset_count()));
         spdlog::info("SAFE_STOP cleared by reset {}", sample_.reset_count());
       }
     }
@@ -124,7 +125,7 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
       telemetry_(1 << 16) {
   for (std::size_t i = 0; i < kStampRing; ++i) stamps_[i].store(-1);
   dds::load_profiles(cfg_.dds.qos_file);
-  const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
+  const dds::EventSink sink = &events_;
   state_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kStateTopic, sink);
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
   safety_listener_ = std::make_unique<SafetyListener>(*this, sink);

@@ -21,7 +21,7 @@ void atomic_max(std::atomic<double>& a, double v) {
 
 class SupervisorNode::StateListener final : public dds::CountingReaderListener {
  public:
-  StateListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kStateTopic, std::move(sink)), node_(node) {}
+  StateListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kStateTopic, sink), node_(node) {}
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
     while (reader->take_next_sample(&s_, &info) == ReturnCode_t::RETCODE_OK) {
@@ -52,7 +52,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
 
 class SupervisorNode::CommandListener final : public dds::CountingReaderListener {
  public:
-  CommandListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kCommandTopic, std::move(sink)), node_(node) {}
+  CommandListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kCommandTopic, sink), node_(node) {}
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
     while (reader->take_next_sample(&c_, &info) == ReturnCode_t::RETCODE_OK) {
@@ -77,7 +77,7 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
                                logging::EventLog& events)
     : cfg_(cfg), strip_(std::move(strip)), events_(events), monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL) {
   dds::load_profiles(cfg_.dds.qos_file);
-  const dds::EventSink sink = [this](std::string_view e, const std::string& f) { events_.emit(e, f); };
+  const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, sink);
   command_listener_ = std::make_unique<CommandListener>(*this, sink);

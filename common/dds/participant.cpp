@@ -1,5 +1,7 @@
 #include "dds/participant.h"
 
+#include <cstdarg>
+#include <cstdio>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -26,58 +28,81 @@ eprosima::fastrtps::Duration_t duration_ns(std::int64_t ns) {
 }
 
 namespace {
-std::string topic_field(const std::string& topic) { return "\"topic\":\"" + logging::json_escape(topic) + "\""; }
+/// {"topic":"<topic>",<formatted fields>} into a stack buffer, then post it.
+void post_event(logging::EventLog* sink, const std::string& topic, const char* event, const char* format,
+                va_list args) noexcept {
+  if (!sink) return;
+  char buf[logging::EventLog::kMaxFields];
+  int n = std::snprintf(buf, sizeof buf, "\"topic\":\"%s\"", topic.c_str());
+  if (n > 0 && static_cast<std::size_t>(n) < sizeof buf - 1 && format && *format) {
+    buf[n++] = ',';
+    std::vsnprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), format, args);
+  }
+  sink->post(event, buf);
+}
 }  // namespace
 
-void CountingWriterListener::emit(std::string_view event, const std::string& fields) const {
-  if (sink_) sink_(event, topic_field(topic_) + (fields.empty() ? "" : "," + fields));
+void CountingWriterListener::emit(const char* event, const char* format, ...) const noexcept {
+  va_list args;
+  va_start(args, format);
+  post_event(sink_, topic_, event, format, args);
+  va_end(args);
 }
-void CountingReaderListener::emit(std::string_view event, const std::string& fields) const {
-  if (sink_) sink_(event, topic_field(topic_) + (fields.empty() ? "" : "," + fields));
+void CountingReaderListener::emit(const char* event, const char* format, ...) const noexcept {
+  va_list args;
+  va_start(args, format);
+  post_event(sink_, topic_, event, format, args);
+  va_end(args);
+}
+
+void CountingReaderListener::note_sample() noexcept {
+  started_.store(true, std::memory_order_relaxed);
+  const std::uint32_t missed = counters.deadline_missed.load(std::memory_order_relaxed);
+  if (missed != misses_at_last_sample_) {
+    misses_at_last_sample_ = missed;
+    emit("resumed", R"("side":"reader","deadline_misses":%u)", missed);
+  }
 }
 
 void CountingWriterListener::on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) {
   counters.matched.store(s.current_count);
-  emit(s.current_count_change > 0 ? "matched" : "unmatched",
-       "\"side\":\"writer\",\"current_count\":" + std::to_string(s.current_count));
+  emit(s.current_count_change > 0 ? "matched" : "unmatched", R"("side":"writer","current_count":%d)", s.current_count);
 }
 void CountingWriterListener::on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus&) {
   if (counters.matched.load() <= 0) return;  // nobody to miss it
   if (gate_ && gate_->matched.load() <= 0) return;
   const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
-  if (n <= 20 || n % 100 == 0) emit("deadline_missed", "\"side\":\"writer\",\"count\":" + std::to_string(n));
+  if (n <= 20 || n % 100 == 0) emit("deadline_missed", R"("side":"writer","count":%u)", n);
 }
 void CountingWriterListener::on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) {
   counters.incompatible_qos.fetch_add(1);
-  emit("incompatible_qos", "\"side\":\"writer\",\"policy_id\":" + std::to_string(s.last_policy_id));
+  emit("incompatible_qos", R"("side":"writer","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
 }
 void CountingWriterListener::on_liveliness_lost(fdds::DataWriter*, const fdds::LivelinessLostStatus& s) {
   counters.liveliness_changes.fetch_add(1);
-  emit("liveliness_lost", "\"side\":\"writer\",\"total\":" + std::to_string(s.total_count));
+  emit("liveliness_lost", R"("side":"writer","total":%d)", s.total_count);
 }
 
 void CountingReaderListener::on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) {
   counters.matched.store(s.current_count);
-  emit(s.current_count_change > 0 ? "matched" : "unmatched",
-       "\"side\":\"reader\",\"current_count\":" + std::to_string(s.current_count));
+  emit(s.current_count_change > 0 ? "matched" : "unmatched", R"("side":"reader","current_count":%d)", s.current_count);
 }
 void CountingReaderListener::on_requested_deadline_missed(fdds::DataReader*,
                                                           const fdds::RequestedDeadlineMissedStatus&) {
   if (!started_.load() || counters.matched.load() <= 0) return;  // stream not running
   if (gate_ && gate_->matched.load() <= 0) return;
   const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
-  if (n <= 20 || n % 100 == 0) emit("deadline_missed", "\"side\":\"reader\",\"count\":" + std::to_string(n));
+  if (n <= 20 || n % 100 == 0) emit("deadline_missed", R"("side":"reader","count":%u)", n);
 }
 void CountingReaderListener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
   counters.liveliness_changes.fetch_add(1);
   counters.alive_writers.store(s.alive_count);
-  emit("liveliness_changed", "\"side\":\"reader\",\"alive\":" + std::to_string(s.alive_count) +
-                                 ",\"not_alive\":" + std::to_string(s.not_alive_count));
+  emit("liveliness_changed", R"("side":"reader","alive":%d,"not_alive":%d)", s.alive_count, s.not_alive_count);
 }
 void CountingReaderListener::on_requested_incompatible_qos(fdds::DataReader*,
                                                            const fdds::RequestedIncompatibleQosStatus& s) {
   counters.incompatible_qos.fetch_add(1);
-  emit("incompatible_qos", "\"side\":\"reader\",\"policy_id\":" + std::to_string(s.last_policy_id));
+  emit("incompatible_qos", R"("side":"reader","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
 }
 
 Participant::Participant(int domain, std::string family, const std::string& name) : family_(std::move(family)) {

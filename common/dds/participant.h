@@ -6,7 +6,6 @@
 
 #include <atomic>
 #include <cstdint>
-#include <functional>
 #include <string>
 #include <string_view>
 
@@ -19,6 +18,8 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "logging/logging.h"
 
 namespace segway::dds {
 
@@ -33,8 +34,9 @@ inline constexpr const char* kSafetyTopic = "segway/safety";
 /// @throws std::runtime_error naming the file when Fast DDS refuses it.
 void load_profiles(const std::string& xml_file);
 
-/// Receives the events the listeners see: (event name, JSON fields without braces).
-using EventSink = std::function<void(std::string_view event, const std::string& fields)>;
+/// Where the listeners report what they see; may be null. Listeners run on DDS threads,
+/// the controller's on the control path, so they only post(): no allocation, no lock.
+using EventSink = logging::EventLog*;
 
 /// Counters shared by the writer and reader listeners of one endpoint. Lock-free.
 struct EndpointCounters {
@@ -50,7 +52,7 @@ struct EndpointCounters {
 /// misses are thinned (the first 20, then one in 100); the counters count every one.
 class CountingWriterListener : public fdds::DataWriterListener {
  public:
-  CountingWriterListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(std::move(sink)) {}
+  CountingWriterListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(sink) {}
   void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override;
   void on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus& s) override;
   void on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) override;
@@ -62,7 +64,8 @@ class CountingWriterListener : public fdds::DataWriterListener {
 
  protected:
   const EndpointCounters* gate_ = nullptr;
-  void emit(std::string_view event, const std::string& fields) const;
+  /// Posts {"topic": ..., <fields>}; fields is a printf format. Allocation-free.
+  void emit(const char* event, const char* format, ...) const noexcept __attribute__((format(printf, 3, 4)));
   std::string topic_;
   EventSink sink_;
 };
@@ -73,7 +76,7 @@ class CountingWriterListener : public fdds::DataWriterListener {
 /// with a writer matched): Fast DDS also fires before the first sample and after the writer left.
 class CountingReaderListener : public fdds::DataReaderListener {
  public:
-  CountingReaderListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(std::move(sink)) {}
+  CountingReaderListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(sink) {}
   void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override;
   void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus& s) override;
   void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override;
@@ -83,20 +86,15 @@ class CountingReaderListener : public fdds::DataReaderListener {
   EndpointCounters counters;
   const std::string& topic() const { return topic_; }
   /// Marks the stream as running; after deadline misses, reports that samples resumed.
-  void note_sample() {
-    started_.store(true, std::memory_order_relaxed);
-    const std::uint32_t missed = counters.deadline_missed.load(std::memory_order_relaxed);
-    if (missed != misses_at_last_sample_) {
-      misses_at_last_sample_ = missed;
-      emit("resumed", "\"side\":\"reader\",\"deadline_misses\":" + std::to_string(missed));
-    }
-  }
+  /// Allocation-free (it runs on the control path).
+  void note_sample() noexcept;
 
  protected:
   std::atomic<bool> started_{false};
   const EndpointCounters* gate_ = nullptr;
   std::uint32_t misses_at_last_sample_ = 0;  // touched by the listener thread only
-  void emit(std::string_view event, const std::string& fields) const;
+  /// As CountingWriterListener::emit.
+  void emit(const char* event, const char* format, ...) const noexcept __attribute__((format(printf, 3, 4)));
   std::string topic_;
   EventSink sink_;
 };

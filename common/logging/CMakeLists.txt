@@ -2,4 +2,4 @@
 add_library(segway_logging logging.cpp)
 add_library(segway::logging ALIAS segway_logging)
 target_include_directories(segway_logging PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(segway_logging PUBLIC spdlog::spdlog segway::timing PRIVATE segway_warnings)
+target_link_libraries(segway_logging PUBLIC spdlog::spdlog segway::timing segway::rt PRIVATE segway_warnings)

@@ -1,6 +1,9 @@
 #include "logging/logging.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cstring>
+#include <mutex>
 #include <stdexcept>
 
 #include <spdlog/async.h>
@@ -68,29 +71,65 @@ std::string json_escape(std::string_view s) {
 
 EventLog::EventLog(const std::string& process, const std::string& path) : process_(process) {
   if (path.empty()) return;
-  ensure_thread_pool();
+  // Synchronous file logger: only the writer thread below (and emit() in set-up code) write
+  // through it; the control path only posts to the lock-free queue.
   static std::atomic<int> counter{0};
   auto sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(path, true);
-  logger_ = std::make_shared<spdlog::async_logger>("events-" + process + "-" + std::to_string(counter++), sink,
-                                                   spdlog::thread_pool(), spdlog::async_overflow_policy::block);
+  logger_ = std::make_shared<spdlog::logger>("events-" + process + "-" + std::to_string(counter++), sink);
   logger_->set_pattern(R"({"t":"%Y-%m-%dT%H:%M:%S.%fZ",%v})", spdlog::pattern_time_type::utc);
   logger_->set_level(spdlog::level::info);
-  logger_->flush_on(spdlog::level::info);
+  writer_ = std::thread([this] {
+    while (!stop_.load()) {
+      drain();
+      logger_->flush();
+      timing::sleep_until_ns(timing::monotonic_ns() + 5000000);
+    }
+  });
 }
 
-EventLog::~EventLog() { flush(); }
+EventLog::~EventLog() {
+  stop_.store(true);
+  if (writer_.joinable()) writer_.join();
+  drain();
+  if (logger_) logger_->flush();
+}
+
+void EventLog::write(std::int64_t mono_ns, std::string_view event, std::string_view fields) {
+  if (fields.empty())
+    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}")", mono_ns, process_, event);
+  else
+    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}",{})", mono_ns, process_, event, fields);
+}
 
 void EventLog::emit(std::string_view event, std::string_view fields_json) {
+  if (logger_) write(timing::monotonic_ns(), event, fields_json);
+}
+
+void EventLog::post(std::string_view event, std::string_view fields_json) noexcept {
   if (!logger_) return;
-  const std::int64_t mono = timing::monotonic_ns();
-  if (fields_json.empty())
-    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}")", mono, process_, event);
-  else
-    logger_->info(R"("mono_ns":{},"process":"{}","event":"{}",{})", mono, process_, event, fields_json);
+  Record r;
+  r.mono_ns = timing::monotonic_ns();
+  const std::size_t ne = std::min(event.size(), kMaxEvent - 1);
+  std::memcpy(r.event, event.data(), ne);
+  r.event[ne] = '\0';
+  const std::size_t nf = std::min(fields_json.size(), kMaxFields - 1);
+  std::memcpy(r.fields, fields_json.data(), nf);
+  r.fields[nf] = '\0';
+  queue_.push(r);
+}
+
+void EventLog::drain() {
+  // The queue has one consumer at a time: the writer thread, or flush(). Producers never
+  // take this lock.
+  const std::lock_guard<std::mutex> lock(drain_mutex_);
+  Record r;
+  while (queue_.pop(r)) write(r.mono_ns, r.event, r.fields);
 }
 
 void EventLog::flush() {
-  if (logger_) logger_->flush();
+  if (!logger_) return;
+  drain();
+  logger_->flush();
 }
 
 }  // namespace segway::logging

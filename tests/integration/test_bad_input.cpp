@@ -93,7 +93,7 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
     sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
     sd::Participant participant(domain, "default", "rogue");
     auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    sd::CountingWriterListener listener(sd::kCommandTopic, {});
+    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
     auto* writer = participant.writer(topic, "command.writer", &listener, 3000000);  // the plant requests 3 ms
     msg::VoltageCommand c;
     const auto until = segway::test::monotonic_ns() + 1500000000LL;

@@ -2,6 +2,8 @@
 // fill the command) and, after warm-up, the DDS write of the command.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <fstream>
 #include <thread>
 
 #include "alloc_counter.h"
@@ -49,8 +51,8 @@ TEST(ControlPath, CommandWriteAllocatesNothingAfterWarmUp) {
   for (const std::string family : {"default", "udp"}) {
     sd::Participant p(91, family, "alloc-test");
     auto* topic = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    sd::CountingWriterListener wl(sd::kCommandTopic, {});
-    sd::CountingReaderListener rl(sd::kCommandTopic, {});
+    sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
+    sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
     auto* writer = p.writer(topic, "command.writer", &wl, 3000000);
     auto* reader = p.reader(topic, "command.reader", &rl, 3000000);
     for (int i = 0; i < 200 && rl.counters.matched.load() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -79,4 +81,29 @@ TEST(ControlPath, CommandWriteAllocatesNothingAfterWarmUp) {
     RecordProperty(family + "_allocations_per_1000_writes", std::to_string(allocations));
     EXPECT_EQ(allocations, 0u) << family;
   }
+}
+
+TEST(ControlPath, PostingAnEventAllocatesNothingAndItIsWritten) {
+  const std::string path = ::testing::TempDir() + "/segway_events_test.jsonl";
+  std::remove(path.c_str());
+  {
+    logging::EventLog events("test", path);
+    events.post("warm_up");
+    std::size_t allocations = 0;
+    {
+      test::AllocationCounter counter;
+      for (int i = 0; i < 100; ++i) events.post("deadline_missed", R"("topic":"segway/command","count":1)");
+      allocations = counter.count();
+    }
+    EXPECT_EQ(allocations, 0u);
+    EXPECT_EQ(events.dropped(), 0u);
+  }  // the destructor writes what is left
+  std::ifstream in(path);
+  int lines = 0;
+  for (std::string line; std::getline(in, line); ++lines) {
+    EXPECT_EQ(line.front(), '{');
+    EXPECT_EQ(line.back(), '}');
+    EXPECT_NE(line.find(R"("process":"test")"), std::string::npos) << line;
+  }
+  EXPECT_EQ(lines, 101);
 }
