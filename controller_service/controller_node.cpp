@@ -92,6 +92,7 @@ std::string ControllerNode::summary_json() const {
   j["states_rejected"] = counters_.rejected_states.load();
   j["states_lost"] = counters_.lost_states.load();
   j["write_failures"] = counters_.write_failures.load();
+  j["events_dropped"] = events_.dropped();
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()}};
   j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()}};

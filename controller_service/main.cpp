@@ -8,6 +8,7 @@
 #include "analysis/controllability.h"
 #include "control/make_controller.h"
 #include "controller_node.h"
+#include "dds/participant.h"
 #include "service/service.h"
 #include "timing/periodic.h"
 
@@ -22,7 +23,9 @@ int main(int argc, char** argv) {
                  "ownership strength of the command writer (for EXCLUSIVE ownership profiles)")
       ->check(CLI::NonNegativeNumber);
   service::parse_or_exit(app, argc, argv);
-  const config::SegwayConfig cfg = service::load_or_exit("segway-controller", std_opts);
+  const config::SegwayConfig cfg = service::load_or_exit(
+      "segway-controller", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile); },
+      {});
   service::install_signal_handlers();
   int rc = service::kExitOk;
   try {

@@ -6,6 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-docs/figures}
 mkdir -p "$out"
+deploy/build.sh >/dev/null
 A=build/tools/segway_analysis/segway-analysis
 
 echo "== linear analysis at the paper's values (c0 = 100, b0 = 5, c_v = 4, u0 = 24 V)"

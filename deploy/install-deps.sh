@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  g++ cmake ninja-build pkg-config          # toolchain
+  g++ cmake ninja-build                     # toolchain
   libeigen3-dev                             # linear algebra (common/)
   libsundials-dev                           # CVODE integrator (common/sim)
   libyaml-cpp-dev                           # config
@@ -15,7 +15,6 @@ packages=(
   libgtest-dev libgmock-dev                 # tests
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
-  procps                                    # pgrep/pkill in the launch scripts
 )
 
 missing=()

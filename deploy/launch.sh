@@ -23,6 +23,11 @@ stop_all() {
     [ -f "$run/$n.pid" ] || continue
     local pid
     pid=$(cat "$run/$n.pid")
+    # Only signal the process we started: after a reboot or a crash the pid may be another's.
+    case "$(readlink "/proc/$pid/exe" 2>/dev/null)" in
+      */segway-"$n") ;;
+      *) rm -f "$run/$n.pid"; continue ;;
+    esac
     kill -INT "$pid" 2>/dev/null || true
     for _ in $(seq 200); do kill -0 "$pid" 2>/dev/null || break; sleep 0.05; done
     if kill -0 "$pid" 2>/dev/null; then

@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "plant_node.h"
+#include "dds/participant.h"
 #include "service/service.h"
 #include "simulated_plant.h"
 
@@ -30,7 +31,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99))->capture_default_str();
   service::parse_or_exit(app, argc, argv);
   o.wait_for_controller = !no_wait;
-  const config::SegwayConfig cfg = service::load_or_exit("segway-plant", std_opts);
+  const config::SegwayConfig cfg = service::load_or_exit(
+      "segway-plant", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile); },
+      {{"--telemetry", o.telemetry_file}});
   service::install_signal_handlers();
   int rc = service::kExitFailure;
   try {

@@ -69,6 +69,10 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       return reject(k.unknown_state, "unknown_state");
     if (!node_.options_.lockstep && now - c.state_stamp_ns() > node_.cfg_.loop.command_timeout_us * 1000LL)
       return reject(k.stale, "stale");
+    // An answer to an older state than one already accepted must not overwrite it.
+    if (have_accepted_ && seq < last_accepted_seq_) return reject(k.out_of_order, "out_of_order");
+    have_accepted_ = true;
+    last_accepted_seq_ = seq;
     node_.rtt_.record(now - c.state_stamp_ns());
     ++k.accepted;
     node_.command_slot_.store(AcceptedCommand{u, now, seq, c.state_stamp_ns(), c.controller_id()});
@@ -76,10 +80,19 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
 
   PlantNode& node_;
   msg::VoltageCommand sample_{};
+  bool have_accepted_ = false;         // listener thread only
+  std::uint64_t last_accepted_seq_ = 0;
 };
 
 class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  public:
+  /// An operator reset since the latch: a higher count from the same supervisor, or any
+  /// reset from a restarted one (a new epoch counts from 0). A restart alone clears nothing.
+  bool reset_since_latch() const {
+    return sample_.supervisor_epoch() == latched_epoch_ ? sample_.reset_count() > node_.safe_stop_reset_count_.load()
+                                                        : sample_.reset_count() > 0;
+  }
+
   SafetyListener(PlantNode& node, dds::EventSink sink)
       : CountingReaderListener(dds::kSafetyTopic, sink), node_(node) {}
 
@@ -90,14 +103,14 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
       note_sample();
       const bool latched = node_.safe_stop_.load();
       if (sample_.mode() == msg::MODE_SAFE_STOP && !latched) {
+        latched_epoch_ = sample_.supervisor_epoch();
         node_.safe_stop_reset_count_.store(sample_.reset_count());
         node_.safe_stop_.store(true);
         ++node_.safe_stop_events_;
         const std::string reason(sample_.reason().data(), strnlen(sample_.reason().data(), sample_.reason().size()));
         emit("safe_stop_latched", R"("reason":"%s")", logging::json_escape(reason).c_str());
         spdlog::warn("SAFE_STOP from the supervisor ({}): 0 V until reset", reason);
-      } else if (latched && sample_.mode() != msg::MODE_SAFE_STOP &&
-                 sample_.reset_count() > node_.safe_stop_reset_count_.load()) {
+      } else if (latched && sample_.mode() != msg::MODE_SAFE_STOP && reset_since_latch()) {
         node_.safe_stop_.store(false);
         emit("safe_stop_cleared", R"("reset_count":%llu)", static_cast<unsigned long long>(sample_.reset_count()));
         spdlog::info("SAFE_STOP cleared by reset {}", sample_.reset_count());
@@ -108,6 +121,7 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  private:
   PlantNode& node_;
   msg::SafetyStatus sample_{};
+  std::uint64_t latched_epoch_ = 0;  // listener thread only
 };
 
 // ---------------------------------------------------------------------------- node
@@ -257,7 +271,6 @@ int PlantNode::run() {
 
 int PlantNode::run_real_time() {
   const double u0 = cfg_.plant.motor.u0;
-  const long steps = options_.duration > 0 ? std::lround(options_.duration / period_) : -1;
   const std::int64_t timeout_ns = cfg_.loop.command_timeout_us * 1000LL;
   Measurement m;
   backend_.read(m);
@@ -267,22 +280,29 @@ int PlantNode::run_real_time() {
   std::uint64_t seen_version = command_slot_.version();
   bool have_command = false;
   std::uint32_t flags = 0;
-  timing::PeriodicTimer timer(period_ns_);
   std::int64_t tick = timing::monotonic_ns();  // the instant the published state was sampled
+  timing::PeriodicTimer timer(period_ns_, tick);  // ticks at tick + k·period exactly
   publish(seq, m, u, flags);
   record(m, u, NAN, flags);
-  while (!service::stop_requested() && (steps < 0 || static_cast<long>(seq) < steps)) {
+  // Plant time follows the wall clock: after an overrun the skipped periods are integrated
+  // too (the machine did not stop), and the run ends at the requested plant time.
+  const double end_time = options_.duration > 0 ? m.t + options_.duration - 0.5 * period_ : INFINITY;
+  AcceptedCommand fresh{};
+  while (!service::stop_requested() && m.t < end_time) {
     const std::int64_t next_tick = timer.wait();
+    const double interval = static_cast<double>(next_tick - tick) * 1e-9;
     // The newest command, applied from its arrival on (zero-order hold between arrivals).
     double split = 0.0;
     double u_next = u;
     double rtt_us = NAN;
-    const std::uint64_t version = command_slot_.load(cmd);
+    std::uint64_t version = seen_version;
+    // Bounded: never spin behind a listener this thread may have preempted mid-write.
+    if (command_slot_.try_load(fresh, version) && version != seen_version) cmd = fresh;
     if (version != seen_version) {
       seen_version = version;
       have_command = true;
       u_next = cmd.voltage;
-      split = std::clamp(static_cast<double>(cmd.arrival_ns - tick) * 1e-9, 0.0, period_);
+      split = std::clamp(static_cast<double>(cmd.arrival_ns - tick) * 1e-9, 0.0, interval);
       rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
     }
     flags = 0;
@@ -301,7 +321,7 @@ int PlantNode::run_real_time() {
       flags |= msg::STATE_SAFE_STOP;
     }
     const bool ok = backend_.write(u, split) == BackendStatus::kOk &&
-                    backend_.write(u_next, period_ - split) == BackendStatus::kOk &&
+                    backend_.write(u_next, interval - split) == BackendStatus::kOk &&
                     backend_.read(m) == BackendStatus::kOk;
     if (!ok) {
       ++backend_faults_;
@@ -406,12 +426,14 @@ std::string PlantNode::summary_json() const {
   j["commands_rejected"] = {{"non_finite", k.non_finite.load()},
                             {"out_of_range", k.out_of_range.load()},
                             {"stale", k.stale.load()},
-                            {"unknown_state", k.unknown_state.load()}};
+                            {"unknown_state", k.unknown_state.load()},
+                            {"out_of_order", k.out_of_order.load()}};
   j["stale_periods"] = stale_periods_;
   j["saturated_periods"] = saturated_periods_;
   j["loop_overruns"] = overruns_;
   j["backend_faults"] = backend_faults_;
   j["telemetry_rows_dropped"] = telemetry_.dropped();
+  j["events_dropped"] = events_.dropped();
   j["wall_seconds"] = wall_seconds_;
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},

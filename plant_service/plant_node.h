@@ -44,7 +44,8 @@ struct AcceptedCommand {
 
 /// Counters of the command path (atomics: written by the DDS thread, read at the end).
 struct CommandCounters {
-  std::atomic<std::uint64_t> received{0}, accepted{0}, non_finite{0}, out_of_range{0}, stale{0}, unknown_state{0};
+  std::atomic<std::uint64_t> received{0}, accepted{0}, non_finite{0}, out_of_range{0}, stale{0}, unknown_state{0},
+      out_of_order{0};
 };
 
 /// One telemetry row per control period.

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "analysis/controllability.h"
+#include "dds/participant.h"
 #include "service/service.h"
 #include "supervisor_node.h"
 
@@ -13,7 +14,9 @@ int main(int argc, char** argv) {
   service::StandardOptions std_opts;
   service::add_standard_options(app, std_opts);
   service::parse_or_exit(app, argc, argv);
-  const config::SegwayConfig cfg = service::load_or_exit("segway-supervisor", std_opts);
+  const config::SegwayConfig cfg = service::load_or_exit(
+      "segway-supervisor", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile); },
+      {});
   service::install_signal_handlers();
   int rc = service::kExitOk;
   try {

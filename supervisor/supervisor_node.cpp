@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -75,7 +76,11 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
 
 SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityStrip> strip,
                                logging::EventLog& events)
-    : cfg_(cfg), strip_(std::move(strip)), events_(events), monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL) {
+    : cfg_(cfg),
+      strip_(std::move(strip)),
+      events_(events),
+      monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL),
+      epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()) {
   dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
@@ -103,6 +108,7 @@ void SupervisorNode::publish(const Observation& o) {
   status_.stamp_ns(o.now_ns);
   status_.last_state_seq(last_state_seq_.load());
   status_.controllability_margin(o.margin);
+  status_.supervisor_epoch(epoch_);
   status_.reset_count(monitor_.reset_count());
   status_.states_seen(states_.load());
   status_.commands_seen(commands_.load());
@@ -170,6 +176,7 @@ std::string SupervisorNode::summary_json() const {
   j["commands_seen"] = commands_.load();
   j["bad_commands"] = bad_commands_.load();
   j["statuses_published"] = statuses_;
+  j["events_dropped"] = events_.dropped();
   j["max_margin"] = max_margin_.load();
   j["strip_available"] = strip_.has_value();
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},

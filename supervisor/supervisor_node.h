@@ -40,6 +40,7 @@ class SupervisorNode {
   const std::optional<ControllabilityStrip> strip_;
   logging::EventLog& events_;
   SafetyMonitor monitor_;
+  const std::uint64_t epoch_;  ///< random per start, so a plant can tell a restarted supervisor
 
   // Written by the listeners.
   std::atomic<bool> any_state_{false}, any_command_{false};

@@ -10,7 +10,8 @@
 
 namespace segway {
 
-SuccessSet make_success_set(const LinearModel& lin, const LinearStateFeedback& law, double angle_limit) {
+SuccessSet make_success_set(const SegwayModel& model, const LinearStateFeedback& law, double angle_limit) {
+  const LinearModel lin = linearize(model);
   const Matrix6 Acl = lin.A - lin.B * law.gain();
   SuccessSet s;
   s.P = solve_lyapunov(Acl, Matrix6::Identity());
@@ -21,11 +22,19 @@ SuccessSet make_success_set(const LinearModel& lin, const LinearStateFeedback& l
   level = std::min(level, angle_limit * angle_limit / Pinv(kPhi1, kPhi1));
   level = std::min(level, angle_limit * angle_limit / Pinv(kPhi2, kPhi2));
   s.level = level;
-  return s;
+  for (int attempt = 0; attempt < 30; ++attempt) {
+    bool decreasing = true;
+    for (double fraction = 1.0; fraction > 1e-3 && decreasing; fraction *= 0.5)
+      decreasing = certify_success_set(model, law, s, 2000, fraction) < 0.0;
+    if (decreasing) return s;
+    s.level *= 0.5;
+  }
+  throw std::domain_error("no neighbourhood of upright where the nonlinear closed loop provably converges");
 }
 
 double certify_success_set(const SegwayModel& model, const LinearStateFeedback& law, const SuccessSet& set,
-                           int samples) {
+                           int samples, double fraction) {
+  const double level = set.level * fraction;
   // Boundary points q = sqrt(c)·L⁻ᵀ·z/|z|, P = L Lᵀ, z uniform on the unit sphere.
   const Eigen::LLT<Matrix6> llt(set.P);
   const Matrix6 L = llt.matrixL();
@@ -36,10 +45,10 @@ double certify_success_set(const SegwayModel& model, const LinearStateFeedback& 
     Vector6 z;
     for (int j = 0; j < 6; ++j) z[j] = normal(rng);
     z.normalize();
-    const Vector6 q = std::sqrt(set.level) * L.transpose().triangularView<Eigen::Upper>().solve(z);
+    const Vector6 q = std::sqrt(level) * L.transpose().triangularView<Eigen::Upper>().solve(z);
     const Vector6 dq = model.derivative(q, law.voltage(q));
     const double vdot = 2.0 * q.dot(set.P * dq);
-    worst = std::max(worst, vdot / set.level);
+    worst = std::max(worst, vdot / level);
   }
   return worst;
 }
@@ -49,10 +58,10 @@ BasinMap compute_basin(const SegwayModel& model, const LinearStateFeedback& law,
                        const std::function<void(int, int)>& progress) {
   if (grid.n_phi1 < 2 || grid.n_omega1 < 2) throw std::invalid_argument("basin grid needs at least 2x2 points");
   if (!(grid.horizon > 0)) throw std::invalid_argument("basin horizon must be > 0");
-  const LinearModel lin = linearize(model);
-  const SuccessSet success = make_success_set(lin, law);
+  const SuccessSet success = make_success_set(model, law);
   const int total = grid.n_phi1 * grid.n_omega1;
   BasinMap map;
+  map.success_set = success;
   map.points.resize(static_cast<size_t>(total));
   for (int j = 0; j < grid.n_omega1; ++j)
     for (int i = 0; i < grid.n_phi1; ++i) {

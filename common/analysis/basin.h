@@ -15,9 +15,10 @@ namespace segway {
 
 /// A neighbourhood of upright from which convergence is certain:
 /// @f[ \Omega_c = \{ q : q^T P q \le c \} @f], P from (A − BK)ᵀP + P(A − BK) = −I.
-/// c is the largest level on which (i) |K·q| ≤ u0, so the saturation is inactive, and
-/// (ii) |φ1|, |φ2| ≤ angle_limit, so the linearisation error is small; certify_success_set()
-/// checks that the nonlinear V' < 0 on its boundary.
+/// c starts as the largest level on which (i) |K·q| ≤ u0, so the saturation is inactive,
+/// and (ii) |φ1|, |φ2| ≤ angle_limit; it is then halved until the *nonlinear* V' < 0 at
+/// every sampled point of the level sets c·s, s ∈ {1, 1/2, 1/4, …, 1/1024} (so V decreases
+/// throughout Ω_c, not only on its boundary, and trajectories in Ω_c converge).
 struct SuccessSet {
   Matrix6 P;
   double level = 0;
@@ -25,13 +26,13 @@ struct SuccessSet {
   bool contains(const Eigen::MatrixBase<Derived>& q) const { return q.dot(P * q) <= level; }
 };
 
-/// @throws std::domain_error when A − BK is not Hurwitz.
-SuccessSet make_success_set(const LinearModel& lin, const LinearStateFeedback& law, double angle_limit = 0.1);
+/// @throws std::domain_error when A − BK is not Hurwitz, or when no level passes the check.
+SuccessSet make_success_set(const SegwayModel& model, const LinearStateFeedback& law, double angle_limit = 0.1);
 
-/// Samples n points of the boundary of the set and returns the largest nonlinear V'/V found
-/// there (negative means V decreases everywhere sampled). Deterministic sampling.
+/// Samples points of the level set qᵀPq = fraction·level and returns the largest nonlinear
+/// V'/V found there (negative: V decreases everywhere sampled). Deterministic sampling.
 double certify_success_set(const SegwayModel& model, const LinearStateFeedback& law, const SuccessSet& set,
-                           int samples = 20000);
+                           int samples = 20000, double fraction = 1.0);
 
 struct BasinGrid {
   double phi1_min, phi1_max;      ///< [rad]
@@ -52,6 +53,7 @@ struct BasinPoint {
 
 struct BasinMap {
   std::vector<BasinPoint> points;  ///< row-major: ω1 outer, φ1 inner
+  SuccessSet success_set;          ///< the certified neighbourhood that counted as success
   int inside_strip = 0;
   int inside_and_success = 0;
   int success = 0;

@@ -303,14 +303,23 @@ void apply_override(YAML::Node& root, const std::string& assignment) {
   std::vector<std::string> parts;
   std::stringstream ss(path);
   for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
+  if (parts.empty()) throw ConfigError(assignment, "an override is key.path=value");
   // yaml-cpp nodes are handles: walk with copies, assign at the leaf.
   std::vector<YAML::Node> chain{root};
+  std::string walked;
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    walked += (i ? "." : "") + parts[i];
+    if (chain.back().IsScalar() || chain.back().IsSequence())
+      throw ConfigError(walked, "is not a map, so '" + path + "' cannot be set");
     YAML::Node next = chain.back()[parts[i]];
     chain.push_back(next);
   }
+  if (chain.back().IsScalar() || chain.back().IsSequence())
+    throw ConfigError(walked.empty() ? path : walked, "is not a map, so '" + path + "' cannot be set");
   chain.back()[parts.back()] = value;
 }
+
+SegwayConfig read_all(const YAML::Node& root);
 
 }  // namespace
 
@@ -322,7 +331,21 @@ SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::s
     throw ConfigError("<file>", std::string("not valid YAML: ") + e.what());
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  for (const auto& o : overrides) apply_override(root, o);
+  if (!root.IsMap()) throw ConfigError("<file>", "the top level must be a map of sections");
+  try {
+    for (const auto& o : overrides) apply_override(root, o);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError("--set", std::string("cannot apply the override: ") + e.what());
+  }
+  try {
+    return read_all(root);
+  } catch (const YAML::Exception& e) {  // e.g. a key that is not a scalar
+    throw ConfigError("<file>", std::string("unexpected YAML structure: ") + e.what());
+  }
+}
+
+namespace {
+SegwayConfig read_all(const YAML::Node& root) {
   SegwayConfig c;
   MapReader r(root, "");
   c.plant = read_plant(r.child("plant"));
@@ -334,6 +357,7 @@ SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::s
   r.finish();
   return c;
 }
+}  // namespace
 
 SegwayConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path);

@@ -17,6 +17,17 @@ Eigen::Matrix<double, 1, 6> place_poles(const LinearModel& lin, const Eigen::Ref
       if (!paired) throw std::invalid_argument("complex poles must come in conjugate pairs");
     }
   }
+  // Every complex pole needs its own conjugate partner: the polynomial must be real.
+  {
+    Eigen::VectorXcd c = Eigen::VectorXcd::Zero(7);
+    c[0] = 1.0;
+    for (Eigen::Index k = 0; k < 6; ++k) {
+      for (Eigen::Index j = k + 1; j > 0; --j) c[j] = c[j - 1] - poles[k] * c[j];
+      c[0] = -poles[k] * c[0];
+    }
+    if (c.imag().cwiseAbs().maxCoeff() > 1e-9 * (1.0 + c.real().cwiseAbs().maxCoeff()))
+      throw std::invalid_argument("complex poles must come in conjugate pairs");
+  }
   const FrobeniusForm f = frobenius_form(lin);
   const Eigen::VectorXd desired = poly_from_roots(poles);
   const Eigen::Matrix<double, 1, 6> k = (desired.head<6>() - f.char_poly.head<6>()).transpose();

@@ -9,6 +9,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 
 #include "logging/logging.h"
+#include "timing/periodic.h"
 
 namespace segway::dds {
 
@@ -22,12 +23,36 @@ void load_profiles(const std::string& xml_file) {
   loaded.insert(xml_file);
 }
 
+void check_profiles(const std::string& xml_file, const std::string& family) {
+  try {
+    load_profiles(xml_file);
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(std::string("dds.qos_file: ") + e.what());
+  }
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos pqos;
+  if (factory->get_participant_qos_from_profile(family + ".participant", pqos) != ReturnCode_t::RETCODE_OK)
+    throw std::invalid_argument("dds.profile: no profile family '" + family + "' in '" + xml_file +
+                                "' (its participant profile '" + family + ".participant' is missing)");
+  // Writer and reader profiles are looked up when the entities are created; a missing one
+  // fails there with its name.
+}
+
 eprosima::fastrtps::Duration_t duration_ns(std::int64_t ns) {
   return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ns / 1000000000),
                                         static_cast<std::uint32_t>(ns % 1000000000));
 }
 
 namespace {
+/// Counts a miss; true when its event is worth posting (first few of an episode, then 1 in 100).
+bool count_miss(EndpointCounters& k, std::uint32_t& total) noexcept {
+  total = k.deadline_missed.fetch_add(1) + 1;
+  const std::int64_t now = timing::monotonic_ns();
+  const std::int64_t last = k.last_miss_ns.exchange(now);
+  const std::uint32_t episode = now - last > 50000000 ? (k.episode_misses.store(1), 1U) : k.episode_misses.fetch_add(1) + 1;
+  return episode <= 5 || episode % 100 == 0;
+}
+
 /// {"topic":"<topic>",<formatted fields>} into a stack buffer, then post it.
 void post_event(logging::EventLog* sink, const std::string& topic, const char* event, const char* format,
                 va_list args) noexcept {
@@ -71,8 +96,8 @@ void CountingWriterListener::on_publication_matched(fdds::DataWriter*, const fdd
 void CountingWriterListener::on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus&) {
   if (counters.matched.load() <= 0) return;  // nobody to miss it
   if (gate_ && gate_->matched.load() <= 0) return;
-  const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
-  if (n <= 20 || n % 100 == 0) emit("deadline_missed", R"("side":"writer","count":%u)", n);
+  std::uint32_t n = 0;
+  if (count_miss(counters, n)) emit("deadline_missed", R"("side":"writer","count":%u)", n);
 }
 void CountingWriterListener::on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) {
   counters.incompatible_qos.fetch_add(1);
@@ -91,8 +116,8 @@ void CountingReaderListener::on_requested_deadline_missed(fdds::DataReader*,
                                                           const fdds::RequestedDeadlineMissedStatus&) {
   if (!started_.load() || counters.matched.load() <= 0) return;  // stream not running
   if (gate_ && gate_->matched.load() <= 0) return;
-  const std::uint32_t n = counters.deadline_missed.fetch_add(1) + 1;
-  if (n <= 20 || n % 100 == 0) emit("deadline_missed", R"("side":"reader","count":%u)", n);
+  std::uint32_t n = 0;
+  if (count_miss(counters, n)) emit("deadline_missed", R"("side":"reader","count":%u)", n);
 }
 void CountingReaderListener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
   counters.liveliness_changes.fetch_add(1);

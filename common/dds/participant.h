@@ -34,6 +34,10 @@ inline constexpr const char* kSafetyTopic = "segway/safety";
 /// @throws std::runtime_error naming the file when Fast DDS refuses it.
 void load_profiles(const std::string& xml_file);
 
+/// Loads the file and checks that the family's participant profile exists.
+/// @throws std::invalid_argument naming the file or the missing profile.
+void check_profiles(const std::string& xml_file, const std::string& family);
+
 /// Where the listeners report what they see; may be null. Listeners run on DDS threads,
 /// the controller's on the control path, so they only post(): no allocation, no lock.
 using EventSink = logging::EventLog*;
@@ -41,6 +45,8 @@ using EventSink = logging::EventLog*;
 /// Counters shared by the writer and reader listeners of one endpoint. Lock-free.
 struct EndpointCounters {
   std::atomic<std::uint32_t> deadline_missed{0};
+  std::atomic<std::int64_t> last_miss_ns{0};       ///< for thinning the events of one episode
+  std::atomic<std::uint32_t> episode_misses{0};
   std::atomic<std::int32_t> matched{0};
   std::atomic<std::uint32_t> liveliness_changes{0};
   std::atomic<std::int32_t> alive_writers{0};
@@ -48,8 +54,9 @@ struct EndpointCounters {
 };
 
 /// Writer listener: counts offered-deadline misses and matches and reports them. Every writer
-/// with a deadline needs one (Fast DDS 2.9 dereferences it on a miss). Events of a flood of
-/// misses are thinned (the first 20, then one in 100); the counters count every one.
+/// with a deadline needs one (Fast DDS 2.9 dereferences it on a miss). Events of a run of
+/// misses are thinned (the first 5 of each episode, then one in 100; an episode starts after
+/// 50 ms without a miss); the counters count every one.
 class CountingWriterListener : public fdds::DataWriterListener {
  public:
   CountingWriterListener(std::string topic, EventSink sink) : topic_(std::move(topic)), sink_(sink) {}

@@ -35,6 +35,23 @@ class SeqLock {
     }
   }
 
+  /// As load(), but gives up after max_tries attempts that met a write in flight (returns
+  /// false, `out` unspecified). For a real-time reader that must not spin behind a writer it
+  /// may have preempted.
+  bool try_load(T& out, std::uint64_t& version, int max_tries = 64) const noexcept {
+    for (int i = 0; i < max_tries; ++i) {
+      const std::uint64_t v1 = version_.load(std::memory_order_acquire);
+      if (v1 & 1U) continue;
+      copy_out(out);
+      std::atomic_thread_fence(std::memory_order_acquire);
+      if (version_.load(std::memory_order_relaxed) == v1) {
+        version = v1 / 2;
+        return true;
+      }
+    }
+    return false;
+  }
+
   /// Number of stores so far, without copying.
   std::uint64_t version() const noexcept { return version_.load(std::memory_order_acquire) / 2; }
 

@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <stdexcept>
+
+#include <unistd.h>
 
 namespace segway::service {
 namespace {
@@ -36,24 +39,50 @@ void parse_or_exit(CLI::App& app, int argc, char** argv) {
   }
 }
 
-config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o) {
+namespace {
+/// Refuses an output path whose folder does not exist or cannot be written.
+void check_writable(const std::string& option, const std::string& path) {
+  if (path.empty()) return;
+  const std::filesystem::path p = std::filesystem::absolute(path);
+  const std::filesystem::path dir = p.parent_path();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw std::invalid_argument(option + ": folder '" + dir.string() + "' does not exist");
+  if (::access(dir.c_str(), W_OK) != 0) throw std::invalid_argument(option + ": cannot write in '" + dir.string() + "'");
+  if (std::filesystem::exists(p, ec) && ::access(p.c_str(), W_OK) != 0)
+    throw std::invalid_argument(option + ": cannot write '" + p.string() + "'");
+}
+
+[[noreturn]] void refuse(const std::string& name, const std::string& what) {
+  std::cerr << name << ": config error: " << what << "\n";
+  std::exit(kExitUsage);
+}
+}  // namespace
+
+config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o, const ConfigCheck& check,
+                                  const std::vector<std::pair<std::string, std::string>>& extra_outputs) {
   try {
+    check_writable("--log-file", o.log_file);
+    check_writable("--events", o.events_file);
+    check_writable("--summary", o.summary_file);
+    for (const auto& [option, path] : extra_outputs) check_writable(option, path);
     logging::setup(name, o.log_level, o.log_file);
   } catch (const std::exception& e) {
-    std::cerr << name << ": " << e.what() << "\n";
-    std::exit(kExitUsage);
+    refuse(name, e.what());
   }
+  config::SegwayConfig cfg;
   try {
     std::vector<std::string> sets = o.sets;
     if (o.domain >= 0) sets.push_back("dds.domain=" + std::to_string(o.domain));
     if (!o.qos_file.empty()) sets.push_back("dds.qos_file=" + std::filesystem::absolute(o.qos_file).string());
     if (!o.qos_profile.empty()) sets.push_back("dds.profile=" + o.qos_profile);
-    return config::load_config(o.config, sets);
-  } catch (const config::ConfigError& e) {
-    std::cerr << name << ": config error: " << e.what() << "\n";
+    cfg = config::load_config(o.config, sets);
+    if (check) check(cfg);
+  } catch (const std::exception& e) {
     logging::shutdown();
-    std::exit(kExitUsage);
+    refuse(name, e.what());
   }
+  return cfg;
 }
 
 void install_signal_handlers() {

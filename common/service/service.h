@@ -6,6 +6,8 @@
 
 #include <atomic>
 #include <csignal>
+#include <functional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -39,9 +41,16 @@ void add_standard_options(CLI::App& app, StandardOptions& o);
 /// Parses the command line; on --help exits 0, on a bad argument prints why and exits 2.
 void parse_or_exit(CLI::App& app, int argc, char** argv);
 
-/// Loads the config with --set overrides and --domain/--qos-* applied, sets up logging.
-/// On a ConfigError prints "<name>: config error: <key>: <rule>" and exits with kExitUsage.
-config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o);
+/// A check of the loaded config that needs more than the config itself (e.g. that the QoS
+/// profile exists); throws std::exception with a message naming what is wrong.
+using ConfigCheck = std::function<void(const config::SegwayConfig&)>;
+
+/// Loads the config with --set overrides and --domain/--qos-* applied, sets up logging,
+/// checks that every output file named on the command line (and `extra_outputs`) can be
+/// written, then runs `check`. On any refusal prints "<name>: config error: ..." and exits
+/// with kExitUsage.
+config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions& o, const ConfigCheck& check = {},
+                                  const std::vector<std::pair<std::string, std::string>>& extra_outputs = {});
 
 /// SIGINT/SIGTERM set the flag; SIGUSR1 increments the reset counter (supervisor reset).
 void install_signal_handlers();

@@ -29,7 +29,8 @@ StepStatus run_sampled_loop(Simulator& sim, const ControlLaw& law, double period
     const StepStatus s = sim.step(u, period);
     if (s != StepStatus::kOk) return s;
   }
-  on_sample(LoopSample{sim.time(), sim.state(), law.voltage(sim.state())});
+  const double last = law.voltage(sim.state());
+  on_sample(LoopSample{sim.time(), sim.state(), clamp ? saturate(last, u0) : last});
   return StepStatus::kOk;
 }
 

@@ -50,7 +50,7 @@ class Simulator {
   double time() const { return t_; }
   const Vector6& state() const { return x_; }
   const SegwayModel& model() const { return model_; }
-  /// Internal CVODE steps since construction (for benchmarks and diagnostics).
+  /// Internal CVODE steps since the last re-initialisation (for diagnostics).
   long internal_steps() const;
 
  private:

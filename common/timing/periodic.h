@@ -2,6 +2,7 @@
 /// @file
 /// Periodic execution on CLOCK_MONOTONIC with absolute deadlines (no drift accumulates).
 
+#include <cerrno>
 #include <cstdint>
 #include <ctime>
 
@@ -14,10 +15,10 @@ inline std::int64_t monotonic_ns() {
   return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-/// Sleeps until an absolute CLOCK_MONOTONIC time (retries on EINTR).
+/// Sleeps until an absolute CLOCK_MONOTONIC time (retries on EINTR only).
 inline void sleep_until_ns(std::int64_t t_ns) {
   timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -61,6 +62,26 @@ TEST(BadConfig, ImpossibleOverrideIsRefusedByEveryService) {
   const auto dir = work_dir("bad_override");
   expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.motor.u0=0"},
                  "plant.motor.u0");
+}
+
+TEST(BadConfig, OverrideIntoAScalarIsRefused) {
+  const auto dir = work_dir("bad_override_path");
+  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.gravity.x=1"},
+                 "plant.gravity");
+}
+
+TEST(BadConfig, UnknownQosProfileOrFileIsRefused) {
+  const auto dir = work_dir("bad_qos");
+  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--qos-profile", "nope"}, "nope");
+  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--qos-file", (dir / "none.xml").string()},
+                 "dds.qos_file");
+}
+
+TEST(BadConfig, UnwritableOutputIsRefused) {
+  const auto dir = work_dir("bad_output");
+  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--events",
+                       (dir / "no" / "such" / "dir" / "e.jsonl").string()},
+                 "--events");
 }
 
 TEST(BadConfig, MissingFileAndBadArgumentsExitTwo) {
@@ -128,4 +149,96 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   }
   EXPECT_GT(rows, 1000);
   EXPECT_NE(read_file((dir / "plant.jsonl").string()).find("\"command_rejected\""), std::string::npos);
+}
+
+namespace {
+/// Keeps the newest PlantState it hears (test side; a mutex is fine here).
+class LatestState : public segway::dds::CountingReaderListener {
+ public:
+  LatestState() : CountingReaderListener(segway::dds::kStateTopic, nullptr) {}
+  void on_data_available(segway::dds::fdds::DataReader* reader) override {
+    segway::msg::PlantState s;
+    segway::dds::fdds::SampleInfo info;
+    while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      const std::lock_guard<std::mutex> lock(mutex_);
+      latest_ = s;
+      ++count_;
+    }
+  }
+  bool get(segway::msg::PlantState& out, std::uint64_t& count) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    out = latest_;
+    count = count_;
+    return count_ > 0;
+  }
+
+ private:
+  std::mutex mutex_;
+  segway::msg::PlantState latest_{};
+  std::uint64_t count_ = 0;
+};
+}  // namespace
+
+TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
+  const auto dir = work_dir("stale_commands");
+  const int domain = 62;
+  const std::string summary = (dir / "plant.json").string();
+  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain",
+                 std::to_string(domain), "--no-wait", "--duration", "3", "--summary", summary},
+                (dir / "plant.log").string());
+  {
+    namespace sd = segway::dds;
+    namespace msg = segway::msg;
+    sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+    sd::Participant participant(domain, "default", "rogue");
+    auto* state_topic = participant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+    auto* cmd_topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    LatestState states;
+    participant.reader(state_topic, "state.reader", &states, 0);
+    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
+    auto* writer = participant.writer(cmd_topic, "command.writer", &listener, 3000000);
+    const auto until = segway::test::monotonic_ns() + 2000000000LL;
+    msg::PlantState s, later;
+    std::uint64_t n = 0, m = 0;
+    int rounds = 0;
+    while (segway::test::monotonic_ns() < until) {
+      if (!states.get(s, n)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      // Stale: a real state, answered 6 ms after it was published.
+      std::this_thread::sleep_for(std::chrono::milliseconds(6));
+      msg::VoltageCommand c;
+      c.voltage(1.0);
+      c.state_seq(s.seq());
+      c.state_stamp_ns(s.stamp_ns());
+      writer->write(&c);
+      // Out of order: answer the newest state, then the one before it, both fresh.
+      do {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        states.get(later, m);
+      } while (m == n);
+      states.get(s, n);
+      do {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        states.get(later, m);
+      } while (m == n);
+      c.state_seq(later.seq());
+      c.state_stamp_ns(later.stamp_ns());
+      writer->write(&c);
+      c.state_seq(s.seq());
+      c.state_stamp_ns(s.stamp_ns());
+      writer->write(&c);
+      ++rounds;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_GT(rounds, 20);
+  }
+  ASSERT_EQ(plant.wait(30), 0) << read_file((dir / "plant.log").string());
+  const auto j = nlohmann::json::parse(read_file(summary));
+  std::cout << "rejected: " << j["commands_rejected"].dump() << ", accepted " << j["commands_received"] << "\n";
+  EXPECT_GT(j["commands_rejected"]["stale"].get<int>(), 10);
+  EXPECT_GT(j["commands_rejected"]["out_of_order"].get<int>(), 5);
+  EXPECT_GT(j["commands_received"].get<int>(), 5) << "the fresh, in-order answers were accepted";
 }

@@ -82,7 +82,8 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
   EXPECT_FALSE(s["safe_stop"].get<bool>());
   EXPECT_LT(s["max_abs_phi1_deg"].get<double>(), 20.0);
-  EXPECT_EQ(s["states_published"].get<int>(), 10001);
+  EXPECT_NEAR(s["final_state"]["t"].get<double>(), 10.0, 1e-9);
+  EXPECT_GT(s["states_published"].get<int>(), 9900) << "a period skipped after an overrun is not published";
   EXPECT_GT(s["commands_received"].get<int>(), 9500) << "nearly every state answered";
   EXPECT_GT(s["rtt_us"]["count"].get<int>(), 9500);
   EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "the median round trip fits the period";

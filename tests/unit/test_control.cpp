@@ -43,6 +43,10 @@ TEST(PolePlacement, RefusesBadPoles) {
   unpaired[0] = std::complex<double>(-1, 1);
   EXPECT_THROW(place_poles(lin, unpaired), std::invalid_argument);
   EXPECT_THROW(place_poles_at(lin, -3.0), std::invalid_argument);
+  Eigen::VectorXcd unbalanced = Eigen::VectorXcd::Constant(6, -1.0);
+  unbalanced[0] = unbalanced[1] = std::complex<double>(-1, 1);  // two of a+bi, one a-bi
+  unbalanced[2] = std::complex<double>(-1, -1);
+  EXPECT_THROW(place_poles(lin, unbalanced), std::invalid_argument);
 }
 
 TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
@@ -73,9 +77,14 @@ TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
 TEST(Basin, SuccessSetIsCertifiedOnTheNonlinearModel) {
   const SegwayModel m{SegwayParams{}};
   const auto law = make_pole_placement(m, 3.0, {}, true);
-  const SuccessSet set = make_success_set(linearize(m), law);
+  const SuccessSet set = make_success_set(m, law);
   EXPECT_GT(set.level, 0);
-  EXPECT_LT(certify_success_set(m, law, set), 0.0) << "V must decrease on the boundary";
+  for (double fraction : {1.0, 0.3, 0.01})
+    EXPECT_LT(certify_success_set(m, law, set, 20000, fraction), 0.0) << "V must decrease at level fraction " << fraction;
+  // The check is not vacuous: far beyond the set the bounded voltage cannot make V decrease.
+  SuccessSet huge = set;
+  huge.level *= 1e4;
+  EXPECT_GT(certify_success_set(m, law, huge, 20000), 0.0);
 }
 
 TEST(Basin, MapIsInsideTheStripAndNotEmpty) {
@@ -87,7 +96,13 @@ TEST(Basin, MapIsInsideTheStripAndNotEmpty) {
               .n_phi1 = 21, .n_omega1 = 21, .horizon = 20.0};
   const BasinMap map = compute_basin(m, law, strip, g);
   EXPECT_GT(map.coverage(), 0.5);
-  EXPECT_LE(map.coverage(), 1.0);
+  // Deep inside the strip everything is caught.
+  for (const auto& p : map.points) {
+    Vector6 q = Vector6::Zero();
+    q[kPhi1] = p.phi1;
+    q[kOmega1] = p.omega1;
+    if (strip.margin(q) < 0.25) EXPECT_EQ(p.result, BasinResult::kSuccess) << p.phi1 << ", " << p.omega1;
+  }
   // Far outside the strip nothing can be caught.
   int far_success = 0;
   for (const auto& p : map.points) {

@@ -308,6 +308,8 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   sink.close();
   std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n", strip.lambda1,
               strip.limit_angle * kDeg, strip.limit_rate);
+  std::printf("success: entering V = q'Pq <= %.4g, certified on the nonlinear model (V' < 0 on every sampled level)\n",
+              map.success_set.level);
   std::printf("coverage: %d of %d grid points succeed; %d of %d inside the strip: coverage = %.4f\n", map.success,
               int(map.points.size()), map.inside_and_success, map.inside_strip, map.coverage());
   if (!d.png.empty()) {
