@@ -1,5 +1,8 @@
 #include "controller_node.h"
 
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 
@@ -30,7 +33,12 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
     auto& k = node_.counters_;
-    while (reader->take_next_sample(&state_, &info) == ReturnCode_t::RETCODE_OK) {
+    static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
+    k.control_thread_tid.store(tid, std::memory_order_relaxed);
+    // read, not take: with KEEP_LAST 1 the sample stays until the next replaces it. Taking it
+    // empties the instance, and Fast DDS 2.9 then allocates a map node to re-insert it on the
+    // next sample: one heap allocation per state on the control path (measured by a test).
+    while (reader->read_next_sample(&state_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
       ++k.states;

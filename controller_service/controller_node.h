@@ -38,6 +38,9 @@ class ControlStep {
 
 struct ControllerCounters {
   std::atomic<std::uint64_t> states{0}, commands{0}, rejected_states{0}, write_failures{0}, lost_states{0};
+  /// Kernel id of the thread that runs the control path (a Fast DDS receive thread): to give
+  /// that one thread real-time priority (chrt -p), and for the allocation test.
+  std::atomic<int> control_thread_tid{0};
 };
 
 class ControllerNode {

@@ -26,6 +26,8 @@ bool worth_reporting(std::uint64_t n) { return n <= 20 || n % 1000 == 0; }
 
 // ---------------------------------------------------------------------------- listeners
 
+// Listeners use read_next_sample, not take: see ControllerNode (take costs Fast DDS 2.9 a heap
+// allocation per sample).
 class PlantNode::CommandListener final : public dds::CountingReaderListener {
  public:
   CommandListener(PlantNode& node, dds::EventSink sink)
@@ -33,7 +35,7 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
-    while (reader->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
+    while (reader->read_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
       const std::int64_t now = timing::monotonic_ns();
@@ -98,7 +100,7 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
-    while (reader->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
+    while (reader->read_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
       const bool latched = node_.safe_stop_.load();

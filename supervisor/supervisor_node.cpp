@@ -25,7 +25,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
   StateListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kStateTopic, sink), node_(node) {}
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
-    while (reader->take_next_sample(&s_, &info) == ReturnCode_t::RETCODE_OK) {
+    while (reader->read_next_sample(&s_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
       const std::int64_t now = timing::monotonic_ns();
@@ -56,7 +56,7 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
   CommandListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kCommandTopic, sink), node_(node) {}
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
-    while (reader->take_next_sample(&c_, &info) == ReturnCode_t::RETCODE_OK) {
+    while (reader->read_next_sample(&c_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
       ++node_.commands_;

@@ -1,5 +1,9 @@
 #include "alloc_counter.h"
 
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cstdlib>
 #include <new>
 
@@ -13,7 +17,18 @@ void __libc_free(void*);
 namespace {
 thread_local std::size_t g_allocations = 0;
 thread_local int g_active = 0;
+std::atomic<int> g_watch_tid{0};
+std::atomic<std::size_t> g_watched{0};
+inline int this_tid() {
+  static thread_local const int tid = static_cast<int>(syscall(SYS_gettid));
+  return tid;
+}
 inline void note() {
+  const int watched = g_watch_tid.load(std::memory_order_relaxed);
+  if (watched != 0 && this_tid() == watched) {
+    g_watched.fetch_add(1, std::memory_order_relaxed);
+    if (std::getenv("SEGWAY_ALLOC_ABORT")) std::abort();  // find the culprit under gdb
+  }
   if (g_active) {
     ++g_allocations;
     if (std::getenv("SEGWAY_ALLOC_ABORT")) std::abort();  // find the culprit under gdb
@@ -41,4 +56,10 @@ namespace segway::test {
 AllocationCounter::AllocationCounter() : start_(g_allocations) { ++g_active; }
 AllocationCounter::~AllocationCounter() { --g_active; }
 std::size_t AllocationCounter::count() const { return g_allocations - start_; }
+void watch_thread(int tid) {
+  g_watched.store(0);
+  g_watch_tid.store(tid);
+}
+void stop_watching() { g_watch_tid.store(0); }
+std::size_t watched_allocations() { return g_watched.load(); }
 }  // namespace segway::test

@@ -5,6 +5,7 @@
 /// malloc family, so allocations inside shared libraries (SUNDIALS, Fast DDS) count too.
 
 #include <cstddef>
+#include <sys/types.h>
 
 namespace segway::test {
 
@@ -20,5 +21,11 @@ class AllocationCounter {
  private:
   std::size_t start_;
 };
+
+/// Counts the allocations of one other thread, by kernel thread id (e.g. a DDS listener
+/// thread that runs the control path). One watch at a time.
+void watch_thread(int tid);
+void stop_watching();
+std::size_t watched_allocations();
 
 }  // namespace segway::test

@@ -2,6 +2,10 @@
 // fill the command) and, after warm-up, the DDS write of the command.
 #include <gtest/gtest.h>
 
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cstdio>
 #include <fstream>
 #include <thread>
@@ -9,8 +13,11 @@
 #include "alloc_counter.h"
 #include "control/make_controller.h"
 #include "controller_node.h"
+#include "plant_node.h"
+#include "simulated_plant.h"
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 
+#include "config/config.h"
 #include "dds/participant.h"
 
 using namespace segway;
@@ -106,4 +113,87 @@ TEST(ControlPath, PostingAnEventAllocatesNothingAndItIsWritten) {
     EXPECT_NE(line.find(R"("process":"test")"), std::string::npos) << line;
   }
   EXPECT_EQ(lines, 101);
+}
+
+TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
+  // The real ControllerNode in this process, fed by a test plant over shared memory. After a
+  // warm-up, every allocation made by the thread that runs its on_data_available is counted.
+  eprosima::fastrtps::LibrarySettingsAttributes library;
+  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=93"});
+  const SegwayModel model(cfg.plant);
+  const auto law = make_pole_placement(model, 2.0, {}, true);
+  logging::EventLog events("test", "");
+  controller::ControllerNode node(cfg, law, {}, events);
+
+  sd::Participant plant(93, cfg.dds.profile, "test-plant");
+  auto* state_topic = plant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+  auto* cmd_topic = plant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+  sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
+  sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
+  auto* writer = plant.writer(state_topic, "state.writer", &wl, 3000000);
+  plant.reader(cmd_topic, "command.reader", &rl, 3000000);
+  for (int i = 0; i < 300 && (wl.counters.matched.load() == 0 || rl.counters.matched.load() == 0); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_GT(wl.counters.matched.load(), 0);
+
+  msg::PlantState s;
+  s.phi() = {0.0, 0.05, -0.04};
+  s.omega() = {0.5, 0.0, 0.0};
+  auto publish = [&](int n, std::uint64_t first) {
+    for (int i = 0; i < n; ++i) {
+      s.seq(first + static_cast<std::uint64_t>(i));
+      s.stamp_ns(static_cast<std::int64_t>(first) + i);
+      writer->write(&s);
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  };
+  publish(300, 0);
+  const int tid = node.counters().control_thread_tid.load();
+  ASSERT_NE(tid, 0) << "the controller saw no state";
+  const auto commands_before = node.counters().commands.load();
+  test::watch_thread(tid);
+  publish(1000, 300);
+  test::stop_watching();
+  const auto answered = node.counters().commands.load() - commands_before;
+  std::cout << "control thread " << tid << ": " << test::watched_allocations() << " allocations while answering "
+            << answered << " states\n";
+  EXPECT_GT(answered, 900u);
+  EXPECT_EQ(test::watched_allocations(), 0u);
+}
+
+TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
+  // The real PlantNode (SUNDIALS backend) and ControllerNode in this process, over shared
+  // memory. Allocations of the plant's loop thread are counted in the middle of the run.
+  eprosima::fastrtps::LibrarySettingsAttributes library;
+  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=94"});
+  const SegwayModel model(cfg.plant);
+  const auto law = make_pole_placement(model, 2.0, {}, true);
+  logging::EventLog events("test", "");
+  controller::ControllerNode controller(cfg, law, {}, events);
+  plant::SimulatedPlant backend(model, cfg.simulation);
+  plant::PlantOptions options;
+  options.duration = 2.5;
+  plant::PlantNode node(cfg, backend, options, events);
+  std::atomic<int> loop_tid{0};
+  int rc = -1;
+  std::thread loop([&] {
+    loop_tid = static_cast<int>(syscall(SYS_gettid));
+    rc = node.run();
+  });
+  // Matching takes ~0.3 s, then the loop starts; count from 1.0 s to 2.0 s after start.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  test::watch_thread(loop_tid.load());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  test::stop_watching();
+  const std::size_t allocations = test::watched_allocations();
+  loop.join();
+  EXPECT_EQ(rc, 0);
+  std::cout << "plant loop thread: " << allocations << " allocations in 1 s of the 1 kHz loop\n";
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(controller.counters().commands.load(), 1500u) << "the loop really ran";
 }
