@@ -63,7 +63,10 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
     for (int i = 0; i < 6; ++i) worst = std::max(worst, std::abs(rows[k][1 + i] - offline[k].x[i]));
   }
   EXPECT_LT(worst, 1e-9) << "largest state difference between DDS lockstep and offline";
-  RecordProperty("max_state_difference", std::to_string(worst));
+  char worst_text[32];
+  std::snprintf(worst_text, sizeof worst_text, "%.3g", worst);
+  RecordProperty("max_state_difference", worst_text);
+  std::cout << "lockstep vs offline: largest state difference " << worst_text << "\n";
   const auto s = loop.summary("plant");
   EXPECT_EQ(s["states_published"].get<int>(), 3001);
   EXPECT_GE(s["commands_received"].get<int>(), 3000);  // the last state may be answered too

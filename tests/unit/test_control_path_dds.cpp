@@ -23,6 +23,16 @@
 using namespace segway;
 namespace sd = segway::dds;
 
+namespace {
+/// Without this, Fast DDS hands samples between entities of one process directly; the tests
+/// want the transport path the services use between processes.
+void no_intraprocess_shortcut() {
+  eprosima::fastrtps::LibrarySettingsAttributes library;
+  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+}
+}  // namespace
+
 TEST(ControlPath, ControlStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
   const auto law = make_pole_placement(m, 2.0, {}, true);
@@ -51,9 +61,7 @@ TEST(ControlPath, ControlStepAllocatesNothing) {
 TEST(ControlPath, CommandWriteAllocatesNothingAfterWarmUp) {
   // No in-process shortcut: the write goes through the transport (shared memory or UDP), as
   // between the services.
-  eprosima::fastrtps::LibrarySettingsAttributes library;
-  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
-  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  no_intraprocess_shortcut();
   sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
   for (const std::string family : {"default", "udp"}) {
     sd::Participant p(91, family, "alloc-test");
@@ -118,9 +126,7 @@ TEST(ControlPath, PostingAnEventAllocatesNothingAndItIsWritten) {
 TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
   // The real ControllerNode in this process, fed by a test plant over shared memory. After a
   // warm-up, every allocation made by the thread that runs its on_data_available is counted.
-  eprosima::fastrtps::LibrarySettingsAttributes library;
-  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
-  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=93"});
   const SegwayModel model(cfg.plant);
   const auto law = make_pole_placement(model, 2.0, {}, true);
@@ -167,9 +173,7 @@ TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
 TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
   // The real PlantNode (SUNDIALS backend) and ControllerNode in this process, over shared
   // memory. Allocations of the plant's loop thread are counted in the middle of the run.
-  eprosima::fastrtps::LibrarySettingsAttributes library;
-  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
-  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=94"});
   const SegwayModel model(cfg.plant);
   const auto law = make_pole_placement(model, 2.0, {}, true);
