@@ -2,6 +2,7 @@
 /// @file
 /// Starts the three real services on a private domain, as a user would, for one test.
 
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -14,6 +15,16 @@
 namespace segway::test {
 
 namespace fs = std::filesystem;
+
+/// The services run at SCHED_FIFO 20 where the machine permits it, as deploy/demo.sh and the
+/// systemd units run them; elsewhere at normal priority.
+inline const std::vector<std::string>& rt_prefix() {
+  static const std::vector<std::string> prefix = [] {
+    if (std::system("chrt -f 20 true >/dev/null 2>&1") == 0) return std::vector<std::string>{"/usr/bin/chrt", "-f", "20"};
+    return std::vector<std::string>{};
+  }();
+  return prefix;
+}
 
 struct Loop {
   fs::path dir;
@@ -34,7 +45,8 @@ struct Loop {
   std::string path(const std::string& file) const { return (dir / file).string(); }
 
   std::vector<std::string> args(const std::string& bin, const std::string& who, std::vector<std::string> extra = {}) const {
-    std::vector<std::string> a{bin};
+    std::vector<std::string> a = rt_prefix();
+    a.push_back(bin);
     a.insert(a.end(), common.begin(), common.end());
     a.insert(a.end(), {"--events", path(who + ".jsonl"), "--summary", path(who + ".json")});
     a.insert(a.end(), extra.begin(), extra.end());
