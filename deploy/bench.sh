@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs the benchmarks and reports each as a ratio to BM_Baseline of the same run.
-#   deploy/bench.sh [--loop] [OUT_DIR]   --loop also times a 10 s three-process run (RTT).
+#   deploy/bench.sh [--loop] [OUT_DIR]   --loop also compares the three-process loop's round
+#   trip with a raw UDP ping-pong baseline, both at 1 kHz in the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 loop=0
@@ -27,5 +28,22 @@ print(f"(baseline: 6x6 matrix-vector product, {base:.1f} ns on this machine now;
       f" {j['context']['num_cpus']} cpus)")
 PY
 if [ "$loop" = 1 ]; then
-  deploy/demo.sh --duration 10 --out "$out/loop" | tail -n +1 | grep -E "round trip|deadline|loop:"
+  # The loop's round trip against a raw UDP ping-pong between two processes, both at 1 kHz,
+  # in this same session, at normal priority and at SCHED_FIFO 20 (where permitted).
+  for rt in 0 20; do
+    pre=()
+    if [ "$rt" -gt 0 ]; then chrt -f "$rt" true 2>/dev/null || continue; pre=(chrt -f "$rt"); fi
+    "${pre[@]}" build/bench/udp_pingpong --rate 1000 --duration 10 >"$out/udp_rt$rt.json"
+    deploy/demo.sh --duration 10 --out "$out/loop_rt$rt" --rt-priority "$rt" >/dev/null
+    /usr/bin/python3 - "$out/udp_rt$rt.json" "$out/loop_rt$rt/summary.json" "$rt" <<'PY'
+import json, sys
+u = json.load(open(sys.argv[1]))
+d = json.load(open(sys.argv[2]))["rtt_us"]
+prio = "SCHED_FIFO " + sys.argv[3] if sys.argv[3] != "0" else "normal priority"
+print(f"loop round trip at 1 kHz, {prio}:")
+print(f"  raw UDP ping-pong (baseline): p50 {u['p50_us']:.0f} us, p99 {u['p99_us']:.0f} us, max {u['max_us']:.0f} us ({u['lost']} lost)")
+print(f"  DDS state->command->plant   : p50 {d['p50']:.0f} us, p99 {d['p99']:.0f} us, max {d['max']:.0f} us")
+print(f"  ratio to baseline           : p50 {d['p50'] / u['p50_us']:.1f}x, p99 {d['p99'] / u['p99_us']:.1f}x")
+PY
+  done
 fi
