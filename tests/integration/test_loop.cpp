@@ -181,3 +181,39 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   EXPECT_LT(first_stop, 200u) << "latched within 200 ms";
   for (std::size_t k = first_stop; k < rows.size(); ++k) ASSERT_EQ(rows[k][7], 0.0) << "row " << k;
 }
+
+TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
+  // Exactly upright (an equilibrium even at 0 V, so nothing falls while latched); the
+  // controller stalls for 800 ms (> command_loss_safe_stop_ms = 500): SAFE_STOP latches and
+  // stays latched after the controller is back, until SIGUSR1.
+  Loop loop("safe_stop_reset", 75, {"controller.lambda0=2", "simulation.initial_state.phi1_deg=0",
+                                    "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
+  for (int i = 0; i < 1000 && read_file(loop.path("plant.jsonl")).find("loop_start") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  loop.controller->signal(SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  loop.controller->signal(SIGCONT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // still latched
+  const std::int64_t reset_at = segway::test::monotonic_ns();
+  loop.supervisor->signal(SIGUSR1);
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+
+  std::int64_t latched = -1, cleared = -1;
+  for (const auto& e : loop.events("plant")) {
+    if (e["event"] == "safe_stop_latched" && latched < 0) latched = e["mono_ns"].get<std::int64_t>();
+    if (e["event"] == "safe_stop_cleared") cleared = e["mono_ns"].get<std::int64_t>();
+  }
+  ASSERT_GE(latched, 0) << "the plant latched SAFE_STOP";
+  ASSERT_GE(cleared, 0) << "the reset cleared it";
+  EXPECT_GE(cleared, reset_at) << "not before the operator's reset, although the controller was back 1 s earlier";
+  const auto s = loop.summary("plant");
+  EXPECT_FALSE(s["safe_stop"].get<bool>());
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  EXPECT_NE(loop.summary("supervisor")["safe_stop_reason"].get<std::string>().find("no valid command"), std::string::npos);
+}
