@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,14 @@ struct Loop {
   void start_plant(std::vector<std::string> extra) {
     extra.insert(extra.end(), {"--telemetry", path("telemetry.csv")});
     plant = std::make_unique<Process>(args(SEGWAY_PLANT_BIN, "plant", extra), path("plant.log"));
+  }
+  /// Waits (up to 10 s) until the plant reports that its loop runs.
+  bool wait_for_loop_start() const {
+    for (int i = 0; i < 1000; ++i) {
+      if (read_file(path("plant.jsonl")).find("\"loop_start\"") != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
   }
   nlohmann::json summary(const std::string& who) const { return nlohmann::json::parse(read_file(path(who + ".json"))); }
   std::string log(const std::string& who) const { return read_file(path(who + ".log")); }

@@ -110,8 +110,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
   loop.start_controller();
   loop.start_plant({"--duration", "10", "--wait-for-supervisor"});
   // Let the loop run for 4 s, then stall the controller for 200 ms.
-  for (int i = 0; i < 1000 && read_file(loop.path("plant.jsonl")).find("loop_start") == std::string::npos; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(4000));
   const std::int64_t stopped_at = segway::test::monotonic_ns();
   loop.controller->signal(SIGSTOP);
@@ -191,8 +190,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   loop.start_supervisor();
   loop.start_controller();
   loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
-  for (int i = 0; i < 1000 && read_file(loop.path("plant.jsonl")).find("loop_start") == std::string::npos; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   loop.controller->signal(SIGSTOP);
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
