@@ -19,7 +19,7 @@ while [ $# -gt 0 ]; do
     --qos-profile) profile=$2; shift 2 ;;
     --figures) figures=1; shift ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,9p' "$0" | sed 's/^# {0,1}//'; exit 0 ;;
+    -h|--help) sed -n '2,9p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
