@@ -271,8 +271,21 @@ int PlantNode::run() {
   return rc;
 }
 
+std::uint32_t PlantNode::limit_voltage(double& u) {
+  std::uint32_t flags = 0;
+  if (std::abs(u) > cfg_.plant.motor.u0) {  // the bound (6)
+    flags |= msg::STATE_VOLTAGE_SATURATED;
+    ++saturated_periods_;
+    u = saturate(u, cfg_.plant.motor.u0);
+  }
+  if (safe_stop_.load(std::memory_order_relaxed)) {
+    u = 0.0;
+    flags |= msg::STATE_SAFE_STOP;
+  }
+  return flags;
+}
+
 int PlantNode::run_real_time() {
-  const double u0 = cfg_.plant.motor.u0;
   const std::int64_t timeout_ns = cfg_.loop.command_timeout_us * 1000LL;
   Measurement m;
   backend_.read(m);
@@ -313,15 +326,8 @@ int PlantNode::run_real_time() {
       flags |= msg::STATE_COMMAND_STALE;
       ++stale_periods_;
     }
-    if (std::abs(u_next) > u0) {
-      flags |= msg::STATE_VOLTAGE_SATURATED;
-      ++saturated_periods_;
-      u_next = saturate(u_next, u0);
-    }
-    if (safe_stop_.load(std::memory_order_relaxed)) {
-      u = u_next = 0.0;
-      flags |= msg::STATE_SAFE_STOP;
-    }
+    flags |= limit_voltage(u_next);
+    if (flags & msg::STATE_SAFE_STOP) u = 0.0;  // from the start of the period
     const bool ok = backend_.write(u, split) == BackendStatus::kOk &&
                     backend_.write(u_next, interval - split) == BackendStatus::kOk &&
                     backend_.read(m) == BackendStatus::kOk;
@@ -343,7 +349,6 @@ int PlantNode::run_real_time() {
 }
 
 int PlantNode::run_lockstep() {
-  const double u0 = cfg_.plant.motor.u0;
   const long steps = options_.duration > 0 ? std::lround(options_.duration / period_) : -1;
   Measurement m;
   backend_.read(m);
@@ -376,15 +381,7 @@ int PlantNode::run_lockstep() {
     }
     flags = msg::STATE_LOCKSTEP;
     u = cmd.voltage;
-    if (std::abs(u) > u0) {
-      flags |= msg::STATE_VOLTAGE_SATURATED;
-      ++saturated_periods_;
-      u = saturate(u, u0);
-    }
-    if (safe_stop_.load(std::memory_order_relaxed)) {
-      u = 0.0;
-      flags |= msg::STATE_SAFE_STOP;
-    }
+    flags |= limit_voltage(u);
     const double rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
     if (backend_.write(u, period_) != BackendStatus::kOk || backend_.read(m) != BackendStatus::kOk) {
       ++backend_faults_;

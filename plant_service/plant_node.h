@@ -80,6 +80,8 @@ class PlantNode {
   int run_real_time();
   int run_lockstep();
   void record(const Measurement& m, double u, double rtt_us, std::uint32_t flags);
+  /// Applies |u| ≤ u0 and a latched SAFE_STOP to the voltage; returns the STATE_* flags.
+  std::uint32_t limit_voltage(double& u);
   void telemetry_writer();
 
   const config::SegwayConfig cfg_;

@@ -27,8 +27,6 @@ class LinearStateFeedback final : public ControlLaw {
     const double u = -K_.dot(x.transpose());
     return saturate_ ? segway::saturate(u, u0_) : u;
   }
-  /// The unsaturated law −K·q.
-  double linear_voltage(const Vector6& x) const noexcept { return -K_.dot(x.transpose()); }
 
   const Eigen::Matrix<double, 1, 6>& gain() const { return K_; }
   double u0() const { return u0_; }

@@ -100,7 +100,6 @@ void CountingWriterListener::on_offered_deadline_missed(fdds::DataWriter*, const
   if (count_miss(counters, n)) emit("deadline_missed", R"("side":"writer","count":%u)", n);
 }
 void CountingWriterListener::on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) {
-  counters.incompatible_qos.fetch_add(1);
   emit("incompatible_qos", R"("side":"writer","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
 }
 void CountingWriterListener::on_liveliness_lost(fdds::DataWriter*, const fdds::LivelinessLostStatus& s) {
@@ -121,12 +120,10 @@ void CountingReaderListener::on_requested_deadline_missed(fdds::DataReader*,
 }
 void CountingReaderListener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
   counters.liveliness_changes.fetch_add(1);
-  counters.alive_writers.store(s.alive_count);
   emit("liveliness_changed", R"("side":"reader","alive":%d,"not_alive":%d)", s.alive_count, s.not_alive_count);
 }
 void CountingReaderListener::on_requested_incompatible_qos(fdds::DataReader*,
                                                            const fdds::RequestedIncompatibleQosStatus& s) {
-  counters.incompatible_qos.fetch_add(1);
   emit("incompatible_qos", R"("side":"reader","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
 }
 

@@ -49,8 +49,6 @@ struct EndpointCounters {
   std::atomic<std::uint32_t> episode_misses{0};
   std::atomic<std::int32_t> matched{0};
   std::atomic<std::uint32_t> liveliness_changes{0};
-  std::atomic<std::int32_t> alive_writers{0};
-  std::atomic<std::uint32_t> incompatible_qos{0};
 };
 
 /// Writer listener: counts offered-deadline misses and matches and reports them. Every writer
@@ -91,7 +89,6 @@ class CountingReaderListener : public fdds::DataReaderListener {
   /// As CountingWriterListener::gate_on.
   void gate_on(const EndpointCounters* upstream) { gate_ = upstream; }
   EndpointCounters counters;
-  const std::string& topic() const { return topic_; }
   /// Marks the stream as running; after deadline misses, reports that samples resumed.
   /// Allocation-free (it runs on the control path).
   void note_sample() noexcept;

@@ -156,10 +156,4 @@ void Simulator::end_closed_loop() {
   needs_reinit_ = true;  // the held-input mode restarts from the current state
 }
 
-long Simulator::internal_steps() const {
-  long n = 0;
-  CVodeGetNumSteps(cvode_, &n);
-  return n;
-}
-
 }  // namespace segway

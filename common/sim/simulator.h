@@ -50,8 +50,6 @@ class Simulator {
   double time() const { return t_; }
   const Vector6& state() const { return x_; }
   const SegwayModel& model() const { return model_; }
-  /// Internal CVODE steps since the last re-initialisation (for diagnostics).
-  long internal_steps() const;
 
  private:
   friend struct SimulatorRhs;  // the CVODE callback in simulator.cpp
