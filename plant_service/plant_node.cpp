@@ -267,6 +267,11 @@ int PlantNode::run() {
   // missed deadlines while this process shuts down.
   participant_->delete_writer(state_writer_);
   state_writer_ = nullptr;
+  // And stop listening, so the summary's counters are one consistent snapshot of the run.
+  participant_->delete_reader(command_reader_);
+  command_reader_ = nullptr;
+  participant_->delete_reader(safety_reader_);
+  safety_reader_ = nullptr;
   events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_));
   return rc;
 }

@@ -174,7 +174,13 @@ fdds::DataWriter* Participant::writer(fdds::Topic* topic, const std::string& end
 }
 
 void Participant::delete_writer(fdds::DataWriter* writer) {
-  if (writer) publisher_->delete_datawriter(writer);
+  if (writer && publisher_->delete_datawriter(writer) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("cannot delete the writer of '" + writer->get_topic()->get_name() + "'");
+}
+
+void Participant::delete_reader(fdds::DataReader* reader) {
+  if (reader && subscriber_->delete_datareader(reader) != ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("cannot delete the reader of '" + reader->get_topicdescription()->get_name() + "'");
 }
 
 fdds::DataReader* Participant::reader(fdds::Topic* topic, const std::string& endpoint,

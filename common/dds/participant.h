@@ -125,6 +125,8 @@ class Participant {
 
   /// Deletes a writer now (its readers see it unmatched at once), e.g. at the end of a stream.
   void delete_writer(fdds::DataWriter* writer);
+  /// Deletes a reader now: its listener is not called again once this returns.
+  void delete_reader(fdds::DataReader* reader);
 
   fdds::DomainParticipant* get() const { return participant_; }
   const std::string& family() const { return family_; }
