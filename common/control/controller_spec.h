@@ -1,0 +1,43 @@
+#pragma once
+/// @file
+/// What a control law is built from: the law's name and its parameters, as plain data.
+/// The config layer fills it from YAML; make_control_law() (control/law_factory.h) turns it
+/// into a ControlLaw for the model it is given, so every law derives its gains from the plant.
+
+#include <array>
+#include <complex>
+#include <string>
+#include <vector>
+
+namespace segway {
+
+/// Pole placement through the Frobenius form (11)-(13).
+struct PolePlacementSpec {
+  double lambda0 = 3.0;                     ///< all six poles at −λ0 [1/s] unless poles is given
+  std::vector<std::complex<double>> poles;  ///< six explicit poles (optional)
+};
+
+/// Infinite-horizon LQR: minimises ∫ qᵀQq + r u² dt, Q = diag(q).
+struct LqrSpec {
+  std::array<double, 6> q = {1.0, 100.0, 100.0, 1.0, 1.0, 1.0};  ///< diag(Q) over (φ0, φ1, φ2, ω0, ω1, ω2)
+  double r = 0.01;                                                ///< weight of u² [1/V²]
+};
+
+/// The bounded-voltage modal design (docs/controllers.md): the unstable modal coordinate
+/// z = e·q gets the authority first; the wheel's zero mode and the slow modes share what
+/// is left through an inner saturation.
+struct MaxDoaSpec {
+  double unstable_rate = 6.0;     ///< α [1/s]: z' = −α z while the outer loop is unsaturated
+  double wheel_rate = 0.6;        ///< ε [1/s]: the rate given to the wheel's zero mode
+  double wheel_authority = 0.25;  ///< δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
+};
+
+struct ControllerSpec {
+  std::string law = "maxdoa";  ///< pole_placement | lqr | maxdoa
+  bool saturate = true;        ///< apply |u| ≤ u0 in the law as well as in the plant
+  PolePlacementSpec pole_placement;
+  LqrSpec lqr;
+  MaxDoaSpec maxdoa;
+};
+
+}  // namespace segway
