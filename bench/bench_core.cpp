@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "analysis/basin.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
 #include "model/paper_scenarios.h"
 #include "sim/simulator.h"
 
@@ -34,7 +34,8 @@ BENCHMARK(BM_RhsEvaluation);
 
 static void BM_ControllerStep(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 2.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   const ControlLaw& l = law;
   Vector6 x = fig4_initial_state();
   for (auto _ : state) {
@@ -49,7 +50,8 @@ BENCHMARK(BM_ControllerStep);
 // re-initialised every step, as in the plant service.
 static void BM_PlantStep1ms(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 2.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   Simulator sim(m);
   sim.reset(0.0, fig4_initial_state());
   long k = 0;
@@ -62,7 +64,8 @@ BENCHMARK(BM_PlantStep1ms);
 
 static void BM_BasinMap101x101(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 3.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
+  const ControlLaw& law = *law_ptr;
   const auto strip = *analyze_controllability(m).strip;
   BasinGrid g{.phi1_min = -1.5 * strip.limit_angle, .phi1_max = 1.5 * strip.limit_angle,
               .omega1_min = -1.5 * strip.limit_rate, .omega1_max = 1.5 * strip.limit_rate,

@@ -9,6 +9,9 @@ add_library(segway_core
   analysis/lyapunov.cpp
   analysis/basin.cpp
   control/pole_placement.cpp
+  control/lqr.cpp
+  control/maxdoa.cpp
+  control/law_factory.cpp
   control/control_law.cpp
   sim/simulator.cpp)
 add_library(segway::core ALIAS segway_core)

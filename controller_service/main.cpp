@@ -6,7 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "analysis/controllability.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
 #include "controller_node.h"
 #include "dds/participant.h"
 #include "service/service.h"
@@ -31,15 +31,9 @@ int main(int argc, char** argv) {
   try {
     logging::EventLog events("controller", std_opts.events_file);
     const SegwayModel model(cfg.plant);
-    const LinearStateFeedback law =
-        make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
-    {
-      const Eigen::Matrix<double, 1, 6>& K = law.gain();
-      spdlog::info("pole placement ({}): K = [{:.5g} {:.5g} {:.5g} {:.5g} {:.5g} {:.5g}], {}saturated",
-                   cfg.controller.poles.empty() ? "all poles at -" + std::to_string(cfg.controller.lambda0)
-                                                : std::string("explicit poles"),
-                   K[0], K[1], K[2], K[3], K[4], K[5], cfg.controller.saturate ? "" : "not ");
-    }
+    const std::unique_ptr<ControlLaw> law_ptr = make_control_law(model, cfg.controller);
+    const ControlLaw& law = *law_ptr;
+    spdlog::info("control law: {}", describe_law(model, cfg.controller));
     controller::ControllerNode node(cfg, law, o, events);
     spdlog::info("controller {} running on domain {} (profile {})", o.controller_id, cfg.dds.domain, cfg.dds.profile);
     while (!service::stop_requested()) timing::sleep_until_ns(timing::monotonic_ns() + 20000000);

@@ -7,20 +7,79 @@
 #include <thread>
 
 #include "analysis/lyapunov.h"
+#include "control/law_factory.h"
 
 namespace segway {
+namespace {
 
-SuccessSet make_success_set(const SegwayModel& model, const LinearStateFeedback& law, double angle_limit) {
+/// Runs body(index, simulator) for every index in [0, total) on `threads` threads.
+template <class Body>
+void parallel_points(const SegwayModel& model, const SimulatorOptions& options, int total, int threads,
+                     const Progress& progress, Body&& body) {
+  std::atomic<int> next{0}, done{0};
+  auto worker = [&](bool reports) {
+    Simulator sim(model, options);
+    for (int idx = next++; idx < total; idx = next++) {
+      body(idx, sim);
+      const int d = ++done;
+      if (reports && progress && d % 100 == 0) progress(d, total);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker, false);
+  worker(true);
+  for (auto& th : pool) th.join();
+  if (progress) progress(total, total);
+}
+
+std::vector<BasinPoint> grid_points(const ControllabilityStrip& strip, const BasinGrid& grid) {
+  if (grid.n_phi1 < 2 || grid.n_omega1 < 2) throw std::invalid_argument("basin grid needs at least 2x2 points");
+  if (!(grid.horizon > 0)) throw std::invalid_argument("basin horizon must be > 0");
+  std::vector<BasinPoint> points(static_cast<size_t>(grid.n_phi1 * grid.n_omega1));
+  for (int j = 0; j < grid.n_omega1; ++j)
+    for (int i = 0; i < grid.n_phi1; ++i) {
+      BasinPoint& p = points[static_cast<size_t>(j * grid.n_phi1 + i)];
+      p.phi1 = grid.phi1_min + (grid.phi1_max - grid.phi1_min) * i / (grid.n_phi1 - 1);
+      p.omega1 = grid.omega1_min + (grid.omega1_max - grid.omega1_min) * j / (grid.n_omega1 - 1);
+      p.inside_strip = strip.margin(start_state(p)) < 1.0;
+      p.result = BasinResult::kTimeout;
+    }
+  return points;
+}
+}  // namespace
+
+Vector6 start_state(const BasinPoint& p) {
+  Vector6 q = Vector6::Zero();
+  q[kPhi1] = p.phi1;
+  q[kOmega1] = p.omega1;
+  return q;
+}
+
+BasinGrid BasinGrid::around(const ControllabilityStrip& strip, int n_phi1, int n_omega1, double scale) {
+  BasinGrid g;
+  g.phi1_min = -scale * strip.limit_angle;
+  g.phi1_max = scale * strip.limit_angle;
+  g.omega1_min = -scale * strip.limit_rate;
+  g.omega1_max = scale * strip.limit_rate;
+  g.n_phi1 = n_phi1;
+  g.n_omega1 = n_omega1;
+  return g;
+}
+
+SuccessSet make_success_set(const SegwayModel& model, const ControlLaw& law, const SuccessLimits& limits) {
   const LinearModel lin = linearize(model);
-  const Matrix6 Acl = lin.A - lin.B * law.gain();
+  const Eigen::Matrix<double, 1, 6> K = linear_gain(law);
+  const Matrix6 Acl = lin.A - lin.B * K;
   SuccessSet s;
   s.P = solve_lyapunov(Acl, Matrix6::Identity());
   const Matrix6 Pinv = s.P.inverse();
   // max of (w·q)² over qᵀPq ≤ c is c·wᵀP⁻¹w.
-  const Vector6 k = law.gain().transpose();
-  double level = law.u0() * law.u0() / k.dot(Pinv * k);
-  level = std::min(level, angle_limit * angle_limit / Pinv(kPhi1, kPhi1));
-  level = std::min(level, angle_limit * angle_limit / Pinv(kPhi2, kPhi2));
+  const Vector6 k = K.transpose();
+  const double u0 = model.params().motor.u0;
+  double level = u0 * u0 / k.dot(Pinv * k);
+  level = std::min(level, limits.angle * limits.angle / Pinv(kPhi1, kPhi1));
+  level = std::min(level, limits.angle * limits.angle / Pinv(kPhi2, kPhi2));
+  level = std::min(level, limits.wheel * limits.wheel / Pinv(kPhi0, kPhi0));
   s.level = level;
   for (int attempt = 0; attempt < 30; ++attempt) {
     bool decreasing = true;
@@ -32,8 +91,8 @@ SuccessSet make_success_set(const SegwayModel& model, const LinearStateFeedback&
   throw std::domain_error("no neighbourhood of upright where the nonlinear closed loop provably converges");
 }
 
-double certify_success_set(const SegwayModel& model, const LinearStateFeedback& law, const SuccessSet& set,
-                           int samples, double fraction) {
+double certify_success_set(const SegwayModel& model, const ControlLaw& law, const SuccessSet& set, int samples,
+                           double fraction) {
   const double level = set.level * fraction;
   // Boundary points q = sqrt(c)·L⁻ᵀ·z/|z|, P = L Lᵀ, z uniform on the unit sphere.
   const Eigen::LLT<Matrix6> llt(set.P);
@@ -53,62 +112,39 @@ double certify_success_set(const SegwayModel& model, const LinearStateFeedback& 
   return worst;
 }
 
-BasinMap compute_basin(const SegwayModel& model, const LinearStateFeedback& law, const ControllabilityStrip& strip,
-                       const BasinGrid& grid, const SimulatorOptions& sim_options,
-                       const std::function<void(int, int)>& progress) {
-  if (grid.n_phi1 < 2 || grid.n_omega1 < 2) throw std::invalid_argument("basin grid needs at least 2x2 points");
-  if (!(grid.horizon > 0)) throw std::invalid_argument("basin horizon must be > 0");
-  const SuccessSet success = make_success_set(model, law);
-  const int total = grid.n_phi1 * grid.n_omega1;
+BasinResult simulate_to_success(Simulator& sim, const ControlLaw& law, const SuccessSet& success, const Vector6& x0,
+                                double horizon, double fall_angle, double* end_time) {
+  sim.reset(0.0, x0);
+  BasinResult result = BasinResult::kTimeout;
+  if (success.contains(x0)) result = BasinResult::kSuccess;
+  else {
+    const RunOutcome outcome = sim.run_closed_loop(law, horizon, [&](double, const Vector6& x) {
+      if (std::abs(x[kPhi1]) > fall_angle || std::abs(x[kPhi2]) > fall_angle) {
+        result = BasinResult::kFell;
+        return true;
+      }
+      if (success.contains(x)) {
+        result = BasinResult::kSuccess;
+        return true;
+      }
+      return false;
+    });
+    if (outcome == RunOutcome::kSolverFailure) result = BasinResult::kSolverFailure;
+  }
+  if (end_time) *end_time = sim.time();
+  return result;
+}
+
+BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityStrip& strip,
+                       const BasinGrid& grid, const SimulatorOptions& sim_options, const Progress& progress,
+                       const SuccessLimits& limits) {
   BasinMap map;
-  map.success_set = success;
-  map.points.resize(static_cast<size_t>(total));
-  for (int j = 0; j < grid.n_omega1; ++j)
-    for (int i = 0; i < grid.n_phi1; ++i) {
-      BasinPoint& p = map.points[static_cast<size_t>(j * grid.n_phi1 + i)];
-      p.phi1 = grid.phi1_min + (grid.phi1_max - grid.phi1_min) * i / (grid.n_phi1 - 1);
-      p.omega1 = grid.omega1_min + (grid.omega1_max - grid.omega1_min) * j / (grid.n_omega1 - 1);
-      Vector6 q = Vector6::Zero();
-      q[kPhi1] = p.phi1;
-      q[kOmega1] = p.omega1;
-      p.inside_strip = strip.margin(q) < 1.0;
-      p.result = BasinResult::kTimeout;
-    }
-
-  std::atomic<int> next{0}, done{0};
-  auto worker = [&](bool reports) {
-    Simulator sim(model, sim_options);
-    for (int idx = next++; idx < total; idx = next++) {
-      BasinPoint& p = map.points[static_cast<size_t>(idx)];
-      Vector6 q0 = Vector6::Zero();
-      q0[kPhi1] = p.phi1;
-      q0[kOmega1] = p.omega1;
-      sim.reset(0.0, q0);
-      BasinResult result = BasinResult::kTimeout;
-      const RunOutcome outcome = sim.run_closed_loop(law, grid.horizon, [&](double, const Vector6& x) {
-        if (std::abs(x[kPhi1]) > grid.fall_angle || std::abs(x[kPhi2]) > grid.fall_angle) {
-          result = BasinResult::kFell;
-          return true;
-        }
-        if (success.contains(x)) {
-          result = BasinResult::kSuccess;
-          return true;
-        }
-        return false;
-      });
-      if (outcome == RunOutcome::kSolverFailure) result = BasinResult::kSolverFailure;
-      p.result = result;
-      const int d = ++done;
-      if (reports && progress && (d % 100 == 0 || d == total)) progress(d, total);
-    }
-  };
-  const int n_threads = std::max(1, grid.threads);
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n_threads; ++t) pool.emplace_back(worker, false);
-  worker(true);
-  for (auto& th : pool) th.join();
-  if (progress) progress(total, total);
-
+  map.points = grid_points(strip, grid);
+  map.success_set = make_success_set(model, law, limits);
+  parallel_points(model, sim_options, int(map.points.size()), grid.threads, progress, [&](int idx, Simulator& sim) {
+    BasinPoint& p = map.points[static_cast<size_t>(idx)];
+    p.result = simulate_to_success(sim, law, map.success_set, start_state(p), grid.horizon, grid.fall_angle, &p.time);
+  });
   for (const BasinPoint& p : map.points) {
     const bool ok = p.result == BasinResult::kSuccess;
     map.success += ok;
@@ -116,6 +152,73 @@ BasinMap compute_basin(const SegwayModel& model, const LinearStateFeedback& law,
     map.inside_and_success += ok && p.inside_strip;
   }
   return map;
+}
+
+DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
+                         const ControllabilityStrip& strip, const BasinGrid& grid, const DomainSearch& search,
+                         const SimulatorOptions& sim_options, const Progress& progress, const SuccessLimits& limits) {
+  if (finishers.empty()) throw std::invalid_argument("the domain search needs at least one finishing law");
+  if (!(search.bang_step > 0) || search.bang_max < 0) throw std::invalid_argument("bang_step must be > 0, bang_max >= 0");
+  std::vector<SuccessSet> sets;
+  for (const ControlLaw* law : finishers) sets.push_back(make_success_set(model, *law, limits));
+  DomainMap map;
+  map.points = grid_points(strip, grid);
+  const double u0 = model.params().motor.u0;
+  const int n_bang = int(std::floor(search.bang_max / search.bang_step + 1e-9));
+  parallel_points(model, sim_options, int(map.points.size()), grid.threads, progress, [&](int idx, Simulator& sim) {
+    BasinPoint& p = map.points[static_cast<size_t>(idx)];
+    const Vector6 x0 = start_state(p);
+    BasinResult last = BasinResult::kTimeout;
+    auto finish_from = [&](const Vector6& x, double t_used) {
+      for (std::size_t f = 0; f < finishers.size(); ++f) {
+        last = simulate_to_success(sim, *finishers[f], sets[f], x, grid.horizon - t_used, grid.fall_angle);
+        if (last == BasinResult::kSuccess) return true;
+      }
+      return false;
+    };
+    if (finish_from(x0, 0.0)) {
+      p.result = BasinResult::kSuccess;
+      return;
+    }
+    const double z_sign = strip.e.dot(x0) >= 0 ? 1.0 : -1.0;
+    for (int s = 0; s < (search.both_signs ? 2 : 1); ++s) {
+      const double u = -(s == 0 ? z_sign : -z_sign) * u0;
+      // Integrate the bang phase once, handing each intermediate state to the finishers.
+      Vector6 x = x0;
+      for (int b = 1; b <= n_bang; ++b) {
+        sim.reset(0.0, x);
+        if (sim.step(u, search.bang_step) != StepStatus::kOk) break;
+        x = sim.state();
+        if (std::abs(x[kPhi1]) > grid.fall_angle || std::abs(x[kPhi2]) > grid.fall_angle) break;
+        if (finish_from(x, b * search.bang_step)) {
+          p.result = BasinResult::kSuccess;
+          return;
+        }
+      }
+    }
+    p.result = last;
+  });
+  const double cell = (grid.phi1_max - grid.phi1_min) / (grid.n_phi1 - 1) * (grid.omega1_max - grid.omega1_min) /
+                      (grid.n_omega1 - 1);
+  for (const BasinPoint& p : map.points) {
+    const bool ok = p.result == BasinResult::kSuccess;
+    map.recoverable += ok;
+    map.inside_strip += p.inside_strip;
+    map.inside_and_recoverable += ok && p.inside_strip;
+  }
+  map.area = map.recoverable * cell;
+  return map;
+}
+
+double domain_coverage(const BasinMap& basin, const DomainMap& domain) {
+  if (basin.points.size() != domain.points.size()) throw std::invalid_argument("basin and domain grids differ");
+  int in_domain = 0, both = 0;
+  for (std::size_t i = 0; i < basin.points.size(); ++i) {
+    const bool d = domain.points[i].result == BasinResult::kSuccess;
+    in_domain += d;
+    both += d && basin.points[i].result == BasinResult::kSuccess;
+  }
+  return in_domain ? double(both) / in_domain : 0.0;
 }
 
 }  // namespace segway

@@ -196,26 +196,37 @@ ControllerConfig read_controller(const YAML::Node& node) {
   ControllerConfig c;
   MapReader r(node, "controller");
   c.law = r.string("law", c.law);
-  if (c.law != "pole_placement")
-    throw ConfigError("controller.law", "unknown law '" + c.law + "' (known: pole_placement)");
-  c.lambda0 = r.number("lambda0", c.lambda0);
-  rule(c.lambda0 > 0, "controller.lambda0", "> 0", c.lambda0);
+  if (c.law != "pole_placement" && c.law != "lqr" && c.law != "maxdoa")
+    throw ConfigError("controller.law", "unknown law '" + c.law + "' (known: pole_placement, lqr, maxdoa)");
   c.saturate = r.boolean("saturate", c.saturate);
-  const YAML::Node poles = r.child("poles");
-  if (poles && !poles.IsNull()) {
-    if (!poles.IsSequence()) throw ConfigError("controller.poles", "must be a list of 6 poles");
-    for (std::size_t i = 0; i < poles.size(); ++i) {
-      const std::string where = "controller.poles[" + std::to_string(i) + "]";
-      const YAML::Node p = poles[i];
-      if (p.IsSequence()) {
-        if (p.size() != 2) throw ConfigError(where, "a complex pole is [re, im]");
-        c.poles.emplace_back(MapReader::to_number(p[0], where), MapReader::to_number(p[1], where));
-      } else {
-        c.poles.emplace_back(MapReader::to_number(p, where), 0.0);
+  {
+    MapReader pp(r.child("pole_placement"), "controller.pole_placement");
+    c.pole_placement.lambda0 = pp.number("lambda0", c.pole_placement.lambda0);
+    rule(c.pole_placement.lambda0 > 0, "controller.pole_placement.lambda0", "> 0", c.pole_placement.lambda0);
+    const YAML::Node poles = pp.child("poles");
+    if (poles && !poles.IsNull()) {
+      for (std::size_t i = 0; i < poles.size(); ++i) {
+        const YAML::Node p = poles[i];
+        const std::string where = "controller.pole_placement.poles";
+        if (p.IsSequence()) c.pole_placement.poles.emplace_back(MapReader::to_number(p[0], where), MapReader::to_number(p[1], where));
+        else c.pole_placement.poles.emplace_back(MapReader::to_number(p, where), 0.0);
       }
-      rule(c.poles.back().real() < 0, where, "in the open left half-plane (Re < 0)", c.poles.back().real());
     }
-    if (!c.poles.empty() && c.poles.size() != 6) throw ConfigError("controller.poles", "must hold exactly 6 poles");
+    pp.finish();
+  }
+  {
+    MapReader q(r.child("lqr"), "controller.lqr");
+    const YAML::Node qs = q.child("q");
+    if (qs && !qs.IsNull()) for (std::size_t i = 0; i < 6; ++i) c.lqr.q[i] = MapReader::to_number(qs[i], "controller.lqr.q");
+    c.lqr.r = q.number("r", c.lqr.r);
+    q.finish();
+  }
+  {
+    MapReader m(r.child("maxdoa"), "controller.maxdoa");
+    c.maxdoa.unstable_rate = m.number("unstable_rate", c.maxdoa.unstable_rate);
+    c.maxdoa.wheel_rate = m.number("wheel_rate", c.maxdoa.wheel_rate);
+    c.maxdoa.wheel_authority = m.number("wheel_authority", c.maxdoa.wheel_authority);
+    m.finish();
   }
   r.finish();
   return c;

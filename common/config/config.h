@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "control/controller_spec.h"
 #include "model/segway_model.h"
 #include "sim/simulator.h"
 
@@ -25,12 +26,7 @@ class ConfigError : public std::runtime_error {
   std::string key_;
 };
 
-struct ControllerConfig {
-  std::string law = "pole_placement";    ///< the only law so far
-  double lambda0 = 3.0;                  ///< all poles at −λ0 [1/s] unless poles is given
-  std::vector<std::complex<double>> poles;  ///< six explicit poles (optional)
-  bool saturate = true;                  ///< apply |u| ≤ u0 in the controller too
-};
+using ControllerConfig = ControllerSpec;
 
 struct LoopConfig {
   int period_us = 1000;          ///< control period

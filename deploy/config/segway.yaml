@@ -12,10 +12,18 @@ plant:                      # eq. (14) of the paper, I = m(ρ² + r²) (see docs
   # motor: {nameplate: {stall_torque: 48, rated_torque: 24, nominal_speed: 6, nominal_voltage: 24}}
 
 controller:
-  law: pole_placement       # through the Frobenius form (11)-(13)
-  lambda0: 3.0              # all six poles at −λ0 [1/s] (the paper's Fig. 4 design)
-  poles: []                 # or six explicit poles, complex ones as [re, im]
+  law: maxdoa               # maxdoa | lqr | pole_placement (docs/controllers.md)
   saturate: true            # |u| ≤ u0 in the controller as well as in the plant
+  pole_placement:           # through the Frobenius form (11)-(13)
+    lambda0: 3.0            # all six poles at −λ0 [1/s] (the paper's Fig. 4 design)
+    poles: []               # or six explicit poles, complex ones as [re, im]
+  lqr:                      # minimises ∫ qᵀ diag(q) q + r u² dt
+    q: [1.0, 100.0, 100.0, 1.0, 1.0, 1.0]
+    r: 0.01
+  maxdoa:                   # the bounded-voltage modal law
+    unstable_rate: 6.0      # α [1/s]: the unstable mode z = e·q decays as e^(−αt) while unsaturated
+    wheel_rate: 0.6         # ε [1/s]: the wheel's zero mode decays as e^(−εt)
+    wheel_authority: 0.25   # δ: share of u0 the wheel loop may take from the unstable mode
 
 simulation:
   rtol: 1.0e-10

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "config/config.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
 #include "loop_fixture.h"
 #include "sim/sampled_loop.h"
 
@@ -50,7 +50,8 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
   // The same scenario offline: same config, same law, same sampled loop.
   const auto cfg = segway::config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", kDemo);
   const segway::SegwayModel model(cfg.plant);
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
+  const auto law_ptr = segway::make_control_law(model, cfg.controller);
+  const segway::ControlLaw& law = *law_ptr;
   segway::Simulator sim(model, cfg.simulation);
   sim.reset(0.0, cfg.initial_state);
   std::vector<segway::LoopSample> offline;

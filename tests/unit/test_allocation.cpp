@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
 #include "sim/simulator.h"
 
 using namespace segway;
@@ -19,7 +19,8 @@ TEST(Allocation, CounterSeesAllocations) {  // the guard itself works
 
 TEST(Allocation, ControllerStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 3.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
+  const ControlLaw& law = *law_ptr;
   const ControlLaw& l = law;
   Vector6 x;
   x << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2;
@@ -32,7 +33,8 @@ TEST(Allocation, ControllerStepAllocatesNothing) {
 
 TEST(Allocation, PlantStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 2.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   Simulator sim(m);
   Vector6 x0;
   x0 << 0.0, 0.2, -0.2, 6.0, 0.0, 0.0;

@@ -33,14 +33,14 @@ TEST(Config, ShippedFileLoadsWithThePapersValues) {
 TEST(Config, EmptyFileGivesDefaults) {
   const auto c = parse_config("");
   EXPECT_DOUBLE_EQ(c.plant.M, 10.0);
-  EXPECT_EQ(c.controller.lambda0, 3.0);
+  EXPECT_EQ(c.controller.pole_placement.lambda0, 3.0);
 }
 
 TEST(Config, OverridesApplyBeforeValidation) {
-  const auto c = parse_config("", {"plant.spring.stiffness=250", "controller.poles=[-1,-2,-3,-4,[-1,1],[-1,-1]]"});
+  const auto c = parse_config("", {"plant.spring.stiffness=250", "controller.pole_placement.poles=[-1,-2,-3,-4,[-1,1],[-1,-1]]"});
   EXPECT_DOUBLE_EQ(c.plant.c0, 250.0);
-  ASSERT_EQ(c.controller.poles.size(), 6u);
-  EXPECT_EQ(c.controller.poles[4], std::complex<double>(-1, 1));
+  ASSERT_EQ(c.controller.pole_placement.poles.size(), 6u);
+  EXPECT_EQ(c.controller.pole_placement.poles[4], std::complex<double>(-1, 1));
   EXPECT_NE(refusal("", {"plant.spring.stifness=250"}).find("plant.spring.stifness: unknown key"), std::string::npos);
 }
 

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "analysis/basin.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "model/paper_scenarios.h"
 #include "sim/sampled_loop.h"
@@ -51,7 +51,8 @@ TEST(PolePlacement, RefusesBadPoles) {
 
 TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 3.0, {}, false);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, false));
+  const ControlLaw& law = *law_ptr;
   Simulator sim(m);
   sim.reset(0.0, fig4_initial_state());
   double max_u = 0;
@@ -65,7 +66,8 @@ TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
   // Documents the demo's choice: the paper's λ0 = 3 needs ~57 V from this state.
   const SegwayModel m{SegwayParams{}};
   for (const auto& [lambda0, should_catch] : {std::pair{3.0, false}, std::pair{2.0, true}}) {
-    const auto law = make_pole_placement(m, lambda0, {}, true);
+    const auto law_ptr = make_control_law(m, pole_placement_spec(lambda0, true));
+  const ControlLaw& law = *law_ptr;
     Simulator sim(m);
     sim.reset(0.0, fig4_initial_state());
     double max_phi = 0;
@@ -76,7 +78,8 @@ TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
 
 TEST(Basin, SuccessSetIsCertifiedOnTheNonlinearModel) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 3.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
+  const ControlLaw& law = *law_ptr;
   const SuccessSet set = make_success_set(m, law);
   EXPECT_GT(set.level, 0);
   for (double fraction : {1.0, 0.3, 0.01})
@@ -89,7 +92,8 @@ TEST(Basin, SuccessSetIsCertifiedOnTheNonlinearModel) {
 
 TEST(Basin, MapIsInsideTheStripAndNotEmpty) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 2.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   const auto strip = *analyze_controllability(m).strip;
   BasinGrid g{.phi1_min = -1.5 * strip.limit_angle, .phi1_max = 1.5 * strip.limit_angle,
               .omega1_min = -1.5 * strip.limit_rate, .omega1_max = 1.5 * strip.limit_rate,

@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "alloc_counter.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
 #include "controller_node.h"
 #include "plant_node.h"
 #include "simulated_plant.h"
@@ -35,7 +35,8 @@ void no_intraprocess_shortcut() {
 
 TEST(ControlPath, ControlStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
-  const auto law = make_pole_placement(m, 2.0, {}, true);
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   controller::ControlStep step(law, 7);
   msg::PlantState s;
   s.seq(41);
@@ -129,7 +130,8 @@ TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
   no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=93"});
   const SegwayModel model(cfg.plant);
-  const auto law = make_pole_placement(model, 2.0, {}, true);
+  const auto law_ptr = make_control_law(model, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   logging::EventLog events("test", "");
   controller::ControllerNode node(cfg, law, {}, events);
 
@@ -176,7 +178,8 @@ TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
   no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=94"});
   const SegwayModel model(cfg.plant);
-  const auto law = make_pole_placement(model, 2.0, {}, true);
+  const auto law_ptr = make_control_law(model, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
   logging::EventLog events("test", "");
   controller::ControllerNode controller(cfg, law, {}, events);
   plant::SimulatedPlant backend(model, cfg.simulation);

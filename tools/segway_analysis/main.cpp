@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -12,12 +13,14 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "analysis/basin.h"
 #include "analysis/controllability.h"
 #include "analysis/frobenius.h"
 #include "config/config.h"
-#include "control/make_controller.h"
+#include "control/law_factory.h"
+#include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
 
 #ifndef SEGWAY_PLOT_SCRIPT
@@ -35,7 +38,7 @@ struct CommonOptions {
   std::vector<std::string> sets;
   double c0 = NAN, b0 = NAN, u0 = NAN, c_u = NAN, c_v = NAN;
   double lambda0 = NAN;
-  std::string controller = "pole";
+  std::string controller;  // empty: the config's controller.law
 
   void add_to(CLI::App* app, bool spring = true) {
     app->add_option("--config", config, "YAML configuration")->capture_default_str();
@@ -49,7 +52,8 @@ struct CommonOptions {
     app->add_option("--cv", c_v, "back-EMF coefficient [N·m·s]");
   }
   void add_controller(CLI::App* app) {
-    app->add_option("--controller", controller, "control law")->check(CLI::IsMember({"pole"}))->capture_default_str();
+    app->add_option("--controller", controller, "control law: maxdoa, lqr, pole (= pole_placement); default: the config's controller.law")
+        ->check(CLI::IsMember({"maxdoa", "lqr", "pole", "pole_placement"}));
     app->add_option("--lambda0", lambda0, "pole placement: all six poles at -lambda0 [1/s]");
   }
   segway::config::SegwayConfig load() const {
@@ -67,7 +71,8 @@ struct CommonOptions {
     num("plant.motor.u0", u0);
     num("plant.motor.c_u", c_u);
     num("plant.motor.c_v", c_v);
-    num("controller.lambda0", lambda0);
+    num("controller.pole_placement.lambda0", lambda0);
+    if (!controller.empty()) o.push_back("controller.law=" + segway::canonical_law_name(controller));
     return segway::config::load_config(config, o);
   }
 };
@@ -139,6 +144,15 @@ class CsvOut {
   std::ofstream file_;
 };
 
+/// A short label of the law for plot titles and tables.
+std::string law_label(const segway::ControllerSpec& c) {
+  std::ostringstream s;
+  if (c.law == "pole_placement") s << "pole placement at -" << c.pole_placement.lambda0;
+  else if (c.law == "lqr") s << "LQR r=" << c.lqr.r;
+  else s << "maxdoa a=" << c.maxdoa.unstable_rate << " e=" << c.maxdoa.wheel_rate << " d=" << c.maxdoa.wheel_authority;
+  return s.str();
+}
+
 int cmd_linearize(const CommonOptions& c) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
@@ -172,11 +186,12 @@ int cmd_linearize(const CommonOptions& c) {
     j["lambda1"] = nullptr;
     j["strip_note"] = ca.reason;
   }
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
-  j["controller"] = {{"law", "pole_placement"},
-                     {"lambda0", cfg.controller.lambda0},
-                     {"K", vec(law.gain().transpose())},
-                     {"closed_loop_eigenvalues", cvec(segway::closed_loop_eigenvalues(lin, law.gain()))}};
+  const auto law = segway::make_control_law(model, cfg.controller);
+  const auto K = segway::linear_gain(*law);
+  j["controller"] = {{"law", cfg.controller.law},
+                     {"description", segway::describe_law(model, cfg.controller)},
+                     {"K", vec(K.transpose())},
+                     {"closed_loop_eigenvalues", cvec(segway::closed_loop_eigenvalues(lin, K))}};
   std::cout << j.dump(2) << "\n";
   return 0;
 }
@@ -222,7 +237,9 @@ struct TransientOptions {
 int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
   auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, t.saturate);
+  cfg.controller.saturate = t.saturate;
+  const auto law_ptr = segway::make_control_law(model, cfg.controller);
+  const segway::ControlLaw& law = *law_ptr;
   const double dt = std::isnan(t.dt) ? cfg.loop.period_us * 1e-6 : t.dt;
   if (!(dt > 0) || !(t.duration > 0) || !(t.output_dt > 0)) throw CLI::ValidationError("--dt/--duration", "must be > 0");
   Vector6 x0;
@@ -262,43 +279,61 @@ struct DoaOptions {
   std::string csv, png;
 };
 
-int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
-  auto cfg = c.load();
-  const segway::SegwayModel model(cfg.plant);
+segway::ControllabilityStrip strip_of(const segway::SegwayModel& model) {
   const auto ca = segway::analyze_controllability(model);
   if (!ca.strip) throw std::runtime_error("no controllability strip: " + ca.reason);
-  const auto& strip = *ca.strip;
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, true);
-  segway::BasinGrid g;
-  if (std::sscanf(d.grid.c_str(), "%dx%d", &g.n_phi1, &g.n_omega1) != 2 || g.n_phi1 < 2 || g.n_omega1 < 2)
-    throw CLI::ValidationError("--grid", "expects NxM with N, M >= 2, got '" + d.grid + "'");
-  auto range = [](const std::string& spec, double half, double scale, double& lo, double& hi, const char* what) {
-    if (spec.empty()) {
-      lo = -half;
-      hi = half;
-      return;
-    }
+  return *ca.strip;
+}
+
+std::pair<int, int> parse_grid(const std::string& spec) {
+  int n = 0, m = 0;
+  if (std::sscanf(spec.c_str(), "%dx%d", &n, &m) != 2 || n < 2 || m < 2 || n > 2001 || m > 2001)
+    throw CLI::ValidationError("--grid", "expects NxM with 2 <= N, M <= 2001, got '" + spec + "'");
+  return {n, m};
+}
+
+/// The grid of doa/domain/tune: ±1.5 φ1⁰ × ±1.5 ω1⁰ unless ranges are given.
+segway::BasinGrid make_grid(const segway::ControllabilityStrip& strip, const DoaOptions& d) {
+  const auto [n, m] = parse_grid(d.grid);
+  segway::BasinGrid g = segway::BasinGrid::around(strip, n, m);
+  auto range = [](const std::string& spec, double scale, double& lo, double& hi, const char* what) {
+    if (spec.empty()) return;
     if (std::sscanf(spec.c_str(), "%lf:%lf", &lo, &hi) != 2 || !(hi > lo))
       throw CLI::ValidationError(what, "expects LO:HI, got '" + spec + "'");
     lo /= scale;
     hi /= scale;
   };
-  range(d.phi1_range, 1.5 * strip.limit_angle, kDeg, g.phi1_min, g.phi1_max, "--phi1-range");
-  range(d.omega1_range, 1.5 * strip.limit_rate, 1.0, g.omega1_min, g.omega1_max, "--omega1-range");
+  range(d.phi1_range, kDeg, g.phi1_min, g.phi1_max, "--phi1-range");
+  range(d.omega1_range, 1.0, g.omega1_min, g.omega1_max, "--omega1-range");
+  if (!(d.horizon > 0)) throw CLI::ValidationError("--horizon", "must be > 0");
   g.horizon = d.horizon;
   g.threads = d.threads;
-  // Progress on stderr: a live line on a terminal, a line per 10% otherwise.
+  return g;
+}
+
+/// Progress on stderr: a live line on a terminal, a line per 10% otherwise.
+segway::Progress progress_line(std::string what) {
   const bool tty = isatty(STDERR_FILENO);
-  int last_decile = -1;
-  const auto map = segway::compute_basin(model, law, strip, g, {.rtol = 1e-7, .atol = 1e-9}, [&](int done, int total) {
+  auto last_decile = std::make_shared<int>(-1);
+  return [=](int done, int total) {
     const int pct = 100 * done / total;
     if (tty) {
-      std::fprintf(stderr, "\rbasin map: %d/%d points (%d%%)%s", done, total, pct, done == total ? "\n" : "");
-    } else if (pct / 10 != last_decile) {
-      last_decile = pct / 10;
-      std::fprintf(stderr, "basin map: %d/%d points (%d%%)\n", done, total, pct);
+      std::fprintf(stderr, "\r%s: %d/%d points (%d%%)%s", what.c_str(), done, total, pct, done == total ? "\n" : "");
+    } else if (pct / 10 != *last_decile) {
+      *last_decile = pct / 10;
+      std::fprintf(stderr, "%s: %d/%d points (%d%%)\n", what.c_str(), done, total, pct);
     }
-  });
+  };
+}
+
+int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
+  auto cfg = c.load();
+  const segway::SegwayModel model(cfg.plant);
+  const auto strip = strip_of(model);
+  cfg.controller.saturate = true;
+  const auto law = segway::make_control_law(model, cfg.controller);
+  const segway::BasinGrid g = make_grid(strip, d);
+  const auto map = segway::compute_basin(model, *law, strip, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
   CsvOut sink(d.csv, d.png);
   std::ostream& out = sink.stream();
   out << "phi1_deg,omega1,inside_strip,success\n";
@@ -306,21 +341,249 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
     out << p.phi1 * kDeg << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
   sink.close();
+  std::printf("law: %s\n", segway::describe_law(model, cfg.controller).c_str());
   std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n", strip.lambda1,
               strip.limit_angle * kDeg, strip.limit_rate);
-  std::printf("success: entering V = q'Pq <= %.4g, certified on the nonlinear model (V' < 0 on every sampled level)\n",
+  std::printf("success: entering V = q'Pq <= %.4g (|phi0| <= 0.05 rad, |phi1|, |phi2| <= 0.1 rad inside), certified "
+              "on the nonlinear model with this law (V' < 0 on every sampled level)\n",
               map.success_set.level);
   std::printf("coverage: %d of %d grid points succeed; %d of %d inside the strip: coverage = %.4f\n", map.success,
               int(map.points.size()), map.inside_and_success, map.inside_strip, map.coverage());
   if (!d.png.empty()) {
     std::ostringstream extra;
-    extra << "--title 'c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0 << ", pole placement at -"
-          << cfg.controller.lambda0 << ", u0=" << cfg.plant.motor.u0 << " V, coverage " << map.coverage() << "'";
+    extra << "--title 'c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0 << ", " << law_label(cfg.controller)
+          << ", u0=" << cfg.plant.motor.u0 << " V, coverage " << map.coverage() << "'";
     run_plot("doa", sink.path(), d.png, extra.str());
   }
   return 0;
 }
 
+/// The finishing laws of the domain search: the shipped maxdoa, LQR and pole placement at −2.
+std::vector<std::unique_ptr<segway::ControlLaw>> domain_finishers(const segway::SegwayModel& model,
+                                                                  const segway::ControllerSpec& base) {
+  std::vector<std::unique_ptr<segway::ControlLaw>> laws;
+  segway::ControllerSpec s = base;
+  s.saturate = true;
+  for (const char* law : {"maxdoa", "lqr"}) {
+    s.law = law;
+    laws.push_back(segway::make_control_law(model, s));
+  }
+  laws.push_back(segway::make_control_law(model, segway::pole_placement_spec(2.0)));
+  return laws;
+}
+
+segway::DomainMap compute_domain_for(const segway::SegwayModel& model, const segway::ControllerSpec& base,
+                                     const segway::ControllabilityStrip& strip, const segway::BasinGrid& g,
+                                     const segway::Progress& progress) {
+  const auto laws = domain_finishers(model, base);
+  std::vector<const segway::ControlLaw*> finishers;
+  for (const auto& l : laws) finishers.push_back(l.get());
+  return segway::compute_domain(model, finishers, strip, g, {}, {.rtol = 1e-7, .atol = 1e-9}, progress);
+}
+
+int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
+  const auto cfg = c.load();
+  const segway::SegwayModel model(cfg.plant);
+  const auto strip = strip_of(model);
+  const segway::BasinGrid g = make_grid(strip, d);
+  const auto map = compute_domain_for(model, cfg.controller, strip, g, progress_line("domain"));
+  CsvOut sink(d.csv, d.png);
+  std::ostream& out = sink.stream();
+  out << "phi1_deg,omega1,inside_strip,recoverable\n";
+  for (const auto& p : map.points)
+    out << p.phi1 * kDeg << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
+        << int(p.result == segway::BasinResult::kSuccess) << '\n';
+  sink.close();
+  const double cell = (g.phi1_max - g.phi1_min) / (g.n_phi1 - 1) * (g.omega1_max - g.omega1_min) / (g.n_omega1 - 1);
+  std::printf("strip: phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f rad^2/s)\n",
+              strip.limit_angle * kDeg, strip.limit_rate, map.inside_strip, map.inside_strip * cell);
+  std::printf("nonlinear domain (bang u = -u0 sign(e.q) for 0..1 s in 20 ms steps, then maxdoa, LQR or pole "
+              "placement at -2): %d recoverable grid points (area %.4f rad^2/s) = %.4f of the strip's; %d of them "
+              "inside the strip (%.4f of the strip), %d outside\n",
+              map.recoverable, map.area, double(map.recoverable) / std::max(1, map.inside_strip),
+              map.inside_and_recoverable, double(map.inside_and_recoverable) / std::max(1, map.inside_strip),
+              map.recoverable - map.inside_and_recoverable);
+  if (!d.png.empty()) {
+    std::ostringstream extra;
+    extra << "--title 'nonlinear controllability domain, c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0
+          << ", u0=" << cfg.plant.motor.u0 << " V'";
+    run_plot("domain", sink.path(), d.png, extra.str());
+  }
+  return 0;
+}
+struct TuneOptions {
+  DoaOptions grid{.grid = "41x41"};
+  std::string write_config;
+};
+
+/// The candidates the tuner tries for one law: a grid over the law's own parameters.
+std::vector<segway::ControllerSpec> tuning_candidates(const segway::ControllerSpec& base) {
+  std::vector<segway::ControllerSpec> out;
+  segway::ControllerSpec s = base;
+  s.saturate = true;
+  if (s.law == "pole_placement") {
+    s.pole_placement.poles.clear();
+    for (double l = 0.5; l <= 4.0 + 1e-9; l += 0.25) {
+      s.pole_placement.lambda0 = l;
+      out.push_back(s);
+    }
+  } else if (s.law == "lqr") {
+    for (double angle : {1.0, 10.0, 100.0, 1000.0})
+      for (double rate : {0.1, 1.0, 10.0})
+        for (double r : {1e-4, 1e-3, 1e-2, 1e-1, 1.0}) {
+          s.lqr.q = {1.0, angle, angle, rate, rate, rate};
+          s.lqr.r = r;
+          out.push_back(s);
+        }
+  } else {
+    for (double a : {2.0, 3.0, 4.0, 6.0, 8.0, 12.0})
+      for (double e : {0.3, 0.6, 1.0})
+        for (double d : {0.1, 0.25, 0.4}) {
+          s.maxdoa = {.unstable_rate = a, .wheel_rate = e, .wheel_authority = d};
+          out.push_back(s);
+        }
+  }
+  return out;
+}
+
+/// Writes the config file with controller.law and the law's parameters set to spec's.
+void write_tuned_config(const std::string& source, const std::string& target, const segway::ControllerSpec& spec) {
+  YAML::Node root = YAML::LoadFile(source);
+  YAML::Node c = root["controller"];
+  c["law"] = spec.law;
+  if (spec.law == "pole_placement") {
+    c["pole_placement"]["lambda0"] = spec.pole_placement.lambda0;
+    c["pole_placement"]["poles"] = YAML::Node(YAML::NodeType::Sequence);
+  } else if (spec.law == "lqr") {
+    YAML::Node q(YAML::NodeType::Sequence);
+    for (double v : spec.lqr.q) q.push_back(v);
+    q.SetStyle(YAML::EmitterStyle::Flow);
+    c["lqr"]["q"] = q;
+    c["lqr"]["r"] = spec.lqr.r;
+  } else {
+    c["maxdoa"]["unstable_rate"] = spec.maxdoa.unstable_rate;
+    c["maxdoa"]["wheel_rate"] = spec.maxdoa.wheel_rate;
+    c["maxdoa"]["wheel_authority"] = spec.maxdoa.wheel_authority;
+  }
+  // Relative paths inside the file (dds.qos_file) keep meaning only beside the source file.
+  std::ofstream out(target);
+  if (!out) throw std::runtime_error("cannot write " + target);
+  out << "# written by segway-analysis tune from " << source << "\n" << root << "\n";
+  if (!out) throw std::runtime_error("cannot write " + target);
+  std::cerr << "wrote " << target << "\n";
+}
+
+int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
+  const auto cfg = c.load();
+  const segway::SegwayModel model(cfg.plant);
+  const auto strip = strip_of(model);
+  const segway::BasinGrid g = make_grid(strip, t.grid);
+  auto candidates = tuning_candidates(cfg.controller);
+  // The configured parameters go first, so that a tie keeps them.
+  candidates.insert(candidates.begin(), cfg.controller);
+  candidates.front().saturate = true;
+  double best = -1;
+  segway::ControllerSpec best_spec = cfg.controller;
+  const bool tty = isatty(STDERR_FILENO);
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    double coverage = -1;
+    try {
+      const auto law = segway::make_control_law(model, candidates[i]);
+      coverage = segway::compute_basin(model, *law, strip, g).coverage();
+    } catch (const std::domain_error&) {
+      // not designable or no certified neighbourhood for this plant: not a candidate
+    }
+    if (coverage > best) {
+      best = coverage;
+      best_spec = candidates[i];
+    }
+    std::fprintf(stderr, "%stune %s: %zu/%zu candidates, best coverage %.4f (%s)%s", tty ? "\r" : "",
+                 cfg.controller.law.c_str(), i + 1, candidates.size(), best, law_label(best_spec).c_str(),
+                 tty && i + 1 < candidates.size() ? "" : "\n");
+  }
+  if (best < 0) throw std::runtime_error("no candidate could be designed for this plant");
+  std::printf("tuned %s for c0 = %g, b0 = %g, u0 = %g V on a %dx%d grid: coverage of the strip %.4f\n",
+              cfg.controller.law.c_str(), cfg.plant.c0, cfg.plant.b0, cfg.plant.motor.u0, g.n_phi1, g.n_omega1, best);
+  std::printf("  %s\n", segway::describe_law(model, best_spec).c_str());
+  if (!t.write_config.empty()) write_tuned_config(c.config, t.write_config, best_spec);
+  return 0;
+}
+struct StudyOptions {
+  std::string c0 = "100,200,300,400,500", b0 = "5,15,25";
+  DoaOptions grid{.grid = "101x101"};
+  std::string csv, png;
+};
+
+/// The spring study: for each (c0, b0), the strip, the nonlinear domain and every law's basin.
+int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
+  const auto c0s = parse_range(o.c0, "--c0");
+  const auto b0s = parse_range(o.b0, "--b0");
+  const auto cfg = c.load();
+  CsvOut sink(o.csv, o.png);
+  std::ostream& out = sink.stream();
+  out << "c0,b0,limit_angle_deg,strip_points,domain_points,domain_area,law,basin_points,coverage_strip,coverage_domain\n";
+  std::printf("%6s %4s %8s %7s %8s | %-28s %9s %9s\n", "c0", "b0", "phi1_0", "strip", "domain", "law", "of strip",
+              "of domain");
+  const bool tty = isatty(STDERR_FILENO);
+  int done = 0;
+  const int total = int(c0s.size() * b0s.size());
+  for (double b0 : b0s)
+    for (double c0 : c0s) {
+      segway::SegwayParams p = cfg.plant;
+      p.c0 = c0;
+      p.b0 = b0;
+      const segway::SegwayModel model(p);
+      const auto strip = strip_of(model);
+      const segway::BasinGrid g = make_grid(strip, o.grid);
+      const auto domain = compute_domain_for(model, cfg.controller, strip, g, {});
+      // The laws compared: the paper's design at -2 and -3, pole placement tuned for this
+      // plant, LQR and maxdoa with the shipped parameters.
+      std::vector<std::pair<std::string, segway::ControllerSpec>> laws = {
+          {"pole_placement -2", segway::pole_placement_spec(2.0)}, {"pole_placement -3", segway::pole_placement_spec(3.0)}};
+      {
+        segway::ControllerSpec pole = segway::pole_placement_spec(2.0);
+        double best = -1;
+        segway::ControllerSpec best_spec = pole;
+        for (const auto& cand : tuning_candidates(pole)) {
+          try {
+            const double cov = segway::compute_basin(model, *segway::make_control_law(model, cand), strip,
+                                                     make_grid(strip, DoaOptions{.grid = "41x41"}))
+                                   .coverage();
+            if (cov > best) {
+              best = cov;
+              best_spec = cand;
+            }
+          } catch (const std::domain_error&) {
+          }
+        }
+        std::ostringstream name;
+        name << "pole_placement tuned -" << best_spec.pole_placement.lambda0;
+        laws.emplace_back(name.str(), best_spec);
+      }
+      for (const char* law : {"lqr", "maxdoa"}) {
+        segway::ControllerSpec s = cfg.controller;
+        s.law = law;
+        s.saturate = true;
+        laws.emplace_back(law, s);
+      }
+      for (const auto& [name, spec] : laws) {
+        const auto map = segway::compute_basin(model, *segway::make_control_law(model, spec), strip, g);
+        const double cov_domain = segway::domain_coverage(map, domain);
+        out << c0 << ',' << b0 << ',' << strip.limit_angle * kDeg << ',' << map.inside_strip << ','
+            << domain.recoverable << ',' << domain.area << ',' << name << ',' << map.success << ',' << map.coverage()
+            << ',' << cov_domain << '\n';
+        std::printf("%6g %4g %8.3f %7d %8d | %-28s %9.4f %9.4f\n", c0, b0, strip.limit_angle * kDeg, map.inside_strip,
+                    domain.recoverable, name.c_str(), map.coverage(), cov_domain);
+      }
+      std::fflush(stdout);
+      ++done;
+      std::fprintf(stderr, "%sspring study: %d/%d plants%s", tty ? "\r" : "", done, total,
+                   tty && done < total ? "" : "\n");
+    }
+  sink.close();
+  if (!o.png.empty()) run_plot("spring", sink.path(), o.png);
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -371,6 +634,37 @@ int main(int argc, char** argv) {
   doa->add_option("--csv", dopt.csv, "CSV output (default stdout)");
   doa->add_option("--plot", dopt.png, "PNG output");
 
+  auto* dom = app.add_subcommand("domain", "the nonlinear controllability domain in the (phi1, omega1) plane");
+  common.add_to(dom);
+  DoaOptions domopt;
+  dom->add_option("--grid", domopt.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
+  dom->add_option("--horizon", domopt.horizon, "simulated time per attempt [s]")->capture_default_str();
+  dom->add_option("--phi1-range", domopt.phi1_range, "LO:HI [deg] (default ±1.5 phi1_0)");
+  dom->add_option("--omega1-range", domopt.omega1_range, "LO:HI [rad/s] (default ±1.5 omega1_0)");
+  dom->add_option("--threads", domopt.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  dom->add_option("--csv", domopt.csv, "CSV output (default stdout)");
+  dom->add_option("--plot", domopt.png, "PNG output");
+
+  auto* tune = app.add_subcommand("tune", "maximise a law's basin coverage of the strip over its parameters");
+  common.add_to(tune);
+  common.add_controller(tune);
+  TuneOptions tuneopt;
+  tune->add_option("--grid", tuneopt.grid.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
+  tune->add_option("--horizon", tuneopt.grid.horizon, "simulated time per point [s]")->capture_default_str();
+  tune->add_option("--threads", tuneopt.grid.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  tune->add_option("--write-config", tuneopt.write_config, "write the config with the tuned parameters to FILE");
+
+  auto* study = app.add_subcommand("spring-study", "strip, nonlinear domain and every law's basin over c0 x b0");
+  common.add_to(study, false);
+  StudyOptions studyopt;
+  study->add_option("--c0", studyopt.c0, "stiffness values FROM:TO:STEP or a comma list [N·m/rad]")->capture_default_str();
+  study->add_option("--b0", studyopt.b0, "damping values, comma separated [N·m·s/rad]")->capture_default_str();
+  study->add_option("--grid", studyopt.grid.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
+  study->add_option("--horizon", studyopt.grid.horizon, "simulated time per point [s]")->capture_default_str();
+  study->add_option("--threads", studyopt.grid.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  study->add_option("--csv", studyopt.csv, "CSV output (default stdout)");
+  study->add_option("--plot", studyopt.png, "PNG output (basin coverage against c0)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -381,6 +675,9 @@ int main(int argc, char** argv) {
     if (*la) return cmd_limit_angle(common, c0_spec, b0_spec, la_csv, la_png);
     if (*tr) return cmd_transient(common, topt);
     if (*doa) return cmd_doa(common, dopt);
+    if (*dom) return cmd_domain(common, domopt);
+    if (*tune) return cmd_tune(common, tuneopt);
+    if (*study) return cmd_spring_study(common, studyopt);
   } catch (const segway::config::ConfigError& e) {
     std::cerr << "segway-analysis: config error: " << e.what() << "\n";
     return 2;

@@ -70,7 +70,7 @@ def transient(rows, png, title):
     fig.savefig(png, dpi=110)
 
 
-def doa(rows, png, title):
+def doa(rows, png, title, column="success", label="basin of attraction (simulated)"):
     phi = sorted({float(r["phi1_deg"]) for r in rows})
     om = sorted({float(r["omega1"]) for r in rows})
     n, m = len(phi), len(om)
@@ -78,12 +78,12 @@ def doa(rows, png, title):
     strip = [[0.0] * n for _ in range(m)]
     for k, r in enumerate(rows):
         j, i = divmod(k, n)
-        succ[j][i] = float(r["success"])
+        succ[j][i] = float(r[column])
         strip[j][i] = float(r["inside_strip"])
     fig, ax = plt.subplots(figsize=(7, 5.5))
     ax.contourf(phi, om, succ, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.55)
     ax.contour(phi, om, strip, levels=[0.5], colors=["tab:red"], linewidths=2)
-    ax.plot([], [], color="tab:green", lw=8, alpha=0.55, label="basin of attraction (simulated)")
+    ax.plot([], [], color="tab:green", lw=8, alpha=0.55, label=label)
     ax.plot([], [], color="tab:red", lw=2, label="controllability strip |e·q| < u0|β|/λ1")
     ax.set_xlabel("φ1 [deg]")
     ax.set_ylabel("ω1 [rad/s]")
@@ -92,6 +92,47 @@ def doa(rows, png, title):
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(png, dpi=120)
+
+
+def domain(rows, png, title):
+    doa(rows, png, title, "recoverable", "recoverable by some |u| <= u0 (nonlinear model)")
+
+
+def spring(rows, png, title):
+    """Fig. 3-style: basin coverage of the strip against c0, one curve per b0 and law."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=False)
+    laws = list(dict.fromkeys(r["law"].split(" tuned")[0] + (" tuned" if "tuned" in r["law"] else "") for r in rows))
+    b0s = sorted({float(r["b0"]) for r in rows})
+    styles = ["-", "--", ":"]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for li, law in enumerate(laws):
+        for bi, b0 in enumerate(b0s):
+            sub = [r for r in rows if float(r["b0"]) == b0 and
+                   (r["law"] == law or (law.endswith(" tuned") and r["law"].startswith(law)))]
+            sub.sort(key=lambda r: float(r["c0"]))
+            c0 = [float(r["c0"]) for r in sub]
+            axes[0].plot(c0, [float(r["coverage_strip"]) for r in sub], styles[bi % 3], marker="o", ms=3,
+                         color=colors[li % len(colors)], label=f"{law}, b0 = {b0:g}")
+            basin_area = [float(r["basin_points"]) / max(1.0, float(r["domain_points"])) * float(r["domain_area"])
+                          for r in sub]
+            axes[1].plot(c0, basin_area, styles[bi % 3], marker="o", ms=3, color=colors[li % len(colors)])
+    for bi, b0 in enumerate(b0s):
+        sub = sorted({(float(r["c0"]), float(r["domain_area"])) for r in rows if float(r["b0"]) == b0})
+        axes[1].plot([a for a, _ in sub], [b for _, b in sub], styles[bi % 3], color="k", lw=2,
+                     label=f"nonlinear domain, b0 = {b0:g}")
+    axes[0].set_xlabel("c0 [N·m/rad]")
+    axes[0].set_ylabel("basin / controllability strip")
+    axes[0].set_title("basin coverage of the strip (grid points)", fontsize=9)
+    axes[1].set_xlabel("c0 [N·m/rad]")
+    axes[1].set_ylabel("area in the (φ1, ω1) plane [rad²/s]")
+    axes[1].set_title("area: nonlinear domain (black) and each law's basin", fontsize=9)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=6, ncol=2, loc="lower left")
+    axes[1].legend(fontsize=7, loc="lower right")
+    fig.suptitle(title or "Spring study: how c0 and b0 change what a bounded voltage can catch", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
 
 
 def telemetry(rows, png, title):
@@ -121,13 +162,14 @@ def telemetry(rows, png, title):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "telemetry"])
+    ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "domain", "spring", "telemetry"])
     ap.add_argument("csv")
     ap.add_argument("png")
     ap.add_argument("--title", default="")
     a = ap.parse_args()
     rows = read(a.csv)
-    {"limit-angle": limit_angle, "transient": transient, "doa": doa, "telemetry": telemetry}[a.kind](
+    {"limit-angle": limit_angle, "transient": transient, "doa": doa, "domain": domain, "spring": spring,
+     "telemetry": telemetry}[a.kind](
         rows, a.png, a.title)
 
 

@@ -1,0 +1,48 @@
+#pragma once
+/// @file
+/// The bounded-voltage modal law ("maxdoa"): the voltage goes first to the unstable modal
+/// coordinate z = e·q, whose recoverable set under |u| ≤ u0 is exactly the strip
+/// |z| < u0β/λ1; the wheel's zero mode gets what is left through an inner saturation.
+/// Derivation: docs/controllers.md.
+
+#include <Eigen/Dense>
+
+#include "analysis/controllability.h"
+#include "control/control_law.h"
+#include "control/controller_spec.h"
+
+namespace segway {
+
+/// @f[ u = \mathrm{sat}_{u_0}\!\left( -k_z\, z - \mathrm{sat}_{\delta u_0}(k_w\, w) \right),
+///     \quad z = e \cdot q,\ k_z = (\lambda_1 + \alpha)/\beta,\ w = e_w \cdot q,\ k_w = \varepsilon/\beta_w @f]
+/// e is the left eigenvector of A for λ1 (β = e·B), e_w the left eigenvector of
+/// A − B k_z eᵀ for its zero eigenvalue (the wheel's cyclic φ0, β_w = e_w·B). Unsaturated,
+/// the closed loop has the eigenvalues of A with λ1 moved to −α and 0 moved to −ε; the other
+/// four (stable) are left where the plant has them, so no authority is spent on them.
+class MaxDoaLaw final : public ControlLaw {
+ public:
+  /// @throws std::invalid_argument on a parameter out of range; std::domain_error when the
+  ///         plant has not exactly one unstable eigenvalue or no zero mode to place.
+  MaxDoaLaw(const LinearModel& lin, const ControllabilityStrip& strip, double u0, const MaxDoaSpec& spec,
+            bool saturate);
+
+  double voltage(const Vector6& x) const noexcept override {
+    const double inner = saturate(k_w_ * w_.dot(x), inner_limit_);
+    const double u = -k_z_ * e_.dot(x) - inner;
+    return saturate_ ? segway::saturate(u, u0_) : u;
+  }
+
+  /// The unsaturated law as u = −K q.
+  Eigen::Matrix<double, 1, 6> linear_gain() const { return k_z_ * e_.transpose() + k_w_ * w_.transpose(); }
+  const Vector6& unstable_direction() const { return e_; }
+  const Vector6& wheel_direction() const { return w_; }
+  double unstable_gain() const { return k_z_; }
+  double wheel_gain() const { return k_w_; }
+
+ private:
+  Vector6 e_, w_;
+  double k_z_ = 0, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
+  bool saturate_ = true;
+};
+
+}  // namespace segway
