@@ -32,11 +32,11 @@ int main(int argc, char** argv) {
     logging::EventLog events("controller", std_opts.events_file);
     const SegwayModel model(cfg.plant);
     const LinearStateFeedback law =
-        make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
+        make_pole_placement(model, cfg.controller.pole_placement.lambda0, cfg.controller.pole_placement.poles, cfg.controller.saturate);
     {
       const Eigen::Matrix<double, 1, 6>& K = law.gain();
       spdlog::info("pole placement ({}): K = [{:.5g} {:.5g} {:.5g} {:.5g} {:.5g} {:.5g}], {}saturated",
-                   cfg.controller.poles.empty() ? "all poles at -" + std::to_string(cfg.controller.lambda0)
+                   cfg.controller.pole_placement.poles.empty() ? "all poles at -" + std::to_string(cfg.controller.pole_placement.lambda0)
                                                 : std::string("explicit poles"),
                    K[0], K[1], K[2], K[3], K[4], K[5], cfg.controller.saturate ? "" : "not ");
     }

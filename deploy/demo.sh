@@ -46,7 +46,7 @@ echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 
 fastdds shm clean >/dev/null 2>&1 || true
 rc=0
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  -- --set controller.lambda0="$lambda0" || rc=$?
+  -- --set controller.pole_placement.lambda0="$lambda0" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
 exit "$rc"

@@ -1,11 +1,18 @@
 #include "config/config.h"
 
+#include <array>
+#include <charconv>
 #include <cmath>
+#include <complex>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
+#include <type_traits>
+#include <utility>
 
 #include <yaml-cpp/yaml.h>
 
@@ -13,280 +20,497 @@ namespace segway::config {
 namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
-/// Reads one YAML map, remembering which keys were used so that the rest can be refused.
-class MapReader {
- public:
-  MapReader(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
-    if (node_ && !node_.IsNull() && !node_.IsMap()) throw ConfigError(display(), "must be a map");
-  }
-  ~MapReader() = default;
-  MapReader(const MapReader&) = delete;
-  MapReader& operator=(const MapReader&) = delete;
+/// What the reader fills: the configuration, and what the YAML states in its own terms
+/// before it becomes a configuration field (the nameplate becomes MotorParams in finish()).
+struct Draft {
+  SegwayConfig cfg;
+  MotorNameplate nameplate;
+  std::set<std::string> given;  ///< dotted paths present in the YAML: keys and sections
 
-  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  bool has(const std::string& key) const { return node_ && node_.IsMap() && node_[key]; }
-
-  YAML::Node child(const std::string& key) {
-    used_.insert(key);
-    return has(key) ? node_[key] : YAML::Node();
-  }
-
-  double number(const std::string& key, double fallback) {
-    if (!has(key)) return absent(key, fallback);
-    const YAML::Node n = child(key);
-    return to_number(n, key_path(key));
-  }
-  int integer(const std::string& key, int fallback) {
-    const double v = number(key, fallback);
-    if (v != std::floor(v) || std::abs(v) > 2e9) throw ConfigError(key_path(key), "must be a whole number");
-    return static_cast<int>(v);
-  }
-  bool boolean(const std::string& key, bool fallback) {
-    if (!has(key)) return absent(key, fallback);
-    const YAML::Node n = child(key);
-    try {
-      return n.as<bool>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(key_path(key), "must be true or false");
-    }
-  }
-  std::string string(const std::string& key, const std::string& fallback) {
-    if (!has(key)) return absent(key, fallback);
-    const YAML::Node n = child(key);
-    if (!n.IsScalar()) throw ConfigError(key_path(key), "must be a string");
-    return n.as<std::string>();
-  }
-
-  template <class T>
-  T absent(const std::string& key, T fallback) {
-    used_.insert(key);
-    return fallback;
-  }
-
-  /// Refuses every key that no reader asked for.
-  void finish() const {
-    if (!node_ || !node_.IsMap()) return;
-    for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
-      if (!used_.count(k)) throw ConfigError(key_path(k), "unknown key");
-    }
-  }
-
-  static double to_number(const YAML::Node& n, const std::string& where) {
-    if (!n.IsScalar()) throw ConfigError(where, "must be a number");
-    const std::string s = n.as<std::string>();
-    if (s == ".nan" || s == ".NaN" || s == "nan" || s == "NaN") throw ConfigError(where, "must be a finite number (got NaN)");
-    double v = 0;
-    try {
-      v = n.as<double>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(where, "must be a number (got '" + s + "')");
-    }
-    if (!std::isfinite(v)) throw ConfigError(where, "must be a finite number (got " + s + ")");
-    return v;
-  }
-
- private:
-  std::string display() const { return path_.empty() ? "<root>" : path_; }
-  YAML::Node node_;
-  std::string path_;
-  std::set<std::string> used_;
+  bool has(const std::string& path) const { return given.count(path) > 0; }
 };
 
-void rule(bool ok, const std::string& key, const std::string& what, double value) {
-  if (ok) return;
-  std::ostringstream s;
-  s << "must be " << what << " (got " << value << ")";
-  throw ConfigError(key, s.str());
+// ---------------------------------------------------------------------------------------
+// Values as text, and the scalar readers (every refusal names the key).
+
+/// The shortest text that reads back to v (1e-10, 0.25, 100); whole numbers without an
+/// exponent (1000000, not 1e+06).
+std::string text_of(double v) {
+  std::array<char, 32> buf{};
+  const bool whole = v == std::floor(v) && std::abs(v) < 1e15;
+  const auto r = whole ? std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::fixed)
+                       : std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  return std::string(buf.data(), r.ptr);
 }
 
-// YAML key of each SegwayParams field, so that model validation errors name the key.
-const std::map<std::string, std::string>& field_keys() {
-  static const std::map<std::string, std::string> keys = {
-      {"M", "plant.wheel.mass"},          {"R", "plant.wheel.radius"},
-      {"rho", "plant.wheel.radius_of_gyration"}, {"m1", "plant.link1.mass"},
-      {"rho1", "plant.link1.radius_of_gyration"}, {"r1", "plant.link1.com_distance"},
-      {"l", "plant.link1.length"},        {"m2", "plant.link2.mass"},
-      {"rho2", "plant.link2.radius_of_gyration"}, {"r2", "plant.link2.com_distance"},
-      {"g", "plant.gravity"},             {"c0", "plant.spring.stiffness"},
-      {"b0", "plant.spring.damping"},     {"u0", "plant.motor.u0"},
-      {"c_u", "plant.motor.c_u"},         {"c_v", "plant.motor.c_v"},
-      {"stall_torque", "plant.motor.nameplate.stall_torque"},
-      {"rated_torque", "plant.motor.nameplate.rated_torque"},
-      {"nominal_speed", "plant.motor.nameplate.nominal_speed"},
-      {"nominal_voltage", "plant.motor.nameplate.nominal_voltage"}};
-  return keys;
-}
-
-[[noreturn]] void rethrow_with_key(const std::invalid_argument& e) {
-  const std::string msg = e.what();
-  const std::string field = msg.substr(0, msg.find(' '));
-  const auto it = field_keys().find(field);
-  const std::string key = it == field_keys().end() ? field : it->second;
-  throw ConfigError(key, msg.substr(msg.find(' ') + 1));
-}
-
-SegwayParams read_plant(const YAML::Node& node) {
-  SegwayParams p;
-  MapReader plant(node, "plant");
-  {
-    MapReader w(plant.child("wheel"), "plant.wheel");
-    p.M = w.number("mass", p.M);
-    p.R = w.number("radius", p.R);
-    p.rho = w.number("radius_of_gyration", p.rho);
-    w.finish();
-  }
-  {
-    MapReader k(plant.child("link1"), "plant.link1");
-    p.m1 = k.number("mass", p.m1);
-    p.rho1 = k.number("radius_of_gyration", p.rho1);
-    p.r1 = k.number("com_distance", p.r1);
-    p.l = k.number("length", p.l);
-    k.finish();
-  }
-  {
-    MapReader k(plant.child("link2"), "plant.link2");
-    p.m2 = k.number("mass", p.m2);
-    p.rho2 = k.number("radius_of_gyration", p.rho2);
-    p.r2 = k.number("com_distance", p.r2);
-    k.finish();
-  }
-  p.g = plant.number("gravity", p.g);
-  {
-    MapReader s(plant.child("spring"), "plant.spring");
-    p.c0 = s.number("stiffness", p.c0);
-    p.b0 = s.number("damping", p.b0);
-    s.finish();
-  }
-  {
-    MapReader m(plant.child("motor"), "plant.motor");
-    if (m.has("nameplate")) {
-      if (m.has("c_u") || m.has("c_v") || m.has("u0"))
-        throw ConfigError("plant.motor", "give either nameplate or u0/c_u/c_v, not both");
-      MapReader n(m.child("nameplate"), "plant.motor.nameplate");
-      MotorNameplate plate;
-      plate.stall_torque = n.number("stall_torque", plate.stall_torque);
-      plate.rated_torque = n.number("rated_torque", plate.rated_torque);
-      plate.nominal_speed = n.number("nominal_speed", plate.nominal_speed);
-      plate.nominal_voltage = n.number("nominal_voltage", plate.nominal_voltage);
-      n.finish();
-      try {
-        p.motor = motor_from_nameplate(plate);
-      } catch (const std::invalid_argument& e) {
-        rethrow_with_key(e);
-      }
-    } else {
-      p.motor.u0 = m.number("u0", p.motor.u0);
-      p.motor.c_u = m.number("c_u", p.motor.c_u);
-      p.motor.c_v = m.number("c_v", p.motor.c_v);
-    }
-    m.finish();
-  }
-  plant.finish();
+double to_number(const YAML::Node& n, const std::string& where) {
+  if (!n.IsScalar()) throw ConfigError(where, "must be a number");
+  const std::string s = n.as<std::string>();
+  if (s == ".nan" || s == ".NaN" || s == "nan" || s == "NaN") throw ConfigError(where, "must be a finite number (got NaN)");
+  double v = 0;
   try {
-    validate(p);
-  } catch (const std::invalid_argument& e) {
-    rethrow_with_key(e);
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    throw ConfigError(where, "must be a number (got '" + s + "')");
   }
-  return p;
+  if (!std::isfinite(v)) throw ConfigError(where, "must be a finite number (got " + s + ")");
+  return v;
 }
 
-ControllerConfig read_controller(const YAML::Node& node) {
-  ControllerConfig c;
-  MapReader r(node, "controller");
-  c.law = r.string("law", c.law);
-  if (c.law != "pole_placement")
-    throw ConfigError("controller.law", "unknown law '" + c.law + "' (known: pole_placement)");
-  c.lambda0 = r.number("lambda0", c.lambda0);
-  rule(c.lambda0 > 0, "controller.lambda0", "> 0", c.lambda0);
-  c.saturate = r.boolean("saturate", c.saturate);
-  const YAML::Node poles = r.child("poles");
-  if (poles && !poles.IsNull()) {
-    if (!poles.IsSequence()) throw ConfigError("controller.poles", "must be a list of 6 poles");
-    for (std::size_t i = 0; i < poles.size(); ++i) {
-      const std::string where = "controller.poles[" + std::to_string(i) + "]";
-      const YAML::Node p = poles[i];
-      if (p.IsSequence()) {
-        if (p.size() != 2) throw ConfigError(where, "a complex pole is [re, im]");
-        c.poles.emplace_back(MapReader::to_number(p[0], where), MapReader::to_number(p[1], where));
-      } else {
-        c.poles.emplace_back(MapReader::to_number(p, where), 0.0);
-      }
-      rule(c.poles.back().real() < 0, where, "in the open left half-plane (Re < 0)", c.poles.back().real());
+int to_integer(const YAML::Node& n, const std::string& where) {
+  const double v = to_number(n, where);
+  if (v != std::floor(v) || std::abs(v) > 2e9) throw ConfigError(where, "must be a whole number");
+  return static_cast<int>(v);
+}
+
+bool to_bool(const YAML::Node& n, const std::string& where) {
+  try {
+    if (n.IsScalar()) return n.as<bool>();
+  } catch (const YAML::Exception&) {
+  }
+  throw ConfigError(where, "must be true or false");
+}
+
+std::string to_text(const YAML::Node& n, const std::string& where) {
+  if (!n.IsScalar()) throw ConfigError(where, "must be a string");
+  return n.as<std::string>();
+}
+
+// ---------------------------------------------------------------------------------------
+// Rules.
+
+/// An interval, open or closed at either end; an infinite end is no bound.
+struct Interval {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_open = true;
+  bool hi_open = true;
+
+  bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi); }
+
+  /// "> 0", ">= 0", "in (0, 1)", "in [100, 1000000]"; empty when unbounded.
+  std::string text() const {
+    const bool has_lo = lo > -kInf;
+    const bool has_hi = hi < kInf;
+    if (!has_lo && !has_hi) return "";
+    if (!has_hi) return (lo_open ? "> " : ">= ") + text_of(lo);
+    if (!has_lo) return (hi_open ? "< " : "<= ") + text_of(hi);
+    return std::string("in ") + (lo_open ? "(" : "[") + text_of(lo) + ", " + text_of(hi) + (hi_open ? ")" : "]");
+  }
+};
+
+Interval any_value() { return {}; }
+Interval greater(double a) { return {a, kInf, true, true}; }
+Interval at_least(double a) { return {a, kInf, false, true}; }
+Interval open_interval(double a, double b) { return {a, b, true, true}; }
+Interval closed_interval(double a, double b) { return {a, b, false, false}; }
+
+[[noreturn]] void refuse(const std::string& key, const std::string& rule, double got) {
+  throw ConfigError(key, "must be " + rule + " (got " + text_of(got) + ")");
+}
+
+void require(const Interval& rule, double v, const std::string& key) {
+  if (!rule.contains(v)) refuse(key, rule.text(), v);
+}
+
+// ---------------------------------------------------------------------------------------
+// Bindings: where a key's value goes.
+
+/// Reads and writes one field of the draft, as a value of the key's type.
+template <class T>
+struct Binding {
+  std::function<T(const Draft&)> get;
+  std::function<void(Draft&, T)> set;
+};
+
+/// A field reached from the draft through a chain of member pointers, first &Draft::cfg or
+/// &Draft::nameplate: member(&Draft::cfg, &SegwayConfig::plant, &SegwayParams::b0).
+template <class Root, class... Ms>
+auto member(Root Draft::*root, Ms... ms) {
+  using T = std::remove_cvref_t<decltype(((std::declval<Draft&>().*root) .* ... .* ms))>;
+  return Binding<T>{[=](const Draft& d) -> T { return ((d.*root) .* ... .* ms); },
+                    [=](Draft& d, T v) { ((d.*root) .* ... .* ms) = std::move(v); }};
+}
+
+/// A field of the configuration: cfg(&SegwayConfig::loop, &LoopConfig::period_us).
+template <class... Ms>
+auto cfg(Ms... ms) {
+  return member(&Draft::cfg, ms...);
+}
+
+/// A field of the motor nameplate (plant.motor.nameplate.*).
+template <class M>
+auto plate(M m) {
+  return member(&Draft::nameplate, m);
+}
+
+/// An initial angle: read in degrees, stored in radians in SegwayConfig::initial_state.
+Binding<double> degrees(StateIndex i) {
+  return {[i](const Draft& d) { return d.cfg.initial_state[i] / kDeg; },
+          [i](Draft& d, double v) { d.cfg.initial_state[i] = v * kDeg; }};
+}
+
+/// An initial rate [rad/s] in SegwayConfig::initial_state.
+Binding<double> rate(StateIndex i) {
+  return {[i](const Draft& d) { return d.cfg.initial_state[i]; },
+          [i](Draft& d, double v) { d.cfg.initial_state[i] = v; }};
+}
+
+// ---------------------------------------------------------------------------------------
+// Key declarations.
+
+/// One key: what the docs show, and how it is read into the draft.
+struct Key {
+  KeyInfo info;                                            ///< default_value is filled by declared_keys()
+  std::function<void(const YAML::Node&, Draft&)> read;     ///< parse, check the rule, store
+  std::function<std::string(const Draft&)> value_text;     ///< the current value as YAML text
+  std::function<void(Draft&)> derive;                      ///< when absent: a default from other keys
+};
+
+Key number(std::string path, Binding<double> b, Interval rule, std::string units, std::string doc) {
+  Key k{{path, "number", std::move(units), "", rule.text(), std::move(doc)}, {}, {}, {}};
+  k.read = [path, b, rule](const YAML::Node& n, Draft& d) {
+    const double v = to_number(n, path);
+    require(rule, v, path);
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return text_of(b.get(d)); };
+  return k;
+}
+
+Key integer(std::string path, Binding<int> b, Interval rule, std::string units, std::string doc) {
+  Key k{{path, "integer", std::move(units), "", rule.text(), std::move(doc)}, {}, {}, {}};
+  k.read = [path, b, rule](const YAML::Node& n, Draft& d) {
+    const int v = to_integer(n, path);
+    require(rule, v, path);
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return std::to_string(b.get(d)); };
+  return k;
+}
+
+Key boolean(std::string path, Binding<bool> b, std::string doc) {
+  Key k{{path, "bool", "", "", "", std::move(doc)}, {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_bool(n, path)); };
+  k.value_text = [b](const Draft& d) { return std::string(b.get(d) ? "true" : "false"); };
+  return k;
+}
+
+Key text(std::string path, Binding<std::string> b, std::string doc) {
+  Key k{{path, "string", "", "", "", std::move(doc)}, {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_text(n, path)); };
+  k.value_text = [b](const Draft& d) { return b.get(d); };
+  return k;
+}
+
+/// A string from a fixed set; any other is refused as "unknown <noun> 'x' (known: a, b)".
+Key one_of(std::string path, Binding<std::string> b, std::string noun, std::vector<std::string> options,
+           std::string doc) {
+  std::string known;
+  for (const auto& o : options) known += (known.empty() ? "" : ", ") + o;
+  Key k{{path, "string", "", "", "one of: " + known, std::move(doc)}, {}, {}, {}};
+  k.read = [path, b, noun, options, known](const YAML::Node& n, Draft& d) {
+    const std::string v = to_text(n, path);
+    bool ok = false;
+    for (const auto& o : options) ok = ok || o == v;
+    if (!ok) throw ConfigError(path, "unknown " + noun + " '" + v + "' (known: " + known + ")");
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return b.get(d); };
+  return k;
+}
+
+/// Exactly N numbers, each obeying the rule; a refusal names the element: key[i].
+template <std::size_t N>
+Key numbers(std::string path, Binding<std::array<double, N>> b, Interval each, std::string units, std::string doc) {
+  const std::string rule = each.text().empty() ? "" : "each " + each.text();
+  Key k{{path, "list of " + std::to_string(N) + " numbers", std::move(units), "", rule, std::move(doc)}, {}, {}, {}};
+  k.read = [path, b, each](const YAML::Node& n, Draft& d) {
+    if (!n.IsSequence() || n.size() != N)
+      throw ConfigError(path, "must be a list of exactly " + std::to_string(N) + " numbers" +
+                                  (n.IsSequence() ? " (got " + std::to_string(n.size()) + ")" : ""));
+    std::array<double, N> v{};
+    for (std::size_t i = 0; i < N; ++i) {
+      const std::string where = path + "[" + std::to_string(i) + "]";
+      v[i] = to_number(n[i], where);
+      require(each, v[i], where);
     }
-    if (!c.poles.empty() && c.poles.size() != 6) throw ConfigError("controller.poles", "must hold exactly 6 poles");
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) {
+    std::string s = "[";
+    for (const double x : b.get(d)) s += (s.size() > 1 ? ", " : "") + text_of(x);
+    return s + "]";
+  };
+  return k;
+}
+
+/// Empty, or exactly six poles, each a number or [re, im], each with Re < 0; a refusal names
+/// the pole: key[i].
+Key poles(std::string path, Binding<std::vector<std::complex<double>>> b, std::string units, std::string doc) {
+  Key k{{path, "list of poles", std::move(units), "", "empty, or 6 poles (x or [re, im]), each Re < 0", std::move(doc)},
+        {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) {
+    std::vector<std::complex<double>> v;
+    if (!n.IsNull()) {
+      if (!n.IsSequence()) throw ConfigError(path, "must be a list of 6 poles");
+      for (std::size_t i = 0; i < n.size(); ++i) {
+        const std::string where = path + "[" + std::to_string(i) + "]";
+        const YAML::Node p = n[i];
+        if (p.IsSequence()) {
+          if (p.size() != 2) throw ConfigError(where, "a complex pole is [re, im]");
+          v.emplace_back(to_number(p[0], where), to_number(p[1], where));
+        } else {
+          v.emplace_back(to_number(p, where), 0.0);
+        }
+        if (!(v.back().real() < 0)) refuse(where, "in the open left half-plane (Re < 0)", v.back().real());
+      }
+      if (!v.empty() && v.size() != 6) throw ConfigError(path, "must hold exactly 6 poles");
+    }
+    b.set(d, std::move(v));
+  };
+  k.value_text = [b](const Draft& d) {
+    std::string s = "[";
+    for (const auto& p : b.get(d)) {
+      if (s.size() > 1) s += ", ";
+      if (p.imag() == 0) {
+        s += text_of(p.real());
+      } else {
+        s += '[';
+        s += text_of(p.real());
+        s += ", ";
+        s += text_of(p.imag());
+        s += ']';
+      }
+    }
+    return s + "]";
+  };
+  return k;
+}
+
+/// A key whose default depends on keys declared before it.
+Key defaults_to(Key k, std::string default_text, std::function<void(Draft&)> derive) {
+  k.info.default_value = std::move(default_text);
+  k.derive = std::move(derive);
+  return k;
+}
+
+// ---------------------------------------------------------------------------------------
+// THE TABLE: every key, declared once. Defaults are the structs' member initialisers.
+
+const std::vector<Key>& keys() {
+  using C = SegwayConfig;
+  using P = SegwayParams;
+  using M = MotorParams;
+  using N = MotorNameplate;
+  using S = SimulatorOptions;
+  using L = LoopConfig;
+  using V = SupervisorConfig;
+  using D = DdsConfig;
+  using Ctl = ControllerSpec;
+  // Wheel, link1, ... bind through the plant: cfg(&C::plant, &P::M) is SegwayConfig::plant.M.
+  static const std::vector<Key> table = {
+      number("plant.wheel.mass", cfg(&C::plant, &P::M), greater(0), "kg", "wheel mass M"),
+      number("plant.wheel.radius", cfg(&C::plant, &P::R), greater(0), "m", "wheel radius R"),
+      number("plant.wheel.radius_of_gyration", cfg(&C::plant, &P::rho), greater(0), "m", "wheel radius of gyration ρ"),
+      number("plant.link1.mass", cfg(&C::plant, &P::m1), greater(0), "kg", "first link mass m1"),
+      number("plant.link1.radius_of_gyration", cfg(&C::plant, &P::rho1), greater(0), "m",
+             "first link radius of gyration ρ1 about its centre of mass"),
+      number("plant.link1.com_distance", cfg(&C::plant, &P::r1), greater(0), "m",
+             "OC1: wheel centre to the first link's centre of mass"),
+      number("plant.link1.length", cfg(&C::plant, &P::l), greater(0), "m", "OD: length of the first link"),
+      number("plant.link2.mass", cfg(&C::plant, &P::m2), greater(0), "kg", "second link mass m2"),
+      number("plant.link2.radius_of_gyration", cfg(&C::plant, &P::rho2), greater(0), "m",
+             "second link radius of gyration ρ2 about its centre of mass"),
+      number("plant.link2.com_distance", cfg(&C::plant, &P::r2), greater(0), "m",
+             "DC2: hinge to the second link's centre of mass"),
+      number("plant.gravity", cfg(&C::plant, &P::g), greater(0), "m/s²", "gravitational acceleration g"),
+      number("plant.spring.stiffness", cfg(&C::plant, &P::c0), at_least(0), "N·m/rad", "inter-link stiffness c0"),
+      number("plant.spring.damping", cfg(&C::plant, &P::b0), at_least(0), "N·m·s/rad",
+             "inter-link viscous coefficient b0"),
+      number("plant.motor.u0", cfg(&C::plant, &P::motor, &M::u0), greater(0), "V", "voltage bound: |u| ≤ u0"),
+      number("plant.motor.c_u", cfg(&C::plant, &P::motor, &M::c_u), greater(0), "N·m/V",
+             "motor torque per volt: L = c_u·u − c_v(ω1 − ω0)"),
+      number("plant.motor.c_v", cfg(&C::plant, &P::motor, &M::c_v), at_least(0), "N·m·s", "back-EMF coefficient"),
+      number("plant.motor.nameplate.stall_torque", plate(&N::stall_torque), greater(0), "N·m",
+             "instead of u0/c_u/c_v: torque at nominal voltage and zero speed"),
+      number("plant.motor.nameplate.rated_torque", plate(&N::rated_torque), at_least(0), "N·m",
+             "torque at nominal speed"),
+      number("plant.motor.nameplate.nominal_speed", plate(&N::nominal_speed), greater(0), "rad/s", "nominal speed"),
+      number("plant.motor.nameplate.nominal_voltage", plate(&N::nominal_voltage), greater(0), "V",
+             "nominal voltage (becomes u0)"),
+
+      one_of("controller.law", cfg(&C::controller, &Ctl::law), "law", {"pole_placement", "lqr", "maxdoa"},
+             "the control law; its parameters are in the section of the same name"),
+      boolean("controller.saturate", cfg(&C::controller, &Ctl::saturate),
+              "apply |u| ≤ u0 in the law as well as in the plant"),
+      number("controller.pole_placement.lambda0", cfg(&C::controller, &Ctl::pole_placement, &PolePlacementSpec::lambda0),
+             greater(0), "1/s", "pole placement: all six poles at −λ0 unless poles is given"),
+      poles("controller.pole_placement.poles", cfg(&C::controller, &Ctl::pole_placement, &PolePlacementSpec::poles),
+            "1/s", "pole placement: six explicit poles, complex ones as [re, im]"),
+      numbers<6>("controller.lqr.q", cfg(&C::controller, &Ctl::lqr, &LqrSpec::q), at_least(0), "",
+                 "LQR: diag(Q) over (φ0, φ1, φ2, ω0, ω1, ω2)"),
+      number("controller.lqr.r", cfg(&C::controller, &Ctl::lqr, &LqrSpec::r), greater(0), "1/V²", "LQR: weight of u²"),
+      number("controller.maxdoa.unstable_rate", cfg(&C::controller, &Ctl::maxdoa, &MaxDoaSpec::unstable_rate),
+             greater(0), "1/s", "maxdoa: α, z' = −α z for the unstable modal coordinate while unsaturated"),
+      number("controller.maxdoa.wheel_rate", cfg(&C::controller, &Ctl::maxdoa, &MaxDoaSpec::wheel_rate), greater(0),
+             "1/s", "maxdoa: ε, the rate given to the wheel's zero mode"),
+      number("controller.maxdoa.wheel_authority", cfg(&C::controller, &Ctl::maxdoa, &MaxDoaSpec::wheel_authority),
+             open_interval(0, 1), "", "maxdoa: δ, the share of u0 the inner (wheel) loop may use"),
+
+      number("simulation.rtol", cfg(&C::simulation, &S::rtol), open_interval(0, 1), "", "CVODE relative tolerance"),
+      number("simulation.atol", cfg(&C::simulation, &S::atol), greater(0), "", "CVODE absolute tolerance"),
+      number("simulation.initial_state.phi0_deg", degrees(kPhi0), any_value(), "deg", "initial wheel angle φ0"),
+      number("simulation.initial_state.phi1_deg", degrees(kPhi1), open_interval(-90, 90), "deg",
+             "initial first link angle φ1 from the vertical"),
+      number("simulation.initial_state.phi2_deg", degrees(kPhi2), open_interval(-90, 90), "deg",
+             "initial second link angle φ2 from the vertical"),
+      number("simulation.initial_state.omega0", rate(kOmega0), any_value(), "rad/s", "initial ω0"),
+      number("simulation.initial_state.omega1", rate(kOmega1), any_value(), "rad/s", "initial ω1"),
+      number("simulation.initial_state.omega2", rate(kOmega2), any_value(), "rad/s", "initial ω2"),
+
+      integer("loop.period_us", cfg(&C::loop, &L::period_us), closed_interval(100, 1000000), "µs", "control period"),
+      defaults_to(integer("loop.deadline_us", cfg(&C::loop, &L::deadline_us), any_value(), "µs", "DDS deadline"),
+                  "period_us + 2000", [](Draft& d) { d.cfg.loop.deadline_us = d.cfg.loop.period_us + 2000; }),
+      integer("loop.command_timeout_us", cfg(&C::loop, &L::command_timeout_us), any_value(), "µs",
+              "a command answering a state older than this is stale: 0 V"),
+      number("loop.max_command_v", cfg(&C::loop, &L::max_command_v), greater(0), "V",
+             "a demand beyond this is a fault, rejected (up to it, clamped to u0)"),
+
+      number("supervisor.margin_degraded", cfg(&C::supervisor, &V::margin_degraded), greater(0), "",
+             "controllability margin |e·q| / (u0|β|/λ1) at which RUN becomes DEGRADED"),
+      number("supervisor.margin_safe_stop", cfg(&C::supervisor, &V::margin_safe_stop), greater(0), "",
+             "margin at which the state cannot be recovered: SAFE_STOP"),
+      integer("supervisor.command_loss_safe_stop_ms", cfg(&C::supervisor, &V::command_loss_safe_stop_ms), greater(0),
+              "ms", "no valid command this long: SAFE_STOP"),
+      integer("supervisor.status_period_us", cfg(&C::supervisor, &V::status_period_us), at_least(1000), "µs",
+              "SafetyStatus publication period"),
+
+      integer("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
+      text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
+      text("dds.profile", cfg(&C::dds, &D::profile), "QoS/transport profile family in qos_file"),
+  };
+  return table;
+}
+
+/// A rule across keys: when it does not hold, the refusal names key and reads
+/// "must be <rule> (got <got>)", or just the rule when there is no single value to show.
+struct CrossRule {
+  CrossRuleInfo info;
+  std::function<bool(const Draft&)> holds;
+  std::function<double(const Draft&)> got;  ///< empty: the refusal is the rule's text alone
+};
+
+const std::vector<CrossRule>& cross_rules() {
+  static const std::vector<CrossRule> rules = {
+      {{"plant.motor", "give either nameplate or u0/c_u/c_v, not both"},
+       [](const Draft& d) {
+         return !(d.has("plant.motor.nameplate") &&
+                  (d.has("plant.motor.u0") || d.has("plant.motor.c_u") || d.has("plant.motor.c_v")));
+       },
+       {}},
+      {{"plant.motor.nameplate.rated_torque", "<= stall_torque"},
+       [](const Draft& d) { return d.nameplate.rated_torque <= d.nameplate.stall_torque; },
+       [](const Draft& d) { return d.nameplate.rated_torque; }},
+      // Fast DDS 2.9 truncates deadlines to whole ms: one of ≤ 1 ms fires continuously and one
+      // equal to the period reports false misses.
+      {{"loop.deadline_us", ">= period_us + 1000 and > 1000 (Fast DDS truncates deadlines to whole ms)"},
+       [](const Draft& d) {
+         const LoopConfig& l = d.cfg.loop;
+         return l.deadline_us >= l.period_us + 1000 && l.deadline_us > 1000;
+       },
+       [](const Draft& d) { return d.cfg.loop.deadline_us; }},
+      {{"loop.command_timeout_us", ">= period_us"},
+       [](const Draft& d) { return d.cfg.loop.command_timeout_us >= d.cfg.loop.period_us; },
+       [](const Draft& d) { return d.cfg.loop.command_timeout_us; }},
+      {{"supervisor.margin_degraded", "in (0, margin_safe_stop]"},
+       [](const Draft& d) {
+         const SupervisorConfig& s = d.cfg.supervisor;
+         return s.margin_degraded > 0 && s.margin_degraded <= s.margin_safe_stop;
+       },
+       [](const Draft& d) { return d.cfg.supervisor.margin_degraded; }},
+  };
+  return rules;
+}
+
+// ---------------------------------------------------------------------------------------
+// The reader, from the table.
+
+const std::map<std::string, const Key*>& keys_by_path() {
+  static const std::map<std::string, const Key*> index = [] {
+    std::map<std::string, const Key*> m;
+    for (const Key& k : keys()) m.emplace(k.info.path, &k);
+    return m;
+  }();
+  return index;
+}
+
+/// Every proper dotted prefix of a declared key: the maps a config may contain.
+const std::set<std::string>& sections() {
+  static const std::set<std::string> all = [] {
+    std::set<std::string> s;
+    for (const Key& k : keys())
+      for (auto dot = k.info.path.find('.'); dot != std::string::npos; dot = k.info.path.find('.', dot + 1))
+        s.insert(k.info.path.substr(0, dot));
+    return s;
+  }();
+  return all;
+}
+
+/// Walks a map of the YAML tree: records what is given, collects the keys' nodes, refuses
+/// what is not declared.
+void walk(const YAML::Node& map, const std::string& path, Draft& d, std::map<std::string, YAML::Node>& values) {
+  for (const auto& kv : map) {
+    const std::string name = kv.first.as<std::string>();
+    const std::string full = path.empty() ? name : path + "." + name;
+    if (keys_by_path().count(full)) {
+      values[full] = kv.second;
+    } else if (sections().count(full)) {
+      if (!kv.second.IsNull() && !kv.second.IsMap()) throw ConfigError(full, "must be a map");
+      if (kv.second.IsMap()) walk(kv.second, full, d, values);
+    } else {
+      throw ConfigError(full, "unknown key");
+    }
+    d.given.insert(full);
   }
-  r.finish();
-  return c;
 }
 
-SimulatorOptions read_simulation(const YAML::Node& node, Vector6& x0) {
-  SimulatorOptions o;
-  MapReader r(node, "simulation");
-  o.rtol = r.number("rtol", o.rtol);
-  rule(o.rtol > 0 && o.rtol < 1, "simulation.rtol", "in (0, 1)", o.rtol);
-  o.atol = r.number("atol", o.atol);
-  rule(o.atol > 0, "simulation.atol", "> 0", o.atol);
-  {
-    MapReader s(r.child("initial_state"), "simulation.initial_state");
-    x0[kPhi0] = s.number("phi0_deg", 0.0) * kDeg;
-    x0[kPhi1] = s.number("phi1_deg", 0.0) * kDeg;
-    x0[kPhi2] = s.number("phi2_deg", 0.0) * kDeg;
-    x0[kOmega0] = s.number("omega0", 0.0);
-    x0[kOmega1] = s.number("omega1", 0.0);
-    x0[kOmega2] = s.number("omega2", 0.0);
-    rule(std::abs(x0[kPhi1]) < 90 * kDeg, "simulation.initial_state.phi1_deg", "within ±90", x0[kPhi1] / kDeg);
-    rule(std::abs(x0[kPhi2]) < 90 * kDeg, "simulation.initial_state.phi2_deg", "within ±90", x0[kPhi2] / kDeg);
-    s.finish();
+/// What the table cannot say: the nameplate becomes the motor. Its rules are declared above,
+/// so motor_from_nameplate and validate() do not refuse here; if they ever do, their own
+/// message is passed on under the section's name.
+void finish(Draft& d) {
+  try {
+    if (d.has("plant.motor.nameplate")) d.cfg.plant.motor = motor_from_nameplate(d.nameplate);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError("plant.motor.nameplate", e.what());
   }
-  r.finish();
-  return o;
+  try {
+    validate(d.cfg.plant);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError("plant", e.what());
+  }
 }
 
-LoopConfig read_loop(const YAML::Node& node) {
-  LoopConfig l;
-  MapReader r(node, "loop");
-  l.period_us = r.integer("period_us", l.period_us);
-  rule(l.period_us >= 100 && l.period_us <= 1000000, "loop.period_us", "in [100, 1000000]", l.period_us);
-  l.deadline_us = r.integer("deadline_us", l.period_us + 2000);
-  // Fast DDS 2.9 truncates deadlines to whole ms: one of ≤ 1 ms fires continuously and one
-  // equal to the period reports false misses.
-  rule(l.deadline_us >= l.period_us + 1000 && l.deadline_us > 1000, "loop.deadline_us",
-       ">= period_us + 1000 and > 1000 (Fast DDS truncates deadlines to whole ms)", l.deadline_us);
-  l.command_timeout_us = r.integer("command_timeout_us", l.command_timeout_us);
-  rule(l.command_timeout_us >= l.period_us, "loop.command_timeout_us", ">= period_us", l.command_timeout_us);
-  l.max_command_v = r.number("max_command_v", l.max_command_v);
-  rule(l.max_command_v > 0, "loop.max_command_v", "> 0", l.max_command_v);
-  r.finish();
-  return l;
-}
-
-SupervisorConfig read_supervisor(const YAML::Node& node) {
-  SupervisorConfig s;
-  MapReader r(node, "supervisor");
-  s.margin_degraded = r.number("margin_degraded", s.margin_degraded);
-  s.margin_safe_stop = r.number("margin_safe_stop", s.margin_safe_stop);
-  rule(s.margin_degraded > 0 && s.margin_degraded <= s.margin_safe_stop, "supervisor.margin_degraded",
-       "in (0, margin_safe_stop]", s.margin_degraded);
-  rule(s.margin_safe_stop > 0, "supervisor.margin_safe_stop", "> 0", s.margin_safe_stop);
-  s.command_loss_safe_stop_ms = r.integer("command_loss_safe_stop_ms", s.command_loss_safe_stop_ms);
-  rule(s.command_loss_safe_stop_ms > 0, "supervisor.command_loss_safe_stop_ms", "> 0", s.command_loss_safe_stop_ms);
-  s.status_period_us = r.integer("status_period_us", s.status_period_us);
-  rule(s.status_period_us >= 1000, "supervisor.status_period_us", ">= 1000", s.status_period_us);
-  r.finish();
-  return s;
-}
-
-DdsConfig read_dds(const YAML::Node& node) {
-  DdsConfig d;
-  MapReader r(node, "dds");
-  d.domain = r.integer("domain", d.domain);
-  rule(d.domain >= 0 && d.domain <= 232, "dds.domain", "in [0, 232]", d.domain);
-  d.qos_file = r.string("qos_file", d.qos_file);
-  d.profile = r.string("profile", d.profile);
-  r.finish();
-  return d;
+SegwayConfig read_all(const YAML::Node& root) {
+  Draft d;
+  std::map<std::string, YAML::Node> values;
+  walk(root, "", d, values);
+  for (const Key& k : keys()) {
+    const auto it = values.find(k.info.path);
+    if (it != values.end())
+      k.read(it->second, d);
+    else if (k.derive)
+      k.derive(d);
+  }
+  for (const CrossRule& r : cross_rules()) {
+    if (r.holds(d)) continue;
+    if (r.got) refuse(r.info.key, r.info.rule, r.got(d));
+    throw ConfigError(r.info.key, r.info.rule);
+  }
+  finish(d);
+  return d.cfg;
 }
 
 /// "a.b.c=value": sets node[a][b][c] = value, parsed as YAML (so 1e3, true, [1, 2] work).
@@ -319,9 +543,24 @@ void apply_override(YAML::Node& root, const std::string& assignment) {
   chain.back()[parts.back()] = value;
 }
 
-SegwayConfig read_all(const YAML::Node& root);
-
 }  // namespace
+
+std::vector<KeyInfo> declared_keys() {
+  const Draft defaults;
+  std::vector<KeyInfo> out;
+  for (const Key& k : keys()) {
+    KeyInfo info = k.info;
+    if (info.default_value.empty()) info.default_value = k.value_text(defaults);
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
+std::vector<CrossRuleInfo> cross_key_rules() {
+  std::vector<CrossRuleInfo> out;
+  for (const CrossRule& r : cross_rules()) out.push_back(r.info);
+  return out;
+}
 
 SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::string>& overrides) {
   YAML::Node root;
@@ -343,21 +582,6 @@ SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::s
     throw ConfigError("<file>", std::string("unexpected YAML structure: ") + e.what());
   }
 }
-
-namespace {
-SegwayConfig read_all(const YAML::Node& root) {
-  SegwayConfig c;
-  MapReader r(root, "");
-  c.plant = read_plant(r.child("plant"));
-  c.controller = read_controller(r.child("controller"));
-  c.simulation = read_simulation(r.child("simulation"), c.initial_state);
-  c.loop = read_loop(r.child("loop"));
-  c.supervisor = read_supervisor(r.child("supervisor"));
-  c.dds = read_dds(r.child("dds"));
-  r.finish();
-  return c;
-}
-}  // namespace
 
 SegwayConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path);

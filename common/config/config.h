@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "control/controller_spec.h"
 #include "model/segway_model.h"
 #include "sim/simulator.h"
 
@@ -25,12 +26,8 @@ class ConfigError : public std::runtime_error {
   std::string key_;
 };
 
-struct ControllerConfig {
-  std::string law = "pole_placement";    ///< the only law so far
-  double lambda0 = 3.0;                  ///< all poles at −λ0 [1/s] unless poles is given
-  std::vector<std::complex<double>> poles;  ///< six explicit poles (optional)
-  bool saturate = true;                  ///< apply |u| ≤ u0 in the controller too
-};
+/// The controller section is the law factory's own plain-data spec (control/controller_spec.h).
+using ControllerConfig = segway::ControllerSpec;
 
 struct LoopConfig {
   int period_us = 1000;          ///< control period
@@ -61,6 +58,30 @@ struct SegwayConfig {
   SupervisorConfig supervisor;
   DdsConfig dds;
 };
+
+/// One declared key, as the docs and segway-config show it. Every key is declared once, in
+/// the table of config.cpp; the reader, the unknown-key refusal, the refusal messages and
+/// docs/config.md all come from that table.
+struct KeyInfo {
+  std::string path;           ///< dotted YAML path, e.g. "plant.spring.damping"
+  std::string type;           ///< number | integer | bool | string | list of 6 numbers | list of poles
+  std::string units;          ///< empty when dimensionless
+  std::string default_value;  ///< the default as YAML text (from the structs' initialisers)
+  std::string rule;           ///< the per-key rule, e.g. ">= 0", "in (0, 1)"; empty: none
+  std::string doc;            ///< one line
+};
+
+/// A rule that involves more than one key, checked after the per-key rules.
+struct CrossRuleInfo {
+  std::string key;   ///< the key its refusal names
+  std::string rule;  ///< as the refusal and the docs show it
+};
+
+/// Every key the configuration accepts, in declaration order.
+std::vector<KeyInfo> declared_keys();
+
+/// The rules across keys, in the order they are checked.
+std::vector<CrossRuleInfo> cross_key_rules();
 
 /// Loads the file, applies "dotted.key=value" overrides (applied on the YAML tree before
 /// validation, so they obey the same rules), validates everything. A relative dds.qos_file

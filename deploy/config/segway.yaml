@@ -12,10 +12,18 @@ plant:                      # eq. (14) of the paper, I = m(ρ² + r²) (see docs
   # motor: {nameplate: {stall_torque: 48, rated_torque: 24, nominal_speed: 6, nominal_voltage: 24}}
 
 controller:
-  law: pole_placement       # through the Frobenius form (11)-(13)
-  lambda0: 3.0              # all six poles at −λ0 [1/s] (the paper's Fig. 4 design)
-  poles: []                 # or six explicit poles, complex ones as [re, im]
+  law: maxdoa               # pole_placement | lqr | maxdoa (the sections below)
   saturate: true            # |u| ≤ u0 in the controller as well as in the plant
+  pole_placement:           # through the Frobenius form (11)-(13)
+    lambda0: 3.0            # all six poles at −λ0 [1/s] (the paper's Fig. 4 design)
+    poles: []               # or six explicit poles [1/s], complex ones as [re, im]
+  lqr:                      # minimises ∫ qᵀQq + r u² dt
+    q: [1.0, 100.0, 100.0, 1.0, 1.0, 1.0]   # diag(Q) over (φ0, φ1, φ2, ω0, ω1, ω2), each ≥ 0
+    r: 0.01                 # weight of u² [1/V²], > 0
+  maxdoa:                   # bounded-voltage modal design: the unstable mode gets the authority first
+    unstable_rate: 6.0      # α [1/s]: z' = −α z while the outer loop is unsaturated
+    wheel_rate: 0.6         # ε [1/s]: the rate given to the wheel's zero mode
+    wheel_authority: 0.25   # δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
 
 simulation:
   rtol: 1.0e-10

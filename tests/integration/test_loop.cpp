@@ -20,7 +20,7 @@ namespace {
 
 // The demo's controller: pole placement at -2 catches the Fig. 4 state with |u| <= 24 V
 // (the paper's -3 needs 57 V there; see docs/paper-reproduction.md).
-const std::vector<std::string> kDemo = {"controller.lambda0=2"};
+const std::vector<std::string> kDemo = {"controller.pole_placement.lambda0=2"};
 
 std::vector<std::vector<double>> read_csv(const std::string& path) {
   std::vector<std::vector<double>> rows;
@@ -50,7 +50,7 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
   // The same scenario offline: same config, same law, same sampled loop.
   const auto cfg = segway::config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", kDemo);
   const segway::SegwayModel model(cfg.plant);
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
+  const auto law = segway::make_pole_placement(model, cfg.controller.pole_placement.lambda0, cfg.controller.pole_placement.poles, cfg.controller.saturate);
   segway::Simulator sim(model, cfg.simulation);
   sim.reset(0.0, cfg.initial_state);
   std::vector<segway::LoopSample> offline;
@@ -155,7 +155,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
 
 TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
-  Loop loop("safe_stop", 74, {"controller.lambda0=2", "simulation.initial_state.phi1_deg=40",
+  Loop loop("safe_stop", 74, {"controller.pole_placement.lambda0=2", "simulation.initial_state.phi1_deg=40",
                               "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_supervisor();
   loop.start_controller();
@@ -185,7 +185,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   // Exactly upright (an equilibrium even at 0 V, so nothing falls while latched); the
   // controller stalls for 800 ms (> command_loss_safe_stop_ms = 500): SAFE_STOP latches and
   // stays latched after the controller is back, until SIGUSR1.
-  Loop loop("safe_stop_reset", 75, {"controller.lambda0=2", "simulation.initial_state.phi1_deg=0",
+  Loop loop("safe_stop_reset", 75, {"controller.pole_placement.lambda0=2", "simulation.initial_state.phi1_deg=0",
                                     "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_supervisor();
   loop.start_controller();

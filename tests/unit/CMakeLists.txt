@@ -7,7 +7,7 @@ target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tes
 add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_allocation.cpp
                                  test_rt.cpp)
 target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt
-                      GTest::gtest_main)
+                      yaml-cpp GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(segway_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 

@@ -1,7 +1,12 @@
 // YAML config: defaults, overrides, and every kind of refusal names its key.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <fstream>
+#include <map>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
 
 #include "config/config.h"
 
@@ -33,14 +38,16 @@ TEST(Config, ShippedFileLoadsWithThePapersValues) {
 TEST(Config, EmptyFileGivesDefaults) {
   const auto c = parse_config("");
   EXPECT_DOUBLE_EQ(c.plant.M, 10.0);
-  EXPECT_EQ(c.controller.lambda0, 3.0);
+  EXPECT_EQ(c.controller.pole_placement.lambda0, 3.0);
+  EXPECT_EQ(c.controller.law, "maxdoa");
+  EXPECT_TRUE(c.controller.saturate);
 }
 
 TEST(Config, OverridesApplyBeforeValidation) {
-  const auto c = parse_config("", {"plant.spring.stiffness=250", "controller.poles=[-1,-2,-3,-4,[-1,1],[-1,-1]]"});
+  const auto c = parse_config("", {"plant.spring.stiffness=250", "controller.pole_placement.poles=[-1,-2,-3,-4,[-1,1],[-1,-1]]"});
   EXPECT_DOUBLE_EQ(c.plant.c0, 250.0);
-  ASSERT_EQ(c.controller.poles.size(), 6u);
-  EXPECT_EQ(c.controller.poles[4], std::complex<double>(-1, 1));
+  ASSERT_EQ(c.controller.pole_placement.poles.size(), 6u);
+  EXPECT_EQ(c.controller.pole_placement.poles[4], std::complex<double>(-1, 1));
   EXPECT_NE(refusal("", {"plant.spring.stifness=250"}).find("plant.spring.stifness: unknown key"), std::string::npos);
 }
 
@@ -59,6 +66,7 @@ struct Bad {
   const char* yaml;
   const char* key;
 };
+void PrintTo(const Bad& b, std::ostream* os) { *os << b.yaml; }
 
 class ConfigRefuses : public ::testing::TestWithParam<Bad> {};
 
@@ -87,10 +95,12 @@ INSTANTIATE_TEST_SUITE_P(
                       Bad{"plant: {gravity: 0}", "plant.gravity"},
                       Bad{"plant: {wheels: {mass: 10}}", "plant.wheels: unknown key"},
                       Bad{"plantt: {}", "plantt: unknown key"},
-                      Bad{"controller: {lambda0: 0}", "controller.lambda0"},
-                      Bad{"controller: {law: lqr}", "controller.law"},
-                      Bad{"controller: {poles: [-1, -2]}", "controller.poles"},
-                      Bad{"controller: {poles: [-1, -2, -3, -4, -5, 6]}", "controller.poles[5]"},
+                      Bad{"controller: {pole_placement: {lambda0: 0}}", "controller.pole_placement.lambda0"},
+                      Bad{"controller: {lambda0: 3}", "controller.lambda0: unknown key"},  // moved
+                      Bad{"controller: {law: foo}", "controller.law"},
+                      Bad{"controller: {pole_placement: {poles: [-1, -2]}}", "controller.pole_placement.poles"},
+                      Bad{"controller: {pole_placement: {poles: [-1, -2, -3, -4, -5, 6]}}",
+                          "controller.pole_placement.poles[5]"},
                       Bad{"controller: {saturate: maybe}", "controller.saturate"},
                       Bad{"loop: {period_us: 0}", "loop.period_us"},
                       Bad{"loop: {period_us: 1000, deadline_us: 1000}", "loop.deadline_us"},
@@ -105,3 +115,150 @@ INSTANTIATE_TEST_SUITE_P(
         if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
       return name;
     });
+
+TEST(Config, ControllerSpecIsRead) {
+  const auto c = parse_config(
+      "controller: {law: lqr, saturate: false, lqr: {q: [1, 2, 3, 4, 5, 6], r: 0.5},"
+      " maxdoa: {unstable_rate: 4, wheel_rate: 0.3, wheel_authority: 0.5}}");
+  EXPECT_EQ(c.controller.law, "lqr");
+  EXPECT_FALSE(c.controller.saturate);
+  EXPECT_EQ(c.controller.lqr.q, (std::array<double, 6>{1, 2, 3, 4, 5, 6}));
+  EXPECT_DOUBLE_EQ(c.controller.lqr.r, 0.5);
+  EXPECT_DOUBLE_EQ(c.controller.maxdoa.unstable_rate, 4.0);
+  EXPECT_DOUBLE_EQ(c.controller.maxdoa.wheel_rate, 0.3);
+  EXPECT_DOUBLE_EQ(c.controller.maxdoa.wheel_authority, 0.5);
+  // Absent keys keep the struct's defaults.
+  const ControllerSpec spec;
+  const auto d = parse_config("controller: {law: pole_placement}");
+  EXPECT_EQ(d.controller.lqr.q, spec.lqr.q);
+  EXPECT_DOUBLE_EQ(d.controller.maxdoa.wheel_authority, spec.maxdoa.wheel_authority);
+}
+
+TEST(Config, ShippedFileHasTheStructDefaultsForTheController) {
+  const auto c = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  const ControllerSpec spec;
+  EXPECT_EQ(c.controller.law, "maxdoa");
+  EXPECT_EQ(c.controller.saturate, spec.saturate);
+  EXPECT_EQ(c.controller.pole_placement.lambda0, spec.pole_placement.lambda0);
+  EXPECT_TRUE(c.controller.pole_placement.poles.empty());
+  EXPECT_EQ(c.controller.lqr.q, spec.lqr.q);
+  EXPECT_EQ(c.controller.lqr.r, spec.lqr.r);
+  EXPECT_EQ(c.controller.maxdoa.unstable_rate, spec.maxdoa.unstable_rate);
+  EXPECT_EQ(c.controller.maxdoa.wheel_rate, spec.maxdoa.wheel_rate);
+  EXPECT_EQ(c.controller.maxdoa.wheel_authority, spec.maxdoa.wheel_authority);
+}
+
+TEST(Config, UnknownLawNamesTheKnownOnes) {
+  EXPECT_EQ(refusal("", {"controller.law=foo"}),
+            "controller.law: unknown law 'foo' (known: pole_placement, lqr, maxdoa)");
+}
+
+TEST(Config, RefusalNamesTheKeyAndTheRule) {
+  EXPECT_EQ(refusal("", {"plant.spring.damping=-1"}), "plant.spring.damping: must be >= 0 (got -1)");
+  EXPECT_EQ(refusal("", {"controller.maxdoa.wheel_authority=1.5"}),
+            "controller.maxdoa.wheel_authority: must be in (0, 1) (got 1.5)");
+  EXPECT_EQ(refusal("", {"loop.command_timeout_us=500"}), "loop.command_timeout_us: must be >= period_us (got 500)");
+}
+
+struct BadOverride {
+  const char* set;
+  const char* key;
+};
+void PrintTo(const BadOverride& b, std::ostream* os) { *os << b.set; }
+
+class ConfigRefusesOverride : public ::testing::TestWithParam<BadOverride> {};
+
+TEST_P(ConfigRefusesOverride, NamingExactlyTheKey) {
+  try {
+    parse_config("", {GetParam().set});
+    FAIL() << "accepted: " << GetParam().set;
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), GetParam().key) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind(std::string(GetParam().key) + ": ", 0), 0u) << e.what();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    NewControllerKeys, ConfigRefusesOverride,
+    ::testing::Values(BadOverride{"controller.law=foo", "controller.law"},
+                      BadOverride{"controller.saturate=3", "controller.saturate"},
+                      BadOverride{"controller.pole_placement.lambda0=-3", "controller.pole_placement.lambda0"},
+                      BadOverride{"controller.pole_placement.poles=[-1,-2,-3,-4,-5,[1,1]]",
+                                  "controller.pole_placement.poles[5]"},
+                      BadOverride{"controller.pole_placement.poles=[-1,-2,-3]", "controller.pole_placement.poles"},
+                      BadOverride{"controller.lqr.q=[1,2,3]", "controller.lqr.q"},
+                      BadOverride{"controller.lqr.q=7", "controller.lqr.q"},
+                      BadOverride{"controller.lqr.q=[1,2,3,4,5,-6]", "controller.lqr.q[5]"},
+                      BadOverride{"controller.lqr.q=[1,2,x,4,5,6]", "controller.lqr.q[2]"},
+                      BadOverride{"controller.lqr.r=0", "controller.lqr.r"},
+                      BadOverride{"controller.maxdoa.unstable_rate=0", "controller.maxdoa.unstable_rate"},
+                      BadOverride{"controller.maxdoa.wheel_rate=-0.6", "controller.maxdoa.wheel_rate"},
+                      BadOverride{"controller.maxdoa.wheel_authority=1.5", "controller.maxdoa.wheel_authority"},
+                      BadOverride{"controller.maxdoa.wheel_authority=0", "controller.maxdoa.wheel_authority"},
+                      BadOverride{"controller.maxdoa.wheel_authority=1", "controller.maxdoa.wheel_authority"},
+                      BadOverride{"controller.lqr.s=1", "controller.lqr.s"},
+                      // Cross-key rules name the key they constrain.
+                      BadOverride{"plant.motor.nameplate.rated_torque=50", "plant.motor.nameplate.rated_torque"},
+                      BadOverride{"plant.motor.nameplate.stall_torque=0", "plant.motor.nameplate.stall_torque"},
+                      BadOverride{"plant.motor.nameplate.rated_torque=-1", "plant.motor.nameplate.rated_torque"},
+                      BadOverride{"plant.motor.nameplate.nominal_voltage=0", "plant.motor.nameplate.nominal_voltage"},
+                      BadOverride{"loop.command_timeout_us=999", "loop.command_timeout_us"},
+                      BadOverride{"loop.period_us=5000", "loop.command_timeout_us"},
+                      BadOverride{"supervisor.margin_safe_stop=0.5", "supervisor.margin_degraded"},
+                      BadOverride{"simulation.initial_state.phi2_deg=-90", "simulation.initial_state.phi2_deg"}),
+    [](const ::testing::TestParamInfo<BadOverride>& info) {
+      std::string name = std::to_string(info.index) + "_" + info.param.key;
+      for (char& ch : name)
+        if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+      return name;
+    });
+
+TEST(Config, DeadlineDefaultFollowsThePeriod) {
+  const auto c = parse_config("", {"loop.period_us=5000", "loop.command_timeout_us=5000"});
+  EXPECT_EQ(c.loop.deadline_us, 7000);
+  EXPECT_EQ(parse_config("").loop.deadline_us, 3000);
+}
+
+TEST(Config, EveryDeclaredKeyIsInTheShippedFileOrHasADefault) {
+  const YAML::Node shipped = YAML::LoadFile(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  for (const auto& k : config::declared_keys()) {
+    YAML::Node n = YAML::Clone(shipped);
+    std::stringstream parts(k.path);
+    bool present = true;
+    for (std::string part; present && std::getline(parts, part, '.');) {
+      present = n.IsMap() && n[part];
+      if (present) n = n[part];
+    }
+    EXPECT_TRUE(present || !k.default_value.empty()) << k.path;
+    // Only the nameplate, an alternative to u0/c_u/c_v, is left out of the shipped file.
+    if (!present) EXPECT_EQ(k.path.rfind("plant.motor.nameplate.", 0), 0u) << k.path << " is not in segway.yaml";
+    EXPECT_FALSE(k.type.empty()) << k.path;
+    EXPECT_FALSE(k.doc.empty()) << k.path;
+  }
+}
+
+TEST(Config, DeclaredKeyRefusalNamesExactlyTheDeclaredPath) {
+  for (const auto& k : config::declared_keys()) {
+    try {
+      parse_config("", {k.path + "={not: a value}"});
+      ADD_FAILURE() << "accepted a map for " << k.path;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.key(), k.path) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind(k.path + ": ", 0), 0u) << e.what();
+    }
+  }
+}
+
+TEST(Config, EveryDefaultObeysItsRule) {
+  for (const auto& k : config::declared_keys()) {
+    if (k.path == "loop.deadline_us") continue;  // "period_us + 2000": derived, not a value
+    EXPECT_NO_THROW(parse_config("", {k.path + "=" + k.default_value})) << k.path << "=" << k.default_value;
+  }
+  std::map<std::string, std::string> defaults;
+  for (const auto& k : config::declared_keys()) defaults[k.path] = k.default_value;
+  EXPECT_EQ(defaults.at("controller.law"), "maxdoa");
+  EXPECT_EQ(defaults.at("controller.lqr.q"), "[1, 100, 100, 1, 1, 1]");
+  EXPECT_EQ(defaults.at("controller.maxdoa.wheel_authority"), "0.25");
+  EXPECT_EQ(defaults.at("simulation.rtol"), "1e-10");
+  EXPECT_EQ(defaults.at("loop.deadline_us"), "period_us + 2000");
+}

@@ -67,7 +67,7 @@ struct CommonOptions {
     num("plant.motor.u0", u0);
     num("plant.motor.c_u", c_u);
     num("plant.motor.c_v", c_v);
-    num("controller.lambda0", lambda0);
+    num("controller.pole_placement.lambda0", lambda0);
     return segway::config::load_config(config, o);
   }
 };
@@ -172,9 +172,9 @@ int cmd_linearize(const CommonOptions& c) {
     j["lambda1"] = nullptr;
     j["strip_note"] = ca.reason;
   }
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, cfg.controller.saturate);
+  const auto law = segway::make_pole_placement(model, cfg.controller.pole_placement.lambda0, cfg.controller.pole_placement.poles, cfg.controller.saturate);
   j["controller"] = {{"law", "pole_placement"},
-                     {"lambda0", cfg.controller.lambda0},
+                     {"lambda0", cfg.controller.pole_placement.lambda0},
                      {"K", vec(law.gain().transpose())},
                      {"closed_loop_eigenvalues", cvec(segway::closed_loop_eigenvalues(lin, law.gain()))}};
   std::cout << j.dump(2) << "\n";
@@ -222,7 +222,7 @@ struct TransientOptions {
 int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
   auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, t.saturate);
+  const auto law = segway::make_pole_placement(model, cfg.controller.pole_placement.lambda0, cfg.controller.pole_placement.poles, t.saturate);
   const double dt = std::isnan(t.dt) ? cfg.loop.period_us * 1e-6 : t.dt;
   if (!(dt > 0) || !(t.duration > 0) || !(t.output_dt > 0)) throw CLI::ValidationError("--dt/--duration", "must be > 0");
   Vector6 x0;
@@ -268,7 +268,7 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   const auto ca = segway::analyze_controllability(model);
   if (!ca.strip) throw std::runtime_error("no controllability strip: " + ca.reason);
   const auto& strip = *ca.strip;
-  const auto law = segway::make_pole_placement(model, cfg.controller.lambda0, cfg.controller.poles, true);
+  const auto law = segway::make_pole_placement(model, cfg.controller.pole_placement.lambda0, cfg.controller.pole_placement.poles, true);
   segway::BasinGrid g;
   if (std::sscanf(d.grid.c_str(), "%dx%d", &g.n_phi1, &g.n_omega1) != 2 || g.n_phi1 < 2 || g.n_omega1 < 2)
     throw CLI::ValidationError("--grid", "expects NxM with N, M >= 2, got '" + d.grid + "'");
@@ -315,7 +315,7 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   if (!d.png.empty()) {
     std::ostringstream extra;
     extra << "--title 'c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0 << ", pole placement at -"
-          << cfg.controller.lambda0 << ", u0=" << cfg.plant.motor.u0 << " V, coverage " << map.coverage() << "'";
+          << cfg.controller.pole_placement.lambda0 << ", u0=" << cfg.plant.motor.u0 << " V, coverage " << map.coverage() << "'";
     run_plot("doa", sink.path(), d.png, extra.str());
   }
   return 0;
