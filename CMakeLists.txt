@@ -34,6 +34,7 @@ if(SEGWAY_BUILD_DDS)
   add_subdirectory(supervisor)
 endif()
 add_subdirectory(tools/segway_analysis)
+add_subdirectory(tools/segway_config)
 
 if(SEGWAY_BUILD_TESTS)
   enable_testing()
