@@ -11,6 +11,12 @@ target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::cor
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(segway_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
+# docs/config.md is generated from the key declarations: fail when it drifts from them.
+add_test(NAME ConfigDocsUpToDate
+         COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:segway-config> -DDOC=${PROJECT_SOURCE_DIR}/docs/config.md
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/config.md.generated -P ${CMAKE_CURRENT_SOURCE_DIR}/check_config_docs.cmake)
+set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit)
+
 if(SEGWAY_BUILD_DDS)
   # The DDS side of the control path, with the same allocation counter.
   add_executable(segway_control_path_tests test_control_path_dds.cpp test_safety_monitor.cpp)
