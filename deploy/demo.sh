@@ -3,23 +3,26 @@
 # job: the plant, the controller and the supervisor as three processes over Fast DDS on a
 # private domain, from the paper's Fig. 4 state with the voltage bound |u| <= u0 in force.
 #
-#   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--lambda0 L] [--qos-profile NAME]
-#                  [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
+#   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
+#                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #
+# The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
+# --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
 # --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0=2 profile=default figures=0 rt=20
+duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --domain) domain=$2; shift 2 ;;
     --lambda0) lambda0=$2; shift 2 ;;
+    --controller) controller=$2; shift 2 ;;
     --qos-profile) profile=$2; shift 2 ;;
     --figures) figures=1; shift ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,9p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) sed -n '2,12p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -28,25 +31,32 @@ deploy/build.sh
 A=build/tools/segway_analysis/segway-analysis
 
 echo "== the linear analysis at the paper's values"
-$A linearize --json --lambda0 "$lambda0" >/tmp/segway-demo-linearize.$$.json
-/usr/bin/python3 - /tmp/segway-demo-linearize.$$.json <<'PY'
+sets=()
+case "$controller" in
+  '') [ -z "$lambda0" ] || sets+=(--set controller.law=pole_placement) ;;
+  maxdoa|lqr) sets+=(--set "controller.law=$controller") ;;
+  pole|pole_placement) sets+=(--set controller.law=pole_placement) ;;
+  *) echo "demo.sh: unknown controller '$controller' (known: maxdoa, lqr, pole)" >&2; exit 2 ;;
+esac
+[ -z "$lambda0" ] || sets+=(--set "controller.pole_placement.lambda0=$lambda0")
+lin=$(mktemp)
+$A linearize --json "${sets[@]}" >"$lin"
+note=$(/usr/bin/python3 - "$lin" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1]))
 print(f"  one unstable eigenvalue lambda1 = {j['lambda1']:.4f} 1/s; controllability strip |e.q| < {j['strip_bound']:.4f};"
-      f" limit angle phi1_0 = {j['limit_angle_deg']:.2f} deg (c0 -> inf: {j['stiff_limit']['limit_angle_deg']:.2f} deg)")
+      f" limit angle phi1_0 = {j['limit_angle_deg']:.2f} deg (c0 -> inf: {j['stiff_limit']['limit_angle_deg']:.2f} deg)",
+      file=sys.stderr)
+print("controller: " + j["controller"]["description"] + ".")
 PY
-rm -f /tmp/segway-demo-linearize.$$.json
-
-note="controller: pole placement, all six poles at -$lambda0 1/s, saturated to |u| <= u0 = 24 V."
-if [ "$lambda0" = 2 ]; then
-  note="$note The paper's lambda0 = 3 cannot catch this state with 24 V (it demands up to 57 V and the pendulum falls; see docs/paper-reproduction.md), so the demo uses lambda0 = 2."
-fi
+)
+rm -f "$lin"
 echo "== three processes over Fast DDS (domain $domain, profile $profile), $duration s at 1 kHz"
 echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
 fastdds shm clean >/dev/null 2>&1 || true
 rc=0
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  -- --set controller.lambda0="$lambda0" || rc=$?
+  -- "${sets[@]}" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
 exit "$rc"

@@ -20,7 +20,7 @@ namespace {
 
 // The demo's controller: pole placement at -2 catches the Fig. 4 state with |u| <= 24 V
 // (the paper's -3 needs 57 V there; see docs/paper-reproduction.md).
-const std::vector<std::string> kDemo = {"controller.lambda0=2"};
+const std::vector<std::string> kDemo = {};
 
 std::vector<std::vector<double>> read_csv(const std::string& path) {
   std::vector<std::vector<double>> rows;
@@ -156,7 +156,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
 
 TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
-  Loop loop("safe_stop", 74, {"controller.lambda0=2", "simulation.initial_state.phi1_deg=40",
+  Loop loop("safe_stop", 74, {"simulation.initial_state.phi1_deg=40",
                               "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_supervisor();
   loop.start_controller();
@@ -186,7 +186,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   // Exactly upright (an equilibrium even at 0 V, so nothing falls while latched); the
   // controller stalls for 800 ms (> command_loss_safe_stop_ms = 500): SAFE_STOP latches and
   // stays latched after the controller is back, until SIGUSR1.
-  Loop loop("safe_stop_reset", 75, {"controller.lambda0=2", "simulation.initial_state.phi1_deg=0",
+  Loop loop("safe_stop_reset", 75, {"simulation.initial_state.phi1_deg=0",
                                     "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_supervisor();
   loop.start_controller();

@@ -279,6 +279,12 @@ struct DoaOptions {
   std::string csv, png;
 };
 
+DoaOptions grid_options(const std::string& grid) {
+  DoaOptions d;
+  d.grid = grid;
+  return d;
+}
+
 segway::ControllabilityStrip strip_of(const segway::SegwayModel& model) {
   const auto ca = segway::analyze_controllability(model);
   if (!ca.strip) throw std::runtime_error("no controllability strip: " + ca.reason);
@@ -412,7 +418,7 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
   return 0;
 }
 struct TuneOptions {
-  DoaOptions grid{.grid = "41x41"};
+  DoaOptions grid = grid_options("41x41");
   std::string write_config;
 };
 
@@ -510,7 +516,7 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
 }
 struct StudyOptions {
   std::string c0 = "100,200,300,400,500", b0 = "5,15,25";
-  DoaOptions grid{.grid = "101x101"};
+  DoaOptions grid = grid_options("101x101");
   std::string csv, png;
 };
 
@@ -547,7 +553,7 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         for (const auto& cand : tuning_candidates(pole)) {
           try {
             const double cov = segway::compute_basin(model, *segway::make_control_law(model, cand), strip,
-                                                     make_grid(strip, DoaOptions{.grid = "41x41"}))
+                                                     make_grid(strip, grid_options("41x41")))
                                    .coverage();
             if (cov > best) {
               best = cov;
