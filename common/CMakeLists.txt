@@ -8,6 +8,7 @@ add_library(segway_core
   analysis/controllability.cpp
   analysis/lyapunov.cpp
   analysis/basin.cpp
+  analysis/envelope.cpp
   control/pole_placement.cpp
   control/lqr.cpp
   control/maxdoa.cpp

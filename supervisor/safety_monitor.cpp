@@ -27,8 +27,8 @@ Mode SafetyMonitor::update(const Observation& o) {
   // SAFE_STOP: the state cannot be recovered, or the loop has lost its controller.
   if (o.any_state) {
     if (o.abs_phi_max > M_PI / 2) return set(Mode::kSafeStop, "fallen: a link is past horizontal");
-    if (std::isfinite(o.margin) && o.margin >= cfg_.margin_safe_stop) {
-      std::snprintf(buf, sizeof buf, "outside the controllability strip (margin %.3f)", o.margin);
+    if (std::isfinite(o.margin) && o.margin >= cfg_.margin_safe_stop && !o.recovering) {
+      std::snprintf(buf, sizeof buf, "outside the controllability strip and not recoverable (margin %.3f)", o.margin);
       return set(Mode::kSafeStop, buf);
     }
     const bool states_flowing = o.now_ns - o.last_state_ns < command_loss_ns;

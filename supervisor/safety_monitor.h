@@ -19,6 +19,9 @@ struct Observation {
   bool any_state = false;
   std::int64_t last_state_ns = 0;
   double margin = 0;          ///< controllability margin of the last state (NaN: no strip)
+  /// Beyond the strip: whether full voltage brings that state back on the nonlinear model
+  /// (recovers_under_full_voltage). Ignored inside the strip.
+  bool recovering = false;
   double abs_phi_max = 0;     ///< max(|φ1|, |φ2|) of the last state [rad]
   bool any_command = false;
   std::int64_t last_command_ns = 0;

@@ -37,6 +37,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       const double margin = node_.strip_ && x.allFinite() ? node_.strip_->margin(x) : NAN;
       const double phi_max = x.allFinite() ? std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2])) : INFINITY;
       node_.margin_.store(margin);
+      node_.last_state_.store({x[0], x[1], x[2], x[3], x[4], x[5]});
       if (std::isfinite(margin)) atomic_max(node_.max_margin_, margin);
       node_.abs_phi_max_.store(phi_max);
       node_.last_state_seq_.store(s_.seq());
@@ -80,7 +81,9 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
       strip_(std::move(strip)),
       events_(events),
       monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL),
+      model_(cfg.plant),
       epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()) {
+  recovery_.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3;
   dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
@@ -139,6 +142,16 @@ void SupervisorNode::run() {
     o.last_state_ns = last_state_ns_.load();
     o.first_state_ns = first_state_ns_.load();
     o.margin = margin_.load();
+    if (strip_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
+        cfg_.supervisor.recovery_horizon_ms > 0) {
+      std::array<double, 6> a{};
+      last_state_.load(a);
+      const Vector6 x = Eigen::Map<const Vector6>(a.data());
+      o.margin = strip_->margin(x);  // the state checked, not a newer one
+      o.recovering = recovers_under_full_voltage(model_, *strip_, x, recovery_);
+      ++recovery_checks_;
+      recovered_beyond_strip_ += o.recovering;
+    }
     o.abs_phi_max = abs_phi_max_.load();
     o.any_command = any_command_.load();
     o.last_command_ns = last_command_ns_.load();
@@ -179,6 +192,8 @@ std::string SupervisorNode::summary_json() const {
   j["events_dropped"] = events_.dropped();
   j["max_margin"] = max_margin_.load();
   j["strip_available"] = strip_.has_value();
+  j["recovery_checks"] = recovery_checks_;
+  j["recovering_beyond_strip"] = recovered_beyond_strip_;
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
                           {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};

@@ -6,14 +6,17 @@
 
 #include <atomic>
 #include <cstdint>
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
 
 #include "analysis/controllability.h"
+#include "analysis/envelope.h"
 #include "config/config.h"
 #include "dds/participant.h"
 #include "logging/logging.h"
+#include "rt/seqlock.h"
 #include "safety_monitor.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
@@ -40,6 +43,7 @@ class SupervisorNode {
   const std::optional<ControllabilityStrip> strip_;
   logging::EventLog& events_;
   SafetyMonitor monitor_;
+  const SegwayModel model_;  ///< for the nonlinear envelope
   const std::uint64_t epoch_;  ///< random per start, so a plant can tell a restarted supervisor
 
   // Written by the listeners.
@@ -47,6 +51,11 @@ class SupervisorNode {
   std::atomic<std::int64_t> first_state_ns_{0}, last_state_ns_{0}, last_command_ns_{0};
   std::atomic<std::uint64_t> last_state_seq_{0}, states_{0}, commands_{0}, bad_commands_{0};
   std::atomic<double> margin_{0.0}, max_margin_{0.0}, abs_phi_max_{0.0};
+  rt::SeqLock<std::array<double, 6>> last_state_;  ///< for the nonlinear envelope
+
+  // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.
+  RecoveryTest recovery_;
+  std::uint64_t recovery_checks_ = 0, recovered_beyond_strip_ = 0;
 
   std::uint64_t mode_changes_ = 0;
   double mode_seconds_[3] = {0, 0, 0};  ///< time spent in RUN, DEGRADED, SAFE_STOP while states flowed

@@ -387,6 +387,10 @@ const std::vector<Key>& keys() {
               "ms", "no valid command this long: SAFE_STOP"),
       integer("supervisor.status_period_us", cfg(&C::supervisor, &V::status_period_us), at_least(1000), "µs",
               "SafetyStatus publication period"),
+      integer("supervisor.recovery_horizon_ms", cfg(&C::supervisor, &V::recovery_horizon_ms),
+              closed_interval(0, 5000), "ms",
+              "beyond margin_safe_stop, SAFE_STOP only if full voltage cannot bring the margin below 0.95 within "
+              "this time on the nonlinear model (0: the linear strip alone decides)"),
 
       integer("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),

@@ -41,6 +41,9 @@ struct SupervisorConfig {
   double margin_safe_stop = 1.0; ///< margin at which the state cannot be recovered: SAFE_STOP
   int command_loss_safe_stop_ms = 500;  ///< no valid command this long: SAFE_STOP
   int status_period_us = 10000;  ///< SafetyStatus publication period
+  /// Beyond margin_safe_stop, SAFE_STOP only when full voltage cannot bring the margin back
+  /// below 0.95 within this time on the nonlinear model (0: the linear strip alone decides).
+  int recovery_horizon_ms = 1000;
 };
 
 struct DdsConfig {

@@ -41,6 +41,7 @@ supervisor:
   margin_safe_stop: 1.0     # outside the controllability strip: SAFE_STOP
   command_loss_safe_stop_ms: 500
   status_period_us: 10000
+  recovery_horizon_ms: 1000 # beyond the strip, SAFE_STOP only if full voltage cannot bring the margin below 0.95 this fast
 
 dds:
   domain: 0

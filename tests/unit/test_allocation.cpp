@@ -1,7 +1,9 @@
 // The control path allocates nothing: one controller step and one 1 ms plant step.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.h"
@@ -17,18 +19,24 @@ TEST(Allocation, CounterSeesAllocations) {  // the guard itself works
   EXPECT_GE(c.count(), 1u);
 }
 
-TEST(Allocation, ControllerStepAllocatesNothing) {
+TEST(Allocation, ControllerStepAllocatesNothingForEveryLaw) {
   const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
-  const ControlLaw& law = *law_ptr;
-  const ControlLaw& l = law;
-  Vector6 x;
-  x << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2;
-  double sink = 0;
-  test::AllocationCounter c;
-  for (int i = 0; i < 1000; ++i) sink += l.voltage(x);
-  EXPECT_EQ(c.count(), 0u);
-  EXPECT_TRUE(std::isfinite(sink));
+  for (const auto name : known_laws()) {
+    ControllerSpec spec;
+    spec.law = std::string(name);
+    const auto law_ptr = make_control_law(m, spec);
+    const ControlLaw& l = *law_ptr;
+    Vector6 x;
+    x << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2;
+    double sink = 0;
+    test::AllocationCounter c;
+    for (int i = 0; i < 1000; ++i) {
+      x[kPhi1] = 0.4 * std::sin(0.01 * i);  // through the saturated and the linear regions
+      sink += l.voltage(x);
+    }
+    EXPECT_EQ(c.count(), 0u) << name;
+    EXPECT_TRUE(std::isfinite(sink)) << name;
+  }
 }
 
 TEST(Allocation, PlantStepAllocatesNothing) {

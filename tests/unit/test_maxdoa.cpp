@@ -1,0 +1,262 @@
+// The laws beyond the paper's pole placement: LQR, the bounded-voltage modal law (maxdoa),
+// the factory, the basin of any law, the nonlinear domain, and the supervisor's envelope.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "analysis/basin.h"
+#include "analysis/envelope.h"
+#include "config/config.h"
+#include "control/law_factory.h"
+#include "control/lqr.h"
+#include "control/maxdoa.h"
+#include "control/pole_placement.h"
+#include "model/paper_scenarios.h"
+#include "sim/sampled_loop.h"
+
+using namespace segway;
+
+namespace {
+ControllerSpec spec_of(const char* law) {
+  ControllerSpec s;
+  s.law = law;
+  return s;
+}
+SegwayModel plant(double c0, double b0) {
+  SegwayParams p;
+  p.c0 = c0;
+  p.b0 = b0;
+  return SegwayModel(p);
+}
+double nearest(const Eigen::VectorXcd& v, std::complex<double> x) {
+  double best = INFINITY;
+  for (Eigen::Index i = 0; i < v.size(); ++i) best = std::min(best, std::abs(v[i] - x));
+  return best;
+}
+}  // namespace
+
+TEST(Lqr, SolvesTheRiccatiEquationAndStabilises) {
+  const LinearModel lin = linearize(SegwayModel(SegwayParams{}));
+  const LqrSpec s;
+  Vector6 q;
+  for (int i = 0; i < 6; ++i) q[i] = s.q[static_cast<std::size_t>(i)];
+  const Matrix6 Q = q.asDiagonal();
+  const LqrResult r = linear_quadratic_regulator(lin, Q, s.r);
+  const Matrix6 residual = lin.A.transpose() * r.S + r.S * lin.A - r.S * lin.B * lin.B.transpose() * r.S / s.r + Q;
+  EXPECT_LT(residual.norm(), 1e-8 * (1.0 + r.S.norm()));
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6>(r.S).eigenvalues().minCoeff(), 0.0);
+  EXPECT_LT(closed_loop_eigenvalues(lin, r.K).real().maxCoeff(), -1e-3);
+  EXPECT_THROW(linear_quadratic_regulator(lin, Q, 0.0), std::invalid_argument);
+  EXPECT_THROW(linear_quadratic_regulator(lin, -Q, 1.0), std::invalid_argument);
+}
+
+TEST(MaxDoa, MovesOnlyTheUnstableAndTheWheelMode) {
+  // Unsaturated, the closed loop keeps the plant's four stable eigenvalues, moves λ1 to −α
+  // and the wheel's 0 to −ε: no authority is spent on modes that decay by themselves.
+  for (double c0 : {100.0, 500.0}) {
+    const SegwayModel m = plant(c0, 5.0);
+    const LinearModel lin = linearize(m);
+    const auto ca = analyze_controllability(m);
+    const MaxDoaSpec spec;
+    const MaxDoaLaw law(lin, *ca.strip, m.params().motor.u0, spec, true);
+    const Eigen::VectorXcd cl = closed_loop_eigenvalues(lin, law.linear_gain());
+    EXPECT_LT(nearest(cl, -spec.unstable_rate), 1e-6) << "c0 " << c0;
+    EXPECT_LT(nearest(cl, -spec.wheel_rate), 1e-6) << "c0 " << c0;
+    for (Eigen::Index i = 0; i < ca.eigenvalues.size(); ++i) {
+      const auto ev = ca.eigenvalues[i];
+      if (ev.real() < -1e-6) EXPECT_LT(nearest(cl, ev), 1e-6) << "stable eigenvalue " << ev << " moved, c0 " << c0;
+    }
+    EXPECT_LT((linear_gain(law) - law.linear_gain()).norm(), 1e-6 * law.linear_gain().norm());
+  }
+}
+
+TEST(MaxDoa, NeverCommandsBeyondTheBound) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_control_law(m, spec_of("maxdoa"));
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> angle(-1.5, 1.5), rate(-20, 20);
+  double largest = 0;
+  for (int i = 0; i < 100000; ++i) {
+    Vector6 x;
+    x << 10 * angle(rng), angle(rng), angle(rng), rate(rng), rate(rng), rate(rng);
+    const double u = law->voltage(x);
+    ASSERT_TRUE(std::isfinite(u));
+    largest = std::max(largest, std::abs(u));
+  }
+  EXPECT_LE(largest, m.params().motor.u0);
+  EXPECT_EQ(largest, m.params().motor.u0) << "the sample reached the bound, so the check is not vacuous";
+}
+
+TEST(MaxDoa, RefusesImpossibleParameters) {
+  const SegwayModel m{SegwayParams{}};
+  for (auto bad : {MaxDoaSpec{.unstable_rate = 0}, MaxDoaSpec{.wheel_rate = -1}, MaxDoaSpec{.wheel_authority = 1.0},
+                   MaxDoaSpec{.wheel_authority = 0.0}}) {
+    ControllerSpec s = spec_of("maxdoa");
+    s.maxdoa = bad;
+    EXPECT_THROW(make_control_law(m, s), std::invalid_argument);
+  }
+  // A plant with two unstable modes (a soft joint) has no strip: the law refuses to design.
+  EXPECT_THROW(make_control_law(plant(50.0, 5.0), spec_of("maxdoa")), std::domain_error);
+}
+
+TEST(Factory, BuildsEveryLawAndRefusesAnUnknownOneNamingTheKnown) {
+  const SegwayModel m{SegwayParams{}};
+  for (const auto name : known_laws()) {
+    const auto law = make_control_law(m, spec_of(std::string(name).c_str()));
+    ASSERT_TRUE(law);
+    EXPECT_LT(closed_loop_eigenvalues(linearize(m), linear_gain(*law)).real().maxCoeff(), 0.0) << name;
+    EXPECT_FALSE(describe_law(m, spec_of(std::string(name).c_str())).empty());
+  }
+  EXPECT_EQ(canonical_law_name("pole"), "pole_placement");
+  try {
+    make_control_law(m, spec_of("bang_bang"));
+    FAIL() << "an unknown law was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown law 'bang_bang' (known: pole_placement, lqr, maxdoa)"),
+              std::string::npos)
+        << e.what();
+  }
+  // The factory's pole placement is the Frobenius design.
+  const auto pole = make_control_law(m, pole_placement_spec(3.0));
+  EXPECT_LT((linear_gain(*pole) - place_poles_at(linearize(m), 3.0)).norm(), 1e-5 * place_poles_at(linearize(m), 3.0).norm());
+}
+
+TEST(MaxDoa, TheShippedConfigUsesIt) {
+  const auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  EXPECT_EQ(cfg.controller.law, "maxdoa");
+}
+
+TEST(MaxDoa, CatchesTheFig4StateUnderTheBoundWithTheWheelBack) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_control_law(m, spec_of("maxdoa"));
+  Simulator sim(m);
+  sim.reset(0.0, fig4_initial_state());
+  double max_u = 0, max_phi = 0, settled_at = -1;
+  run_sampled_loop(sim, *law, 1e-3, 20000, true, [&](const LoopSample& s) {
+    max_u = std::max(max_u, std::abs(s.u));
+    max_phi = std::max({max_phi, std::abs(s.x[kPhi1]), std::abs(s.x[kPhi2])});
+    const bool near = std::abs(s.x[kPhi0]) < 0.05 && std::abs(s.x[kPhi1]) < 0.01 && std::abs(s.x[kPhi2]) < 0.01;
+    if (!near) settled_at = -1;
+    else if (settled_at < 0) settled_at = s.t;
+  });
+  EXPECT_LE(max_u, m.params().motor.u0);
+  EXPECT_LT(max_phi, 0.6);
+  EXPECT_LT(std::abs(sim.state()[kPhi0]), 0.05);
+  EXPECT_LT(sim.state().tail<3>().norm(), 1e-2);
+  EXPECT_GT(settled_at, 0.0);
+  std::printf("maxdoa from Fig. 4 under the bound: settled (|phi0| < 0.05, |phi1|, |phi2| < 0.01 rad) at %.2f s, "
+              "peak |u| %.1f V\n", settled_at, max_u);
+}
+
+namespace {
+BasinMap basin_of(const SegwayModel& m, const ControllerSpec& s, int n) {
+  const auto strip = *analyze_controllability(m).strip;
+  return compute_basin(m, *make_control_law(m, s), strip, BasinGrid::around(strip, n, n));
+}
+}  // namespace
+
+TEST(MaxDoa, BasinCoverageAboveTheMeasuredFloorForSoftAndStiffJoints) {
+  // Measured on this 31x31 grid: maxdoa 0.971 (c0 = 100) and 0.977 (c0 = 500), LQR 0.940 /
+  // 0.898, pole placement at −3 0.654 / 0.260 (the 101x101 numbers are in docs/controllers.md).
+  for (double c0 : {100.0, 500.0}) {
+    const SegwayModel m = plant(c0, 5.0);
+    const double maxdoa = basin_of(m, spec_of("maxdoa"), 31).coverage();
+    const double lqr = basin_of(m, spec_of("lqr"), 31).coverage();
+    const double pole = basin_of(m, pole_placement_spec(3.0), 31).coverage();
+    EXPECT_GE(maxdoa, 0.96) << "c0 " << c0;
+    EXPECT_GT(maxdoa, lqr) << "c0 " << c0;
+    EXPECT_GT(lqr, pole) << "c0 " << c0;
+  }
+}
+
+TEST(MaxDoa, EverySuccessReallySettlesWhenSimulatedOnItsOwn) {
+  // The basin map stops a run when it enters the certified set; here every success is run
+  // to the full horizon with a fresh simulator and must end upright, at rest, wheel home.
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_control_law(m, spec_of("maxdoa"));
+  const auto strip = *analyze_controllability(m).strip;
+  const BasinMap map = compute_basin(m, *law, strip, BasinGrid::around(strip, 15, 15));
+  Simulator sim(m, {.rtol = 1e-8, .atol = 1e-10});
+  int checked = 0;
+  for (const auto& p : map.points) {
+    if (p.result != BasinResult::kSuccess) continue;
+    sim.reset(0.0, start_state(p));
+    sim.run_closed_loop(*law, 20.0, [](double, const Vector6&) { return false; });
+    const Vector6& x = sim.state();
+    EXPECT_LT(std::abs(x[kPhi0]), 0.05) << p.phi1 << ", " << p.omega1;
+    EXPECT_LT(x.segment<2>(kPhi1).cwiseAbs().maxCoeff(), 1e-3) << p.phi1 << ", " << p.omega1;
+    EXPECT_LT(x.tail<3>().cwiseAbs().maxCoeff(), 1e-2) << p.phi1 << ", " << p.omega1;
+    ++checked;
+  }
+  EXPECT_GT(checked, 50);
+}
+
+TEST(Domain, ContainsEveryLawsBasinAndFindsRecoverableStatesTheStripMisses) {
+  const SegwayModel m{SegwayParams{}};
+  const auto strip = *analyze_controllability(m).strip;
+  const auto maxdoa = make_control_law(m, spec_of("maxdoa"));
+  const auto lqr = make_control_law(m, spec_of("lqr"));
+  const BasinGrid g = BasinGrid::around(strip, 21, 21);
+  const DomainMap domain = compute_domain(m, {maxdoa.get(), lqr.get()}, strip, g);
+  const BasinMap basin = compute_basin(m, *lqr, strip, g);
+  EXPECT_EQ(domain_coverage(basin, domain), double(basin.success) / domain.recoverable);
+  EXPECT_GE(domain.recoverable, basin.success);
+  // The nonlinear domain is not the strip: gravity's sin φ < φ lets some states beyond it be caught.
+  EXPECT_GT(domain.recoverable - domain.inside_and_recoverable, 0);
+  EXPECT_GT(domain.inside_and_recoverable, 0.9 * domain.inside_strip);
+}
+
+TEST(Envelope, TheSupervisorLetsEveryRecoveryFromNearTheEdgeThrough) {
+  // The supervisor latches SAFE_STOP beyond margin_safe_stop unless full voltage brings the
+  // state back on the nonlinear model. A state maxdoa recovers must never be stopped on the
+  // way: checked at every sample of the 1 kHz loop from every success of a grid that starts
+  // within 10 % of the strip's edge or beyond it.
+  const auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  const SegwayModel m(cfg.plant);
+  const auto law = make_control_law(m, cfg.controller);
+  const auto strip = *analyze_controllability(m).strip;
+  const RecoveryTest test{.horizon = cfg.supervisor.recovery_horizon_ms * 1e-3};
+  const BasinMap map = compute_basin(m, *law, strip, BasinGrid::around(strip, 41, 41));
+  Simulator sim(m, {.rtol = 1e-8, .atol = 1e-10});
+  int near_edge = 0, beyond = 0, stopped = 0;
+  double worst = 0;
+  for (const auto& p : map.points) {
+    const Vector6 x0 = start_state(p);
+    if (p.result != BasinResult::kSuccess || strip.margin(x0) < 0.9) continue;
+    ++near_edge;
+    sim.reset(0.0, x0);
+    run_sampled_loop(sim, *law, cfg.loop.period_us * 1e-6, 3000, true, [&](const LoopSample& s) {
+      const double margin = strip.margin(s.x);
+      worst = std::max(worst, margin);
+      if (margin < cfg.supervisor.margin_safe_stop) return;
+      ++beyond;
+      if (!recovers_under_full_voltage(m, strip, s.x, test)) ++stopped;
+    });
+  }
+  EXPECT_GT(near_edge, 20);
+  EXPECT_GT(beyond, 0) << "some recoveries leave the linear strip, so the envelope is needed";
+  EXPECT_EQ(stopped, 0) << "samples of recovering trajectories the supervisor would have stopped";
+  std::printf("%d near-edge starts recovered; largest margin on the way %.4f; %d samples beyond the strip, %d "
+              "judged unrecoverable\n", near_edge, worst, beyond, stopped);
+}
+
+TEST(Envelope, StatesThatFallAreStillStopped) {
+  // Every grid point beyond the strip that no law and no bang-then-finish history recovers
+  // must be judged unrecoverable, so SAFE_STOP still comes for a real fall.
+  const SegwayModel m{SegwayParams{}};
+  const auto strip = *analyze_controllability(m).strip;
+  const auto maxdoa = make_control_law(m, spec_of("maxdoa"));
+  const DomainMap domain = compute_domain(m, {maxdoa.get()}, strip, BasinGrid::around(strip, 21, 21));
+  int outside_lost = 0, let_through = 0;
+  for (const auto& p : domain.points) {
+    if (p.inside_strip || p.result == BasinResult::kSuccess) continue;
+    ++outside_lost;
+    let_through += recovers_under_full_voltage(m, strip, start_state(p));
+  }
+  EXPECT_GT(outside_lost, 100);
+  EXPECT_EQ(let_through, 0);
+  Vector6 falling = Vector6::Zero();
+  falling[kPhi1] = 40 * M_PI / 180;  // the integration test's SAFE_STOP state
+  EXPECT_FALSE(recovers_under_full_voltage(m, strip, falling));
+}
