@@ -28,8 +28,8 @@ struct LqrSpec {
 /// is left through an inner saturation.
 struct MaxDoaSpec {
   double unstable_rate = 6.0;     ///< α [1/s]: z' = −α z while the outer loop is unsaturated
-  double wheel_rate = 0.6;        ///< ε [1/s]: the rate given to the wheel's zero mode
-  double wheel_authority = 0.25;  ///< δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
+  double wheel_rate = 1.5;        ///< ε [1/s]: the rate given to the wheel's zero mode
+  double wheel_authority = 0.4;   ///< δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
 };
 
 struct ControllerSpec {

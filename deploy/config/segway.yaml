@@ -22,8 +22,8 @@ controller:
     r: 0.01                 # weight of u² [1/V²], > 0
   maxdoa:                   # bounded-voltage modal design: the unstable mode gets the authority first
     unstable_rate: 6.0      # α [1/s]: z' = −α z while the outer loop is unsaturated
-    wheel_rate: 0.6         # ε [1/s]: the rate given to the wheel's zero mode
-    wheel_authority: 0.25   # δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
+    wheel_rate: 1.5         # ε [1/s]: the wheel's zero mode decays as e^(−εt)
+    wheel_authority: 0.4    # δ: the share of u0 the wheel loop may take from the unstable mode
 
 simulation:
   rtol: 1.0e-10

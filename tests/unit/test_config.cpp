@@ -258,7 +258,7 @@ TEST(Config, EveryDefaultObeysItsRule) {
   for (const auto& k : config::declared_keys()) defaults[k.path] = k.default_value;
   EXPECT_EQ(defaults.at("controller.law"), "maxdoa");
   EXPECT_EQ(defaults.at("controller.lqr.q"), "[1, 100, 100, 1, 1, 1]");
-  EXPECT_EQ(defaults.at("controller.maxdoa.wheel_authority"), "0.25");
+  EXPECT_EQ(defaults.at("controller.maxdoa.wheel_authority"), "0.4");
   EXPECT_EQ(defaults.at("simulation.rtol"), "1e-10");
   EXPECT_EQ(defaults.at("loop.deadline_us"), "period_us + 2000");
 }

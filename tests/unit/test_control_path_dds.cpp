@@ -130,7 +130,7 @@ TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
   no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=93"});
   const SegwayModel model(cfg.plant);
-  const auto law_ptr = make_control_law(model, pole_placement_spec(2.0, true));
+  const auto law_ptr = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
   const ControlLaw& law = *law_ptr;
   logging::EventLog events("test", "");
   controller::ControllerNode node(cfg, law, {}, events);
@@ -178,7 +178,7 @@ TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
   no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=94"});
   const SegwayModel model(cfg.plant);
-  const auto law_ptr = make_control_law(model, pole_placement_spec(2.0, true));
+  const auto law_ptr = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
   const ControlLaw& law = *law_ptr;
   logging::EventLog events("test", "");
   controller::ControllerNode controller(cfg, law, {}, events);

@@ -54,7 +54,7 @@ struct CommonOptions {
   void add_controller(CLI::App* app) {
     app->add_option("--controller", controller, "control law: maxdoa, lqr, pole (= pole_placement); default: the config's controller.law")
         ->check(CLI::IsMember({"maxdoa", "lqr", "pole", "pole_placement"}));
-    app->add_option("--lambda0", lambda0, "pole placement: all six poles at -lambda0 [1/s]");
+    app->add_option("--lambda0", lambda0, "pole placement: all six poles at -lambda0 [1/s] (implies --controller pole)");
   }
   segway::config::SegwayConfig load() const {
     std::vector<std::string> o = sets;
@@ -73,6 +73,7 @@ struct CommonOptions {
     num("plant.motor.c_v", c_v);
     num("controller.pole_placement.lambda0", lambda0);
     if (!controller.empty()) o.push_back("controller.law=" + segway::canonical_law_name(controller));
+    else if (!std::isnan(lambda0)) o.push_back("controller.law=pole_placement");  // --lambda0 names pole placement
     return segway::config::load_config(config, o);
   }
 };
