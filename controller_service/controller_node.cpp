@@ -42,8 +42,22 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
       if (!info.valid_data) continue;
       note_sample();
       ++k.states;
-      if (have_last_ && state_.seq() > last_seq_ + 1 && state_.seq() != last_seq_) k.lost_states += state_.seq() - last_seq_ - 1;
+      // A restarted plant is a new epoch: its seq 0 is a new run, not an old state.
+      if (have_last_ && state_.plant_epoch() != epoch_) {
+        ++k.plant_restarts;
+        have_last_ = false;
+      }
+      if (have_last_ && state_.seq() < last_seq_) {
+        const std::uint64_t n = ++k.backwards_states;  // refused: the stream jumped back within one run
+        if (n <= 20 || n % 1000 == 0)
+          emit("state_rejected", R"("reason":"backwards","seq":%llu,"last_seq":%llu,"count":%llu)",
+               static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(last_seq_),
+               static_cast<unsigned long long>(n));
+        continue;
+      }
+      if (have_last_ && state_.seq() > last_seq_ + 1) k.lost_states += state_.seq() - last_seq_ - 1;
       last_seq_ = state_.seq();
+      epoch_ = state_.plant_epoch();
       have_last_ = true;
       if (!step_(state_, command_)) {
         const std::uint64_t n = ++k.rejected_states;
@@ -64,7 +78,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   ControlStep step_;
   msg::PlantState state_{};
   msg::VoltageCommand command_{};
-  std::uint64_t last_seq_ = 0;
+  std::uint64_t last_seq_ = 0, epoch_ = 0;
   bool have_last_ = false;
 };
 
@@ -98,6 +112,8 @@ std::string ControllerNode::summary_json() const {
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
   j["states_rejected"] = counters_.rejected_states.load();
+  j["states_backwards"] = counters_.backwards_states.load();
+  j["plant_restarts"] = counters_.plant_restarts.load();
   j["states_lost"] = counters_.lost_states.load();
   j["write_failures"] = counters_.write_failures.load();
   j["events_dropped"] = events_.dropped();

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Reproduces the paper's figures with segway-analysis: Fig. 2 (strip and basin), Fig. 3
-# (limit angle against c0), Fig. 4 (transient), into OUT (default docs/figures), and prints
-# the key numbers.
+# (limit angle against c0), Fig. 4 (transient), the nonlinear domain and the spring study,
+# into OUT (default docs/figures), and prints the key numbers.
+#   deploy/figures.sh [OUT] [--quick]   (--quick: skip the spring study, ~25 min on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-docs/figures}
+out=docs/figures quick=0
+for a in "$@"; do case "$a" in --quick) quick=1 ;; *) out=$a ;; esac; done
 mkdir -p "$out"
 deploy/build.sh >/dev/null
 A=build/tools/segway_analysis/segway-analysis
@@ -19,7 +21,7 @@ print(f"eigenvalues of A6: {ev}")
 print(f"unstable: {j['unstable_count']}, lambda1 = {j['lambda1']:.4f} 1/s, beta = {j['beta']:.5f}")
 print(f"strip |e.q| < {j['strip_bound']:.4f}; limit angle phi1_0 = {j['limit_angle_deg']:.3f} deg, omega1_0 = {j['limit_rate']:.4f} rad/s")
 print(f"c0 -> inf asymptote: {j['stiff_limit']['limit_angle_deg']:.3f} deg; rigid pendulum tilt limit {j['rigid_pendulum']['tilt_limit_deg']:.3f} deg")
-print("pole placement at -3: K =", " ".join(f"{k:.4g}" for k in j["controller"]["K"]))
+print("shipped law:", j["controller"]["description"])
 PY
 
 echo "== Fig. 3: limit angle against c0 (100..500) for b0 = 5, 15, 25"
@@ -29,24 +31,24 @@ grep -E '^(100|500|inf),' "$out/fig3_limit_angle.csv" | sed 's/^/  /'
 echo "== Fig. 4: transient from phi1 = 12.7, phi2 = -13.5 deg, omega0 = 6 1/s, lambda0 = 3, no voltage bound"
 $A transient --lambda0 3 --phi1 12.7 --phi2 -13.5 --omega0 6 --duration 10 \
   --csv "$out/fig4_transient.csv" --plot "$out/fig4_transient.png"
-echo "   the same with |u| <= u0 (lambda0 = 3, then lambda0 = 2):"
+echo "   the same with |u| <= u0 (lambda0 = 3, lambda0 = 2, maxdoa):"
 $A transient --saturate --lambda0 3 --duration 10 --csv "$out/fig4_saturated_l3.csv" --plot "$out/fig4_saturated_l3.png"
 $A transient --saturate --lambda0 2 --duration 10 --csv "$out/fig4_saturated_l2.csv" --plot "$out/fig4_saturated_l2.png"
+$A transient --saturate --controller maxdoa --duration 10 --csv "$out/fig4_saturated_maxdoa.csv" \
+  --plot "$out/fig4_saturated_maxdoa.png"
 
 echo "== Fig. 2: controllability strip and basin of attraction (|u| <= u0), 101x101, 20 s horizon"
 for l in 3 2; do
   $A doa --lambda0 $l --grid 101x101 --horizon 20 --csv "$out/fig2_doa_l$l.csv" --plot "$out/fig2_doa_l$l.png"
 done
-
-echo "== how the spring changes it: strip and basin (pole placement at -2, |u| <= u0) for c0 x b0"
-printf "%8s %6s %10s %16s %14s\n" c0 b0 lambda1 limit_angle_deg coverage | tee "$out/spring_sweep.txt"
-for c0 in 100 300 500; do
-  for b0 in 5 25; do
-    line=$($A doa --c0 $c0 --b0 $b0 --lambda0 2 --grid 101x101 --horizon 20 --csv "$out/doa_c${c0}_b${b0}.csv" 2>/dev/null)
-    lam=$(echo "$line" | sed -n 's/.*lambda1 = \([0-9.]*\).*/\1/p')
-    ang=$(echo "$line" | sed -n 's/.*phi1_0 = \([0-9.]*\) deg.*/\1/p')
-    cov=$(echo "$line" | sed -n 's/.*coverage = \([0-9.]*\)$/\1/p')
-    printf "%8s %6s %10s %16s %14s\n" "$c0" "$b0" "$lam" "$ang" "$cov" | tee -a "$out/spring_sweep.txt"
-    rm -f "$out/doa_c${c0}_b${b0}.csv"
-  done
+for c in maxdoa lqr; do
+  $A doa --controller $c --grid 101x101 --horizon 20 --csv "$out/fig2_doa_$c.csv" --plot "$out/fig2_doa_$c.png"
 done
+
+echo "== the nonlinear controllability domain, 101x101"
+$A domain --grid 101x101 --csv "$out/domain.csv" --plot "$out/domain.png"
+
+if [ "$quick" = 0 ]; then
+  echo "== the spring study: strip, nonlinear domain and every law's basin for c0 x b0 (101x101 each)"
+  $A spring-study --grid 101x101 --csv "$out/spring_study.csv" --plot "$out/spring_study.png" | tee "$out/spring_study.txt"
+fi

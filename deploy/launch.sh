@@ -9,6 +9,9 @@
 #          --bin BUILD_DIR (default build/)  --qos-profile NAME
 #          --rt-priority P  run every process (all its threads) at SCHED_FIFO P with chrt, when
 #                           permitted (root or CAP_SYS_NICE); 0: normal scheduling
+#          --standby        also start a backup controller (id 2) on the same command topic, and
+#                           run every service with loop.controllers=[1, 2] (docs/faults.md);
+#                           it writes controller-backup.{pid,log,jsonl,json}
 #
 # Each service writes RUN_DIR/<name>.log, <name>.jsonl (events), <name>.json (summary) and
 # RUN_DIR/<name>.exit (its exit code, with `run`); the plant also writes telemetry.csv.
@@ -19,13 +22,13 @@ run=${2:?run directory}
 shift 2
 
 stop_all() {
-  for n in plant controller supervisor; do
+  for n in plant controller controller-backup supervisor; do
     [ -f "$run/$n.pid" ] || continue
     local pid
     pid=$(cat "$run/$n.pid")
     # Only signal the process we started: after a reboot or a crash the pid may be another's.
     case "$(readlink "/proc/$pid/exe" 2>/dev/null)" in
-      */segway-"$n") ;;
+      */segway-"${n%-backup}") ;;
       *) rm -f "$run/$n.pid"; continue ;;
     esac
     kill -INT "$pid" 2>/dev/null || true
@@ -48,7 +51,7 @@ if [ "$cmd" = stop ]; then
 fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
-domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0
+domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -58,6 +61,7 @@ while [ $# -gt 0 ]; do
     --bin) bin=$2; shift 2 ;;
     --qos-profile) profile=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
+    --standby) standby=1; shift ;;
     --) shift; extra=("$@"); break ;;
     *) echo "launch.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -65,6 +69,7 @@ done
 mkdir -p "$run"
 common=(--config "$config" --domain "$domain")
 [ -n "$profile" ] && common+=(--qos-profile "$profile")
+[ "$standby" = 1 ] && common+=(--set "loop.controllers=[1, 2]")
 common+=("${extra[@]}")
 
 launcher=()
@@ -82,11 +87,13 @@ start_one() {  # name executable args...
   echo $! >"$run/$name.pid"
 }
 start_one supervisor "$bin/supervisor/segway-supervisor"
-start_one controller "$bin/controller_service/segway-controller"
+start_one controller "$bin/controller_service/segway-controller" --controller-id 1
+[ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
   --wait-for-supervisor
 sleep 0.3
-for n in supervisor controller plant; do
+for n in supervisor controller controller-backup plant; do
+  [ -f "$run/$n.pid" ] || continue
   pid=$(cat "$run/$n.pid")
   if ! kill -0 "$pid" 2>/dev/null; then
     rc=0

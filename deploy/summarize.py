@@ -45,7 +45,7 @@ def main():
         "deadline_misses": {"plant": plant["deadline_misses"]},
         "liveliness_changes": {"plant": plant["liveliness_changes"]},
         "states_published": plant["states_published"],
-        "commands_received": plant["commands_received"],
+        "commands_applied": plant["commands_applied"],
         "commands_rejected": plant["commands_rejected"],
         "stale_periods": plant["stale_periods"],
         "saturated_periods": plant["saturated_periods"],
@@ -78,7 +78,7 @@ def main():
     print(f"  stabilized: {'yes' if plant['stabilized'] else 'NO'}"
           f"  (max |phi1| = {plant['max_abs_phi1_deg']:.2f} deg, max |phi2| = {plant['max_abs_phi2_deg']:.2f} deg;"
           f" final phi1 = {fs['phi1_deg']:.4f} deg, phi2 = {fs['phi2_deg']:.4f} deg at t = {fs['t']:.2f} s)")
-    print(f"  loop: {plant['states_published']} states published, {plant['commands_received']} commands applied,"
+    print(f"  loop: {plant['states_published']} states published, {plant['commands_applied']} commands applied,"
           f" {plant['stale_periods']} periods without a fresh command, {plant['saturated_periods']} saturated, "
           f"{plant['loop_overruns']} overruns")
     print(f"  round trip state->command (plant clock): p50 {fmt(r['p50'])} us, p99 {fmt(r['p99'])} us, max {fmt(r['max'])} us")

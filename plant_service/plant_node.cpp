@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <random>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -39,51 +40,41 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       if (!info.valid_data) continue;
       note_sample();
       const std::int64_t now = timing::monotonic_ns();
-      accept(sample_, now);
+      const CommandSample c{sample_.voltage(), sample_.state_seq(), sample_.state_stamp_ns(), sample_.controller_id()};
+      ControllerSwitch sw;
+      const std::uint64_t switches = node_.gate_.switches();
+      const Verdict v = node_.gate_.offer(c, now, &sw);
+      if (v == Verdict::kApplied) {
+        node_.rtt_.record(now - c.state_stamp_ns);
+        node_.command_slot_.store(AcceptedCommand{c.voltage, now, c.state_seq, c.state_stamp_ns, c.controller_id});
+        if (node_.gate_.switches() != switches)
+          emit("controller_switch",
+               R"("from":%u,"to":%u,"state_seq":%llu,"gap_us":%.1f,"voltage_before":%.6g,"voltage_after":%.6g,"failback":%s)",
+               sw.from, sw.to, static_cast<unsigned long long>(sw.state_seq), static_cast<double>(sw.gap_ns) * 1e-3,
+               sw.voltage_before, sw.voltage_after, sw.failback ? "true" : "false");
+      } else if (v != Verdict::kStandby) {
+        reject(v);
+      }
     }
   }
 
  private:
-  void reject(std::atomic<std::uint64_t>& counter, const char* why) {
-    const std::uint64_t n = ++counter;
+  void reject(Verdict v) {
+    const std::uint64_t n = node_.gate_.count(v);
     if (!worth_reporting(n)) return;
     const double u = sample_.voltage();
     const auto seq = static_cast<unsigned long long>(sample_.state_seq());
     const auto count = static_cast<unsigned long long>(n);
     if (std::isfinite(u))
       emit("command_rejected", R"("reason":"%s","voltage":%.17g,"state_seq":%llu,"controller_id":%u,"count":%llu)",
-           why, u, seq, sample_.controller_id(), count);
+           verdict_name(v), u, seq, sample_.controller_id(), count);
     else  // JSON has no NaN or infinity
       emit("command_rejected", R"("reason":"%s","voltage":null,"state_seq":%llu,"controller_id":%u,"count":%llu)",
-           why, seq, sample_.controller_id(), count);
-  }
-
-  void accept(const msg::VoltageCommand& c, std::int64_t now) {
-    auto& k = node_.command_counters_;
-    ++k.received;
-    const double u = c.voltage();
-    if (!std::isfinite(u)) return reject(k.non_finite, "non_finite");
-    if (std::abs(u) > node_.cfg_.loop.max_command_v) return reject(k.out_of_range, "out_of_range");
-    // It must answer a state this plant published, with that state's stamp.
-    const std::uint64_t seq = c.state_seq();
-    if (!node_.any_published_.load() || seq > node_.published_seq_.load() ||
-        node_.stamps_[seq % kStampRing].load() != c.state_stamp_ns())
-      return reject(k.unknown_state, "unknown_state");
-    if (!node_.options_.lockstep && now - c.state_stamp_ns() > node_.cfg_.loop.command_timeout_us * 1000LL)
-      return reject(k.stale, "stale");
-    // An answer to an older state than one already accepted must not overwrite it.
-    if (have_accepted_ && seq < last_accepted_seq_) return reject(k.out_of_order, "out_of_order");
-    have_accepted_ = true;
-    last_accepted_seq_ = seq;
-    node_.rtt_.record(now - c.state_stamp_ns());
-    ++k.accepted;
-    node_.command_slot_.store(AcceptedCommand{u, now, seq, c.state_stamp_ns(), c.controller_id()});
+           verdict_name(v), seq, sample_.controller_id(), count);
   }
 
   PlantNode& node_;
   msg::VoltageCommand sample_{};
-  bool have_accepted_ = false;         // listener thread only
-  std::uint64_t last_accepted_seq_ = 0;
 };
 
 class PlantNode::SafetyListener final : public dds::CountingReaderListener {
@@ -136,10 +127,15 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
       events_(events),
       period_(cfg.loop.period_us * 1e-6),
       period_ns_(cfg.loop.period_us * 1000LL),
+      epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()),
+      gate_(GateConfig{.max_command_v = cfg.loop.max_command_v,
+                       .timeout_ns = cfg.loop.command_timeout_us * 1000LL,
+                       .lockstep = options.lockstep,
+                       .controllers = cfg.loop.controllers,
+                       .failback_states = static_cast<std::uint32_t>(cfg.loop.failback_states)},
+            published_),
       rtt_(200000),
-      stamps_(std::make_unique<std::atomic<std::int64_t>[]>(kStampRing)),
       telemetry_(1 << 16) {
-  for (std::size_t i = 0; i < kStampRing; ++i) stamps_[i].store(-1);
   dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
   state_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kStateTopic, sink);
@@ -198,10 +194,10 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
   state_sample_.status_flags(flags);
   const std::int64_t stamp = timing::monotonic_ns();
   state_sample_.stamp_ns(stamp);
+  state_sample_.plant_epoch(epoch_);
+  state_sample_.controller_id(gate_.in_command());
   // Record the stamp before the state can be answered.
-  stamps_[seq % kStampRing].store(stamp);
-  published_seq_.store(seq);
-  any_published_.store(true);
+  published_.published(seq, stamp);
   state_writer_->write(&state_sample_);
   ++states_published_;
 }
@@ -401,7 +397,6 @@ int PlantNode::run_lockstep() {
 
 std::string PlantNode::summary_json() const {
   using nlohmann::json;
-  const auto& k = command_counters_;
   const double p50 = rtt_.quantile_us(0.5), p99 = rtt_.quantile_us(0.99);
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   const bool settled = std::abs(last_.x[kPhi1]) < 1.0 / kRadToDeg && std::abs(last_.x[kPhi2]) < 1.0 / kRadToDeg &&
@@ -425,13 +420,20 @@ std::string PlantNode::summary_json() const {
                       {"omega2", last_.x[5]}};
   j["rtt_us"] = {{"count", rtt_.count()}, {"p50", num(p50)}, {"p99", num(p99)}, {"max", num(rtt_.count() ? rtt_.max_us() : NAN)}};
   j["states_published"] = states_published_;
-  j["commands_received"] = k.accepted.load();
-  j["commands_on_wire"] = k.received.load();
-  j["commands_rejected"] = {{"non_finite", k.non_finite.load()},
-                            {"out_of_range", k.out_of_range.load()},
-                            {"stale", k.stale.load()},
-                            {"unknown_state", k.unknown_state.load()},
-                            {"out_of_order", k.out_of_order.load()}};
+  j["plant_epoch"] = epoch_;
+  j["commands_applied"] = gate_.count(Verdict::kApplied);
+  j["commands_standby"] = gate_.count(Verdict::kStandby);
+  j["commands_on_wire"] = gate_.received();
+  json rejected = json::object();
+  for (const Verdict v : {Verdict::kNonFinite, Verdict::kOutOfRange, Verdict::kUnknownController, Verdict::kUnknownState,
+                          Verdict::kStale, Verdict::kOutOfOrder})
+    rejected[verdict_name(v)] = gate_.count(v);
+  j["commands_rejected"] = rejected;
+  json by_controller = json::object();
+  for (const auto& [id, n] : gate_.applied_by_controller()) by_controller[std::to_string(id)] = n;
+  j["commands_applied_by_controller"] = by_controller;
+  j["controller_switches"] = gate_.switches();
+  j["controller_in_command"] = gate_.in_command();
   j["stale_periods"] = stale_periods_;
   j["saturated_periods"] = saturated_periods_;
   j["loop_overruns"] = overruns_;

@@ -13,6 +13,7 @@
 #include "config/config.h"
 #include "dds/participant.h"
 #include "logging/logging.h"
+#include "command_gate.h"
 #include "plant_backend.h"
 #include "rt/latency_histogram.h"
 #include "rt/seqlock.h"
@@ -40,12 +41,6 @@ struct AcceptedCommand {
   std::uint64_t state_seq = 0;
   std::int64_t state_stamp_ns = 0;
   std::uint32_t controller_id = 0;
-};
-
-/// Counters of the command path (atomics: written by the DDS thread, read at the end).
-struct CommandCounters {
-  std::atomic<std::uint64_t> received{0}, accepted{0}, non_finite{0}, out_of_range{0}, stale{0}, unknown_state{0},
-      out_of_order{0};
 };
 
 /// One telemetry row per control period.
@@ -92,13 +87,11 @@ class PlantNode {
   const std::int64_t period_ns_;
 
   // Shared with the listeners.
+  const std::uint64_t epoch_;  ///< random per start: PlantState.plant_epoch
+  PublishedStates published_;  ///< written by the loop, read by the gate
+  CommandGate gate_;           ///< the command rules and the controller arbitration (listener thread)
   rt::SeqLock<AcceptedCommand> command_slot_;
-  CommandCounters command_counters_;
   rt::LatencyHistogram rtt_;
-  static constexpr std::size_t kStampRing = 1024;
-  std::unique_ptr<std::atomic<std::int64_t>[]> stamps_;  ///< stamp of state seq, by seq % kStampRing
-  std::atomic<std::uint64_t> published_seq_{0};
-  std::atomic<bool> any_published_{false};
   std::atomic<bool> safe_stop_{false};
   std::atomic<std::uint64_t> safe_stop_reset_count_{0};
   std::atomic<std::uint32_t> safe_stop_events_{0};

@@ -46,6 +46,18 @@ Mode SafetyMonitor::update(const Observation& o) {
   if (!o.any_command || o.now_ns - o.last_command_ns > 3 * period_ns_ + 2000000)
     return set(Mode::kDegraded, "command late");
   if (o.now_ns < degraded_until_ns_) return set(Mode::kDegraded, "deadline missed");
+  if (o.unlisted_commands > last_unlisted_) unlisted_until_ns_ = o.now_ns + 1000000000;  // hold 1 s
+  last_unlisted_ = o.unlisted_commands;
+  if (o.now_ns < unlisted_until_ns_) {
+    std::snprintf(buf, sizeof buf, "commands from controller id %u, which loop.controllers does not list",
+                  o.unlisted_controller);
+    return set(Mode::kDegraded, buf);
+  }
+  if (o.controllers_configured > 1 && o.controllers_alive < o.controllers_configured) {
+    std::snprintf(buf, sizeof buf, "standby lost: controller %u silent (%d of %d answering)", o.silent_controller,
+                  o.controllers_alive, o.controllers_configured);
+    return set(Mode::kDegraded, buf);
+  }
   if (std::isfinite(o.margin) && o.margin >= cfg_.margin_degraded) {
     std::snprintf(buf, sizeof buf, "near the edge of the strip (margin %.3f)", o.margin);
     return set(Mode::kDegraded, buf);

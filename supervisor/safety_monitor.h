@@ -27,6 +27,11 @@ struct Observation {
   std::int64_t last_command_ns = 0;
   std::int64_t first_state_ns = 0;
   std::uint64_t deadline_misses = 0;  ///< total over the watched topics
+  int controllers_configured = 1;     ///< loop.controllers
+  int controllers_alive = 0;          ///< of them, answering states now
+  std::uint32_t silent_controller = 0;  ///< the first configured one that is not
+  std::uint64_t unlisted_commands = 0;  ///< commands from ids loop.controllers does not list
+  std::uint32_t unlisted_controller = 0;
 };
 
 class SafetyMonitor {
@@ -54,6 +59,8 @@ class SafetyMonitor {
   std::uint64_t reset_count_ = 0;
   std::uint64_t last_misses_ = 0;
   std::int64_t degraded_until_ns_ = 0;
+  std::uint64_t last_unlisted_ = 0;
+  std::int64_t unlisted_until_ns_ = 0;
 };
 
 }  // namespace segway::supervisor

@@ -34,12 +34,27 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
         x[i] = s_.phi()[i];
         x[3 + i] = s_.omega()[i];
       }
-      const double margin = node_.strip_ && x.allFinite() ? node_.strip_->margin(x) : NAN;
-      const double phi_max = x.allFinite() ? std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2])) : INFINITY;
+      // A restarted plant is a new epoch: its seq 0 is not an old state.
+      if (!have_epoch_ || s_.plant_epoch() != epoch_) {
+        if (have_epoch_) ++node_.plant_restarts_;
+        have_epoch_ = true;
+        epoch_ = s_.plant_epoch();
+      } else if (s_.seq() < last_seq_) {
+        ++node_.states_backwards_;  // refused: the stream jumped back within one plant run
+        continue;
+      }
+      if (!x.allFinite()) {
+        ++node_.states_non_finite_;  // refused: not a state
+        continue;
+      }
+      last_seq_ = s_.seq();
+      const double margin = node_.strip_ ? node_.strip_->margin(x) : NAN;
+      const double phi_max = std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2]));
       node_.margin_.store(margin);
       node_.last_state_.store({x[0], x[1], x[2], x[3], x[4], x[5]});
       if (std::isfinite(margin)) atomic_max(node_.max_margin_, margin);
       node_.abs_phi_max_.store(phi_max);
+      node_.in_command_.store(s_.controller_id());
       node_.last_state_seq_.store(s_.seq());
       node_.last_state_ns_.store(now);
       if (!node_.any_state_.exchange(true)) node_.first_state_ns_.store(now);
@@ -50,6 +65,8 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
  private:
   SupervisorNode& node_;
   msg::PlantState s_{};
+  bool have_epoch_ = false;  // listener thread only
+  std::uint64_t epoch_ = 0, last_seq_ = 0;
 };
 
 class SupervisorNode::CommandListener final : public dds::CountingReaderListener {
@@ -65,7 +82,15 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
         ++node_.bad_commands_;  // the plant rejects it too; it does not count as a live controller
         continue;
       }
-      node_.last_command_ns_.store(timing::monotonic_ns());
+      const std::int64_t now = timing::monotonic_ns();
+      const int slot = node_.controller_slot(c_.controller_id());
+      if (slot < 0) {
+        ++node_.unlisted_commands_;  // the plant rejects it too (unknown_controller)
+        node_.unlisted_id_.store(c_.controller_id());
+        continue;
+      }
+      node_.controller_last_ns_[static_cast<std::size_t>(slot)].store(now);
+      node_.last_command_ns_.store(now);
       node_.any_command_.store(true);
     }
   }
@@ -104,6 +129,12 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
 
 SupervisorNode::~SupervisorNode() { participant_.reset(); }
 
+int SupervisorNode::controller_slot(std::uint32_t id) const noexcept {
+  for (std::size_t i = 0; i < cfg_.loop.controllers.size() && i < kMaxControllers; ++i)
+    if (cfg_.loop.controllers[i] == id) return static_cast<int>(i);
+  return -1;
+}
+
 void SupervisorNode::publish(const Observation& o) {
   status_.mode(static_cast<std::uint8_t>(monitor_.mode()));
   std::memset(status_.reason().data(), 0, status_.reason().size());
@@ -119,6 +150,8 @@ void SupervisorNode::publish(const Observation& o) {
   status_.command_deadline_misses(command_listener_->counters.deadline_missed.load());
   status_.liveliness_changes(state_listener_->counters.liveliness_changes.load() +
                              command_listener_->counters.liveliness_changes.load());
+  status_.controller_in_command(in_command_.load());
+  status_.controllers_alive(static_cast<std::uint32_t>(o.controllers_alive));
   safety_writer_->write(&status_);
   ++statuses_;
 }
@@ -153,6 +186,15 @@ void SupervisorNode::run() {
       recovered_beyond_strip_ += o.recovering;
     }
     o.abs_phi_max = abs_phi_max_.load();
+    o.controllers_configured = static_cast<int>(cfg_.loop.controllers.size());
+    o.controllers_alive = 0;
+    for (std::size_t i = 0; i < cfg_.loop.controllers.size(); ++i) {
+      const std::int64_t t = controller_last_ns_[i].load();
+      if (t > 0 && o.now_ns - t <= 3 * cfg_.loop.period_us * 1000LL + 2000000) ++o.controllers_alive;
+      else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
+    }
+    o.unlisted_commands = unlisted_commands_.load();
+    o.unlisted_controller = unlisted_id_.load();
     o.any_command = any_command_.load();
     o.last_command_ns = last_command_ns_.load();
     o.deadline_misses = state_listener_->counters.deadline_missed.load() + command_listener_->counters.deadline_missed.load();
@@ -188,6 +230,10 @@ std::string SupervisorNode::summary_json() const {
   j["states_seen"] = states_.load();
   j["commands_seen"] = commands_.load();
   j["bad_commands"] = bad_commands_.load();
+  j["commands_unlisted_controller"] = unlisted_commands_.load();
+  j["states_refused"] = {{"non_finite", states_non_finite_.load()}, {"backwards", states_backwards_.load()}};
+  j["plant_restarts"] = plant_restarts_.load();
+  j["controller_in_command"] = in_command_.load();
   j["statuses_published"] = statuses_;
   j["events_dropped"] = events_.dropped();
   j["max_margin"] = max_margin_.load();

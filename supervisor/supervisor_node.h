@@ -52,6 +52,13 @@ class SupervisorNode {
   std::atomic<std::uint64_t> last_state_seq_{0}, states_{0}, commands_{0}, bad_commands_{0};
   std::atomic<double> margin_{0.0}, max_margin_{0.0}, abs_phi_max_{0.0};
   rt::SeqLock<std::array<double, 6>> last_state_;  ///< for the nonlinear envelope
+  std::atomic<std::uint32_t> in_command_{0};        ///< PlantState.controller_id of the newest state
+  std::atomic<std::uint64_t> states_non_finite_{0}, states_backwards_{0}, plant_restarts_{0};
+  static constexpr std::size_t kMaxControllers = 8;
+  std::array<std::atomic<std::int64_t>, kMaxControllers> controller_last_ns_{};  ///< by loop.controllers slot
+  std::atomic<std::uint64_t> unlisted_commands_{0};
+  std::atomic<std::uint32_t> unlisted_id_{0};
+  int controller_slot(std::uint32_t id) const noexcept;
 
   // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.
   RecoveryTest recovery_;

@@ -290,6 +290,33 @@ Key poles(std::string path, Binding<std::vector<std::complex<double>>> b, std::s
   return k;
 }
 
+/// A list of 1 to max_count distinct positive whole numbers (controller ids, by priority).
+Key ids(std::string path, Binding<std::vector<std::uint32_t>> b, std::size_t max_count, std::string doc) {
+  Key k{{path, "list of ids", "", "",
+         "1 to " + std::to_string(max_count) + " distinct whole numbers in [1, 4294967295]", std::move(doc)},
+        {}, {}, {}};
+  k.read = [path, b, max_count](const YAML::Node& n, Draft& d) {
+    if (!n.IsSequence() || n.size() == 0 || n.size() > max_count)
+      throw ConfigError(path, "must be a list of 1 to " + std::to_string(max_count) + " controller ids");
+    std::vector<std::uint32_t> v;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const std::string where = path + "[" + std::to_string(i) + "]";
+      const double x = to_number(n[i], where);
+      if (x != std::floor(x) || x < 1 || x > 4294967295.0) refuse(where, "a whole number in [1, 4294967295]", x);
+      for (const auto prev : v)
+        if (prev == x) throw ConfigError(where, "repeats controller id " + text_of(x));
+      v.push_back(static_cast<std::uint32_t>(x));
+    }
+    b.set(d, std::move(v));
+  };
+  k.value_text = [b](const Draft& d) {
+    std::string s = "[";
+    for (const auto x : b.get(d)) s += (s.size() > 1 ? ", " : "") + std::to_string(x);
+    return s + "]";
+  };
+  return k;
+}
+
 /// A key whose default depends on keys declared before it.
 Key defaults_to(Key k, std::string default_text, std::function<void(Draft&)> derive) {
   k.info.default_value = std::move(default_text);
@@ -378,6 +405,11 @@ const std::vector<Key>& keys() {
               "a command answering a state older than this is stale: 0 V"),
       number("loop.max_command_v", cfg(&C::loop, &L::max_command_v), greater(0), "V",
              "a demand beyond this is a fault, rejected (up to it, clamped to u0)"),
+      ids("loop.controllers", cfg(&C::loop, &L::controllers), 8,
+          "controller ids by priority, the primary first; a command from another id is rejected, and the plant "
+          "applies the first listed controller that answers (docs/faults.md)"),
+      integer("loop.failback_states", cfg(&C::loop, &L::failback_states), closed_interval(1, 1000000), "states",
+              "a higher-priority controller takes command back after answering this many consecutive states"),
 
       number("supervisor.margin_degraded", cfg(&C::supervisor, &V::margin_degraded), greater(0), "",
              "controllability margin |e·q| / (u0|β|/λ1) at which RUN becomes DEGRADED"),

@@ -5,6 +5,7 @@
 /// falls back to a default silently.
 
 #include <complex>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -34,6 +35,8 @@ struct LoopConfig {
   int deadline_us = 3000;        ///< DDS deadline (≥ period + 1 ms, see README)
   int command_timeout_us = 3000; ///< a command answering an older state than this is stale
   double max_command_v = 1000.0; ///< |u| beyond this is not a voltage but a fault: rejected
+  std::vector<std::uint32_t> controllers = {1};  ///< controller ids by priority, the primary first
+  int failback_states = 500;     ///< consecutive answers before a higher-priority controller takes back command
 };
 
 struct SupervisorConfig {

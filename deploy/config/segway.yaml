@@ -35,6 +35,8 @@ loop:
   deadline_us: 3000         # DDS deadline: ≥ period + 1 ms (Fast DDS truncates to whole ms)
   command_timeout_us: 3000  # a command answering a state older than this is stale: 0 V
   max_command_v: 1000.0     # a demand beyond this is a fault, rejected (up to it, clamped to u0)
+  controllers: [1]          # controller ids by priority, primary first ([1, 2]: a hot-standby pair)
+  failback_states: 500      # the primary takes command back after answering this many states in a row
 
 supervisor:
   margin_degraded: 0.8      # |e·q| / (u0|β|/λ1) at which RUN becomes DEGRADED

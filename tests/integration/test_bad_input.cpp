@@ -117,6 +117,7 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
     sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
     auto* writer = participant.writer(topic, "command.writer", &listener, 3000000);  // the plant requests 3 ms
     msg::VoltageCommand c;
+    c.controller_id(1);  // it claims the configured controller's id
     const auto until = segway::test::monotonic_ns() + 1500000000LL;
     int i = 0;
     while (segway::test::monotonic_ns() < until) {
@@ -134,7 +135,7 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   EXPECT_GT(j["commands_rejected"]["non_finite"].get<int>(), 10);
   EXPECT_GT(j["commands_rejected"]["out_of_range"].get<int>(), 10);
   EXPECT_GT(j["commands_rejected"]["unknown_state"].get<int>(), 10);
-  EXPECT_EQ(j["commands_received"].get<int>(), 0) << "nothing valid was sent";
+  EXPECT_EQ(j["commands_applied"].get<int>(), 0) << "nothing valid was sent";
   // Nothing was applied: every period ran at 0 V.
   std::ifstream tel((dir / "telemetry.csv").string());
   std::string line;
@@ -210,6 +211,7 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
       // Stale: a real state, answered 6 ms after it was published.
       std::this_thread::sleep_for(std::chrono::milliseconds(6));
       msg::VoltageCommand c;
+      c.controller_id(1);
       c.voltage(1.0);
       c.state_seq(s.seq());
       c.state_stamp_ns(s.stamp_ns());
@@ -237,8 +239,8 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
   }
   ASSERT_EQ(plant.wait(30), 0) << read_file((dir / "plant.log").string());
   const auto j = nlohmann::json::parse(read_file(summary));
-  std::cout << "rejected: " << j["commands_rejected"].dump() << ", accepted " << j["commands_received"] << "\n";
+  std::cout << "rejected: " << j["commands_rejected"].dump() << ", accepted " << j["commands_applied"] << "\n";
   EXPECT_GT(j["commands_rejected"]["stale"].get<int>(), 10);
   EXPECT_GT(j["commands_rejected"]["out_of_order"].get<int>(), 5);
-  EXPECT_GT(j["commands_received"].get<int>(), 5) << "the fresh, in-order answers were accepted";
+  EXPECT_GT(j["commands_applied"].get<int>(), 5) << "the fresh, in-order answers were accepted";
 }

@@ -70,7 +70,7 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
   std::cout << "lockstep vs offline: largest state difference " << worst_text << "\n";
   const auto s = loop.summary("plant");
   EXPECT_EQ(s["states_published"].get<int>(), 3001);
-  EXPECT_GE(s["commands_received"].get<int>(), 3000);  // the last state may be answered too
+  EXPECT_GE(s["commands_applied"].get<int>(), 3000);  // the last state may be answered too
 }
 
 TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
@@ -91,8 +91,8 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   // machine a few hundred per 10 s happen (reported, not hidden).
   const int published = s["states_published"].get<int>();
   EXPECT_GT(published, 9000) << "the loop kept at least 90 % of its 1 kHz rate";
-  EXPECT_GT(s["commands_received"].get<int>(), 0.95 * published) << "nearly every state answered";
-  EXPECT_EQ(s["rtt_us"]["count"].get<int>(), s["commands_received"].get<int>());
+  EXPECT_GT(s["commands_applied"].get<int>(), 0.95 * published) << "nearly every state answered";
+  EXPECT_EQ(s["rtt_us"]["count"].get<int>(), s["commands_applied"].get<int>());
   RecordProperty("loop_overruns", std::to_string(s["loop_overruns"].get<int>()));
   EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "the median round trip fits the period";
   RecordProperty("rtt_p50_us", std::to_string(s["rtt_us"]["p50"].get<double>()));

@@ -1,0 +1,147 @@
+// The plant's command rules and the hot-standby arbitration, without DDS.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "command_gate.h"
+
+using namespace segway::plant;
+
+namespace {
+constexpr std::int64_t kMs = 1000000;
+
+struct Rig {
+  PublishedStates states;
+  CommandGate gate;
+  std::uint64_t seq = 0;
+  std::int64_t now = 1000 * kMs;
+  explicit Rig(GateConfig cfg) : gate(cfg, states) { publish(); }
+  static std::int64_t stamp(std::uint64_t s) { return 1000 * kMs + static_cast<std::int64_t>(s) * kMs; }
+  void publish() { states.published(seq, stamp(seq)); }
+  void next() {
+    ++seq;
+    now = stamp(seq);
+    publish();
+  }
+  Verdict answer(std::uint32_t id, double u = 1.0, std::int64_t delay = 100000, ControllerSwitch* sw = nullptr) {
+    return answer_state(id, seq, u, delay, sw);
+  }
+  Verdict answer_state(std::uint32_t id, std::uint64_t s, double u = 1.0, std::int64_t delay = 100000,
+                       ControllerSwitch* sw = nullptr) {
+    return gate.offer({u, s, stamp(s), id}, now + delay, sw);
+  }
+};
+
+GateConfig pair() {
+  GateConfig c;
+  c.controllers = {1, 2};
+  c.failback_states = 5;
+  return c;
+}
+}  // namespace
+
+TEST(CommandGate, EveryRuleInOrderAndEachCounted) {
+  Rig r(pair());
+  EXPECT_EQ(r.gate.offer({NAN, 0, Rig::stamp(0), 1}, r.now), Verdict::kNonFinite);
+  EXPECT_EQ(r.gate.offer({1e4, 0, Rig::stamp(0), 1}, r.now), Verdict::kOutOfRange);
+  EXPECT_EQ(r.gate.offer({NAN, 0, Rig::stamp(0), 9}, r.now), Verdict::kNonFinite) << "rule 1 comes first";
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 9}, r.now), Verdict::kUnknownController);
+  EXPECT_EQ(r.gate.offer({1.0, 7, Rig::stamp(7), 1}, r.now), Verdict::kUnknownState) << "a state not yet published";
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0) + 1, 1}, r.now), Verdict::kUnknownState) << "the wrong stamp";
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 1}, r.now + 4 * kMs), Verdict::kStale);
+  EXPECT_EQ(r.answer(1), Verdict::kApplied);
+  r.next();
+  EXPECT_EQ(r.answer(1), Verdict::kApplied);
+  EXPECT_EQ(r.answer_state(1, 0), Verdict::kOutOfOrder);
+  for (const Verdict v : {Verdict::kOutOfRange, Verdict::kUnknownController, Verdict::kStale, Verdict::kOutOfOrder})
+    EXPECT_EQ(r.gate.count(v), 1u) << verdict_name(v);
+  for (const Verdict v : {Verdict::kNonFinite, Verdict::kUnknownState, Verdict::kApplied})
+    EXPECT_EQ(r.gate.count(v), 2u) << verdict_name(v);
+  EXPECT_EQ(r.gate.received(), 10u);
+}
+
+TEST(CommandGate, TheStateRingForgetsOldStates) {
+  Rig r(pair());
+  for (std::size_t i = 0; i < PublishedStates::kRing; ++i) r.next();
+  EXPECT_FALSE(r.states.matches(0, Rig::stamp(0)));
+  EXPECT_TRUE(r.states.matches(r.seq, Rig::stamp(r.seq)));
+}
+
+TEST(CommandGate, PrimaryInCommandBackupStandsByThenTakesOverOnTheSecondMissedState) {
+  Rig r(pair());
+  for (int k = 0; k < 10; ++k) {
+    EXPECT_EQ(r.answer(1, 2.0), Verdict::kApplied);
+    EXPECT_EQ(r.answer(2, 2.0, 150000), Verdict::kStandby);
+    r.next();
+  }
+  EXPECT_EQ(r.gate.in_command(), 1u);
+  // The primary dies after answering state 9 (the loop is now at 10).
+  EXPECT_EQ(r.answer(2, 2.5), Verdict::kStandby) << "one missed state is not a failure";
+  r.next();
+  ControllerSwitch sw;
+  EXPECT_EQ(r.answer(2, 2.6, 150000, &sw), Verdict::kApplied) << "the second missed state is";
+  EXPECT_EQ(r.gate.in_command(), 2u);
+  EXPECT_EQ(sw.from, 1u);
+  EXPECT_EQ(sw.to, 2u);
+  EXPECT_EQ(sw.state_seq, 11u);
+  EXPECT_EQ(sw.gap_ns, 2 * kMs + 50000) << "from the last primary command to this one";
+  EXPECT_DOUBLE_EQ(sw.voltage_before, 2.0);
+  EXPECT_DOUBLE_EQ(sw.voltage_after, 2.6);
+  EXPECT_FALSE(sw.failback);
+  EXPECT_EQ(r.gate.switches(), 2u);  // none -> 1 at the start, 1 -> 2
+}
+
+TEST(CommandGate, TheReturningPrimaryTakesBackOnlyAfterAnUnbrokenStreak) {
+  Rig r(pair());
+  EXPECT_EQ(r.answer(2), Verdict::kApplied) << "with no one in command, any listed controller is taken";
+  r.next();
+  // The primary answers, but misses one state before its streak reaches failback_states.
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(r.answer(1), Verdict::kStandby);
+    EXPECT_EQ(r.answer(2), Verdict::kApplied);
+    r.next();
+  }
+  EXPECT_EQ(r.answer(2), Verdict::kApplied);
+  r.next();  // the primary missed this state: its streak starts again
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(r.answer(1), Verdict::kStandby) << k;
+    EXPECT_EQ(r.answer(2), Verdict::kApplied);
+    r.next();
+  }
+  ControllerSwitch sw;
+  EXPECT_EQ(r.answer(1, 1.0, 100000, &sw), Verdict::kApplied) << "the fifth answer in a row";
+  EXPECT_TRUE(sw.failback);
+  EXPECT_EQ(r.answer(2), Verdict::kStandby);
+  EXPECT_EQ(r.gate.switches(), 2u);  // 0 -> 2, 2 -> 1
+  const auto by = r.gate.applied_by_controller();
+  ASSERT_EQ(by.size(), 2u);
+  EXPECT_EQ(by[0].first, 1u);
+  EXPECT_EQ(by[0].second, 1u);
+  EXPECT_EQ(by[1].second, 10u);
+}
+
+TEST(CommandGate, NeverAppliesAnAnswerToAnOlderStateThanOneApplied) {
+  Rig r(pair());
+  r.next();
+  r.next();
+  EXPECT_EQ(r.answer(1), Verdict::kApplied);  // state 2
+  EXPECT_EQ(r.answer_state(2, 0), Verdict::kStandby) << "the backup's late answer to state 0";
+  EXPECT_EQ(r.gate.in_command(), 1u);
+}
+
+TEST(CommandGate, WithoutAListAnyIdIsOneControllerAtATime) {
+  GateConfig c;
+  Rig r(c);
+  EXPECT_EQ(r.answer(42), Verdict::kApplied);
+  EXPECT_EQ(r.answer(43), Verdict::kStandby);
+  EXPECT_EQ(r.gate.count(Verdict::kUnknownController), 0u);
+  EXPECT_THROW(CommandGate(GateConfig{.controllers = {1, 1}}, r.states), std::invalid_argument);
+  EXPECT_THROW(CommandGate(GateConfig{.controllers = {0}}, r.states), std::invalid_argument);
+}
+
+TEST(CommandGate, LockstepHasNoStaleRule) {
+  GateConfig c = pair();
+  c.lockstep = true;
+  Rig r(c);
+  EXPECT_EQ(r.answer(1, 1.0, 10000 * kMs), Verdict::kApplied);
+}
