@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "timing/periodic.h"
+
 namespace segway::controller {
 
 bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept {
@@ -27,8 +29,9 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
 
 class ControllerNode::StateListener final : public dds::CountingReaderListener {
  public:
-  StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, dds::EventSink sink)
-      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id) {}
+  StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, std::int64_t start_ns,
+                dds::EventSink sink)
+      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id), start_ns_(start_ns) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
@@ -66,16 +69,21 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
                static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(n));
         continue;
       }
-      if (node_.command_writer_ && node_.command_writer_->write(&command_))
-        ++k.commands;
-      else
+      if (node_.command_writer_ && node_.command_writer_->write(&command_)) {
+        if (k.commands++ == 0)
+          emit("first_command", R"("state_seq":%llu,"since_start_ms":%.3f)",
+               static_cast<unsigned long long>(state_.seq()),
+               static_cast<double>(timing::monotonic_ns() - start_ns_) * 1e-6);
+      } else {
         ++k.write_failures;
+      }
     }
   }
 
  private:
   ControllerNode& node_;
   ControlStep step_;
+  const std::int64_t start_ns_;
   msg::PlantState state_{};
   msg::VoltageCommand command_{};
   std::uint64_t last_seq_ = 0, epoch_ = 0;
@@ -88,7 +96,8 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   dds::load_profiles(cfg.dds.qos_file);
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
-  state_listener_ = std::make_unique<StateListener>(*this, law, options.controller_id, sink);
+  state_listener_ = std::make_unique<StateListener>(
+      *this, law, options.controller_id, options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller");
   auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));

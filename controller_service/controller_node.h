@@ -20,6 +20,7 @@ namespace segway::controller {
 struct ControllerOptions {
   std::uint32_t controller_id = 1;
   std::int32_t ownership_strength = -1;  ///< -1: as in the XML profile
+  std::int64_t process_start_ns = 0;     ///< monotonic time main() began: the first_command event says how long the start took
 };
 
 /// The part of a control step that is not DDS: validate the state, compute, fill the command.

@@ -18,7 +18,10 @@ int main(int argc, char** argv) {
   service::StandardOptions std_opts;
   service::add_standard_options(app, std_opts);
   controller::ControllerOptions o;
-  app.add_option("--controller-id", o.controller_id, "identity written into every command")->capture_default_str();
+  o.process_start_ns = timing::monotonic_ns();
+  app.add_option("--controller-id", o.controller_id, "identity written into every command (listed in loop.controllers)")
+      ->check(CLI::Range(1u, 4294967295u))
+      ->capture_default_str();
   app.add_option("--ownership-strength", o.ownership_strength,
                  "ownership strength of the command writer (for EXCLUSIVE ownership profiles)")
       ->check(CLI::NonNegativeNumber);
@@ -35,6 +38,7 @@ int main(int argc, char** argv) {
     const ControlLaw& law = *law_ptr;
     spdlog::info("control law: {}", describe_law(model, cfg.controller));
     controller::ControllerNode node(cfg, law, o, events);
+    events.emit("ready", "\"since_start_ms\":" + std::to_string(static_cast<double>(timing::monotonic_ns() - o.process_start_ns) * 1e-6));
     spdlog::info("controller {} running on domain {} (profile {})", o.controller_id, cfg.dds.domain, cfg.dds.profile);
     while (!service::stop_requested()) timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
     spdlog::info("controller stopping: {} states, {} commands", node.counters().states.load(),

@@ -87,7 +87,10 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
   } else {
     Slot& boss = slots_[static_cast<std::size_t>(in_command_slot_)];
     if (me < in_command_slot_) {
-      take = failback = s->streak >= cfg_.failback_states;  // back in command only when proven alive
+      // At start-up priority decides at once; after a failover, back in command only when
+      // proven alive by an unbroken streak (no flapping).
+      take = taken_at_start_ || s->streak >= cfg_.failback_states;
+      failback = take && !taken_at_start_;
     } else {
       // The one in command has not answered the state before this one: it is gone or stalled.
       take = boss.last_seq + 1 < c.state_seq;
@@ -110,6 +113,7 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
       sw->voltage_after = c.voltage;
       sw->failback = failback;
     }
+    taken_at_start_ = in_command_slot_ < 0 || (taken_at_start_ && me < in_command_slot_);
     in_command_slot_ = me;
     in_command_.store(s->id, std::memory_order_relaxed);
     switches_.fetch_add(1, std::memory_order_relaxed);

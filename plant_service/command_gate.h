@@ -58,8 +58,9 @@ struct GateConfig {
   bool lockstep = false;             ///< lockstep: no stale rule (plant time is not wall time)
   /// Controller ids by priority, the primary first (loop.controllers). Empty: any id, one controller.
   std::vector<std::uint32_t> controllers;
-  /// A controller of higher priority than the one in command takes command back after it
-  /// has answered this many consecutive states (loop.failback_states): no flapping.
+  /// After a failover, a controller of higher priority than the one in command takes command
+  /// back once it has answered this many consecutive states (loop.failback_states): no
+  /// flapping. At start-up (no failover yet) priority decides at once.
   std::uint32_t failback_states = 500;
 };
 
@@ -112,6 +113,7 @@ class CommandGate {
   std::size_t n_slots_ = 0;
   bool open_ = false;                 ///< no configured list: any id, added as seen
   int in_command_slot_ = -1;
+  bool taken_at_start_ = false;       ///< in command since start-up, not through a failover
   std::atomic<std::uint32_t> in_command_{0};
   std::array<std::atomic<std::uint64_t>, kVerdictCount> counts_{};
   std::atomic<std::uint64_t> received_{0}, switches_{0};

@@ -9,10 +9,12 @@
   command) and supervisor.status_period_us (safety), so that it follows the control period;
   everything else is here.
 
-  Command topic: ownership SHARED for the single controller. A hot-standby pair switches
-  both command profiles to EXCLUSIVE (writer strength from the ownership-strength option); liveliness
-  is MANUAL_BY_TOPIC because in Fast DDS 2.9 AUTOMATIC/MANUAL_BY_PARTICIPANT are asserted for
-  every writer of the process.
+  Command topic: ownership SHARED. A hot-standby pair is arbitrated by the plant's command
+  gate (loop.controllers, docs/faults.md), not by EXCLUSIVE ownership. The command *reader*
+  keeps 16 samples: the topic is unkeyed, so every writer shares one instance, and with a
+  depth of 1 a second controller's answer (or a flood of garbage) would overwrite a valid
+  command before the listener reads it. Liveliness is MANUAL_BY_TOPIC because in Fast DDS 2.9
+  AUTOMATIC/MANUAL_BY_PARTICIPANT are asserted for every writer of the process.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -86,7 +88,7 @@
     </data_writer>
     <data_reader profile_name="default.command.reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
       </topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
@@ -201,7 +203,7 @@
     </data_writer>
     <data_reader profile_name="udp.command.reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
       </topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>

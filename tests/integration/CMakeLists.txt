@@ -26,3 +26,9 @@ gtest_discover_tests(segway_integration_tests PROPERTIES LABELS integration TIME
 # their timing says something. Label integration-rt: selected by -L integration and -L rt.
 segway_integration_test(segway_loop_tests test_loop.cpp)
 gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+
+# Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
+# serial. Label faults (deploy/faults.sh runs them and collects the fault table).
+segway_integration_test(segway_fault_tests test_faults.cpp)
+gtest_discover_tests(segway_fault_tests PROPERTIES LABELS "integration-rt;faults" TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)

@@ -2,7 +2,10 @@
 /// @file
 /// Starts the three real services on a private domain, as a user would, for one test.
 
+#include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <filesystem>
 #include <memory>
 #include <thread>
@@ -54,7 +57,15 @@ struct Loop {
     return a;
   }
   void start_supervisor() { supervisor = std::make_unique<Process>(args(SEGWAY_SUPERVISOR_BIN, "supervisor"), path("supervisor.log")); }
-  void start_controller() { controller = std::make_unique<Process>(args(SEGWAY_CONTROLLER_BIN, "controller"), path("controller.log")); }
+  std::unique_ptr<Process> backup;  // the hot-standby controller, id 2
+  void start_controller() {
+    controller = std::make_unique<Process>(args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}),
+                                           path("controller.log"));
+  }
+  void start_backup() {
+    backup = std::make_unique<Process>(args(SEGWAY_CONTROLLER_BIN, "controller-backup", {"--controller-id", "2"}),
+                                       path("controller-backup.log"));
+  }
   void start_plant(std::vector<std::string> extra) {
     extra.insert(extra.end(), {"--telemetry", path("telemetry.csv")});
     plant = std::make_unique<Process>(args(SEGWAY_PLANT_BIN, "plant", extra), path("plant.log"));
@@ -70,6 +81,17 @@ struct Loop {
   nlohmann::json summary(const std::string& who) const { return nlohmann::json::parse(read_file(path(who + ".json"))); }
   std::string log(const std::string& who) const { return read_file(path(who + ".log")); }
 
+  bool read_events_contain(const std::string& who, const std::string& event) const {
+    return read_file(path(who + ".jsonl")).find("\"" + event + "\"") != std::string::npos;
+  }
+
+  /// The mono_ns of the plant's loop_start (its plant time 0), or -1.
+  std::int64_t loop_start_ns() const {
+    for (const auto& e : events("plant"))
+      if (e["event"] == "loop_start") return e["mono_ns"].get<std::int64_t>();
+    return -1;
+  }
+
   /// Events of one process, parsed.
   std::vector<nlohmann::json> events(const std::string& who) const {
     std::vector<nlohmann::json> out;
@@ -79,5 +101,20 @@ struct Loop {
     return out;
   }
 };
+
+/// The plant's telemetry: t, phi0..2, omega0..2, u, rtt_us (NaN: no new command), flags.
+inline std::vector<std::vector<double>> read_csv(const std::string& path) {
+  std::vector<std::vector<double>> rows;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<double> r;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) r.push_back(cell == "nan" ? NAN : std::stod(cell));
+    rows.push_back(r);
+  }
+  return rows;
+}
 
 }  // namespace segway::test

@@ -14,27 +14,14 @@
 #include "sim/sampled_loop.h"
 
 using segway::test::Loop;
+using segway::test::read_csv;
 using segway::test::read_file;
 
 namespace {
 
-// The demo's controller: pole placement at -2 catches the Fig. 4 state with |u| <= 24 V
-// (the paper's -3 needs 57 V there; see docs/paper-reproduction.md).
+// The demo's configuration as shipped: maxdoa catches the Fig. 4 state with |u| <= 24 V
+// (the paper's pole placement at -3 needs 57 V there; see docs/paper-reproduction.md).
 const std::vector<std::string> kDemo = {};
-
-std::vector<std::vector<double>> read_csv(const std::string& path) {
-  std::vector<std::vector<double>> rows;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::vector<double> r;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) r.push_back(cell == "nan" ? NAN : std::stod(cell));
-    rows.push_back(r);
-  }
-  return rows;
-}
 
 }  // namespace
 

@@ -91,11 +91,27 @@ TEST(CommandGate, PrimaryInCommandBackupStandsByThenTakesOverOnTheSecondMissedSt
   EXPECT_EQ(r.gate.switches(), 2u);  // none -> 1 at the start, 1 -> 2
 }
 
-TEST(CommandGate, TheReturningPrimaryTakesBackOnlyAfterAnUnbrokenStreak) {
+TEST(CommandGate, AtStartPriorityDecidesAtOnce) {
   Rig r(pair());
   EXPECT_EQ(r.answer(2), Verdict::kApplied) << "with no one in command, any listed controller is taken";
+  ControllerSwitch sw;
+  EXPECT_EQ(r.answer(1, 1.0, 150000, &sw), Verdict::kApplied) << "the primary, at start-up, at once";
+  EXPECT_FALSE(sw.failback);
   r.next();
-  // The primary answers, but misses one state before its streak reaches failback_states.
+  EXPECT_EQ(r.answer(2), Verdict::kStandby);
+  EXPECT_EQ(r.gate.in_command(), 1u);
+}
+
+TEST(CommandGate, TheReturningPrimaryTakesBackOnlyAfterAnUnbrokenStreak) {
+  Rig r(pair());
+  EXPECT_EQ(r.answer(1), Verdict::kApplied);
+  EXPECT_EQ(r.answer(2), Verdict::kStandby);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kStandby);  // the primary stalls from here
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kApplied) << "failover";
+  r.next();
+  // The primary answers again, but misses one state before its streak reaches failback_states.
   for (int k = 0; k < 4; ++k) {
     EXPECT_EQ(r.answer(1), Verdict::kStandby);
     EXPECT_EQ(r.answer(2), Verdict::kApplied);
@@ -112,11 +128,11 @@ TEST(CommandGate, TheReturningPrimaryTakesBackOnlyAfterAnUnbrokenStreak) {
   EXPECT_EQ(r.answer(1, 1.0, 100000, &sw), Verdict::kApplied) << "the fifth answer in a row";
   EXPECT_TRUE(sw.failback);
   EXPECT_EQ(r.answer(2), Verdict::kStandby);
-  EXPECT_EQ(r.gate.switches(), 2u);  // 0 -> 2, 2 -> 1
+  EXPECT_EQ(r.gate.switches(), 3u);  // none -> 1, 1 -> 2, 2 -> 1
   const auto by = r.gate.applied_by_controller();
   ASSERT_EQ(by.size(), 2u);
   EXPECT_EQ(by[0].first, 1u);
-  EXPECT_EQ(by[0].second, 1u);
+  EXPECT_EQ(by[0].second, 2u);
   EXPECT_EQ(by[1].second, 10u);
 }
 

@@ -1,0 +1,374 @@
+// Faults a deployment meets, with the real processes: a hot-standby pair losing its primary
+// (SIGKILL, SIGSTOP), restarts of each process, and a flood of garbage commands. Each case
+// prints one fault-table row and, when SEGWAY_FAULTS_OUT names a folder, appends it to
+// faults.jsonl there (deploy/faults.sh collects them into faults.json).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <thread>
+
+#include "dds/participant.h"
+#include "loop_fixture.h"
+#include "segway.h"
+#include "segwayPubSubTypes.h"
+
+using segway::test::Loop;
+using segway::test::monotonic_ns;
+using segway::test::Process;
+using segway::test::read_csv;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+const std::vector<std::string> kPair = {"loop.controllers=[1, 2]"};
+
+void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+
+/// One row of the fault table.
+struct FaultRow {
+  std::string fault;
+  bool survived = false;
+  double recovery_ms = NAN;
+  double extra_tilt_deg = NAN;
+  long unanswered_states = 0;
+  json extra = json::object();
+};
+
+void report(const FaultRow& r) {
+  json j = {{"fault", r.fault},
+            {"survived", r.survived},
+            {"recovery_ms", std::isfinite(r.recovery_ms) ? json(r.recovery_ms) : json(nullptr)},
+            {"extra_tilt_deg", std::isfinite(r.extra_tilt_deg) ? json(r.extra_tilt_deg) : json(nullptr)},
+            {"unanswered_states", r.unanswered_states}};
+  for (const auto& [k, v] : r.extra.items()) j[k] = v;
+  std::cout << "fault-table: " << j.dump() << "\n";
+  if (const char* dir = std::getenv("SEGWAY_FAULTS_OUT")) {
+    std::ofstream out(std::string(dir) + "/faults.jsonl", std::ios::app);
+    out << j.dump() << "\n";
+  }
+}
+
+/// What the telemetry says around a fault at plant time t_fault.
+struct Around {
+  double tilt_before_deg = 0;  ///< |φ1| when the fault came
+  double max_tilt_after_deg = 0;  ///< max |φ1| in the 2 s after it
+  long unanswered = 0;         ///< periods after the loop's first second with no new command applied
+  double max_du_before = 0;    ///< largest step-to-step voltage change in the second before the fault
+  double max_du_at = 0;        ///< ... in the 10 periods around the switch
+};
+
+Around around(const Loop& loop, double t_fault, double t_switch = NAN) {
+  Around a;
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const double t = rows[k][0], phi1 = std::abs(rows[k][2]) * kRadToDeg, du = std::abs(rows[k][7] - rows[k - 1][7]);
+    if (t >= 1.0 && std::isnan(rows[k][8])) ++a.unanswered;
+    if (t <= t_fault) a.tilt_before_deg = phi1;
+    if (t > t_fault && t < t_fault + 2.0) a.max_tilt_after_deg = std::max(a.max_tilt_after_deg, phi1);
+    if (t > t_fault - 1.0 && t <= t_fault) a.max_du_before = std::max(a.max_du_before, du);
+    if (std::isfinite(t_switch) && std::abs(t - t_switch) <= 0.005) a.max_du_at = std::max(a.max_du_at, du);
+  }
+  return a;
+}
+
+/// The plant's controller_switch events after start-up. At start-up whichever controller
+/// answers state 0 first is taken and the primary at once after it (priority decides while
+/// nobody has failed), so the first one or two switches are the start's and are left out.
+std::vector<json> switches(const Loop& loop) {
+  std::vector<json> out;
+  for (const auto& e : loop.events("plant"))
+    if (e["event"] == "controller_switch" && e["state_seq"].get<std::uint64_t>() > 0) out.push_back(e);
+  return out;
+}
+
+double plant_time(const Loop& loop, std::int64_t mono_ns) { return double(mono_ns - loop.loop_start_ns()) * 1e-9; }
+
+}  // namespace
+
+TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
+  Loop loop("standby_kill", 81, kPair);
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_backup();
+  loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(4000);
+  const std::int64_t killed_at = monotonic_ns();
+  loop.controller->signal(SIGKILL);
+  sleep_ms(1000);
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.backup->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+
+  const auto s = loop.summary("plant");
+  const auto sw = switches(loop);
+  ASSERT_EQ(sw.size(), 1u) << "after the start, only 1 -> 2 at the kill";
+  EXPECT_EQ(sw[0]["from"], 1);
+  EXPECT_EQ(sw[0]["to"], 2);
+  EXPECT_GT(sw[0]["mono_ns"].get<std::int64_t>(), killed_at);
+  const double gap_us = sw[0]["gap_us"].get<double>();
+  const double t_fault = plant_time(loop, killed_at), t_switch = plant_time(loop, sw[0]["mono_ns"].get<std::int64_t>());
+  const Around a = around(loop, t_fault, t_switch);
+  EXPECT_LE(gap_us, 3000.0) << "within loop.command_timeout_us of the last primary command";
+  EXPECT_LE(std::abs(sw[0]["voltage_after"].get<double>() - sw[0]["voltage_before"].get<double>()),
+            std::max(a.max_du_before, 1e-3) + 1e-9)
+      << "the switch jumps the voltage no more than a normal step";
+  EXPECT_GT(s["commands_applied_by_controller"]["1"].get<int>(), 3000);
+  EXPECT_GT(s["commands_applied_by_controller"]["2"].get<int>(), 3000);
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  bool degraded = false;
+  for (const auto& e : loop.events("supervisor"))
+    if (e["event"] == "mode_change" && e["to"] == "DEGRADED" &&
+        e["reason"].get<std::string>().find("standby lost") != std::string::npos)
+      degraded = true;
+  EXPECT_TRUE(degraded) << "the supervisor reports the lost standby";
+  EXPECT_EQ(loop.summary("supervisor")["safe_stop_reason"], "");
+  report({"controller primary SIGKILL (hot standby)", s["stabilized"].get<bool>() && gap_us <= 3000.0, gap_us * 1e-3,
+          a.max_tilt_after_deg - a.tilt_before_deg, a.unanswered,
+          {{"voltage_jump_v", std::abs(sw[0]["voltage_after"].get<double>() - sw[0]["voltage_before"].get<double>())},
+           {"normal_step_v", a.max_du_before}}});
+}
+
+TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBackOnce) {
+  Loop loop("standby_stop", 82, kPair);
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_backup();
+  loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(3000);
+  const std::int64_t stopped_at = monotonic_ns();
+  loop.controller->signal(SIGSTOP);
+  sleep_ms(300);
+  const std::int64_t continued_at = monotonic_ns();
+  loop.controller->signal(SIGCONT);
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.backup->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+
+  const auto s = loop.summary("plant");
+  const auto sw = switches(loop);
+  ASSERT_EQ(sw.size(), 2u) << "after the start: 1 -> 2 at the stall, 2 -> 1 once after it: no flapping";
+  EXPECT_EQ(sw[0]["to"], 2);
+  EXPECT_GT(sw[0]["mono_ns"].get<std::int64_t>(), stopped_at);
+  EXPECT_FALSE(sw[0]["failback"].get<bool>());
+  EXPECT_EQ(sw[1]["to"], 1);
+  EXPECT_TRUE(sw[1]["failback"].get<bool>());
+  const double back_after_ms = double(sw[1]["mono_ns"].get<std::int64_t>() - continued_at) * 1e-6;
+  EXPECT_GE(back_after_ms, 500.0 * 0.9) << "only after loop.failback_states (500) answers in a row";
+  const double gap_us = sw[0]["gap_us"].get<double>();
+  EXPECT_LE(gap_us, 3000.0);
+  const double t_fault = plant_time(loop, stopped_at);
+  const Around a = around(loop, t_fault, plant_time(loop, sw[1]["mono_ns"].get<std::int64_t>()));
+  EXPECT_LE(std::abs(sw[1]["voltage_after"].get<double>() - sw[1]["voltage_before"].get<double>()),
+            std::max(a.max_du_before, 1e-3) + 1e-9)
+      << "taking command back jumps the voltage no more than a normal step";
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  report({"controller primary SIGSTOP 300 ms (hot standby)", s["stabilized"].get<bool>() && gap_us <= 3000.0,
+          gap_us * 1e-3, a.max_tilt_after_deg - a.tilt_before_deg, a.unanswered,
+          {{"failback_after_ms", back_after_ms}}});
+}
+
+namespace {
+/// The first_command event of a controller's events file: (mono_ns, since_start_ms).
+std::pair<std::int64_t, double> first_command(const Loop& loop, const std::string& who) {
+  for (const auto& e : loop.events(who))
+    if (e["event"] == "first_command") return {e["mono_ns"].get<std::int64_t>(), e["since_start_ms"].get<double>()};
+  return {-1, NAN};
+}
+}  // namespace
+
+TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
+  Loop loop("restart_controller", 83, kPair);
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_backup();
+  loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(2500);
+  const std::int64_t killed_at = monotonic_ns();
+  loop.controller->signal(SIGKILL);
+  loop.controller->wait(5);
+  sleep_ms(150);
+  const std::int64_t restarted_at = monotonic_ns();
+  Process restarted(loop.args(SEGWAY_CONTROLLER_BIN, "controller-restarted", {"--controller-id", "1"}),
+                    loop.path("controller-restarted.log"));
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(restarted.stop(), 0);
+  EXPECT_EQ(loop.backup->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+
+  const auto [first_ns, since_start_ms] = first_command(loop, "controller-restarted");
+  ASSERT_GE(first_ns, 0) << loop.log("controller-restarted");
+  const double answering_ms = double(first_ns - restarted_at) * 1e-6;
+  const auto s = loop.summary("plant");
+  const auto sw = switches(loop);
+  const Around a = around(loop, plant_time(loop, killed_at));
+  std::cout << "restarted controller: first command " << answering_ms << " ms after the spawn (" << since_start_ms
+            << " ms after its main() began)\n";
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  EXPECT_LE(answering_ms, 100.0) << "a restarted controller answers within 100 ms of its start";
+  ASSERT_EQ(sw.size(), 2u) << "1 -> 2 at the kill, 2 -> 1 when the restarted primary has proven itself";
+  EXPECT_EQ(sw.back()["to"], 1) << "the restarted primary took command back";
+  report({"controller primary SIGKILL + restart after 150 ms (pair)", s["stabilized"].get<bool>(), answering_ms,
+          a.max_tilt_after_deg - a.tilt_before_deg, a.unanswered, {{"answering_since_main_ms", since_start_ms}}});
+}
+
+TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
+  Loop loop("restart_plant", 84, {});
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "30", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(2000);
+  loop.plant->signal(SIGKILL);
+  loop.plant->wait(5);
+  const std::int64_t restarted_at = monotonic_ns();
+  std::filesystem::rename(loop.path("plant.jsonl"), loop.path("plant-first.jsonl"));
+  loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+
+  const auto s = loop.summary("plant");
+  const auto c = loop.summary("controller");
+  const auto sup = loop.summary("supervisor");
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  EXPECT_EQ(c["plant_restarts"].get<int>(), 1);
+  EXPECT_EQ(c["states_backwards"].get<int>(), 0) << "the new run's seq 0 is not taken for an old state";
+  EXPECT_EQ(sup["plant_restarts"].get<int>(), 1);
+  EXPECT_GT(s["commands_applied"].get<int>(), int(0.95 * s["states_published"].get<int>()));
+  // From the new plant's start to its first applied command.
+  std::int64_t first_applied = -1;
+  for (const auto& e : loop.events("plant"))
+    if (e["event"] == "controller_switch" && first_applied < 0) first_applied = e["mono_ns"].get<std::int64_t>();
+  ASSERT_GE(first_applied, 0);
+  const double recovery_ms = double(first_applied - restarted_at) * 1e-6;
+  const Around a = around(loop, 0.0);
+  report({"plant SIGKILL + restart (new epoch)", s["stabilized"].get<bool>() && c["plant_restarts"] == 1, recovery_ms,
+          NAN, a.unanswered, {{"note", "the restarted plant starts a new run from the configured initial state"}}});
+}
+
+TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
+  // Upright at rest (an equilibrium even at 0 V). First the loop runs on while the supervisor
+  // is dead and back; then a command loss latches SAFE_STOP, the supervisor is killed and
+  // restarted again, and the plant keeps the latch: a new supervisor epoch alone clears nothing.
+  Loop loop("restart_supervisor", 85, {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
+                                       "simulation.initial_state.omega0=0"});
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "7", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(1000);
+  loop.supervisor->signal(SIGKILL);
+  loop.supervisor->wait(5);
+  sleep_ms(200);
+  Process second(loop.args(SEGWAY_SUPERVISOR_BIN, "supervisor-2"), loop.path("supervisor-2.log"));
+  sleep_ms(1500);
+  const bool latched_before = loop.read_events_contain("plant", "safe_stop_latched");
+  loop.controller->signal(SIGSTOP);  // command loss > 500 ms: SAFE_STOP
+  sleep_ms(800);
+  loop.controller->signal(SIGCONT);
+  sleep_ms(300);
+  second.signal(SIGKILL);
+  second.wait(5);
+  sleep_ms(200);
+  Process third(loop.args(SEGWAY_SUPERVISOR_BIN, "supervisor-3"), loop.path("supervisor-3.log"));
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(third.stop(), 0);
+
+  EXPECT_FALSE(latched_before) << "the loop went on while the supervisor was dead and restarted";
+  const auto s = loop.summary("plant");
+  EXPECT_TRUE(s["safe_stop"].get<bool>()) << "still latched after the supervisor's restart";
+  EXPECT_FALSE(loop.read_events_contain("plant", "safe_stop_cleared"));
+  report({"supervisor SIGKILL + restart (loop running, then with SAFE_STOP latched)",
+          !latched_before && s["safe_stop"].get<bool>() && !s["fell"].get<bool>(), NAN, NAN, 0,
+          {{"note", "the loop needs no supervisor to run; a latched SAFE_STOP survives its restart"}}});
+}
+
+namespace {
+/// Writes garbage to segway/command at `hz` until `stop`: NaN, 1e9 V, wrong echoes, unlisted
+/// and impersonated ids — everything the plant must reject.
+void flood(int domain, const std::string& profile, double hz, const std::atomic<bool>& stop, std::uint64_t& sent) {
+  namespace sd = segway::dds;
+  namespace msg = segway::msg;
+  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+  sd::Participant participant(domain, profile, "flood");
+  auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+  sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
+  auto* writer = participant.writer(topic, "command.writer", &listener, 3000000, 1000000);
+  msg::VoltageCommand c;
+  const auto period = static_cast<std::int64_t>(1e9 / hz);
+  std::int64_t next = monotonic_ns();
+  for (std::uint64_t i = 0; !stop.load(); ++i) {
+    switch (i % 4) {
+      case 0: c.voltage(std::numeric_limits<double>::quiet_NaN()); c.controller_id(1); break;
+      case 1: c.voltage(1e9); c.controller_id(1); break;
+      case 2: c.voltage(24.0); c.controller_id(1); c.state_seq(i); c.state_stamp_ns(12345); break;  // wrong echo
+      case 3: c.voltage(24.0); c.controller_id(77); c.state_seq(i); c.state_stamp_ns(1); break;     // unlisted id
+    }
+    writer->write(&c);
+    ++sent;
+    next += period;
+    while (monotonic_ns() < next) {
+      const std::int64_t left = next - monotonic_ns();
+      if (left > 60000) std::this_thread::sleep_for(std::chrono::nanoseconds(left - 50000));
+    }
+  }
+}
+
+struct RunStats {
+  double unanswered_fraction, p99_us;
+  json rejected;
+};
+RunStats run_udp_loop(const std::string& name, int domain, bool with_flood, std::uint64_t* flood_sent = nullptr) {
+  Loop loop(name, domain, {});
+  loop.common.push_back("--qos-profile");
+  loop.common.push_back("udp");
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
+  std::atomic<bool> stop{false};
+  std::uint64_t sent = 0;
+  std::thread attacker;
+  if (with_flood) attacker = std::thread([&] { flood(domain, "udp", 10000.0, stop, sent); });
+  EXPECT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  stop.store(true);
+  if (attacker.joinable()) attacker.join();
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  if (flood_sent) *flood_sent = sent;
+  const auto s = loop.summary("plant");
+  EXPECT_TRUE(s["stabilized"].get<bool>()) << name << s.dump(2);
+  const double published = s["states_published"].get<double>();
+  return {1.0 - s["commands_applied"].get<double>() / published, s["rtt_us"]["p99"].get<double>(),
+          s["commands_rejected"]};
+}
+}  // namespace
+
+TEST(Hostile, AGarbageFloodAt10kHzLeavesTheLoopAsItIs) {
+  const RunStats quiet = run_udp_loop("flood_baseline", 86, false);
+  std::uint64_t sent = 0;
+  const RunStats flooded = run_udp_loop("flood", 87, true, &sent);
+  std::cout << "without flood: unanswered " << quiet.unanswered_fraction << ", p99 " << quiet.p99_us
+            << " us; with " << sent << " garbage commands (~" << sent / 8.0 << " /s): unanswered "
+            << flooded.unanswered_fraction << ", p99 " << flooded.p99_us << " us; rejected " << flooded.rejected.dump()
+            << "\n";
+  EXPECT_GT(sent, 50000u) << "the flood ran at several kHz";
+  EXPECT_LE(flooded.unanswered_fraction, 0.001);
+  EXPECT_LE(flooded.p99_us, 1.5 * quiet.p99_us);
+  for (const char* kind : {"non_finite", "out_of_range", "unknown_state", "unknown_controller"})
+    EXPECT_GT(flooded.rejected[kind].get<int>(), 5000) << kind << ": every rejected sample counted by kind";
+  report({"garbage flood on segway/command at 10 kHz (udp)",
+          flooded.unanswered_fraction <= 0.001 && flooded.p99_us <= 1.5 * quiet.p99_us, NAN, NAN,
+          long(std::lround(flooded.unanswered_fraction * 8000)),
+          {{"p99_us", flooded.p99_us}, {"p99_us_without", quiet.p99_us}, {"garbage_sent", sent},
+           {"rejected", flooded.rejected}}});
+}
