@@ -114,6 +114,8 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
       sw->failback = failback;
     }
     taken_at_start_ = in_command_slot_ < 0 || (taken_at_start_ && me < in_command_slot_);
+    // The one that lost command must prove itself afresh before it may take it back.
+    if (in_command_slot_ >= 0 && !failback) slots_[static_cast<std::size_t>(in_command_slot_)].streak = 0;
     in_command_slot_ = me;
     in_command_.store(s->id, std::memory_order_relaxed);
     switches_.fetch_add(1, std::memory_order_relaxed);

@@ -193,6 +193,17 @@ void SupervisorNode::run() {
       if (t > 0 && o.now_ns - t <= 3 * cfg_.loop.period_us * 1000LL + 2000000) ++o.controllers_alive;
       else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
     }
+    if (o.controllers_configured > 1 && o.any_state && o.now_ns - o.last_state_ns < 100000000) {
+      const bool full = o.controllers_alive == o.controllers_configured;
+      if (!full && pair_full_) {
+        ++standby_lost_;
+        events_.emit("standby_lost", "\"silent_controller\":" + std::to_string(o.silent_controller) +
+                                         ",\"alive\":" + std::to_string(o.controllers_alive));
+      } else if (full && !pair_full_ && standby_lost_ > 0) {
+        events_.emit("standby_back", "\"alive\":" + std::to_string(o.controllers_alive));
+      }
+      pair_full_ = full;
+    }
     o.unlisted_commands = unlisted_commands_.load();
     o.unlisted_controller = unlisted_id_.load();
     o.any_command = any_command_.load();
@@ -234,6 +245,7 @@ std::string SupervisorNode::summary_json() const {
   j["states_refused"] = {{"non_finite", states_non_finite_.load()}, {"backwards", states_backwards_.load()}};
   j["plant_restarts"] = plant_restarts_.load();
   j["controller_in_command"] = in_command_.load();
+  j["standby_lost"] = standby_lost_;
   j["statuses_published"] = statuses_;
   j["events_dropped"] = events_.dropped();
   j["max_margin"] = max_margin_.load();

@@ -63,6 +63,8 @@ class SupervisorNode {
   // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.
   RecoveryTest recovery_;
   std::uint64_t recovery_checks_ = 0, recovered_beyond_strip_ = 0;
+  bool pair_full_ = false;          ///< status loop: every configured controller answering
+  std::uint64_t standby_lost_ = 0;  ///< times the pair lost a member
 
   std::uint64_t mode_changes_ = 0;
   double mode_seconds_[3] = {0, 0, 0};  ///< time spent in RUN, DEGRADED, SAFE_STOP while states flowed

@@ -22,6 +22,7 @@
       <transport_descriptor>
         <transport_id>segway_shm</transport_id>
         <type>SHM</type>
+
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>segway_udp</transport_id>
@@ -34,10 +35,30 @@
     <participant profile_name="default.participant">
       <rtps>
         <name>segway</name>
-        <!-- Shared memory only: discovery and data stay on this host, nothing touches a
-             network interface. Data-sharing delivery is used on top where QoS allow. -->
+        <!-- One host. Data goes by shared memory (data-sharing on top where QoS allow);
+             discovery (metatraffic) goes over UDP on the loopback interface only: with
+             discovery on shared memory a restarted process waited about a second for the
+             port a killed one left behind, over loopback UDP it is found in ~25 ms
+             (docs/faults.md). Nothing leaves this host. -->
+        <builtin>
+          <!-- Restarts: a new participant is found by the others within one announcement
+               period (they answer its initial announcements only on their own schedule; the
+               default 3 s made a restarted controller wait ~2 s), and a dead one is dropped
+               after the lease. docs/faults.md has the measurements. -->
+          <discovery_config>
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>50000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>10000000</nanosec></period></initialAnnouncements>
+          </discovery_config>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </metatrafficUnicastLocatorList>
+        </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
-        <userTransports><transport_id>segway_shm</transport_id></userTransports>
+        <userTransports><transport_id>segway_shm</transport_id><transport_id>segway_udp</transport_id></userTransports>
       </rtps>
     </participant>
     <data_writer profile_name="default.state.writer">
@@ -141,6 +162,15 @@
              hosts, put the hosts' addresses in the interface white list of segway_udp and in
              initialPeersList. -->
         <builtin>
+          <!-- Restarts: a new participant is found by the others within one announcement
+               period (they answer its initial announcements only on their own schedule; the
+               default 3 s made a restarted controller wait ~2 s), and a dead one is dropped
+               after the lease. docs/faults.md has the measurements. -->
+          <discovery_config>
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>50000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>10000000</nanosec></period></initialAnnouncements>
+          </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>

@@ -25,7 +25,10 @@ using nlohmann::json;
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-const std::vector<std::string> kPair = {"loop.controllers=[1, 2]"};
+// Near upright (φ1 = 1°), so that the tilt a fault adds is not hidden in the Fig. 4 transient.
+const std::vector<std::string> kNearUpright = {"simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
+                                               "simulation.initial_state.omega0=0"};
+const std::vector<std::string> kPair = {"loop.controllers=[1, 2]", kNearUpright[0], kNearUpright[1], kNearUpright[2]};
 
 void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
 
@@ -76,6 +79,23 @@ Around around(const Loop& loop, double t_fault, double t_switch = NAN) {
   return a;
 }
 
+/// Failovers that are not the injected fault: a 2 ms scheduling glitch of the primary on this
+/// 2-core machine is a real failover too. Each must be followed by a failback no sooner than
+/// loop.failback_states (500) periods later: no flapping.
+void expect_no_flapping(const std::vector<json>& sw) {
+  for (std::size_t i = 1; i < sw.size(); ++i)
+    if (sw[i]["failback"].get<bool>())
+      EXPECT_GE(double(sw[i]["mono_ns"].get<std::int64_t>() - sw[i - 1]["mono_ns"].get<std::int64_t>()) * 1e-6, 450.0)
+          << "failback " << i << " came too soon after the failover before it";
+}
+
+/// The first switch at or after t_ns.
+json first_switch_after(const std::vector<json>& sw, std::int64_t t_ns) {
+  for (const auto& e : sw)
+    if (e["mono_ns"].get<std::int64_t>() >= t_ns) return e;
+  return json();
+}
+
 /// The plant's controller_switch events after start-up. At start-up whichever controller
 /// answers state 0 first is taken and the primary at once after it (priority decides while
 /// nobody has failed), so the first one or two switches are the start's and are left out.
@@ -98,6 +118,13 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(4000);
+  // Kill the primary while it is in command (a scheduling glitch may have handed command to
+  // the backup for failback_states periods).
+  for (int i = 0; i < 60; ++i) {
+    const auto sw = switches(loop);
+    if (sw.empty() || sw.back()["to"] == 1) break;
+    sleep_ms(50);
+  }
   const std::int64_t killed_at = monotonic_ns();
   loop.controller->signal(SIGKILL);
   sleep_ms(1000);
@@ -106,11 +133,14 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   EXPECT_EQ(loop.supervisor->stop(), 0);
 
   const auto s = loop.summary("plant");
-  const auto sw = switches(loop);
-  ASSERT_EQ(sw.size(), 1u) << "after the start, only 1 -> 2 at the kill";
+  const auto all = switches(loop);
+  expect_no_flapping(all);
+  const json k = first_switch_after(all, killed_at);
+  ASSERT_FALSE(k.is_null()) << "a switch after the kill";
+  EXPECT_EQ(all.back(), k) << "nothing after it: the primary is dead";
+  const std::vector<json> sw = {k};
   EXPECT_EQ(sw[0]["from"], 1);
   EXPECT_EQ(sw[0]["to"], 2);
-  EXPECT_GT(sw[0]["mono_ns"].get<std::int64_t>(), killed_at);
   const double gap_us = sw[0]["gap_us"].get<double>();
   const double t_fault = plant_time(loop, killed_at), t_switch = plant_time(loop, sw[0]["mono_ns"].get<std::int64_t>());
   const Around a = around(loop, t_fault, t_switch);
@@ -121,12 +151,11 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   EXPECT_GT(s["commands_applied_by_controller"]["1"].get<int>(), 3000);
   EXPECT_GT(s["commands_applied_by_controller"]["2"].get<int>(), 3000);
   EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
-  bool degraded = false;
+  bool reported = false;
   for (const auto& e : loop.events("supervisor"))
-    if (e["event"] == "mode_change" && e["to"] == "DEGRADED" &&
-        e["reason"].get<std::string>().find("standby lost") != std::string::npos)
-      degraded = true;
-  EXPECT_TRUE(degraded) << "the supervisor reports the lost standby";
+    if (e["event"] == "standby_lost" && e["mono_ns"].get<std::int64_t>() >= killed_at && e["silent_controller"] == 1)
+      reported = true;
+  EXPECT_TRUE(reported) << "the supervisor reports the lost standby";
   EXPECT_EQ(loop.summary("supervisor")["safe_stop_reason"], "");
   report({"controller primary SIGKILL (hot standby)", s["stabilized"].get<bool>() && gap_us <= 3000.0, gap_us * 1e-3,
           a.max_tilt_after_deg - a.tilt_before_deg, a.unanswered,
@@ -142,6 +171,11 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(3000);
+  for (int i = 0; i < 60; ++i) {  // stall the primary while it is in command
+    const auto sw = switches(loop);
+    if (sw.empty() || sw.back()["to"] == 1) break;
+    sleep_ms(50);
+  }
   const std::int64_t stopped_at = monotonic_ns();
   loop.controller->signal(SIGSTOP);
   sleep_ms(300);
@@ -153,10 +187,14 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   EXPECT_EQ(loop.supervisor->stop(), 0);
 
   const auto s = loop.summary("plant");
-  const auto sw = switches(loop);
-  ASSERT_EQ(sw.size(), 2u) << "after the start: 1 -> 2 at the stall, 2 -> 1 once after it: no flapping";
+  const auto all = switches(loop);
+  expect_no_flapping(all);
+  const json over = first_switch_after(all, stopped_at), back = first_switch_after(all, continued_at);
+  ASSERT_FALSE(over.is_null());
+  ASSERT_FALSE(back.is_null()) << "the primary took command back";
+  const std::vector<json> sw = {over, back};
   EXPECT_EQ(sw[0]["to"], 2);
-  EXPECT_GT(sw[0]["mono_ns"].get<std::int64_t>(), stopped_at);
+  EXPECT_LT(sw[0]["mono_ns"].get<std::int64_t>(), continued_at);
   EXPECT_FALSE(sw[0]["failback"].get<bool>());
   EXPECT_EQ(sw[1]["to"], 1);
   EXPECT_TRUE(sw[1]["failback"].get<bool>());
@@ -192,6 +230,11 @@ TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
   loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(2500);
+  for (int i = 0; i < 60; ++i) {  // kill the primary while it is in command
+    const auto sw = switches(loop);
+    if (sw.empty() || sw.back()["to"] == 1) break;
+    sleep_ms(50);
+  }
   const std::int64_t killed_at = monotonic_ns();
   loop.controller->signal(SIGKILL);
   loop.controller->wait(5);
@@ -209,19 +252,20 @@ TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
   const double answering_ms = double(first_ns - restarted_at) * 1e-6;
   const auto s = loop.summary("plant");
   const auto sw = switches(loop);
+  expect_no_flapping(sw);
   const Around a = around(loop, plant_time(loop, killed_at));
   std::cout << "restarted controller: first command " << answering_ms << " ms after the spawn (" << since_start_ms
             << " ms after its main() began)\n";
   EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
   EXPECT_LE(answering_ms, 100.0) << "a restarted controller answers within 100 ms of its start";
-  ASSERT_EQ(sw.size(), 2u) << "1 -> 2 at the kill, 2 -> 1 when the restarted primary has proven itself";
+  ASSERT_GE(sw.size(), 2u) << "1 -> 2 at the kill, 2 -> 1 when the restarted primary has proven itself";
   EXPECT_EQ(sw.back()["to"], 1) << "the restarted primary took command back";
   report({"controller primary SIGKILL + restart after 150 ms (pair)", s["stabilized"].get<bool>(), answering_ms,
           a.max_tilt_after_deg - a.tilt_before_deg, a.unanswered, {{"answering_since_main_ms", since_start_ms}}});
 }
 
 TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
-  Loop loop("restart_plant", 84, {});
+  Loop loop("restart_plant", 84, kNearUpright);
   loop.start_supervisor();
   loop.start_controller();
   loop.start_plant({"--duration", "30", "--wait-for-supervisor"});
@@ -371,4 +415,52 @@ TEST(Hostile, AGarbageFloodAt10kHzLeavesTheLoopAsItIs) {
           long(std::lround(flooded.unanswered_fraction * 8000)),
           {{"p99_us", flooded.p99_us}, {"p99_us_without", quiet.p99_us}, {"garbage_sent", sent},
            {"rejected", flooded.rejected}}});
+}
+
+TEST(Hostile, NonFiniteAndBackwardsStatesAreRefusedAndCounted) {
+  // A rogue plant: good states, then NaN ones, and a stream that jumps back in seq within one
+  // plant epoch. The controller answers none of the bad ones; both count them by kind.
+  Loop loop("bad_states", 88, {});
+  loop.start_supervisor();
+  loop.start_controller();
+  namespace sd = segway::dds;
+  namespace msg = segway::msg;
+  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+  {
+    sd::Participant rogue(88, "default", "rogue-plant");
+    auto* topic = rogue.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+    sd::CountingWriterListener listener(sd::kStateTopic, nullptr);
+    auto* writer = rogue.writer(topic, "state.writer", &listener, 3000000);
+    for (int i = 0; i < 200 && listener.counters.matched.load() < 2; ++i) sleep_ms(10);
+    ASSERT_GE(listener.counters.matched.load(), 2) << "controller and supervisor matched";
+    msg::PlantState st;
+    st.plant_epoch(42);
+    std::uint64_t seq = 0;
+    auto send = [&](std::uint64_t s, double phi1) {
+      st.seq(s);
+      st.stamp_ns(monotonic_ns());
+      st.phi()[1] = phi1;
+      writer->write(&st);
+      sleep_ms(2);
+    };
+    for (int i = 0; i < 100; ++i) send(seq++, 0.01);                                     // good
+    for (int i = 0; i < 30; ++i) send(seq++, std::numeric_limits<double>::quiet_NaN());  // non-finite
+    for (int i = 0; i < 40; ++i) send(50 + std::uint64_t(i % 20), 0.01);                 // backwards
+    for (int i = 0; i < 20; ++i) send(seq++, 0.01);                                      // good again
+    sleep_ms(100);
+  }
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  const auto c = loop.summary("controller");
+  const auto sup = loop.summary("supervisor");
+  std::cout << "controller: " << c.dump() << "\nsupervisor refused: " << sup["states_refused"].dump() << "\n";
+  EXPECT_EQ(c["states_rejected"].get<int>(), 30);
+  EXPECT_EQ(c["states_backwards"].get<int>(), 40);
+  EXPECT_EQ(c["commands_sent"].get<int>(), 120) << "only the good states were answered";
+  EXPECT_EQ(sup["states_refused"]["non_finite"].get<int>(), 30);
+  EXPECT_EQ(sup["states_refused"]["backwards"].get<int>(), 40);
+  report({"states with NaN and a stream jumping back in seq (rogue plant)",
+          c["states_rejected"] == 30 && c["states_backwards"] == 40 && c["commands_sent"] == 120, NAN, NAN, 0,
+          {{"refused_by_controller", c["states_rejected"].get<int>() + c["states_backwards"].get<int>()},
+           {"refused_by_supervisor", sup["states_refused"]}}});
 }

@@ -136,6 +136,25 @@ TEST(CommandGate, TheReturningPrimaryTakesBackOnlyAfterAnUnbrokenStreak) {
   EXPECT_EQ(by[1].second, 10u);
 }
 
+TEST(CommandGate, APrimaryThatFailsOverCannotTakeBackWithTheStreakItHadBefore) {
+  Rig r(pair());
+  for (int k = 0; k < 10; ++k) {  // a long streak, well past failback_states
+    EXPECT_EQ(r.answer(1), Verdict::kApplied);
+    EXPECT_EQ(r.answer(2), Verdict::kStandby);
+    r.next();
+  }
+  EXPECT_EQ(r.answer(2), Verdict::kStandby);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kApplied) << "the primary missed two states: failover";
+  // Its late answers arrive in order; they must not count towards taking command back.
+  EXPECT_EQ(r.answer_state(1, r.seq - 1), Verdict::kStandby);
+  EXPECT_EQ(r.answer(1), Verdict::kStandby);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kApplied);
+  EXPECT_EQ(r.answer(1), Verdict::kStandby) << "no flapping back after one glitch";
+  EXPECT_EQ(r.gate.in_command(), 2u);
+}
+
 TEST(CommandGate, NeverAppliesAnAnswerToAnOlderStateThanOneApplied) {
   Rig r(pair());
   r.next();
