@@ -499,6 +499,8 @@ const std::set<std::string>& sections() {
 /// what is not declared.
 void walk(const YAML::Node& map, const std::string& path, Draft& d, std::map<std::string, YAML::Node>& values) {
   for (const auto& kv : map) {
+    if (!kv.first.IsScalar() || kv.first.Scalar().empty())
+      throw ConfigError(path.empty() ? "<root>" : path, "has an empty or non-scalar key");
     const std::string name = kv.first.as<std::string>();
     const std::string full = path.empty() ? name : path + "." + name;
     if (keys_by_path().count(full)) {
@@ -598,7 +600,36 @@ std::vector<CrossRuleInfo> cross_key_rules() {
   return out;
 }
 
+/// Refuses input the YAML parser would recurse on without bound (yaml-cpp has no depth
+/// limit: a deeply nested input overflows the stack) or that is too large to be a config.
+void check_shape(const std::string& text) {
+  constexpr std::size_t kMaxBytes = 1 << 20;
+  constexpr int kMaxDepth = 64, kMaxIndent = 256;
+  if (text.size() > kMaxBytes) throw ConfigError("<file>", "larger than 1 MiB: not a config");
+  int depth = 0, indent = 0;
+  bool line_start = true;
+  for (const char ch : text) {
+    if (ch == '\n') {
+      line_start = true;
+      indent = 0;
+      continue;
+    }
+    if (line_start && (ch == ' ' || ch == '\t')) {
+      if (++indent > kMaxIndent) throw ConfigError("<file>", "nested deeper than 256 columns of indentation");
+      continue;
+    }
+    line_start = false;
+    if (ch == '[' || ch == '{') {
+      if (++depth > kMaxDepth) throw ConfigError("<file>", "nested deeper than 64 brackets");
+    } else if ((ch == ']' || ch == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
 SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::string>& overrides) {
+  check_shape(yaml_text);
+  for (const auto& o : overrides) check_shape(o);
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
