@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  g++ cmake ninja-build                     # toolchain
+  g++ cmake ninja-build ccache              # toolchain (ccache: the sanitizer builds are slow)
   libeigen3-dev                             # linear algebra (common/)
   libsundials-dev                           # CVODE integrator (common/sim)
   libyaml-cpp-dev                           # config

@@ -1,10 +1,37 @@
 #!/usr/bin/env bash
-# README command 2: install what is missing, build, run every test (unit and integration).
+# README command 2: install what is missing, build, run every test (unit, integration, the
+# real-time loop and the fault cases).
+#
+#   deploy/test.sh [--sanitizers] [ctest arguments ...]
+#
+# --sanitizers (what CI runs) then builds build-asan/ (AddressSanitizer + UndefinedBehavior-
+# Sanitizer) and build-tsan/ (ThreadSanitizer) and runs the unit and integration tests in
+# each; suppressions and the reasons for them: deploy/sanitizers/ and docs/faults.md.
+# The default run takes ~5 minutes on 2 cores from a warm build; with --sanitizers the first
+# run on a machine compiles twice more (~30-40 minutes, a compiler cache makes later ones fast).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+sanitizers=0
+if [ "${1:-}" = "--sanitizers" ]; then sanitizers=1; shift; fi
 deploy/install-deps.sh
 deploy/build.sh
 # Stale Fast DDS shared-memory segments from killed processes would confuse discovery.
 fastdds shm clean >/dev/null 2>&1 || true
-cd build
-ctest --output-on-failure -j "$(nproc)" "$@"
+(cd build && ctest --output-on-failure -j "$(nproc)" "$@")
+[ "$sanitizers" = 1 ] || exit 0
+
+san=$(pwd)/deploy/sanitizers
+for kind in asan tsan; do
+  echo "== the tests under ${kind}"
+  deploy/build.sh "$kind"
+  fastdds shm clean >/dev/null 2>&1 || true
+  (
+    cd "build-$kind"
+    # new_delete_type_mismatch=0: Fast DDS 2.9.1 itself (see deploy/sanitizers/README.md).
+    export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:new_delete_type_mismatch=0:suppressions=$san/asan.supp"
+    export LSAN_OPTIONS="suppressions=$san/lsan.supp:print_suppressions=0"
+    export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$san/ubsan.supp"
+    export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$san/tsan.supp"
+    ctest --output-on-failure -j "$(nproc)" -L "unit|integration" "$@"
+  )
+done

@@ -109,11 +109,12 @@ void EventLog::post(std::string_view event, std::string_view fields_json) noexce
   if (!logger_) return;
   Record r;
   r.mono_ns = timing::monotonic_ns();
+  // memcpy from the null data() of an empty view is undefined even for 0 bytes.
   const std::size_t ne = std::min(event.size(), kMaxEvent - 1);
-  std::memcpy(r.event, event.data(), ne);
+  if (ne) std::memcpy(r.event, event.data(), ne);
   r.event[ne] = '\0';
   const std::size_t nf = std::min(fields_json.size(), kMaxFields - 1);
-  std::memcpy(r.fields, fields_json.data(), nf);
+  if (nf) std::memcpy(r.fields, fields_json.data(), nf);
   r.fields[nf] = '\0';
   queue_.push(r);
 }

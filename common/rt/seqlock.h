@@ -3,6 +3,7 @@
 /// Lock-free hand-over of the newest value from one writer thread to readers: a sequence
 /// lock. Neither side blocks or allocates; a reader retries only while a write is in flight.
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <cstring>
@@ -56,13 +57,24 @@ class SeqLock {
   std::uint64_t version() const noexcept { return version_.load(std::memory_order_acquire) / 2; }
 
  private:
-  // Byte-wise copies through relaxed atomics would be the pedantic form; a fenced memcpy of a
-  // small trivially copyable value is the usual seqlock and what the retry loop protects.
-  void copy_in(const T& value) noexcept { std::memcpy(static_cast<void*>(&value_), &value, sizeof(T)); }
-  void copy_out(T& out) const noexcept { std::memcpy(static_cast<void*>(&out), &value_, sizeof(T)); }
+  // The value is stored as relaxed atomic words, so that the copy a reader makes while a
+  // write is in flight (which the version check then discards) is not a data race in the
+  // C++ memory model, and ThreadSanitizer agrees. On x86-64 a relaxed 8-byte load or store
+  // is a plain mov: this costs nothing over memcpy.
+  static constexpr std::size_t kWords = (sizeof(T) + sizeof(std::uint64_t) - 1) / sizeof(std::uint64_t);
+  void copy_in(const T& value) noexcept {
+    std::array<std::uint64_t, kWords> w{};
+    std::memcpy(w.data(), &value, sizeof(T));
+    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(w[i], std::memory_order_relaxed);
+  }
+  void copy_out(T& out) const noexcept {
+    std::array<std::uint64_t, kWords> w{};
+    for (std::size_t i = 0; i < kWords; ++i) w[i] = words_[i].load(std::memory_order_relaxed);
+    std::memcpy(static_cast<void*>(&out), w.data(), sizeof(T));
+  }
 
   std::atomic<std::uint64_t> version_{0};
-  T value_{};
+  std::array<std::atomic<std::uint64_t>, kWords> words_{};
 };
 
 }  // namespace segway::rt

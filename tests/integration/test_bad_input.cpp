@@ -112,9 +112,9 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
     namespace sd = segway::dds;
     namespace msg = segway::msg;
     sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);  // first: outlives the participant
     sd::Participant participant(domain, "default", "rogue");
     auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
     auto* writer = participant.writer(topic, "command.writer", &listener, 3000000);  // the plant requests 3 ms
     msg::VoltageCommand c;
     c.controller_id(1);  // it claims the configured controller's id
@@ -192,12 +192,12 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
     namespace sd = segway::dds;
     namespace msg = segway::msg;
     sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+    LatestState states;  // listeners first: they outlive the participant
+    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
     sd::Participant participant(domain, "default", "rogue");
     auto* state_topic = participant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
     auto* cmd_topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    LatestState states;
     participant.reader(state_topic, "state.reader", &states, 0);
-    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
     auto* writer = participant.writer(cmd_topic, "command.writer", &listener, 3000000);
     const auto until = segway::test::monotonic_ns() + 2000000000LL;
     msg::PlantState s, later;

@@ -36,6 +36,16 @@ inline void note() {
 }
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// Under a sanitizer the runtime owns malloc; it calls a hook on every allocation instead.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
+namespace {
+void on_malloc(const volatile void*, std::size_t) { note(); }
+void on_free(const volatile void*) {}
+const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+}  // namespace
+#else
 extern "C" {
 void* malloc(std::size_t n) {
   note();
@@ -51,6 +61,7 @@ void* realloc(void* p, std::size_t n) {
 }
 void free(void* p) { __libc_free(p); }
 }
+#endif
 
 namespace segway::test {
 AllocationCounter::AllocationCounter() : start_(g_allocations) { ++g_active; }

@@ -65,10 +65,11 @@ TEST(ControlPath, CommandWriteAllocatesNothingAfterWarmUp) {
   no_intraprocess_shortcut();
   sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
   for (const std::string family : {"default", "udp"}) {
-    sd::Participant p(91, family, "alloc-test");
-    auto* topic = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    // Listeners first: the participant calls them while it deletes its endpoints.
     sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
     sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
+    sd::Participant p(91, family, "alloc-test");
+    auto* topic = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
     auto* writer = p.writer(topic, "command.writer", &wl, 3000000);
     auto* reader = p.reader(topic, "command.reader", &rl, 3000000);
     for (int i = 0; i < 200 && rl.counters.matched.load() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -135,11 +136,12 @@ TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
   logging::EventLog events("test", "");
   controller::ControllerNode node(cfg, law, {}, events);
 
+  // Listeners first: the participant calls them while it deletes its endpoints.
+  sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
+  sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
   sd::Participant plant(93, cfg.dds.profile, "test-plant");
   auto* state_topic = plant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* cmd_topic = plant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
-  sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
   auto* writer = plant.writer(state_topic, "state.writer", &wl, 3000000);
   plant.reader(cmd_topic, "command.reader", &rl, 3000000);
   for (int i = 0; i < 300 && (wl.counters.matched.load() == 0 || rl.counters.matched.load() == 0); ++i)
