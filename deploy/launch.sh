@@ -7,8 +7,9 @@
 #   deploy/launch.sh stop  RUN_DIR                                      # SIGINT each (plant first)
 # options: --domain N (default 0)  --config FILE  --duration S (plant time; 0: until stopped)
 #          --bin BUILD_DIR (default build/)  --qos-profile NAME
-#          --rt-priority P  run every process (all its threads) at SCHED_FIFO P with chrt, when
-#                           permitted (root or CAP_SYS_NICE); 0: normal scheduling
+#          --rt-priority P  run plant and controllers (all their threads) at SCHED_FIFO P with chrt,
+#                           the supervisor at P/2, when permitted (root or CAP_SYS_NICE); 0: normal
+#                           scheduling
 #          --standby        also start a backup controller (id 2) on the same command topic, and
 #                           run every service with loop.controllers=[1, 2] (docs/faults.md);
 #                           it writes controller-backup.{pid,log,jsonl,json}
@@ -72,10 +73,12 @@ common=(--config "$config" --domain "$domain")
 [ "$standby" = 1 ] && common+=(--set "loop.controllers=[1, 2]")
 common+=("${extra[@]}")
 
-launcher=()
+launcher=() sup_launcher=()
 if [ "$rt" -gt 0 ]; then
   if chrt -f "$rt" true 2>/dev/null; then
     launcher=(chrt -f "$rt")
+    # The supervisor watches the loop from below it: what it reads must not starve the loop.
+    sup_launcher=(chrt -f "$(( rt / 2 > 0 ? rt / 2 : 1 ))")
   else
     echo "launch.sh: SCHED_FIFO $rt not permitted here; running at normal priority" >&2
   fi
@@ -83,7 +86,9 @@ fi
 start_one() {  # name executable args...
   local name=$1 exe=$2
   shift 2
-  "${launcher[@]}" "$exe" "${common[@]}" --events "$run/$name.jsonl" --summary "$run/$name.json" "$@" >"$run/$name.log" 2>&1 &
+  local l=("${launcher[@]}")
+  [ "$name" = supervisor ] && l=("${sup_launcher[@]}")
+  "${l[@]}" "$exe" "${common[@]}" --events "$run/$name.jsonl" --summary "$run/$name.json" "$@" >"$run/$name.log" 2>&1 &
   echo $! >"$run/$name.pid"
 }
 start_one supervisor "$bin/supervisor/segway-supervisor"

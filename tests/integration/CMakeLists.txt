@@ -28,7 +28,8 @@ segway_integration_test(segway_loop_tests test_loop.cpp)
 gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
 
 # Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
-# serial. Label faults (deploy/faults.sh runs them and collects the fault table).
+# serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
+# select them (deploy/faults.sh runs -L faults and collects the fault table).
 segway_integration_test(segway_fault_tests test_faults.cpp)
-gtest_discover_tests(segway_fault_tests PROPERTIES LABELS "integration-rt;faults" TIMEOUT 180 RUN_SERIAL TRUE
+gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)

@@ -50,6 +50,9 @@ struct Loop {
 
   std::vector<std::string> args(const std::string& bin, const std::string& who, std::vector<std::string> extra = {}) const {
     std::vector<std::string> a = rt_prefix();
+    // The supervisor watches the loop from below it (FIFO 10, as the units and launch.sh run
+    // it): a flood it has to read must not take the CPU from the plant and the controller.
+    if (!a.empty() && who.rfind("supervisor", 0) == 0) a[2] = "10";
     a.push_back(bin);
     a.insert(a.end(), common.begin(), common.end());
     a.insert(a.end(), {"--events", path(who + ".jsonl"), "--summary", path(who + ".json")});

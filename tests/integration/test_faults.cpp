@@ -26,13 +26,14 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-// The timing targets are the release build's. Under a sanitizer a process needs ~100 ms more
-// to reach main() (the runtime maps its shadow memory), so start-up bounds are wider there;
-// every functional check is the same.
+// The timing targets (failover within the command timeout, a restart answering within
+// 100 ms, the flood's cost) are the release build's and are asserted there. Under a
+// sanitizer every process runs 2-10x slower, so the same scenarios check what they do, not
+// how fast: every functional check is the same.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr double kStartSlackMs = 400.0;
+constexpr bool kTimed = false;
 #else
-constexpr double kStartSlackMs = 0.0;
+constexpr bool kTimed = true;
 #endif
 // Near upright (φ1 = 1°), so that the tilt a fault adds is not hidden in the Fig. 4 transient.
 const std::vector<std::string> kNearUpright = {"simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
@@ -153,7 +154,7 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   const double gap_us = sw[0]["gap_us"].get<double>();
   const double t_fault = plant_time(loop, killed_at), t_switch = plant_time(loop, sw[0]["mono_ns"].get<std::int64_t>());
   const Around a = around(loop, t_fault, t_switch);
-  EXPECT_LE(gap_us, 3000.0) << "within loop.command_timeout_us of the last primary command";
+  if (kTimed) EXPECT_LE(gap_us, 3000.0) << "within loop.command_timeout_us of the last primary command";
   EXPECT_LE(std::abs(sw[0]["voltage_after"].get<double>() - sw[0]["voltage_before"].get<double>()),
             std::max(a.max_du_before, 1e-3) + 1e-9)
       << "the switch jumps the voltage no more than a normal step";
@@ -210,7 +211,7 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   const double back_after_ms = double(sw[1]["mono_ns"].get<std::int64_t>() - continued_at) * 1e-6;
   EXPECT_GE(back_after_ms, 500.0 * 0.9) << "only after loop.failback_states (500) answers in a row";
   const double gap_us = sw[0]["gap_us"].get<double>();
-  EXPECT_LE(gap_us, 3000.0);
+  if (kTimed) EXPECT_LE(gap_us, 3000.0);
   const double t_fault = plant_time(loop, stopped_at);
   const Around a = around(loop, t_fault, plant_time(loop, sw[1]["mono_ns"].get<std::int64_t>()));
   EXPECT_LE(std::abs(sw[1]["voltage_after"].get<double>() - sw[1]["voltage_before"].get<double>()),
@@ -266,7 +267,7 @@ TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
   std::cout << "restarted controller: first command " << answering_ms << " ms after the spawn (" << since_start_ms
             << " ms after its main() began)\n";
   EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
-  EXPECT_LE(answering_ms, 100.0 + kStartSlackMs) << "a restarted controller answers within 100 ms of its start";
+  if (kTimed) EXPECT_LE(answering_ms, 100.0) << "a restarted controller answers within 100 ms of its start";
   ASSERT_GE(sw.size(), 2u) << "1 -> 2 at the kill, 2 -> 1 when the restarted primary has proven itself";
   EXPECT_EQ(sw.back()["to"], 1) << "the restarted primary took command back";
   report({"controller primary SIGKILL + restart after 150 ms (pair)", s["stabilized"].get<bool>(), answering_ms,
@@ -414,11 +415,13 @@ TEST(Hostile, AGarbageFloodAt10kHzLeavesTheLoopAsItIs) {
             << " us; with " << sent << " garbage commands (~" << sent / 8.0 << " /s): unanswered "
             << flooded.unanswered_fraction << ", p99 " << flooded.p99_us << " us; rejected " << flooded.rejected.dump()
             << "\n";
-  EXPECT_GT(sent, 50000u) << "the flood ran at several kHz";
-  EXPECT_LE(flooded.unanswered_fraction, 0.001);
-  EXPECT_LE(flooded.p99_us, 1.5 * quiet.p99_us);
+  EXPECT_GT(sent, kTimed ? 50000u : 5000u) << "the flood ran at several kHz";
+  if (kTimed) {
+    EXPECT_LE(flooded.unanswered_fraction, 0.001);
+    EXPECT_LE(flooded.p99_us, 1.5 * quiet.p99_us);
+  }
   for (const char* kind : {"non_finite", "out_of_range", "unknown_state", "unknown_controller"})
-    EXPECT_GT(flooded.rejected[kind].get<int>(), 5000) << kind << ": every rejected sample counted by kind";
+    EXPECT_GT(flooded.rejected[kind].get<int>(), kTimed ? 5000 : 500) << kind << ": every rejected sample counted by kind";
   report({"garbage flood on segway/command at 10 kHz (udp)",
           flooded.unanswered_fraction <= 0.001 && flooded.p99_us <= 1.5 * quiet.p99_us, NAN, NAN,
           long(std::lround(flooded.unanswered_fraction * 8000)),
