@@ -118,23 +118,28 @@ std::vector<json> switches(const Loop& loop) {
 
 double plant_time(const Loop& loop, std::int64_t mono_ns) { return double(mono_ns - loop.loop_start_ns()) * 1e-9; }
 
-}  // namespace
-
-TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
-  Loop loop("standby_kill", 81, kPair);
+/// Supervisor, the pair and the plant; returns once the loop has run `run_ms` and the
+/// primary is in command (a scheduling glitch may have handed command to the backup for
+/// failback_states periods).
+void start_pair_and_run(Loop& loop, const std::string& duration, int run_ms) {
   loop.start_supervisor();
   loop.start_controller();
   loop.start_backup();
-  loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
+  loop.start_plant({"--duration", duration, "--wait-for-supervisor"});
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
-  sleep_ms(4000);
-  // Kill the primary while it is in command (a scheduling glitch may have handed command to
-  // the backup for failback_states periods).
+  sleep_ms(run_ms);
   for (int i = 0; i < 60; ++i) {
     const auto sw = switches(loop);
     if (sw.empty() || sw.back()["to"] == 1) break;
     sleep_ms(50);
   }
+}
+
+}  // namespace
+
+TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
+  Loop loop("standby_kill", 81, kPair);
+  ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "8", 4000));
   const std::int64_t killed_at = monotonic_ns();
   loop.controller->signal(SIGKILL);
   sleep_ms(1000);
@@ -175,17 +180,7 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
 
 TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBackOnce) {
   Loop loop("standby_stop", 82, kPair);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_backup();
-  loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
-  sleep_ms(3000);
-  for (int i = 0; i < 60; ++i) {  // stall the primary while it is in command
-    const auto sw = switches(loop);
-    if (sw.empty() || sw.back()["to"] == 1) break;
-    sleep_ms(50);
-  }
+  ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "8", 3000));
   const std::int64_t stopped_at = monotonic_ns();
   loop.controller->signal(SIGSTOP);
   sleep_ms(300);
@@ -234,17 +229,7 @@ std::pair<std::int64_t, double> first_command(const Loop& loop, const std::strin
 
 TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
   Loop loop("restart_controller", 83, kPair);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_backup();
-  loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
-  sleep_ms(2500);
-  for (int i = 0; i < 60; ++i) {  // kill the primary while it is in command
-    const auto sw = switches(loop);
-    if (sw.empty() || sw.back()["to"] == 1) break;
-    sleep_ms(50);
-  }
+  ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "6", 2500));
   const std::int64_t killed_at = monotonic_ns();
   loop.controller->signal(SIGKILL);
   loop.controller->wait(5);
@@ -359,7 +344,9 @@ void flood(int domain, const std::string& profile, double hz, const std::atomic<
   auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
   auto* writer = participant.writer(topic, "command.writer", &listener, 3000000, 1000000);
   msg::VoltageCommand c;
-  const auto period = static_cast<std::int64_t>(1e9 / hz);
+  // Bursts of hz/1000 samples every millisecond: the same rate, without a busy wait of the
+  // attacker's own taking a core.
+  const auto burst = static_cast<std::uint64_t>(std::max(1.0, hz / 1000.0));
   std::int64_t next = monotonic_ns();
   for (std::uint64_t i = 0; !stop.load(); ++i) {
     switch (i % 4) {
@@ -370,10 +357,10 @@ void flood(int domain, const std::string& profile, double hz, const std::atomic<
     }
     writer->write(&c);
     ++sent;
-    next += period;
-    while (monotonic_ns() < next) {
+    if ((i + 1) % burst == 0) {
+      next += 1000000;
       const std::int64_t left = next - monotonic_ns();
-      if (left > 60000) std::this_thread::sleep_for(std::chrono::nanoseconds(left - 50000));
+      if (left > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(left));
     }
   }
 }

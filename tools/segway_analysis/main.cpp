@@ -280,6 +280,18 @@ struct DoaOptions {
   std::string csv, png;
 };
 
+/// --grid, --horizon, --threads, and (with_output) --phi1-range, --omega1-range, --csv, --plot.
+void add_grid_options(CLI::App* app, DoaOptions& d, bool with_output) {
+  app->add_option("--grid", d.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
+  app->add_option("--horizon", d.horizon, "simulated time per point [s]")->capture_default_str();
+  app->add_option("--threads", d.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  if (!with_output) return;
+  app->add_option("--phi1-range", d.phi1_range, "LO:HI [deg] (default ±1.5 phi1_0)");
+  app->add_option("--omega1-range", d.omega1_range, "LO:HI [rad/s] (default ±1.5 omega1_0)");
+  app->add_option("--csv", d.csv, "CSV output (default stdout)");
+  app->add_option("--plot", d.png, "PNG output");
+}
+
 DoaOptions grid_options(const std::string& grid) {
   DoaOptions d;
   d.grid = grid;
@@ -633,32 +645,18 @@ int main(int argc, char** argv) {
   common.add_to(doa);
   common.add_controller(doa);
   DoaOptions dopt;
-  doa->add_option("--grid", dopt.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
-  doa->add_option("--horizon", dopt.horizon, "simulated time per point [s]")->capture_default_str();
-  doa->add_option("--phi1-range", dopt.phi1_range, "LO:HI [deg] (default ±1.5 phi1_0)");
-  doa->add_option("--omega1-range", dopt.omega1_range, "LO:HI [rad/s] (default ±1.5 omega1_0)");
-  doa->add_option("--threads", dopt.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
-  doa->add_option("--csv", dopt.csv, "CSV output (default stdout)");
-  doa->add_option("--plot", dopt.png, "PNG output");
+  add_grid_options(doa, dopt, true);
 
   auto* dom = app.add_subcommand("domain", "the nonlinear controllability domain in the (phi1, omega1) plane");
   common.add_to(dom);
   DoaOptions domopt;
-  dom->add_option("--grid", domopt.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
-  dom->add_option("--horizon", domopt.horizon, "simulated time per attempt [s]")->capture_default_str();
-  dom->add_option("--phi1-range", domopt.phi1_range, "LO:HI [deg] (default ±1.5 phi1_0)");
-  dom->add_option("--omega1-range", domopt.omega1_range, "LO:HI [rad/s] (default ±1.5 omega1_0)");
-  dom->add_option("--threads", domopt.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
-  dom->add_option("--csv", domopt.csv, "CSV output (default stdout)");
-  dom->add_option("--plot", domopt.png, "PNG output");
+  add_grid_options(dom, domopt, true);
 
   auto* tune = app.add_subcommand("tune", "maximise a law's basin coverage of the strip over its parameters");
   common.add_to(tune);
   common.add_controller(tune);
   TuneOptions tuneopt;
-  tune->add_option("--grid", tuneopt.grid.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
-  tune->add_option("--horizon", tuneopt.grid.horizon, "simulated time per point [s]")->capture_default_str();
-  tune->add_option("--threads", tuneopt.grid.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  add_grid_options(tune, tuneopt.grid, false);
   tune->add_option("--write-config", tuneopt.write_config, "write the config with the tuned parameters to FILE");
 
   auto* study = app.add_subcommand("spring-study", "strip, nonlinear domain and every law's basin over c0 x b0");
@@ -666,9 +664,7 @@ int main(int argc, char** argv) {
   StudyOptions studyopt;
   study->add_option("--c0", studyopt.c0, "stiffness values FROM:TO:STEP or a comma list [N·m/rad]")->capture_default_str();
   study->add_option("--b0", studyopt.b0, "damping values, comma separated [N·m·s/rad]")->capture_default_str();
-  study->add_option("--grid", studyopt.grid.grid, "NxM grid over (phi1, omega1)")->capture_default_str();
-  study->add_option("--horizon", studyopt.grid.horizon, "simulated time per point [s]")->capture_default_str();
-  study->add_option("--threads", studyopt.grid.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  add_grid_options(study, studyopt.grid, false);
   study->add_option("--csv", studyopt.csv, "CSV output (default stdout)");
   study->add_option("--plot", studyopt.png, "PNG output (basin coverage against c0)");
 
