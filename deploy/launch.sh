@@ -8,8 +8,8 @@
 # options: --domain N (default 0)  --config FILE  --duration S (plant time; 0: until stopped)
 #          --bin BUILD_DIR (default build/)  --qos-profile NAME
 #          --rt-priority P  run plant and controllers (all their threads) at SCHED_FIFO P with chrt,
-#                           the supervisor at P/2, when permitted (root or CAP_SYS_NICE); 0: normal
-#                           scheduling
+#                           and the supervisor at nice -10 outside the real-time class, when
+#                           permitted (root or CAP_SYS_NICE); 0: normal scheduling
 #          --standby        also start a backup controller (id 2) on the same command topic, and
 #                           run every service with loop.controllers=[1, 2] (docs/faults.md);
 #                           it writes controller-backup.{pid,log,jsonl,json}
@@ -77,8 +77,9 @@ launcher=() sup_launcher=()
 if [ "$rt" -gt 0 ]; then
   if chrt -f "$rt" true 2>/dev/null; then
     launcher=(chrt -f "$rt")
-    # The supervisor watches the loop from below it: what it reads must not starve the loop.
-    sup_launcher=(chrt -f "$(( rt / 2 > 0 ? rt / 2 : 1 ))")
+    # The supervisor watches the loop from outside the real-time class: reading a flood of
+    # commands must not push the machine into RT throttling (docs/faults.md).
+    sup_launcher=(nice -n -10)
   else
     echo "launch.sh: SCHED_FIFO $rt not permitted here; running at normal priority" >&2
   fi

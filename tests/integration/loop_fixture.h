@@ -50,9 +50,11 @@ struct Loop {
 
   std::vector<std::string> args(const std::string& bin, const std::string& who, std::vector<std::string> extra = {}) const {
     std::vector<std::string> a = rt_prefix();
-    // The supervisor watches the loop from below it (FIFO 10, as the units and launch.sh run
-    // it): a flood it has to read must not take the CPU from the plant and the controller.
-    if (!a.empty() && who.rfind("supervisor", 0) == 0) a[2] = "10";
+    // The supervisor watches the loop from outside the real-time class (nice -10, as the
+    // units and launch.sh run it): reading a flood of commands costs it half a core on this
+    // VM, and as a real-time task that pushed the machine into RT throttling, which stalled
+    // the loop for 50-70 ms (docs/faults.md).
+    if (!a.empty() && who.rfind("supervisor", 0) == 0) a = {"/usr/bin/nice", "-n", "-10"};
     a.push_back(bin);
     a.insert(a.end(), common.begin(), common.end());
     a.insert(a.end(), {"--events", path(who + ".jsonl"), "--summary", path(who + ".json")});
