@@ -127,11 +127,17 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
     EXPECT_GE(first_after(who, "resumed", "segway/command", continued_at), 0) << who << ": the events show the resumption";
   }
   // The supervisor went DEGRADED and came back to RUN; the plant never latched SAFE_STOP.
+  // DEGRADED during the stall (it may already have been, for a deadline missed just before
+  // it), and RUN again after SIGCONT.
   bool degraded = false, back_to_run = false;
+  std::string mode = "DEGRADED";  // the supervisor starts "waiting for the plant"
   for (const auto& e : loop.events("supervisor")) {
     if (e["event"] != "mode_change") continue;
-    if (e["to"] == "DEGRADED" && e["mono_ns"].get<std::int64_t>() >= stopped_at) degraded = true;
-    if (degraded && e["to"] == "RUN") back_to_run = true;
+    const std::int64_t t = e["mono_ns"].get<std::int64_t>();
+    if (t >= stopped_at && mode == "DEGRADED") degraded = true;  // it was DEGRADED into the stall
+    mode = e["to"].get<std::string>();
+    if (mode == "DEGRADED" && t >= stopped_at && t <= continued_at) degraded = true;
+    if (degraded && mode == "RUN" && t >= continued_at) back_to_run = true;
   }
   EXPECT_TRUE(degraded);
   EXPECT_TRUE(back_to_run);
