@@ -26,11 +26,10 @@ LqrResult linear_quadratic_regulator(const LinearModel& lin, const Matrix6& Q, d
   }
   if (n != 6) throw std::domain_error("LQR: no 6-dimensional stable subspace");
   const Eigen::Matrix<std::complex<double>, 6, 6> X1 = X.topRows<6>(), X2 = X.bottomRows<6>();
-  const Eigen::PartialPivLU<Eigen::Matrix<std::complex<double>, 6, 6>> lu(X1);
+  // S = X2 X1⁻¹, i.e. solve X1ᵀ Sᵀ = X2ᵀ (one factorisation, also the singularity check).
+  const Eigen::PartialPivLU<Eigen::Matrix<std::complex<double>, 6, 6>> lu(X1.transpose());
   if (std::abs(lu.determinant()) < 1e-300) throw std::domain_error("LQR: singular stable subspace basis");
-  // S = X2 X1⁻¹, i.e. solve X1ᵀ Sᵀ = X2ᵀ.
-  const Eigen::Matrix<std::complex<double>, 6, 6> Sc =
-      X1.transpose().partialPivLu().solve(X2.transpose()).transpose();
+  const Eigen::Matrix<std::complex<double>, 6, 6> Sc = lu.solve(X2.transpose()).transpose();
   LqrResult out;
   out.S = Sc.real();
   out.S = 0.5 * (out.S + out.S.transpose()).eval();

@@ -465,6 +465,17 @@ std::vector<segway::ControllerSpec> tuning_candidates(const segway::ControllerSp
   return out;
 }
 
+/// A candidate's basin coverage of the strip, or −1 when it cannot be designed for this plant
+/// or has no certified neighbourhood (then it is no candidate).
+double candidate_coverage(const segway::SegwayModel& model, const segway::ControllerSpec& spec,
+                          const segway::ControllabilityStrip& strip, const segway::BasinGrid& g) {
+  try {
+    return segway::compute_basin(model, *segway::make_control_law(model, spec), strip, g).coverage();
+  } catch (const std::domain_error&) {
+    return -1;
+  }
+}
+
 /// Writes the config file with controller.law and the law's parameters set to spec's.
 void write_tuned_config(const std::string& source, const std::string& target, const segway::ControllerSpec& spec) {
   YAML::Node root = YAML::LoadFile(source);
@@ -505,13 +516,7 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
   segway::ControllerSpec best_spec = cfg.controller;
   const bool tty = isatty(STDERR_FILENO);
   for (std::size_t i = 0; i < candidates.size(); ++i) {
-    double coverage = -1;
-    try {
-      const auto law = segway::make_control_law(model, candidates[i]);
-      coverage = segway::compute_basin(model, *law, strip, g).coverage();
-    } catch (const std::domain_error&) {
-      // not designable or no certified neighbourhood for this plant: not a candidate
-    }
+    const double coverage = candidate_coverage(model, candidates[i], strip, g);
     if (coverage > best) {
       best = coverage;
       best_spec = candidates[i];
@@ -564,15 +569,10 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         double best = -1;
         segway::ControllerSpec best_spec = pole;
         for (const auto& cand : tuning_candidates(pole)) {
-          try {
-            const double cov = segway::compute_basin(model, *segway::make_control_law(model, cand), strip,
-                                                     make_grid(strip, grid_options("41x41")))
-                                   .coverage();
-            if (cov > best) {
-              best = cov;
-              best_spec = cand;
-            }
-          } catch (const std::domain_error&) {
+          const double cov = candidate_coverage(model, cand, strip, make_grid(strip, grid_options("41x41")));
+          if (cov > best) {
+            best = cov;
+            best_spec = cand;
           }
         }
         std::ostringstream name;
