@@ -43,8 +43,14 @@ void setup(const std::string& name, const std::string& level, const std::string&
 }
 
 void shutdown() {
-  spdlog::default_logger()->flush();
+  // Hold the logger while spdlog joins its thread pool: otherwise the pool's worker can drop
+  // the last reference (inside an in-flight message) and destroy the logger on its own thread
+  // while this one is still in spdlog::shutdown(). Destroyed here, after the join, the logger
+  // dies on the thread that made it.
+  std::shared_ptr<spdlog::logger> keep = spdlog::default_logger();
+  keep->flush();
   spdlog::shutdown();
+  keep.reset();
 }
 
 std::string json_escape(std::string_view s) {
