@@ -47,6 +47,7 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       if (v == Verdict::kApplied) {
         node_.rtt_.record(now - c.state_stamp_ns);
         node_.command_slot_.store(AcceptedCommand{c.voltage, now, c.state_seq, c.state_stamp_ns, c.controller_id});
+        node_.wakeup_.post();
         if (node_.gate_.switches() != switches)
           emit("controller_switch",
                R"("from":%u,"to":%u,"state_seq":%llu,"gap_us":%.1f,"voltage_before":%.6g,"voltage_after":%.6g,"failback":%s)",
@@ -79,34 +80,25 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
 
 class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  public:
-  /// An operator reset since the latch: a higher count from the same supervisor, or any
-  /// reset from a restarted one (a new epoch counts from 0). A restart alone clears nothing.
-  bool reset_since_latch() const {
-    return sample_.supervisor_epoch() == latched_epoch_ ? sample_.reset_count() > node_.safe_stop_reset_count_.load()
-                                                        : sample_.reset_count() > 0;
-  }
-
   SafetyListener(PlantNode& node, dds::EventSink sink)
       : CountingReaderListener(dds::kSafetyTopic, sink), node_(node) {}
 
+  // The latch decides; this thread only reports (lock-free events, no logging) and wakes the
+  // loop so that SAFE_STOP reaches the motor within the current period.
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
     while (reader->read_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
-      const bool latched = node_.safe_stop_.load();
-      if (sample_.mode() == msg::MODE_SAFE_STOP && !latched) {
-        latched_epoch_ = sample_.supervisor_epoch();
-        node_.safe_stop_reset_count_.store(sample_.reset_count());
-        node_.safe_stop_.store(true);
-        ++node_.safe_stop_events_;
-        const std::string reason(sample_.reason().data(), strnlen(sample_.reason().data(), sample_.reason().size()));
-        emit("safe_stop_latched", R"("reason":"%s")", logging::json_escape(reason).c_str());
-        spdlog::warn("SAFE_STOP from the supervisor ({}): 0 V until reset", reason);
-      } else if (latched && sample_.mode() != msg::MODE_SAFE_STOP && reset_since_latch()) {
-        node_.safe_stop_.store(false);
+      const LatchChange change = node_.latch_.offer(sample_.mode() == msg::MODE_SAFE_STOP,
+                                                    sample_.supervisor_epoch(), sample_.reset_count());
+      if (change == LatchChange::kLatched) {
+        node_.wakeup_.post();
+        const std::string_view reason(sample_.reason().data(), strnlen(sample_.reason().data(), sample_.reason().size()));
+        char escaped[sizeof(msg::SafetyStatus{}.reason()) * 6 + 1];
+        emit("safe_stop_latched", R"("reason":"%s")", logging::json_escape_to(escaped, sizeof escaped, reason));
+      } else if (change == LatchChange::kCleared) {
         emit("safe_stop_cleared", R"("reset_count":%llu)", static_cast<unsigned long long>(sample_.reset_count()));
-        spdlog::info("SAFE_STOP cleared by reset {}", sample_.reset_count());
       }
     }
   }
@@ -114,7 +106,6 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  private:
   PlantNode& node_;
   msg::SafetyStatus sample_{};
-  std::uint64_t latched_epoch_ = 0;  // listener thread only
 };
 
 // ---------------------------------------------------------------------------- node
@@ -192,7 +183,7 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
   }
   state_sample_.applied_voltage(u);
   state_sample_.status_flags(flags);
-  const std::int64_t stamp = timing::monotonic_ns();
+  const std::int64_t stamp = m.stamp_ns;  // the backend's own stamp of the measurement
   state_sample_.stamp_ns(stamp);
   state_sample_.plant_epoch(epoch_);
   state_sample_.controller_id(gate_.in_command());
@@ -244,21 +235,31 @@ int PlantNode::run() {
                    options_.rt_priority);
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) spdlog::warn("mlockall failed: page faults may delay the loop");
   }
-  Measurement m;
-  if (backend_.start(cfg_.initial_state) != BackendStatus::kOk || backend_.read(m) != BackendStatus::kOk) {
-    spdlog::error("the plant backend failed to start");
-    return service::kExitFailure;
+  const BackendSetup setup{cfg_.initial_state, period_ns_, cfg_.plant.motor.u0, options_.lockstep};
+  BackendError err = backend_.configure(setup);
+  if (err != BackendError::kNone) return refuse_backend("configure", err);
+  spdlog::info("plant backend '{}' configured; waiting for {}{}", backend_.name(),
+               options_.wait_for_controller ? "a controller" : "", options_.wait_for_supervisor ? " and the supervisor" : "");
+  if (!wait_for_peers()) {
+    backend_.deactivate();
+    return service::stop_requested() ? service::kExitOk : service::kExitFailure;
   }
-  last_ = m;
-  spdlog::info("waiting for {}{}", options_.wait_for_controller ? "a controller" : "",
-               options_.wait_for_supervisor ? " and the supervisor" : "");
-  if (!wait_for_peers()) return service::stop_requested() ? service::kExitOk : service::kExitFailure;
+  err = backend_.activate();
+  if (err != BackendError::kNone) return refuse_backend("activate", err);
   events_.emit("loop_start", std::string("\"mode\":\"") + (options_.lockstep ? "lockstep" : "real_time") +
-                                 "\",\"period_us\":" + std::to_string(cfg_.loop.period_us));
-  spdlog::info("loop starts: {} at {} µs", options_.lockstep ? "lockstep" : "real time", cfg_.loop.period_us);
+                                 "\",\"period_us\":" + std::to_string(cfg_.loop.period_us) + ",\"backend\":\"" +
+                                 backend_.name() + "\"");
+  spdlog::info("loop starts: {} at {} µs, backend {}", options_.lockstep ? "lockstep" : "real time", cfg_.loop.period_us,
+               backend_.name());
   const std::int64_t t0 = timing::monotonic_ns();
-  const int rc = options_.lockstep ? run_lockstep() : run_real_time();
+  int rc = options_.lockstep ? run_lockstep() : run_real_time();
   wall_seconds_ = static_cast<double>(timing::monotonic_ns() - t0) * 1e-9;
+  backend_.deactivate();
+  if (fault_ != BackendError::kNone) {
+    spdlog::critical("the {} backend failed: {} ({}); the last state was flagged and no more are published",
+                     backend_.name(), backend_error_name(fault_), fault_detail_);
+    rc = service::kExitBackendFault;
+  }
   // End of the stream: readers see the state writer go at once, rather than a run of
   // missed deadlines while this process shuts down.
   participant_->delete_writer(state_writer_);
@@ -272,94 +273,140 @@ int PlantNode::run() {
   return rc;
 }
 
-std::uint32_t PlantNode::limit_voltage(double& u) {
-  std::uint32_t flags = 0;
+int PlantNode::refuse_backend(const char* stage, BackendError err) {
+  fault_ = err;
+  std::snprintf(fault_detail_, sizeof fault_detail_, "%s", backend_.error_detail());
+  char escaped[sizeof fault_detail_ * 6];
+  events_.emit("backend_fault", std::string("\"backend\":\"") + backend_.name() + "\",\"stage\":\"" + stage +
+                                    "\",\"error\":\"" + backend_error_name(err) + "\",\"detail\":\"" +
+                                    logging::json_escape_to(escaped, sizeof escaped, fault_detail_) + "\"");
+  spdlog::critical("the {} backend cannot {}: {} ({})", backend_.name(), stage, backend_error_name(err), fault_detail_);
+  backend_.deactivate();
+  return service::kExitBackendFault;
+}
+
+void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept {
+  backend_.safe_state();
+  ++backend_faults_;
+  fault_ = err;
+  std::snprintf(fault_detail_, sizeof fault_detail_, "%s", backend_.error_detail());
+  // The last state of the run, flagged: the readers learn why the stream ends.
+  flags |= msg::STATE_BACKEND_FAULT | (err == BackendError::kSolver ? msg::STATE_SOLVER_FAILURE : 0u);
+  publish(seq + 1, m, 0.0, flags);
+  char escaped[sizeof fault_detail_ * 6];
+  char fields[sizeof escaped + 160];
+  std::snprintf(fields, sizeof fields, R"("backend":"%s","stage":"loop","error":"%s","detail":"%s","state_seq":%llu)",
+                backend_.name(), backend_error_name(err), logging::json_escape_to(escaped, sizeof escaped, fault_detail_),
+                static_cast<unsigned long long>(seq + 1));
+  events_.post("backend_fault", fields);
+}
+
+double PlantNode::clamp_to_bound(double u, std::uint32_t& flags) noexcept {
   if (std::abs(u) > cfg_.plant.motor.u0) {  // the bound (6)
     flags |= msg::STATE_VOLTAGE_SATURATED;
     ++saturated_periods_;
-    u = saturate(u, cfg_.plant.motor.u0);
+    return saturate(u, cfg_.plant.motor.u0);
   }
-  if (safe_stop_.load(std::memory_order_relaxed)) {
-    u = 0.0;
-    flags |= msg::STATE_SAFE_STOP;
-  }
-  return flags;
+  return u;
 }
 
 int PlantNode::run_real_time() {
   const std::int64_t timeout_ns = cfg_.loop.command_timeout_us * 1000LL;
-  Measurement m;
-  backend_.read(m);
+  // The held voltage is written this long before the next measurement is due, when no new
+  // command came in the period (one write per period: also the board's heartbeat).
+  const std::int64_t guard_ns = std::min<std::int64_t>(period_ns_ / 5, 200000);
+  Measurement m, next;
+  BackendError err = backend_.read(m);
+  if (err != BackendError::kNone) {
+    backend_fault(err, 0, m, 0);
+    return service::kExitBackendFault;
+  }
   std::uint64_t seq = 0;
   double u = 0.0;                 // voltage being applied
   AcceptedCommand cmd{};          // newest valid command
+  AcceptedCommand fresh{};
   std::uint64_t seen_version = command_slot_.version();
   bool have_command = false;
   std::uint32_t flags = 0;
-  std::int64_t tick = timing::monotonic_ns();  // the instant the published state was sampled
-  timing::PeriodicTimer timer(period_ns_, tick);  // ticks at tick + k·period exactly
   publish(seq, m, u, flags);
   record(m, u, NAN, flags);
-  // Plant time follows the wall clock: after an overrun the skipped periods are integrated
-  // too (the machine did not stop), and the run ends at the requested plant time.
   const double end_time = options_.duration > 0 ? m.t + options_.duration - 0.5 * period_ : INFINITY;
-  AcceptedCommand fresh{};
+  std::int64_t prev_stamp = m.stamp_ns;
   while (!service::stop_requested() && m.t < end_time) {
-    const std::int64_t next_tick = timer.wait();
-    const double interval = static_cast<double>(next_tick - tick) * 1e-9;
-    // The newest command, applied from its arrival on (zero-order hold between arrivals).
-    double split = 0.0;
-    double u_next = u;
-    double rtt_us = NAN;
-    std::uint64_t version = seen_version;
-    // Bounded: never spin behind a listener this thread may have preempted mid-write.
-    if (command_slot_.try_load(fresh, version) && version != seen_version) cmd = fresh;
-    if (version != seen_version) {
-      seen_version = version;
-      have_command = true;
-      u_next = cmd.voltage;
-      split = std::clamp(static_cast<double>(cmd.arrival_ns - tick) * 1e-9, 0.0, interval);
-      rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
-    }
+    // 1. This period's voltage: the first new valid command as soon as it arrives.
+    const std::int64_t write_deadline = m.stamp_ns + period_ns_ - guard_ns;
     flags = 0;
-    if (!have_command || next_tick - cmd.state_stamp_ns > timeout_ns) {
-      u_next = 0.0;  // no fresh valid command: the motor is not driven
-      flags |= msg::STATE_COMMAND_STALE;
-      ++stale_periods_;
+    double rtt_us = NAN;
+    bool wrote = false;
+    wakeup_.drain();  // posts already seen: the slot's version below tells what is new
+    for (;;) {
+      if (latch_.latched()) {
+        backend_.safe_state();
+        u = 0.0;
+        flags |= msg::STATE_SAFE_STOP;
+        wrote = true;
+        break;
+      }
+      std::uint64_t version = seen_version;
+      // Bounded: never spin behind a listener this thread may have preempted mid-write.
+      const bool loaded = command_slot_.try_load(fresh, version);
+      if (loaded && version != seen_version) {
+        cmd = fresh;
+        seen_version = version;
+        have_command = true;
+        u = clamp_to_bound(cmd.voltage, flags);
+        rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
+        err = backend_.write(u);
+        wrote = true;
+        break;
+      }
+      const std::int64_t now = timing::monotonic_ns();
+      if (now >= write_deadline) break;
+      if (!loaded) {  // a listener is mid-store: look again in a moment
+        timing::sleep_until_ns(std::min(now + 20000, write_deadline));
+        continue;
+      }
+      wakeup_.wait_until(write_deadline);
     }
-    flags |= limit_voltage(u_next);
-    if (flags & msg::STATE_SAFE_STOP) u = 0.0;  // from the start of the period
-    const bool ok = backend_.write(u, split) == BackendStatus::kOk &&
-                    backend_.write(u_next, interval - split) == BackendStatus::kOk &&
-                    backend_.read(m) == BackendStatus::kOk;
-    if (!ok) {
-      ++backend_faults_;
-      flags |= msg::STATE_SOLVER_FAILURE;
+    if (!wrote) {
+      if (!have_command || timing::monotonic_ns() - cmd.state_stamp_ns > timeout_ns) {
+        u = 0.0;  // no fresh valid command: the motor is not driven
+        flags |= msg::STATE_COMMAND_STALE;
+        ++stale_periods_;
+      }
+      err = backend_.write(u);
     }
-    u = u_next;
-    tick = next_tick;
+    if (err != BackendError::kNone) break;
+    // 2. The next measurement: the backend paces the loop.
+    err = backend_.read(next);
+    if (err != BackendError::kNone) break;
+    m = next;
+    const std::int64_t gap = m.stamp_ns - prev_stamp;
+    if (gap > period_ns_ + period_ns_ / 2) overruns_ += static_cast<std::uint64_t>((gap + period_ns_ / 2) / period_ns_ - 1);
+    prev_stamp = m.stamp_ns;
     publish(++seq, m, u, flags);
     record(m, u, rtt_us, flags);
-    if (!ok) {
-      spdlog::error("plant backend fault at t = {:.3f} s", m.t);
-      break;
-    }
   }
-  overruns_ = timer.overruns();
-  return backend_faults_ ? service::kExitFailure : service::kExitOk;
+  if (err != BackendError::kNone) {
+    backend_fault(err, seq, m, flags);
+    return service::kExitBackendFault;
+  }
+  return service::kExitOk;
 }
 
 int PlantNode::run_lockstep() {
   const long steps = options_.duration > 0 ? std::lround(options_.duration / period_) : -1;
   Measurement m;
-  backend_.read(m);
+  BackendError err = backend_.read(m);
   std::uint64_t seq = 0;
   AcceptedCommand cmd{};
   std::uint32_t flags = msg::STATE_LOCKSTEP;
   double u = 0.0;
-  publish(seq, m, u, flags);
-  record(m, u, NAN, flags);
-  while (!service::stop_requested() && (steps < 0 || static_cast<long>(seq) < steps)) {
+  if (err == BackendError::kNone) {
+    publish(seq, m, u, flags);
+    record(m, u, NAN, flags);
+  }
+  while (err == BackendError::kNone && !service::stop_requested() && (steps < 0 || static_cast<long>(seq) < steps)) {
     // Wait for the answer to this state; best effort may lose one, so re-send now and then.
     const std::int64_t start = timing::monotonic_ns();
     std::int64_t resend = start + 50000000;
@@ -381,16 +428,25 @@ int PlantNode::run_lockstep() {
       timing::sleep_until_ns(now + 20000);
     }
     flags = msg::STATE_LOCKSTEP;
-    u = cmd.voltage;
-    flags |= limit_voltage(u);
-    const double rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
-    if (backend_.write(u, period_) != BackendStatus::kOk || backend_.read(m) != BackendStatus::kOk) {
-      ++backend_faults_;
-      spdlog::error("plant backend fault at t = {:.3f} s", m.t);
-      return service::kExitFailure;
+    u = clamp_to_bound(cmd.voltage, flags);
+    if (latch_.latched()) {
+      u = 0.0;
+      flags |= msg::STATE_SAFE_STOP;
+      backend_.safe_state();
+    } else {
+      err = backend_.write(u);
     }
+    const double rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
+    Measurement next;
+    if (err == BackendError::kNone) err = backend_.read(next);
+    if (err != BackendError::kNone) break;
+    m = next;
     publish(++seq, m, u, flags);
     record(m, u, rtt_us, flags);
+  }
+  if (err != BackendError::kNone) {
+    backend_fault(err, seq, m, flags);
+    return service::kExitBackendFault;
   }
   return service::kExitOk;
 }
@@ -405,10 +461,14 @@ std::string PlantNode::summary_json() const {
   j["process"] = "plant";
   j["mode"] = options_.lockstep ? "lockstep" : "real_time";
   j["period_us"] = cfg_.loop.period_us;
-  j["stabilized"] = settled && !fell_ && !safe_stop_.load();
+  j["stabilized"] = settled && !fell_ && !latch_.latched() && fault_ == BackendError::kNone;
   j["fell"] = fell_;
-  j["safe_stop"] = safe_stop_.load();
-  j["safe_stop_events"] = safe_stop_events_.load();
+  j["safe_stop"] = latch_.latched();
+  j["safe_stop_events"] = latch_.latches();
+  j["backend"] = backend_.summary();
+  j["backend_fault"] = fault_ == BackendError::kNone ? nlohmann::json(nullptr)
+                                                      : nlohmann::json{{"error", backend_error_name(fault_)},
+                                                                       {"detail", fault_detail_}};
   j["max_abs_phi1_deg"] = max_abs_phi1_ * kRadToDeg;
   j["max_abs_phi2_deg"] = max_abs_phi2_ * kRadToDeg;
   j["final_state"] = {{"t", last_.t},

@@ -14,9 +14,11 @@
 #include "dds/participant.h"
 #include "logging/logging.h"
 #include "command_gate.h"
+#include "safe_stop_latch.h"
 #include "plant_backend.h"
 #include "rt/latency_histogram.h"
 #include "rt/seqlock.h"
+#include "rt/wakeup.h"
 #include "rt/spsc_ring.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
@@ -75,8 +77,13 @@ class PlantNode {
   int run_real_time();
   int run_lockstep();
   void record(const Measurement& m, double u, double rtt_us, std::uint32_t flags);
-  /// Applies |u| ≤ u0 and a latched SAFE_STOP to the voltage; returns the STATE_* flags.
-  std::uint32_t limit_voltage(double& u);
+  /// The bound (6): |u| ≤ u0, flagged STATE_VOLTAGE_SATURATED when it clamps.
+  double clamp_to_bound(double u, std::uint32_t& flags) noexcept;
+  /// A backend error on the loop: the safe state, one last state flagged
+  /// STATE_BACKEND_FAULT, a `backend_fault` event (lock-free); run() reports and exits.
+  void backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept;
+  /// A backend that cannot configure or activate: event, message, exit code.
+  int refuse_backend(const char* stage, BackendError err);
   void telemetry_writer();
 
   const config::SegwayConfig cfg_;
@@ -92,9 +99,8 @@ class PlantNode {
   CommandGate gate_;           ///< the command rules and the controller arbitration (listener thread)
   rt::SeqLock<AcceptedCommand> command_slot_;
   rt::LatencyHistogram rtt_;
-  std::atomic<bool> safe_stop_{false};
-  std::atomic<std::uint64_t> safe_stop_reset_count_{0};
-  std::atomic<std::uint32_t> safe_stop_events_{0};
+  SafeStopLatch latch_;        ///< SAFE_STOP from the supervisor (safety listener → loop)
+  rt::Wakeup wakeup_;          ///< the listeners wake the loop on an applied command or a latch
 
   // Loop statistics (loop thread only, read after the run).
   std::uint64_t states_published_ = 0;
@@ -105,6 +111,8 @@ class PlantNode {
   double max_abs_phi1_ = 0, max_abs_phi2_ = 0;
   Measurement last_{};
   bool fell_ = false;
+  BackendError fault_ = BackendError::kNone;
+  char fault_detail_[160] = "";
   double wall_seconds_ = 0;
 
   // Telemetry hand-off.

@@ -25,6 +25,7 @@ Mode SafetyMonitor::update(const Observation& o) {
   };
   const std::int64_t command_loss_ns = cfg_.command_loss_safe_stop_ms * 1000000LL;
   // SAFE_STOP: the state cannot be recovered, or the loop has lost its controller.
+  if (o.plant_backend_fault) return set(Mode::kSafeStop, "plant backend fault: the plant cannot measure or drive");
   if (o.any_state) {
     if (o.abs_phi_max > M_PI / 2) return set(Mode::kSafeStop, "fallen: a link is past horizontal");
     if (std::isfinite(o.margin) && o.margin >= cfg_.margin_safe_stop && !o.recovering) {

@@ -37,6 +37,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       // A restarted plant is a new epoch: its seq 0 is not an old state.
       if (!have_epoch_ || s_.plant_epoch() != epoch_) {
         if (have_epoch_) ++node_.plant_restarts_;
+        node_.plant_backend_fault_.store(false);  // that fault was the old run's (a SAFE_STOP it caused stays latched)
         have_epoch_ = true;
         epoch_ = s_.plant_epoch();
       } else if (s_.seq() < last_seq_) {
@@ -55,6 +56,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       if (std::isfinite(margin)) atomic_max(node_.max_margin_, margin);
       node_.abs_phi_max_.store(phi_max);
       node_.in_command_.store(s_.controller_id());
+      if (s_.status_flags() & msg::STATE_BACKEND_FAULT) node_.plant_backend_fault_.store(true);
       node_.last_state_seq_.store(s_.seq());
       node_.last_state_ns_.store(now);
       if (!node_.any_state_.exchange(true)) node_.first_state_ns_.store(now);
@@ -186,6 +188,7 @@ void SupervisorNode::run() {
       recovered_beyond_strip_ += o.recovering;
     }
     o.abs_phi_max = abs_phi_max_.load();
+    o.plant_backend_fault = plant_backend_fault_.load();
     o.controllers_configured = static_cast<int>(cfg_.loop.controllers.size());
     o.controllers_alive = 0;
     for (std::size_t i = 0; i < cfg_.loop.controllers.size(); ++i) {

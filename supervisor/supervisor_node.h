@@ -52,6 +52,7 @@ class SupervisorNode {
   std::atomic<std::uint64_t> last_state_seq_{0}, states_{0}, commands_{0}, bad_commands_{0};
   std::atomic<double> margin_{0.0}, max_margin_{0.0}, abs_phi_max_{0.0};
   rt::SeqLock<std::array<double, 6>> last_state_;  ///< for the nonlinear envelope
+  std::atomic<bool> plant_backend_fault_{false};  ///< a state flagged STATE_BACKEND_FAULT was seen
   std::atomic<std::uint32_t> in_command_{0};        ///< PlantState.controller_id of the newest state
   std::atomic<std::uint64_t> states_non_finite_{0}, states_backwards_{0}, plant_restarts_{0};
   static constexpr std::size_t kMaxControllers = 8;

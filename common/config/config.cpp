@@ -336,6 +336,8 @@ const std::vector<Key>& keys() {
   using L = LoopConfig;
   using V = SupervisorConfig;
   using D = DdsConfig;
+  using B = BackendConfig;
+  using Ser = SerialConfig;
   using Ctl = ControllerSpec;
   // Wheel, link1, ... bind through the plant: cfg(&C::plant, &P::M) is SegwayConfig::plant.M.
   static const std::vector<Key> table = {
@@ -397,6 +399,19 @@ const std::vector<Key>& keys() {
       number("simulation.initial_state.omega0", rate(kOmega0), any_value(), "rad/s", "initial ω0"),
       number("simulation.initial_state.omega1", rate(kOmega1), any_value(), "rad/s", "initial ω1"),
       number("simulation.initial_state.omega2", rate(kOmega2), any_value(), "rad/s", "initial ω2"),
+
+      one_of("plant.backend", cfg(&C::plant_io, &B::backend), "plant backend", {"simulated", "serial"},
+             "what segway-plant drives: the CVODE simulation or a motor board on a serial line (docs/hardware.md)"),
+      text("plant.serial.device", cfg(&C::plant_io, &B::serial, &Ser::device),
+           "the motor board's tty (required with plant.backend serial)"),
+      integer("plant.serial.baud", cfg(&C::plant_io, &B::serial, &Ser::baud), any_value(), "bit/s",
+              "line rate; a sensor frame each period must fit (docs/hardware.md)"),
+      integer("plant.serial.watchdog_ms", cfg(&C::plant_io, &B::serial, &Ser::watchdog_ms), closed_interval(1, 1000),
+              "ms", "the board turns the motor off after this long without a valid command"),
+      integer("plant.serial.handshake_timeout_ms", cfg(&C::plant_io, &B::serial, &Ser::handshake_timeout_ms),
+              closed_interval(1, 60000), "ms", "the board must answer the handshake within this"),
+      number("plant.serial.rate_bandwidth_hz", cfg(&C::plant_io, &B::serial, &Ser::rate_bandwidth_hz), greater(0), "Hz",
+             "bandwidth of the encoder rate estimator (a critically damped tracking loop)"),
 
       integer("loop.period_us", cfg(&C::loop, &L::period_us), closed_interval(100, 1000000), "µs", "control period"),
       defaults_to(integer("loop.deadline_us", cfg(&C::loop, &L::deadline_us), any_value(), "µs", "DDS deadline"),
@@ -461,6 +476,21 @@ const std::vector<CrossRule>& cross_rules() {
       {{"loop.command_timeout_us", ">= period_us"},
        [](const Draft& d) { return d.cfg.loop.command_timeout_us >= d.cfg.loop.period_us; },
        [](const Draft& d) { return d.cfg.loop.command_timeout_us; }},
+      {{"plant.serial.device", "set when plant.backend is serial"},
+       [](const Draft& d) { return d.cfg.plant_io.backend != "serial" || !d.cfg.plant_io.serial.device.empty(); },
+       {}},
+      {{"plant.serial.baud", "a standard rate: 9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, "
+                             "921600, 1000000, 1152000, 1500000, 2000000, 3000000 or 4000000"},
+       [](const Draft& d) {
+         for (const int b : {9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000,
+                             1152000, 1500000, 2000000, 3000000, 4000000})
+           if (d.cfg.plant_io.serial.baud == b) return true;
+         return false;
+       },
+       [](const Draft& d) { return d.cfg.plant_io.serial.baud; }},
+      {{"plant.serial.watchdog_ms", ">= 2 control periods (period_us / 500)"},
+       [](const Draft& d) { return d.cfg.plant_io.serial.watchdog_ms * 1000 >= 2 * d.cfg.loop.period_us; },
+       [](const Draft& d) { return d.cfg.plant_io.serial.watchdog_ms; }},
       {{"supervisor.margin_degraded", "in (0, margin_safe_stop]"},
        [](const Draft& d) {
          const SupervisorConfig& s = d.cfg.supervisor;

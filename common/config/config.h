@@ -55,8 +55,24 @@ struct DdsConfig {
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
 };
 
+/// The serial motor-board backend (docs/hardware.md).
+struct SerialConfig {
+  std::string device;              ///< tty of the board (required with backend serial)
+  int baud = 921600;               ///< line rate: a sensor frame each period must fit
+  int watchdog_ms = 20;            ///< the board turns the motor off after this long without a valid command
+  int handshake_timeout_ms = 1000; ///< the board must answer HELLO within this
+  double rate_bandwidth_hz = 50;   ///< encoder rate estimator (tracking loop) bandwidth
+};
+
+/// What the plant service drives: the simulation or a motor board.
+struct BackendConfig {
+  std::string backend = "simulated";  ///< simulated | serial
+  SerialConfig serial;
+};
+
 struct SegwayConfig {
   SegwayParams plant;
+  BackendConfig plant_io;  ///< plant.backend, plant.serial.*
   ControllerConfig controller;
   SimulatorOptions simulation;
   Vector6 initial_state = Vector6::Zero();  ///< [rad, rad/s]

@@ -75,6 +75,33 @@ std::string json_escape(std::string_view s) {
   return out;
 }
 
+const char* json_escape_to(char* out, std::size_t cap, std::string_view s) noexcept {
+  if (cap == 0) return out;
+  std::size_t n = 0;
+  for (const char c : s) {
+    char esc[8];
+    std::size_t len = 0;
+    switch (c) {
+      case '"': esc[0] = '\\'; esc[1] = '"'; len = 2; break;
+      case '\\': esc[0] = '\\'; esc[1] = '\\'; len = 2; break;
+      case '\n': esc[0] = '\\'; esc[1] = 'n'; len = 2; break;
+      case '\t': esc[0] = '\\'; esc[1] = 't'; len = 2; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          len = static_cast<std::size_t>(std::snprintf(esc, sizeof esc, "\\u%04x", c));
+        } else {
+          esc[0] = c;
+          len = 1;
+        }
+    }
+    if (n + len >= cap) break;
+    std::memcpy(out + n, esc, len);
+    n += len;
+  }
+  out[n] = '\0';
+  return out;
+}
+
 EventLog::EventLog(const std::string& process, const std::string& path) : process_(process) {
   if (path.empty()) return;
   // Synchronous file logger: only the writer thread below (and emit() in set-up code) write

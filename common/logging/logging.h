@@ -74,5 +74,8 @@ class EventLog {
 
 /// Escapes a string for a JSON string literal (without the quotes).
 std::string json_escape(std::string_view s);
+/// json_escape into a fixed buffer, for listener threads: never allocates; what does not
+/// fit is cut at a character boundary of the escaped text. Returns out.
+const char* json_escape_to(char* out, std::size_t cap, std::string_view s) noexcept;
 
 }  // namespace segway::logging

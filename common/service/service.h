@@ -22,6 +22,7 @@ namespace segway::service {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;  ///< bad arguments or configuration
+inline constexpr int kExitBackendFault = 3;  ///< the plant backend failed (device lost, board refused, solver)
 
 struct StandardOptions {
   std::string config = "deploy/config/segway.yaml";

@@ -84,3 +84,16 @@ TEST(SafetyMonitor, FallenIsSafeStopAndNoStripMeansNoMarginCheck) {
   EXPECT_EQ(m.update(o), Mode::kSafeStop);
   EXPECT_NE(m.reason().find("fallen"), std::string::npos);
 }
+
+TEST(SafetyMonitor, APlantBackendFaultIsSafeStopAndLatches) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(100 * kMs);
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  o.plant_backend_fault = true;
+  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+  EXPECT_NE(m.reason().find("plant backend fault"), std::string::npos) << m.reason();
+  o = healthy(200 * kMs);  // healthy again: still latched
+  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+  m.reset();
+  EXPECT_EQ(m.update(o), Mode::kRun);
+}
