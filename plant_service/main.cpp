@@ -1,6 +1,6 @@
 // segway-plant: the segway as a DDS plant. Publishes PlantState every control period and
-// obeys VoltageCommand and SafetyStatus; the simulation backend integrates the nonlinear
-// model with SUNDIALS CVODE.
+// obeys VoltageCommand and SafetyStatus, driving a PlantBackend chosen by plant.backend:
+// the nonlinear model integrated by SUNDIALS CVODE, or a motor board on a serial line.
 #include <iostream>
 
 #include <spdlog/spdlog.h>
@@ -8,11 +8,13 @@
 #include "plant_node.h"
 #include "dds/participant.h"
 #include "service/service.h"
+#include "serial_backend.h"
 #include "simulated_plant.h"
 
 int main(int argc, char** argv) {
   using namespace segway;
-  CLI::App app{"segway-plant: the simulated segway behind the DDS plant topics (see idl/README.md)"};
+  CLI::App app{"segway-plant: the segway behind the DDS plant topics (idl/README.md): the CVODE simulation, or a "
+               "motor board on a serial line (docs/hardware.md)"};
   service::StandardOptions std_opts;
   service::add_standard_options(app, std_opts);
   plant::PlantOptions o;
@@ -29,18 +31,34 @@ int main(int argc, char** argv) {
   app.add_flag("--wait-for-supervisor", o.wait_for_supervisor, "also wait for the supervisor before starting");
   app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority of the loop thread (needs CAP_SYS_NICE)")
       ->check(CLI::Range(0, 99))->capture_default_str();
+  std::string backend, device;
+  app.add_option("--backend", backend, "what to drive: simulated (CVODE) or serial (a motor board); overrides plant.backend")
+      ->check(CLI::IsMember({"simulated", "serial"}));
+  app.add_option("--device", device, "the motor board's tty; overrides plant.serial.device");
   service::parse_or_exit(app, argc, argv);
+  if (!backend.empty()) std_opts.sets.push_back("plant.backend=" + backend);
+  if (!device.empty()) std_opts.sets.push_back("plant.serial.device=" + device);
   o.wait_for_controller = !no_wait;
   const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-plant", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile); },
+      "segway-plant", std_opts,
+      [&o](const config::SegwayConfig& c) {
+        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile);
+        if (o.lockstep && c.plant_io.backend != "simulated")
+          throw std::invalid_argument("--lockstep needs plant.backend simulated (a " + c.plant_io.backend +
+                                      " plant runs in real time)");
+      },
       {{"--telemetry", o.telemetry_file}});
   service::install_signal_handlers();
   int rc = service::kExitFailure;
   try {
     logging::EventLog events("plant", std_opts.events_file);
     const SegwayModel model(cfg.plant);
-    plant::SimulatedPlant backend(model, cfg.simulation);
-    plant::PlantNode node(cfg, backend, o, events);
+    std::unique_ptr<plant::PlantBackend> backend;
+    if (cfg.plant_io.backend == "serial")
+      backend = std::make_unique<plant::SerialBackend>(cfg.plant_io.serial);
+    else
+      backend = std::make_unique<plant::SimulatedPlant>(model, cfg.simulation);
+    plant::PlantNode node(cfg, *backend, o, events);
     rc = node.run();
     const std::string summary = node.summary_json();
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, summary);

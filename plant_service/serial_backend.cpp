@@ -1,0 +1,255 @@
+#include "serial_backend.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+
+#include "timing/periodic.h"
+
+namespace segway::plant {
+
+namespace {
+speed_t baud_constant(int baud) {
+  switch (baud) {
+    case 9600: return B9600;
+    case 19200: return B19200;
+    case 38400: return B38400;
+    case 57600: return B57600;
+    case 115200: return B115200;
+    case 230400: return B230400;
+    case 460800: return B460800;
+    case 500000: return B500000;
+    case 576000: return B576000;
+    case 921600: return B921600;
+    case 1000000: return B1000000;
+    case 1152000: return B1152000;
+    case 1500000: return B1500000;
+    case 2000000: return B2000000;
+    case 3000000: return B3000000;
+    case 4000000: return B4000000;
+    default: return B0;
+  }
+}
+constexpr std::size_t kSensorWireBytes = hw::cobs_max_encoded(hw::SensorFrame::kPayload + hw::kPacketOverhead) + 1;
+}  // namespace
+
+SerialBackend::SerialBackend(const config::SerialConfig& cfg) : cfg_(cfg) {
+  // 10 bits a byte on the line (start, 8 data, stop).
+  wire_ns_ = static_cast<std::int64_t>(kSensorWireBytes) * 10 * 1000000000LL / std::max(cfg_.baud, 1);
+}
+
+SerialBackend::~SerialBackend() {
+  deactivate();
+  if (fd_ >= 0) ::close(fd_);
+}
+
+BackendError SerialBackend::fail(BackendError e, const char* format, ...) noexcept {
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(detail_, sizeof detail_, format, args);
+  va_end(args);
+  return e;
+}
+
+BackendError SerialBackend::configure(const BackendSetup& setup) {
+  setup_ = setup;
+  if (setup.lockstep) return fail(BackendError::kConfig, "lockstep needs a simulated plant: a board runs in real time");
+  const speed_t speed = baud_constant(cfg_.baud);
+  if (speed == B0) return fail(BackendError::kConfig, "plant.serial.baud %d is not a rate termios knows", cfg_.baud);
+  fd_ = ::open(cfg_.device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0) return fail(BackendError::kConfig, "cannot open %s: %s", cfg_.device.c_str(), std::strerror(errno));
+  if (!::isatty(fd_)) return fail(BackendError::kConfig, "%s is not a tty", cfg_.device.c_str());
+  termios tio{};
+  if (tcgetattr(fd_, &tio) != 0) return fail(BackendError::kIo, "tcgetattr %s: %s", cfg_.device.c_str(), std::strerror(errno));
+  cfmakeraw(&tio);
+  tio.c_cflag |= CLOCAL | CREAD;
+  tio.c_cc[VMIN] = 1;  // with O_NONBLOCK: EAGAIN when empty, 0 only on a hang-up
+  tio.c_cc[VTIME] = 0;
+  cfsetispeed(&tio, speed);
+  cfsetospeed(&tio, speed);
+  if (tcsetattr(fd_, TCSANOW, &tio) != 0)
+    return fail(BackendError::kIo, "tcsetattr %s: %s", cfg_.device.c_str(), std::strerror(errno));
+  tcflush(fd_, TCIOFLUSH);
+
+  // The handshake: HELLO until HELLO_ACK, every 100 ms, within handshake_timeout_ms.
+  const hw::Hello hello{hw::kProtocolVersion, static_cast<std::uint32_t>(setup.period_ns / 1000),
+                        static_cast<std::uint16_t>(cfg_.watchdog_ms)};
+  const std::int64_t give_up = timing::monotonic_ns() + cfg_.handshake_timeout_ms * 1000000LL;
+  std::int64_t resend = 0;
+  ack_.reset();
+  while (!ack_) {
+    const std::int64_t now = timing::monotonic_ns();
+    if (now >= give_up)
+      return fail(BackendError::kTimeout, "no answer to HELLO from %s within %d ms (is a board there?)",
+                  cfg_.device.c_str(), cfg_.handshake_timeout_ms);
+    if (now >= resend) {
+      if (const BackendError e = send(hello); e != BackendError::kNone) return e;
+      resend = now + 100000000;
+    }
+    pollfd p{fd_, POLLIN, 0};
+    const int wait_ms = static_cast<int>(std::max<std::int64_t>(1, (std::min(resend, give_up) - now) / 1000000));
+    if (::poll(&p, 1, wait_ms) < 0 && errno != EINTR)
+      return fail(BackendError::kIo, "poll %s: %s", cfg_.device.c_str(), std::strerror(errno));
+    if (const BackendError e = drain_input(); e != BackendError::kNone) return e;
+  }
+  if (ack_->protocol_version != hw::kProtocolVersion)
+    return fail(BackendError::kVersionMismatch,
+                "the board on %s speaks protocol version %u, this bridge speaks version %u: refused",
+                cfg_.device.c_str(), static_cast<unsigned>(ack_->protocol_version),
+                static_cast<unsigned>(hw::kProtocolVersion));
+  if (static_cast<std::int64_t>(ack_->period_us) * 1000 != setup.period_ns)
+    return fail(BackendError::kProtocol, "the board sends a sensor frame every %u µs, the loop runs at %lld µs",
+                static_cast<unsigned>(ack_->period_us), static_cast<long long>(setup.period_ns / 1000));
+  board_ = hw::BoardInfo::from(*ack_);
+  try {
+    bridge_.emplace(board_, hw::BridgeConfig{cfg_.rate_bandwidth_hz, 0.05});
+  } catch (const std::exception& e) {
+    return fail(BackendError::kProtocol, "the board's handshake is unusable: %s", e.what());
+  }
+  return BackendError::kNone;
+}
+
+BackendError SerialBackend::activate() {
+  if (fd_ < 0 || !bridge_) return fail(BackendError::kConfig, "activate before configure");
+  bridge_->reset();
+  got_sensor_ = false;
+  have_board_time_ = false;
+  board_us_ = 0;
+  last_frame_ns_ = timing::monotonic_ns();
+  active_ = true;
+  // Arms the driver at 0 V: from here the board's watchdog expects a command every period.
+  return send(hw::Command{0, hw::kCommandEnable, sensor_seq_});
+}
+
+void SerialBackend::deactivate() noexcept {
+  if (fd_ >= 0 && (active_ || ack_)) safe_state();
+  active_ = false;
+}
+
+void SerialBackend::on_packet(const hw::Packet& p) noexcept {
+  switch (p.type) {
+    case hw::MsgType::kSensor: {
+      sensor_ = std::get<hw::SensorFrame>(p.msg);
+      sensor_seq_ = p.seq;
+      got_sensor_ = true;
+      ++sensor_frames_;
+      const bool tripped = sensor_.status & hw::kStatusWatchdogTripped;
+      if (tripped && !watchdog_tripped_) ++watchdog_trips_;
+      watchdog_tripped_ = tripped;
+      break;
+    }
+    case hw::MsgType::kHelloAck: ack_ = std::get<hw::HelloAck>(p.msg); break;
+    case hw::MsgType::kFault: ++board_faults_; break;
+    case hw::MsgType::kHeartbeatAck: break;
+    default: ++unexpected_; break;  // a host-to-board type: another host on the line?
+  }
+}
+
+BackendError SerialBackend::drain_input() noexcept {
+  std::uint8_t buf[512];
+  for (;;) {
+    const ssize_t n = ::read(fd_, buf, sizeof buf);
+    if (n > 0) {
+      decoder_.feed(buf, static_cast<std::size_t>(n), [this](const hw::Packet& p) { on_packet(p); });
+      if (got_sensor_) sensor_rx_ns_ = timing::monotonic_ns();
+      continue;
+    }
+    if (n == 0) return fail(BackendError::kDisconnected, "%s: the board's end closed", cfg_.device.c_str());
+    if (errno == EAGAIN || errno == EWOULDBLOCK) return BackendError::kNone;
+    if (errno == EINTR) continue;
+    if (errno == EIO) return fail(BackendError::kDisconnected, "%s: the board's end closed (EIO)", cfg_.device.c_str());
+    return fail(BackendError::kIo, "read %s: %s", cfg_.device.c_str(), std::strerror(errno));
+  }
+}
+
+BackendError SerialBackend::read(Measurement& m) noexcept {
+  // A frame every period; two periods without one is a fault.
+  const std::int64_t deadline = last_frame_ns_ + 2 * setup_.period_ns;
+  got_sensor_ = false;
+  for (;;) {
+    if (const BackendError e = drain_input(); e != BackendError::kNone) return e;
+    if (got_sensor_) break;
+    const std::int64_t now = timing::monotonic_ns();
+    if (now >= deadline)
+      return fail(BackendError::kTimeout, "no sensor frame from %s for %lld µs (2 control periods)",
+                  cfg_.device.c_str(), static_cast<long long>((now - last_frame_ns_) / 1000));
+    pollfd p{fd_, POLLIN, 0};
+    timespec ts{0, static_cast<long>(std::min<std::int64_t>(deadline - now, 999999999))};
+    const int r = ::ppoll(&p, 1, &ts, nullptr);
+    if (r < 0 && errno != EINTR) return fail(BackendError::kIo, "poll %s: %s", cfg_.device.c_str(), std::strerror(errno));
+    if (r > 0 && (p.revents & (POLLHUP | POLLERR)) && !(p.revents & POLLIN))
+      return fail(BackendError::kDisconnected, "%s: the board's end closed (hang-up)", cfg_.device.c_str());
+  }
+  last_frame_ns_ = sensor_rx_ns_;
+  if (!have_board_time_) {
+    have_board_time_ = true;
+    last_board_us_ = sensor_.board_time_us;
+  }
+  board_us_ += static_cast<std::uint32_t>(sensor_.board_time_us - last_board_us_);  // wrap-around safe
+  last_board_us_ = sensor_.board_time_us;
+  m.t = static_cast<double>(board_us_) * 1e-6;
+  m.x = bridge_->update(sensor_);
+  // The instant the board sampled: the frame's last byte minus its time on the line.
+  m.stamp_ns = sensor_rx_ns_ - wire_ns_;
+  return BackendError::kNone;
+}
+
+BackendError SerialBackend::send(const hw::Message& msg) noexcept {
+  std::uint8_t frame[hw::kMaxFrame];
+  const std::size_t n = hw::encode(msg, tx_seq_.next(), frame, sizeof frame);
+  const ssize_t w = ::write(fd_, frame, n);
+  if (w == static_cast<ssize_t>(n)) return BackendError::kNone;
+  if (w >= 0 || errno == EAGAIN || errno == EWOULDBLOCK) {
+    ++tx_short_;  // the line is full: the board sees a framing error and waits for the next
+    return BackendError::kNone;
+  }
+  if (errno == EIO) return fail(BackendError::kDisconnected, "%s: the board's end closed (EIO on write)", cfg_.device.c_str());
+  return fail(BackendError::kIo, "write %s: %s", cfg_.device.c_str(), std::strerror(errno));
+}
+
+BackendError SerialBackend::write(double u) noexcept {
+  const std::int16_t mv = hw::SensorBridge::voltage_to_board(u, setup_.u0, board_.max_voltage_mv);
+  ++commands_sent_;
+  return send(hw::Command{mv, hw::kCommandEnable, sensor_seq_});
+}
+
+void SerialBackend::safe_state() noexcept {
+  ++commands_sent_;
+  send(hw::Command{0, 0, sensor_seq_});
+}
+
+nlohmann::json SerialBackend::summary() const {
+  const hw::DecoderCounters& c = decoder_.counters();
+  return {{"name", name()},
+          {"device", cfg_.device},
+          {"baud", cfg_.baud},
+          {"protocol_version", hw::kProtocolVersion},
+          {"board",
+           {{"protocol_version", board_.protocol_version},
+            {"period_us", board_.period_us},
+            {"wheel_counts_per_rev", board_.wheel_counts_per_rev},
+            {"joint_counts_per_rev", board_.joint_counts_per_rev},
+            {"max_voltage_mv", board_.max_voltage_mv}}},
+          {"frames",
+           {{"received", c.packets_ok},
+            {"sensor", sensor_frames_},
+            {"crc_errors", c.crc_errors},
+            {"framing_errors", c.framing_errors},
+            {"lost", c.lost},
+            {"bytes", c.bytes},
+            {"commands_sent", commands_sent_},
+            {"tx_short_writes", tx_short_},
+            {"unexpected", unexpected_}}},
+          {"board_faults", board_faults_},
+          {"watchdog_trips", watchdog_trips_},
+          {"bridge_resyncs", bridge_ ? bridge_->resyncs() : 0}};
+}
+
+}  // namespace segway::plant
