@@ -23,6 +23,14 @@ target_link_libraries(segway_core
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsoldense_shared
           SUNDIALS::sunmatrixdense_shared Threads::Threads segway_warnings)
 
+# segway_hardware: the motor-board serial protocol (codec), the host's sensor bridge and a
+# model of the board. Pure like segway_core: no I/O, and no allocation per frame.
+add_library(segway_hardware
+  hardware/protocol.cpp)
+add_library(segway::hardware ALIAS segway_hardware)
+target_include_directories(segway_hardware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(segway_hardware PUBLIC segway::core PRIVATE segway_warnings)
+
 add_subdirectory(config)
 add_subdirectory(logging)
 add_subdirectory(timing)

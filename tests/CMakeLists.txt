@@ -1,4 +1,5 @@
 add_subdirectory(unit)
+add_subdirectory(hardware)
 if(SEGWAY_BUILD_DDS)
   add_subdirectory(integration)
 endif()
