@@ -26,7 +26,9 @@ target_link_libraries(segway_core
 # segway_hardware: the motor-board serial protocol (codec), the host's sensor bridge and a
 # model of the board. Pure like segway_core: no I/O, and no allocation per frame.
 add_library(segway_hardware
-  hardware/protocol.cpp)
+  hardware/protocol.cpp
+  hardware/sensor_bridge.cpp
+  hardware/board_model.cpp)
 add_library(segway::hardware ALIAS segway_hardware)
 target_include_directories(segway_hardware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segway_hardware PUBLIC segway::core PRIVATE segway_warnings)
