@@ -36,6 +36,7 @@ if(SEGWAY_BUILD_DDS)
 endif()
 add_subdirectory(tools/segway_analysis)
 add_subdirectory(tools/segway_config)
+add_subdirectory(tools/segway_board_sim)
 
 if(SEGWAY_BUILD_TESTS)
   enable_testing()

@@ -6,3 +6,19 @@ include(GoogleTest)
 add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp)
 target_link_libraries(segway_hardware_tests PRIVATE segway::hardware segway_warnings GTest::gtest_main)
 gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# The emulator over its pty: real time, so serial (like the loop tests), label integration.
+find_package(nlohmann_json REQUIRED)
+set(SEGWAY_HW_TEST_OUT ${CMAKE_BINARY_DIR}/test-output)
+file(MAKE_DIRECTORY ${SEGWAY_HW_TEST_OUT})
+add_executable(segway_board_sim_tests test_board_sim.cpp)
+target_link_libraries(segway_board_sim_tests PRIVATE segway::hardware segway_warnings nlohmann_json::nlohmann_json
+                      GTest::gtest_main)
+target_include_directories(segway_board_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
+target_compile_definitions(segway_board_sim_tests PRIVATE
+  SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  SEGWAY_TEST_OUT="${SEGWAY_HW_TEST_OUT}"
+  SEGWAY_BOARD_SIM_BIN="$<TARGET_FILE:segway-board-sim>")
+add_dependencies(segway_board_sim_tests segway-board-sim)
+gtest_discover_tests(segway_board_sim_tests PROPERTIES LABELS integration TIMEOUT 60 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)
