@@ -5,13 +5,17 @@
 #
 #   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
+#                  [--plant simulated|serial] [--board-args "ARGS"]
 #
 # The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
 # --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
+# --plant serial runs the plant as the serial bridge to the board emulator segway-board-sim on a
+# pty (docs/hardware.md); --board-args passes it imperfections, e.g. "--corrupt-rate 0.01".
 # --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
+plant=simulated board_args=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration=$2; shift 2 ;;
@@ -21,8 +25,10 @@ while [ $# -gt 0 ]; do
     --controller) controller=$2; shift 2 ;;
     --qos-profile) profile=$2; shift 2 ;;
     --figures) figures=1; shift ;;
+    --plant) plant=$2; shift 2 ;;
+    --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -51,12 +57,16 @@ print("controller: " + j["controller"]["description"] + ".")
 PY
 )
 rm -f "$lin"
-echo "== three processes over Fast DDS (domain $domain, profile $profile), $duration s at 1 kHz"
+case "$plant" in
+  simulated) echo "== three processes over Fast DDS (domain $domain, profile $profile), $duration s at 1 kHz" ;;
+  serial) echo "== board emulator on a pty + serial bridge, controller and supervisor over Fast DDS (domain $domain), $duration s at 1 kHz" ;;
+  *) echo "demo.sh: unknown plant '$plant' (simulated, serial)" >&2; exit 2 ;;
+esac
 echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
 fastdds shm clean >/dev/null 2>&1 || true
 rc=0
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  -- "${sets[@]}" || rc=$?
+  --plant "$plant" --board-args "$board_args" -- "${sets[@]}" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
 exit "$rc"

@@ -13,6 +13,11 @@
 #          --standby        also start a backup controller (id 2) on the same command topic, and
 #                           run every service with loop.controllers=[1, 2] (docs/faults.md);
 #                           it writes controller-backup.{pid,log,jsonl,json}
+#          --plant serial   the plant is the serial bridge to a motor board: starts the board
+#                           emulator segway-board-sim on a pty (RUN_DIR/board.tty) and runs
+#                           segway-plant --backend serial against it (docs/hardware.md); it
+#                           writes board-sim.{pid,log,jsonl,json}
+#          --board-args "ARGS"  extra options for segway-board-sim (imperfections, faults)
 #
 # Each service writes RUN_DIR/<name>.log, <name>.jsonl (events), <name>.json (summary) and
 # RUN_DIR/<name>.exit (its exit code, with `run`); the plant also writes telemetry.csv.
@@ -23,7 +28,7 @@ run=${2:?run directory}
 shift 2
 
 stop_all() {
-  for n in plant controller controller-backup supervisor; do
+  for n in plant controller controller-backup supervisor board-sim; do
     [ -f "$run/$n.pid" ] || continue
     local pid
     pid=$(cat "$run/$n.pid")
@@ -52,7 +57,8 @@ if [ "$cmd" = stop ]; then
 fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
-domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0
+domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
+board_args=""
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -63,6 +69,8 @@ while [ $# -gt 0 ]; do
     --qos-profile) profile=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
     --standby) standby=1; shift ;;
+    --plant) plant=$2; shift 2 ;;
+    --board-args) board_args=$2; shift 2 ;;
     --) shift; extra=("$@"); break ;;
     *) echo "launch.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -92,13 +100,36 @@ start_one() {  # name executable args...
   "${l[@]}" "$exe" "${common[@]}" --events "$run/$name.jsonl" --summary "$run/$name.json" "$@" >"$run/$name.log" 2>&1 &
   echo $! >"$run/$name.pid"
 }
+plant_args=()
+case "$plant" in
+  simulated) ;;
+  serial)
+    # The board first: it creates the pty the bridge opens. Same config (model, initial
+    # state, period); the emulator is the machine, so it runs at the loop's priority too.
+    rm -f "$run/board.tty"
+    # shellcheck disable=SC2086  # board_args is a list of options
+    "${launcher[@]}" "$bin/tools/segway_board_sim/segway-board-sim" --config "$config" "${extra[@]}" \
+      --link "$run/board.tty" --events "$run/board-sim.jsonl" --summary "$run/board-sim.json" $board_args \
+      >"$run/board-sim.log" 2>&1 &
+    echo $! >"$run/board-sim.pid"
+    for _ in $(seq 100); do [ -e "$run/board.tty" ] && break; sleep 0.05; done
+    if [ ! -e "$run/board.tty" ]; then
+      echo "launch.sh: the board emulator made no pty within 5 s:" >&2
+      tail -5 "$run/board-sim.log" >&2
+      stop_all
+      exit 1
+    fi
+    plant_args=(--backend serial --device "$run/board.tty")
+    ;;
+  *) echo "launch.sh: unknown plant '$plant' (simulated, serial)" >&2; exit 2 ;;
+esac
 start_one supervisor "$bin/supervisor/segway-supervisor"
 start_one controller "$bin/controller_service/segway-controller" --controller-id 1
 [ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
-  --wait-for-supervisor
+  --wait-for-supervisor "${plant_args[@]}"
 sleep 0.3
-for n in supervisor controller controller-backup plant; do
+for n in board-sim supervisor controller controller-backup plant; do
   [ -f "$run/$n.pid" ] || continue
   pid=$(cat "$run/$n.pid")
   if ! kill -0 "$pid" 2>/dev/null; then

@@ -52,9 +52,15 @@ def main():
         "loop_overruns": plant["loop_overruns"],
         "safe_stop": plant["safe_stop"],
         "wall_seconds": plant["wall_seconds"],
+        "backend": plant.get("backend", {"name": "simulated"}),
+        "backend_fault": plant.get("backend_fault"),
         "exit_codes": {n: exit_code(run, n) for n in ("plant", "controller", "supervisor")},
         "notes": a.note,
     }
+    board = load(os.path.join(run, "board-sim.json"))
+    if board:
+        summary["board"] = board
+        summary["exit_codes"]["board-sim"] = exit_code(run, "board-sim")
     if ctl:
         summary["deadline_misses"]["controller"] = ctl["deadline_misses"]
         summary["controller"] = {k: ctl[k] for k in ("states_received", "commands_sent", "states_rejected", "states_lost")}
@@ -89,6 +95,20 @@ def main():
         print(f"  supervisor: RUN {ms['RUN']:.2f} s, DEGRADED {ms['DEGRADED']:.2f} s, SAFE_STOP {ms['SAFE_STOP']:.2f} s"
               f" while the plant ran; max controllability margin {sup['max_margin']:.3f}"
               + (f", SAFE_STOP: {sup['safe_stop_reason']}" if sup["safe_stop_reason"] else ""))
+    be = summary["backend"]
+    if be.get("name") == "serial":
+        fr = be["frames"]
+        print(f"  backend: serial on {be['device']} (protocol v{be['protocol_version']}, {be['baud']} baud):"
+              f" {fr['sensor']} sensor frames received, {fr['commands_sent']} commands sent, {fr['crc_errors']} CRC errors,"
+              f" {fr['framing_errors']} framing errors, {fr['lost']} lost, board watchdog trips {be['watchdog_trips']}")
+        if board:
+            print(f"  board emulator: {board.get('frames_sent')} frames sent, {board.get('frames_dropped')} dropped,"
+                  f" {board.get('frames_corrupted')} corrupted, {board.get('watchdog_trips')} watchdog trips")
+    else:
+        print(f"  backend: {be.get('name', 'simulated')}")
+    if summary["backend_fault"]:
+        f = summary["backend_fault"]
+        print(f"  BACKEND FAULT: {f['error']} ({f['detail']})")
     rej = plant["commands_rejected"]
     if any(rej.values()):
         print("  commands rejected: " + ", ".join(f"{k} {v}" for k, v in rej.items()))

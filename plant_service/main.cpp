@@ -31,12 +31,12 @@ int main(int argc, char** argv) {
   app.add_flag("--wait-for-supervisor", o.wait_for_supervisor, "also wait for the supervisor before starting");
   app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority of the loop thread (needs CAP_SYS_NICE)")
       ->check(CLI::Range(0, 99))->capture_default_str();
-  std::string backend, device;
-  app.add_option("--backend", backend, "what to drive: simulated (CVODE) or serial (a motor board); overrides plant.backend")
+  std::string backend_name, device;
+  app.add_option("--backend", backend_name, "what to drive: simulated (CVODE) or serial (a motor board); overrides plant.backend")
       ->check(CLI::IsMember({"simulated", "serial"}));
   app.add_option("--device", device, "the motor board's tty; overrides plant.serial.device");
   service::parse_or_exit(app, argc, argv);
-  if (!backend.empty()) std_opts.sets.push_back("plant.backend=" + backend);
+  if (!backend_name.empty()) std_opts.sets.push_back("plant.backend=" + backend_name);
   if (!device.empty()) std_opts.sets.push_back("plant.serial.device=" + device);
   o.wait_for_controller = !no_wait;
   const config::SegwayConfig cfg = service::load_or_exit(

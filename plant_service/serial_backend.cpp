@@ -120,6 +120,8 @@ BackendError SerialBackend::activate() {
   if (fd_ < 0 || !bridge_) return fail(BackendError::kConfig, "activate before configure");
   bridge_->reset();
   got_sensor_ = false;
+  have_offset_ = false;
+  last_return_ns_ = 0;
   have_board_time_ = false;
   board_us_ = 0;
   last_frame_ns_ = timing::monotonic_ns();
@@ -170,16 +172,19 @@ BackendError SerialBackend::drain_input() noexcept {
 }
 
 BackendError SerialBackend::read(Measurement& m) noexcept {
-  // A frame every period; two periods without one is a fault.
-  const std::int64_t deadline = last_frame_ns_ + 2 * setup_.period_ns;
-  got_sensor_ = false;
+  // A frame every period; two periods without one is the board's fault. When this thread
+  // itself comes late (it was stalled or preempted), the board gets two periods from now.
+  const std::int64_t entry = timing::monotonic_ns();
+  const bool late_self = last_return_ns_ != 0 && entry - last_return_ns_ > setup_.period_ns;
+  const std::int64_t deadline = (late_self ? entry : last_frame_ns_) + 2 * setup_.period_ns;
   for (;;) {
+    got_sensor_ = false;
     if (const BackendError e = drain_input(); e != BackendError::kNone) return e;
-    if (got_sensor_) break;
+    if (got_sensor_ && fresh(sensor_, sensor_rx_ns_)) break;
     const std::int64_t now = timing::monotonic_ns();
     if (now >= deadline)
       return fail(BackendError::kTimeout, "no sensor frame from %s for %lld µs (2 control periods)",
-                  cfg_.device.c_str(), static_cast<long long>((now - last_frame_ns_) / 1000));
+                  cfg_.device.c_str(), static_cast<long long>((now - std::max(last_frame_ns_, deadline - 2 * setup_.period_ns)) / 1000));
     pollfd p{fd_, POLLIN, 0};
     timespec ts{0, static_cast<long>(std::min<std::int64_t>(deadline - now, 999999999))};
     const int r = ::ppoll(&p, 1, &ts, nullptr);
@@ -198,7 +203,32 @@ BackendError SerialBackend::read(Measurement& m) noexcept {
   m.x = bridge_->update(sensor_);
   // The instant the board sampled: the frame's last byte minus its time on the line.
   m.stamp_ns = sensor_rx_ns_ - wire_ns_;
+  last_return_ns_ = timing::monotonic_ns();
   return BackendError::kNone;
+}
+
+bool SerialBackend::fresh(const hw::SensorFrame& f, std::int64_t rx_ns) noexcept {
+  // Arrival − board time is the clock offset plus this frame's delay. Its minimum, allowed
+  // to rise by 200 ppm of elapsed time (two crystals' drift), is the offset plus the
+  // smallest delay; a frame much later than that comes from a backlog.
+  const std::int64_t offset = rx_ns - static_cast<std::int64_t>(f.board_time_us) * 1000;
+  const std::int64_t floor = offset_ns_ + (rx_ns - offset_at_ns_) / 5000;
+  // A backlog is at most what the tty buffers hold (a few hundred frames); a longer run of
+  // "late" frames means the board's clock moved (its 32-bit µs wrapped, or it restarted).
+  if (!have_offset_ || offset <= floor || stale_run_ > 1000) {
+    have_offset_ = true;
+    offset_ns_ = offset;
+    offset_at_ns_ = rx_ns;
+    stale_run_ = 0;
+    return true;
+  }
+  if (offset - floor > 2 * setup_.period_ns) {
+    ++stale_frames_;  // the state it shows is gone
+    ++stale_run_;
+    return false;
+  }
+  stale_run_ = 0;
+  return true;
 }
 
 BackendError SerialBackend::send(const hw::Message& msg) noexcept {
@@ -247,6 +277,7 @@ nlohmann::json SerialBackend::summary() const {
             {"commands_sent", commands_sent_},
             {"tx_short_writes", tx_short_},
             {"unexpected", unexpected_}}},
+          {"stale_frames", stale_frames_},
           {"board_faults", board_faults_},
           {"watchdog_trips", watchdog_trips_},
           {"bridge_resyncs", bridge_ ? bridge_->resyncs() : 0}};

@@ -42,6 +42,9 @@ class SerialBackend final : public PlantBackend {
   BackendError drain_input() noexcept;
   BackendError send(const hw::Message& msg) noexcept;
   void on_packet(const hw::Packet& p) noexcept;
+  /// False for a frame from a backlog (it arrived more than two periods later than the
+  /// board's clock says it could have).
+  bool fresh(const hw::SensorFrame& f, std::int64_t rx_ns) noexcept;
 
   const config::SerialConfig cfg_;
   BackendSetup setup_{};
@@ -63,6 +66,13 @@ class SerialBackend final : public PlantBackend {
   std::uint32_t last_board_us_ = 0;
   bool have_board_time_ = false;
   std::int64_t wire_ns_ = 0;          ///< time a SENSOR frame takes on the line at cfg_.baud
+  std::int64_t last_return_ns_ = 0;   ///< when read() last returned a measurement
+  // Board clock → host clock: the smallest (arrival − board time) seen, let rise by the drift
+  // two crystals may have. A frame that arrives much later than that is one from a backlog
+  // (the bridge was stalled): old, so never used.
+  bool have_offset_ = false;
+  std::int64_t offset_ns_ = 0, offset_at_ns_ = 0;
+  std::uint64_t stale_frames_ = 0, stale_run_ = 0;
 
   // Counters for the summary.
   std::uint64_t sensor_frames_ = 0, commands_sent_ = 0, tx_short_ = 0, board_faults_ = 0;
