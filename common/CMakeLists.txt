@@ -28,7 +28,8 @@ target_link_libraries(segway_core
 add_library(segway_hardware
   hardware/protocol.cpp
   hardware/sensor_bridge.cpp
-  hardware/board_model.cpp)
+  hardware/board_model.cpp
+  hardware/sensed_loop.cpp)
 add_library(segway::hardware ALIAS segway_hardware)
 target_include_directories(segway_hardware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segway_hardware PUBLIC segway::core PRIVATE segway_warnings)
