@@ -7,6 +7,12 @@ add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp test_sens
 target_link_libraries(segway_hardware_tests PRIVATE segway::hardware segway_warnings GTest::gtest_main)
 gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
+# Its own executable: the allocation counter interposes malloc for the whole program.
+add_executable(segway_hardware_alloc_tests test_hw_allocation.cpp)
+target_link_libraries(segway_hardware_alloc_tests PRIVATE segway_alloc_counter segway::hardware segway_warnings
+                      GTest::gtest_main)
+gtest_discover_tests(segway_hardware_alloc_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
 # The emulator over its pty: real time, so serial (like the loop tests), label integration.
 find_package(nlohmann_json REQUIRED)
 set(SEGWAY_HW_TEST_OUT ${CMAKE_BINARY_DIR}/test-output)
