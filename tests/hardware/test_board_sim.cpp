@@ -296,8 +296,12 @@ TEST(BoardSim, CorruptedFramesAreCrcErrorsAtTheHostAndNoneIsUsed) {
     if (p.type != MsgType::kSensor) return false;
     ++sensors;
     const auto& s = std::get<SensorFrame>(p.msg);
-    // Every frame used is intact: its board time is the period times its seq distance.
-    if (prev && s.board_time_us - prev->second != 1000u * std::uint16_t(p.seq - prev->first)) consistent = false;
+    // Every frame used is intact: its board time is a whole number of periods on, at least
+    // as many as its seq distance (more when the board overran and skipped a tick).
+    if (prev) {
+      const std::uint32_t dt = s.board_time_us - prev->second;
+      if (dt % 1000u != 0 || dt < 1000u * std::uint16_t(p.seq - prev->first)) consistent = false;
+    }
     if (s.supply_mv != 24000 || s.imu_time_us != s.board_time_us) consistent = false;
     prev = {p.seq, s.board_time_us};
     return false;
