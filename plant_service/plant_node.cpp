@@ -282,7 +282,8 @@ int PlantNode::refuse_backend(const char* stage, BackendError err) {
                                     logging::json_escape_to(escaped, sizeof escaped, fault_detail_) + "\"");
   spdlog::critical("the {} backend cannot {}: {} ({})", backend_.name(), stage, backend_error_name(err), fault_detail_);
   backend_.deactivate();
-  return service::kExitBackendFault;
+  // A setting the backend cannot use is a configuration refused, like any other.
+  return err == BackendError::kConfig ? service::kExitUsage : service::kExitBackendFault;
 }
 
 void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept {

@@ -2,6 +2,8 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -66,6 +68,10 @@ BackendError SerialBackend::configure(const BackendSetup& setup) {
   fd_ = ::open(cfg_.device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0) return fail(BackendError::kConfig, "cannot open %s: %s", cfg_.device.c_str(), std::strerror(errno));
   if (!::isatty(fd_)) return fail(BackendError::kConfig, "%s is not a tty", cfg_.device.c_str());
+  // A pseudo-terminal (an emulator) has no line: its bytes take no time on a wire.
+  struct stat st {};
+  pty_ = ::fstat(fd_, &st) == 0 && major(st.st_rdev) >= 136 && major(st.st_rdev) <= 143;
+  if (pty_) wire_ns_ = 0;
   termios tio{};
   if (tcgetattr(fd_, &tio) != 0) return fail(BackendError::kIo, "tcgetattr %s: %s", cfg_.device.c_str(), std::strerror(errno));
   cfmakeraw(&tio);
@@ -172,19 +178,21 @@ BackendError SerialBackend::drain_input() noexcept {
 }
 
 BackendError SerialBackend::read(Measurement& m) noexcept {
-  // A frame every period; two periods without one is the board's fault. When this thread
-  // itself comes late (it was stalled or preempted), the board gets two periods from now.
+  // A frame every period; frame_timeout_periods without one is the board's fault. When this
+  // thread itself comes late (it was stalled or preempted), the board gets that long from now.
   const std::int64_t entry = timing::monotonic_ns();
+  const std::int64_t timeout = cfg_.frame_timeout_periods * setup_.period_ns;
   const bool late_self = last_return_ns_ != 0 && entry - last_return_ns_ > setup_.period_ns;
-  const std::int64_t deadline = (late_self ? entry : last_frame_ns_) + 2 * setup_.period_ns;
+  const std::int64_t deadline = (late_self ? entry : last_frame_ns_) + timeout;
   for (;;) {
     got_sensor_ = false;
     if (const BackendError e = drain_input(); e != BackendError::kNone) return e;
     if (got_sensor_ && fresh(sensor_, sensor_rx_ns_)) break;
     const std::int64_t now = timing::monotonic_ns();
     if (now >= deadline)
-      return fail(BackendError::kTimeout, "no sensor frame from %s for %lld µs (2 control periods)",
-                  cfg_.device.c_str(), static_cast<long long>((now - std::max(last_frame_ns_, deadline - 2 * setup_.period_ns)) / 1000));
+      return fail(BackendError::kTimeout, "no sensor frame from %s for %lld µs (plant.serial.frame_timeout_periods %d)",
+                  cfg_.device.c_str(), static_cast<long long>((now - (deadline - timeout)) / 1000),
+                  cfg_.frame_timeout_periods);
     pollfd p{fd_, POLLIN, 0};
     timespec ts{0, static_cast<long>(std::min<std::int64_t>(deadline - now, 999999999))};
     const int r = ::ppoll(&p, 1, &ts, nullptr);
@@ -260,6 +268,8 @@ nlohmann::json SerialBackend::summary() const {
   return {{"name", name()},
           {"device", cfg_.device},
           {"baud", cfg_.baud},
+          {"pty", pty_},
+          {"wire_ns", wire_ns_},
           {"protocol_version", hw::kProtocolVersion},
           {"board",
            {{"protocol_version", board_.protocol_version},

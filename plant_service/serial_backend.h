@@ -65,7 +65,8 @@ class SerialBackend final : public PlantBackend {
   std::uint64_t board_us_ = 0;        ///< board time unwrapped, since the first frame
   std::uint32_t last_board_us_ = 0;
   bool have_board_time_ = false;
-  std::int64_t wire_ns_ = 0;          ///< time a SENSOR frame takes on the line at cfg_.baud
+  std::int64_t wire_ns_ = 0;          ///< time a SENSOR frame takes on the line at cfg_.baud (0 on a pty)
+  bool pty_ = false;
   std::int64_t last_return_ns_ = 0;   ///< when read() last returned a measurement
   // Board clock → host clock: the smallest (arrival − board time) seen, let rise by the drift
   // two crystals may have. A frame that arrives much later than that is one from a backlog

@@ -410,6 +410,10 @@ const std::vector<Key>& keys() {
               "ms", "the board turns the motor off after this long without a valid command"),
       integer("plant.serial.handshake_timeout_ms", cfg(&C::plant_io, &B::serial, &Ser::handshake_timeout_ms),
               closed_interval(1, 60000), "ms", "the board must answer the handshake within this"),
+      integer("plant.serial.frame_timeout_periods", cfg(&C::plant_io, &B::serial, &Ser::frame_timeout_periods),
+              closed_interval(2, 1000), "periods",
+              "no sensor frame for this long is a backend fault (a closed line is one at once); the emulator on a "
+              "shared machine skips a tick now and then, a board's MCU should not: 2 on hardware"),
       number("plant.serial.rate_bandwidth_hz", cfg(&C::plant_io, &B::serial, &Ser::rate_bandwidth_hz), greater(0), "Hz",
              "bandwidth of the encoder rate estimator (a critically damped tracking loop)"),
 

@@ -61,6 +61,7 @@ struct SerialConfig {
   int baud = 921600;               ///< line rate: a sensor frame each period must fit
   int watchdog_ms = 20;            ///< the board turns the motor off after this long without a valid command
   int handshake_timeout_ms = 1000; ///< the board must answer HELLO within this
+  int frame_timeout_periods = 5;   ///< no sensor frame for this many periods: backend fault (a hang-up is one at once)
   double rate_bandwidth_hz = 50;   ///< encoder rate estimator (tracking loop) bandwidth
 };
 

@@ -210,8 +210,16 @@ TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   ASSERT_TRUE(b.wait_ready()) << test::read_file(b.log);
   Host h(b.link);
   ASSERT_TRUE(h.ok());
-  const std::int64_t t_hello = monotonic_ns();
   ASSERT_TRUE(h.handshake(kProtocolVersion, 1000, 50));  // 50 ms watchdog from the HELLO
+  // Not armed yet: the motor is off until the first enabled COMMAND, so nothing to guard.
+  bool early_fault = false;
+  h.read_until(0.15, [&](const Packet& p, std::int64_t) {
+    early_fault |= p.type == MsgType::kFault;
+    return false;
+  });
+  EXPECT_FALSE(early_fault) << "the watchdog ran before the motor was armed";
+  const std::int64_t t_hello = monotonic_ns();
+  h.send(Command{.voltage_mv = 0, .flags = kCommandEnable, .sensor_seq = 0});  // arms it
 
   std::int64_t t_fault = 0;
   const auto fault = h.wait_for(MsgType::kFault, 1.0, &t_fault);

@@ -15,8 +15,9 @@ function(segway_integration_test name)
     SEGWAY_TEST_OUT="${SEGWAY_TEST_OUT}"
     SEGWAY_PLANT_BIN="$<TARGET_FILE:segway-plant>"
     SEGWAY_CONTROLLER_BIN="$<TARGET_FILE:segway-controller>"
-    SEGWAY_SUPERVISOR_BIN="$<TARGET_FILE:segway-supervisor>")
-  add_dependencies(${name} segway-plant segway-controller segway-supervisor)
+    SEGWAY_SUPERVISOR_BIN="$<TARGET_FILE:segway-supervisor>"
+    SEGWAY_BOARD_SIM_BIN="$<TARGET_FILE:segway-board-sim>")
+  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim)
 endfunction()
 
 segway_integration_test(segway_integration_tests test_bad_input.cpp)
@@ -32,4 +33,10 @@ gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 
 # select them (deploy/faults.sh runs -L faults and collects the fault table).
 segway_integration_test(segway_fault_tests test_faults.cpp)
 gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)
+
+# The serial hardware path: the board emulator on a pty, the plant as the serial bridge, the
+# controller and the supervisor (docs/hardware.md). Faults of that path, so the same label.
+segway_integration_test(segway_serial_tests test_serial.cpp)
+gtest_discover_tests(segway_serial_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)

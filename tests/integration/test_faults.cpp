@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "dds/participant.h"
+#include "fault_support.h"
 #include "loop_fixture.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
@@ -21,59 +22,11 @@ using segway::test::monotonic_ns;
 using segway::test::Process;
 using segway::test::read_csv;
 using nlohmann::json;
+using namespace segway::test;
 
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-
-// The timing targets (failover within the command timeout, a restart answering within
-// 100 ms, the flood's cost) are the release build's and are asserted there. Under a
-// sanitizer every process runs 2-10x slower, so the same scenarios check what they do, not
-// how fast: every functional check is the same.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kTimed = false;
-#else
-constexpr bool kTimed = true;
-#endif
-// Near upright (φ1 = 1°), so that the tilt a fault adds is not hidden in the Fig. 4 transient.
-const std::vector<std::string> kNearUpright = {"simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
-                                               "simulation.initial_state.omega0=0"};
-const std::vector<std::string> kPair = {"loop.controllers=[1, 2]", kNearUpright[0], kNearUpright[1], kNearUpright[2]};
-
-void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
-
-/// Upright at the end: settled in the release build; under a sanitizer, where the slowed loop
-/// overruns and settles later, at least never fallen.
-void expect_upright(const json& plant_summary) {
-  if (kTimed)
-    EXPECT_TRUE(plant_summary["stabilized"].get<bool>()) << plant_summary.dump(2);
-  else
-    EXPECT_FALSE(plant_summary["fell"].get<bool>()) << plant_summary.dump(2);
-}
-
-/// One row of the fault table.
-struct FaultRow {
-  std::string fault;
-  bool survived = false;
-  double recovery_ms = NAN;
-  double extra_tilt_deg = NAN;
-  long unanswered_states = 0;
-  json extra = json::object();
-};
-
-void report(const FaultRow& r) {
-  json j = {{"fault", r.fault},
-            {"survived", r.survived},
-            {"recovery_ms", std::isfinite(r.recovery_ms) ? json(r.recovery_ms) : json(nullptr)},
-            {"extra_tilt_deg", std::isfinite(r.extra_tilt_deg) ? json(r.extra_tilt_deg) : json(nullptr)},
-            {"unanswered_states", r.unanswered_states}};
-  for (const auto& [k, v] : r.extra.items()) j[k] = v;
-  std::cout << "fault-table: " << j.dump() << "\n";
-  if (const char* dir = std::getenv("SEGWAY_FAULTS_OUT")) {
-    std::ofstream out(std::string(dir) + "/faults.jsonl", std::ios::app);
-    out << j.dump() << "\n";
-  }
-}
 
 /// What the telemetry says around a fault at plant time t_fault.
 struct Around {

@@ -68,6 +68,7 @@ struct SimOptions {
   int watchdog_ms = 20;
   int protocol_version = kProtocolVersion;
   std::uint64_t seed = 1;
+  bool free_run = false;  ///< integrate from start-up, not from the first enabled command
   double duration = 0;
 };
 
@@ -179,6 +180,7 @@ class BoardSim {
     period_ns_ = default_period_ns_;
     next_tick_ns_ = start_ns_ + period_ns_;
     sim_.reset(0.0, cfg_.initial_state);
+    held_ = !o_.free_run;
     note_extremes(sim_.state());
     const std::int64_t end_ns =
         o_.duration > 0 ? start_ns_ + static_cast<std::int64_t>(o_.duration * 1e9) : INT64_MAX;
@@ -404,6 +406,7 @@ class BoardSim {
       return;
     }
     last_command_ns_ = arrival;
+    if (cmd.flags & kCommandEnable) armed_ = true;  // the watchdog guards a driven motor only
     if (tripped_) {
       tripped_ = false;
       events_.post("watchdog_clear");
@@ -419,6 +422,7 @@ class BoardSim {
 
   void end_session() {
     session_ = false;
+    armed_ = false;
     tripped_ = false;
     pending_count_ = 0;
     demand_mv_ = 0;
@@ -440,7 +444,7 @@ class BoardSim {
         seg_end = pending_[pending_head_].at_ns;
         event = 1;
       }
-      if (session_ && !tripped_ && last_command_ns_ + watchdog_ns_ <= seg_end) {
+      if (session_ && armed_ && !tripped_ && last_command_ns_ + watchdog_ns_ <= seg_end) {
         const std::int64_t trip_at = last_command_ns_ + watchdog_ns_;
         if (event == 0 || trip_at < seg_end) {
           seg_end = trip_at;
@@ -453,6 +457,10 @@ class BoardSim {
         const Pending& c = pending_[pending_head_];
         demand_mv_ = c.voltage_mv;
         enable_ = c.enable;
+        if (held_ && enable_ && !tripped_) {
+          held_ = false;  // armed: from here the machine moves
+          events_.post("released");
+        }
         pending_head_ = (pending_head_ + 1) % kPendingCapacity;
         --pending_count_;
       } else {
@@ -476,6 +484,10 @@ class BoardSim {
 
   void integrate_to(std::int64_t t) {
     if (t <= phys_ns_) return;
+    if (held_) {  // on its stand: the initial state, whatever the time
+      phys_ns_ = t;
+      return;
+    }
     const double u = applied_voltage();
     if (!solver_failed_) {
       const double dt = double(t - phys_ns_) * 1e-9;
@@ -523,6 +535,8 @@ class BoardSim {
   bool session_ = false;
   bool tripped_ = false;
   bool solver_failed_ = false;
+  bool armed_ = false;  ///< an enabled COMMAND came in this session: the watchdog runs
+  bool held_ = true;  ///< on its stand until armed (see --free-run)
   std::int64_t watchdog_ns_ = 0, last_command_ns_ = 0, last_protocol_fault_ns_ = INT64_MIN / 2;
   std::int16_t demand_mv_ = 0;
   bool enable_ = false;
@@ -574,6 +588,9 @@ int main(int argc, char** argv) {
   app.add_option("--protocol-version", o.protocol_version, "the protocol version this board speaks")
       ->check(CLI::Range(0, 65535))->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the noise, drops and corruption")->capture_default_str();
+  app.add_flag("--free-run", o.free_run,
+               "let the physics run from start-up; by default the segway is held at the config's initial state "
+               "(on its stand) until the first enabled COMMAND arms the motor");
   app.add_option("--duration", o.duration, "how long to run [s] (0: until SIGINT/SIGTERM)")
       ->check(non_negative())->capture_default_str();
   service::parse_or_exit(app, argc, argv);

@@ -1,0 +1,226 @@
+// The hardware path with the real processes: segway-board-sim (the CVODE model behind the
+// serial protocol, on a pty), segway-plant --backend serial (the bridge), the controller and
+// the supervisor, unchanged. What a user with a motor board meets: a run from the Fig. 4
+// state, corrupted frames, the board gone, the bridge stalled, a board of another version.
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <string>
+
+#include "fault_support.h"
+#include "loop_fixture.h"
+
+using namespace segway::test;
+using nlohmann::json;
+
+namespace {
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr int kExitBackendFault = 3;
+
+struct SerialLoop : Loop {
+  std::unique_ptr<Process> board;
+
+  SerialLoop(const std::string& name, int domain_id, std::vector<std::string> sets = {})
+      : Loop(name, domain_id, std::move(sets)) {}
+
+  std::string tty() const { return path("board.tty"); }
+
+  /// The emulator, at the loop's priority (it is the machine); returns once its pty exists.
+  bool start_board(const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> a = rt_prefix();
+    a.push_back(SEGWAY_BOARD_SIM_BIN);
+    for (std::size_t i = 0; i < common.size(); ++i) {
+      if (common[i] == "--domain") {  // the board is no DDS participant
+        ++i;
+        continue;
+      }
+      a.push_back(common[i]);
+    }
+    a.insert(a.end(), {"--link", tty(), "--events", path("board-sim.jsonl"), "--summary", path("board-sim.json")});
+    a.insert(a.end(), extra.begin(), extra.end());
+    board = std::make_unique<Process>(a, path("board-sim.log"));
+    for (int i = 0; i < 500; ++i) {
+      if (fs::exists(tty())) return true;
+      sleep_ms(10);
+    }
+    return false;
+  }
+  void start_bridge(std::vector<std::string> extra) {
+    extra.insert(extra.end(), {"--backend", "serial", "--device", tty()});
+    start_plant(extra);
+  }
+  int count_events(const std::string& who, const std::string& event) const {
+    int n = 0;
+    for (const auto& e : events(who)) n += e["event"] == event;
+    return n;
+  }
+};
+
+void start_all(SerialLoop& loop, const std::string& duration, const std::vector<std::string>& board_args = {}) {
+  ASSERT_TRUE(loop.start_board(board_args)) << loop.log("board-sim");
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_bridge({"--duration", duration, "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+}
+
+void stop_rest(SerialLoop& loop) {
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  EXPECT_EQ(loop.board->stop(), 0) << loop.log("board-sim");
+}
+}  // namespace
+
+TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
+  SerialLoop loop("serial_fig4", 90);  // the shipped config: the Fig. 4 state, |u| <= 24 V
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "8"));
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  stop_rest(loop);
+  const json s = loop.summary("plant"), b = loop.summary("board-sim");
+  expect_upright(s);
+  EXPECT_GT(s["max_abs_phi1_deg"].get<double>(), 12.0) << "it started from the Fig. 4 lean";
+  const json& be = s["backend"];
+  EXPECT_EQ(be["name"], "serial");
+  EXPECT_TRUE(be["pty"].get<bool>());
+  EXPECT_GE(be["frames"]["sensor"].get<long>(), s["states_published"].get<long>());
+  EXPECT_EQ(be["frames"]["crc_errors"], 0);
+  EXPECT_EQ(be["frames"]["framing_errors"], 0);
+  EXPECT_EQ(be["watchdog_trips"], 0) << "the bridge wrote every period";
+  EXPECT_EQ(b["watchdog_trips"], 0);
+  EXPECT_GE(b["commands_received"].get<long>(), s["states_published"].get<long>() - 2);
+  EXPECT_EQ(loop.summary("supervisor")["safe_stop_reason"], "");
+  if (kTimed) EXPECT_LT(s["rtt_us"]["p99"].get<double>(), 1000.0) << "state to command within a period";
+}
+
+TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
+  SerialLoop loop("serial_corrupt", 91);
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "6", {"--corrupt-rate", "0.01", "--seed", "7"}));
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  stop_rest(loop);
+  const json s = loop.summary("plant"), b = loop.summary("board-sim");
+  expect_upright(s);
+  const long corrupted = b["frames_corrupted"].get<long>();
+  const json& fr = s["backend"]["frames"];
+  const long refused = fr["crc_errors"].get<long>() + fr["framing_errors"].get<long>();
+  EXPECT_GT(corrupted, 20) << "1% of ~6000 frames";
+  // Each corrupted frame is refused (a byte turned 0x00 splits it in two: two refusals);
+  // the last one or two may still be on the line when the bridge stops.
+  EXPECT_GE(refused, corrupted - 2);
+  EXPECT_LE(fr["sensor"].get<long>(), b["frames_sent"].get<long>() - corrupted) << "none of them was used";
+  // And no state jumped: consecutive periods differ by what the dynamics allow.
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  double max_step_deg = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k)
+    max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kRadToDeg);
+  EXPECT_LT(max_step_deg, 1.0);
+  report({"corrupted sensor frames (1%, segway-board-sim --corrupt-rate 0.01)", s["stabilized"].get<bool>(), NAN, NAN, 0,
+          {{"frames_corrupted", corrupted}, {"refused_by_bridge", refused}, {"max_step_deg", max_step_deg}}});
+}
+
+TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
+  SerialLoop loop("serial_board_killed", 92, kNearUpright);
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
+  sleep_ms(2000);
+  const std::int64_t killed_at = monotonic_ns();
+  loop.board->signal(SIGKILL);
+  EXPECT_EQ(loop.plant->wait(10), kExitBackendFault) << loop.log("plant");
+  sleep_ms(300);  // the supervisor's status loop sees the flagged last state
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.board->wait(5);
+
+  json fault;
+  for (const auto& e : loop.events("plant"))
+    if (e["event"] == "backend_fault") fault = e;
+  ASSERT_FALSE(fault.is_null()) << "a backend_fault event in the plant's events";
+  EXPECT_EQ(fault["error"], "disconnected");
+  EXPECT_EQ(fault["backend"], "serial");
+  const double after_ms = double(fault["mono_ns"].get<std::int64_t>() - killed_at) * 1e-6;
+  if (kTimed) EXPECT_LE(after_ms, 2.0) << "within 2 periods of the board's end closing";
+  const std::string log = loop.log("plant");
+  EXPECT_NE(log.find("the serial backend failed: disconnected"), std::string::npos) << log;
+  const json s = loop.summary("plant");
+  EXPECT_EQ(s["backend_fault"]["error"], "disconnected");
+  EXPECT_FALSE(s["stabilized"].get<bool>()) << "a run that lost its sensors did not end well";
+  const json sup = loop.summary("supervisor");
+  EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("backend fault"), std::string::npos) << sup.dump(2);
+  report({"board emulator SIGKILL (pty closed)", true, after_ms, NAN, 0,
+          {{"plant_exit", kExitBackendFault}, {"supervisor", sup["safe_stop_reason"]}}});
+}
+
+TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchronises) {
+  SerialLoop loop("serial_bridge_stalled", 93, kNearUpright);
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "12"));
+  sleep_ms(2000);
+  // 1. The bridge stalls 300 ms while balancing: the board's 20 ms watchdog turns the motor
+  //    off; after SIGCONT the bridge drops the backlog, resynchronises and balances again.
+  const std::int64_t stall1 = monotonic_ns();
+  loop.plant->signal(SIGSTOP);
+  sleep_ms(300);
+  loop.plant->signal(SIGCONT);
+  sleep_ms(2500);
+  // 2. SAFE_STOP latched (the controller silent > 500 ms), then the bridge stalls again:
+  //    after it resumes, the latch holds.
+  loop.controller->signal(SIGSTOP);
+  sleep_ms(800);
+  loop.controller->signal(SIGCONT);
+  sleep_ms(500);
+  loop.plant->signal(SIGSTOP);
+  sleep_ms(300);
+  loop.plant->signal(SIGCONT);
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  stop_rest(loop);
+
+  const json s = loop.summary("plant"), b = loop.summary("board-sim");
+  EXPECT_TRUE(s["backend_fault"].is_null()) << "a stall of the bridge is not the board's fault";
+  EXPECT_GE(b["watchdog_trips"].get<int>(), 2) << "one trip per stall";
+  EXPECT_GE(loop.count_events("board-sim", "watchdog_clear"), 2) << "cleared by the resumed bridge's commands";
+  EXPECT_GE(s["backend"]["watchdog_trips"].get<int>(), 2) << "the bridge saw the board's status";
+  EXPECT_GE(s["backend"]["bridge_resyncs"].get<int>(), 3) << "the first frame and after each stall";
+  // Phase 1 held: upright in the 2 s after the first stall.
+  const double t1 = double(stall1 - loop.loop_start_ns()) * 1e-9;
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  double max_after_deg = 0, last_t = 0;
+  bool latched_to_the_end = true;
+  for (const auto& r : rows) {
+    if (r[0] > t1 && r[0] < t1 + 2.3) max_after_deg = std::max(max_after_deg, std::abs(r[2]) * kRadToDeg);
+    if (r[0] > rows.back()[0] - 1.0) latched_to_the_end &= (static_cast<unsigned>(r[9]) & 1u) != 0;
+    last_t = r[0];
+  }
+  EXPECT_LT(max_after_deg, 5.0) << "the loop caught it again after the stall";
+  EXPECT_GT(last_t, 11.5) << "states flowed again after the second stall";
+  // Phase 2: the latch survived the bridge's stall and resync.
+  EXPECT_TRUE(s["safe_stop"].get<bool>());
+  EXPECT_TRUE(latched_to_the_end) << "every state of the last second flagged SAFE_STOP";
+  EXPECT_FALSE(loop.read_events_contain("plant", "safe_stop_cleared"));
+  report({"bridge SIGSTOP 300 ms (board watchdog), twice; the second with SAFE_STOP latched", max_after_deg < 5.0,
+          NAN, max_after_deg, 0,
+          {{"board_watchdog_trips", b["watchdog_trips"]}, {"stale_frames_dropped", s["backend"]["stale_frames"]},
+           {"latched_after_resync", s["safe_stop"]}}});
+}
+
+TEST(Serial, ABoardOfAnotherProtocolVersionIsRefusedAtTheHandshake) {
+  SerialLoop loop("serial_version", 94);
+  ASSERT_TRUE(loop.start_board({"--protocol-version", "2"})) << loop.log("board-sim");
+  loop.start_bridge({"--duration", "5", "--no-wait"});
+  EXPECT_EQ(loop.plant->wait(20), kExitBackendFault) << loop.log("plant");
+  EXPECT_EQ(loop.board->stop(), 0);
+  const std::string log = loop.log("plant");
+  EXPECT_NE(log.find("protocol version 2"), std::string::npos) << log;
+  EXPECT_NE(log.find("version 1"), std::string::npos) << log;
+  EXPECT_FALSE(loop.read_events_contain("plant", "loop_start")) << "refused before any state";
+  EXPECT_TRUE(loop.read_events_contain("board-sim", "handshake_refused"));
+}
+
+TEST(Serial, LockstepOrNoDeviceWithTheSerialBackendIsAConfigError) {
+  SerialLoop loop("serial_config", 95);
+  loop.start_plant({"--lockstep", "--backend", "serial", "--device", "/dev/null"});
+  EXPECT_EQ(loop.plant->wait(20), 2);
+  EXPECT_NE(loop.log("plant").find("--lockstep needs plant.backend simulated"), std::string::npos) << loop.log("plant");
+  loop.start_plant({"--backend", "serial"});
+  EXPECT_EQ(loop.plant->wait(20), 2);
+  EXPECT_NE(loop.log("plant").find("plant.serial.device"), std::string::npos) << loop.log("plant");
+  loop.start_plant({"--backend", "serial", "--device", "/dev/null", "--no-wait"});
+  EXPECT_EQ(loop.plant->wait(20), 2) << "a device that is no tty is a setting refused";
+  EXPECT_NE(loop.log("plant").find("/dev/null is not a tty"), std::string::npos) << loop.log("plant");
+}
