@@ -1,0 +1,212 @@
+// The serial backend against a board played by this test on a pseudo-terminal, with the
+// real codec: the handshake and its refusals, the loop path (no allocation), a silent board
+// (timeout) and a closed line (disconnection).
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <pty.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "alloc_counter.h"
+#include "hardware/protocol.h"
+#include "serial_backend.h"
+#include "timing/periodic.h"
+
+using namespace segway;
+using namespace segway::plant;
+using namespace segway::hw;
+
+namespace {
+constexpr std::int64_t kPeriod = 1000000;
+
+/// A board on the master side of a pty: answers HELLO, streams SENSOR frames each period
+/// while `streaming`, counts the COMMANDs it gets.
+struct FakeBoard {
+  int master = -1, slave = -1;
+  std::string device;
+  std::uint16_t version = kProtocolVersion;
+  std::uint32_t period_us = 1000;
+  std::atomic<bool> streaming{true}, stop{false};
+  std::atomic<int> commands{0}, enabled_commands{0};
+  std::atomic<std::int16_t> last_mv{0};
+  std::thread thread;
+
+  FakeBoard() {
+    char name[128];
+    if (openpty(&master, &slave, name, nullptr, nullptr) == 0) device = name;
+    fcntl(master, F_SETFL, O_NONBLOCK);
+  }
+  ~FakeBoard() {
+    stop = true;
+    if (thread.joinable()) thread.join();
+    if (master >= 0) close(master);
+    if (slave >= 0) close(slave);
+  }
+  void send(const Message& m) {
+    static std::uint16_t seq = 0;
+    std::uint8_t buf[kMaxFrame];
+    const std::size_t n = encode(m, seq++, buf, sizeof buf);
+    (void)!::write(master, buf, n);
+  }
+  void start() {
+    thread = std::thread([this] {
+      FrameDecoder dec;
+      bool session = false;
+      std::int64_t next = timing::monotonic_ns() + kPeriod;
+      std::uint32_t t_us = 0;
+      std::int32_t wheel = 0;
+      while (!stop) {
+        pollfd p{master, POLLIN, 0};
+        const int wait_ms = static_cast<int>(std::max<std::int64_t>(0, (next - timing::monotonic_ns()) / 1000000));
+        ::poll(&p, 1, wait_ms);
+        std::uint8_t buf[256];
+        const ssize_t n = ::read(master, buf, sizeof buf);
+        if (n > 0)
+          dec.feed(buf, static_cast<std::size_t>(n), [&](const Packet& pk) {
+            if (pk.type == MsgType::kHello) {
+              send(HelloAck{version, period_us, 4096, 8192, 24000});
+              session = version == kProtocolVersion;
+            } else if (pk.type == MsgType::kCommand) {
+              ++commands;
+              const auto& c = std::get<Command>(pk.msg);
+              if (c.flags & kCommandEnable) ++enabled_commands;
+              last_mv = c.voltage_mv;
+            }
+          });
+        if (timing::monotonic_ns() >= next) {
+          next += kPeriod;
+          t_us += 1000;
+          wheel += 3;  // a steady wheel rate relative to link 1
+          if (session && streaming)
+            send(SensorFrame{t_us, wheel, 0, 17453, 0, t_us, 24000, 0, kStatusMotorEnabled});
+        }
+      }
+    });
+  }
+};
+
+config::SerialConfig serial_config(const std::string& device) {
+  config::SerialConfig c;
+  c.device = device;
+  c.handshake_timeout_ms = 500;
+  c.frame_timeout_periods = 2;
+  return c;
+}
+
+BackendSetup setup() {
+  BackendSetup s;
+  s.period_ns = kPeriod;
+  s.u0 = 24.0;
+  return s;
+}
+}  // namespace
+
+TEST(SerialBackend, HandshakeThenTheBoardPacesReadsAndWritesAllocateNothing) {
+  FakeBoard board;
+  ASSERT_FALSE(board.device.empty());
+  board.start();
+  SerialBackend b(serial_config(board.device));
+  ASSERT_EQ(b.configure(setup()), BackendError::kNone) << b.error_detail();
+  EXPECT_EQ(b.board().wheel_counts_per_rev, 4096u);
+  ASSERT_EQ(b.activate(), BackendError::kNone);
+  Measurement m;
+  ASSERT_EQ(b.read(m), BackendError::kNone) << b.error_detail();
+  ASSERT_EQ(b.write(1.0), BackendError::kNone);
+  std::int64_t prev = m.stamp_ns;
+  double max_gap_ms = 0;
+  {
+    test::AllocationCounter guard;
+    for (int k = 0; k < 300; ++k) {
+      ASSERT_EQ(b.read(m), BackendError::kNone) << b.error_detail();
+      ASSERT_EQ(b.write(k % 2 ? 30.0 : -2.5), BackendError::kNone);
+      max_gap_ms = std::max(max_gap_ms, static_cast<double>(m.stamp_ns - prev) * 1e-6);
+      prev = m.stamp_ns;
+    }
+    b.safe_state();
+    EXPECT_EQ(guard.count(), 0u) << "read/write/safe_state on the loop path";
+  }
+  EXPECT_NEAR(m.x[kPhi1], 0.017453, 1e-9) << "φ1 from the IMU's µrad";
+  EXPECT_NEAR(m.x[kPhi0] - m.x[kPhi1], 2 * M_PI * 3.0 * 301 / 4096, 2 * M_PI * 3.0 * 4 / 4096) << "φ0 − φ1 from the counts";
+  EXPECT_NEAR(m.x[kOmega0] - m.x[kOmega1], 2 * M_PI * 3.0 / 4096 * 1000, 0.2) << "the tracking loop's rate";
+  EXPECT_LT(max_gap_ms, 10.0);
+  timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
+  EXPECT_GE(board.commands.load(), 300);
+  EXPECT_EQ(board.last_mv.load(), 0) << "safe state: 0 V";
+  const nlohmann::json s = b.summary();
+  EXPECT_EQ(s["frames"]["crc_errors"], 0);
+  EXPECT_GE(s["frames"]["sensor"].get<int>(), 300);
+}
+
+TEST(SerialBackend, TheVoltageIsClampedToTheBoundInTheBoardsMillivolts) {
+  FakeBoard board;
+  board.start();
+  SerialBackend b(serial_config(board.device));
+  BackendSetup s = setup();
+  s.u0 = 12.0;
+  ASSERT_EQ(b.configure(s), BackendError::kNone) << b.error_detail();
+  ASSERT_EQ(b.activate(), BackendError::kNone);
+  ASSERT_EQ(b.write(30.0), BackendError::kNone);
+  timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
+  EXPECT_EQ(board.last_mv.load(), 12000);
+  ASSERT_EQ(b.write(NAN), BackendError::kNone);
+  timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
+  EXPECT_EQ(board.last_mv.load(), 0) << "a non-finite voltage is 0 V";
+}
+
+TEST(SerialBackend, ASilentBoardIsATimeoutAfterTheFrameTimeoutAndAClosedLineADisconnection) {
+  FakeBoard board;
+  board.start();
+  SerialBackend b(serial_config(board.device));
+  ASSERT_EQ(b.configure(setup()), BackendError::kNone) << b.error_detail();
+  ASSERT_EQ(b.activate(), BackendError::kNone);
+  Measurement m;
+  for (int k = 0; k < 20; ++k) ASSERT_EQ(b.read(m), BackendError::kNone);
+  board.streaming = false;
+  const std::int64_t t0 = timing::monotonic_ns();
+  EXPECT_EQ(b.read(m), BackendError::kTimeout);
+  const double waited_ms = static_cast<double>(timing::monotonic_ns() - t0) * 1e-6;
+  EXPECT_LE(waited_ms, 2.5) << "two periods after the last frame";
+  EXPECT_NE(std::string(b.error_detail()).find("no sensor frame"), std::string::npos);
+  board.streaming = true;
+  ASSERT_EQ(b.read(m), BackendError::kNone) << "frames again: the next read is fine";
+  board.stop = true;
+  board.thread.join();
+  close(board.master);
+  board.master = -1;
+  EXPECT_EQ(b.read(m), BackendError::kDisconnected) << b.error_detail();
+}
+
+TEST(SerialBackend, AnotherProtocolVersionOrPeriodOrNoBoardIsRefusedAtTheHandshake) {
+  {
+    FakeBoard board;
+    board.version = 3;
+    board.start();
+    SerialBackend b(serial_config(board.device));
+    EXPECT_EQ(b.configure(setup()), BackendError::kVersionMismatch);
+    const std::string d = b.error_detail();
+    EXPECT_NE(d.find("version 3"), std::string::npos) << d;
+    EXPECT_NE(d.find("version 1"), std::string::npos) << d;
+  }
+  {
+    FakeBoard board;
+    board.period_us = 2000;
+    board.start();
+    SerialBackend b(serial_config(board.device));
+    EXPECT_EQ(b.configure(setup()), BackendError::kProtocol);
+    EXPECT_NE(std::string(b.error_detail()).find("2000"), std::string::npos) << b.error_detail();
+  }
+  {
+    FakeBoard board;  // nobody answers
+    SerialBackend b(serial_config(board.device));
+    EXPECT_EQ(b.configure(setup()), BackendError::kTimeout);
+    EXPECT_NE(std::string(b.error_detail()).find("no answer to HELLO"), std::string::npos) << b.error_detail();
+  }
+  SerialBackend missing(serial_config("/nonexistent/tty"));
+  EXPECT_EQ(missing.configure(setup()), BackendError::kConfig);
+  EXPECT_NE(std::string(missing.error_detail()).find("/nonexistent/tty"), std::string::npos);
+}
