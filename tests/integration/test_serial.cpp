@@ -21,7 +21,14 @@ struct SerialLoop : Loop {
   std::unique_ptr<Process> board;
 
   SerialLoop(const std::string& name, int domain_id, std::vector<std::string> sets = {})
-      : Loop(name, domain_id, std::move(sets)) {}
+      : Loop(name, domain_id, with_sanitizer_slack(std::move(sets))) {}
+
+  /// Under a sanitizer the emulator (CVODE at 1 kHz, instrumented) skips ticks in bursts:
+  /// the bridge waits longer for a frame there. The release build keeps the shipped 5 periods.
+  static std::vector<std::string> with_sanitizer_slack(std::vector<std::string> sets) {
+    if (!kTimed) sets.push_back("plant.serial.frame_timeout_periods=200");
+    return sets;
+  }
 
   std::string tty() const { return path("board.tty"); }
 

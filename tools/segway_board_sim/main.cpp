@@ -241,6 +241,7 @@ class BoardSim {
     kv("tx_bytes_unsent", c_.tx_bytes_unsent);
     kv("tx_short_writes", c_.tx_short_writes);
     kv("overruns", c_.overruns);
+    kv("max_step_us", static_cast<double>(max_step_ns_) * 1e-3);
     kv("solver_failures", c_.solver_failures);
     kv("protocol_version", o_.protocol_version);
     kv("sim_time", sim_.time());
@@ -491,7 +492,10 @@ class BoardSim {
     const double u = applied_voltage();
     if (!solver_failed_) {
       const double dt = double(t - phys_ns_) * 1e-9;
-      if (sim_.step(u, dt) != StepStatus::kOk) {
+      const std::int64_t t0 = timing::monotonic_ns();
+      const StepStatus st = sim_.step(u, dt);
+      max_step_ns_ = std::max(max_step_ns_, timing::monotonic_ns() - t0);
+      if (st != StepStatus::kOk) {
         solver_failed_ = true;  // the state stays frozen; the protocol goes on
         ++c_.solver_failures;
         events_.post("solver_failure");
@@ -535,6 +539,7 @@ class BoardSim {
   bool session_ = false;
   bool tripped_ = false;
   bool solver_failed_ = false;
+  std::int64_t max_step_ns_ = 0;  ///< the longest integration call (the machine must keep up)
   bool armed_ = false;  ///< an enabled COMMAND came in this session: the watchdog runs
   bool held_ = true;  ///< on its stand until armed (see --free-run)
   std::int64_t watchdog_ns_ = 0, last_command_ns_ = 0, last_protocol_fault_ns_ = INT64_MIN / 2;
