@@ -6,8 +6,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <nlohmann/json.hpp>
 
+#include "rt/thread.h"
 #include "timing/periodic.h"
 
 namespace segway::controller {
@@ -33,7 +35,10 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
                 dds::EventSink sink)
       : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id), start_ns_(start_ns) {}
 
-  void on_data_available(dds::fdds::DataReader* reader) override {
+  void on_data_available(dds::fdds::DataReader* reader) override { process(reader); }
+
+  /// The control path: every new state read, checked, answered.
+  void process(dds::fdds::DataReader* reader) noexcept {
     dds::fdds::SampleInfo info;
     auto& k = node_.counters_;
     static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
@@ -107,10 +112,39 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   // The writer exists before the reader, so the first state already has somewhere to go.
   command_writer_ = participant_->writer(command_topic, "command.writer", command_listener_.get(), deadline,
                                          options.ownership_strength);
-  state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
+  if (options.dispatch == "listener") {
+    state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
+    return;
+  }
+  // The listener keeps counting deadlines, liveliness and matches; data goes to the WaitSet.
+  dds::fdds::StatusMask mask = dds::fdds::StatusMask::all();
+  mask >> dds::fdds::StatusMask::data_available();
+  state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline, mask);
+  thread_ = std::thread([this, options] { control_thread(options); });
+  while (!thread_ready_.load()) timing::sleep_until_ns(timing::monotonic_ns() + 100000);
 }
 
+void ControllerNode::control_thread(const ControllerOptions& options) {
+  setup_failures_ = rt::apply_to_this_thread({options.rt_priority, options.cpu, options.rt_priority > 0});
+  dds::fdds::WaitSet waitset;
+  dds::fdds::StatusCondition& condition = state_reader_->get_statuscondition();
+  condition.set_enabled_statuses(dds::fdds::StatusMask::data_available());
+  waitset.attach_condition(condition);
+  dds::fdds::ConditionSeq active;
+  active.reserve(4);  // wait() fills it: no allocation on the loop
+  thread_ready_.store(true);
+  const eprosima::fastrtps::Duration_t timeout(0, 100000000);  // to see stop_ within 100 ms
+  while (!stop_.load(std::memory_order_relaxed)) {
+    if (waitset.wait(active, timeout) == ReturnCode_t::RETCODE_OK) state_listener_->process(state_reader_);
+  }
+  waitset.detach_condition(condition);
+}
+
+std::string ControllerNode::thread_setup_failures() const { return setup_failures_; }
+
 ControllerNode::~ControllerNode() {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
   // Stop callbacks before the writer goes: the participant deletes everything it contains.
   participant_.reset();
 }
@@ -118,6 +152,7 @@ ControllerNode::~ControllerNode() {
 std::string ControllerNode::summary_json() const {
   nlohmann::json j;
   j["process"] = "controller";
+  j["dispatch"] = thread_.joinable() ? "waitset" : "listener";
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
   j["states_rejected"] = counters_.rejected_states.load();

@@ -1,12 +1,16 @@
 #pragma once
 /// @file
 /// The controller's DDS side: on every PlantState, the configured law from common/ computes
-/// the voltage and the command is written at once, from the listener, without allocating.
+/// the voltage and the command is written at once, without allocating. The control path runs
+/// on a thread the controller owns, woken by a WaitSet on the state reader (real-time
+/// priority, affinity and locked memory are its own), or, with controller.dispatch: listener,
+/// on Fast DDS's receive thread.
 
 #include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "config/config.h"
 #include "control/control_law.h"
@@ -21,6 +25,9 @@ struct ControllerOptions {
   std::uint32_t controller_id = 1;
   std::int32_t ownership_strength = -1;  ///< -1: as in the XML profile
   std::int64_t process_start_ns = 0;     ///< monotonic time main() began: the first_command event says how long the start took
+  std::string dispatch = "waitset";      ///< waitset | listener (controller.dispatch)
+  int rt_priority = 0;                   ///< SCHED_FIFO priority of the control thread (waitset; 0: normal)
+  int cpu = -1;                          ///< CPU of the control thread (waitset; -1: any)
 };
 
 /// The part of a control step that is not DDS: validate the state, compute, fill the command.
@@ -40,8 +47,8 @@ class ControlStep {
 struct ControllerCounters {
   std::atomic<std::uint64_t> states{0}, commands{0}, rejected_states{0}, write_failures{0}, lost_states{0},
       backwards_states{0}, plant_restarts{0};
-  /// Kernel id of the thread that runs the control path (a Fast DDS receive thread): to give
-  /// that one thread real-time priority (chrt -p), and for the allocation test.
+  /// Kernel id of the thread that runs the control path (the controller's own, or a Fast DDS
+  /// receive thread in listener mode): for chrt -p, and for the allocation test.
   std::atomic<int> control_thread_tid{0};
 };
 
@@ -55,8 +62,12 @@ class ControllerNode {
 
   std::string summary_json() const;
   const ControllerCounters& counters() const { return counters_; }
+  /// What the control thread could not set up (SCHED_FIFO, affinity, mlockall); "" when all
+  /// worked or in listener mode.
+  std::string thread_setup_failures() const;
 
  private:
+  void control_thread(const ControllerOptions& options);
   class StateListener;
   ControllerCounters counters_;
   logging::EventLog& events_;
@@ -65,6 +76,10 @@ class ControllerNode {
   std::unique_ptr<dds::Participant> participant_;
   dds::fdds::DataWriter* command_writer_ = nullptr;
   dds::fdds::DataReader* state_reader_ = nullptr;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> thread_ready_{false};
+  std::string setup_failures_;  ///< written by the control thread before thread_ready_
+  std::thread thread_;          ///< the control thread (waitset mode)
 };
 
 }  // namespace segway::controller

@@ -9,6 +9,7 @@
 #include "control/law_factory.h"
 #include "controller_node.h"
 #include "dds/participant.h"
+#include "rt/thread.h"
 #include "service/service.h"
 #include "timing/periodic.h"
 
@@ -25,6 +26,12 @@ int main(int argc, char** argv) {
   app.add_option("--ownership-strength", o.ownership_strength,
                  "ownership strength of the command writer (for EXCLUSIVE ownership profiles)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--rt-priority", o.rt_priority,
+                 "SCHED_FIFO priority of the control thread, with locked memory (controller.dispatch waitset; needs "
+                 "CAP_SYS_NICE)")
+      ->check(CLI::Range(0, 99))->capture_default_str();
+  app.add_option("--cpu", o.cpu, "pin the control thread to this CPU (controller.dispatch waitset)")
+      ->check(CLI::Range(0, 1023));
   service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit(
       "segway-controller", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile); },
@@ -37,9 +44,15 @@ int main(int argc, char** argv) {
     const std::unique_ptr<ControlLaw> law_ptr = make_control_law(model, cfg.controller);
     const ControlLaw& law = *law_ptr;
     spdlog::info("control law: {}", describe_law(model, cfg.controller));
+    o.dispatch = cfg.controller_service.dispatch;
+    const rt::CpuLatencyRequest pm_qos(cfg.loop.cpu_dma_latency_us);
+    if (cfg.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
+      spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
     controller::ControllerNode node(cfg, law, o, events);
+    if (const std::string f = node.thread_setup_failures(); !f.empty()) spdlog::warn("control thread: {}", f);
     events.emit("ready", "\"since_start_ms\":" + std::to_string(static_cast<double>(timing::monotonic_ns() - o.process_start_ns) * 1e-6));
-    spdlog::info("controller {} running on domain {} (profile {})", o.controller_id, cfg.dds.domain, cfg.dds.profile);
+    spdlog::info("controller {} running on domain {} (profile {}), the law on {}", o.controller_id, cfg.dds.domain,
+                 cfg.dds.profile, o.dispatch == "waitset" ? "its own thread (WaitSet)" : "the Fast DDS listener");
     while (!service::stop_requested()) timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
     spdlog::info("controller stopping: {} states, {} commands", node.counters().states.load(),
                  node.counters().commands.load());

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   app.add_flag("--wait-for-supervisor", o.wait_for_supervisor, "also wait for the supervisor before starting");
   app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority of the loop thread (needs CAP_SYS_NICE)")
       ->check(CLI::Range(0, 99))->capture_default_str();
+  app.add_option("--cpu", o.cpu, "pin the loop thread to this CPU")->check(CLI::Range(0, 1023));
   std::string backend_name, device;
   app.add_option("--backend", backend_name, "what to drive: simulated (CVODE) or serial (a motor board); overrides plant.backend")
       ->check(CLI::IsMember({"simulated", "serial"}));

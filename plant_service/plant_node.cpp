@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "rt/thread.h"
 #include "service/service.h"
 #include "timing/periodic.h"
 
@@ -227,14 +228,12 @@ void PlantNode::telemetry_writer() {
 }
 
 int PlantNode::run() {
-  if (options_.rt_priority > 0) {
-    sched_param sp{};
-    sp.sched_priority = options_.rt_priority;
-    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0)
-      spdlog::warn("cannot run the loop at SCHED_FIFO {} (needs CAP_SYS_NICE); running at normal priority",
-                   options_.rt_priority);
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) spdlog::warn("mlockall failed: page faults may delay the loop");
-  }
+  if (const std::string f = rt::apply_to_this_thread({options_.rt_priority, options_.cpu, options_.rt_priority > 0});
+      !f.empty())
+    spdlog::warn("loop thread: {}; running without it", f);
+  const rt::CpuLatencyRequest pm_qos(cfg_.loop.cpu_dma_latency_us);
+  if (cfg_.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
+    spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
   const BackendSetup setup{cfg_.initial_state, period_ns_, cfg_.plant.motor.u0, options_.lockstep};
   BackendError err = backend_.configure(setup);
   if (err != BackendError::kNone) return refuse_backend("configure", err);

@@ -34,6 +34,7 @@ struct PlantOptions {
   bool wait_for_supervisor = false;
   std::string telemetry_file;     ///< CSV, written by a background thread
   int rt_priority = 0;            ///< SCHED_FIFO priority of the loop thread (0: normal)
+  int cpu = -1;                   ///< pin the loop thread to this CPU (-1: any)
 };
 
 /// A command that passed validation, as the loop sees it.

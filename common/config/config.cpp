@@ -339,6 +339,7 @@ const std::vector<Key>& keys() {
   using B = BackendConfig;
   using Ser = SerialConfig;
   using Ctl = ControllerSpec;
+  using CS = ControllerServiceConfig;
   // Wheel, link1, ... bind through the plant: cfg(&C::plant, &P::M) is SegwayConfig::plant.M.
   static const std::vector<Key> table = {
       number("plant.wheel.mass", cfg(&C::plant, &P::M), greater(0), "kg", "wheel mass M"),
@@ -373,6 +374,9 @@ const std::vector<Key>& keys() {
 
       one_of("controller.law", cfg(&C::controller, &Ctl::law), "law", {"pole_placement", "lqr", "maxdoa"},
              "the control law; its parameters are in the section of the same name"),
+      one_of("controller.dispatch", cfg(&C::controller_service, &CS::dispatch), "dispatch", {"waitset", "listener"},
+             "waitset: the law runs on a thread the controller owns (SCHED_FIFO, affinity, mlockall with "
+             "--rt-priority/--cpu); listener: on Fast DDS's receive thread"),
       boolean("controller.saturate", cfg(&C::controller, &Ctl::saturate),
               "apply |u| ≤ u0 in the law as well as in the plant"),
       number("controller.pole_placement.lambda0", cfg(&C::controller, &Ctl::pole_placement, &PolePlacementSpec::lambda0),
@@ -427,6 +431,9 @@ const std::vector<Key>& keys() {
       ids("loop.controllers", cfg(&C::loop, &L::controllers), 8,
           "controller ids by priority, the primary first; a command from another id is rejected, and the plant "
           "applies the first listed controller that answers (docs/faults.md)"),
+      integer("loop.cpu_dma_latency_us", cfg(&C::loop, &L::cpu_dma_latency_us), closed_interval(-1, 100000), "µs",
+              "PM QoS: the plant and the controller ask the CPUs to wake within this while they run "
+              "(/dev/cpu_dma_latency, 0: no deep idle states); -1: no request"),
       integer("loop.failback_states", cfg(&C::loop, &L::failback_states), closed_interval(1, 1000000), "states",
               "a higher-priority controller takes command back after answering this many consecutive states"),
 

@@ -37,6 +37,12 @@ struct LoopConfig {
   double max_command_v = 1000.0; ///< |u| beyond this is not a voltage but a fault: rejected
   std::vector<std::uint32_t> controllers = {1};  ///< controller ids by priority, the primary first
   int failback_states = 500;     ///< consecutive answers before a higher-priority controller takes back command
+  int cpu_dma_latency_us = -1;   ///< PM QoS request while the loop runs (/dev/cpu_dma_latency); -1: none
+};
+
+/// How the controller service runs its law (not the law itself: that is ControllerSpec).
+struct ControllerServiceConfig {
+  std::string dispatch = "waitset";  ///< waitset: on a thread it owns; listener: on Fast DDS's receive thread
 };
 
 struct SupervisorConfig {
@@ -75,6 +81,7 @@ struct SegwayConfig {
   SegwayParams plant;
   BackendConfig plant_io;  ///< plant.backend, plant.serial.*
   ControllerConfig controller;
+  ControllerServiceConfig controller_service;  ///< controller.dispatch
   SimulatorOptions simulation;
   Vector6 initial_state = Vector6::Zero();  ///< [rad, rad/s]
   LoopConfig loop;

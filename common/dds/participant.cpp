@@ -184,13 +184,14 @@ void Participant::delete_reader(fdds::DataReader* reader) {
 }
 
 fdds::DataReader* Participant::reader(fdds::Topic* topic, const std::string& endpoint,
-                                      fdds::DataReaderListener* listener, std::int64_t deadline_ns) {
+                                      fdds::DataReaderListener* listener, std::int64_t deadline_ns,
+                                      fdds::StatusMask mask) {
   const std::string profile = family_ + "." + endpoint;
   fdds::DataReaderQos q;
   if (subscriber_->get_datareader_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
     throw std::runtime_error("no data_reader profile '" + profile + "' in the loaded QoS files");
   if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
-  fdds::DataReader* r = subscriber_->create_datareader(topic, q, listener, fdds::StatusMask::all());
+  fdds::DataReader* r = subscriber_->create_datareader(topic, q, listener, mask);
   if (!r) throw std::runtime_error("cannot create the reader of '" + topic->get_name() + "' with profile '" + profile + "'");
   return r;
 }

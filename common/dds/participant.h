@@ -120,8 +120,10 @@ class Participant {
 
   fdds::DataWriter* writer(fdds::Topic* topic, const std::string& endpoint, fdds::DataWriterListener* listener,
                            std::int64_t deadline_ns, std::int32_t ownership_strength = -1);
+  /// `mask`: the statuses the listener is called for (all by default). A reader served by a
+  /// WaitSet leaves data_available out, so that its StatusCondition triggers instead.
   fdds::DataReader* reader(fdds::Topic* topic, const std::string& endpoint, fdds::DataReaderListener* listener,
-                           std::int64_t deadline_ns);
+                           std::int64_t deadline_ns, fdds::StatusMask mask = fdds::StatusMask::all());
 
   /// Deletes a writer now (its readers see it unmatched at once), e.g. at the end of a stream.
   void delete_writer(fdds::DataWriter* writer);

@@ -135,21 +135,25 @@ TEST(ControlPath, PostingAnEventAllocatesNothingAndItIsWritten) {
   EXPECT_EQ(lines, 101);
 }
 
-TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
-  // The real ControllerNode in this process, fed by a test plant over shared memory. After a
-  // warm-up, every allocation made by the thread that runs its on_data_available is counted.
+namespace {
+// The real ControllerNode in this process, fed by a test plant over shared memory. After a
+// warm-up, every allocation made by the thread that runs its control path (its own WaitSet
+// thread, or Fast DDS's listener thread) is counted.
+void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain) {
   no_intraprocess_shortcut();
-  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=93"});
+  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)});
   const SegwayModel model(cfg.plant);
   const auto law_ptr = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
   const ControlLaw& law = *law_ptr;
   logging::EventLog events("test", "");
-  controller::ControllerNode node(cfg, law, {}, events);
+  controller::ControllerOptions options;
+  options.dispatch = dispatch;
+  controller::ControllerNode node(cfg, law, options, events);
 
   // Listeners first: the participant calls them while it deletes its endpoints.
   sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
   sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
-  sd::Participant plant(93, cfg.dds.profile, "test-plant");
+  sd::Participant plant(domain, cfg.dds.profile, "test-plant");
   auto* state_topic = plant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* cmd_topic = plant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
   auto* writer = plant.writer(state_topic, "state.writer", &wl, 3000000);
@@ -178,11 +182,17 @@ TEST(ControlPath, ControllerListenerThreadAllocatesNothing) {
   publish(1000, 300);
   test::stop_watching();
   const auto answered = node.counters().commands.load() - commands_before;
-  std::cout << "control thread " << tid << ": " << test::watched_allocations() << " allocations while answering "
-            << answered << " states\n";
+  std::cout << dispatch << " control thread " << tid << ": " << test::watched_allocations()
+            << " allocations while answering " << answered << " states\n";
   EXPECT_GT(answered, 900u);
   expect_no_watched_allocations();
+  EXPECT_NE(node.summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
 }
+}  // namespace
+
+TEST(ControlPath, ControllerWaitSetThreadAllocatesNothing) { expect_control_thread_allocates_nothing("waitset", 93); }
+
+TEST(ControlPath, ControllerListenerThreadAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 96); }
 
 TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
   // The real PlantNode (SUNDIALS backend) and ControllerNode in this process, over shared
