@@ -29,7 +29,8 @@ add_library(segway_hardware
   hardware/protocol.cpp
   hardware/sensor_bridge.cpp
   hardware/board_model.cpp
-  hardware/sensed_loop.cpp)
+  hardware/sensed_loop.cpp
+  hardware/sensor_study.cpp)
 add_library(segway::hardware ALIAS segway_hardware)
 target_include_directories(segway_hardware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segway_hardware PUBLIC segway::core PRIVATE segway_warnings)

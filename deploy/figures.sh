@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Reproduces the paper's figures with segway-analysis: Fig. 2 (strip and basin), Fig. 3
-# (limit angle against c0), Fig. 4 (transient), the nonlinear domain and the spring study,
-# into OUT (default docs/figures), and prints the key numbers.
-#   deploy/figures.sh [OUT] [--quick]   (--quick: skip the spring study, ~25 min on 2 cores)
+# (limit angle against c0), Fig. 4 (transient), the nonlinear domain, the spring study and
+# the basin through the board's sensors, into OUT (default docs/figures), and prints the key numbers.
+#   deploy/figures.sh [OUT] [--quick]   (--quick: skip the spring study and run the sensor
+#                                        sweep CI-sized into sensors_basin_quick.*, ~25 min on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=docs/figures quick=0
@@ -51,4 +52,13 @@ $A domain --grid 101x101 --csv "$out/domain.csv" --plot "$out/domain.png"
 if [ "$quick" = 0 ]; then
   echo "== the spring study: strip, nonlinear domain and every law's basin for c0 x b0 (101x101 each)"
   $A spring-study --grid 101x101 --csv "$out/spring_study.csv" --plot "$out/spring_study.png" | tee "$out/spring_study.txt"
+fi
+
+if [ "$quick" = 0 ]; then
+  echo "== the basin through the board's sensors: wheel encoder x IMU noise, maxdoa, 7x7 grid (~1.5 min on 2 cores)"
+  $A sensors --json "$out/sensors_basin.json" --csv "$out/sensors_basin.csv" --out "$out/sensors_basin.png" \
+    | tee "$out/sensors_basin.txt"
+else
+  echo "== the basin through the board's sensors, CI-sized (--quick)"
+  $A sensors --quick --csv "$out/sensors_basin_quick.csv" --out "$out/sensors_basin_quick.png"
 fi

@@ -3,7 +3,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp test_sensed_loop.cpp)
+add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp test_sensed_loop.cpp test_sensor_study.cpp)
 target_link_libraries(segway_hardware_tests PRIVATE segway::hardware segway_warnings GTest::gtest_main)
 gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 

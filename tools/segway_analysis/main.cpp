@@ -1,5 +1,8 @@
 // segway-analysis: the paper's results from the command line (linear analysis, Fig. 2-4).
+#include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <iomanip>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -22,6 +25,7 @@
 #include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
+#include "hardware/sensor_study.h"
 
 #ifndef SEGWAY_PLOT_SCRIPT
 #define SEGWAY_PLOT_SCRIPT "plot_figures.py"
@@ -603,6 +607,183 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
   if (!o.png.empty()) run_plot("spring", sink.path(), o.png);
   return 0;
 }
+// ---- sensors: the basin through the board's encoders and IMU (docs/hardware.md) ----
+struct SensorsOptions {
+  std::string wheel_cpr, imu_noise;  // defaults below (--quick: fewer)
+  double rate_noise_factor = 10;
+  long joint_cpr = 0;  // 0: 2x the wheel's
+  std::string grid;  // default: 15 (--quick: 7)
+  double horizon = 20;
+  std::uint64_t seed = 1;
+  int threads = 2;
+  bool quick = false;
+  std::string json, csv, png;
+};
+
+std::string sensor_board_label(const segway::hw::SensorCell& c) {
+  if (c.ideal) return "ideal";
+  std::ostringstream s;
+  s << c.wheel_counts_per_rev << " cpr, sigma " << c.imu_angle_noise_rad;
+  return s.str();
+}
+
+int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
+  using segway::hw::SensorCell;
+  auto cfg = c.load();
+  const segway::SegwayModel model(cfg.plant);
+  const auto strip = strip_of(model);
+  cfg.controller.saturate = true;
+  const auto law = segway::make_control_law(model, cfg.controller);
+
+  segway::hw::SensorSweepOptions o;
+  o.wheel_counts_per_rev.clear();
+  const std::string wheel_spec = !so.wheel_cpr.empty() ? so.wheel_cpr : so.quick ? "256,1024" : "256,512,1024,4096";
+  const std::string noise_spec = !so.imu_noise.empty() ? so.imu_noise : so.quick ? "0,0.03" : "0,0.003,0.01,0.03";
+  for (double v : parse_range(wheel_spec, "--wheel-cpr")) {
+    if (!(v >= 1 && v <= 2147483647.0) || v != std::floor(v))
+      throw CLI::ValidationError("--wheel-cpr", "expects whole counts per revolution in [1, 2^31), got " + std::to_string(v));
+    o.wheel_counts_per_rev.push_back(static_cast<std::uint32_t>(v));
+  }
+  o.imu_angle_noise_rad = parse_range(noise_spec, "--imu-noise");
+  for (double v : o.imu_angle_noise_rad)
+    if (!(v >= 0 && v < 1)) throw CLI::ValidationError("--imu-noise", "expects sigma in [0, 1) rad, got " + std::to_string(v));
+  if (!(so.rate_noise_factor >= 0 && std::isfinite(so.rate_noise_factor)))
+    throw CLI::ValidationError("--rate-noise-factor", "must be finite and >= 0");
+  o.rate_noise_per_angle = so.rate_noise_factor;
+  if (so.joint_cpr < 0 || so.joint_cpr > 2147483647L)
+    throw CLI::ValidationError("--joint-cpr", "expects counts per revolution in [1, 2^31), or 0 for 2x the wheel's");
+  o.joint_counts_per_rev = static_cast<std::uint32_t>(so.joint_cpr);
+  // --grid N (N x N) or NxM; the default sweep is sized for ~3 min on one core, --quick for CI.
+  std::string grid = so.grid.empty() ? (so.quick ? "3" : "7") : so.grid;
+  if (grid.find('x') == std::string::npos) grid += "x" + grid;
+  DoaOptions d = grid_options(grid);
+  d.horizon = so.horizon;
+  d.threads = so.threads;
+  o.grid = make_grid(strip, d);  // refuses a bad --grid or --horizon, naming it
+  o.loop.horizon = so.horizon;
+  o.loop.fall_angle = o.grid.fall_angle;
+  o.loop.period_us = static_cast<std::uint32_t>(cfg.loop.period_us);
+  o.loop.bridge.rate_bandwidth_hz = cfg.plant_io.serial.rate_bandwidth_hz;
+  o.supply_v = cfg.plant.motor.u0;
+  o.sim = {.rtol = 1e-7, .atol = 1e-9};
+  o.line_max = o.grid.phi1_max;
+  if (so.quick) o.line_step *= 2;  // 4° scan, then the same bisection
+  o.seed = so.seed;
+  o.threads = so.threads;
+
+  const bool tty = isatty(STDERR_FILENO);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  std::fprintf(stderr, "sensors: %s, %dx%d grid, %zu wheel resolutions x %zu IMU noise levels + the ideal board\n",
+               cfg.controller.law.c_str(), o.grid.n_phi1, o.grid.n_omega1, o.wheel_counts_per_rev.size(),
+               o.imu_angle_noise_rad.size());
+  const auto sweep = segway::hw::run_sensor_sweep(model, *law, strip, o, [&](const SensorCell& cell, int done, int total) {
+    std::fprintf(stderr, "%ssensors: %d/%d boards (%s): caught %.3f of the grid, phi1 max %.2f deg, %.0f s%s",
+                 tty ? "\r\033[K" : "", done, total, sensor_board_label(cell).c_str(), cell.fraction,
+                 cell.phi1_max() * kDeg, elapsed(), tty && done < total ? "" : "\n");
+  });
+  const double seconds = elapsed();
+
+  // The table: the ideal board first, then every cell with its ratio to it.
+  std::printf("law: %s\n", segway::describe_law(model, cfg.controller).c_str());
+  std::printf("grid: %dx%d over phi1 in [%.2f, %.2f] deg x omega1 in [%.3f, %.3f] rad/s (%d points, %d inside the strip), "
+              "horizon %g s, loop %u us, rate bandwidth %g Hz, seed %llu\n",
+              o.grid.n_phi1, o.grid.n_omega1, o.grid.phi1_min * kDeg, o.grid.phi1_max * kDeg, o.grid.omega1_min,
+              o.grid.omega1_max, sweep.grid_points, sweep.inside_strip, o.loop.horizon, o.loop.period_us,
+              o.loop.bridge.rate_bandwidth_hz, static_cast<unsigned long long>(o.seed));
+  if (o.joint_counts_per_rev) std::printf("joint encoder %u counts/rev on every board; ", o.joint_counts_per_rev);
+  else std::printf("joint encoder %ux the wheel's; ", o.joint_factor);
+  std::printf("IMU rate noise = %g/s x the angle noise; phi1 max on omega1 = 0 "
+              "(scan %.2f deg, bisected to %.3f deg, min of both signs)\n",
+              o.rate_noise_per_angle, o.line_step * kDeg, o.line_resolution * kDeg);
+  std::printf("caught: the true state entered the certified set; held: caught, or still upright at the horizon\n");
+  std::printf("%10s %10s %10s %10s %7s %8s %8s %7s %12s\n", "wheel cpr", "joint cpr", "sigma rad", "rate rad/s",
+              "caught", "of grid", "x ideal", "held", "phi1 max deg");
+  auto row = [&](const SensorCell& cell) {
+    if (cell.ideal) std::printf("%10s %10s %10s %10s", "ideal", "ideal", "0", "0");
+    else std::printf("%10u %10u %10g %10g", cell.wheel_counts_per_rev, cell.joint_counts_per_rev,
+                     cell.imu_angle_noise_rad, cell.imu_rate_noise_rad_s);
+    std::printf(" %7d %8.3f %8.3f %7d %12.2f\n", cell.caught, cell.fraction, cell.ratio, cell.caught + cell.timeout,
+                cell.phi1_max() * kDeg);
+  };
+  row(sweep.baseline);
+  for (const auto& cell : sweep.cells) row(cell);
+  std::printf("run time: %.1f s on %d thread(s)\n", seconds, o.threads);
+  std::fflush(stdout);
+
+  if (!so.json.empty()) {
+    auto cell_json = [](const SensorCell& cell) {
+      return json{{"ideal", cell.ideal},
+                  {"wheel_counts_per_rev", cell.wheel_counts_per_rev},
+                  {"joint_counts_per_rev", cell.joint_counts_per_rev},
+                  {"imu_angle_noise_rad", cell.imu_angle_noise_rad},
+                  {"imu_rate_noise_rad_s", cell.imu_rate_noise_rad_s},
+                  {"caught", cell.caught},
+                  {"caught_inside_strip", cell.caught_inside_strip},
+                  {"fell", cell.fell},
+                  {"timeout", cell.timeout},
+                  {"held", cell.caught + cell.timeout},
+                  {"solver_failure", cell.solver_failure},
+                  {"fraction", cell.fraction},
+                  {"ratio_to_ideal", cell.ratio},
+                  {"phi1_max_deg", cell.phi1_max() * kDeg},
+                  {"phi1_max_pos_deg", cell.phi1_max_pos * kDeg},
+                  {"phi1_max_neg_deg", cell.phi1_max_neg * kDeg},
+                  {"runs", cell.runs}};
+    };
+    json j;
+    j["law"] = cfg.controller.law;
+    j["law_description"] = segway::describe_law(model, cfg.controller);
+    j["grid"] = {{"n_phi1", o.grid.n_phi1}, {"n_omega1", o.grid.n_omega1},
+                 {"phi1_deg", {o.grid.phi1_min * kDeg, o.grid.phi1_max * kDeg}},
+                 {"omega1", {o.grid.omega1_min, o.grid.omega1_max}},
+                 {"points", sweep.grid_points}, {"inside_strip", sweep.inside_strip}};
+    j["line"] = {{"omega1", 0}, {"step_deg", o.line_step * kDeg}, {"resolution_deg", o.line_resolution * kDeg},
+                 {"max_deg", o.line_max * kDeg}};
+    j["horizon_s"] = o.loop.horizon;
+    j["period_us"] = o.loop.period_us;
+    j["rate_bandwidth_hz"] = o.loop.bridge.rate_bandwidth_hz;
+    j["joint_factor"] = o.joint_factor;
+    j["joint_counts_per_rev"] = o.joint_counts_per_rev;
+    j["rate_noise_per_angle"] = o.rate_noise_per_angle;
+    j["ideal_counts_per_rev"] = o.ideal_counts_per_rev;
+    j["seed"] = o.seed;
+    j["threads"] = o.threads;
+    j["run_time_s"] = seconds;
+    j["baseline"] = cell_json(sweep.baseline);
+    j["cells"] = json::array();
+    for (const auto& cell : sweep.cells) j["cells"].push_back(cell_json(cell));
+    std::ofstream f(so.json);
+    f << j.dump(2) << "\n";
+    if (!f) throw std::runtime_error("cannot write " + so.json);
+    std::cerr << "wrote " << so.json << "\n";
+  }
+  if (!so.csv.empty() || !so.png.empty()) {
+    const std::string path = temp_csv_if_empty(so.csv, so.png);
+    std::ofstream f(path);
+    if (!f) throw std::runtime_error("cannot write " + path);
+    f.precision(10);
+    f << "ideal,wheel_cpr,joint_cpr,imu_noise_rad,imu_rate_noise_rad_s,caught,held,points,fraction,ratio,phi1_max_deg\n";
+    auto line = [&](const SensorCell& cell) {
+      f << int(cell.ideal) << ',' << cell.wheel_counts_per_rev << ',' << cell.joint_counts_per_rev << ','
+        << cell.imu_angle_noise_rad << ',' << cell.imu_rate_noise_rad_s << ',' << cell.caught << ','
+        << cell.caught + cell.timeout << ',' << sweep.grid_points << ',' << cell.fraction
+        << ',' << cell.ratio << ',' << cell.phi1_max() * kDeg << '\n';
+    };
+    line(sweep.baseline);
+    for (const auto& cell : sweep.cells) line(cell);
+    f.close();
+    if (!so.png.empty()) {
+      std::ostringstream extra;
+      extra << "--title '" << law_label(cfg.controller) << ", " << o.grid.n_phi1 << "x" << o.grid.n_omega1
+            << " grid, seed " << o.seed << ": ideal board catches " << sweep.baseline.caught << " of "
+            << sweep.grid_points << ", phi1 max " << std::fixed << std::setprecision(2)
+            << sweep.baseline.phi1_max() * kDeg << " deg'";
+      run_plot("sensors", path, so.png, extra.str());
+    }
+  }
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -668,10 +849,29 @@ int main(int argc, char** argv) {
   study->add_option("--csv", studyopt.csv, "CSV output (default stdout)");
   study->add_option("--plot", studyopt.png, "PNG output (basin coverage against c0)");
 
+  auto* sens = app.add_subcommand("sensors", "the basin through the board's sensors: wheel-encoder resolution x IMU noise");
+  common.add_to(sens);
+  common.add_controller(sens);
+  SensorsOptions sensopt;
+  sens->add_option("--wheel-cpr", sensopt.wheel_cpr, "wheel-encoder counts per wheel revolution, a comma list or FROM:TO:STEP (the joint encoder has 2x; default 256,512,1024,4096, --quick 256,1024)");
+  sens->add_option("--imu-noise", sensopt.imu_noise, "IMU angle noise sigma [rad], a comma list or FROM:TO:STEP (default 0,0.003,0.01,0.03, --quick 0,0.03)");
+  sens->add_option("--joint-cpr", sensopt.joint_cpr, "joint-encoder counts per revolution for every board (default 0: 2x the wheel's)");
+  sens->add_option("--rate-noise-factor", sensopt.rate_noise_factor, "IMU rate noise sigma = this x the angle sigma [1/s]")->capture_default_str();
+  sens->add_option("--grid", sensopt.grid, "N (N x N) or NxM grid over (phi1, omega1), the Fig. 2 window (default 7; --quick 3)");
+  sens->add_flag("--quick", sensopt.quick, "CI-sized run: 3x3 grid, 2 x 2 boards, 4 deg line scan");
+  sens->add_option("--horizon", sensopt.horizon, "simulated time per start [s]")->capture_default_str();
+  sens->add_option("--seed", sensopt.seed, "noise seed (every board gets the same streams)")->capture_default_str();
+  sens->add_option("--threads", sensopt.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
+  sens->add_option("--json", sensopt.json, "write the sweep as JSON to FILE");
+  sens->add_option("--csv", sensopt.csv, "write the table as CSV to FILE");
+  sens->add_option("--out,--plot", sensopt.png, "PNG output (heat maps of the ratio to the ideal board and of phi1 max)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int rc = app.exit(e);
+    if (rc != 0 && sens->parsed()) return 2;  // sensors: a bad option value exits 2 (the message names it)
+    return rc;
   }
   try {
     if (*lin) return cmd_linearize(common);
@@ -681,6 +881,7 @@ int main(int argc, char** argv) {
     if (*dom) return cmd_domain(common, domopt);
     if (*tune) return cmd_tune(common, tuneopt);
     if (*study) return cmd_spring_study(common, studyopt);
+    if (*sens) return cmd_sensors(common, sensopt);
   } catch (const segway::config::ConfigError& e) {
     std::cerr << "segway-analysis: config error: " << e.what() << "\n";
     return 2;

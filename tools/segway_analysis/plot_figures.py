@@ -2,7 +2,8 @@
 """PNG figures for segway-analysis and for demo runs (Debian's python3-matplotlib).
 
 Usage: plot_figures.py KIND CSV PNG [--title T]
-KIND: limit-angle (Fig. 3), transient (Fig. 4), doa (Fig. 2), telemetry (a demo run).
+KIND: limit-angle (Fig. 3), transient (Fig. 4), doa (Fig. 2), domain, spring, telemetry (a demo run),
+sensors (segway-analysis sensors: basin against encoder resolution and IMU noise).
 """
 import argparse
 import csv
@@ -160,16 +161,52 @@ def telemetry(rows, png, title):
     fig.savefig(png, dpi=110)
 
 
+def sensors(rows, png, title):
+    """Heat maps over wheel-encoder resolution x IMU noise: the fraction caught as a ratio to the
+    ideal board, and the largest initial lean caught on the line omega1 = 0."""
+    ideal = [r for r in rows if r["ideal"] == "1"]
+    cells = [r for r in rows if r["ideal"] != "1"]
+    cprs = sorted({int(r["wheel_cpr"]) for r in cells})
+    sigmas = sorted({float(r["imu_noise_rad"]) for r in cells})
+    noisy = [r for r in cells if float(r["imu_noise_rad"]) > 0]
+    factor = float(noisy[0]["imu_rate_noise_rad_s"]) / float(noisy[0]["imu_noise_rad"]) if noisy else 0.0
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    panels = (("ratio", "caught / ideal board's caught", 0.0, 1.0, "{:.2f}"),
+              ("phi1_max_deg", "largest φ1 caught on ω1 = 0 [deg]", 0.0,
+               float(ideal[0]["phi1_max_deg"]) if ideal else None, "{:.1f}"))
+    for ax, (key, label, vmin, vmax, fmt) in zip(axes, panels):
+        grid = [[float("nan")] * len(sigmas) for _ in cprs]
+        for r in cells:
+            grid[cprs.index(int(r["wheel_cpr"]))][sigmas.index(float(r["imu_noise_rad"]))] = float(r[key])
+        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)
+        for i in range(len(cprs)):
+            for j in range(len(sigmas)):
+                v = grid[i][j]
+                ax.text(j, i, fmt.format(v), ha="center", va="center", fontsize=9,
+                        color="white" if v < 0.5 * (vmax or 1.0) else "black")
+        ax.set_xticks(range(len(sigmas)), [f"{s:g}" for s in sigmas])
+        ax.set_yticks(range(len(cprs)), [str(c) for c in cprs])
+        ax.set_xlabel(f"IMU angle noise σ [rad] (rate noise {factor:g}σ rad/s)")
+        ax.set_ylabel("wheel encoder [counts/rev] (joint: " + ("2×" if all(
+            int(r["joint_cpr"]) == 2 * int(r["wheel_cpr"]) for r in cells) else "see the table") + ")")
+        ax.set_title(label, fontsize=9)
+        fig.colorbar(im, ax=ax)
+    fig.suptitle(title or "How the board's sensors shape the basin", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "domain", "spring", "telemetry"])
+    ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "domain", "spring", "telemetry",
+                                       "sensors"])
     ap.add_argument("csv")
     ap.add_argument("png")
     ap.add_argument("--title", default="")
     a = ap.parse_args()
     rows = read(a.csv)
     {"limit-angle": limit_angle, "transient": transient, "doa": doa, "domain": domain, "spring": spring,
-     "telemetry": telemetry}[a.kind](
+     "telemetry": telemetry, "sensors": sensors}[a.kind](
         rows, a.png, a.title)
 
 
