@@ -62,6 +62,46 @@ static void BM_PlantStep1ms(benchmark::State& state) {
 }
 BENCHMARK(BM_PlantStep1ms);
 
+// The same 1 ms step by the fixed-step RK4 path (20 sub-steps of 50 µs), the cheap
+// integrator for a real-time plant at high rates (simulation.integrator: rk4).
+static void BM_PlantStep1msRk4(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
+  SimulatorOptions o;
+  o.integrator = Integrator::kRk4;
+  Simulator sim(m, o);
+  sim.reset(0.0, fig4_initial_state());
+  long k = 0;
+  for (auto _ : state) {
+    if (++k % 10000 == 0) sim.reset(0.0, fig4_initial_state());
+    benchmark::DoNotOptimize(sim.step(law.voltage(sim.state()), 1e-3));
+  }
+}
+BENCHMARK(BM_PlantStep1msRk4);
+
+// At 5 kHz the simulated plant integrates twice a period (to the command's arrival, then to
+// the tick): two 100 µs steps, each a re-initialisation for CVODE.
+static void BM_PlantPeriod5kHz(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
+  const ControlLaw& law = *law_ptr;
+  SimulatorOptions o;
+  o.integrator = state.range(0) ? Integrator::kRk4 : Integrator::kCvode;
+  Simulator sim(m, o);
+  sim.reset(0.0, fig4_initial_state());
+  long k = 0;
+  double u = 0;
+  for (auto _ : state) {
+    if (++k % 50000 == 0) sim.reset(0.0, fig4_initial_state());
+    benchmark::DoNotOptimize(sim.step(u, 3e-5));
+    u = law.voltage(sim.state());
+    benchmark::DoNotOptimize(sim.step(u, 1.7e-4));
+  }
+  state.SetLabel(state.range(0) ? "rk4" : "cvode");
+}
+BENCHMARK(BM_PlantPeriod5kHz)->Arg(0)->Arg(1);
+
 static void BM_BasinMap101x101(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
   const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));

@@ -222,6 +222,24 @@ Key one_of(std::string path, Binding<std::string> b, std::string noun, std::vect
   return k;
 }
 
+/// simulation.integrator: the enum of SimulatorOptions, read and shown as its name.
+Key integrator(std::string path, std::string doc) {
+  Key k{{path, "string", "", "", "one of: cvode, rk4", std::move(doc)}, {}, {}, {}};
+  k.read = [path](const YAML::Node& n, Draft& d) {
+    const std::string v = to_text(n, path);
+    if (v == "cvode")
+      d.cfg.simulation.integrator = Integrator::kCvode;
+    else if (v == "rk4")
+      d.cfg.simulation.integrator = Integrator::kRk4;
+    else
+      throw ConfigError(path, "unknown integrator '" + v + "' (known: cvode, rk4)");
+  };
+  k.value_text = [](const Draft& d) {
+    return std::string(d.cfg.simulation.integrator == Integrator::kRk4 ? "rk4" : "cvode");
+  };
+  return k;
+}
+
 /// Exactly N numbers, each obeying the rule; a refusal names the element: key[i].
 template <std::size_t N>
 Key numbers(std::string path, Binding<std::array<double, N>> b, Interval each, std::string units, std::string doc) {
@@ -395,6 +413,11 @@ const std::vector<Key>& keys() {
 
       number("simulation.rtol", cfg(&C::simulation, &S::rtol), open_interval(0, 1), "", "CVODE relative tolerance"),
       number("simulation.atol", cfg(&C::simulation, &S::atol), greater(0), "", "CVODE absolute tolerance"),
+      integrator("simulation.integrator",
+                 "how the plant's simulation steps: cvode (adaptive BDF, the reference) or rk4 (fixed step, cheaper "
+                 "at high loop rates; docs/performance.md)"),
+      number("simulation.rk4_max_step", cfg(&C::simulation, &S::rk4_max_step), closed_interval(1e-7, 1e-2), "s",
+             "rk4: the longest sub-step"),
       number("simulation.initial_state.phi0_deg", degrees(kPhi0), any_value(), "deg", "initial wheel angle φ0"),
       number("simulation.initial_state.phi1_deg", degrees(kPhi1), open_interval(-90, 90), "deg",
              "initial first link angle φ1 from the vertical"),

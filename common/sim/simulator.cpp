@@ -44,8 +44,8 @@ struct SimulatorRhs {
 };
 
 Simulator::Simulator(const SegwayModel& model, const SimulatorOptions& options) : model_(model), options_(options) {
-  if (!(options_.rtol > 0 && options_.atol > 0 && options_.max_steps > 0))
-    throw std::invalid_argument("simulator tolerances and max_steps must be > 0");
+  if (!(options_.rtol > 0 && options_.atol > 0 && options_.max_steps > 0 && options_.rk4_max_step > 0))
+    throw std::invalid_argument("simulator tolerances, max_steps and rk4_max_step must be > 0");
   try {
     SUNContext ctx = nullptr;
     check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create");
@@ -113,6 +113,7 @@ void Simulator::reinit() {
 
 StepStatus Simulator::step(double u, double dt) {
   if (!std::isfinite(u) || !(dt > 0.0) || !std::isfinite(dt)) return StepStatus::kInvalidInput;
+  if (options_.integrator == Integrator::kRk4) return step_rk4(u, dt);
   if (u != held_u_ || needs_reinit_) {
     held_u_ = u;
     reinit();
@@ -128,6 +129,28 @@ StepStatus Simulator::step(double u, double dt) {
   }
   t_ = t_out;  // CVODE stops exactly at the stop time
   x_ = Eigen::Map<const Vector6>(N_VGetArrayPointer(y));
+  return StepStatus::kOk;
+}
+
+StepStatus Simulator::step_rk4(double u, double dt) noexcept {
+  // Classic RK4 on equal sub-steps no longer than rk4_max_step; u is constant over dt (the
+  // zero-order hold), so there is no discontinuity inside.
+  held_u_ = u;
+  needs_reinit_ = true;  // a later CVODE call starts afresh from this state
+  const auto n = static_cast<long>(std::ceil(dt / options_.rk4_max_step - 1e-9));
+  const long steps = n < 1 ? 1 : n;
+  const double h = dt / static_cast<double>(steps);
+  Vector6 x = x_;
+  for (long i = 0; i < steps; ++i) {
+    const Vector6 k1 = model_.derivative(x, u);
+    const Vector6 k2 = model_.derivative(x + 0.5 * h * k1, u);
+    const Vector6 k3 = model_.derivative(x + 0.5 * h * k2, u);
+    const Vector6 k4 = model_.derivative(x + h * k3, u);
+    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+  if (!x.allFinite()) return StepStatus::kSolverFailure;  // state stays at the last good value
+  x_ = x;
+  t_ += dt;
   return StepStatus::kOk;
 }
 

@@ -9,10 +9,18 @@
 
 namespace segway {
 
+/// How step() integrates. CVODE (BDF, adaptive) is the reference; RK4 with a fixed step is
+/// the cheap one for a real-time plant at high rates: no re-initialisation at each voltage
+/// change, a known cost per period (checked against CVODE on the Fig. 4 transient in
+/// tests/unit/test_model.cpp). run_closed_loop() always uses CVODE.
+enum class Integrator : std::uint8_t { kCvode, kRk4 };
+
 struct SimulatorOptions {
   double rtol = 1e-10;   ///< CVODE relative tolerance
   double atol = 1e-12;   ///< CVODE absolute tolerance
   long max_steps = 100000;  ///< internal steps per call before giving up
+  Integrator integrator = Integrator::kCvode;
+  double rk4_max_step = 5e-5;  ///< RK4: longest sub-step [s]; a step of dt takes ceil(dt / this) sub-steps
 };
 
 /// Status of a step: the loop checks it; no exception is thrown after construction.
@@ -54,6 +62,7 @@ class Simulator {
  private:
   friend struct SimulatorRhs;  // the CVODE callback in simulator.cpp
   int evaluate(const double* x, double* dx) const noexcept;
+  StepStatus step_rk4(double u, double dt) noexcept;
   bool begin_closed_loop(const ControlLaw& law, double t_end);
   int one_step(double t_end);  // CVode in ONE_STEP mode; copies the state to x_
   void end_closed_loop();

@@ -5,6 +5,7 @@ add_library(segway_alloc_counter STATIC ${PROJECT_SOURCE_DIR}/tests/support/allo
 target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tests/support)
 
 add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_config_fuzz.cpp test_allocation.cpp test_maxdoa.cpp
+                                 test_integrators.cpp
                                  test_rt.cpp)
 target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt
                       yaml-cpp GTest::gtest_main)
