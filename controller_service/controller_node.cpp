@@ -67,6 +67,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
       last_seq_ = state_.seq();
       epoch_ = state_.plant_epoch();
       have_last_ = true;
+      command_.received_ns(timing::monotonic_ns());
       if (!step_(state_, command_)) {
         const std::uint64_t n = ++k.rejected_states;
         if (n <= 20 || n % 1000 == 0)
@@ -74,6 +75,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
                static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(n));
         continue;
       }
+      command_.sent_ns(timing::monotonic_ns());
       if (node_.command_writer_ && node_.command_writer_->write(&command_)) {
         if (k.commands++ == 0)
           emit("first_command", R"("state_seq":%llu,"since_start_ms":%.3f)",

@@ -47,6 +47,11 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       const Verdict v = node_.gate_.offer(c, now, &sw);
       if (v == Verdict::kApplied) {
         node_.rtt_.record(now - c.state_stamp_ns);
+        if (sample_.received_ns() > 0 && sample_.sent_ns() >= sample_.received_ns()) {
+          node_.stage_to_controller_.record(sample_.received_ns() - c.state_stamp_ns);
+          node_.stage_controller_.record(sample_.sent_ns() - sample_.received_ns());
+          node_.stage_to_plant_.record(now - sample_.sent_ns());
+        }
         node_.command_slot_.store(AcceptedCommand{c.voltage, now, c.state_seq, c.state_stamp_ns, c.controller_id});
         node_.wakeup_.post();
         if (node_.gate_.switches() != switches)
@@ -191,6 +196,7 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
   // Record the stamp before the state can be answered.
   published_.published(seq, stamp);
   state_writer_->write(&state_sample_);
+  stage_publish_.record(timing::monotonic_ns() - stamp);
   ++states_published_;
 }
 
@@ -357,6 +363,7 @@ int PlantNode::run_real_time() {
         u = clamp_to_bound(cmd.voltage, flags);
         rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
         err = backend_.write(u);
+        stage_apply_.record(timing::monotonic_ns() - cmd.arrival_ns);
         wrote = true;
         break;
       }
@@ -382,6 +389,7 @@ int PlantNode::run_real_time() {
     if (err != BackendError::kNone) break;
     m = next;
     const std::int64_t gap = m.stamp_ns - prev_stamp;
+    wakeup_late_.record(std::abs(gap - period_ns_));  // the measurement stream's jitter
     if (gap > period_ns_ + period_ns_ / 2) overruns_ += static_cast<std::uint64_t>((gap + period_ns_ / 2) / period_ns_ - 1);
     prev_stamp = m.stamp_ns;
     publish(++seq, m, u, flags);
@@ -478,7 +486,26 @@ std::string PlantNode::summary_json() const {
                       {"omega0", last_.x[3]},
                       {"omega1", last_.x[4]},
                       {"omega2", last_.x[5]}};
-  j["rtt_us"] = {{"count", rtt_.count()}, {"p50", num(p50)}, {"p99", num(p99)}, {"max", num(rtt_.count() ? rtt_.max_us() : NAN)}};
+  auto dist = [&](const rt::LatencyHistogram& h) {
+    json d = {{"count", h.count()}};
+    for (const auto& [name, q] : {std::pair{"p50", 0.5}, {"p90", 0.9}, {"p99", 0.99}, {"p999", 0.999}})
+      d[name] = num(h.count() ? h.quantile_us(q) : NAN);
+    d["max"] = num(h.count() ? h.max_us() : NAN);
+    return d;
+  };
+  j["rtt_us"] = dist(rtt_);
+  (void)p50;
+  (void)p99;
+  // The round trip's distribution, for plots: (quantile, µs) pairs.
+  json qs = json::array();
+  if (rtt_.count())
+    for (const double q : {0.001, 0.01, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 0.995, 0.999})
+      qs.push_back({q, rtt_.quantile_us(q)});
+  j["rtt_us"]["quantiles"] = qs;
+  j["stages_us"] = {{"plant_publish", dist(stage_publish_)},      {"to_controller", dist(stage_to_controller_)},
+                    {"controller_work", dist(stage_controller_)}, {"to_plant", dist(stage_to_plant_)},
+                    {"plant_apply", dist(stage_apply_)}};
+  j["wakeup_jitter_us"] = dist(wakeup_late_);
   j["states_published"] = states_published_;
   j["plant_epoch"] = epoch_;
   j["commands_applied"] = gate_.count(Verdict::kApplied);

@@ -100,6 +100,11 @@ class PlantNode {
   CommandGate gate_;           ///< the command rules and the controller arbitration (listener thread)
   rt::SeqLock<AcceptedCommand> command_slot_;
   rt::LatencyHistogram rtt_;
+  // Where the round trip goes (one host: the controller's stamps are on this clock too):
+  // state stamp → controller read → command written → command at the plant → voltage applied.
+  rt::LatencyHistogram stage_to_controller_{20000}, stage_controller_{20000}, stage_to_plant_{20000};
+  rt::LatencyHistogram stage_publish_{20000}, stage_apply_{20000};  // loop thread
+  rt::LatencyHistogram wakeup_late_{20000};  // loop thread: |measurement interval − period|
   SafeStopLatch latch_;        ///< SAFE_STOP from the supervisor (safety listener → loop)
   rt::Wakeup wakeup_;          ///< the listeners wake the loop on an applied command or a latch
 
