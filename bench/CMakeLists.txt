@@ -4,3 +4,8 @@ target_link_libraries(segway_bench PRIVATE segway::core benchmark::benchmark)
 
 add_executable(udp_pingpong udp_pingpong.cpp)
 target_link_libraries(udp_pingpong PRIVATE segway::rt segway::timing CLI11::CLI11)
+
+if(SEGWAY_BUILD_DDS)
+  add_executable(dds_pingpong dds_pingpong.cpp)
+  target_link_libraries(dds_pingpong PRIVATE segway::dds segway::idl segway::rt segway::timing CLI11::CLI11)
+endif()

@@ -94,8 +94,13 @@ int main(int argc, char** argv) {
   sendto(fd, &q, 1, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
   waitpid(child, nullptr, 0);
   std::printf("{\"rate_hz\": %.0f, \"payload_bytes\": %d, \"count\": %llu, \"lost\": %llu, \"p50_us\": %.1f, "
-              "\"p99_us\": %.1f, \"max_us\": %.1f, \"overruns\": %llu}\n",
+              "\"p90_us\": %.1f, \"p99_us\": %.1f, \"p999_us\": %.1f, \"max_us\": %.1f, \"overruns\": %llu, \"quantiles\": [",
               rate, payload, static_cast<unsigned long long>(rtt.count()), static_cast<unsigned long long>(lost),
-              rtt.quantile_us(0.5), rtt.quantile_us(0.99), rtt.max_us(), static_cast<unsigned long long>(timer.overruns()));
+              rtt.quantile_us(0.5), rtt.quantile_us(0.9), rtt.quantile_us(0.99), rtt.quantile_us(0.999), rtt.max_us(),
+              static_cast<unsigned long long>(timer.overruns()));
+  const double qs[] = {0.001, 0.01, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 0.995, 0.999};
+  for (std::size_t i = 0; i < sizeof qs / sizeof qs[0]; ++i)
+    std::printf("%s[%g, %.1f]", i ? ", " : "", qs[i], rtt.count() ? rtt.quantile_us(qs[i]) : 0.0);
+  std::printf("]}\n");
   return 0;
 }

@@ -2,6 +2,7 @@ find_package(nlohmann_json REQUIRED)
 add_library(segway_controller_node controller_node.cpp)
 target_include_directories(segway_controller_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segway_controller_node PUBLIC segway::core segway::config segway::dds segway::idl segway::rt segway::timing
+                      segway::service
                       PRIVATE nlohmann_json::nlohmann_json segway_warnings)
 
 add_executable(segway-controller main.cpp)

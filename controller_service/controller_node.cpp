@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rt/thread.h"
+#include "service/service.h"
 #include "timing/periodic.h"
 
 namespace segway::controller {
@@ -163,6 +164,7 @@ std::string ControllerNode::summary_json() const {
   j["states_lost"] = counters_.lost_states.load();
   j["write_failures"] = counters_.write_failures.load();
   j["events_dropped"] = events_.dropped();
+  j["cpu_seconds"] = service::process_cpu_seconds();
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()}};
   j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()}};

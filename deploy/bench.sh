@@ -1,12 +1,27 @@
 #!/usr/bin/env bash
 # Runs the benchmarks and reports each as a ratio to BM_Baseline of the same run.
-#   deploy/bench.sh [--loop] [OUT_DIR]   --loop also compares the three-process loop's round
-#   trip with a raw UDP ping-pong baseline, both at 1 kHz in the same run.
+#   deploy/bench.sh [OUT_DIR]
+#   deploy/bench.sh --loop [--rates 100,1000,2000,5000,10000] [--seconds N] [--rt-priority P]
+#                   [--qos-profile default|udp] [--variants LIST] [--out DIR]
+# --loop also runs the real plant, controller and supervisor at each rate, and in the same
+# run at the same rate, priority and payload two baselines: a raw UDP ping-pong and a bare
+# Fast DDS ping-pong with the loop's types and QoS (deploy/bench_loop.py; docs/performance.md).
+# Google Benchmark's output: OUT/bench.json; the loop's: OUT/bench_loop.json and .png.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-loop=0
-[ "${1:-}" = --loop ] && { loop=1; shift; }
-out=${1:-runs/bench-$(date +%Y%m%d-%H%M%S)}
+loop=0 out="" loop_args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --loop) loop=1; shift ;;
+    --out) out=$2; shift 2 ;;
+    --rates|--seconds|--rt-priority|--qos-profile|--variants) loop_args+=("$1" "$2"); shift 2 ;;
+    -h|--help) sed -n '2,9p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -*) echo "bench.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+    *) out=$1; shift ;;
+  esac
+done
+[ "$loop" = 1 ] || [ ${#loop_args[@]} -eq 0 ] || { echo "bench.sh: ${loop_args[0]} needs --loop" >&2; exit 2; }
+out=${out:-runs/bench-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
 deploy/install-deps.sh >/dev/null
 deploy/build.sh >/dev/null
@@ -28,22 +43,5 @@ print(f"(baseline: 6x6 matrix-vector product, {base:.1f} ns on this machine now;
       f" {j['context']['num_cpus']} cpus)")
 PY
 if [ "$loop" = 1 ]; then
-  # The loop's round trip against a raw UDP ping-pong between two processes, both at 1 kHz,
-  # in this same session, at normal priority and at SCHED_FIFO 20 (where permitted).
-  for rt in 0 20; do
-    pre=()
-    if [ "$rt" -gt 0 ]; then chrt -f "$rt" true 2>/dev/null || continue; pre=(chrt -f "$rt"); fi
-    "${pre[@]}" build/bench/udp_pingpong --rate 1000 --duration 10 >"$out/udp_rt$rt.json"
-    deploy/demo.sh --duration 10 --out "$out/loop_rt$rt" --rt-priority "$rt" >/dev/null
-    /usr/bin/python3 - "$out/udp_rt$rt.json" "$out/loop_rt$rt/summary.json" "$rt" <<'PY'
-import json, sys
-u = json.load(open(sys.argv[1]))
-d = json.load(open(sys.argv[2]))["rtt_us"]
-prio = "SCHED_FIFO " + sys.argv[3] if sys.argv[3] != "0" else "normal priority"
-print(f"loop round trip at 1 kHz, {prio}:")
-print(f"  raw UDP ping-pong (baseline): p50 {u['p50_us']:.0f} us, p99 {u['p99_us']:.0f} us, max {u['max_us']:.0f} us ({u['lost']} lost)")
-print(f"  DDS state->command->plant   : p50 {d['p50']:.0f} us, p99 {d['p99']:.0f} us, max {d['max']:.0f} us")
-print(f"  ratio to baseline           : p50 {d['p50'] / u['p50_us']:.1f}x, p99 {d['p99'] / u['p99_us']:.1f}x")
-PY
-  done
+  /usr/bin/python3 deploy/bench_loop.py --out "$out" "${loop_args[@]}"
 fi

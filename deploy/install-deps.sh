@@ -15,6 +15,7 @@ packages=(
   libgtest-dev libgmock-dev                 # tests
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
+  stress-ng                                 # the loaded-machine case of deploy/bench.sh --loop
 )
 
 missing=()

@@ -528,6 +528,7 @@ std::string PlantNode::summary_json() const {
   j["telemetry_rows_dropped"] = telemetry_.dropped();
   j["events_dropped"] = events_.dropped();
   j["wall_seconds"] = wall_seconds_;
+  j["cpu_seconds"] = service::process_cpu_seconds();
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
                           {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};

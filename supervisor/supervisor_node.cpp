@@ -251,6 +251,7 @@ std::string SupervisorNode::summary_json() const {
   j["standby_lost"] = standby_lost_;
   j["statuses_published"] = statuses_;
   j["events_dropped"] = events_.dropped();
+  j["cpu_seconds"] = service::process_cpu_seconds();
   j["max_margin"] = max_margin_.load();
   j["strip_available"] = strip_.has_value();
   j["recovery_checks"] = recovery_checks_;

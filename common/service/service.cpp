@@ -1,5 +1,7 @@
 #include "service/service.h"
 
+#include <sys/resource.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -83,6 +85,13 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
     refuse(name, e.what());
   }
   return cfg;
+}
+
+double process_cpu_seconds() {
+  rusage r{};
+  getrusage(RUSAGE_SELF, &r);
+  auto sec = [](const timeval& t) { return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_usec) * 1e-6; };
+  return sec(r.ru_utime) + sec(r.ru_stime);
 }
 
 void install_signal_handlers() {

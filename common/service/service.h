@@ -61,4 +61,7 @@ std::uint64_t reset_requests();
 /// Writes text to a file atomically (temp file + rename). @throws std::runtime_error.
 void write_file(const std::string& path, const std::string& text);
 
+/// CPU time this process used so far, user + system [s] (for the summaries' cpu_seconds).
+double process_cpu_seconds();
+
 }  // namespace segway::service

@@ -1,0 +1,256 @@
+#!/usr/bin/python3
+"""The loop's round trip at several rates, beside its two baselines run in the same session at
+the same rate, priority and payload: a raw UDP ping-pong (bench/udp_pingpong) and a bare Fast
+DDS ping-pong with the loop's types and QoS (bench/dds_pingpong). Writes DIR/bench_loop.json
+(schema in docs/performance.md), DIR/bench_loop.png, and prints a table.
+
+Called by deploy/bench.sh --loop; see --help."""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BUILD = os.path.join(ROOT, "build")
+PLANT_STATE_BYTES = 120  # the serialized PlantState (CDR), the UDP baseline's payload
+
+
+def log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def prefix(rt):
+    return ["chrt", "-f", str(rt)] if rt > 0 else []
+
+
+def rt_permitted(rt):
+    return rt == 0 or subprocess.run(["chrt", "-f", str(rt), "true"], capture_output=True).returncode == 0
+
+
+def dist(d):
+    """The rtt_us block of the schema from a service summary or a baseline's output."""
+    if "p50_us" in d:  # a baseline
+        return {k: d.get(k + "_us") for k in ("p50", "p90", "p99", "p999", "max")}
+    return {k: d.get(k) for k in ("p50", "p90", "p99", "p999", "max")}
+
+
+def baseline(kind, hz, seconds, rt, profile, domain):
+    exe = os.path.join(BUILD, "bench", kind)
+    if kind == "udp_pingpong":
+        cmd = [exe, "--rate", str(hz), "--duration", str(seconds), "--payload", str(PLANT_STATE_BYTES)]
+    else:
+        cmd = [exe, "--rate", str(hz), "--duration", str(seconds), "--domain", str(domain), "--qos-profile", profile,
+               "--qos-file", os.path.join(ROOT, "deploy", "qos", "segway_qos.xml")]
+    out = subprocess.run(prefix(rt) + cmd, capture_output=True, text=True, timeout=seconds + 60)
+    if out.returncode != 0:
+        log(f"  {kind} at {hz} Hz failed ({out.returncode}): {out.stderr.strip()[-300:]}")
+        return None
+    j = json.loads(out.stdout.strip().splitlines()[-1])
+    return {"hz": hz, "rtt_us": dist(j), "lost": j["lost"], "quantiles": j.get("quantiles", [])}
+
+
+def loop_run(hz, seconds, rt, profile, domain, run, sets):
+    period_us = int(round(1e6 / hz))
+    shutil.rmtree(run, ignore_errors=True)
+    args = [os.path.join(ROOT, "deploy", "launch.sh"), "run", run, "--domain", str(domain), "--duration", str(seconds),
+            "--rt-priority", str(rt), "--qos-profile", profile, "--",
+            "--set", f"loop.period_us={period_us}", "--set", f"loop.deadline_us={period_us + 2000}",
+            "--set", f"loop.command_timeout_us={max(3000, 3 * period_us)}",
+            # near upright: the loop's cost, not the Fig. 4 transient's
+            "--set", "simulation.initial_state.phi1_deg=1", "--set", "simulation.initial_state.phi2_deg=0",
+            "--set", "simulation.initial_state.omega0=0"]
+    for s in sets:
+        args += ["--set", s]
+    rc = subprocess.run(args, capture_output=True, text=True, timeout=seconds + 120).returncode
+    try:
+        p = json.load(open(os.path.join(run, "plant.json")))
+        c = json.load(open(os.path.join(run, "controller.json")))
+        s = json.load(open(os.path.join(run, "supervisor.json")))
+    except (OSError, ValueError) as e:
+        log(f"  loop at {hz} Hz: no summaries ({e}); see {run}")
+        return None
+    states = p["states_published"]
+    applied = p["commands_applied"]
+    wall = max(p["wall_seconds"], 1e-9)
+    misses = {}
+    for who, j in (("plant", p), ("controller", c), ("supervisor", s)):
+        misses[who] = sum(j["deadline_misses"].values())
+    return {
+        "hz": hz,
+        "exit_code": rc,
+        "stabilized": p["stabilized"],
+        "states": states,
+        "rtt_us": dist(p["rtt_us"]),
+        "unanswered_fraction": max(0, states - applied) / max(states, 1),
+        "deadline_misses": misses,
+        "wakeup_jitter_us": {"p50": p["wakeup_jitter_us"]["p50"], "p99": p["wakeup_jitter_us"]["p99"]},
+        "cpu_percent": {who: 100.0 * j.get("cpu_seconds", 0) / wall
+                        for who, j in (("plant", p), ("controller", c), ("supervisor", s))},
+        "stages_us": {k: {"p50": v["p50"], "p99": v["p99"]} for k, v in p.get("stages_us", {}).items()},
+        "loop_overruns": p["loop_overruns"],
+        "dispatch": c.get("dispatch"),
+        "quantiles": p["rtt_us"].get("quantiles", []),
+        "run_dir": os.path.relpath(run, ROOT),
+    }
+
+
+def fmt(v):
+    return "-" if v is None else f"{v:.0f}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--rates", default="100,1000,2000,5000,10000", help="loop rates [Hz], comma-separated")
+    ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
+    ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
+    ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
+    ap.add_argument("--variants", default="listener,rk4,pmqos,normal,udp,stress",
+                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, rk4, pmqos, normal, udp, "
+                         "stress; '' for none")
+    ap.add_argument("--domain", type=int, default=180)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+    try:
+        rates = [int(r) for r in a.rates.split(",") if r]
+    except ValueError:
+        sys.exit(f"bench_loop: --rates must be integers in Hz, got '{a.rates}'")
+    if any(r < 10 or r > 20000 for r in rates):
+        sys.exit("bench_loop: --rates must be within 10..20000 Hz")
+    variants = [v for v in a.variants.split(",") if v]
+    for v in variants:
+        if v not in ("listener", "rk4", "pmqos", "normal", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (listener, rk4, pmqos, normal, udp, stress)")
+    rt = a.rt_priority
+    if not rt_permitted(rt):
+        log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
+        rt = 0
+    os.makedirs(a.out, exist_ok=True)
+    subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+    result = {"machine": {"cpus": os.cpu_count(), "host": os.uname().nodename, "kernel": os.uname().release},
+              "settings": {"seconds": a.seconds, "rt_priority": rt, "qos_profile": a.qos_profile},
+              "rates": [], "baselines": {"raw_udp": [], "fastdds_pingpong": []}, "variants": []}
+    domain = a.domain
+    t0 = time.time()
+
+    def one_rate(hz, prio, profile, sets=(), stress=False, name=None):
+        nonlocal domain
+        domain += 1
+        tag = name or "default"
+        log(f"== {hz} Hz, {tag}: raw UDP, bare Fast DDS, the loop ({a.seconds:.0f} s each; {time.time() - t0:.0f} s so far)")
+        hog = None
+        if stress:
+            hog = subprocess.Popen(["stress-ng", "--cpu", "1", "--timeout", str(int(3 * a.seconds + 90))],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            time.sleep(1)
+        try:
+            u = baseline("udp_pingpong", hz, a.seconds, prio, profile, domain)
+            d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain + 40)
+            lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets))
+        finally:
+            if hog:
+                hog.terminate()
+                hog.wait()
+        if lp:
+            lp["baseline_p50_ratio"] = {
+                "raw_udp": (lp["rtt_us"]["p50"] / u["rtt_us"]["p50"]) if u and u["rtt_us"]["p50"] else None,
+                "fastdds_pingpong": (lp["rtt_us"]["p50"] / d["rtt_us"]["p50"]) if d and d["rtt_us"]["p50"] else None}
+            lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d}
+            log(f"   loop p50 {fmt(lp['rtt_us']['p50'])} p99 {fmt(lp['rtt_us']['p99'])} us, unanswered "
+                f"{100 * lp['unanswered_fraction']:.3f} %; bare DDS p50 {fmt(d and d['rtt_us']['p50'])}, "
+                f"UDP p50 {fmt(u and u['rtt_us']['p50'])}")
+        return u, d, lp
+
+    for hz in rates:
+        u, d, lp = one_rate(hz, rt, a.qos_profile)
+        if u:
+            result["baselines"]["raw_udp"].append(u)
+        if d:
+            result["baselines"]["fastdds_pingpong"].append(d)
+        if lp:
+            result["rates"].append(lp)
+    plan = []
+    if "listener" in variants:
+        plan.append(("listener", 1000, rt, a.qos_profile, ["controller.dispatch=listener"], False))
+    if "rk4" in variants:
+        plan += [("rk4", hz, rt, a.qos_profile, ["simulation.integrator=rk4"], False) for hz in (5000, 10000)]
+    if "pmqos" in variants:
+        plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
+    if "normal" in variants and rt > 0:
+        plan.append(("normal_priority", 1000, 0, a.qos_profile, [], False))
+    if "udp" in variants and a.qos_profile != "udp":
+        plan.append(("udp_transport", 1000, rt, "udp", [], False))
+    if "stress" in variants:
+        if shutil.which("stress-ng"):
+            plan.append(("stress_other_core", 1000, rt, a.qos_profile, [], True))
+        else:
+            log("bench_loop: stress-ng not installed (deploy/install-deps.sh installs it); no stress variant")
+    for name, hz, prio, profile, sets, stress in plan:
+        u, d, lp = one_rate(hz, prio, profile, sets, stress, name)
+        if lp:
+            lp["name"] = name
+            lp["settings"] = {"rt_priority": prio, "qos_profile": profile, "sets": sets, "stress": stress}
+            result["variants"].append(lp)
+    result["seconds_total"] = time.time() - t0
+    path = os.path.join(a.out, "bench_loop.json")
+    with open(path, "w") as f:
+        json.dump(result, f, indent=2)
+        f.write("\n")
+
+    print(f"loop round trip (plant clock) vs baselines in the same run; SCHED_FIFO {rt}" if rt else
+          "loop round trip (plant clock) vs baselines in the same run; normal priority")
+    print(f"{'run':>22s} {'hz':>6s} | {'loop p50':>8s} {'p99':>6s} {'p999':>6s} {'unans %':>8s} {'misses':>6s} | "
+          f"{'DDS p50':>7s} {'p99':>5s} | {'UDP p50':>7s} {'p99':>5s} | {'x DDS':>5s} {'x UDP':>5s} | cpu % p/c/s")
+    for lp in result["rates"] + result["variants"]:
+        d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
+        r = lp["baseline_p50_ratio"]
+        cpu = lp["cpu_percent"]
+        print(f"{lp.get('name', 'default'):>22s} {lp['hz']:6d} | {fmt(lp['rtt_us']['p50']):>8s} {fmt(lp['rtt_us']['p99']):>6s} "
+              f"{fmt(lp['rtt_us']['p999']):>6s} {100 * lp['unanswered_fraction']:8.3f} {sum(lp['deadline_misses'].values()):6d} | "
+              f"{fmt(d and d['rtt_us']['p50']):>7s} {fmt(d and d['rtt_us']['p99']):>5s} | "
+              f"{fmt(u and u['rtt_us']['p50']):>7s} {fmt(u and u['rtt_us']['p99']):>5s} | "
+              f"{(r['fastdds_pingpong'] or 0):5.2f} {(r['raw_udp'] or 0):5.2f} | "
+              f"{cpu['plant']:.0f}/{cpu['controller']:.0f}/{cpu['supervisor']:.0f}")
+    if result["rates"]:
+        st = result["rates"][[x["hz"] for x in result["rates"]].index(1000)]["stages_us"] if 1000 in rates else \
+            result["rates"][0]["stages_us"]
+        print("stages at " + ("1 kHz" if 1000 in rates else f"{result['rates'][0]['hz']} Hz") + " (p50/p99 us): " +
+              ", ".join(f"{k} {fmt(v['p50'])}/{fmt(v['p99'])}" for k, v in st.items()))
+    print(f"wrote {path} ({result['seconds_total']:.0f} s)")
+    plot(result, os.path.join(a.out, "bench_loop.png"))
+
+
+def plot(result, png):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        log("bench_loop: no matplotlib; no PNG")
+        return
+    runs = result["rates"]
+    if not runs:
+        return
+    fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 3.6), sharey=True, squeeze=False)
+    for ax, lp in zip(axes[0], runs):
+        for label, q, style in (("loop", lp["quantiles"], "-"),
+                                ("bare Fast DDS", (lp["baselines"]["fastdds_pingpong"] or {}).get("quantiles", []), "--"),
+                                ("raw UDP", (lp["baselines"]["raw_udp"] or {}).get("quantiles", []), ":")):
+            if q:
+                ax.plot([v for _, v in q], [p for p, _ in q], style, label=label)
+        ax.set_xscale("log")
+        ax.set_title(f"{lp['hz']} Hz")
+        ax.set_xlabel("round trip [µs]")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("fraction of round trips ≤")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("state → command → plant, against the baselines of the same run")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    log(f"bench_loop: {png}")
+
+
+if __name__ == "__main__":
+    main()
