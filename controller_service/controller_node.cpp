@@ -137,8 +137,33 @@ void ControllerNode::control_thread(const ControllerOptions& options) {
   active.reserve(4);  // wait() fills it: no allocation on the loop
   thread_ready_.store(true);
   const eprosima::fastrtps::Duration_t timeout(0, 100000000);  // to see stop_ within 100 ms
+  // With spin_ns: sleep until spin_ns before the next state is due, then poll for it until
+  // spin_ns after (a CPU that never idles there wakes no later than the data): the cost is a
+  // core busy 2·spin_ns per period.
+  const std::int64_t spin = options.spin_ns, period = options.period_ns;
+  std::int64_t last_arrival = 0;
   while (!stop_.load(std::memory_order_relaxed)) {
-    if (waitset.wait(active, timeout) == ReturnCode_t::RETCODE_OK) state_listener_->process(state_reader_);
+    if (spin > 0 && last_arrival > 0) {
+      const std::int64_t due = last_arrival + period;
+      const std::int64_t sleep_ns = due - spin - timing::monotonic_ns();
+      bool got = false;
+      if (sleep_ns > 0 &&
+          waitset.wait(active, eprosima::fastrtps::Duration_t(0, static_cast<std::uint32_t>(sleep_ns))) ==
+              ReturnCode_t::RETCODE_OK)
+        got = true;  // early: take it now
+      while (!got && timing::monotonic_ns() < due + spin) got = state_reader_->get_unread_count() > 0;
+      if (got) {
+        last_arrival = timing::monotonic_ns();
+        state_listener_->process(state_reader_);
+        ++spin_hits_;
+        continue;
+      }
+      ++spin_misses_;  // late beyond the window: back to blocking
+    }
+    if (waitset.wait(active, timeout) == ReturnCode_t::RETCODE_OK) {
+      last_arrival = timing::monotonic_ns();
+      state_listener_->process(state_reader_);
+    }
   }
   waitset.detach_condition(condition);
 }
@@ -156,6 +181,7 @@ std::string ControllerNode::summary_json() const {
   nlohmann::json j;
   j["process"] = "controller";
   j["dispatch"] = thread_.joinable() ? "waitset" : "listener";
+  j["spin"] = {{"hits", spin_hits_.load()}, {"misses", spin_misses_.load()}};
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
   j["states_rejected"] = counters_.rejected_states.load();

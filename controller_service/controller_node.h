@@ -28,6 +28,8 @@ struct ControllerOptions {
   std::string dispatch = "waitset";      ///< waitset | listener (controller.dispatch)
   int rt_priority = 0;                   ///< SCHED_FIFO priority of the control thread (waitset; 0: normal)
   int cpu = -1;                          ///< CPU of the control thread (waitset; -1: any)
+  std::int64_t spin_ns = 0;              ///< poll this long either side of the next state's due time (waitset; 0: block)
+  std::int64_t period_ns = 1000000;      ///< loop.period_us: when the next state is due
 };
 
 /// The part of a control step that is not DDS: validate the state, compute, fill the command.
@@ -78,6 +80,7 @@ class ControllerNode {
   dds::fdds::DataReader* state_reader_ = nullptr;
   std::atomic<bool> stop_{false};
   std::atomic<bool> thread_ready_{false};
+  std::atomic<std::uint64_t> spin_hits_{0}, spin_misses_{0};
   std::string setup_failures_;  ///< written by the control thread before thread_ready_
   std::thread thread_;          ///< the control thread (waitset mode)
 };

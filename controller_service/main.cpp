@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
     const ControlLaw& law = *law_ptr;
     spdlog::info("control law: {}", describe_law(model, cfg.controller));
     o.dispatch = cfg.controller_service.dispatch;
+    o.spin_ns = cfg.controller_service.spin_us * 1000LL;
+    o.period_ns = cfg.loop.period_us * 1000LL;
     const rt::CpuLatencyRequest pm_qos(cfg.loop.cpu_dma_latency_us);
     if (cfg.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
       spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");

@@ -107,8 +107,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
-    ap.add_argument("--variants", default="listener,rk4,pmqos,normal,udp,stress",
-                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, rk4, pmqos, normal, udp, "
+    ap.add_argument("--variants", default="listener,spin,rk4,pmqos,normal,udp,stress",
+                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, udp, "
                          "stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
     ap.add_argument("--out", required=True)
@@ -121,8 +121,8 @@ def main():
         sys.exit("bench_loop: --rates must be within 10..20000 Hz")
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
-        if v not in ("listener", "rk4", "pmqos", "normal", "udp", "stress"):
-            sys.exit(f"bench_loop: unknown variant '{v}' (listener, rk4, pmqos, normal, udp, stress)")
+        if v not in ("listener", "spin", "rk4", "pmqos", "normal", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (listener, spin, rk4, pmqos, normal, udp, stress)")
     rt = a.rt_priority
     if not rt_permitted(rt):
         log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
@@ -176,6 +176,8 @@ def main():
         plan.append(("listener", 1000, rt, a.qos_profile, ["controller.dispatch=listener"], False))
     if "rk4" in variants:
         plan += [("rk4", hz, rt, a.qos_profile, ["simulation.integrator=rk4"], False) for hz in (5000, 10000)]
+    if "spin" in variants:
+        plan.append(("spin_50us", 1000, rt, a.qos_profile, ["controller.spin_us=50"], False))
     if "pmqos" in variants:
         plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
     if "normal" in variants and rt > 0:

@@ -124,10 +124,14 @@ case "$plant" in
   *) echo "launch.sh: unknown plant '$plant' (simulated, serial)" >&2; exit 2 ;;
 esac
 start_one supervisor "$bin/supervisor/segway-supervisor"
-start_one controller "$bin/controller_service/segway-controller" --controller-id 1
-[ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2
+# The loop threads (the plant's, the controller's WaitSet thread) one above the processes'
+# other threads: a Fast DDS thread of the same process never holds them off.
+loop_rt=()
+[ ${#launcher[@]} -gt 0 ] && loop_rt=(--rt-priority $((rt + 1)))
+start_one controller "$bin/controller_service/segway-controller" --controller-id 1 "${loop_rt[@]}"
+[ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2 "${loop_rt[@]}"
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
-  --wait-for-supervisor "${plant_args[@]}"
+  --wait-for-supervisor "${plant_args[@]}" "${loop_rt[@]}"
 sleep 0.3
 for n in board-sim supervisor controller controller-backup plant; do
   [ -f "$run/$n.pid" ] || continue

@@ -307,6 +307,14 @@ void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measure
   events_.post("backend_fault", fields);
 }
 
+void PlantNode::write_command(const AcceptedCommand& c, double& u, std::uint32_t& flags, double& rtt_us,
+                              BackendError& err) noexcept {
+  u = clamp_to_bound(c.voltage, flags);
+  rtt_us = static_cast<double>(c.arrival_ns - c.state_stamp_ns) * 1e-3;
+  err = backend_.write(u);
+  stage_apply_.record(timing::monotonic_ns() - c.arrival_ns);
+}
+
 double PlantNode::clamp_to_bound(double u, std::uint32_t& flags) noexcept {
   if (std::abs(u) > cfg_.plant.motor.u0) {  // the bound (6)
     flags |= msg::STATE_VOLTAGE_SATURATED;
@@ -345,6 +353,10 @@ int PlantNode::run_real_time() {
     double rtt_us = NAN;
     bool wrote = false;
     wakeup_.drain();  // posts already seen: the slot's version below tells what is new
+    // A command answering an older state (it came late, after its own period's write) is
+    // kept, not written at once: the answer to the state just published may still come, and
+    // one write a period must carry the newest. It is written at the deadline if none does.
+    bool late_pending = false;
     for (;;) {
       if (latch_.latched()) {
         backend_.safe_state();
@@ -360,12 +372,13 @@ int PlantNode::run_real_time() {
         cmd = fresh;
         seen_version = version;
         have_command = true;
-        u = clamp_to_bound(cmd.voltage, flags);
-        rtt_us = static_cast<double>(cmd.arrival_ns - cmd.state_stamp_ns) * 1e-3;
-        err = backend_.write(u);
-        stage_apply_.record(timing::monotonic_ns() - cmd.arrival_ns);
-        wrote = true;
-        break;
+        if (cmd.state_seq >= seq) {  // the answer to this period's state
+          write_command(cmd, u, flags, rtt_us, err);
+          wrote = true;
+          break;
+        }
+        late_pending = true;
+        continue;  // anything newer already there?
       }
       const std::int64_t now = timing::monotonic_ns();
       if (now >= write_deadline) break;
@@ -374,6 +387,11 @@ int PlantNode::run_real_time() {
         continue;
       }
       wakeup_.wait_until(write_deadline);
+    }
+    if (!wrote && late_pending && timing::monotonic_ns() - cmd.state_stamp_ns <= timeout_ns) {
+      write_command(cmd, u, flags, rtt_us, err);  // the newest there is, late
+      ++late_commands_;
+      wrote = true;
     }
     if (!wrote) {
       if (!have_command || timing::monotonic_ns() - cmd.state_stamp_ns > timeout_ns) {
@@ -522,6 +540,7 @@ std::string PlantNode::summary_json() const {
   j["controller_switches"] = gate_.switches();
   j["controller_in_command"] = gate_.in_command();
   j["stale_periods"] = stale_periods_;
+  j["late_commands_applied"] = late_commands_;
   j["saturated_periods"] = saturated_periods_;
   j["loop_overruns"] = overruns_;
   j["backend_faults"] = backend_faults_;

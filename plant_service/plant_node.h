@@ -80,6 +80,9 @@ class PlantNode {
   void record(const Measurement& m, double u, double rtt_us, std::uint32_t flags);
   /// The bound (6): |u| ≤ u0, flagged STATE_VOLTAGE_SATURATED when it clamps.
   double clamp_to_bound(double u, std::uint32_t& flags) noexcept;
+  /// Applies an accepted command: the bound, the backend write, the round trip for telemetry.
+  void write_command(const AcceptedCommand& c, double& u, std::uint32_t& flags, double& rtt_us,
+                     BackendError& err) noexcept;
   /// A backend error on the loop: the safe state, one last state flagged
   /// STATE_BACKEND_FAULT, a `backend_fault` event (lock-free); run() reports and exits.
   void backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept;
@@ -111,6 +114,7 @@ class PlantNode {
   // Loop statistics (loop thread only, read after the run).
   std::uint64_t states_published_ = 0;
   std::uint64_t stale_periods_ = 0;
+  std::uint64_t late_commands_ = 0;  ///< answers to an older state, written at a period's deadline
   std::uint64_t saturated_periods_ = 0;
   std::uint64_t backend_faults_ = 0;
   std::uint64_t overruns_ = 0;

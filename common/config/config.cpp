@@ -395,6 +395,9 @@ const std::vector<Key>& keys() {
       one_of("controller.dispatch", cfg(&C::controller_service, &CS::dispatch), "dispatch", {"waitset", "listener"},
              "waitset: the law runs on a thread the controller owns (SCHED_FIFO, affinity, mlockall with "
              "--rt-priority/--cpu); listener: on Fast DDS's receive thread"),
+      integer("controller.spin_us", cfg(&C::controller_service, &CS::spin_us), closed_interval(0, 1000), "µs",
+              "waitset: instead of blocking, poll for the next state this long either side of when it is due (a "
+              "busy core for 2·spin_us a period; 0: block)"),
       boolean("controller.saturate", cfg(&C::controller, &Ctl::saturate),
               "apply |u| ≤ u0 in the law as well as in the plant"),
       number("controller.pole_placement.lambda0", cfg(&C::controller, &Ctl::pole_placement, &PolePlacementSpec::lambda0),
