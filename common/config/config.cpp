@@ -201,7 +201,7 @@ Key boolean(std::string path, Binding<bool> b, std::string doc) {
 Key text(std::string path, Binding<std::string> b, std::string doc) {
   Key k{{path, "string", "", "", "", std::move(doc)}, {}, {}, {}};
   k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_text(n, path)); };
-  k.value_text = [b](const Draft& d) { return b.get(d); };
+  k.value_text = [b](const Draft& d) { return b.get(d).empty() ? std::string("\"\"") : b.get(d); };
   return k;
 }
 

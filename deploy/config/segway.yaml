@@ -10,8 +10,18 @@ plant:                      # eq. (14) of the paper, I = m(ρ² + r²) (see docs
   motor:  {u0: 24.0, c_u: 2.0, c_v: 4.0}     # |u| ≤ u0 [V], L = c_u·u − c_v(ω1 − ω0)
   # or from the nameplate (c_u = L_stall/U_nom, c_v = (L_stall − L_rated)/ω_nom):
   # motor: {nameplate: {stall_torque: 48, rated_torque: 24, nominal_speed: 6, nominal_voltage: 24}}
+  backend: simulated        # simulated (CVODE) | serial (a motor board, docs/hardware.md)
+  serial:                   # the motor board's line (plant.backend: serial)
+    device: ""              # e.g. /dev/ttyACM0 (segway-plant --device overrides)
+    baud: 921600
+    watchdog_ms: 20         # the board turns the motor off after this long without a command
+    handshake_timeout_ms: 1000
+    frame_timeout_periods: 5  # no sensor frame this long: backend fault (2 on a real board)
+    rate_bandwidth_hz: 50   # the encoder rate estimator's bandwidth
 
 controller:
+  dispatch: waitset         # the law on the controller's own thread (listener: on Fast DDS's)
+  spin_us: 0                # poll this long either side of the next state's due time (0: block)
   law: maxdoa               # pole_placement | lqr | maxdoa (the sections below)
   saturate: true            # |u| ≤ u0 in the controller as well as in the plant
   pole_placement:           # through the Frobenius form (11)-(13)
@@ -26,8 +36,10 @@ controller:
     wheel_authority: 0.4    # δ: the share of u0 the wheel loop may take from the unstable mode
 
 simulation:
+  integrator: cvode         # cvode (adaptive BDF, the reference) | rk4 (fixed step, cheaper at high rates)
   rtol: 1.0e-10
   atol: 1.0e-12
+  rk4_max_step: 5.0e-5      # rk4: the longest sub-step [s]
   initial_state: {phi0_deg: 0.0, phi1_deg: 12.7, phi2_deg: -13.5, omega0: 6.0, omega1: 0.0, omega2: 0.0}
 
 loop:
@@ -37,6 +49,7 @@ loop:
   max_command_v: 1000.0     # a demand beyond this is a fault, rejected (up to it, clamped to u0)
   controllers: [1]          # controller ids by priority, primary first ([1, 2]: a hot-standby pair)
   failback_states: 500      # the primary takes command back after answering this many states in a row
+  cpu_dma_latency_us: -1    # PM QoS while running (0: keep CPUs out of deep idle; -1: no request)
 
 supervisor:
   margin_degraded: 0.8      # |e·q| / (u0|β|/λ1) at which RUN becomes DEGRADED
