@@ -90,11 +90,13 @@ struct FakeBoard {
   }
 };
 
-config::SerialConfig serial_config(const std::string& device) {
+// The test's board is a normal-priority thread on a machine running other tests: a generous
+// frame timeout, except where the timeout itself is under test.
+config::SerialConfig serial_config(const std::string& device, int frame_timeout_periods = 50) {
   config::SerialConfig c;
   c.device = device;
   c.handshake_timeout_ms = 500;
-  c.frame_timeout_periods = 2;
+  c.frame_timeout_periods = frame_timeout_periods;
   return c;
 }
 
@@ -161,16 +163,17 @@ TEST(SerialBackend, TheVoltageIsClampedToTheBoundInTheBoardsMillivolts) {
 TEST(SerialBackend, ASilentBoardIsATimeoutAfterTheFrameTimeoutAndAClosedLineADisconnection) {
   FakeBoard board;
   board.start();
-  SerialBackend b(serial_config(board.device));
+  SerialBackend b(serial_config(board.device, 5));
   ASSERT_EQ(b.configure(setup()), BackendError::kNone) << b.error_detail();
   ASSERT_EQ(b.activate(), BackendError::kNone);
   Measurement m;
-  for (int k = 0; k < 20; ++k) ASSERT_EQ(b.read(m), BackendError::kNone);
+  for (int k = 0; k < 20; ++k) ASSERT_EQ(b.read(m), BackendError::kNone) << b.error_detail();
   board.streaming = false;
   const std::int64_t t0 = timing::monotonic_ns();
   EXPECT_EQ(b.read(m), BackendError::kTimeout);
   const double waited_ms = static_cast<double>(timing::monotonic_ns() - t0) * 1e-6;
-  EXPECT_LE(waited_ms, 2.5) << "two periods after the last frame";
+  EXPECT_LE(waited_ms, 5.5) << "frame_timeout_periods (5) after the last frame";
+  EXPECT_GE(waited_ms, 3.0) << "not before";
   EXPECT_NE(std::string(b.error_detail()).find("no sensor frame"), std::string::npos);
   board.streaming = true;
   ASSERT_EQ(b.read(m), BackendError::kNone) << "frames again: the next read is fine";
