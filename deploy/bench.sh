@@ -6,7 +6,7 @@
 # --loop also runs the real plant, controller and supervisor at each rate, and in the same
 # run at the same rate, priority and payload two baselines: a raw UDP ping-pong and a bare
 # Fast DDS ping-pong with the loop's types and QoS (deploy/bench_loop.py; docs/performance.md).
-# Google Benchmark's output: OUT/bench.json; the loop's: OUT/bench_loop.json and .png.
+# Google Benchmark's output: OUT/gbench.json; the loop's: OUT/bench.json and OUT/bench_loop.png.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 loop=0 out="" loop_args=()
@@ -26,8 +26,8 @@ mkdir -p "$out"
 deploy/install-deps.sh >/dev/null
 deploy/build.sh >/dev/null
 build/bench/segway_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true \
-  --benchmark_format=json --benchmark_out="$out/bench.json" --benchmark_out_format=json >/dev/null
-/usr/bin/python3 - "$out/bench.json" <<'PY'
+  --benchmark_format=json --benchmark_out="$out/gbench.json" --benchmark_out_format=json >/dev/null
+/usr/bin/python3 - "$out/gbench.json" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1]))
 rows = {b["run_name"]: b for b in j["benchmarks"] if b.get("aggregate_name") == "median"}

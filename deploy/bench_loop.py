@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The loop's round trip at several rates, beside its two baselines run in the same session at
 the same rate, priority and payload: a raw UDP ping-pong (bench/udp_pingpong) and a bare Fast
-DDS ping-pong with the loop's types and QoS (bench/dds_pingpong). Writes DIR/bench_loop.json
+DDS ping-pong with the loop's types and QoS (bench/dds_pingpong). Writes DIR/bench.json
 (schema in docs/performance.md), DIR/bench_loop.png, and prints a table.
 
 Called by deploy/bench.sh --loop; see --help."""
@@ -196,7 +196,7 @@ def main():
             lp["settings"] = {"rt_priority": prio, "qos_profile": profile, "sets": sets, "stress": stress}
             result["variants"].append(lp)
     result["seconds_total"] = time.time() - t0
-    path = os.path.join(a.out, "bench_loop.json")
+    path = os.path.join(a.out, "bench.json")
     with open(path, "w") as f:
         json.dump(result, f, indent=2)
         f.write("\n")
