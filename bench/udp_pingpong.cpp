@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <vector>
@@ -18,7 +19,7 @@
 
 namespace {
 
-int udp_socket(std::uint16_t port) {
+int udp_socket(std::uint16_t port, long timeout_us = 200000) {
   const int fd = socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
@@ -28,7 +29,7 @@ int udp_socket(std::uint16_t port) {
     std::perror("udp_pingpong: bind");
     std::exit(1);
   }
-  timeval tv{0, 200000};  // 200 ms: a lost datagram does not hang the run
+  timeval tv{timeout_us / 1000000, timeout_us % 1000000};  // a lost datagram does not hang the run
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   return fd;
 }
@@ -68,7 +69,9 @@ int main(int argc, char** argv) {
     }
     _exit(0);
   }
-  const int fd = udp_socket(p_ping);
+  // A ping not answered within 20 periods (at least 2 ms) is lost: at 10 kHz a 200 ms wait per
+  // lost ping would stretch the run without end.
+  const int fd = udp_socket(p_ping, std::clamp(static_cast<long>(20e6 / rate), 2000L, 200000L));
   const sockaddr_in to = loopback(p_pong);
   std::vector<char> buf(static_cast<std::size_t>(payload), 0);
   segway::rt::LatencyHistogram rtt(200000);
@@ -77,7 +80,12 @@ int main(int argc, char** argv) {
   const auto period = static_cast<std::int64_t>(1e9 / rate);
   segway::timing::PeriodicTimer timer(period);
   const long pings = std::lround(duration * rate);
+  const std::int64_t give_up = segway::timing::monotonic_ns() + static_cast<std::int64_t>((duration + 1) * 1e9);
   for (long k = 0; k < pings; ++k) {
+    if (segway::timing::monotonic_ns() > give_up) {  // the echo is gone (it stops at duration + 2 s)
+      lost += static_cast<std::uint64_t>(pings - k);
+      break;
+    }
     timer.wait();
     const std::int64_t t0 = segway::timing::monotonic_ns();
     std::memcpy(buf.data(), &k, sizeof k);
