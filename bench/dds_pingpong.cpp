@@ -65,10 +65,11 @@ class PingReader final : public sd::CountingReaderListener {
   msg::VoltageCommand command_{};
 };
 
-int run_pong(int domain, const std::string& family, std::int64_t deadline_ns, double seconds) {
+int run_pong(int domain, const std::string& family, bool data_sharing, std::int64_t deadline_ns, double seconds) {
   sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
   Pong pong;
   sd::Participant p(domain, family, "pingpong-pong");
+  p.set_data_sharing(data_sharing);
   auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* ct = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
   pong.writer = p.writer(ct, "command.writer", &wl, deadline_ns);
@@ -90,6 +91,8 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain")->check(CLI::Range(0, 232))->capture_default_str();
   app.add_option("--qos-file", qos_file, "QoS XML")->capture_default_str();
   app.add_option("--qos-profile", family, "profile family")->capture_default_str();
+  bool no_data_sharing = false;
+  app.add_flag("--no-data-sharing", no_data_sharing, "data-sharing off (as dds.data_sharing: false)");
   CLI11_PARSE(app, argc, argv);
   try {
     sd::load_profiles(qos_file);
@@ -101,13 +104,14 @@ int main(int argc, char** argv) {
   const auto period = static_cast<std::int64_t>(1e9 / rate);
   const std::int64_t deadline = period + 2000000;  // as loop.deadline_us defaults: period + 2 ms
   const pid_t child = fork();
-  if (child == 0) _exit(run_pong(domain, family, deadline, duration + 8));
+  if (child == 0) _exit(run_pong(domain, family, !no_data_sharing, deadline, duration + 8));
 
   int rc = 0;
   {
     sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
     PingReader pr;
     sd::Participant p(domain, family, "pingpong-ping");
+    p.set_data_sharing(!no_data_sharing);
     auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
     auto* ct = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
     auto* writer = p.writer(st, "state.writer", &wl, deadline);

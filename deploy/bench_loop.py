@@ -37,13 +37,15 @@ def dist(d):
     return {k: d.get(k) for k in ("p50", "p90", "p99", "p999", "max")}
 
 
-def baseline(kind, hz, seconds, rt, profile, domain):
+def baseline(kind, hz, seconds, rt, profile, domain, sets=()):
     exe = os.path.join(BUILD, "bench", kind)
     if kind == "udp_pingpong":
         cmd = [exe, "--rate", str(hz), "--duration", str(seconds), "--payload", str(PLANT_STATE_BYTES)]
     else:
         cmd = [exe, "--rate", str(hz), "--duration", str(seconds), "--domain", str(domain), "--qos-profile", profile,
                "--qos-file", os.path.join(ROOT, "deploy", "qos", "segway_qos.xml")]
+        if "dds.data_sharing=false" in sets:
+            cmd.append("--no-data-sharing")
     out = subprocess.run(prefix(rt) + cmd, capture_output=True, text=True, timeout=seconds + 60)
     if out.returncode != 0:
         log(f"  {kind} at {hz} Hz failed ({out.returncode}): {out.stderr.strip()[-300:]}")
@@ -107,8 +109,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
-    ap.add_argument("--variants", default="listener,spin,rk4,pmqos,normal,udp,stress",
-                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, udp, "
+    ap.add_argument("--variants", default="listener,spin,rk4,pmqos,normal,shm,udp,stress",
+                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, shm, udp, "
                          "stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
     ap.add_argument("--out", required=True)
@@ -121,8 +123,8 @@ def main():
         sys.exit("bench_loop: --rates must be within 10..20000 Hz")
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
-        if v not in ("listener", "spin", "rk4", "pmqos", "normal", "udp", "stress"):
-            sys.exit(f"bench_loop: unknown variant '{v}' (listener, spin, rk4, pmqos, normal, udp, stress)")
+        if v not in ("listener", "spin", "rk4", "pmqos", "normal", "shm", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (listener, spin, rk4, pmqos, normal, shm, udp, stress)")
     rt = a.rt_priority
     if not rt_permitted(rt):
         log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
@@ -147,7 +149,7 @@ def main():
             time.sleep(1)
         try:
             u = baseline("udp_pingpong", hz, a.seconds, prio, profile, domain)
-            d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain + 40)
+            d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain + 40, sets)
             lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets))
         finally:
             if hog:
@@ -182,6 +184,8 @@ def main():
         plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
     if "normal" in variants and rt > 0:
         plan.append(("normal_priority", 1000, 0, a.qos_profile, [], False))
+    if "shm" in variants:
+        plan.append(("shm_no_data_sharing", 1000, rt, a.qos_profile, ["dds.data_sharing=false"], False))
     if "udp" in variants and a.qos_profile != "udp":
         plan.append(("udp_transport", 1000, rt, "udp", [], False))
     if "stress" in variants:

@@ -479,6 +479,9 @@ const std::vector<Key>& keys() {
       integer("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
       text("dds.profile", cfg(&C::dds, &D::profile), "QoS/transport profile family in qos_file"),
+      boolean("dds.data_sharing", cfg(&C::dds, &D::data_sharing),
+              "false: data-sharing off on every endpoint, so data takes the family's transport (shared memory "
+              "for default, UDP for udp); docs/performance.md compares them"),
   };
   return table;
 }

@@ -60,6 +60,7 @@ struct DdsConfig {
   int domain = 0;
   std::string qos_file = "../qos/segway_qos.xml";  ///< relative: to the config file's folder
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
+  bool data_sharing = true;         ///< false: data-sharing off on every endpoint (the family's transport only)
 };
 
 /// The serial motor-board backend (docs/hardware.md).

@@ -168,6 +168,7 @@ fdds::DataWriter* Participant::writer(fdds::Topic* topic, const std::string& end
     throw std::runtime_error("no data_writer profile '" + profile + "' in the loaded QoS files");
   if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
   if (ownership_strength >= 0) q.ownership_strength().value = static_cast<std::uint32_t>(ownership_strength);
+  if (!data_sharing_) q.data_sharing().off();
   fdds::DataWriter* w = publisher_->create_datawriter(topic, q, listener, fdds::StatusMask::all());
   if (!w) throw std::runtime_error("cannot create the writer of '" + topic->get_name() + "' with profile '" + profile + "'");
   return w;
@@ -191,6 +192,7 @@ fdds::DataReader* Participant::reader(fdds::Topic* topic, const std::string& end
   if (subscriber_->get_datareader_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
     throw std::runtime_error("no data_reader profile '" + profile + "' in the loaded QoS files");
   if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
+  if (!data_sharing_) q.data_sharing().off();
   fdds::DataReader* r = subscriber_->create_datareader(topic, q, listener, mask);
   if (!r) throw std::runtime_error("cannot create the reader of '" + topic->get_name() + "' with profile '" + profile + "'");
   return r;

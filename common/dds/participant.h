@@ -130,11 +130,16 @@ class Participant {
   /// Deletes a reader now: its listener is not called again once this returns.
   void delete_reader(fdds::DataReader* reader);
 
+  /// false: every endpoint created from here on has data-sharing off (shared-memory or UDP
+  /// transport only, as the family's participant profile says): dds.data_sharing.
+  void set_data_sharing(bool on) { data_sharing_ = on; }
+
   fdds::DomainParticipant* get() const { return participant_; }
   const std::string& family() const { return family_; }
 
  private:
   std::string family_;
+  bool data_sharing_ = true;
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;

@@ -62,3 +62,4 @@ dds:
   domain: 0
   qos_file: ../qos/segway_qos.xml   # relative to this file's folder
   profile: default
+  data_sharing: true        # false: data over the family's transport only (shared memory / UDP)
