@@ -103,8 +103,38 @@ def fmt(v):
     return "-" if v is None else f"{v:.0f}"
 
 
+def markdown(result):
+    """The tables of docs/performance.md from a bench.json."""
+    rows = result["rates"] + result["variants"]
+    out = ["| run | Hz | loop p50 | p90 | p99 | p99.9 | max | unanswered | deadline misses | bare DDS p50 / p99 | "
+           "raw UDP p50 / p99 | p50 × DDS | p50 × UDP | wake jitter p50 / p99 | CPU % plant / ctl / sup |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for lp in rows:
+        d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
+        r, c, w = lp["baseline_p50_ratio"], lp["cpu_percent"], lp["wakeup_jitter_us"]
+        q = lp["rtt_us"]
+        out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {fmt(q['p50'])} | {fmt(q['p90'])} | {fmt(q['p99'])} | "
+                   f"{fmt(q['p999'])} | {fmt(q['max'])} | {100 * lp['unanswered_fraction']:.3f} % | "
+                   f"{sum(lp['deadline_misses'].values())} | {fmt(d and d['rtt_us']['p50'])} / {fmt(d and d['rtt_us']['p99'])} | "
+                   f"{fmt(u and u['rtt_us']['p50'])} / {fmt(u and u['rtt_us']['p99'])} | "
+                   f"{(r['fastdds_pingpong'] or 0):.2f} | {(r['raw_udp'] or 0):.2f} | {fmt(w['p50'])} / {fmt(w['p99'])} | "
+                   f"{c['plant']:.0f} / {c['controller']:.0f} / {c['supervisor']:.0f} |")
+    out += ["", "| run | Hz | plant publish | state → controller | controller work | command → plant | command → motor |",
+            "|---|---|---|---|---|---|---|"]
+    for lp in rows:
+        st = lp["stages_us"]
+        cell = lambda k: f"{fmt(st[k]['p50'])} / {fmt(st[k]['p99'])}" if k in st else "-"
+        out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {cell('plant_publish')} | {cell('to_controller')} | "
+                   f"{cell('controller_work')} | {cell('to_plant')} | {cell('plant_apply')} |")
+    return "\n".join(out)
+
+
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    if len(sys.argv) == 3 and sys.argv[1] == "--markdown":
+        print(markdown(json.load(open(sys.argv[2]))))
+        return
+    ap = argparse.ArgumentParser(description=__doc__ + "\n\n--markdown BENCH.json prints the docs' tables of a run.",
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rates", default="100,1000,2000,5000,10000", help="loop rates [Hz], comma-separated")
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
