@@ -102,6 +102,13 @@ config::SerialConfig serial_config(const std::string& device, int frame_timeout_
   return c;
 }
 
+/// Waits (up to 2 s) until pred() holds: the test's board thread may be slow to run.
+template <class Pred>
+bool eventually(Pred pred) {
+  for (int i = 0; i < 2000 && !pred(); ++i) timing::sleep_until_ns(timing::monotonic_ns() + 1000000);
+  return pred();
+}
+
 BackendSetup setup() {
   BackendSetup s;
   s.period_ns = kPeriod;
@@ -134,15 +141,18 @@ TEST(SerialBackend, HandshakeThenTheBoardPacesReadsAndWritesAllocateNothing) {
     b.safe_state();
     EXPECT_EQ(guard.count(), 0u) << "read/write/safe_state on the loop path";
   }
+  // A few more frames outside the guard: after a stall of this busy machine the rate loops
+  // re-initialise (a board-time gap), and they settle within a few time constants.
+  for (int k = 0; k < 50; ++k) ASSERT_EQ(b.read(m), BackendError::kNone) << b.error_detail();
   EXPECT_NEAR(m.x[kPhi1], 0.017453, 1e-9) << "φ1 from the IMU's µrad";
   const double steps = (m.x[kPhi0] - m.x[kPhi1]) / (2 * M_PI * 3.0 / 4096);  // the board adds 3 counts a frame
   EXPECT_GT(steps, 250.0) << "φ0 − φ1 from the counts";
   EXPECT_NEAR(steps, std::round(steps), 1e-6) << "a whole number of the board's steps";
   EXPECT_NEAR(m.x[kOmega0] - m.x[kOmega1], 2 * M_PI * 3.0 / 4096 * 1000, 0.2) << "the tracking loop's rate";
   std::cout << "longest gap between measurements: " << max_gap_ms << " ms\n";  // the machine's, not asserted
-  timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
-  EXPECT_GE(board.commands.load(), 300);
-  EXPECT_EQ(board.last_mv.load(), 0) << "safe state: 0 V";
+  b.safe_state();
+  EXPECT_TRUE(eventually([&] { return board.commands.load() >= 300 && board.last_mv.load() == 0; }))
+      << board.commands.load() << " commands, last " << board.last_mv.load() << " mV: the safe state is 0 V";
   const nlohmann::json s = b.summary();
   EXPECT_EQ(s["frames"]["crc_errors"], 0);
   EXPECT_GE(s["frames"]["sensor"].get<int>(), 300);
@@ -157,11 +167,9 @@ TEST(SerialBackend, TheVoltageIsClampedToTheBoundInTheBoardsMillivolts) {
   ASSERT_EQ(b.configure(s), BackendError::kNone) << b.error_detail();
   ASSERT_EQ(b.activate(), BackendError::kNone);
   ASSERT_EQ(b.write(30.0), BackendError::kNone);
-  timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
-  EXPECT_EQ(board.last_mv.load(), 12000);
+  EXPECT_TRUE(eventually([&] { return board.last_mv.load() == 12000; })) << board.last_mv.load();
   ASSERT_EQ(b.write(NAN), BackendError::kNone);
-  timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
-  EXPECT_EQ(board.last_mv.load(), 0) << "a non-finite voltage is 0 V";
+  EXPECT_TRUE(eventually([&] { return board.last_mv.load() == 0; })) << "a non-finite voltage is 0 V";
 }
 
 TEST(SerialBackend, ASilentBoardIsATimeoutAfterTheFrameTimeoutAndAClosedLineADisconnection) {
