@@ -5,17 +5,19 @@
 #
 #   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
-#                  [--plant simulated|serial] [--board-args "ARGS"]
+#                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
 #
 # The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
 # --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
 # --plant serial runs the plant as the serial bridge to the board emulator segway-board-sim on a
 # pty (docs/hardware.md); --board-args passes it imperfections, e.g. "--corrupt-rate 0.01".
+# --hosts netns runs each service in its own network namespace over UDP (deploy/hosts.sh, root;
+# the namespaces are brought up if needed and left up: deploy/hosts.sh down removes them).
 # --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
-plant=simulated board_args=""
+plant=simulated board_args="" hosts=local profile_given=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration=$2; shift 2 ;;
@@ -23,15 +25,24 @@ while [ $# -gt 0 ]; do
     --domain) domain=$2; shift 2 ;;
     --lambda0) lambda0=$2; shift 2 ;;
     --controller) controller=$2; shift 2 ;;
-    --qos-profile) profile=$2; shift 2 ;;
+    --qos-profile) profile=$2; profile_given=1; shift 2 ;;
+    --hosts) hosts=$2; shift 2 ;;
     --figures) figures=1; shift ;;
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,15p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
+case "$hosts" in
+  local) ;;
+  netns)
+    [ "$profile_given" = 1 ] || profile=udp
+    if [ "$(id -u)" != 0 ]; then echo "demo.sh: --hosts netns needs root (network namespaces)" >&2; exit 1; fi
+    ;;
+  *) echo "demo.sh: unknown --hosts '$hosts' (local, netns)" >&2; exit 2 ;;
+esac
 deploy/install-deps.sh
 deploy/build.sh
 A=build/tools/segway_analysis/segway-analysis
@@ -58,7 +69,13 @@ PY
 )
 rm -f "$lin"
 case "$plant" in
-  simulated) echo "== three processes over Fast DDS (domain $domain, profile $profile), $duration s at 1 kHz" ;;
+  simulated)
+    if [ "$hosts" = netns ]; then
+      echo "== three processes in three network namespaces over UDP (domain $domain, profile $profile), $duration s at 1 kHz"
+      deploy/hosts.sh up | sed 's/^/   /'
+    else
+      echo "== three processes over Fast DDS (domain $domain, profile $profile), $duration s at 1 kHz"
+    fi ;;
   serial) echo "== board emulator on a pty + serial bridge, controller and supervisor over Fast DDS (domain $domain), $duration s at 1 kHz" ;;
   *) echo "demo.sh: unknown plant '$plant' (simulated, serial)" >&2; exit 2 ;;
 esac
@@ -66,7 +83,7 @@ echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 
 fastdds shm clean >/dev/null 2>&1 || true
 rc=0
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  --plant "$plant" --board-args "$board_args" -- "${sets[@]}" || rc=$?
+  --plant "$plant" --board-args "$board_args" --hosts "$hosts" -- "${sets[@]}" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
 exit "$rc"

@@ -15,6 +15,7 @@ packages=(
   libgtest-dev libgmock-dev                 # tests
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
+  iproute2                                  # deploy/hosts.sh: network-namespace hosts
 )
 
 missing=()

@@ -18,6 +18,12 @@
 #                           segway-plant --backend serial against it (docs/hardware.md); it
 #                           writes board-sim.{pid,log,jsonl,json}
 #          --board-args "ARGS"  extra options for segway-board-sim (imperfections, faults)
+#          --hosts local|netns  local (default): every service on this host's loopback, as the
+#                           profile says; netns: each service in its own network namespace
+#                           (deploy/hosts.sh, brought up if needed; root), over UDP on the test
+#                           subnet, its address and the peers given with --address/--peer
+#                           (the QoS family must be UDP only: default udp)
+#          --netns-prefix P --netns-subnet A.B.C   which namespaces (deploy/hosts.sh defaults)
 #
 # Each service writes RUN_DIR/<name>.log, <name>.jsonl (events), <name>.json (summary) and
 # RUN_DIR/<name>.exit (its exit code, with `run`); the plant also writes telemetry.csv.
@@ -58,7 +64,7 @@ fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
 domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
-board_args=""
+board_args="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -71,10 +77,27 @@ while [ $# -gt 0 ]; do
     --standby) standby=1; shift ;;
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
+    --hosts) hosts=$2; shift 2 ;;
+    --netns-prefix) netns_prefix=$2; shift 2 ;;
+    --netns-subnet) netns_subnet=$2; shift 2 ;;
     --) shift; extra=("$@"); break ;;
     *) echo "launch.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
+case "$hosts" in
+  local) ;;
+  netns)
+    # Shared memory crosses network namespaces (one /dev/shm): a family with SHM or
+    # data-sharing would bypass the network being tested.
+    [ -z "$profile" ] && profile=udp
+    if [ "$profile" = default ]; then
+      echo "launch.sh: --hosts netns needs a UDP-only QoS family (e.g. udp), not '$profile'" >&2
+      exit 2
+    fi
+    "$here/hosts.sh" up --prefix "$netns_prefix" --subnet "$netns_subnet" >/dev/null || exit $?
+    ;;
+  *) echo "launch.sh: unknown --hosts '$hosts' (local, netns)" >&2; exit 2 ;;
+esac
 mkdir -p "$run"
 common=(--config "$config" --domain "$domain")
 [ -n "$profile" ] && common+=(--qos-profile "$profile")
@@ -92,12 +115,24 @@ if [ "$rt" -gt 0 ]; then
     echo "launch.sh: SCHED_FIFO $rt not permitted here; running at normal priority" >&2
   fi
 fi
+host_of() {  # service name -> its host in deploy/hosts.sh
+  case "$1" in supervisor) echo sup ;; controller*) echo ctl ;; *) echo plant ;; esac
+}
 start_one() {  # name executable args...
   local name=$1 exe=$2
   shift 2
-  local l=("${launcher[@]}")
+  local l=("${launcher[@]}") net=() where=()
   [ "$name" = supervisor ] && l=("${sup_launcher[@]}")
-  "${l[@]}" "$exe" "${common[@]}" --events "$run/$name.jsonl" --summary "$run/$name.json" "$@" >"$run/$name.log" 2>&1 &
+  if [ "$hosts" = netns ]; then
+    local h
+    h=$(host_of "$name")
+    # ip netns exec and chrt both exec: the pid below is the service's own.
+    where=(ip netns exec "$netns_prefix-$h")
+    net=(--address "$netns_subnet.$(case $h in plant) echo 1 ;; ctl) echo 2 ;; sup) echo 3 ;; esac)")
+    for p in 1 2 3; do net+=(--peer "$netns_subnet.$p"); done
+  fi
+  "${where[@]}" "${l[@]}" "$exe" "${common[@]}" "${net[@]}" --events "$run/$name.jsonl" --summary "$run/$name.json" "$@" \
+    >"$run/$name.log" 2>&1 &
   echo $! >"$run/$name.pid"
 }
 plant_args=()

@@ -14,6 +14,8 @@
 #include <type_traits>
 #include <utility>
 
+#include <arpa/inet.h>
+
 #include <yaml-cpp/yaml.h>
 
 namespace segway::config {
@@ -317,6 +319,53 @@ Key ids(std::string path, Binding<std::vector<std::uint32_t>> b, std::size_t max
   return k;
 }
 
+/// True for a dotted-quad IPv4 address ("10.77.0.1").
+bool is_ipv4(const std::string& s) {
+  in_addr a{};
+  return inet_pton(AF_INET, s.c_str(), &a) == 1;
+}
+
+/// An IPv4 address, or empty (the profile's own).
+Key ipv4(std::string path, Binding<std::string> b, std::string doc) {
+  Key k{{path, "string", "", "", "empty, or an IPv4 address a.b.c.d", std::move(doc)}, {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) {
+    const std::string v = n.IsNull() ? std::string() : to_text(n, path);
+    if (!v.empty() && !is_ipv4(v)) throw ConfigError(path, "must be an IPv4 address a.b.c.d (got '" + v + "')");
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return b.get(d); };
+  return k;
+}
+
+/// A list of up to max_count distinct IPv4 addresses; a refusal names the element: key[i].
+Key ipv4_list(std::string path, Binding<std::vector<std::string>> b, std::size_t max_count, std::string doc) {
+  Key k{{path, "list of addresses", "", "", "0 to " + std::to_string(max_count) + " distinct IPv4 addresses",
+         std::move(doc)},
+        {}, {}, {}};
+  k.read = [path, b, max_count](const YAML::Node& n, Draft& d) {
+    std::vector<std::string> v;
+    if (!n.IsNull()) {
+      if (!n.IsSequence() || n.size() > max_count)
+        throw ConfigError(path, "must be a list of 0 to " + std::to_string(max_count) + " IPv4 addresses");
+      for (std::size_t i = 0; i < n.size(); ++i) {
+        const std::string where = path + "[" + std::to_string(i) + "]";
+        const std::string a = to_text(n[i], where);
+        if (!is_ipv4(a)) throw ConfigError(where, "must be an IPv4 address a.b.c.d (got '" + a + "')");
+        for (const auto& prev : v)
+          if (prev == a) throw ConfigError(where, "repeats address " + a);
+        v.push_back(a);
+      }
+    }
+    b.set(d, std::move(v));
+  };
+  k.value_text = [b](const Draft& d) {
+    std::string s = "[";
+    for (const auto& a : b.get(d)) s += (s.size() > 1 ? ", " : "") + a;
+    return s + "]";
+  };
+  return k;
+}
+
 /// A key whose default depends on keys declared before it.
 Key defaults_to(Key k, std::string default_text, std::function<void(Draft&)> derive) {
   k.info.default_value = std::move(default_text);
@@ -446,6 +495,12 @@ const std::vector<Key>& keys() {
       integer("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
       text("dds.profile", cfg(&C::dds, &D::profile), "QoS/transport profile family in qos_file"),
+      ipv4("dds.address", cfg(&C::dds, &D::address),
+           "this host's address: the profile's UDP transports bind to it and announce it (empty: the profile's, "
+           "127.0.0.1 for udp; docs/deployment.md)"),
+      ipv4_list("dds.peers", cfg(&C::dds, &D::peers), 32,
+                "initial peers: the hosts to discover (empty: the profile's; one list for all hosts may name "
+                "each host itself)"),
   };
   return table;
 }
@@ -495,6 +550,9 @@ const std::vector<CrossRule>& cross_rules() {
       {{"plant.serial.watchdog_ms", ">= 2 control periods (period_us / 500)"},
        [](const Draft& d) { return d.cfg.plant_io.serial.watchdog_ms * 1000 >= 2 * d.cfg.loop.period_us; },
        [](const Draft& d) { return d.cfg.plant_io.serial.watchdog_ms; }},
+      {{"dds.peers", "not empty when dds.address is set (a host on its own address finds nobody on loopback)"},
+       [](const Draft& d) { return d.cfg.dds.address.empty() || !d.cfg.dds.peers.empty(); },
+       {}},
       {{"supervisor.margin_degraded", "in (0, margin_safe_stop]"},
        [](const Draft& d) {
          const SupervisorConfig& s = d.cfg.supervisor;

@@ -53,6 +53,12 @@ struct DdsConfig {
   int domain = 0;
   std::string qos_file = "../qos/segway_qos.xml";  ///< relative: to the config file's folder
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
+  /// This host's IPv4 address: the UDP transports bind to it and announce it (metatraffic and
+  /// user data). Empty: the profile's own (127.0.0.1 for the udp family).
+  std::string address;
+  /// Initial peers (IPv4 addresses; Fast DDS tries the well-known ports of each). Empty: the
+  /// profile's own. One list for every host of a deployment is fine (a host may list itself).
+  std::vector<std::string> peers;
 };
 
 /// The serial motor-board backend (docs/hardware.md).

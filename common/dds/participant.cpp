@@ -6,7 +6,13 @@
 #include <set>
 #include <stdexcept>
 
+#include <arpa/inet.h>
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+
+#include <spdlog/spdlog.h>
 
 #include "logging/logging.h"
 #include "timing/periodic.h"
@@ -23,17 +29,68 @@ void load_profiles(const std::string& xml_file) {
   loaded.insert(xml_file);
 }
 
-void check_profiles(const std::string& xml_file, const std::string& family) {
+namespace {
+eprosima::fastrtps::rtps::Locator_t udpv4_locator(const std::string& key, const std::string& address) {
+  in_addr a{};
+  if (inet_pton(AF_INET, address.c_str(), &a) != 1)
+    throw std::invalid_argument(key + ": must be an IPv4 address a.b.c.d (got '" + address + "')");
+  eprosima::fastrtps::rtps::Locator_t l;
+  l.kind = LOCATOR_KIND_UDPv4;
+  l.port = 0;  // Fast DDS fills the well-known ports (initial peers: those of participant ids 0..3)
+  eprosima::fastrtps::rtps::IPLocator::setIPv4(l, address);
+  return l;
+}
+}  // namespace
+
+fdds::DomainParticipantQos participant_qos(const std::string& family, const Network& net) {
+  namespace rtps = eprosima::fastdds::rtps;
+  fdds::DomainParticipantQos pqos;
+  const std::string profile = family + ".participant";
+  if (fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile(profile, pqos) !=
+      ReturnCode_t::RETCODE_OK)
+    throw std::invalid_argument("dds.profile: no participant profile '" + profile + "' in the loaded QoS files");
+  if (!net.address.empty()) {
+    const auto here = udpv4_locator("dds.address", net.address);
+    // The profile's descriptors are shared with the XML registry: replace, never modify.
+    bool any_udp = false;
+    for (auto& t : pqos.transport().user_transports) {
+      if (const auto udp = std::dynamic_pointer_cast<rtps::UDPv4TransportDescriptor>(t)) {
+        auto copy = std::make_shared<rtps::UDPv4TransportDescriptor>(*udp);
+        copy->interfaceWhiteList = {net.address};
+        t = copy;
+        any_udp = true;
+      }
+    }
+    if (!any_udp)
+      throw std::invalid_argument("dds.address: profile '" + profile +
+                                  "' has no UDPv4 user transport to put on it (use a UDP family, e.g. udp)");
+    auto& builtin = pqos.wire_protocol().builtin;
+    builtin.metatrafficUnicastLocatorList.clear();
+    builtin.metatrafficUnicastLocatorList.push_back(here);
+    pqos.wire_protocol().default_unicast_locator_list.clear();
+    pqos.wire_protocol().default_unicast_locator_list.push_back(here);
+  }
+  if (!net.peers.empty()) {
+    auto& peers = pqos.wire_protocol().builtin.initialPeersList;
+    peers.clear();
+    for (std::size_t i = 0; i < net.peers.size(); ++i)
+      peers.push_back(udpv4_locator("dds.peers[" + std::to_string(i) + "]", net.peers[i]));
+  }
+  return pqos;
+}
+
+void check_profiles(const std::string& xml_file, const std::string& family, const Network& net) {
   try {
     load_profiles(xml_file);
   } catch (const std::runtime_error& e) {
     throw std::invalid_argument(std::string("dds.qos_file: ") + e.what());
   }
-  auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos pqos;
-  if (factory->get_participant_qos_from_profile(family + ".participant", pqos) != ReturnCode_t::RETCODE_OK)
+  if (fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile(family + ".participant", pqos) !=
+      ReturnCode_t::RETCODE_OK)
     throw std::invalid_argument("dds.profile: no profile family '" + family + "' in '" + xml_file +
                                 "' (its participant profile '" + family + ".participant' is missing)");
+  (void)participant_qos(family, net);  // the addresses fit the family
   // Writer and reader profiles are looked up when the entities are created; a missing one
   // fails there with its name.
 }
@@ -127,13 +184,22 @@ void CountingReaderListener::on_requested_incompatible_qos(fdds::DataReader*,
   emit("incompatible_qos", R"("side":"reader","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
 }
 
-Participant::Participant(int domain, std::string family, const std::string& name) : family_(std::move(family)) {
+Participant::Participant(int domain, std::string family, const std::string& name, const Network& net)
+    : family_(std::move(family)) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos pqos;
-  const std::string profile = family_ + ".participant";
-  if (factory->get_participant_qos_from_profile(profile, pqos) != ReturnCode_t::RETCODE_OK)
-    throw std::runtime_error("no participant profile '" + profile + "' in the loaded QoS files");
+  try {
+    pqos = participant_qos(family_, net);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(e.what());
+  }
   pqos.name(name);
+  if (!net.address.empty() || !net.peers.empty()) {
+    std::string peers;
+    for (const auto& p : net.peers) peers += (peers.empty() ? "" : ", ") + p;
+    spdlog::info("DDS profile '{}' on address {}, initial peers [{}]", family_,
+                 net.address.empty() ? "(the profile's)" : net.address, peers.empty() ? "the profile's" : peers);
+  }
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain), pqos);
   if (!participant_) throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(domain));
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);

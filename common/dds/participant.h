@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -30,13 +31,28 @@ inline constexpr const char* kStateTopic = "segway/state";
 inline constexpr const char* kCommandTopic = "segway/command";
 inline constexpr const char* kSafetyTopic = "segway/safety";
 
+/// Where a participant is on the network, when the profile's own addresses are not it: one
+/// profile template for several hosts, the addresses filled in from the config (dds.address,
+/// dds.peers) or the command line when the service creates its participant.
+struct Network {
+  std::string address;             ///< this host's IPv4 address; empty: the profile's
+  std::vector<std::string> peers;  ///< initial peers (IPv4); empty: the profile's
+};
+
+/// The participant QoS of "<family>.participant" with `net` applied: with an address, every
+/// UDPv4 transport of the profile is white-listed to it and the unicast locators (metatraffic
+/// and user data) are on it; with peers, they replace the initial peers.
+/// @throws std::invalid_argument naming the profile, or the key when the family cannot take it
+/// (an address for a family without a UDPv4 transport).
+fdds::DomainParticipantQos participant_qos(const std::string& family, const Network& net = {});
+
 /// Loads an XML profile file into the process (once per file).
 /// @throws std::runtime_error naming the file when Fast DDS refuses it.
 void load_profiles(const std::string& xml_file);
 
 /// Loads the file and checks that the family's participant profile exists.
 /// @throws std::invalid_argument naming the file or the missing profile.
-void check_profiles(const std::string& xml_file, const std::string& family);
+void check_profiles(const std::string& xml_file, const std::string& family, const Network& net = {});
 
 /// Where the listeners report what they see; may be null. Listeners run on DDS threads,
 /// the controller's on the control path, so they only post(): no allocation, no lock.
@@ -109,7 +125,7 @@ class CountingReaderListener : public fdds::DataReaderListener {
 class Participant {
  public:
   /// @throws std::runtime_error naming the profile or entity that could not be created.
-  Participant(int domain, std::string family, const std::string& name);
+  Participant(int domain, std::string family, const std::string& name, const Network& net = {});
   ~Participant();
   // Owns the DomainParticipant and everything it contains; they must be deleted exactly once.
   Participant(const Participant&) = delete;

@@ -23,6 +23,8 @@ void add_standard_options(CLI::App& app, StandardOptions& o) {
   app.add_option("--domain", o.domain, "DDS domain id (default: dds.domain of the config)")->check(CLI::Range(0, 232));
   app.add_option("--qos-file", o.qos_file, "Fast DDS XML profiles (default: dds.qos_file of the config)");
   app.add_option("--qos-profile", o.qos_profile, "profile family in the XML, e.g. default, udp (default: dds.profile)");
+  app.add_option("--address", o.address, "this host's IPv4 address for the UDP transports (default: dds.address)");
+  app.add_option("--peer", o.peers, "an initial peer's IPv4 address, repeatable (default: dds.peers)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();
@@ -76,6 +78,12 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
     if (o.domain >= 0) sets.push_back("dds.domain=" + std::to_string(o.domain));
     if (!o.qos_file.empty()) sets.push_back("dds.qos_file=" + std::filesystem::absolute(o.qos_file).string());
     if (!o.qos_profile.empty()) sets.push_back("dds.profile=" + o.qos_profile);
+    if (!o.address.empty()) sets.push_back("dds.address=" + o.address);
+    if (!o.peers.empty()) {
+      std::string list;
+      for (const auto& p : o.peers) list += (list.empty() ? "" : ", ") + std::string("\"") + p + "\"";
+      sets.push_back("dds.peers=[" + list + "]");
+    }
     cfg = config::load_config(o.config, sets);
     if (check) check(cfg);
   } catch (const std::exception& e) {

@@ -30,6 +30,8 @@ struct StandardOptions {
   int domain = -1;           ///< -1: from the config
   std::string qos_file;      ///< empty: from the config
   std::string qos_profile;   ///< empty: from the config
+  std::string address;       ///< empty: from the config (dds.address)
+  std::vector<std::string> peers;  ///< empty: from the config (dds.peers)
   std::string log_level = "info";
   std::string log_file;
   std::string events_file;

@@ -49,3 +49,8 @@ dds:
   domain: 0
   qos_file: ../qos/segway_qos.xml   # relative to this file's folder
   profile: default
+  # Across hosts (docs/deployment.md): dds.profile udp, this host's address here or with
+  # --address, and every host's in peers (or --peer, repeatable). Empty: the profile's own
+  # (udp: 127.0.0.1, one host).
+  address: ""
+  peers: []

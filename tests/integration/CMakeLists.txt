@@ -40,3 +40,9 @@ gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults 
 segway_integration_test(segway_serial_tests test_serial.cpp)
 gtest_discover_tests(segway_serial_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
+
+# Across three network namespaces (deploy/hosts.sh): root only, skipped elsewhere. Real time,
+# so serial. Label integration-netns: selected by -L integration (CI) and -L netns.
+segway_integration_test(segway_netns_tests test_netns.cpp)
+gtest_discover_tests(segway_netns_tests PROPERTIES LABELS integration-netns TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)

@@ -77,6 +77,16 @@ TEST(BadConfig, UnknownQosProfileOrFileIsRefused) {
                  "dds.qos_file");
 }
 
+TEST(BadConfig, BadHostAddressesAreRefused) {
+  const auto dir = work_dir("bad_address");
+  const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
+  expect_refused(dir, {"--config", cfg, "--qos-profile", "udp", "--address", "10.77.0.300", "--peer", "10.77.0.1"},
+                 "dds.address: must be an IPv4 address");
+  expect_refused(dir, {"--config", cfg, "--qos-profile", "udp", "--address", "10.77.0.1"}, "dds.peers: not empty");
+  expect_refused(dir, {"--config", cfg, "--qos-profile", "udp", "--peer", "plant.local"},
+                 "dds.peers[0]: must be an IPv4 address");
+}
+
 TEST(BadConfig, UnwritableOutputIsRefused) {
   const auto dir = work_dir("bad_output");
   expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--events",

@@ -262,3 +262,18 @@ TEST(Config, EveryDefaultObeysItsRule) {
   EXPECT_EQ(defaults.at("simulation.rtol"), "1e-10");
   EXPECT_EQ(defaults.at("loop.deadline_us"), "period_us + 2000");
 }
+
+TEST(Config, HostAddressesAreIpv4AndAnAddressNeedsPeers) {
+  const auto c = parse_config("", {"dds.address=10.77.0.1", "dds.peers=[10.77.0.1, 10.77.0.2, 10.77.0.3]"});
+  EXPECT_EQ(c.dds.address, "10.77.0.1");
+  EXPECT_EQ(c.dds.peers, (std::vector<std::string>{"10.77.0.1", "10.77.0.2", "10.77.0.3"}));
+  EXPECT_TRUE(parse_config("").dds.address.empty());
+  EXPECT_TRUE(parse_config("").dds.peers.empty());
+  EXPECT_EQ(refusal("", {"dds.address=10.77.0.300"}).rfind("dds.address: must be an IPv4 address", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.address=plant.local", "dds.peers=[10.0.0.1]"}).rfind("dds.address:", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.peers=[10.0.0.1, nope]"}).rfind("dds.peers[1]: must be an IPv4 address", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.peers=[10.0.0.1, 10.0.0.1]"}).rfind("dds.peers[1]: repeats", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.address=10.0.0.1"}).rfind("dds.peers: not empty when dds.address is set", 0), 0u);
+  // Peers alone are fine: the profile's own address, other peers (e.g. a second loopback).
+  EXPECT_NO_THROW(parse_config("", {"dds.peers=[127.0.0.1]"}));
+}

@@ -1,0 +1,237 @@
+// The loop across three "hosts": each service in its own network namespace (deploy/hosts.sh),
+// over UDP between them, the addresses from the command line (--address, --peer) into the one
+// udp profile. Root only (network namespaces): without root or `ip netns` the cases skip.
+// A link fault: the controller's veth link down for 200 ms, then up.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+
+#include "fault_support.h"
+#include "loop_fixture.h"
+
+using namespace segway::test;
+using nlohmann::json;
+
+namespace {
+
+/// Runs a shell command, returns its exit code.
+int sh(const std::string& cmd) {
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+std::string sh_out(const std::string& cmd) {
+  std::string out;
+  if (FILE* f = ::popen(cmd.c_str(), "r")) {
+    char buf[256];
+    while (std::fgets(buf, sizeof buf, f)) out += buf;
+    ::pclose(f);
+  }
+  return out;
+}
+
+/// Why these cases cannot run here, or empty.
+std::string netns_unavailable() {
+  if (::geteuid() != 0) return "needs root (network namespaces)";
+  if (sh("ip netns list >/dev/null 2>&1") != 0) return "`ip netns` is not available";
+  const std::string probe = "segway-probe-" + std::to_string(::getpid());
+  if (sh("ip netns add " + probe + " >/dev/null 2>&1") != 0) return "cannot create a network namespace here";
+  sh("ip netns del " + probe);
+  return "";
+}
+
+/// Three hosts of this test only (own prefix and subnet, so that a user's deploy/hosts.sh set
+/// or another test is never touched), removed at the end.
+struct Hosts {
+  std::string prefix, subnet;
+  bool up = false;
+  Hosts(const std::string& p, const std::string& s) : prefix(p), subnet(s) {
+    up = sh(script() + " up" + opts() + " >/dev/null") == 0;
+  }
+  ~Hosts() { sh(script() + " down" + opts() + " >/dev/null 2>&1"); }
+  static std::string script() { return SEGWAY_SOURCE_DIR "/deploy/hosts.sh"; }
+  std::string opts() const { return " --prefix " + prefix + " --subnet " + subnet; }
+  std::string ns(const std::string& host) const { return prefix + "-" + host; }
+  std::string addr(int octet) const { return subnet + "." + std::to_string(octet); }
+  /// Bytes the bridge received from one host's port (what crossed the "wire").
+  long long rx_bytes(const std::string& host) const {
+    return std::atoll(sh_out("ip netns exec " + prefix + "-net cat /sys/class/net/" + host + "/statistics/rx_bytes").c_str());
+  }
+};
+
+/// The loop of one test with each service in its namespace.
+struct NetLoop {
+  Hosts hosts;
+  Loop loop;
+  NetLoop(const std::string& name, int domain, int subnet_octet, std::vector<std::string> sets)
+      : hosts("segt" + std::to_string(domain), "10.77." + std::to_string(subnet_octet)), loop(name, domain, std::move(sets)) {
+    loop.common.insert(loop.common.end(), {"--qos-profile", "udp"});
+  }
+  std::vector<std::string> in(const std::string& host, int octet, std::vector<std::string> argv) const {
+    std::vector<std::string> a = {"/usr/sbin/ip", "netns", "exec", hosts.ns(host)};
+    a.insert(a.end(), argv.begin(), argv.end());
+    a.insert(a.end(), {"--address", hosts.addr(octet)});
+    for (int p = 1; p <= 3; ++p) a.insert(a.end(), {"--peer", hosts.addr(p)});
+    return a;
+  }
+  void start(const std::string& duration) {
+    loop.supervisor = std::make_unique<Process>(in("sup", 3, loop.args(SEGWAY_SUPERVISOR_BIN, "supervisor")),
+                                                loop.path("supervisor.log"));
+    loop.controller = std::make_unique<Process>(
+        in("ctl", 2, loop.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"})), loop.path("controller.log"));
+    loop.plant = std::make_unique<Process>(
+        in("plant", 1,
+           loop.args(SEGWAY_PLANT_BIN, "plant",
+                     {"--duration", duration, "--wait-for-supervisor", "--telemetry", loop.path("telemetry.csv")})),
+        loop.path("plant.log"));
+  }
+};
+
+#define SKIP_WITHOUT_NETNS()                                      \
+  do {                                                            \
+    const std::string why = netns_unavailable();                  \
+    if (!why.empty()) GTEST_SKIP() << "network namespaces: " << why; \
+  } while (0)
+
+std::int64_t first_event_after(const Loop& loop, const std::string& who, const std::string& event,
+                               const std::string& topic, std::int64_t t0) {
+  for (const auto& e : loop.events(who))
+    if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0)
+      return e["mono_ns"].get<std::int64_t>();
+  return -1;
+}
+
+}  // namespace
+
+TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
+  SKIP_WITHOUT_NETNS();
+  NetLoop net("netns_loop", 130, 130, {});
+  ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
+  Loop& loop = net.loop;
+  net.start("8");
+  ASSERT_EQ(loop.plant->wait(90), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0) << loop.log("controller");
+  EXPECT_EQ(loop.supervisor->stop(), 0) << loop.log("supervisor");
+  const auto s = loop.summary("plant");
+  std::cout << "plant summary (three namespaces): " << s.dump() << "\n";
+  expect_upright(s);
+  EXPECT_FALSE(s["safe_stop"].get<bool>());
+  const int published = s["states_published"].get<int>();
+  if (kTimed) {
+    EXPECT_GT(published, 7200) << "the loop kept at least 90 % of its 1 kHz rate";
+    // 90 % (the one-host loop test asks 95 %): two more veth hops and the bridge each way are
+    // softirq work, which on this shared 2-core machine competes with everything else.
+    EXPECT_GT(s["commands_applied"].get<int>(), 0.90 * published) << "nearly every state answered";
+    EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "the median round trip fits the period";
+  }
+  // Everything crossed the bridge: each host's port carried the loop's traffic (≥ ~100 B per
+  // sample at 1 kHz for 8 s), so nothing went by loopback or shared memory.
+  for (const std::string h : {"plant", "ctl", "sup"}) {
+    const long long rx = net.hosts.rx_bytes(h);
+    std::cout << "bridge port " << h << ": " << rx << " bytes received from the host\n";
+    if (h != "sup") EXPECT_GT(rx, 500000) << h;
+    else EXPECT_GT(rx, 10000) << h;
+  }
+  const auto sup = loop.summary("supervisor");
+  EXPECT_EQ(sup["safe_stop_reason"], "") << sup.dump(2);
+  EXPECT_GT(sup["states_seen"].get<int>(), published / 2) << "the supervisor's host saw the states";
+  std::printf("netns: rtt p50 %.0f us, p99 %.0f us, max %.0f us; %d states, %d applied\n",
+              s["rtt_us"]["p50"].get<double>(), s["rtt_us"]["p99"].get<double>(), s["rtt_us"]["max"].get<double>(),
+              published, s["commands_applied"].get<int>());
+  RecordProperty("rtt_p50_us", std::to_string(s["rtt_us"]["p50"].get<double>()));
+  RecordProperty("rtt_p99_us", std::to_string(s["rtt_us"]["p99"].get<double>()));
+}
+
+TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes) {
+  SKIP_WITHOUT_NETNS();
+  NetLoop net("netns_link_down", 131, 131, kNearUpright);
+  ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
+  Loop& loop = net.loop;
+  net.start("6");
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(2500);
+  // The ip command itself takes 5-30 ms here (fork, exec, netlink): the link goes down somewhere
+  // between its start and its return, so latencies are measured from its return (the link is
+  // surely down then) and the command's duration is reported beside them.
+  const std::string port = "ip -n " + net.hosts.prefix + "-net link set ctl ";
+  const std::int64_t down_cmd_at = monotonic_ns();
+  ASSERT_EQ(sh(port + "down"), 0);
+  const std::int64_t down_at = monotonic_ns();
+  sleep_ms(200);
+  const std::int64_t up_cmd_at = monotonic_ns();
+  ASSERT_EQ(sh(port + "up"), 0);
+  const std::int64_t up_at = monotonic_ns();
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  const double down_cmd_ms = double(down_at - down_cmd_at) * 1e-6, up_cmd_ms = double(up_at - up_cmd_at) * 1e-6;
+
+  // Detected: the plant's and the supervisor's command deadline, and the command writer's
+  // liveliness (lease 100 ms < the 200 ms outage).
+  const std::int64_t deadline_ns = 3000000, period_ns = 1000000;
+  double detect_ms[2] = {NAN, NAN};
+  int i = 0;
+  for (const std::string who : {"plant", "supervisor"}) {
+    const std::int64_t missed = first_event_after(loop, who, "deadline_missed", "segway/command", down_cmd_at);
+    ASSERT_GE(missed, 0) << who << " reported no missed command deadline";
+    detect_ms[i++] = double(missed - down_at) * 1e-6;
+    // Miss events are thinned per episode (first 5, then 1 in 100; a new episode after 50 ms
+    // without a miss): when a glitch just before the fault had started an episode, the first
+    // event after it may be a thinned later one, so the latency bound holds only otherwise.
+    const std::int64_t before = first_event_after(loop, who, "deadline_missed", "segway/command", down_cmd_at - 60000000);
+    const bool fresh_episode = before < 0 || before >= down_cmd_at;
+    if (kTimed && fresh_episode)
+      EXPECT_LE(missed - down_at, deadline_ns + 3 * period_ns) << who << ": from the down command's return";
+    EXPECT_LT(missed, up_at) << who << ": reported while the link was down";
+    EXPECT_GE(first_event_after(loop, who, "resumed", "segway/command", up_at), 0) << who << ": resumption reported";
+  }
+  const std::int64_t lost = first_event_after(loop, "plant", "liveliness_changed", "segway/command", down_cmd_at);
+  ASSERT_GE(lost, 0) << "the plant saw the controller's liveliness change";
+  const double liveliness_ms = double(lost - down_at) * 1e-6;
+  EXPECT_FALSE(loop.summary("plant")["safe_stop"].get<bool>()) << "a 200 ms outage is under command_loss_safe_stop_ms";
+  EXPECT_LT(lost, up_at + 50 * period_ns) << "liveliness lost within the outage (lease 100 ms)";
+  EXPECT_GE(first_event_after(loop, "controller", "deadline_missed", "segway/state", down_cmd_at), 0)
+      << "the controller's host missed the states too";
+
+  // 0 V while stale, stale flagged, and the loop resumes.
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  const double t_down = double(down_cmd_at - loop.loop_start_ns()) * 1e-9, t_up = double(up_cmd_at - loop.loop_start_ns()) * 1e-9;
+  long stale = 0, stale_nonzero = 0;
+  double first_stale = NAN, resumed_t = NAN, max_tilt = 0;
+  for (const auto& r : rows) {
+    const bool is_stale = (static_cast<int>(r[9]) & 2) != 0;
+    if (r[0] >= t_down - 0.01 && r[0] <= t_up + 0.5) {
+      if (is_stale) {
+        ++stale;
+        if (r[7] != 0.0) ++stale_nonzero;
+        if (std::isnan(first_stale)) first_stale = r[0];
+      }
+    }
+    if (r[0] > t_up && std::isnan(resumed_t) && !is_stale && std::isfinite(r[8])) resumed_t = r[0];
+    if (r[0] > t_down) max_tilt = std::max(max_tilt, std::abs(r[2]) * 180.0 / M_PI);
+  }
+  EXPECT_GT(stale, 150) << "0 V for most of the 200 ms outage";
+  if (kTimed) EXPECT_LT(stale, 400) << "stale no longer than the outage and the glitches of a shared machine";
+  EXPECT_EQ(stale_nonzero, 0) << "a stale period applied a voltage";
+  ASSERT_TRUE(std::isfinite(resumed_t)) << "commands applied again after the link came back";
+  const double resume_ms = (resumed_t - t_up) * 1e3 - up_cmd_ms;  // from the up command's return
+  const double stale_after_ms = (first_stale - t_down) * 1e3;
+  if (kTimed) EXPECT_LT(resume_ms, 100.0) << "the loop resumes within 100 ms of the link";
+  const auto s = loop.summary("plant");
+  expect_upright(s);
+  std::printf(
+      "netns link down 200 ms (ip link set: %.1f ms down, %.1f ms up): after the link was down, plant command "
+      "deadline miss after %.1f ms, supervisor after %.1f ms, liveliness change after %.1f ms; 0 V "
+      "(STATE_COMMAND_STALE) from %.1f ms, %ld stale periods, commands applied again %.1f ms after the link came "
+      "back; max |phi1| after %.2f deg; supervisor final mode %s\n",
+      down_cmd_ms, up_cmd_ms, detect_ms[0], detect_ms[1], liveliness_ms, stale_after_ms - down_cmd_ms, stale, resume_ms,
+      max_tilt, loop.summary("supervisor")["final_mode"].get<std::string>().c_str());
+  report({"controller's veth link down 200 ms (netns)", s["stabilized"].get<bool>(), resume_ms, max_tilt, stale,
+          {{"plant_detect_ms", detect_ms[0]}, {"supervisor_detect_ms", detect_ms[1]}, {"liveliness_ms", liveliness_ms}}});
+}
