@@ -27,3 +27,8 @@ if(SEGWAY_BUILD_DDS)
   target_compile_definitions(segway_control_path_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(segway_control_path_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endif()
+
+# The systemd units hold on several hosts (deploy/systemd/README.md).
+add_test(NAME SystemdUnitsHaveNoCrossHostDependencies
+         COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/deploy/systemd -P ${CMAKE_CURRENT_SOURCE_DIR}/check_systemd_units.cmake)
+set_tests_properties(SystemdUnitsHaveNoCrossHostDependencies PROPERTIES LABELS unit)
