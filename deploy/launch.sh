@@ -24,6 +24,11 @@
 #                           subnet, its address and the peers given with --address/--peer
 #                           (the QoS family must be UDP only: default udp)
 #          --netns-prefix P --netns-subnet A.B.C   which namespaces (deploy/hosts.sh defaults)
+#          --discovery-server PORT  discovery through a Fast DDS discovery server instead of
+#                           initial peers: starts fast-discovery-server (fastdds-tools) on PORT,
+#                           on 127.0.0.1 (or in the supervisor's namespace with --hosts netns),
+#                           and runs the services with --discovery-server ADDR:PORT; it writes
+#                           discovery-server.{pid,log}
 #
 # Each service writes RUN_DIR/<name>.log, <name>.jsonl (events), <name>.json (summary) and
 # RUN_DIR/<name>.exit (its exit code, with `run`); the plant also writes telemetry.csv.
@@ -34,13 +39,13 @@ run=${2:?run directory}
 shift 2
 
 stop_all() {
-  for n in plant controller controller-backup supervisor board-sim; do
+  for n in plant controller controller-backup supervisor board-sim discovery-server; do
     [ -f "$run/$n.pid" ] || continue
     local pid
     pid=$(cat "$run/$n.pid")
     # Only signal the process we started: after a reboot or a crash the pid may be another's.
     case "$(readlink "/proc/$pid/exe" 2>/dev/null)" in
-      */segway-"${n%-backup}") ;;
+      */segway-"${n%-backup}" | */fast-discovery-server) ;;
       *) rm -f "$run/$n.pid"; continue ;;
     esac
     kill -INT "$pid" 2>/dev/null || true
@@ -64,7 +69,7 @@ fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
 domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
-board_args="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
+board_args="" ds_port="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -80,6 +85,7 @@ while [ $# -gt 0 ]; do
     --hosts) hosts=$2; shift 2 ;;
     --netns-prefix) netns_prefix=$2; shift 2 ;;
     --netns-subnet) netns_subnet=$2; shift 2 ;;
+    --discovery-server) ds_port=$2; shift 2 ;;
     --) shift; extra=("$@"); break ;;
     *) echo "launch.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -158,13 +164,22 @@ case "$plant" in
     ;;
   *) echo "launch.sh: unknown plant '$plant' (simulated, serial)" >&2; exit 2 ;;
 esac
+if [ -n "$ds_port" ]; then
+  ds_addr=127.0.0.1 ds_where=()
+  if [ "$hosts" = netns ]; then ds_addr="$netns_subnet.3" ds_where=(ip netns exec "$netns_prefix-sup"); fi
+  "${ds_where[@]}" fast-discovery-server -i 0 -l "$ds_addr" -p "$ds_port" -x "$here/qos/discovery_server.xml" \
+    >"$run/discovery-server.log" 2>&1 &
+  echo $! >"$run/discovery-server.pid"
+  common+=(--discovery-server "$ds_addr:$ds_port")
+  sleep 0.3
+fi
 start_one supervisor "$bin/supervisor/segway-supervisor"
 start_one controller "$bin/controller_service/segway-controller" --controller-id 1
 [ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
   --wait-for-supervisor "${plant_args[@]}"
 sleep 0.3
-for n in board-sim supervisor controller controller-backup plant; do
+for n in discovery-server board-sim supervisor controller controller-backup plant; do
   [ -f "$run/$n.pid" ] || continue
   pid=$(cat "$run/$n.pid")
   if ! kill -0 "$pid" 2>/dev/null; then

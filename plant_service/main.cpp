@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   const config::SegwayConfig cfg = service::load_or_exit(
       "segway-plant", std_opts,
       [&o](const config::SegwayConfig& c) {
-        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers});
+        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server});
         if (o.lockstep && c.plant_io.backend != "simulated")
           throw std::invalid_argument("--lockstep needs plant.backend simulated (a " + c.plant_io.backend +
                                       " plant runs in real time)");

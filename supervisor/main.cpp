@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   service::add_standard_options(app, std_opts);
   service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-supervisor", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers}); },
+      "segway-supervisor", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server}); },
       {});
   service::install_signal_handlers();
   int rc = service::kExitOk;

@@ -337,6 +337,37 @@ Key ipv4(std::string path, Binding<std::string> b, std::string doc) {
   return k;
 }
 
+/// Empty, or "A:PORT;B:PORT" (ROS_DISCOVERY_SERVER's form): each entry an IPv4 address with an
+/// optional port in [1, 65535]; an empty entry keeps a server id unused.
+Key servers(std::string path, Binding<std::string> b, std::string doc) {
+  Key k{{path, "string", "", "", "empty, or A:PORT[;B:PORT...] with IPv4 addresses", std::move(doc)}, {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) {
+    const std::string v = n.IsNull() ? std::string() : to_text(n, path);
+    std::size_t start = 0, count = 0;
+    while (!v.empty() && start <= v.size()) {
+      const std::size_t end = std::min(v.find(';', start), v.size());
+      const std::string entry = v.substr(start, end - start);
+      if (!entry.empty()) {
+        const std::size_t colon = entry.find(':');
+        const std::string addr = entry.substr(0, colon);
+        bool ok = is_ipv4(addr);
+        if (ok && colon != std::string::npos) {
+          const std::string port = entry.substr(colon + 1);
+          ok = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos &&
+               std::stoi(port) >= 1 && std::stoi(port) <= 65535;
+        }
+        if (!ok) throw ConfigError(path, "entry '" + entry + "' must be an IPv4 address with an optional :port");
+        ++count;
+      }
+      start = end + 1;
+    }
+    if (!v.empty() && count == 0) throw ConfigError(path, "names no server (got '" + v + "')");
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return b.get(d); };
+  return k;
+}
+
 /// A list of up to max_count distinct IPv4 addresses; a refusal names the element: key[i].
 Key ipv4_list(std::string path, Binding<std::vector<std::string>> b, std::size_t max_count, std::string doc) {
   Key k{{path, "list of addresses", "", "", "0 to " + std::to_string(max_count) + " distinct IPv4 addresses",
@@ -501,6 +532,9 @@ const std::vector<Key>& keys() {
       ipv4_list("dds.peers", cfg(&C::dds, &D::peers), 32,
                 "initial peers: the hosts to discover (empty: the profile's; one list for all hosts may name "
                 "each host itself)"),
+      servers("dds.discovery_server", cfg(&C::dds, &D::discovery_server),
+              "Fast DDS discovery servers instead of initial peers, as ROS_DISCOVERY_SERVER: A:PORT[;B:PORT]; "
+              "server i is `fastdds discovery -i i -l A -p PORT` (docs/deployment.md)"),
   };
   return table;
 }

@@ -59,6 +59,10 @@ struct DdsConfig {
   /// Initial peers (IPv4 addresses; Fast DDS tries the well-known ports of each). Empty: the
   /// profile's own. One list for every host of a deployment is fine (a host may list itself).
   std::vector<std::string> peers;
+  /// Fast DDS discovery servers instead of initial peers, as ROS_DISCOVERY_SERVER writes them:
+  /// "A:PORT" or "A:PORT;B:PORT" (server i runs `fastdds discovery -i i -l A -p PORT`).
+  /// Empty: discovery by the profile's (or dds.peers') initial peers.
+  std::string discovery_server;
 };
 
 /// The serial motor-board backend (docs/hardware.md).

@@ -9,6 +9,7 @@
 #include <arpa/inet.h>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
@@ -56,7 +57,9 @@ fdds::DomainParticipantQos participant_qos(const std::string& family, const Netw
     for (auto& t : pqos.transport().user_transports) {
       if (const auto udp = std::dynamic_pointer_cast<rtps::UDPv4TransportDescriptor>(t)) {
         auto copy = std::make_shared<rtps::UDPv4TransportDescriptor>(*udp);
-        copy->interfaceWhiteList = {net.address};
+        // Loopback too: Fast DDS sends to a peer on the same host (e.g. the discovery server
+        // beside the supervisor) by 127.0.0.1, so a participant must also listen there.
+        copy->interfaceWhiteList = {net.address, "127.0.0.1"};
         t = copy;
         any_udp = true;
       }
@@ -75,6 +78,16 @@ fdds::DomainParticipantQos participant_qos(const std::string& family, const Netw
     peers.clear();
     for (std::size_t i = 0; i < net.peers.size(); ++i)
       peers.push_back(udpv4_locator("dds.peers[" + std::to_string(i) + "]", net.peers[i]));
+  }
+  if (!net.discovery_server.empty()) {
+    auto& dc = pqos.wire_protocol().builtin.discovery_config;
+    rtps::RemoteServerList_t servers;
+    if (!rtps::load_environment_server_info(net.discovery_server, servers) || servers.empty())
+      throw std::invalid_argument("dds.discovery_server: Fast DDS cannot read '" + net.discovery_server +
+                                  "' as A:PORT[;B:PORT]");
+    dc.discoveryProtocol = eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT;
+    dc.m_DiscoveryServers = servers;
+    pqos.wire_protocol().builtin.initialPeersList.clear();
   }
   return pqos;
 }
@@ -194,6 +207,7 @@ Participant::Participant(int domain, std::string family, const std::string& name
     throw std::runtime_error(e.what());
   }
   pqos.name(name);
+  if (!net.discovery_server.empty()) spdlog::info("DDS discovery: client of the discovery server(s) {}", net.discovery_server);
   if (!net.address.empty() || !net.peers.empty()) {
     std::string peers;
     for (const auto& p : net.peers) peers += (peers.empty() ? "" : ", ") + p;

@@ -37,11 +37,16 @@ inline constexpr const char* kSafetyTopic = "segway/safety";
 struct Network {
   std::string address;             ///< this host's IPv4 address; empty: the profile's
   std::vector<std::string> peers;  ///< initial peers (IPv4); empty: the profile's
+  /// Discovery servers "A:PORT[;B:PORT]" (ROS_DISCOVERY_SERVER's form): the participant is
+  /// their CLIENT instead of discovering by initial peers. Empty: simple discovery.
+  std::string discovery_server;
 };
 
 /// The participant QoS of "<family>.participant" with `net` applied: with an address, every
-/// UDPv4 transport of the profile is white-listed to it and the unicast locators (metatraffic
-/// and user data) are on it; with peers, they replace the initial peers.
+/// UDPv4 transport of the profile is white-listed to it (and to loopback, for peers on the same
+/// host) and the unicast locators (metatraffic
+/// and user data) are on it; with peers, they replace the initial peers; with discovery
+/// servers, the participant is their client (and the initial peers are not used).
 /// @throws std::invalid_argument naming the profile, or the key when the family cannot take it
 /// (an address for a family without a UDPv4 transport).
 fdds::DomainParticipantQos participant_qos(const std::string& family, const Network& net = {});

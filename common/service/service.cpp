@@ -25,6 +25,8 @@ void add_standard_options(CLI::App& app, StandardOptions& o) {
   app.add_option("--qos-profile", o.qos_profile, "profile family in the XML, e.g. default, udp (default: dds.profile)");
   app.add_option("--address", o.address, "this host's IPv4 address for the UDP transports (default: dds.address)");
   app.add_option("--peer", o.peers, "an initial peer's IPv4 address, repeatable (default: dds.peers)");
+  app.add_option("--discovery-server", o.discovery_server,
+                 "Fast DDS discovery server(s) A:PORT[;B:PORT] instead of initial peers (default: dds.discovery_server)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();
@@ -79,6 +81,7 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
     if (!o.qos_file.empty()) sets.push_back("dds.qos_file=" + std::filesystem::absolute(o.qos_file).string());
     if (!o.qos_profile.empty()) sets.push_back("dds.profile=" + o.qos_profile);
     if (!o.address.empty()) sets.push_back("dds.address=" + o.address);
+    if (!o.discovery_server.empty()) sets.push_back("dds.discovery_server=\"" + o.discovery_server + "\"");
     if (!o.peers.empty()) {
       std::string list;
       for (const auto& p : o.peers) list += (list.empty() ? "" : ", ") + std::string("\"") + p + "\"";

@@ -32,6 +32,7 @@ struct StandardOptions {
   std::string qos_profile;   ///< empty: from the config
   std::string address;       ///< empty: from the config (dds.address)
   std::vector<std::string> peers;  ///< empty: from the config (dds.peers)
+  std::string discovery_server;    ///< empty: from the config (dds.discovery_server)
   std::string log_level = "info";
   std::string log_file;
   std::string events_file;

@@ -54,3 +54,6 @@ dds:
   # (udp: 127.0.0.1, one host).
   address: ""
   peers: []
+  # Instead of initial peers, Fast DDS discovery servers: "10.0.0.1:11811" (server 0 runs
+  # `fastdds discovery -i 0 -l 10.0.0.1 -p 11811`); "a:p;b:q" for a redundant pair.
+  discovery_server: ""

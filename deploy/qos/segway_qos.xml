@@ -49,6 +49,10 @@
             <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>50000000</nanosec></leaseAnnouncement>
             <initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>10000000</nanosec></period></initialAnnouncements>
+            <!-- With dds.discovery_server (a CLIENT of fastdds discovery): how often a client
+                 pings its servers until they answer. The default 450 ms made a joining
+                 participant wait ~0.95 s for its first match; 50 ms: docs/deployment.md. -->
+            <clientAnnouncementPeriod><sec>0</sec><nanosec>50000000</nanosec></clientAnnouncementPeriod>
           </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
@@ -170,6 +174,10 @@
             <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>50000000</nanosec></leaseAnnouncement>
             <initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>10000000</nanosec></period></initialAnnouncements>
+            <!-- With dds.discovery_server (a CLIENT of fastdds discovery): how often a client
+                 pings its servers until they answer. The default 450 ms made a joining
+                 participant wait ~0.95 s for its first match; 50 ms: docs/deployment.md. -->
+            <clientAnnouncementPeriod><sec>0</sec><nanosec>50000000</nanosec></clientAnnouncementPeriod>
           </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>

@@ -46,3 +46,9 @@ gtest_discover_tests(segway_serial_tests PROPERTIES LABELS integration-rt-faults
 segway_integration_test(segway_netns_tests test_netns.cpp)
 gtest_discover_tests(segway_netns_tests PROPERTIES LABELS integration-netns TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
+
+# Discovery through a Fast DDS discovery server (fastdds-tools), on loopback, with a server
+# restart: a fault of the deployment, so the faults label (and real time: serial).
+segway_integration_test(segway_discovery_tests test_discovery.cpp)
+gtest_discover_tests(segway_discovery_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)

@@ -80,7 +80,7 @@ struct NetLoop {
     for (int p = 1; p <= 3; ++p) a.insert(a.end(), {"--peer", hosts.addr(p)});
     return a;
   }
-  void start(const std::string& duration) {
+  void start(const std::string& duration, const std::vector<std::string>& plant_extra = {}) {
     loop.supervisor = std::make_unique<Process>(in("sup", 3, loop.args(SEGWAY_SUPERVISOR_BIN, "supervisor")),
                                                 loop.path("supervisor.log"));
     loop.controller = std::make_unique<Process>(
@@ -88,7 +88,12 @@ struct NetLoop {
     loop.plant = std::make_unique<Process>(
         in("plant", 1,
            loop.args(SEGWAY_PLANT_BIN, "plant",
-                     {"--duration", duration, "--wait-for-supervisor", "--telemetry", loop.path("telemetry.csv")})),
+                     [&] {
+                       std::vector<std::string> a = {"--duration", duration, "--wait-for-supervisor", "--telemetry",
+                                                     loop.path("telemetry.csv")};
+                       a.insert(a.end(), plant_extra.begin(), plant_extra.end());
+                       return a;
+                     }())),
         loop.path("plant.log"));
   }
 };
@@ -234,4 +239,34 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
       max_tilt, loop.summary("supervisor")["final_mode"].get<std::string>().c_str());
   report({"controller's veth link down 200 ms (netns)", s["stabilized"].get<bool>(), resume_ms, max_tilt, stale,
           {{"plant_detect_ms", detect_ms[0]}, {"supervisor_detect_ms", detect_ms[1]}, {"liveliness_ms", liveliness_ms}}});
+}
+
+TEST(Netns, DiscoveryServerOnTheSupervisorsHostServesAllThree) {
+  // The server shares its host with the supervisor: Fast DDS sends between participants of
+  // one host by 127.0.0.1, so a service on dds.address listens on loopback too (it did not at
+  // first: the supervisor then matched nothing).
+  SKIP_WITHOUT_NETNS();
+  NetLoop net("netns_discovery_server", 132, 132, kNearUpright);
+  ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
+  Loop& loop = net.loop;
+  const std::string server = net.hosts.addr(3) + ":11932";
+  loop.common.insert(loop.common.end(), {"--discovery-server", server});
+  Process ds({"/usr/sbin/ip", "netns", "exec", net.hosts.ns("sup"), "/usr/bin/fast-discovery-server", "-i", "0", "-l",
+              net.hosts.addr(3), "-p", "11932", "-x", SEGWAY_SOURCE_DIR "/deploy/qos/discovery_server.xml"},
+             loop.path("server.log"));
+  sleep_ms(300);
+  net.start("4");
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant") << loop.log("server");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  EXPECT_EQ(ds.stop(), 0);
+  const auto s = loop.summary("plant");
+  const int published = s["states_published"].get<int>();
+  EXPECT_GT(published, 3000);
+  EXPECT_GT(s["commands_applied"].get<int>(), 0.9 * published);
+  expect_upright(s);
+  const auto sup = loop.summary("supervisor");
+  EXPECT_GT(sup["states_seen"].get<int>(), published / 2) << "the supervisor, beside the server, saw the states";
+  EXPECT_GT(sup["commands_seen"].get<int>(), published / 2);
+  EXPECT_EQ(sup["safe_stop_reason"], "");
 }

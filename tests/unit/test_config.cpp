@@ -277,3 +277,14 @@ TEST(Config, HostAddressesAreIpv4AndAnAddressNeedsPeers) {
   // Peers alone are fine: the profile's own address, other peers (e.g. a second loopback).
   EXPECT_NO_THROW(parse_config("", {"dds.peers=[127.0.0.1]"}));
 }
+
+TEST(Config, DiscoveryServersAreAddressesWithPorts) {
+  EXPECT_EQ(parse_config("", {"dds.discovery_server=127.0.0.1:11811"}).dds.discovery_server, "127.0.0.1:11811");
+  EXPECT_NO_THROW(parse_config("", {"dds.discovery_server=\"10.0.0.1:11811;10.0.0.2:11812\""}));
+  EXPECT_NO_THROW(parse_config("", {"dds.discovery_server=\";10.0.0.2\""})) << "server id 0 unused, id 1 on 7400-based port";
+  EXPECT_TRUE(parse_config("").dds.discovery_server.empty());
+  EXPECT_EQ(refusal("", {"dds.discovery_server=10.0.0.1:0"}).rfind("dds.discovery_server: entry '10.0.0.1:0'", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.discovery_server=server:11811"}).rfind("dds.discovery_server: entry", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.discovery_server=\"10.0.0.1:70000\""}).rfind("dds.discovery_server: entry", 0), 0u);
+  EXPECT_EQ(refusal("", {"dds.discovery_server=\";\""}).rfind("dds.discovery_server: names no server", 0), 0u);
+}
