@@ -24,14 +24,16 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
   command.state_stamp_ns(state.stamp_ns());
   command.command_seq(++command_seq_);
   command.controller_id(controller_id_);
+  command.config_digest(config_digest_);
   return true;
 }
 
 class ControllerNode::StateListener final : public dds::CountingReaderListener {
  public:
-  StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, std::int64_t start_ns,
-                dds::EventSink sink)
-      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id), start_ns_(start_ns) {}
+  StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, std::uint64_t digest,
+                std::int64_t start_ns, dds::EventSink sink)
+      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id, digest), digest_(digest),
+        start_ns_(start_ns) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
@@ -58,6 +60,12 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
                static_cast<unsigned long long>(n));
         continue;
       }
+      if (state_.config_digest() != 0 && state_.config_digest() != digest_) {
+        k.plant_digest.store(state_.config_digest(), std::memory_order_relaxed);
+        if (k.plant_digest_mismatches++ == 0)  // answered anyway: the plant decides, and counts
+          emit("config_mismatch", R"("plant_digest":"%016llx","own_digest":"%016llx")",
+               static_cast<unsigned long long>(state_.config_digest()), static_cast<unsigned long long>(digest_));
+      }
       if (have_last_ && state_.seq() > last_seq_ + 1) k.lost_states += state_.seq() - last_seq_ - 1;
       last_seq_ = state_.seq();
       epoch_ = state_.plant_epoch();
@@ -83,6 +91,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
  private:
   ControllerNode& node_;
   ControlStep step_;
+  const std::uint64_t digest_;
   const std::int64_t start_ns_;
   msg::PlantState state_{};
   msg::VoltageCommand command_{};
@@ -92,12 +101,12 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
 
 ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
                                const ControllerOptions& options, logging::EventLog& events)
-    : events_(events) {
+    : events_(events), digest_(config::model_digest(cfg)) {
   dds::load_profiles(cfg.dds.qos_file);
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(
-      *this, law, options.controller_id, options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink);
+      *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller",
                                                   dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server});
@@ -121,6 +130,8 @@ std::string ControllerNode::summary_json() const {
   j["process"] = "controller";
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
+  j["config_digest"] = config::digest_hex(digest_);
+  j["plant_digest_mismatches"] = counters_.plant_digest_mismatches.load();
   j["states_rejected"] = counters_.rejected_states.load();
   j["states_backwards"] = counters_.backwards_states.load();
   j["plant_restarts"] = counters_.plant_restarts.load();

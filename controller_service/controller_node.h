@@ -27,13 +27,17 @@ struct ControllerOptions {
 /// Pure and allocation-free, so a test can prove the control path allocates nothing.
 class ControlStep {
  public:
-  ControlStep(const ControlLaw& law, std::uint32_t controller_id) : law_(law), controller_id_(controller_id) {}
+  /// config_digest: config::model_digest of this controller's config, announced in every
+  /// command (0: not announced).
+  ControlStep(const ControlLaw& law, std::uint32_t controller_id, std::uint64_t config_digest = 0)
+      : law_(law), controller_id_(controller_id), config_digest_(config_digest) {}
   /// False (and nothing written) when the state is not usable (non-finite).
   bool operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept;
 
  private:
   const ControlLaw& law_;
   const std::uint32_t controller_id_;
+  const std::uint64_t config_digest_;
   std::uint64_t command_seq_ = 0;
 };
 
@@ -43,6 +47,9 @@ struct ControllerCounters {
   /// Kernel id of the thread that runs the control path (a Fast DDS receive thread): to give
   /// that one thread real-time priority (chrt -p), and for the allocation test.
   std::atomic<int> control_thread_tid{0};
+  /// States whose plant announced another model/loop config digest (the plant rejects this
+  /// controller's answers to them: config_mismatch), and the last such digest.
+  std::atomic<std::uint64_t> plant_digest_mismatches{0}, plant_digest{0};
 };
 
 class ControllerNode {
@@ -60,6 +67,7 @@ class ControllerNode {
   class StateListener;
   ControllerCounters counters_;
   logging::EventLog& events_;
+  std::uint64_t digest_ = 0;  ///< config::model_digest of this controller's config
   std::unique_ptr<dds::CountingWriterListener> command_listener_;
   std::unique_ptr<StateListener> state_listener_;
   std::unique_ptr<dds::Participant> participant_;

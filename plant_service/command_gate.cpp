@@ -13,6 +13,7 @@ const char* verdict_name(Verdict v) {
     case Verdict::kNonFinite: return "non_finite";
     case Verdict::kOutOfRange: return "out_of_range";
     case Verdict::kUnknownController: return "unknown_controller";
+    case Verdict::kConfigMismatch: return "config_mismatch";
     case Verdict::kUnknownState: return "unknown_state";
     case Verdict::kStale: return "stale";
     case Verdict::kOutOfOrder: return "out_of_order";
@@ -70,6 +71,8 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
   if (std::abs(c.voltage) > cfg_.max_command_v) return count_and_return(Verdict::kOutOfRange);
   Slot* s = slot_of(c.controller_id);
   if (!s) return count_and_return(Verdict::kUnknownController);
+  if (cfg_.config_digest != 0 && c.config_digest != 0 && c.config_digest != cfg_.config_digest)
+    return count_and_return(Verdict::kConfigMismatch);
   if (!states_.matches(c.state_seq, c.state_stamp_ns)) return count_and_return(Verdict::kUnknownState);
   if (!cfg_.lockstep && now_ns - c.state_stamp_ns > cfg_.timeout_ns) return count_and_return(Verdict::kStale);
   if (s->seen && c.state_seq < s->last_seq) return count_and_return(Verdict::kOutOfOrder);

@@ -20,11 +20,12 @@ enum class Verdict : std::uint8_t {
   kNonFinite,          ///< rule 1
   kOutOfRange,         ///< rule 2: |u| > loop.max_command_v
   kUnknownController,  ///< rule 3: controller_id not in loop.controllers
+  kConfigMismatch,     ///< rule 3b: the controller announced another model/loop config digest
   kUnknownState,       ///< rule 4: the echo does not match a state this plant published
   kStale,              ///< rule 5: older than loop.command_timeout_us on arrival
   kOutOfOrder,         ///< rule 6: answers an older state than this controller's last valid one
 };
-inline constexpr int kVerdictCount = 8;
+inline constexpr int kVerdictCount = 9;
 const char* verdict_name(Verdict v);
 
 /// A command as it arrived.
@@ -33,6 +34,7 @@ struct CommandSample {
   std::uint64_t state_seq = 0;
   std::int64_t state_stamp_ns = 0;
   std::uint32_t controller_id = 0;
+  std::uint64_t config_digest = 0;  ///< the controller's (0: not announced, not checked)
 };
 
 /// The stamps of the states the plant published, by seq modulo a ring: written by the loop
@@ -62,6 +64,9 @@ struct GateConfig {
   /// back once it has answered this many consecutive states (loop.failback_states): no
   /// flapping. At start-up (no failover yet) priority decides at once.
   std::uint32_t failback_states = 500;
+  /// This plant's model and loop config digest (config::model_digest); a command announcing
+  /// another one is rejected (rule 3b). 0: not checked.
+  std::uint64_t config_digest = 0;
 };
 
 /// A change of the controller in command, for the `controller_switch` event.

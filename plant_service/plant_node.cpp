@@ -40,7 +40,8 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       if (!info.valid_data) continue;
       note_sample();
       const std::int64_t now = timing::monotonic_ns();
-      const CommandSample c{sample_.voltage(), sample_.state_seq(), sample_.state_stamp_ns(), sample_.controller_id()};
+      const CommandSample c{sample_.voltage(), sample_.state_seq(), sample_.state_stamp_ns(), sample_.controller_id(),
+                            sample_.config_digest()};
       ControllerSwitch sw;
       const std::uint64_t switches = node_.gate_.switches();
       const Verdict v = node_.gate_.offer(c, now, &sw);
@@ -119,11 +120,13 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
       period_(cfg.loop.period_us * 1e-6),
       period_ns_(cfg.loop.period_us * 1000LL),
       epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()),
+      digest_(config::model_digest(cfg)),
       gate_(GateConfig{.max_command_v = cfg.loop.max_command_v,
                        .timeout_ns = cfg.loop.command_timeout_us * 1000LL,
                        .lockstep = options.lockstep,
                        .controllers = cfg.loop.controllers,
-                       .failback_states = static_cast<std::uint32_t>(cfg.loop.failback_states)},
+                       .failback_states = static_cast<std::uint32_t>(cfg.loop.failback_states),
+                       .config_digest = digest_},
             published_),
       rtt_(200000),
       telemetry_(1 << 16) {
@@ -188,6 +191,7 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
   state_sample_.stamp_ns(stamp);
   state_sample_.plant_epoch(epoch_);
   state_sample_.controller_id(gate_.in_command());
+  state_sample_.config_digest(digest_);
   // Record the stamp before the state can be answered.
   published_.published(seq, stamp);
   state_writer_->write(&state_sample_);
@@ -483,12 +487,13 @@ std::string PlantNode::summary_json() const {
   j["rtt_us"] = {{"count", rtt_.count()}, {"p50", num(p50)}, {"p99", num(p99)}, {"max", num(rtt_.count() ? rtt_.max_us() : NAN)}};
   j["states_published"] = states_published_;
   j["plant_epoch"] = epoch_;
+  j["config_digest"] = config::digest_hex(digest_);
   j["commands_applied"] = gate_.count(Verdict::kApplied);
   j["commands_standby"] = gate_.count(Verdict::kStandby);
   j["commands_on_wire"] = gate_.received();
   json rejected = json::object();
-  for (const Verdict v : {Verdict::kNonFinite, Verdict::kOutOfRange, Verdict::kUnknownController, Verdict::kUnknownState,
-                          Verdict::kStale, Verdict::kOutOfOrder})
+  for (const Verdict v : {Verdict::kNonFinite, Verdict::kOutOfRange, Verdict::kUnknownController,
+                          Verdict::kConfigMismatch, Verdict::kUnknownState, Verdict::kStale, Verdict::kOutOfOrder})
     rejected[verdict_name(v)] = gate_.count(v);
   j["commands_rejected"] = rejected;
   json by_controller = json::object();

@@ -95,6 +95,7 @@ class PlantNode {
 
   // Shared with the listeners.
   const std::uint64_t epoch_;  ///< random per start: PlantState.plant_epoch
+  const std::uint64_t digest_;  ///< config::model_digest: PlantState.config_digest, and the gate's rule 3b
   PublishedStates published_;  ///< written by the loop, read by the gate
   CommandGate gate_;           ///< the command rules and the controller arbitration (listener thread)
   rt::SeqLock<AcceptedCommand> command_slot_;

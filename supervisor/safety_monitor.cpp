@@ -47,6 +47,12 @@ Mode SafetyMonitor::update(const Observation& o) {
   if (!o.any_command || o.now_ns - o.last_command_ns > 3 * period_ns_ + 2000000)
     return set(Mode::kDegraded, "command late");
   if (o.now_ns < degraded_until_ns_) return set(Mode::kDegraded, "deadline missed");
+  // One model everywhere: no RUN while a service runs on another model or loop config.
+  if (o.plant_digest_differs) return set(Mode::kDegraded, "config digest differs: plant");
+  if (o.controller_digest_differs != 0) {
+    std::snprintf(buf, sizeof buf, "config digest differs: controller %u", o.controller_digest_differs);
+    return set(Mode::kDegraded, buf);
+  }
   if (o.unlisted_commands > last_unlisted_) unlisted_until_ns_ = o.now_ns + 1000000000;  // hold 1 s
   last_unlisted_ = o.unlisted_commands;
   if (o.now_ns < unlisted_until_ns_) {

@@ -32,6 +32,10 @@ struct Observation {
   std::uint32_t silent_controller = 0;  ///< the first configured one that is not
   std::uint64_t unlisted_commands = 0;  ///< commands from ids loop.controllers does not list
   std::uint32_t unlisted_controller = 0;
+  /// A service announced another model/loop config digest than the supervisor's own (0: none):
+  /// the plant, or the first configured controller that did, while it does.
+  bool plant_digest_differs = false;
+  std::uint32_t controller_digest_differs = 0;
   /// The plant flagged a state STATE_BACKEND_FAULT: it can no longer measure or drive.
   bool plant_backend_fault = false;
 };

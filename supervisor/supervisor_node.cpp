@@ -56,6 +56,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       if (std::isfinite(margin)) atomic_max(node_.max_margin_, margin);
       node_.abs_phi_max_.store(phi_max);
       node_.in_command_.store(s_.controller_id());
+      node_.plant_digest_.store(s_.config_digest());
       if (s_.status_flags() & msg::STATE_BACKEND_FAULT) node_.plant_backend_fault_.store(true);
       node_.last_state_seq_.store(s_.seq());
       node_.last_state_ns_.store(now);
@@ -92,6 +93,7 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
         continue;
       }
       node_.controller_last_ns_[static_cast<std::size_t>(slot)].store(now);
+      node_.controller_digest_[static_cast<std::size_t>(slot)].store(c_.config_digest());
       node_.last_command_ns_.store(now);
       node_.any_command_.store(true);
     }
@@ -109,7 +111,8 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
       events_(events),
       monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL),
       model_(cfg.plant),
-      epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()) {
+      epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()),
+      digest_(config::model_digest(cfg)) {
   recovery_.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3;
   dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
@@ -147,6 +150,7 @@ void SupervisorNode::publish(const Observation& o) {
   status_.controllability_margin(o.margin);
   status_.supervisor_epoch(epoch_);
   status_.reset_count(monitor_.reset_count());
+  status_.config_digest(digest_);
   status_.states_seen(states_.load());
   status_.commands_seen(commands_.load());
   status_.state_deadline_misses(state_listener_->counters.deadline_missed.load());
@@ -208,6 +212,30 @@ void SupervisorNode::run() {
       }
       pair_full_ = full;
     }
+    {
+      const std::uint64_t p = plant_digest_.load();
+      o.plant_digest_differs = o.any_state && p != 0 && p != digest_;
+      const std::int64_t alive_ns = 3 * cfg_.loop.period_us * 1000LL + 2000000;
+      for (std::size_t i = 0; i < cfg_.loop.controllers.size() && o.controller_digest_differs == 0; ++i) {
+        const std::uint64_t d = controller_digest_[i].load();
+        const std::int64_t t = controller_last_ns_[i].load();
+        if (d != 0 && d != digest_ && t > 0 && o.now_ns - t <= alive_ns)  // only while it answers
+          o.controller_digest_differs = cfg_.loop.controllers[i];
+      }
+      if (o.plant_digest_differs != plant_digest_reported_) {
+        plant_digest_reported_ = o.plant_digest_differs;
+        if (o.plant_digest_differs)
+          events_.emit("config_mismatch", "\"service\":\"plant\",\"digest\":\"" + config::digest_hex(p) +
+                                              "\",\"own_digest\":\"" + config::digest_hex(digest_) + "\"");
+      }
+      if (o.controller_digest_differs != controller_digest_reported_) {
+        controller_digest_reported_ = o.controller_digest_differs;
+        if (o.controller_digest_differs != 0)
+          events_.emit("config_mismatch", "\"service\":\"controller\",\"controller_id\":" +
+                                              std::to_string(o.controller_digest_differs) + ",\"own_digest\":\"" +
+                                              config::digest_hex(digest_) + "\"");
+      }
+    }
     o.unlisted_commands = unlisted_commands_.load();
     o.unlisted_controller = unlisted_id_.load();
     o.any_command = any_command_.load();
@@ -238,6 +266,7 @@ std::string SupervisorNode::summary_json() const {
   nlohmann::json j;
   j["process"] = "supervisor";
   j["final_mode"] = mode_name(monitor_.mode());
+  j["config_digest"] = config::digest_hex(digest_);
   j["final_reason"] = monitor_.reason();
   j["safe_stop_reason"] = safe_stop_reason_;
   j["mode_changes"] = mode_changes_;

@@ -57,6 +57,9 @@ class SupervisorNode {
   std::atomic<std::uint64_t> states_non_finite_{0}, states_backwards_{0}, plant_restarts_{0};
   static constexpr std::size_t kMaxControllers = 8;
   std::array<std::atomic<std::int64_t>, kMaxControllers> controller_last_ns_{};  ///< by loop.controllers slot
+  const std::uint64_t digest_;  ///< config::model_digest of this supervisor's config
+  std::atomic<std::uint64_t> plant_digest_{0};  ///< of the newest state (0: not announced)
+  std::array<std::atomic<std::uint64_t>, kMaxControllers> controller_digest_{};  ///< newest command's, by slot
   std::atomic<std::uint64_t> unlisted_commands_{0};
   std::atomic<std::uint32_t> unlisted_id_{0};
   int controller_slot(std::uint32_t id) const noexcept;
@@ -65,6 +68,8 @@ class SupervisorNode {
   RecoveryTest recovery_;
   std::uint64_t recovery_checks_ = 0, recovered_beyond_strip_ = 0;
   bool pair_full_ = false;          ///< status loop: every configured controller answering
+  bool plant_digest_reported_ = false;         ///< status loop: a config_mismatch event is out
+  std::uint32_t controller_digest_reported_ = 0;
   std::uint64_t standby_lost_ = 0;  ///< times the pair lost a member
 
   std::uint64_t mode_changes_ = 0;

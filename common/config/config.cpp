@@ -3,6 +3,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <complex>
 #include <filesystem>
 #include <fstream>
@@ -718,6 +719,35 @@ std::vector<KeyInfo> declared_keys() {
     out.push_back(std::move(info));
   }
   return out;
+}
+
+std::string model_digest_text(const SegwayConfig& c) {
+  Draft d;
+  d.cfg = c;
+  std::string text;
+  for (const Key& k : keys()) {
+    const std::string& p = k.info.path;
+    const bool model = p.rfind("plant.", 0) == 0 && p != "plant.backend" && p.rfind("plant.serial.", 0) != 0 &&
+                       p.rfind("plant.motor.nameplate.", 0) != 0;
+    if (!model && p.rfind("loop.", 0) != 0) continue;
+    text += p + "=" + k.value_text(d) + "\n";
+  }
+  return text;
+}
+
+std::uint64_t model_digest(const SegwayConfig& c) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64
+  for (const char ch : model_digest_text(c)) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 0x100000001b3ULL;
+  }
+  return h == 0 ? 1 : h;
+}
+
+std::string digest_hex(std::uint64_t d) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(d));
+  return buf;
 }
 
 std::vector<CrossRuleInfo> cross_key_rules() {

@@ -116,6 +116,22 @@ std::vector<KeyInfo> declared_keys();
 /// The rules across keys, in the order they are checked.
 std::vector<CrossRuleInfo> cross_key_rules();
 
+/// The model and loop configuration every service must share, as canonical text: one
+/// "key=value" line per declared key of plant.* (the model: what the plant integrates, what
+/// the controller and the supervisor linearise; not plant.backend, plant.serial.*, or the
+/// nameplate, which is already in plant.motor.*) and loop.*, in declaration order, each value
+/// in its shortest exact text.
+std::string model_digest_text(const SegwayConfig& c);
+
+/// 64-bit FNV-1a of model_digest_text(): what each service announces (PlantState,
+/// VoltageCommand and SafetyStatus .config_digest), so that a plant can refuse a controller,
+/// and the supervisor name a service, that loaded another model. Never 0 (0 on the wire means
+/// "not announced").
+std::uint64_t model_digest(const SegwayConfig& c);
+
+/// As 16 lowercase hex digits.
+std::string digest_hex(std::uint64_t d);
+
 /// Loads the file, applies "dotted.key=value" overrides (applied on the YAML tree before
 /// validation, so they obey the same rules), validates everything. A relative dds.qos_file
 /// is taken relative to the config file's folder.

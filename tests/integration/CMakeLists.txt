@@ -31,7 +31,7 @@ gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 
 # Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
 # serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
 # select them (deploy/faults.sh runs -L faults and collects the fault table).
-segway_integration_test(segway_fault_tests test_faults.cpp)
+segway_integration_test(segway_fault_tests test_faults.cpp test_config_digest.cpp)
 gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
 

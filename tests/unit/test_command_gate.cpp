@@ -180,3 +180,34 @@ TEST(CommandGate, LockstepHasNoStaleRule) {
   Rig r(c);
   EXPECT_EQ(r.answer(1, 1.0, 10000 * kMs), Verdict::kApplied);
 }
+
+TEST(CommandGate, ACommandFromAnotherModelIsRejectedAndCountedAfterTheIdRule) {
+  GateConfig c = pair();
+  c.config_digest = 0xabcdef;
+  Rig r(c);
+  const std::int64_t at = r.now + 100000;
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 2, 0x123456}, at), Verdict::kConfigMismatch);
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 9, 0x123456}, at), Verdict::kUnknownController) << "rule 3 first";
+  EXPECT_EQ(r.gate.offer({NAN, 0, Rig::stamp(0), 2, 0x123456}, at), Verdict::kNonFinite) << "rule 1 first";
+  EXPECT_EQ(r.gate.offer({1.0, 7, Rig::stamp(7), 2, 0x123456}, at), Verdict::kConfigMismatch) << "before the echo rule";
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 1, 0xabcdef}, at), Verdict::kApplied) << "the same digest";
+  EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 2, 0}, at), Verdict::kStandby) << "0: not announced, not checked";
+  EXPECT_EQ(r.gate.count(Verdict::kConfigMismatch), 2u);
+  EXPECT_EQ(r.gate.in_command(), 1u) << "a mismatched controller never takes command";
+  EXPECT_STREQ(verdict_name(Verdict::kConfigMismatch), "config_mismatch");
+  // A plant that announces nothing checks nothing.
+  Rig open(pair());
+  EXPECT_EQ(open.gate.offer({1.0, 0, Rig::stamp(0), 1, 0x123456}, open.now + 100000), Verdict::kApplied);
+}
+
+TEST(CommandGate, AMismatchedPrimaryNeverTakesCommandFromTheBackup) {
+  GateConfig c = pair();
+  c.config_digest = 42;
+  Rig r(c);
+  for (int k = 0; k < 20; ++k) {
+    EXPECT_EQ(r.gate.offer({1.0, r.seq, Rig::stamp(r.seq), 1, 43}, r.now + 100000), Verdict::kConfigMismatch);
+    EXPECT_EQ(r.gate.offer({1.0, r.seq, Rig::stamp(r.seq), 2, 42}, r.now + 150000), Verdict::kApplied);
+    r.next();
+  }
+  EXPECT_EQ(r.gate.in_command(), 2u);
+}

@@ -288,3 +288,30 @@ TEST(Config, DiscoveryServersAreAddressesWithPorts) {
   EXPECT_EQ(refusal("", {"dds.discovery_server=\"10.0.0.1:70000\""}).rfind("dds.discovery_server: entry", 0), 0u);
   EXPECT_EQ(refusal("", {"dds.discovery_server=\";\""}).rfind("dds.discovery_server: names no server", 0), 0u);
 }
+
+TEST(Config, ModelDigestCoversTheModelAndTheLoopOnly) {
+  const auto base = parse_config("");
+  const std::uint64_t d = config::model_digest(base);
+  EXPECT_NE(d, 0u);
+  EXPECT_EQ(config::digest_hex(d).size(), 16u);
+  EXPECT_EQ(config::model_digest(parse_config("")), d) << "deterministic";
+  const std::string text = config::model_digest_text(base);
+  EXPECT_NE(text.find("plant.spring.stiffness=100\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("loop.controllers=[1]\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("plant.serial."), std::string::npos);
+  EXPECT_EQ(text.find("dds."), std::string::npos);
+  for (const std::string change : {"plant.spring.stiffness=101", "plant.spring.stiffness=100.00000000000001",
+                                   "plant.motor.u0=23", "loop.period_us=2000", "loop.controllers=[1, 2]",
+                                   "loop.command_timeout_us=4000"})
+    EXPECT_NE(config::model_digest(parse_config("", {change})), d) << change;
+  for (const std::string same : {"simulation.initial_state.phi1_deg=3", "supervisor.margin_degraded=0.7",
+                                 "dds.domain=7", "controller.law=lqr", "plant.serial.baud=115200",
+                                 "simulation.rtol=1e-8"})
+    EXPECT_EQ(config::model_digest(parse_config("", {same})), d) << same << " is not the shared model";
+  // A motor given by its nameplate is the same model as the u0/c_u/c_v it becomes.
+  const auto plate = parse_config("", {"plant.motor.nameplate={stall_torque: 6, rated_torque: 3, nominal_speed: 10, "
+                                       "nominal_voltage: 24}"});
+  config::SegwayConfig same_motor = base;
+  same_motor.plant.motor = plate.plant.motor;
+  EXPECT_EQ(config::model_digest(plate), config::model_digest(same_motor));
+}

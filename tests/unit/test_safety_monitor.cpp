@@ -97,3 +97,19 @@ TEST(SafetyMonitor, APlantBackendFaultIsSafeStopAndLatches) {
   m.reset();
   EXPECT_EQ(m.update(o), Mode::kRun);
 }
+
+TEST(SafetyMonitor, ADifferentModelDigestIsDegradedNamingTheServiceWhileItLasts) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(100 * kMs);
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  o.controller_digest_differs = 2;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "config digest differs: controller 2");
+  o.plant_digest_differs = true;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "config digest differs: plant") << "the plant first";
+  o.plant_digest_differs = false;
+  o.controller_digest_differs = 0;
+  EXPECT_EQ(m.update(o), Mode::kRun) << "RUN again once every digest agrees";
+  EXPECT_LT(std::string("config digest differs: controller 4294967295").size(), 64u) << "fits SafetyStatus.reason";
+}
