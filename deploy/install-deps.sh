@@ -16,6 +16,7 @@ packages=(
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
   stress-ng                                 # the loaded-machine case of deploy/bench.sh --loop
+  iproute2                                  # deploy/hosts.sh: network-namespace hosts
 )
 
 missing=()

@@ -3,6 +3,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <complex>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,8 @@
 #include <sstream>
 #include <type_traits>
 #include <utility>
+
+#include <arpa/inet.h>
 
 #include <yaml-cpp/yaml.h>
 
@@ -335,6 +338,84 @@ Key ids(std::string path, Binding<std::vector<std::uint32_t>> b, std::size_t max
   return k;
 }
 
+/// True for a dotted-quad IPv4 address ("10.77.0.1").
+bool is_ipv4(const std::string& s) {
+  in_addr a{};
+  return inet_pton(AF_INET, s.c_str(), &a) == 1;
+}
+
+/// An IPv4 address, or empty (the profile's own).
+Key ipv4(std::string path, Binding<std::string> b, std::string doc) {
+  Key k{{path, "string", "", "", "empty, or an IPv4 address a.b.c.d", std::move(doc)}, {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) {
+    const std::string v = n.IsNull() ? std::string() : to_text(n, path);
+    if (!v.empty() && !is_ipv4(v)) throw ConfigError(path, "must be an IPv4 address a.b.c.d (got '" + v + "')");
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return b.get(d); };
+  return k;
+}
+
+/// Empty, or "A:PORT;B:PORT" (ROS_DISCOVERY_SERVER's form): each entry an IPv4 address with an
+/// optional port in [1, 65535]; an empty entry keeps a server id unused.
+Key servers(std::string path, Binding<std::string> b, std::string doc) {
+  Key k{{path, "string", "", "", "empty, or A:PORT[;B:PORT...] with IPv4 addresses", std::move(doc)}, {}, {}, {}};
+  k.read = [path, b](const YAML::Node& n, Draft& d) {
+    const std::string v = n.IsNull() ? std::string() : to_text(n, path);
+    std::size_t start = 0, count = 0;
+    while (!v.empty() && start <= v.size()) {
+      const std::size_t end = std::min(v.find(';', start), v.size());
+      const std::string entry = v.substr(start, end - start);
+      if (!entry.empty()) {
+        const std::size_t colon = entry.find(':');
+        const std::string addr = entry.substr(0, colon);
+        bool ok = is_ipv4(addr);
+        if (ok && colon != std::string::npos) {
+          const std::string port = entry.substr(colon + 1);
+          ok = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos &&
+               std::stoi(port) >= 1 && std::stoi(port) <= 65535;
+        }
+        if (!ok) throw ConfigError(path, "entry '" + entry + "' must be an IPv4 address with an optional :port");
+        ++count;
+      }
+      start = end + 1;
+    }
+    if (!v.empty() && count == 0) throw ConfigError(path, "names no server (got '" + v + "')");
+    b.set(d, v);
+  };
+  k.value_text = [b](const Draft& d) { return b.get(d); };
+  return k;
+}
+
+/// A list of up to max_count distinct IPv4 addresses; a refusal names the element: key[i].
+Key ipv4_list(std::string path, Binding<std::vector<std::string>> b, std::size_t max_count, std::string doc) {
+  Key k{{path, "list of addresses", "", "", "0 to " + std::to_string(max_count) + " distinct IPv4 addresses",
+         std::move(doc)},
+        {}, {}, {}};
+  k.read = [path, b, max_count](const YAML::Node& n, Draft& d) {
+    std::vector<std::string> v;
+    if (!n.IsNull()) {
+      if (!n.IsSequence() || n.size() > max_count)
+        throw ConfigError(path, "must be a list of 0 to " + std::to_string(max_count) + " IPv4 addresses");
+      for (std::size_t i = 0; i < n.size(); ++i) {
+        const std::string where = path + "[" + std::to_string(i) + "]";
+        const std::string a = to_text(n[i], where);
+        if (!is_ipv4(a)) throw ConfigError(where, "must be an IPv4 address a.b.c.d (got '" + a + "')");
+        for (const auto& prev : v)
+          if (prev == a) throw ConfigError(where, "repeats address " + a);
+        v.push_back(a);
+      }
+    }
+    b.set(d, std::move(v));
+  };
+  k.value_text = [b](const Draft& d) {
+    std::string s = "[";
+    for (const auto& a : b.get(d)) s += (s.size() > 1 ? ", " : "") + a;
+    return s + "]";
+  };
+  return k;
+}
+
 /// A key whose default depends on keys declared before it.
 Key defaults_to(Key k, std::string default_text, std::function<void(Draft&)> derive) {
   k.info.default_value = std::move(default_text);
@@ -482,6 +563,15 @@ const std::vector<Key>& keys() {
       boolean("dds.data_sharing", cfg(&C::dds, &D::data_sharing),
               "false: data-sharing off on every endpoint, so data takes the family's transport (shared memory "
               "for default, UDP for udp); docs/performance.md compares them"),
+      ipv4("dds.address", cfg(&C::dds, &D::address),
+           "this host's address: the profile's UDP transports bind to it and announce it (empty: the profile's, "
+           "127.0.0.1 for udp; docs/deployment.md)"),
+      ipv4_list("dds.peers", cfg(&C::dds, &D::peers), 32,
+                "initial peers: the hosts to discover (empty: the profile's; one list for all hosts may name "
+                "each host itself)"),
+      servers("dds.discovery_server", cfg(&C::dds, &D::discovery_server),
+              "Fast DDS discovery servers instead of initial peers, as ROS_DISCOVERY_SERVER: A:PORT[;B:PORT]; "
+              "server i is `fastdds discovery -i i -l A -p PORT` (docs/deployment.md)"),
   };
   return table;
 }
@@ -531,6 +621,9 @@ const std::vector<CrossRule>& cross_rules() {
       {{"plant.serial.watchdog_ms", ">= 2 control periods (period_us / 500)"},
        [](const Draft& d) { return d.cfg.plant_io.serial.watchdog_ms * 1000 >= 2 * d.cfg.loop.period_us; },
        [](const Draft& d) { return d.cfg.plant_io.serial.watchdog_ms; }},
+      {{"dds.peers", "not empty when dds.address is set (a host on its own address finds nobody on loopback)"},
+       [](const Draft& d) { return d.cfg.dds.address.empty() || !d.cfg.dds.peers.empty(); },
+       {}},
       {{"supervisor.margin_degraded", "in (0, margin_safe_stop]"},
        [](const Draft& d) {
          const SupervisorConfig& s = d.cfg.supervisor;
@@ -662,6 +755,35 @@ std::vector<KeyInfo> declared_keys() {
     out.push_back(std::move(info));
   }
   return out;
+}
+
+std::string model_digest_text(const SegwayConfig& c) {
+  Draft d;
+  d.cfg = c;
+  std::string text;
+  for (const Key& k : keys()) {
+    const std::string& p = k.info.path;
+    const bool model = p.rfind("plant.", 0) == 0 && p != "plant.backend" && p.rfind("plant.serial.", 0) != 0 &&
+                       p.rfind("plant.motor.nameplate.", 0) != 0;
+    if (!model && p.rfind("loop.", 0) != 0) continue;
+    text += p + "=" + k.value_text(d) + "\n";
+  }
+  return text;
+}
+
+std::uint64_t model_digest(const SegwayConfig& c) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64
+  for (const char ch : model_digest_text(c)) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 0x100000001b3ULL;
+  }
+  return h == 0 ? 1 : h;
+}
+
+std::string digest_hex(std::uint64_t d) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(d));
+  return buf;
 }
 
 std::vector<CrossRuleInfo> cross_key_rules() {

@@ -61,6 +61,16 @@ struct DdsConfig {
   std::string qos_file = "../qos/segway_qos.xml";  ///< relative: to the config file's folder
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
   bool data_sharing = true;         ///< false: data-sharing off on every endpoint (the family's transport only)
+  /// This host's IPv4 address: the UDP transports bind to it and announce it (metatraffic and
+  /// user data). Empty: the profile's own (127.0.0.1 for the udp family).
+  std::string address;
+  /// Initial peers (IPv4 addresses; Fast DDS tries the well-known ports of each). Empty: the
+  /// profile's own. One list for every host of a deployment is fine (a host may list itself).
+  std::vector<std::string> peers;
+  /// Fast DDS discovery servers instead of initial peers, as ROS_DISCOVERY_SERVER writes them:
+  /// "A:PORT" or "A:PORT;B:PORT" (server i runs `fastdds discovery -i i -l A -p PORT`).
+  /// Empty: discovery by the profile's (or dds.peers') initial peers.
+  std::string discovery_server;
 };
 
 /// The serial motor-board backend (docs/hardware.md).
@@ -114,6 +124,22 @@ std::vector<KeyInfo> declared_keys();
 
 /// The rules across keys, in the order they are checked.
 std::vector<CrossRuleInfo> cross_key_rules();
+
+/// The model and loop configuration every service must share, as canonical text: one
+/// "key=value" line per declared key of plant.* (the model: what the plant integrates, what
+/// the controller and the supervisor linearise; not plant.backend, plant.serial.*, or the
+/// nameplate, which is already in plant.motor.*) and loop.*, in declaration order, each value
+/// in its shortest exact text.
+std::string model_digest_text(const SegwayConfig& c);
+
+/// 64-bit FNV-1a of model_digest_text(): what each service announces (PlantState,
+/// VoltageCommand and SafetyStatus .config_digest), so that a plant can refuse a controller,
+/// and the supervisor name a service, that loaded another model. Never 0 (0 on the wire means
+/// "not announced").
+std::uint64_t model_digest(const SegwayConfig& c);
+
+/// As 16 lowercase hex digits.
+std::string digest_hex(std::uint64_t d);
 
 /// Loads the file, applies "dotted.key=value" overrides (applied on the YAML tree before
 /// validation, so they obey the same rules), validates everything. A relative dds.qos_file

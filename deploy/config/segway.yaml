@@ -63,3 +63,11 @@ dds:
   qos_file: ../qos/segway_qos.xml   # relative to this file's folder
   profile: default
   data_sharing: true        # false: data over the family's transport only (shared memory / UDP)
+  # Across hosts (docs/deployment.md): dds.profile udp, this host's address here or with
+  # --address, and every host's in peers (or --peer, repeatable). Empty: the profile's own
+  # (udp: 127.0.0.1, one host).
+  address: ""
+  peers: []
+  # Instead of initial peers, Fast DDS discovery servers: "10.0.0.1:11811" (server 0 runs
+  # `fastdds discovery -i 0 -l 10.0.0.1 -p 11811`); "a:p;b:q" for a redundant pair.
+  discovery_server: ""

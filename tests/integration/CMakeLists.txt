@@ -31,7 +31,7 @@ gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 
 # Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
 # serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
 # select them (deploy/faults.sh runs -L faults and collects the fault table).
-segway_integration_test(segway_fault_tests test_faults.cpp)
+segway_integration_test(segway_fault_tests test_faults.cpp test_config_digest.cpp)
 gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
 
@@ -39,4 +39,16 @@ gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults 
 # controller and the supervisor (docs/hardware.md). Faults of that path, so the same label.
 segway_integration_test(segway_serial_tests test_serial.cpp)
 gtest_discover_tests(segway_serial_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)
+
+# Across three network namespaces (deploy/hosts.sh): root only, skipped elsewhere. Real time,
+# so serial. Label integration-netns: selected by -L integration (CI) and -L netns.
+segway_integration_test(segway_netns_tests test_netns.cpp)
+gtest_discover_tests(segway_netns_tests PROPERTIES LABELS integration-netns TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)
+
+# Discovery through a Fast DDS discovery server (fastdds-tools), on loopback, with a server
+# restart: a fault of the deployment, so the faults label (and real time: serial).
+segway_integration_test(segway_discovery_tests test_discovery.cpp)
+gtest_discover_tests(segway_discovery_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
