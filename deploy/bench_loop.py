@@ -46,11 +46,16 @@ def baseline(kind, hz, seconds, rt, profile, domain, sets=()):
                "--qos-file", os.path.join(ROOT, "deploy", "qos", "segway_qos.xml")]
         if "dds.data_sharing=false" in sets:
             cmd.append("--no-data-sharing")
+    if kind == "wakeup_latency":
+        cmd = [exe, "--rate", str(hz), "--duration", str(seconds)]
     out = subprocess.run(prefix(rt) + cmd, capture_output=True, text=True, timeout=seconds + 60)
     if out.returncode != 0:
         log(f"  {kind} at {hz} Hz failed ({out.returncode}): {out.stderr.strip()[-300:]}")
         return None
     j = json.loads(out.stdout.strip().splitlines()[-1])
+    if kind == "wakeup_latency":
+        return {"hz": hz, "late_us": {k: j[k + "_us"] for k in ("p50", "p99", "p999", "max")},
+                "later_than_a_period": j["later_than_a_period"]}
     return {"hz": hz, "rtt_us": dist(j), "lost": j["lost"], "quantiles": j.get("quantiles", [])}
 
 
@@ -119,6 +124,12 @@ def markdown(result):
                    f"{fmt(u and u['rtt_us']['p50'])} / {fmt(u and u['rtt_us']['p99'])} | "
                    f"{(r['fastdds_pingpong'] or 0):.2f} | {(r['raw_udp'] or 0):.2f} | {fmt(w['p50'])} / {fmt(w['p99'])} | "
                    f"{c['plant']:.0f} / {c['controller']:.0f} / {c['supervisor']:.0f} |")
+    out += ["", "| run | Hz | timer wake-up lateness p50 / p99 / max | wake-ups later than a period |", "|---|---|---|---|"]
+    for lp in rows:
+        wk = lp["baselines"].get("timer_wakeup")
+        if wk:
+            out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {fmt(wk['late_us']['p50'])} / "
+                       f"{fmt(wk['late_us']['p99'])} / {fmt(wk['late_us']['max'])} | {wk['later_than_a_period']} |")
     out += ["", "| run | Hz | plant publish | state → controller | controller work | command → plant | command → motor |",
             "|---|---|---|---|---|---|---|"]
     for lp in rows:
@@ -178,6 +189,7 @@ def main():
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             time.sleep(1)
         try:
+            wk = baseline("wakeup_latency", hz, min(a.seconds, 5), prio, profile, domain)
             u = baseline("udp_pingpong", hz, a.seconds, prio, profile, domain)
             d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain + 40, sets)
             lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets))
@@ -189,7 +201,7 @@ def main():
             lp["baseline_p50_ratio"] = {
                 "raw_udp": (lp["rtt_us"]["p50"] / u["rtt_us"]["p50"]) if u and u["rtt_us"]["p50"] else None,
                 "fastdds_pingpong": (lp["rtt_us"]["p50"] / d["rtt_us"]["p50"]) if d and d["rtt_us"]["p50"] else None}
-            lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d}
+            lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d, "timer_wakeup": wk}
             log(f"   loop p50 {fmt(lp['rtt_us']['p50'])} p99 {fmt(lp['rtt_us']['p99'])} us, unanswered "
                 f"{100 * lp['unanswered_fraction']:.3f} %; bare DDS p50 {fmt(d and d['rtt_us']['p50'])}, "
                 f"UDP p50 {fmt(u and u['rtt_us']['p50'])}")
