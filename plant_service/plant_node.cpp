@@ -305,8 +305,10 @@ void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measure
   // The last state of the run, flagged: the readers learn why the stream ends.
   flags |= msg::STATE_BACKEND_FAULT | (err == BackendError::kSolver ? msg::STATE_SOLVER_FAILURE : 0u);
   publish(seq + 1, m, 0.0, flags);
-  char escaped[sizeof fault_detail_ * 6];
-  char fields[sizeof escaped + 160];
+  // The event's fields must fit the lock-free record whole (a cut line is no JSON): the
+  // detail is cut (at a character of its escaped text) to leave room for the rest.
+  char escaped[logging::EventLog::kMaxFields - 120];
+  char fields[logging::EventLog::kMaxFields];
   std::snprintf(fields, sizeof fields, R"("backend":"%s","stage":"loop","error":"%s","detail":"%s","state_seq":%llu)",
                 backend_.name(), backend_error_name(err), logging::json_escape_to(escaped, sizeof escaped, fault_detail_),
                 static_cast<unsigned long long>(seq + 1));
