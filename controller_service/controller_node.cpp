@@ -109,7 +109,8 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
       *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller",
-                                                  dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server});
+                                                  dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server, cfg.dds.security_pki,
+        cfg.dds.security_identity.empty() ? "controller" : cfg.dds.security_identity});
   auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* command_topic =
       participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));

@@ -1,5 +1,6 @@
 // segway-controller: the stabilizing controller. Answers every PlantState with a
 // VoltageCommand computed by the configured law of common/ (pole placement by default).
+#include <cstdio>
 #include <cmath>
 #include <thread>
 
@@ -27,7 +28,8 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-controller", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server}); },
+      "segway-controller", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
+        c.dds.security_identity.empty() ? "controller" : c.dds.security_identity}); },
       {});
   service::install_signal_handlers();
   int rc = service::kExitOk;
@@ -47,6 +49,10 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     spdlog::critical("segway-controller: {}", e.what());
     rc = service::kExitUsage;
+  } catch (const segway::dds::SecurityRefused& e) {
+    spdlog::critical("segway-controller: config error: {}", e.what());
+    std::fprintf(stderr, "segway-controller: config error: %s\n", e.what());
+    rc = segway::service::kExitUsage;
   } catch (const std::exception& e) {
     spdlog::critical("segway-controller: {}", e.what());
     rc = service::kExitFailure;

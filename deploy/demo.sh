@@ -6,6 +6,7 @@
 #   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
+#                  [--security [--pki DIR]]
 #
 # The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
 # --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
@@ -13,11 +14,14 @@
 # pty (docs/hardware.md); --board-args passes it imperfections, e.g. "--corrupt-rate 0.01".
 # --hosts netns runs each service in its own network namespace over UDP (deploy/hosts.sh, root;
 # the namespaces are brought up if needed and left up: deploy/hosts.sh down removes them).
+# --security runs the loop with DDS Security (udp family): first the same run over plain UDP,
+# then secured, and prints both round trips; it makes a PKI for the domain in OUT/pki
+# (deploy/security/make-pki.sh) unless --pki DIR gives one.
 # --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
-plant=simulated board_args="" hosts=local profile_given=0
+plant=simulated board_args="" hosts=local profile_given=0 security=0 pki=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration=$2; shift 2 ;;
@@ -27,11 +31,13 @@ while [ $# -gt 0 ]; do
     --controller) controller=$2; shift 2 ;;
     --qos-profile) profile=$2; profile_given=1; shift 2 ;;
     --hosts) hosts=$2; shift 2 ;;
+    --security) security=1; shift ;;
+    --pki) pki=$2; shift 2 ;;
     --figures) figures=1; shift ;;
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -43,6 +49,10 @@ case "$hosts" in
     ;;
   *) echo "demo.sh: unknown --hosts '$hosts' (local, netns)" >&2; exit 2 ;;
 esac
+if [ "$security" = 1 ]; then
+  [ "$profile_given" = 1 ] || profile=udp
+  [ "$profile" = default ] && { echo "demo.sh: --security needs a UDP-only family (udp): shared memory is not protected" >&2; exit 2; }
+fi
 deploy/install-deps.sh
 deploy/build.sh
 A=build/tools/segway_analysis/segway-analysis
@@ -82,8 +92,27 @@ esac
 echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
 fastdds shm clean >/dev/null 2>&1 || true
 rc=0
+if [ "$security" = 1 ]; then
+  mkdir -p "$out"
+  if [ -z "$pki" ]; then
+    pki="$out/pki"
+    deploy/security/make-pki.sh "$pki" --domain "$domain" | sed 's/^/   /'
+  fi
+  echo "== first over plain UDP ($out/plain), then with DDS Security ($out), the same $duration s"
+  deploy/launch.sh run "$out/plain" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
+    --plant "$plant" --board-args "$board_args" --hosts "$hosts" -- "${sets[@]}" || rc=$?
+  sets+=(--security-pki "$(cd "$pki" && pwd)")
+fi
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
   --plant "$plant" --board-args "$board_args" --hosts "$hosts" -- "${sets[@]}" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
+if [ "$security" = 1 ]; then
+  /usr/bin/python3 - "$out/plain/plant.json" "$out/plant.json" <<'PY'
+import json, sys
+p, s = (json.load(open(f))["rtt_us"] for f in sys.argv[1:3])
+print(f"  round trip, the same run: plain UDP p50 {p['p50']:.0f} us, p99 {p['p99']:.0f} us;"
+      f" DDS Security (AES-GCM, signed and encrypted) p50 {s['p50']:.0f} us, p99 {s['p99']:.0f} us")
+PY
+fi
 if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
 exit "$rc"

@@ -16,6 +16,7 @@ packages=(
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
   iproute2                                  # deploy/hosts.sh: network-namespace hosts
+  openssl libssl-dev                        # deploy/security/make-pki.sh; the PKI checks of common/dds
 )
 
 missing=()

@@ -1,6 +1,7 @@
 // segway-plant: the segway as a DDS plant. Publishes PlantState every control period and
 // obeys VoltageCommand and SafetyStatus, driving a PlantBackend chosen by plant.backend:
 // the nonlinear model integrated by SUNDIALS CVODE, or a motor board on a serial line.
+#include <cstdio>
 #include <iostream>
 
 #include <spdlog/spdlog.h>
@@ -42,7 +43,8 @@ int main(int argc, char** argv) {
   const config::SegwayConfig cfg = service::load_or_exit(
       "segway-plant", std_opts,
       [&o](const config::SegwayConfig& c) {
-        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server});
+        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
+        c.dds.security_identity.empty() ? "plant" : c.dds.security_identity});
         if (o.lockstep && c.plant_io.backend != "simulated")
           throw std::invalid_argument("--lockstep needs plant.backend simulated (a " + c.plant_io.backend +
                                       " plant runs in real time)");
@@ -63,6 +65,10 @@ int main(int argc, char** argv) {
     const std::string summary = node.summary_json();
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, summary);
     spdlog::info("plant done (exit {})", rc);
+  } catch (const segway::dds::SecurityRefused& e) {
+    spdlog::critical("segway-plant: config error: {}", e.what());
+    std::fprintf(stderr, "segway-plant: config error: %s\n", e.what());
+    rc = segway::service::kExitUsage;
   } catch (const std::exception& e) {
     spdlog::critical("segway-plant: {}", e.what());
     rc = service::kExitFailure;

@@ -136,7 +136,8 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
   safety_listener_ = std::make_unique<SafetyListener>(*this, sink);
   participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-plant",
-                                                  dds::Network{cfg_.dds.address, cfg_.dds.peers, cfg_.dds.discovery_server});
+                                                  dds::Network{cfg_.dds.address, cfg_.dds.peers, cfg_.dds.discovery_server, cfg_.dds.security_pki,
+        cfg_.dds.security_identity.empty() ? "plant" : cfg_.dds.security_identity});
   auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* command_topic =
       participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));

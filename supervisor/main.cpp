@@ -1,6 +1,7 @@
 // segway-supervisor: the safety monitor. Watches state and command topics, computes the
 // controllability margin |e·q| / (u0|β|/λ1) of every state, publishes SafetyStatus.
 // SIGUSR1 is the operator's reset of a latched SAFE_STOP.
+#include <cstdio>
 #include <spdlog/spdlog.h>
 
 #include "analysis/controllability.h"
@@ -15,7 +16,8 @@ int main(int argc, char** argv) {
   service::add_standard_options(app, std_opts);
   service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-supervisor", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server}); },
+      "segway-supervisor", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
+        c.dds.security_identity.empty() ? "supervisor" : c.dds.security_identity}); },
       {});
   service::install_signal_handlers();
   int rc = service::kExitOk;
@@ -31,6 +33,10 @@ int main(int argc, char** argv) {
     node.run();
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());
     spdlog::info("supervisor done");
+  } catch (const segway::dds::SecurityRefused& e) {
+    spdlog::critical("segway-supervisor: config error: {}", e.what());
+    std::fprintf(stderr, "segway-supervisor: config error: %s\n", e.what());
+    rc = segway::service::kExitUsage;
   } catch (const std::exception& e) {
     spdlog::critical("segway-supervisor: {}", e.what());
     rc = service::kExitFailure;

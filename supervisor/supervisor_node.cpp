@@ -121,7 +121,8 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-supervisor",
-                                                  dds::Network{cfg_.dds.address, cfg_.dds.peers, cfg_.dds.discovery_server});
+                                                  dds::Network{cfg_.dds.address, cfg_.dds.peers, cfg_.dds.discovery_server, cfg_.dds.security_pki,
+        cfg_.dds.security_identity.empty() ? "supervisor" : cfg_.dds.security_identity});
   auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* command_topic =
       participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));

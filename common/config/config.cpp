@@ -536,6 +536,11 @@ const std::vector<Key>& keys() {
       servers("dds.discovery_server", cfg(&C::dds, &D::discovery_server),
               "Fast DDS discovery servers instead of initial peers, as ROS_DISCOVERY_SERVER: A:PORT[;B:PORT]; "
               "server i is `fastdds discovery -i i -l A -p PORT` (docs/deployment.md)"),
+      text("dds.security.pki", cfg(&C::dds, &D::security_pki),
+           "DDS Security on: the PKI folder of deploy/security/make-pki.sh (relative: to the config file's folder); "
+           "empty: no security (docs/deployment.md)"),
+      text("dds.security.identity", cfg(&C::dds, &D::security_identity),
+           "the identity in dds.security.pki this service uses (empty: its own, plant, controller or supervisor)"),
   };
   return table;
 }
@@ -815,6 +820,9 @@ SegwayConfig load_config(const std::string& path, const std::vector<std::string>
   // A relative QoS file is relative to the config file's folder, so any working directory works.
   const std::filesystem::path qos(c.dds.qos_file);
   if (qos.is_relative()) c.dds.qos_file = (std::filesystem::path(path).parent_path() / qos).lexically_normal().string();
+  const std::filesystem::path pki(c.dds.security_pki);
+  if (!pki.empty() && pki.is_relative())
+    c.dds.security_pki = (std::filesystem::path(path).parent_path() / pki).lexically_normal().string();
   return c;
 }
 

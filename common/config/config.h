@@ -63,6 +63,12 @@ struct DdsConfig {
   /// "A:PORT" or "A:PORT;B:PORT" (server i runs `fastdds discovery -i i -l A -p PORT`).
   /// Empty: discovery by the profile's (or dds.peers') initial peers.
   std::string discovery_server;
+  /// DDS Security: the PKI folder of deploy/security/make-pki.sh (relative: to the config
+  /// file's folder). Empty: no security.
+  std::string security_pki;
+  /// Which identity of the PKI this service uses (its folder in security_pki). Empty: the
+  /// service's own, plant, controller or supervisor.
+  std::string security_identity;
 };
 
 /// The serial motor-board backend (docs/hardware.md).

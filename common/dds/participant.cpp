@@ -7,11 +7,22 @@
 #include <stdexcept>
 
 #include <arpa/inet.h>
+#include <openssl/err.h>
+#include <openssl/pem.h>
+#include <openssl/pkcs7.h>
+#include <openssl/x509.h>
+#include <openssl/x509_vfy.h>
+
+#include <ctime>
+
+#include <filesystem>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/attributes/PublisherAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include <spdlog/spdlog.h>
 
@@ -40,6 +51,87 @@ eprosima::fastrtps::rtps::Locator_t udpv4_locator(const std::string& key, const 
   l.port = 0;  // Fast DDS fills the well-known ports (initial peers: those of participant ids 0..3)
   eprosima::fastrtps::rtps::IPLocator::setIPv4(l, address);
   return l;
+}
+}  // namespace
+
+namespace {
+std::string openssl_error() {
+  const unsigned long e = ERR_get_error();
+  char buf[256] = "unknown";
+  if (e) ERR_error_string_n(e, buf, sizeof buf);
+  ERR_clear_error();
+  return buf;
+}
+
+/// A store with the certificates of a CA file. @throws std::invalid_argument.
+std::unique_ptr<X509_STORE, void (*)(X509_STORE*)> ca_store(const std::string& file) {
+  std::unique_ptr<X509_STORE, void (*)(X509_STORE*)> store(X509_STORE_new(), X509_STORE_free);
+  if (!store || X509_STORE_load_locations(store.get(), file.c_str(), nullptr) != 1)
+    throw std::invalid_argument("dds.security.pki: cannot read the CA '" + file + "': " + openssl_error());
+  return store;
+}
+
+/// The text of an S/MIME document signed by a certificate of `store`. @throws std::invalid_argument.
+std::string verified_text(X509_STORE* store, const std::string& file) {
+  std::unique_ptr<BIO, int (*)(BIO*)> in(BIO_new_file(file.c_str(), "r"), BIO_free);
+  if (!in) throw std::invalid_argument("dds.security.pki: cannot read '" + file + "'");
+  BIO* content = nullptr;
+  std::unique_ptr<PKCS7, void (*)(PKCS7*)> p7(SMIME_read_PKCS7(in.get(), &content), PKCS7_free);
+  std::unique_ptr<BIO, int (*)(BIO*)> content_guard(content, BIO_free);
+  if (!p7) throw std::invalid_argument("dds.security.pki: '" + file + "' is not an S/MIME signed document");
+  std::unique_ptr<BIO, int (*)(BIO*)> out(BIO_new(BIO_s_mem()), BIO_free);
+  if (PKCS7_verify(p7.get(), nullptr, store, content, out.get(), PKCS7_TEXT) != 1)
+    throw std::invalid_argument("dds.security.pki: '" + file +
+                                "' does not verify against the permissions CA (tampered, or signed by another CA): " +
+                                openssl_error());
+  BUF_MEM* mem = nullptr;
+  BIO_get_mem_ptr(out.get(), &mem);
+  return mem ? std::string(mem->data, mem->length) : std::string();
+}
+
+std::string between(const std::string& text, const std::string& open, const std::string& close) {
+  const auto a = text.find(open);
+  if (a == std::string::npos) return "";
+  const auto b = text.find(close, a + open.size());
+  return b == std::string::npos ? "" : text.substr(a + open.size(), b - a - open.size());
+}
+
+/// What Fast DDS checks when it creates a secured participant, checked first so that the
+/// refusal names the file and the reason: the identity certificate chains to the identity
+/// CA and is valid now; the governance and the permissions verify against the permissions
+/// CA; the permissions' validity includes now.
+void check_pki(const std::string& pki, const std::string& who) {
+  const std::string id_ca = pki + "/identity_ca.pem", perm_ca = pki + "/permissions_ca.pem";
+  const std::string cert_file = pki + "/" + who + "/cert.pem";
+  {
+    auto store = ca_store(id_ca);
+    std::unique_ptr<BIO, int (*)(BIO*)> in(BIO_new_file(cert_file.c_str(), "r"), BIO_free);
+    std::unique_ptr<X509, void (*)(X509*)> cert(in ? PEM_read_bio_X509(in.get(), nullptr, nullptr, nullptr) : nullptr,
+                                               X509_free);
+    if (!cert) throw std::invalid_argument("dds.security.pki: cannot read the certificate '" + cert_file + "'");
+    std::unique_ptr<X509_STORE_CTX, void (*)(X509_STORE_CTX*)> ctx(X509_STORE_CTX_new(), X509_STORE_CTX_free);
+    if (!ctx || X509_STORE_CTX_init(ctx.get(), store.get(), cert.get(), nullptr) != 1 || X509_verify_cert(ctx.get()) != 1)
+      throw std::invalid_argument("dds.security.pki: the certificate '" + cert_file +
+                                  "' is not valid for the identity CA: " +
+                                  X509_verify_cert_error_string(X509_STORE_CTX_get_error(ctx.get())));
+  }
+  auto store = ca_store(perm_ca);
+  (void)verified_text(store.get(), pki + "/governance.p7s");
+  const std::string perm_file = pki + "/" + who + "/permissions.p7s";
+  const std::string perms = verified_text(store.get(), perm_file);
+  char now[32];
+  const std::time_t t = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&t, &utc);
+  std::strftime(now, sizeof now, "%Y-%m-%dT%H:%M:%S", &utc);
+  const std::string not_before = between(perms, "<not_before>", "</not_before>"),
+                    not_after = between(perms, "<not_after>", "</not_after>");
+  if (!not_after.empty() && not_after < now)
+    throw std::invalid_argument("dds.security.pki: the permissions '" + perm_file + "' expired at " + not_after +
+                                " (now " + now + " UTC)");
+  if (!not_before.empty() && not_before > now)
+    throw std::invalid_argument("dds.security.pki: the permissions '" + perm_file + "' are valid only from " +
+                                not_before + " (now " + now + " UTC)");
 }
 }  // namespace
 
@@ -79,6 +171,41 @@ fdds::DomainParticipantQos participant_qos(const std::string& family, const Netw
     for (std::size_t i = 0; i < net.peers.size(); ++i)
       peers.push_back(udpv4_locator("dds.peers[" + std::to_string(i) + "]", net.peers[i]));
   }
+  if (!net.security_pki.empty()) {
+    namespace fsys = std::filesystem;
+    const fsys::path pki(net.security_pki), me = pki / net.security_identity;
+    const auto need = [](const fsys::path& f, const std::string& what) {
+      if (!fsys::is_regular_file(f))
+        throw std::invalid_argument("dds.security.pki: no " + what + " '" + f.string() +
+                                    "' (deploy/security/make-pki.sh makes the folder)");
+      return "file://" + fsys::absolute(f).lexically_normal().string();
+    };
+    if (!fsys::is_directory(pki))
+      throw std::invalid_argument("dds.security.pki: no folder '" + pki.string() +
+                                  "' (deploy/security/make-pki.sh DIR makes one)");
+    if (net.security_identity.empty() || net.security_identity.find('/') != std::string::npos)
+      throw std::invalid_argument("dds.security.identity: must name a folder of the PKI (got '" +
+                                  net.security_identity + "')");
+    if (!fsys::is_directory(me))
+      throw std::invalid_argument("dds.security.identity: no identity '" + net.security_identity + "' in '" +
+                                  pki.string() + "'");
+    // Shared memory and data-sharing bypass the security plugins.
+    for (const auto& t : pqos.transport().user_transports)
+      if (!std::dynamic_pointer_cast<rtps::UDPv4TransportDescriptor>(t))
+        throw std::invalid_argument("dds.security.pki: profile '" + profile +
+                                    "' has a transport other than UDPv4 (shared memory is not protected): use udp");
+    auto& props = pqos.properties().properties();
+    const auto set = [&](const std::string& k, const std::string& v) { props.emplace_back(k, v); };
+    set("dds.sec.auth.plugin", "builtin.PKI-DH");
+    set("dds.sec.auth.builtin.PKI-DH.identity_ca", need(pki / "identity_ca.pem", "identity CA"));
+    set("dds.sec.auth.builtin.PKI-DH.identity_certificate", need(me / "cert.pem", "identity certificate"));
+    set("dds.sec.auth.builtin.PKI-DH.private_key", need(me / "key.pem", "private key"));
+    set("dds.sec.access.plugin", "builtin.Access-Permissions");
+    set("dds.sec.access.builtin.Access-Permissions.permissions_ca", need(pki / "permissions_ca.pem", "permissions CA"));
+    set("dds.sec.access.builtin.Access-Permissions.governance", need(pki / "governance.p7s", "signed governance"));
+    set("dds.sec.access.builtin.Access-Permissions.permissions", need(me / "permissions.p7s", "signed permissions"));
+    set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+  }
   if (!net.discovery_server.empty()) {
     auto& dc = pqos.wire_protocol().builtin.discovery_config;
     rtps::RemoteServerList_t servers;
@@ -104,6 +231,20 @@ void check_profiles(const std::string& xml_file, const std::string& family, cons
     throw std::invalid_argument("dds.profile: no profile family '" + family + "' in '" + xml_file +
                                 "' (its participant profile '" + family + ".participant' is missing)");
   (void)participant_qos(family, net);  // the addresses fit the family
+  if (!net.security_pki.empty()) {
+    check_pki(net.security_pki, net.security_identity);
+    // Data-sharing bypasses the security plugins: every endpoint profile of a secured family
+    // must have it OFF (the udp family has).
+    for (const char* endpoint : {"state", "command", "safety"}) {
+      eprosima::fastrtps::PublisherAttributes attr;
+      const std::string name = family + "." + endpoint + ".writer";
+      if (eprosima::fastrtps::xmlparser::XMLProfileManager::fillPublisherAttributes(name, attr, false) ==
+              eprosima::fastrtps::xmlparser::XMLP_ret::XML_OK &&
+          attr.qos.data_sharing.kind() != fdds::DataSharingKind::OFF)
+        throw std::invalid_argument("dds.security.pki: profile '" + name +
+                                    "' uses data-sharing, which DDS Security does not protect: use the udp family");
+    }
+  }
   // Writer and reader profiles are looked up when the entities are created; a missing one
   // fails there with its name.
 }
@@ -215,6 +356,11 @@ Participant::Participant(int domain, std::string family, const std::string& name
                  net.address.empty() ? "(the profile's)" : net.address, peers.empty() ? "the profile's" : peers);
   }
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain), pqos);
+  if (!participant_ && !net.security_pki.empty())
+    throw SecurityRefused("dds.security.pki: Fast DDS refused the secured participant of identity '" +
+                          net.security_identity + "' in '" + net.security_pki +
+                          "' (its documents verified; Fast DDS 2.9.1 gives no reason: a permissions grant for another "
+                          "subject or domain, or a key that does not match the certificate)");
   if (!participant_) throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(domain));
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

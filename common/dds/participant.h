@@ -5,6 +5,7 @@
 /// must know: deadline misses, matches, liveliness changes.
 
 #include <atomic>
+#include <stdexcept>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -40,13 +41,26 @@ struct Network {
   /// Discovery servers "A:PORT[;B:PORT]" (ROS_DISCOVERY_SERVER's form): the participant is
   /// their CLIENT instead of discovering by initial peers. Empty: simple discovery.
   std::string discovery_server;
+  /// DDS Security: the PKI folder (deploy/security/make-pki.sh) and the identity in it this
+  /// participant uses (its sub-folder: cert.pem, key.pem, permissions.p7s). Empty: no security.
+  std::string security_pki;
+  std::string security_identity;
+};
+
+/// Fast DDS refused to create a secured participant (an identity or a permissions document it
+/// does not accept: tampered, expired, signed by another CA): a configuration error (exit 2).
+class SecurityRefused : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 /// The participant QoS of "<family>.participant" with `net` applied: with an address, every
 /// UDPv4 transport of the profile is white-listed to it (and to loopback, for peers on the same
 /// host) and the unicast locators (metatraffic
 /// and user data) are on it; with peers, they replace the initial peers; with discovery
-/// servers, the participant is their client (and the initial peers are not used).
+/// servers, the participant is their client (and the initial peers are not used); with a PKI,
+/// the builtin DDS Security plugins (PKI-DH, Access-Permissions, AES-GCM-GMAC) on the
+/// identity's files. Refuses a PKI with a family that uses data-sharing or shared memory.
 /// @throws std::invalid_argument naming the profile, or the key when the family cannot take it
 /// (an address for a family without a UDPv4 transport).
 fdds::DomainParticipantQos participant_qos(const std::string& family, const Network& net = {});

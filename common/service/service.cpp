@@ -27,6 +27,9 @@ void add_standard_options(CLI::App& app, StandardOptions& o) {
   app.add_option("--peer", o.peers, "an initial peer's IPv4 address, repeatable (default: dds.peers)");
   app.add_option("--discovery-server", o.discovery_server,
                  "Fast DDS discovery server(s) A:PORT[;B:PORT] instead of initial peers (default: dds.discovery_server)");
+  app.add_option("--security-pki", o.security_pki, "DDS Security: the PKI folder (default: dds.security.pki)");
+  app.add_option("--security-identity", o.security_identity,
+                 "the identity in the PKI folder (default: dds.security.identity, or the service's own)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();
@@ -81,6 +84,9 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
     if (!o.qos_file.empty()) sets.push_back("dds.qos_file=" + std::filesystem::absolute(o.qos_file).string());
     if (!o.qos_profile.empty()) sets.push_back("dds.profile=" + o.qos_profile);
     if (!o.address.empty()) sets.push_back("dds.address=" + o.address);
+    if (!o.security_pki.empty())
+      sets.push_back("dds.security.pki=\"" + std::filesystem::absolute(o.security_pki).string() + "\"");
+    if (!o.security_identity.empty()) sets.push_back("dds.security.identity=\"" + o.security_identity + "\"");
     if (!o.discovery_server.empty()) sets.push_back("dds.discovery_server=\"" + o.discovery_server + "\"");
     if (!o.peers.empty()) {
       std::string list;

@@ -33,6 +33,8 @@ struct StandardOptions {
   std::string address;       ///< empty: from the config (dds.address)
   std::vector<std::string> peers;  ///< empty: from the config (dds.peers)
   std::string discovery_server;    ///< empty: from the config (dds.discovery_server)
+  std::string security_pki;        ///< empty: from the config (dds.security.pki)
+  std::string security_identity;   ///< empty: from the config (dds.security.identity)
   std::string log_level = "info";
   std::string log_file;
   std::string events_file;

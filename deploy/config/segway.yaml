@@ -57,3 +57,6 @@ dds:
   # Instead of initial peers, Fast DDS discovery servers: "10.0.0.1:11811" (server 0 runs
   # `fastdds discovery -i 0 -l 10.0.0.1 -p 11811`); "a:p;b:q" for a redundant pair.
   discovery_server: ""
+  security:
+    pki: ""       # DDS Security: a folder made by deploy/security/make-pki.sh (needs profile udp)
+    identity: ""  # empty: the service's own identity in it (plant, controller, supervisor)

@@ -52,3 +52,9 @@ gtest_discover_tests(segway_netns_tests PROPERTIES LABELS integration-netns TIME
 segway_integration_test(segway_discovery_tests test_discovery.cpp)
 gtest_discover_tests(segway_discovery_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
+
+# DDS Security with the real processes (the PKI made by deploy/security/make-pki.sh): real
+# time, so serial; label integration-rt-security (selected by -L integration and -L security).
+segway_integration_test(segway_security_tests test_security.cpp)
+gtest_discover_tests(segway_security_tests PROPERTIES LABELS integration-rt-security TIMEOUT 180 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)
