@@ -203,7 +203,8 @@ Key boolean(std::string path, Binding<bool> b, std::string doc) {
 
 Key text(std::string path, Binding<std::string> b, std::string doc) {
   Key k{{path, "string", "", "", "", std::move(doc)}, {}, {}, {}};
-  k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_text(n, path)); };
+  // "key:" with no value is the empty string (the default of the optional text keys).
+  k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, n.IsNull() ? std::string() : to_text(n, path)); };
   k.value_text = [b](const Draft& d) { return b.get(d); };
   return k;
 }

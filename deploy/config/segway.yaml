@@ -10,6 +10,14 @@ plant:                      # eq. (14) of the paper, I = m(ρ² + r²) (see docs
   motor:  {u0: 24.0, c_u: 2.0, c_v: 4.0}     # |u| ≤ u0 [V], L = c_u·u − c_v(ω1 − ω0)
   # or from the nameplate (c_u = L_stall/U_nom, c_v = (L_stall − L_rated)/ω_nom):
   # motor: {nameplate: {stall_torque: 48, rated_torque: 24, nominal_speed: 6, nominal_voltage: 24}}
+  backend: simulated        # simulated (CVODE) | serial (a motor board, docs/hardware.md)
+  serial:                   # with backend serial (docs/hardware.md)
+    device: ""              # the board's tty (segway-plant --device)
+    baud: 921600
+    watchdog_ms: 20
+    handshake_timeout_ms: 1000
+    frame_timeout_periods: 5
+    rate_bandwidth_hz: 50
 
 controller:
   law: maxdoa               # pole_placement | lqr | maxdoa (the sections below)
