@@ -22,6 +22,11 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
+# A host is set up as /opt/segway-rt (executables, docs, scripts), /etc/segway (config, QoS,
+# security templates) and the systemd units: `cmake --install build --prefix /` or the Debian
+# package (cpack -G DEB, deploy/package.sh). The units run /opt/segway-rt/bin.
+set(SEGWAY_INSTALL_BINDIR opt/segway-rt/bin)
+
 add_library(segway_warnings INTERFACE)
 target_compile_options(segway_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
@@ -37,6 +42,8 @@ endif()
 add_subdirectory(tools/segway_analysis)
 add_subdirectory(tools/segway_config)
 add_subdirectory(tools/segway_board_sim)
+
+include(deploy/install.cmake)
 
 if(SEGWAY_BUILD_TESTS)
   enable_testing()

@@ -58,3 +58,10 @@ gtest_discover_tests(segway_discovery_tests PROPERTIES LABELS integration-rt-fau
 segway_integration_test(segway_security_tests test_security.cpp)
 gtest_discover_tests(segway_security_tests PROPERTIES LABELS integration-rt-security TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
+
+# The Debian package of a host: built with cpack and installed into a scratch root
+# (deploy/package.sh --check-only): executables, config with its QoS file, units, PKI script.
+add_test(NAME Package.TheDebianPackageInstallsIntoAScratchRootAndRuns
+         COMMAND sh -c "cpack -G DEB -B '${CMAKE_BINARY_DIR}/package-test' --config '${CMAKE_BINARY_DIR}/CPackConfig.cmake' >/dev/null && '${PROJECT_SOURCE_DIR}/deploy/package.sh' --check-only \"$(ls -t '${CMAKE_BINARY_DIR}'/package-test/segway-rt_*.deb | head -1)\""
+         WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(Package.TheDebianPackageInstallsIntoAScratchRootAndRuns PROPERTIES LABELS integration-package TIMEOUT 300)

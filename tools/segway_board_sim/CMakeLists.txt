@@ -2,4 +2,4 @@ add_executable(segway-board-sim main.cpp)
 target_link_libraries(segway-board-sim PRIVATE segway::hardware segway::service segway::timing CLI11::CLI11
                       segway_warnings)
 include(GNUInstallDirs)
-install(TARGETS segway-board-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS segway-board-sim RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
