@@ -68,14 +68,14 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
   const int mismatched = plant["commands_rejected"]["config_mismatch"].get<int>();
   EXPECT_GT(mismatched, 0.8 * c1["commands_sent"].get<int>()) << plant.dump(2);
   EXPECT_EQ(plant["commands_applied_by_controller"].value("1", 0), 0) << plant.dump(2);
-  EXPECT_GT(plant["commands_applied_by_controller"]["2"].get<int>(), 0.8 * plant["states_published"].get<int>());
+  EXPECT_GT(plant["commands_applied_by_controller"]["2"].get<int>(), (kTimed ? 0.8 : 0.4) * plant["states_published"].get<int>());
   expect_upright(plant);
-  EXPECT_GT(c1["plant_digest_mismatches"].get<int>(), 1000) << "the odd controller saw it too";
+  EXPECT_GT(c1["plant_digest_mismatches"].get<int>(), kTimed ? 1000 : 100) << "the odd controller saw it too";
   EXPECT_EQ(c2["plant_digest_mismatches"].get<int>(), 0);
 
   // The supervisor: DEGRADED, naming controller 1, and never RUN while it answers.
   EXPECT_EQ(reason, "config digest differs: controller 1") << "on segway/safety";
-  EXPECT_GT(degraded, 100) << "statuses every 10 ms for 2 s";
+  EXPECT_GT(degraded, kTimed ? 100 : 20) << "statuses every 10 ms for 2 s";
   EXPECT_EQ(run, 0) << "no RUN while a controller runs another model";
   bool ran = false, event = false;
   for (const auto& e : loop.events("supervisor")) {

@@ -101,7 +101,7 @@ TEST(DiscoveryServer, TheLoopRunsThroughAServerRestartAndAParticipantThatJoinedM
       ++periods_down;
       if (std::isnan(r[8])) ++unanswered_while_down;
     }
-  EXPECT_GT(periods_down, 1000);
+  EXPECT_GT(periods_down, kTimed ? 1000 : 200);
   if (kTimed) EXPECT_LT(unanswered_while_down, periods_down / 20) << "the loop ran on while the server was down";
   const auto s = loop.summary("plant");
   expect_upright(s);

@@ -221,7 +221,8 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
     if (r[0] > t_up && std::isnan(resumed_t) && !is_stale && std::isfinite(r[8])) resumed_t = r[0];
     if (r[0] > t_down) max_tilt = std::max(max_tilt, std::abs(r[2]) * 180.0 / M_PI);
   }
-  EXPECT_GT(stale, 150) << "0 V for most of the 200 ms outage";
+  // Under a sanitizer the slowed loop overruns and publishes fewer periods of the outage.
+  EXPECT_GT(stale, kTimed ? 150 : 50) << "0 V for most of the 200 ms outage";
   if (kTimed) EXPECT_LT(stale, 400) << "stale no longer than the outage and the glitches of a shared machine";
   EXPECT_EQ(stale_nonzero, 0) << "a stale period applied a voltage";
   ASSERT_TRUE(std::isfinite(resumed_t)) << "commands applied again after the link came back";
@@ -262,8 +263,8 @@ TEST(Netns, DiscoveryServerOnTheSupervisorsHostServesAllThree) {
   EXPECT_EQ(ds.stop(), 0);
   const auto s = loop.summary("plant");
   const int published = s["states_published"].get<int>();
-  EXPECT_GT(published, 3000);
-  EXPECT_GT(s["commands_applied"].get<int>(), 0.9 * published);
+  EXPECT_GT(published, kTimed ? 3000 : 1000);
+  EXPECT_GT(s["commands_applied"].get<int>(), (kTimed ? 0.9 : 0.5) * published);
   expect_upright(s);
   const auto sup = loop.summary("supervisor");
   EXPECT_GT(sup["states_seen"].get<int>(), published / 2) << "the supervisor, beside the server, saw the states";

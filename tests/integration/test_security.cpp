@@ -102,7 +102,7 @@ TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) 
     EXPECT_GT(s["commands_applied"].get<int>(), 0.9 * s["states_published"].get<int>());
     EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "secured, the median round trip still fits the period";
   }
-  EXPECT_GT(loop.summary("supervisor")["states_seen"].get<int>(), 3000);
+  EXPECT_GT(loop.summary("supervisor")["states_seen"].get<int>(), kTimed ? 3000 : 300);
   std::printf("round trip p50/p99/max [us]: plain udp %.0f/%.0f/%.0f, DDS Security (AES-GCM) %.0f/%.0f/%.0f\n",
               p["rtt_us"]["p50"].get<double>(), p["rtt_us"]["p99"].get<double>(), p["rtt_us"]["max"].get<double>(),
               s["rtt_us"]["p50"].get<double>(), s["rtt_us"]["p99"].get<double>(), s["rtt_us"]["max"].get<double>());
@@ -165,7 +165,7 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
   }
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));
   EXPECT_TRUE(write_refused) << "the observer may not write segway/command";
-  EXPECT_GT(states, 200u) << "but it is a valid identity: it reads segway/state (after its handshakes)";
+  EXPECT_GT(states, kTimed ? 200u : 20u) << "but it is a valid identity: it reads segway/state (after its handshakes)";
   const auto s = loop.summary("plant"), c = loop.summary("controller");
   EXPECT_LE(s["commands_on_wire"].get<std::uint64_t>(), c["commands_sent"].get<std::uint64_t>());
   expect_upright(s);
