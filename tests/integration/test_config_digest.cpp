@@ -29,8 +29,7 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
 
   // What the supervisor publishes on segway/safety while the odd controller answers.
   namespace sd = segway::dds;
-  std::string reason;
-  int degraded = 0, run = 0;
+  int degraded = 0, run = 0, named = 0;
   {
     sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
     sd::Participant probe(loop.domain, "default", "probe");
@@ -44,7 +43,11 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
         if (!info.valid_data) continue;
         run += st.mode() == segway::msg::MODE_RUN;
         degraded += st.mode() == segway::msg::MODE_DEGRADED;
-        if (st.mode() == segway::msg::MODE_DEGRADED) reason = st.reason().data();
+        // The reason names the mismatch unless a reason the monitor checks first (late data,
+        // a missed deadline held 100 ms) applies at that moment.
+        if (st.mode() == segway::msg::MODE_DEGRADED &&
+            std::string(st.reason().data()) == "config digest differs: controller 1")
+          ++named;
       }
       sleep_ms(10);
     }
@@ -74,7 +77,7 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
   EXPECT_EQ(c2["plant_digest_mismatches"].get<int>(), 0);
 
   // The supervisor: DEGRADED, naming controller 1, and never RUN while it answers.
-  EXPECT_EQ(reason, "config digest differs: controller 1") << "on segway/safety";
+  EXPECT_GT(named, degraded / 2) << "most statuses on segway/safety name the mismatched controller";
   EXPECT_GT(degraded, kTimed ? 100 : 20) << "statuses every 10 ms for 2 s";
   EXPECT_EQ(run, 0) << "no RUN while a controller runs another model";
   bool ran = false, event = false;
@@ -87,7 +90,7 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
   EXPECT_FALSE(ran) << "no RUN while a controller runs another model";
   EXPECT_EQ(sup["safe_stop_reason"], "");
   std::printf("config digest %s; the controller on c0 = 150 (digest %s): %d commands rejected as config_mismatch, 0 "
-              "applied; the backup applied %d\n",
+              "applied; the backup applied %d; %d of %d DEGRADED statuses named it, %d RUN\n",
               digest.c_str(), c1["config_digest"].get<std::string>().c_str(), mismatched,
-              plant["commands_applied_by_controller"]["2"].get<int>());
+              plant["commands_applied_by_controller"]["2"].get<int>(), named, degraded, run);
 }
