@@ -17,6 +17,7 @@ packages=(
   python3-matplotlib                        # PNG figures
   stress-ng                                 # the loaded-machine case of deploy/bench.sh --loop
   iproute2                                  # deploy/hosts.sh: network-namespace hosts
+  openssl libssl-dev                        # deploy/security/make-pki.sh; the PKI checks of common/dds
 )
 
 missing=()
