@@ -191,7 +191,7 @@ def main():
         try:
             wk = baseline("wakeup_latency", hz, min(a.seconds, 5), prio, profile, domain)
             u = baseline("udp_pingpong", hz, a.seconds, prio, profile, domain)
-            d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain + 40, sets)
+            d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain - 100, sets)  # its own domain
             lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets))
         finally:
             if hog:

@@ -46,6 +46,14 @@ Mode SafetyMonitor::update(const Observation& o) {
   if (o.now_ns - o.last_state_ns > 3 * period_ns_ + 2000000) return set(Mode::kDegraded, "plant state late");
   if (!o.any_command || o.now_ns - o.last_command_ns > 3 * period_ns_ + 2000000)
     return set(Mode::kDegraded, "command late");
+  // A writer too many is named before the deadlines it may be costing.
+  if (o.excess_answers > last_excess_) excess_until_ns_ = o.now_ns + 1000000000;  // hold 1 s
+  last_excess_ = o.excess_answers;
+  if (o.now_ns < excess_until_ns_) {
+    std::snprintf(buf, sizeof buf, "state %llu answered %d times, %d controllers configured",
+                  static_cast<unsigned long long>(o.excess_state_seq), o.excess_count, o.controllers_configured);
+    return set(Mode::kDegraded, buf);
+  }
   if (o.now_ns < degraded_until_ns_) return set(Mode::kDegraded, "deadline missed");
   // One model everywhere: no RUN while a service runs on another model or loop config.
   if (o.plant_digest_differs) return set(Mode::kDegraded, "config digest differs: plant");

@@ -32,6 +32,11 @@ struct Observation {
   std::uint32_t silent_controller = 0;  ///< the first configured one that is not
   std::uint64_t unlisted_commands = 0;  ///< commands from ids loop.controllers does not list
   std::uint32_t unlisted_controller = 0;
+  /// States answered more often than loop.controllers has controllers (a second writer
+  /// with a listed id: an echoing outsider, or a controller started twice).
+  std::uint64_t excess_answers = 0;
+  std::uint64_t excess_state_seq = 0;  ///< the latest such state
+  int excess_count = 0;                ///< how many answers it had
   /// A service announced another model/loop config digest than the supervisor's own (0: none):
   /// the plant, or the first configured controller that did, while it does.
   bool plant_digest_differs = false;
@@ -67,6 +72,8 @@ class SafetyMonitor {
   std::int64_t degraded_until_ns_ = 0;
   std::uint64_t last_unlisted_ = 0;
   std::int64_t unlisted_until_ns_ = 0;
+  std::uint64_t last_excess_ = 0;
+  std::int64_t excess_until_ns_ = 0;
 };
 
 }  // namespace segway::supervisor

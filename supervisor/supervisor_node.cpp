@@ -72,6 +72,16 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
   std::uint64_t epoch_ = 0, last_seq_ = 0;
 };
 
+namespace {
+/// A reason without its numbers: "near the edge of the strip (margin .)" is one kind.
+std::string reason_kind(const std::string& reason) {
+  std::string k;
+  for (const char c : reason)
+    if (!(c >= '0' && c <= '9') && c != '.') k += c;
+  return k;
+}
+}  // namespace
+
 class SupervisorNode::CommandListener final : public dds::CountingReaderListener {
  public:
   CommandListener(SupervisorNode& node, dds::EventSink sink) : CountingReaderListener(dds::kCommandTopic, sink), node_(node) {}
@@ -92,6 +102,7 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
         node_.unlisted_id_.store(c_.controller_id());
         continue;
       }
+      count_answer();
       node_.controller_last_ns_[static_cast<std::size_t>(slot)].store(now);
       node_.controller_digest_[static_cast<std::size_t>(slot)].store(c_.config_digest());
       node_.last_command_ns_.store(now);
@@ -100,8 +111,26 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
   }
 
  private:
+  /// Answers per state (seq and stamp: a restarted plant reuses seqs), in a ring of the last
+  /// 64 states: more answers than controllers configured is a writer too many.
+  void count_answer() noexcept {
+    Answers& a = answers_[c_.state_seq() % answers_.size()];
+    if (a.seq != c_.state_seq() || a.stamp != c_.state_stamp_ns()) a = {c_.state_seq(), c_.state_stamp_ns(), 0};
+    const int configured = std::max<int>(1, static_cast<int>(node_.cfg_.loop.controllers.size()));
+    if (++a.count > configured) {
+      node_.excess_state_seq_.store(a.seq);
+      node_.excess_count_.store(a.count);
+      ++node_.excess_answers_;
+    }
+  }
+  struct Answers {
+    std::uint64_t seq = ~0ULL;
+    std::int64_t stamp = 0;
+    int count = 0;
+  };
   SupervisorNode& node_;
   msg::VoltageCommand c_{};
+  std::array<Answers, 64> answers_{};  // listener thread only
 };
 
 SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityStrip> strip,
@@ -169,6 +198,7 @@ void SupervisorNode::run() {
   timing::PeriodicTimer timer(cfg_.supervisor.status_period_us * 1000LL);
   std::uint64_t resets_seen = 0;
   Mode previous = monitor_.mode();
+  std::string previous_kind;
   events_.emit("mode", std::string("\"mode\":\"") + mode_name(previous) + "\",\"reason\":\"" +
                            logging::json_escape(monitor_.reason()) + "\"");
   while (!service::stop_requested()) {
@@ -240,6 +270,9 @@ void SupervisorNode::run() {
     }
     o.unlisted_commands = unlisted_commands_.load();
     o.unlisted_controller = unlisted_id_.load();
+    o.excess_answers = excess_answers_.load();
+    o.excess_state_seq = excess_state_seq_.load();
+    o.excess_count = excess_count_.load();
     o.any_command = any_command_.load();
     o.last_command_ns = last_command_ns_.load();
     o.deadline_misses = state_listener_->counters.deadline_missed.load() + command_listener_->counters.deadline_missed.load();
@@ -258,6 +291,12 @@ void SupervisorNode::run() {
         spdlog::info("{} -> {}: {}", mode_name(previous), mode_name(m), monitor_.reason());
       }
       previous = m;
+      previous_kind = reason_kind(monitor_.reason());
+    } else if (m == Mode::kDegraded && reason_kind(monitor_.reason()) != previous_kind) {
+      // Still DEGRADED, for another reason: say so (numbers aside, or the margin would flood the log).
+      previous_kind = reason_kind(monitor_.reason());
+      events_.emit("degraded_reason", "\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
+      spdlog::info("DEGRADED: {}", monitor_.reason());
     }
     publish(o);
     timer.wait();
@@ -277,6 +316,7 @@ std::string SupervisorNode::summary_json() const {
   j["commands_seen"] = commands_.load();
   j["bad_commands"] = bad_commands_.load();
   j["commands_unlisted_controller"] = unlisted_commands_.load();
+  j["states_answered_too_often"] = excess_answers_.load();
   j["states_refused"] = {{"non_finite", states_non_finite_.load()}, {"backwards", states_backwards_.load()}};
   j["plant_restarts"] = plant_restarts_.load();
   j["controller_in_command"] = in_command_.load();

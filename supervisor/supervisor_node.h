@@ -62,6 +62,8 @@ class SupervisorNode {
   std::array<std::atomic<std::uint64_t>, kMaxControllers> controller_digest_{};  ///< newest command's, by slot
   std::atomic<std::uint64_t> unlisted_commands_{0};
   std::atomic<std::uint32_t> unlisted_id_{0};
+  std::atomic<std::uint64_t> excess_answers_{0}, excess_state_seq_{0};
+  std::atomic<int> excess_count_{0};
   int controller_slot(std::uint32_t id) const noexcept;
 
   // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.

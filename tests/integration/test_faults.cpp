@@ -432,3 +432,27 @@ TEST(Hostile, NonFiniteAndBackwardsStatesAreRefusedAndCounted) {
           {{"refused_by_controller", c["states_rejected"].get<int>() + c["states_backwards"].get<int>()},
            {"refused_by_supervisor", sup["states_refused"]}}});
 }
+
+TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
+  // Without DDS Security anyone may write segway/command with a listed controller id and a
+  // correct echo: the plant's rules cannot tell it from the controller, but the supervisor sees
+  // each state answered twice with one controller configured, and says so (DEGRADED).
+  Loop loop("hostile_second_writer", 87, kNearUpright);
+  loop.start_supervisor();
+  loop.start_controller();
+  loop.start_plant({"--duration", "4", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(1000);
+  Process twin(loop.args(SEGWAY_CONTROLLER_BIN, "controller-twin", {"--controller-id", "1"}), loop.path("controller-twin.log"));
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(twin.stop(), 0);
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  const json sup = loop.summary("supervisor");
+  EXPECT_GT(sup["states_answered_too_often"].get<int>(), 500) << sup.dump(2);
+  EXPECT_GE(sup["mode_seconds"]["DEGRADED"].get<double>(), 2.0) << "DEGRADED while the twin writes" << sup.dump(2);
+  const std::string log = loop.log("supervisor");
+  EXPECT_NE(log.find("answered 2 times, 1 controllers configured"), std::string::npos) << log;
+  report({"a second command writer with a listed id (no security)", true, NAN, NAN, 0,
+          {{"states_answered_too_often", sup["states_answered_too_often"]}}});
+}

@@ -113,3 +113,20 @@ TEST(SafetyMonitor, ADifferentModelDigestIsDegradedNamingTheServiceWhileItLasts)
   EXPECT_EQ(m.update(o), Mode::kRun) << "RUN again once every digest agrees";
   EXPECT_LT(std::string("config digest differs: controller 4294967295").size(), 64u) << "fits SafetyStatus.reason";
 }
+
+TEST(SafetyMonitor, AStateAnsweredMoreOftenThanControllersConfiguredIsDegraded) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(100 * kMs);
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  o.excess_answers = 1;
+  o.excess_state_seq = 42;
+  o.excess_count = 2;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_NE(m.reason().find("state 42 answered 2 times, 1 controllers configured"), std::string::npos) << m.reason();
+  o = healthy(600 * kMs);  // held for a second after the last one
+  o.excess_answers = 1;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  o.now_ns = 1200 * kMs;
+  o.last_state_ns = o.last_command_ns = o.now_ns - kMs / 2;
+  EXPECT_EQ(m.update(o), Mode::kRun);
+}
