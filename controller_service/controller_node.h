@@ -25,7 +25,7 @@ struct ControllerOptions {
   std::uint32_t controller_id = 1;
   std::int32_t ownership_strength = -1;  ///< -1: as in the XML profile
   std::int64_t process_start_ns = 0;     ///< monotonic time main() began: the first_command event says how long the start took
-  std::string dispatch = "waitset";      ///< waitset | listener (controller.dispatch)
+  std::string dispatch = "listener";     ///< listener | waitset (controller.dispatch)
   int rt_priority = 0;                   ///< SCHED_FIFO priority of the control thread (waitset; 0: normal)
   int cpu = -1;                          ///< CPU of the control thread (waitset; -1: any)
   std::int64_t spin_ns = 0;              ///< poll this long either side of the next state's due time (waitset; 0: block)

@@ -216,8 +216,8 @@ def main():
         if lp:
             result["rates"].append(lp)
     plan = []
-    if "listener" in variants:
-        plan.append(("listener", 1000, rt, a.qos_profile, ["controller.dispatch=listener"], False))
+    if "listener" in variants:  # the default is the listener: the variant is the controller's own thread
+        plan.append(("waitset", 1000, rt, a.qos_profile, ["controller.dispatch=waitset"], False))
     if "rk4" in variants:
         plan += [("rk4", hz, rt, a.qos_profile, ["simulation.integrator=rk4"], False) for hz in (5000, 10000)]
     if "spin" in variants:

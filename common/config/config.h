@@ -42,7 +42,7 @@ struct LoopConfig {
 
 /// How the controller service runs its law (not the law itself: that is ControllerSpec).
 struct ControllerServiceConfig {
-  std::string dispatch = "waitset";  ///< waitset: on a thread it owns; listener: on Fast DDS's receive thread
+  std::string dispatch = "listener";  ///< listener: on Fast DDS's receive thread (the faster); waitset: on a thread it owns
   int spin_us = 0;                   ///< waitset: poll this long either side of the next state's due time (0: block)
 };
 

@@ -20,7 +20,7 @@ plant:                      # eq. (14) of the paper, I = m(ρ² + r²) (see docs
     rate_bandwidth_hz: 50   # the encoder rate estimator's bandwidth
 
 controller:
-  dispatch: waitset         # the law on the controller's own thread (listener: on Fast DDS's)
+  dispatch: listener        # the law on Fast DDS's receive thread (waitset: on a thread of its own; docs/performance.md)
   spin_us: 0                # poll this long either side of the next state's due time (0: block)
   law: maxdoa               # pole_placement | lqr | maxdoa (the sections below)
   saturate: true            # |u| ≤ u0 in the controller as well as in the plant

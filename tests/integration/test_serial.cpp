@@ -23,10 +23,12 @@ struct SerialLoop : Loop {
   SerialLoop(const std::string& name, int domain_id, std::vector<std::string> sets = {})
       : Loop(name, domain_id, with_sanitizer_slack(std::move(sets))) {}
 
-  /// Under a sanitizer the emulator (CVODE at 1 kHz, instrumented) skips ticks in bursts:
-  /// the bridge waits longer for a frame there. The release build keeps the shipped 5 periods.
+  /// This VM delays even a SCHED_FIFO task now and then by several ms (bench/wakeup_latency:
+  /// up to 6.6 ms at 1 kHz), and more under a sanitizer: these cases test what the bridge does
+  /// with corrupted frames, a stall, a lost board, not how soon a silent board is noticed
+  /// (SerialBackend.ASilentBoardIs... does that), so the bridge waits longer for a frame here.
   static std::vector<std::string> with_sanitizer_slack(std::vector<std::string> sets) {
-    if (!kTimed) sets.push_back("plant.serial.frame_timeout_periods=200");
+    sets.push_back(kTimed ? "plant.serial.frame_timeout_periods=50" : "plant.serial.frame_timeout_periods=200");
     return sets;
   }
 
