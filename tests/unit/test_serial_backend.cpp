@@ -63,9 +63,12 @@ struct FakeBoard {
       std::uint32_t t_us = 0;
       std::int32_t wheel = 0;
       while (!stop) {
+        // Sleep until the next frame is due or a command comes (ns precision: a poll() rounded
+        // down to whole ms would spin, and at SCHED_FIFO starve the reader beside it).
         pollfd p{master, POLLIN, 0};
-        const int wait_ms = static_cast<int>(std::max<std::int64_t>(0, (next - timing::monotonic_ns()) / 1000000));
-        ::poll(&p, 1, wait_ms);
+        const std::int64_t wait_ns = std::max<std::int64_t>(0, next - timing::monotonic_ns());
+        const timespec ts{static_cast<time_t>(wait_ns / 1000000000), static_cast<long>(wait_ns % 1000000000)};
+        ::ppoll(&p, 1, &ts, nullptr);
         std::uint8_t buf[256];
         const ssize_t n = ::read(master, buf, sizeof buf);
         if (n > 0)
