@@ -94,8 +94,10 @@ TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
   EXPECT_GE(be["frames"]["sensor"].get<long>(), s["states_published"].get<long>());
   EXPECT_EQ(be["frames"]["crc_errors"], 0);
   EXPECT_EQ(be["frames"]["framing_errors"], 0);
-  EXPECT_EQ(be["watchdog_trips"], 0) << "the bridge wrote every period";
-  EXPECT_EQ(b["watchdog_trips"], 0);
+  // A sanitizer slows the bridge past the board's 20 ms watchdog now and then: these two are
+  // the release build's (timing) checks only.
+  if (kTimed) EXPECT_EQ(be["watchdog_trips"], 0) << "the bridge wrote every period";
+  if (kTimed) EXPECT_EQ(b["watchdog_trips"], 0);
   EXPECT_GE(b["commands_received"].get<long>(), s["states_published"].get<long>() - 2);
   EXPECT_EQ(loop.summary("supervisor")["safe_stop_reason"], "");
   if (kTimed) EXPECT_LT(s["rtt_us"]["p99"].get<double>(), 1000.0) << "state to command within a period";
