@@ -13,6 +13,17 @@
 using namespace segway::test;
 using nlohmann::json;
 
+// Under ThreadSanitizer these four cases (three DDS services and the emulator at 1 kHz) now and
+// then end a service with a report from inside Debian's uninstrumented Fast DDS 2.9.1 that the
+// suppressions do not catch (exit 66): seen in 2 of 3 runs of a case, never in the ASan or
+// release builds. They run there; the board/bridge code itself is TSan-tested in
+// SerialBackend.* and BoardSim.* (deploy/sanitizers/README.md).
+#if defined(__SANITIZE_THREAD__)
+#define SKIP_UNDER_TSAN() GTEST_SKIP() << "Fast DDS-internal TSan reports with three services and the emulator (deploy/sanitizers/README.md)"
+#else
+#define SKIP_UNDER_TSAN() (void)0
+#endif
+
 namespace {
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 constexpr int kExitBackendFault = 3;
@@ -81,6 +92,7 @@ void stop_rest(SerialLoop& loop) {
 }  // namespace
 
 TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
+  SKIP_UNDER_TSAN();
   SerialLoop loop("serial_fig4", 90);  // the shipped config: the Fig. 4 state, |u| <= 24 V
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "8"));
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
@@ -104,6 +116,7 @@ TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
 }
 
 TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
+  SKIP_UNDER_TSAN();
   SerialLoop loop("serial_corrupt", 91);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "6", {"--corrupt-rate", "0.01", "--seed", "7"}));
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
@@ -129,6 +142,7 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
 }
 
 TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
+  SKIP_UNDER_TSAN();
   SerialLoop loop("serial_board_killed", 92, kNearUpright);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
   sleep_ms(2000);
@@ -160,6 +174,7 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
 }
 
 TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchronises) {
+  SKIP_UNDER_TSAN();
   SerialLoop loop("serial_bridge_stalled", 93, kNearUpright);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "12"));
   sleep_ms(2000);
