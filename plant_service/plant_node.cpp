@@ -1,9 +1,5 @@
 #include "plant_node.h"
 
-#include <pthread.h>
-#include <sched.h>
-#include <sys/mman.h>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -488,7 +484,6 @@ int PlantNode::run_lockstep() {
 
 std::string PlantNode::summary_json() const {
   using nlohmann::json;
-  const double p50 = rtt_.quantile_us(0.5), p99 = rtt_.quantile_us(0.99);
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   const bool settled = std::abs(last_.x[kPhi1]) < 1.0 / kRadToDeg && std::abs(last_.x[kPhi2]) < 1.0 / kRadToDeg &&
                        std::abs(last_.x[kOmega1]) < 0.05 && std::abs(last_.x[kOmega2]) < 0.05;
@@ -521,8 +516,6 @@ std::string PlantNode::summary_json() const {
     return d;
   };
   j["rtt_us"] = dist(rtt_);
-  (void)p50;
-  (void)p99;
   // The round trip's distribution, for plots: (quantile, µs) pairs.
   json qs = json::array();
   if (rtt_.count())
