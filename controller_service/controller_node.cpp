@@ -76,6 +76,13 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
       last_seq_ = state_.seq();
       epoch_ = state_.plant_epoch();
       have_last_ = true;
+      if (state_.status_flags() & msg::STATE_BACKEND_FAULT) {
+        // The plant's last word: it can no longer drive, nothing to answer. The plant
+        // repeats this state so that best-effort readers get it; one event says so.
+        if (k.plant_fault_states++ == 0)
+          emit("plant_backend_fault", R"("seq":%llu)", static_cast<unsigned long long>(state_.seq()));
+        continue;
+      }
       command_.received_ns(timing::monotonic_ns());
       if (!step_(state_, command_)) {
         const std::uint64_t n = ++k.rejected_states;
@@ -200,6 +207,7 @@ std::string ControllerNode::summary_json() const {
   j["plant_digest_mismatches"] = counters_.plant_digest_mismatches.load();
   j["states_rejected"] = counters_.rejected_states.load();
   j["states_backwards"] = counters_.backwards_states.load();
+  j["states_plant_fault"] = counters_.plant_fault_states.load();
   j["plant_restarts"] = counters_.plant_restarts.load();
   j["states_lost"] = counters_.lost_states.load();
   j["write_failures"] = counters_.write_failures.load();

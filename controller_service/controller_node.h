@@ -52,7 +52,7 @@ class ControlStep {
 
 struct ControllerCounters {
   std::atomic<std::uint64_t> states{0}, commands{0}, rejected_states{0}, write_failures{0}, lost_states{0},
-      backwards_states{0}, plant_restarts{0};
+      backwards_states{0}, plant_restarts{0}, plant_fault_states{0};
   /// Kernel id of the thread that runs the control path (the controller's own, or a Fast DDS
   /// receive thread in listener mode): for chrt -p, and for the allocation test.
   std::atomic<int> control_thread_tid{0};

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -267,6 +268,15 @@ int PlantNode::run() {
     spdlog::critical("the {} backend failed: {} ({}); the last state was flagged and no more are published",
                      backend_.name(), backend_error_name(fault_), fault_detail_);
     rc = service::kExitBackendFault;
+    // The flagged state is the readers' only word of why the stream ends, and it is sent best
+    // effort: say it again a few periods apart, and keep the writer a moment longer, since a
+    // reader served through shared memory loses a sample whose writer is deleted before the
+    // reader's thread has taken it (seen: the supervisor missed it about one run in six).
+    for (int i = 0; i < kFaultStateRepeats; ++i) {
+      std::this_thread::sleep_for(std::chrono::nanoseconds(period_ns_));
+      state_writer_->write(&state_sample_);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(kFaultLingerMs));
   }
   // End of the stream: readers see the state writer go at once, rather than a run of
   // missed deadlines while this process shuts down.

@@ -73,6 +73,11 @@ class PlantNode {
   class CommandListener;
   class SafetyListener;
 
+  /// After a backend fault: the flagged last state is written again this many times, a period
+  /// apart, and the writer is kept this long before it is deleted (see run()).
+  static constexpr int kFaultStateRepeats = 3;
+  static constexpr int kFaultLingerMs = 20;
+
   bool wait_for_peers();
   void publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags);
   int run_real_time();
@@ -84,7 +89,8 @@ class PlantNode {
   void write_command(const AcceptedCommand& c, double& u, std::uint32_t& flags, double& rtt_us,
                      BackendError& err) noexcept;
   /// A backend error on the loop: the safe state, one last state flagged
-  /// STATE_BACKEND_FAULT, a `backend_fault` event (lock-free); run() reports and exits.
+  /// STATE_BACKEND_FAULT, a `backend_fault` event (lock-free); run() repeats that state,
+  /// reports and exits.
   void backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept;
   /// A backend that cannot configure or activate: event, message, exit code.
   int refuse_backend(const char* stage, BackendError err);
