@@ -45,7 +45,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
     dds::fdds::SampleInfo info;
     auto& k = node_.counters_;
     static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
-    k.control_thread_tid.store(tid, std::memory_order_relaxed);
+    if (adopted_tid_.load(std::memory_order_relaxed) != tid) adopt(tid);
     // read, not take: with KEEP_LAST 1 the sample stays until the next replaces it. Taking it
     // empties the instance, and Fast DDS 2.9 then allocates a map node to re-insert it on the
     // next sample: one heap allocation per state on the control path (measured by a test).
@@ -104,7 +104,26 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   }
 
  private:
+  /// The first time a thread runs the law: in listener mode it is Fast DDS's, and gets the
+  /// controller's real-time set-up (no allocation: the failures are bits, worded later); in
+  /// both modes the thread's scheduling, as the kernel has it, goes to the counters and an event.
+  void adopt(int tid) noexcept {
+    adopted_tid_.store(tid, std::memory_order_relaxed);
+    auto& k = node_.counters_;
+    k.control_thread_tid.store(tid, std::memory_order_relaxed);
+    if (!node_.own_thread_ && (node_.adopt_.fifo_priority > 0 || node_.adopt_.cpu >= 0))
+      node_.adopt_failures_.fetch_or(rt::apply_to_this_thread_noexcept(node_.adopt_));
+    const rt::ThreadSched t = rt::this_thread_sched();
+    k.control_thread_policy.store(t.policy, std::memory_order_relaxed);
+    k.control_thread_priority.store(t.priority, std::memory_order_relaxed);
+    k.control_thread_allowed_cpus.store(t.allowed_cpus, std::memory_order_relaxed);
+    emit("control_thread", R"("tid":%d,"dispatch":"%s","policy":"%s","priority":%d,"cpu":%d,"allowed_cpus":%d)", tid,
+         node_.own_thread_ ? "waitset" : "listener", t.policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_OTHER",
+         t.priority, t.cpu, t.allowed_cpus);
+  }
+
   ControllerNode& node_;
+  std::atomic<int> adopted_tid_{0};
   ControlStep step_;
   const std::uint64_t digest_;
   const std::int64_t start_ns_;
@@ -135,6 +154,10 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   command_writer_ = participant_->writer(command_topic, "command.writer", command_listener_.get(), deadline,
                                          options.ownership_strength);
   if (options.dispatch == "listener") {
+    // The law runs on the Fast DDS thread that delivers the states: the listener applies the
+    // priority and CPU to it when it first runs (StateListener::adopt); memory is locked here.
+    adopt_ = {options.rt_priority, options.cpu, false};
+    if (options.rt_priority > 0 && options.lock_memory) setup_failures_ = rt::apply_to_this_thread({0, -1, true});
     state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
     return;
   }
@@ -142,12 +165,14 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   dds::fdds::StatusMask mask = dds::fdds::StatusMask::all();
   mask >> dds::fdds::StatusMask::data_available();
   state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline, mask);
+  own_thread_ = true;
   thread_ = std::thread([this, options] { control_thread(options); });
   while (!thread_ready_.load()) timing::sleep_until_ns(timing::monotonic_ns() + 100000);
 }
 
 void ControllerNode::control_thread(const ControllerOptions& options) {
-  setup_failures_ = rt::apply_to_this_thread({options.rt_priority, options.cpu, options.rt_priority > 0});
+  setup_failures_ =
+      rt::apply_to_this_thread({options.rt_priority, options.cpu, options.rt_priority > 0 && options.lock_memory});
   dds::fdds::WaitSet waitset;
   dds::fdds::StatusCondition& condition = state_reader_->get_statuscondition();
   condition.set_enabled_statuses(dds::fdds::StatusMask::data_available());
@@ -187,7 +212,10 @@ void ControllerNode::control_thread(const ControllerOptions& options) {
   waitset.detach_condition(condition);
 }
 
-std::string ControllerNode::thread_setup_failures() const { return setup_failures_; }
+std::string ControllerNode::thread_setup_failures() const {
+  const std::string late = rt::describe_setup_failures(adopt_failures_.load(), adopt_);
+  return setup_failures_.empty() ? late : late.empty() ? setup_failures_ : setup_failures_ + "; " + late;
+}
 
 ControllerNode::~ControllerNode() {
   stop_.store(true);
@@ -199,8 +227,14 @@ ControllerNode::~ControllerNode() {
 std::string ControllerNode::summary_json() const {
   nlohmann::json j;
   j["process"] = "controller";
-  j["dispatch"] = thread_.joinable() ? "waitset" : "listener";
+  j["dispatch"] = own_thread_ ? "waitset" : "listener";
   j["spin"] = {{"hits", spin_hits_.load()}, {"misses", spin_misses_.load()}};
+  const int policy = counters_.control_thread_policy.load();
+  j["control_thread"] = {{"tid", counters_.control_thread_tid.load()},
+                         {"policy", policy < 0 ? "unknown" : policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_OTHER"},
+                         {"priority", counters_.control_thread_priority.load()},
+                         {"allowed_cpus", counters_.control_thread_allowed_cpus.load()},
+                         {"setup_failures", thread_setup_failures()}};
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
   j["config_digest"] = config::digest_hex(digest_);

@@ -16,6 +16,7 @@
 #include "control/control_law.h"
 #include "dds/participant.h"
 #include "logging/logging.h"
+#include "rt/thread.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 
@@ -26,8 +27,12 @@ struct ControllerOptions {
   std::int32_t ownership_strength = -1;  ///< -1: as in the XML profile
   std::int64_t process_start_ns = 0;     ///< monotonic time main() began: the first_command event says how long the start took
   std::string dispatch = "listener";     ///< listener | waitset (controller.dispatch)
-  int rt_priority = 0;                   ///< SCHED_FIFO priority of the control thread (waitset; 0: normal)
-  int cpu = -1;                          ///< CPU of the control thread (waitset; -1: any)
+  /// SCHED_FIFO priority of the thread that runs the law (0: left as it is): the controller's
+  /// own thread (waitset), or the Fast DDS thread that delivers the states (listener), which
+  /// the controller adopts when it first runs the law on it.
+  int rt_priority = 0;
+  int cpu = -1;                          ///< CPU of the thread that runs the law (-1: any)
+  bool lock_memory = true;               ///< mlockall with rt_priority (off for tests sharing a process)
   std::int64_t spin_ns = 0;              ///< poll this long either side of the next state's due time (waitset; 0: block)
   std::int64_t period_ns = 1000000;      ///< loop.period_us: when the next state is due
 };
@@ -56,6 +61,8 @@ struct ControllerCounters {
   /// Kernel id of the thread that runs the control path (the controller's own, or a Fast DDS
   /// receive thread in listener mode): for chrt -p, and for the allocation test.
   std::atomic<int> control_thread_tid{0};
+  /// That thread's scheduling as the kernel reports it after the set-up (policy, priority, CPUs allowed).
+  std::atomic<int> control_thread_policy{-1}, control_thread_priority{0}, control_thread_allowed_cpus{0};
   /// States whose plant announced another model/loop config digest (the plant rejects this
   /// controller's answers to them: config_mismatch), and the last such digest.
   std::atomic<std::uint64_t> plant_digest_mismatches{0}, plant_digest{0};
@@ -71,8 +78,8 @@ class ControllerNode {
 
   std::string summary_json() const;
   const ControllerCounters& counters() const { return counters_; }
-  /// What the control thread could not set up (SCHED_FIFO, affinity, mlockall); "" when all
-  /// worked or in listener mode.
+  /// What could not be set up for the thread that runs the law (SCHED_FIFO, affinity,
+  /// mlockall); "" when all worked. In listener mode it is known once the first state came.
   std::string thread_setup_failures() const;
 
  private:
@@ -89,7 +96,10 @@ class ControllerNode {
   std::atomic<bool> stop_{false};
   std::atomic<bool> thread_ready_{false};
   std::atomic<std::uint64_t> spin_hits_{0}, spin_misses_{0};
-  std::string setup_failures_;  ///< written by the control thread before thread_ready_
+  std::string setup_failures_;  ///< written by the control thread before thread_ready_ (or the constructor)
+  rt::ThreadSetup adopt_{};     ///< what the listener applies to a delivering thread (listener mode)
+  std::atomic<unsigned> adopt_failures_{0};  ///< rt::SetupFailure bits of that
+  bool own_thread_ = false;     ///< waitset mode: set before the thread starts
   std::thread thread_;          ///< the control thread (waitset mode)
 };
 

@@ -28,10 +28,11 @@ int main(int argc, char** argv) {
                  "ownership strength of the command writer (for EXCLUSIVE ownership profiles)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--rt-priority", o.rt_priority,
-                 "SCHED_FIFO priority of the control thread, with locked memory (controller.dispatch waitset; needs "
-                 "CAP_SYS_NICE)")
+                 "SCHED_FIFO priority of the thread that runs the law, with locked memory: the controller's own "
+                 "(controller.dispatch waitset) or the Fast DDS thread that delivers the states (listener), "
+                 "adopted when it first runs the law; needs CAP_SYS_NICE")
       ->check(CLI::Range(0, 99))->capture_default_str();
-  app.add_option("--cpu", o.cpu, "pin the control thread to this CPU (controller.dispatch waitset)")
+  app.add_option("--cpu", o.cpu, "pin the thread that runs the law to this CPU (either dispatch)")
       ->check(CLI::Range(0, 1023));
   service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit(
@@ -53,11 +54,21 @@ int main(int argc, char** argv) {
     if (cfg.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
       spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
     controller::ControllerNode node(cfg, law, o, events);
-    if (const std::string f = node.thread_setup_failures(); !f.empty()) spdlog::warn("control thread: {}", f);
+    const std::string setup_failures = node.thread_setup_failures();
+    if (!setup_failures.empty()) spdlog::warn("control thread: {}", setup_failures);
     events.emit("ready", "\"since_start_ms\":" + std::to_string(static_cast<double>(timing::monotonic_ns() - o.process_start_ns) * 1e-6));
     spdlog::info("controller {} running on domain {} (profile {}), the law on {}", o.controller_id, cfg.dds.domain,
                  cfg.dds.profile, o.dispatch == "waitset" ? "its own thread (WaitSet)" : "the Fast DDS listener");
-    while (!service::stop_requested()) timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
+    bool warned = false;
+    while (!service::stop_requested()) {
+      timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
+      // In listener mode the thread that runs the law is set up when the first state comes.
+      if (!warned && o.dispatch == "listener" && node.counters().control_thread_tid.load() != 0) {
+        warned = true;
+        if (const std::string f = node.thread_setup_failures(); f != setup_failures)
+          spdlog::warn("control thread (Fast DDS's, adopted): {}", f);
+      }
+    }
     spdlog::info("controller stopping: {} states, {} commands", node.counters().states.load(),
                  node.counters().commands.load());
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());

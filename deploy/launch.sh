@@ -174,8 +174,9 @@ if [ -n "$ds_port" ]; then
   sleep 0.3
 fi
 start_one supervisor "$bin/supervisor/segway-supervisor"
-# The loop threads (the plant's, the controller's WaitSet thread) one above the processes'
-# other threads: a Fast DDS thread of the same process never holds them off.
+# The loop threads (the plant's; the controller's own thread, or the Fast DDS thread it adopts in
+# listener mode) one above the processes' other threads: another Fast DDS thread of the same
+# process never holds them off.
 loop_rt=()
 [ ${#launcher[@]} -gt 0 ] && loop_rt=(--rt-priority $((rt + 1)))
 start_one controller "$bin/controller_service/segway-controller" --controller-id 1 "${loop_rt[@]}"

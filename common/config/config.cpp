@@ -475,8 +475,9 @@ const std::vector<Key>& keys() {
       one_of("controller.law", cfg(&C::controller, &Ctl::law), "law", {"pole_placement", "lqr", "maxdoa"},
              "the control law; its parameters are in the section of the same name"),
       one_of("controller.dispatch", cfg(&C::controller_service, &CS::dispatch), "dispatch", {"waitset", "listener"},
-             "waitset: the law runs on a thread the controller owns (SCHED_FIFO, affinity, mlockall with "
-             "--rt-priority/--cpu); listener: on Fast DDS's receive thread"),
+             "waitset: the law runs on a thread the controller owns, woken by a WaitSet; listener: on the Fast "
+             "DDS thread that delivers the states, adopted on its first state. Either gets --rt-priority "
+             "(SCHED_FIFO, with mlockall) and --cpu"),
       integer("controller.spin_us", cfg(&C::controller_service, &CS::spin_us), closed_interval(0, 1000), "µs",
               "waitset: instead of blocking, poll for the next state this long either side of when it is due (a "
               "busy core for 2·spin_us a period; 0: block)"),

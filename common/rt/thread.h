@@ -23,24 +23,59 @@ struct ThreadSetup {
   bool lock_memory = false;  ///< mlockall(MCL_CURRENT | MCL_FUTURE)
 };
 
-/// Applies `s` to the calling thread. Returns what failed, in words ("" when all worked).
-inline std::string apply_to_this_thread(const ThreadSetup& s) {
-  std::string failed;
-  auto note = [&](const std::string& what) { failed += (failed.empty() ? "" : "; ") + what; };
+/// What apply_to_this_thread_noexcept could not do, as bits.
+enum SetupFailure : unsigned { kFifoFailed = 1u, kCpuFailed = 2u, kLockFailed = 4u };
+
+/// Applies `s` to the calling thread without allocating (for a thread met on the control path,
+/// such as the Fast DDS thread a listener runs on). Returns the SetupFailure bits.
+inline unsigned apply_to_this_thread_noexcept(const ThreadSetup& s) noexcept {
+  unsigned failed = 0;
   if (s.fifo_priority > 0) {
     sched_param sp{};
     sp.sched_priority = s.fifo_priority;
-    if (const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); e != 0)
-      note("SCHED_FIFO " + std::to_string(s.fifo_priority) + " not permitted (needs CAP_SYS_NICE)");
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) failed |= kFifoFailed;
   }
   if (s.cpu >= 0) {
     cpu_set_t set;
     CPU_ZERO(&set);
     CPU_SET(s.cpu, &set);
-    if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0) note("cannot pin to CPU " + std::to_string(s.cpu));
+    if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0) failed |= kCpuFailed;
   }
-  if (s.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) note("mlockall failed (page faults may delay the loop)");
+  if (s.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) failed |= kLockFailed;
   return failed;
+}
+
+/// The SetupFailure bits in words ("" when none).
+inline std::string describe_setup_failures(unsigned failed, const ThreadSetup& s) {
+  std::string out;
+  auto note = [&](const std::string& what) { out += (out.empty() ? "" : "; ") + what; };
+  if (failed & kFifoFailed) note("SCHED_FIFO " + std::to_string(s.fifo_priority) + " not permitted (needs CAP_SYS_NICE)");
+  if (failed & kCpuFailed) note("cannot pin to CPU " + std::to_string(s.cpu));
+  if (failed & kLockFailed) note("mlockall failed (page faults may delay the loop)");
+  return out;
+}
+
+/// Applies `s` to the calling thread. Returns what failed, in words ("" when all worked).
+inline std::string apply_to_this_thread(const ThreadSetup& s) {
+  return describe_setup_failures(apply_to_this_thread_noexcept(s), s);
+}
+
+/// The calling thread's scheduling as the kernel has it: policy, priority and the CPU it runs on.
+struct ThreadSched {
+  int policy = SCHED_OTHER;
+  int priority = 0;
+  int cpu = -1;
+  int allowed_cpus = 0;  ///< how many CPUs its affinity mask allows
+};
+inline ThreadSched this_thread_sched() noexcept {
+  ThreadSched t;
+  sched_param sp{};
+  if (pthread_getschedparam(pthread_self(), &t.policy, &sp) == 0) t.priority = sp.sched_priority;
+  t.cpu = sched_getcpu();
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (pthread_getaffinity_np(pthread_self(), sizeof set, &set) == 0) t.allowed_cpus = CPU_COUNT(&set);
+  return t;
 }
 
 /// A PM QoS request for the CPUs' wake-up latency, held while the object lives (the kernel

@@ -7,7 +7,9 @@
 
 #include <atomic>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "alloc_counter.h"
@@ -19,6 +21,8 @@
 
 #include "config/config.h"
 #include "dds/participant.h"
+#include "rt/thread.h"
+#include <nlohmann/json.hpp>
 
 using namespace segway;
 namespace sd = segway::dds;
@@ -189,6 +193,87 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
   EXPECT_NE(node.summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
 }
 }  // namespace
+
+namespace {
+/// Field `n` (1-based, as proc(5) counts) of /proc/self/task/TID/stat.
+long task_stat_field(int tid, int n) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto close = all.rfind(')');  // the name may hold spaces
+  if (close == std::string::npos) return -1;
+  std::istringstream rest(all.substr(close + 2));
+  std::string f;
+  for (int i = 3; i <= n && rest >> f; ++i)
+    if (i == n) return std::stol(f);
+  return -1;
+}
+std::string task_cpus_allowed(int tid) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("Cpus_allowed_list:", 0) == 0) return line.substr(line.find_first_not_of(" \t", 18));
+  return "";
+}
+
+// The thread that runs the law gets the controller's priority and CPU in both modes: its own
+// WaitSet thread sets itself up; in listener mode the controller adopts Fast DDS's delivering
+// thread. Checked from outside that thread, in the kernel's own account (/proc).
+void expect_law_thread_set_up(const std::string& dispatch, int domain) {
+  const rt::ThreadSetup want{15, 0, false};
+  unsigned probe = 0;
+  std::thread([&] { probe = rt::apply_to_this_thread_noexcept(want); }).join();
+  if (probe != 0) GTEST_SKIP() << "SCHED_FIFO or pinning to CPU 0 not permitted here";
+  no_intraprocess_shortcut();
+  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)});
+  const SegwayModel model(cfg.plant);
+  const auto law_ptr = make_control_law(model, cfg.controller);
+  logging::EventLog events("test", "");
+  controller::ControllerOptions options;
+  options.dispatch = dispatch;
+  options.rt_priority = want.fifo_priority;
+  options.cpu = want.cpu;
+  options.lock_memory = false;  // not the whole test process
+  controller::ControllerNode node(cfg, *law_ptr, options, events);
+  sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
+  sd::Participant plant(domain, cfg.dds.profile, "test-plant");
+  auto* state_topic = plant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+  auto* writer = plant.writer(state_topic, "state.writer", &wl, 3000000);
+  for (int i = 0; i < 300 && wl.counters.matched.load() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_GT(wl.counters.matched.load(), 0);
+  msg::PlantState s;
+  for (std::uint64_t i = 0; i < 50; ++i) {
+    s.seq(i);
+    s.stamp_ns(static_cast<std::int64_t>(i) + 1);
+    writer->write(&s);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const int tid = node.counters().control_thread_tid.load();
+  ASSERT_NE(tid, 0) << "the controller saw no state";
+  EXPECT_GT(node.counters().states.load(), 40u);
+  EXPECT_EQ(task_stat_field(tid, 41), SCHED_FIFO) << "policy of the law's thread " << tid;
+  EXPECT_EQ(task_stat_field(tid, 40), want.fifo_priority) << "rt_priority of the law's thread " << tid;
+  EXPECT_EQ(task_cpus_allowed(tid), "0");
+  EXPECT_EQ(node.thread_setup_failures(), "");
+  const auto j = nlohmann::json::parse(node.summary_json());
+  EXPECT_EQ(j["control_thread"]["policy"], "SCHED_FIFO");
+  EXPECT_EQ(j["control_thread"]["priority"], want.fifo_priority);
+  EXPECT_EQ(j["control_thread"]["allowed_cpus"], 1);
+  if (dispatch == "listener") {
+    // Adopting is not taking over: Fast DDS's other threads keep the scheduling they had.
+    int others_at_fifo = 0;
+    for (const auto& e : std::filesystem::directory_iterator("/proc/self/task"))
+      if (std::stoi(e.path().filename().string()) != tid && task_stat_field(std::stoi(e.path().filename().string()), 40) == want.fifo_priority)
+        ++others_at_fifo;
+    EXPECT_EQ(others_at_fifo, 0);
+  }
+}
+}  // namespace
+
+TEST(ControlPath, ControllerWaitSetThreadRunsAtTheConfiguredPriorityAndCpu) { expect_law_thread_set_up("waitset", 97); }
+
+TEST(ControlPath, ControllerListenerThreadIsAdoptedAtTheConfiguredPriorityAndCpu) {
+  expect_law_thread_set_up("listener", 98);
+}
 
 TEST(ControlPath, ControllerWaitSetThreadAllocatesNothing) { expect_control_thread_allocates_nothing("waitset", 93); }
 
