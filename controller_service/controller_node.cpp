@@ -171,6 +171,7 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
 }
 
 void ControllerNode::control_thread(const ControllerOptions& options) {
+  rt::name_this_thread("control");
   setup_failures_ =
       rt::apply_to_this_thread({options.rt_priority, options.cpu, options.rt_priority > 0 && options.lock_memory});
   dds::fdds::WaitSet waitset;

@@ -98,7 +98,11 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets):
                         for who, j in (("plant", p), ("controller", c), ("supervisor", s))},
         "stages_us": {k: {"p50": v["p50"], "p99": v["p99"]} for k, v in p.get("stages_us", {}).items()},
         "loop_overruns": p["loop_overruns"],
+        # periods the plant's own loop did not make (its timer woke more than half a period
+        # late): no state was published for them, so they are not in unanswered_fraction
+        "missed_periods_fraction": p["loop_overruns"] / max(states + p["loop_overruns"], 1),
         "dispatch": c.get("dispatch"),
+        "control_thread": c.get("control_thread"),
         "quantiles": p["rtt_us"].get("quantiles", []),
         "run_dir": os.path.relpath(run, ROOT),
     }
@@ -111,15 +115,17 @@ def fmt(v):
 def markdown(result):
     """The tables of docs/performance.md from a bench.json."""
     rows = result["rates"] + result["variants"]
-    out = ["| run | Hz | loop p50 | p90 | p99 | p99.9 | max | unanswered | deadline misses | bare DDS p50 / p99 | "
-           "raw UDP p50 / p99 | p50 × DDS | p50 × UDP | wake jitter p50 / p99 | CPU % plant / ctl / sup |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| run | Hz | s | loop p50 | p90 | p99 | p99.9 | max | unanswered | periods missed | deadline misses | "
+           "bare DDS p50 / p99 | raw UDP p50 / p99 | p50 × DDS | p50 × UDP | wake jitter p50 / p99 | CPU % plant / ctl / sup |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for lp in rows:
         d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
         r, c, w = lp["baseline_p50_ratio"], lp["cpu_percent"], lp["wakeup_jitter_us"]
         q = lp["rtt_us"]
-        out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {fmt(q['p50'])} | {fmt(q['p90'])} | {fmt(q['p99'])} | "
+        out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {result.get('settings', {}).get('seconds', '-')} | {fmt(q['p50'])} | "
+                   f"{fmt(q['p90'])} | {fmt(q['p99'])} | "
                    f"{fmt(q['p999'])} | {fmt(q['max'])} | {100 * lp['unanswered_fraction']:.3f} % | "
+                   f"{100 * lp.get('missed_periods_fraction', 0):.3f} % | "
                    f"{sum(lp['deadline_misses'].values())} | {fmt(d and d['rtt_us']['p50'])} / {fmt(d and d['rtt_us']['p99'])} | "
                    f"{fmt(u and u['rtt_us']['p50'])} / {fmt(u and u['rtt_us']['p99'])} | "
                    f"{(r['fastdds_pingpong'] or 0):.2f} | {(r['raw_udp'] or 0):.2f} | {fmt(w['p50'])} / {fmt(w['p99'])} | "
@@ -249,14 +255,16 @@ def main():
 
     print(f"loop round trip (plant clock) vs baselines in the same run; SCHED_FIFO {rt}" if rt else
           "loop round trip (plant clock) vs baselines in the same run; normal priority")
-    print(f"{'run':>22s} {'hz':>6s} | {'loop p50':>8s} {'p99':>6s} {'p999':>6s} {'unans %':>8s} {'misses':>6s} | "
+    print(f"{'run':>22s} {'hz':>6s} | {'loop p50':>8s} {'p99':>6s} {'p999':>6s} {'unans %':>8s} {'missed %':>8s} "
+          f"{'misses':>6s} | "
           f"{'DDS p50':>7s} {'p99':>5s} | {'UDP p50':>7s} {'p99':>5s} | {'x DDS':>5s} {'x UDP':>5s} | cpu % p/c/s")
     for lp in result["rates"] + result["variants"]:
         d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
         r = lp["baseline_p50_ratio"]
         cpu = lp["cpu_percent"]
         print(f"{lp.get('name', 'default'):>22s} {lp['hz']:6d} | {fmt(lp['rtt_us']['p50']):>8s} {fmt(lp['rtt_us']['p99']):>6s} "
-              f"{fmt(lp['rtt_us']['p999']):>6s} {100 * lp['unanswered_fraction']:8.3f} {sum(lp['deadline_misses'].values()):6d} | "
+              f"{fmt(lp['rtt_us']['p999']):>6s} {100 * lp['unanswered_fraction']:8.3f} "
+              f"{100 * lp['missed_periods_fraction']:8.3f} {sum(lp['deadline_misses'].values()):6d} | "
               f"{fmt(d and d['rtt_us']['p50']):>7s} {fmt(d and d['rtt_us']['p99']):>5s} | "
               f"{fmt(u and u['rtt_us']['p50']):>7s} {fmt(u and u['rtt_us']['p99']):>5s} | "
               f"{(r['fastdds_pingpong'] or 0):5.2f} {(r['raw_udp'] or 0):5.2f} | "

@@ -216,6 +216,8 @@ void PlantNode::record(const Measurement& m, double u, double rtt_us, std::uint3
 }
 
 void PlantNode::telemetry_writer() {
+  rt::name_this_thread("telemetry");
+  rt::leave_real_time();  // formatting rows is not real-time work (it held off the command receiver)
   std::ofstream out(options_.telemetry_file);
   if (!out) {
     spdlog::error("cannot write telemetry to {}", options_.telemetry_file);

@@ -10,6 +10,7 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 
+#include "rt/thread.h"
 #include "timing/periodic.h"
 
 namespace segway::logging {
@@ -24,7 +25,11 @@ spdlog::level::level_enum parse_level(const std::string& level) {
 namespace {
 void ensure_thread_pool() {
   static std::once_flag once;
-  std::call_once(once, [] { spdlog::init_thread_pool(8192, 1); });
+  // The pool's worker writes files: never in the real-time class a service may run in.
+  std::call_once(once, [] { spdlog::init_thread_pool(8192, 1, [] {
+      rt::name_this_thread("log");
+      rt::leave_real_time();
+    }); });
 }
 }  // namespace
 
@@ -112,6 +117,8 @@ EventLog::EventLog(const std::string& process, const std::string& path) : proces
   logger_->set_pattern(R"({"t":"%Y-%m-%dT%H:%M:%S.%fZ",%v})", spdlog::pattern_time_type::utc);
   logger_->set_level(spdlog::level::info);
   writer_ = std::thread([this] {
+    rt::name_this_thread("events");
+    rt::leave_real_time();  // a file writer: not real-time work
     while (!stop_.load()) {
       drain();
       logger_->flush();

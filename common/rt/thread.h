@@ -78,6 +78,18 @@ inline ThreadSched this_thread_sched() noexcept {
   return t;
 }
 
+/// Takes the calling thread out of the real-time class (SCHED_OTHER, nice 0). For the helper
+/// threads of a process started under chrt (log, event and telemetry writers): inheriting
+/// SCHED_FIFO, a writer formatting a batch of rows held off the Fast DDS threads of the same
+/// priority that receive the commands. Lowering needs no privilege.
+inline void leave_real_time() noexcept {
+  sched_param sp{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+}
+
+/// Names the calling thread (at most 15 characters), as `top -H` and /proc/PID/task/TID/comm show it.
+inline void name_this_thread(const char* name) noexcept { pthread_setname_np(pthread_self(), name); }
+
 /// A PM QoS request for the CPUs' wake-up latency, held while the object lives (the kernel
 /// drops it when the file is closed). latency_us < 0: no request.
 class CpuLatencyRequest {

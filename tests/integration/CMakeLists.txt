@@ -10,6 +10,7 @@ function(segway_integration_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE segway::core segway::config segway::dds segway::idl
                         nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(${name} PRIVATE
     SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SEGWAY_TEST_OUT="${SEGWAY_TEST_OUT}"

@@ -5,12 +5,14 @@
 
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <thread>
 
 #include "config/config.h"
 #include "control/law_factory.h"
 #include "loop_fixture.h"
+#include "proc_tasks.h"
 #include "sim/sampled_loop.h"
 
 using segway::test::Loop;
@@ -22,6 +24,31 @@ namespace {
 // The demo's configuration as shipped: maxdoa catches the Fig. 4 state with |u| <= 24 V
 // (the paper's pole placement at -3 needs 57 V there; see docs/paper-reproduction.md).
 const std::vector<std::string> kDemo = {};
+
+/// Under chrt (as the tests, launch.sh and the units run the services) every thread inherits
+/// SCHED_FIFO; the file writers must leave it (one formatting telemetry rows held off the
+/// thread that receives the commands), and the threads that run the loop must keep it.
+void expect_real_time_only_where_it_belongs(const Loop& loop) {
+  using segway::test::tasks_of;
+  for (const std::string who : {"plant", "controller"}) {
+    const pid_t pid = who == "plant" ? loop.plant->pid() : loop.controller->pid();
+    std::set<std::string> writers;
+    for (const auto& t : tasks_of(pid)) {
+      if (t.name == "telemetry" || t.name == "events" || t.name == "log") {
+        writers.insert(t.name);
+        EXPECT_EQ(t.policy, 0) << who << "'s " << t.name << " writer runs at SCHED_OTHER";
+      }
+      if (t.tid == pid) EXPECT_EQ(t.policy, 1) << who << "'s main thread (the plant's loop) stays SCHED_FIFO";
+    }
+    EXPECT_TRUE(writers.count("events") && writers.count("log")) << who << ": the writers are named";
+    if (who == "plant") EXPECT_TRUE(writers.count("telemetry"));
+  }
+  int law_tid = 0;
+  for (const auto& e : loop.events("controller"))
+    if (e["event"] == "control_thread") law_tid = e["tid"].get<int>();
+  ASSERT_NE(law_tid, 0) << "the controller reports the thread that runs its law";
+  EXPECT_EQ(segway::test::task_sched(loop.controller->pid(), law_tid).policy, 1) << "the law runs at SCHED_FIFO";
+}
 
 }  // namespace
 
@@ -65,6 +92,9 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   loop.start_supervisor();
   loop.start_controller();
   loop.start_plant({"--duration", "10", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  if (!segway::test::rt_prefix().empty()) expect_real_time_only_where_it_belongs(loop);
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   EXPECT_EQ(loop.controller->stop(), 0);
   EXPECT_EQ(loop.supervisor->stop(), 0);

@@ -7,12 +7,11 @@
 
 #include <atomic>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "alloc_counter.h"
+#include "proc_tasks.h"
 #include "control/law_factory.h"
 #include "controller_node.h"
 #include "plant_node.h"
@@ -195,25 +194,6 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
 }  // namespace
 
 namespace {
-/// Field `n` (1-based, as proc(5) counts) of /proc/self/task/TID/stat.
-long task_stat_field(int tid, int n) {
-  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
-  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto close = all.rfind(')');  // the name may hold spaces
-  if (close == std::string::npos) return -1;
-  std::istringstream rest(all.substr(close + 2));
-  std::string f;
-  for (int i = 3; i <= n && rest >> f; ++i)
-    if (i == n) return std::stol(f);
-  return -1;
-}
-std::string task_cpus_allowed(int tid) {
-  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/status");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("Cpus_allowed_list:", 0) == 0) return line.substr(line.find_first_not_of(" \t", 18));
-  return "";
-}
-
 // The thread that runs the law gets the controller's priority and CPU in both modes: its own
 // WaitSet thread sets itself up; in listener mode the controller adopts Fast DDS's delivering
 // thread. Checked from outside that thread, in the kernel's own account (/proc).
@@ -250,9 +230,11 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
   const int tid = node.counters().control_thread_tid.load();
   ASSERT_NE(tid, 0) << "the controller saw no state";
   EXPECT_GT(node.counters().states.load(), 40u);
-  EXPECT_EQ(task_stat_field(tid, 41), SCHED_FIFO) << "policy of the law's thread " << tid;
-  EXPECT_EQ(task_stat_field(tid, 40), want.fifo_priority) << "rt_priority of the law's thread " << tid;
-  EXPECT_EQ(task_cpus_allowed(tid), "0");
+  const test::TaskSched t = test::task_sched(::getpid(), tid);
+  EXPECT_EQ(t.policy, SCHED_FIFO) << "policy of the law's thread " << tid << " (" << t.name << ")";
+  EXPECT_EQ(t.rt_priority, want.fifo_priority) << "rt_priority of the law's thread " << tid;
+  EXPECT_EQ(t.cpus_allowed, "0");
+  if (dispatch == "waitset") EXPECT_EQ(t.name, "control");
   EXPECT_EQ(node.thread_setup_failures(), "");
   const auto j = nlohmann::json::parse(node.summary_json());
   EXPECT_EQ(j["control_thread"]["policy"], "SCHED_FIFO");
@@ -260,11 +242,8 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
   EXPECT_EQ(j["control_thread"]["allowed_cpus"], 1);
   if (dispatch == "listener") {
     // Adopting is not taking over: Fast DDS's other threads keep the scheduling they had.
-    int others_at_fifo = 0;
-    for (const auto& e : std::filesystem::directory_iterator("/proc/self/task"))
-      if (std::stoi(e.path().filename().string()) != tid && task_stat_field(std::stoi(e.path().filename().string()), 40) == want.fifo_priority)
-        ++others_at_fifo;
-    EXPECT_EQ(others_at_fifo, 0);
+    for (const auto& other : test::tasks_of())
+      if (other.tid != tid) EXPECT_NE(other.rt_priority, want.fifo_priority) << "thread " << other.tid << " " << other.name;
   }
 }
 }  // namespace
