@@ -227,7 +227,9 @@ def main():
     if "rk4" in variants:
         plan += [("rk4", hz, rt, a.qos_profile, ["simulation.integrator=rk4"], False) for hz in (5000, 10000)]
     if "spin" in variants:
-        plan.append(("spin_50us", 1000, rt, a.qos_profile, ["controller.spin_us=50"], False))
+        # the spin is the WaitSet thread's (the listener runs when Fast DDS calls it)
+        plan.append(("waitset_spin_50us", 1000, rt, a.qos_profile, ["controller.dispatch=waitset", "controller.spin_us=50"],
+                     False))
     if "pmqos" in variants:
         plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
     if "normal" in variants and rt > 0:

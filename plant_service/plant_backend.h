@@ -37,6 +37,9 @@ struct Measurement {
   double t = 0;               ///< plant time [s]: the simulation's, or the board's clock since activation
   std::int64_t stamp_ns = 0;  ///< host CLOCK_MONOTONIC instant this measurement stands for (the backend's stamp)
   Vector6 x = Vector6::Zero();  ///< (φ0, φ1, φ2, ω0, ω1, ω2)
+  /// When the backend's next measurement is due, on the same clock (0: stamp_ns + one period).
+  /// A backend with its own timer knows: a measurement read late does not move its next tick.
+  std::int64_t next_due_ns = 0;
 };
 
 struct BackendSetup {

@@ -365,7 +365,12 @@ int PlantNode::run_real_time() {
   std::int64_t prev_stamp = m.stamp_ns;
   while (!service::stop_requested() && m.t < end_time) {
     // 1. This period's voltage: the first new valid command as soon as it arrives.
-    const std::int64_t write_deadline = m.stamp_ns + period_ns_ - guard_ns;
+    // Anchored to when the next measurement is due, not to this one's stamp: a measurement
+    // read late (a late wake-up, a slow integration) must shorten the wait for its answer,
+    // not push the write past the next tick (which cost a whole period: at 10 kHz, every
+    // other one; at 5 kHz, 6-11 %).
+    const std::int64_t due = m.next_due_ns > 0 ? m.next_due_ns : m.stamp_ns + period_ns_;
+    const std::int64_t write_deadline = due - guard_ns;
     flags = 0;
     double rtt_us = NAN;
     bool wrote = false;

@@ -63,6 +63,7 @@ class SimulatedPlant final : public PlantBackend {
     // The measurement stands for the tick, but a simulated sensor delivers it when the
     // integration is done: that instant is the stamp (as a real sensor's readout would be).
     m.stamp_ns = timing::monotonic_ns();
+    m.next_due_ns = setup_.lockstep ? 0 : next_tick_ns_ + setup_.period_ns;
     return BackendError::kNone;
   }
 
