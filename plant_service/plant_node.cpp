@@ -367,8 +367,7 @@ int PlantNode::run_real_time() {
     // 1. This period's voltage: the first new valid command as soon as it arrives.
     // Anchored to when the next measurement is due, not to this one's stamp: a measurement
     // read late (a late wake-up, a slow integration) must shorten the wait for its answer,
-    // not push the write past the next tick (which cost a whole period: at 10 kHz, every
-    // other one; at 5 kHz, 6-11 %).
+    // not push the write past the next tick, which costs the backend a whole period.
     const std::int64_t due = m.next_due_ns > 0 ? m.next_due_ns : m.stamp_ns + period_ns_;
     const std::int64_t write_deadline = due - guard_ns;
     flags = 0;
