@@ -265,7 +265,11 @@ TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   ASSERT_TRUE(sensor);
   EXPECT_EQ(std::get<SensorFrame>(sensor->msg).applied_mv, 0);
   EXPECT_FALSE(std::get<SensorFrame>(sensor->msg).status & kStatusMotorEnabled);
-  // Silence again: a second trip.
+  // The driver off disarms it: silence after ENABLE = 0 is no trip (the host's safe state,
+  // then a while before it closes the port).
+  EXPECT_FALSE(h.wait_for(MsgType::kFault, 0.2)) << "a watchdog trip with the motor off";
+  // Driven again, then silence: a second trip.
+  h.send(Command{.voltage_mv = 0, .flags = kCommandEnable, .sensor_seq = sensor->seq});
   ASSERT_TRUE(h.wait_for(MsgType::kFault, 1.0));
 
   const auto s = b.stop_and_summary();

@@ -106,10 +106,20 @@ TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
   EXPECT_GE(be["frames"]["sensor"].get<long>(), s["states_published"].get<long>());
   EXPECT_EQ(be["frames"]["crc_errors"], 0);
   EXPECT_EQ(be["frames"]["framing_errors"], 0);
-  // A sanitizer slows the bridge past the board's 20 ms watchdog now and then: these two are
-  // the release build's (timing) checks only.
-  if (kTimed) EXPECT_EQ(be["watchdog_trips"], 0) << "the bridge wrote every period";
-  if (kTimed) EXPECT_EQ(b["watchdog_trips"], 0);
+  // The bridge writes one command per sensor frame, so the board's watchdog (20 ms) can only
+  // trip where the loop's stream itself stopped for about as long: this VM now and then
+  // freezes a SCHED_FIFO process for 20 ms or more (docs/performance.md), and a sanitizer
+  // slows the bridge that much. A trip with no such gap in the telemetry is a bridge that
+  // did not write: that is the failure. Each stall is reported.
+  const auto rows = read_csv(loop.path("telemetry.csv"));
+  int stalls = 0;  // gaps in the measurement stream within 2 periods of the watchdog or longer
+  for (std::size_t k = 1; k < rows.size(); ++k)
+    if (rows[k][0] - rows[k - 1][0] >= 0.020 - 0.002) ++stalls;
+  RecordProperty("loop_stalls_over_18ms", stalls);
+  std::cout << "board watchdog trips " << b["watchdog_trips"] << ", bridge saw " << be["watchdog_trips"]
+            << ", loop stalls >= 18 ms " << stalls << "\n";
+  EXPECT_LE(b["watchdog_trips"].get<int>(), stalls) << "a watchdog trip without a stall: the bridge did not write";
+  EXPECT_LE(be["watchdog_trips"].get<int>(), b["watchdog_trips"].get<int>());
   EXPECT_GE(b["commands_received"].get<long>(), s["states_published"].get<long>() - 2);
   EXPECT_EQ(loop.summary("supervisor")["safe_stop_reason"], "");
   if (kTimed) EXPECT_LT(s["rtt_us"]["p99"].get<double>(), 1000.0) << "state to command within a period";

@@ -407,7 +407,10 @@ class BoardSim {
       return;
     }
     last_command_ns_ = arrival;
-    if (cmd.flags & kCommandEnable) armed_ = true;  // the watchdog guards a driven motor only
+    // The watchdog guards a driven motor only: ENABLE arms it, ENABLE = 0 (the driver off, the
+    // host's safe state) disarms it, so a host that stopped the motor and then takes its
+    // time to close the port is not reported as a lost host.
+    armed_ = (cmd.flags & kCommandEnable) != 0;
     if (tripped_) {
       tripped_ = false;
       events_.post("watchdog_clear");
@@ -540,7 +543,7 @@ class BoardSim {
   bool tripped_ = false;
   bool solver_failed_ = false;
   std::int64_t max_step_ns_ = 0;  ///< the longest integration call (the machine must keep up)
-  bool armed_ = false;  ///< an enabled COMMAND came in this session: the watchdog runs
+  bool armed_ = false;  ///< the last valid COMMAND of this session had ENABLE: the watchdog runs
   bool held_ = true;  ///< on its stand until armed (see --free-run)
   std::int64_t watchdog_ns_ = 0, last_command_ns_ = 0, last_protocol_fault_ns_ = INT64_MIN / 2;
   std::int16_t demand_mv_ = 0;
