@@ -196,11 +196,13 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
   loop.plant->signal(SIGCONT);
   sleep_ms(2500);
   // 2. SAFE_STOP latched (the controller silent > 500 ms), then the bridge stalls again:
-  //    after it resumes, the latch holds.
+  //    the bridge had sent the safe state (ENABLE = 0), so the motor is off and the board's
+  //    watchdog disarmed: no trip; after it resumes, the latch holds.
   loop.controller->signal(SIGSTOP);
   sleep_ms(800);
   loop.controller->signal(SIGCONT);
   sleep_ms(500);
+  const std::int64_t stall2 = monotonic_ns();
   loop.plant->signal(SIGSTOP);
   sleep_ms(300);
   loop.plant->signal(SIGCONT);
@@ -209,9 +211,18 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
 
   const json s = loop.summary("plant"), b = loop.summary("board-sim");
   EXPECT_TRUE(s["backend_fault"].is_null()) << "a stall of the bridge is not the board's fault";
-  EXPECT_GE(b["watchdog_trips"].get<int>(), 2) << "one trip per stall";
-  EXPECT_GE(loop.count_events("board-sim", "watchdog_clear"), 2) << "cleared by the resumed bridge's commands";
-  EXPECT_GE(s["backend"]["watchdog_trips"].get<int>(), 2) << "the bridge saw the board's status";
+  // The board's trips by when it posted them (it runs on: its clock is the host's).
+  int trips_in_stall1 = 0, trips_in_stall2 = 0;
+  for (const auto& e : loop.events("board-sim")) {
+    if (e["event"] != "watchdog_trip") continue;
+    const std::int64_t at = e["mono_ns"].get<std::int64_t>();
+    trips_in_stall1 += at >= stall1 && at < stall1 + 400'000'000;
+    trips_in_stall2 += at >= stall2 && at < stall2 + 400'000'000;
+  }
+  EXPECT_EQ(trips_in_stall1, 1) << "the stall of a driven motor trips the board's watchdog, once";
+  EXPECT_EQ(trips_in_stall2, 0) << "after the safe state (ENABLE = 0) the motor is off: nothing to guard";
+  EXPECT_GE(loop.count_events("board-sim", "watchdog_clear"), 1) << "cleared by the resumed bridge's commands";
+  EXPECT_GE(s["backend"]["watchdog_trips"].get<int>(), 1) << "the bridge saw the board's status";
   EXPECT_GE(s["backend"]["bridge_resyncs"].get<int>(), 3) << "the first frame and after each stall";
   // Phase 1 held: upright in the 2 s after the first stall.
   const double t1 = double(stall1 - loop.loop_start_ns()) * 1e-9;
