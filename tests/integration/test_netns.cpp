@@ -194,7 +194,9 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
     if (kTimed && fresh_episode)
       EXPECT_LE(missed - down_at, deadline_ns + 3 * period_ns) << who << ": from the down command's return";
     EXPECT_LT(missed, up_at) << who << ": reported while the link was down";
-    EXPECT_GE(first_event_after(loop, who, "resumed", "segway/command", up_at), 0) << who << ": resumption reported";
+    // The link comes up somewhere inside the `ip ... up` command (12 ms once): the commands
+    // may resume, and be reported, before it returns.
+    EXPECT_GE(first_event_after(loop, who, "resumed", "segway/command", up_cmd_at), 0) << who << ": resumption reported";
   }
   const std::int64_t lost = first_event_after(loop, "plant", "liveliness_changed", "segway/command", down_cmd_at);
   ASSERT_GE(lost, 0) << "the plant saw the controller's liveliness change";
