@@ -15,9 +15,34 @@ sanitizers=0
 if [ "${1:-}" = "--sanitizers" ]; then sanitizers=1; shift; fi
 deploy/install-deps.sh
 deploy/build.sh
+
+# Runs ctest in build dir $1 with the rest as its arguments. The real-time cases (labels
+# integration-rt*, integration-netns) measure this machine as well as the code, and a shared
+# VM freezes a SCHED_FIFO process for 20 ms or more now and then: when only such cases
+# failed, they are run once more on their own and named here, so every retry is in the log.
+# Any other failure, or a timing case failing twice, fails the run.
+run_ctest() {
+  local dir=$1
+  shift
+  (cd "$dir" && ctest --output-on-failure -j "$(nproc)" "$@") && return 0
+  local failed="$dir/Testing/Temporary/LastTestsFailed.log" timed
+  [ -s "$failed" ] || return 1
+  timed=$(cd "$dir" && ctest -N -L 'integration-rt|integration-netns' | sed -n 's/^ *Test *#[0-9]*: //p')
+  while IFS=: read -r _ name; do
+    if ! grep -qxF "$name" <<<"$timed"; then
+      echo "deploy/test.sh: $name failed and is not a timing case: no retry" >&2
+      return 1
+    fi
+  done <"$failed"
+  echo "deploy/test.sh: RETRY (timing cases, once, on their own):" >&2
+  sed 's/^[0-9]*:/  /' "$failed" >&2
+  fastdds shm clean >/dev/null 2>&1 || true
+  (cd "$dir" && ctest --output-on-failure --rerun-failed)
+}
+
 # Stale Fast DDS shared-memory segments from killed processes would confuse discovery.
 fastdds shm clean >/dev/null 2>&1 || true
-(cd build && ctest --output-on-failure -j "$(nproc)" "$@")
+run_ctest build "$@"
 [ "$sanitizers" = 1 ] || exit 0
 
 san=$(pwd)/deploy/sanitizers
@@ -26,12 +51,11 @@ for kind in asan tsan; do
   deploy/build.sh "$kind"
   fastdds shm clean >/dev/null 2>&1 || true
   (
-    cd "build-$kind"
     # new_delete_type_mismatch=0: Fast DDS 2.9.1 itself (see deploy/sanitizers/README.md).
     export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:new_delete_type_mismatch=0:suppressions=$san/asan.supp"
     export LSAN_OPTIONS="suppressions=$san/lsan.supp:print_suppressions=0"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$san/ubsan.supp"
     export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$san/tsan.supp"
-    ctest --output-on-failure -j "$(nproc)" -L "unit|integration" "$@"
+    run_ctest "build-$kind" -L "unit|integration" "$@"
   )
 done
