@@ -138,7 +138,9 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
   Loop loop("security_observer", 162, kNearUpright);
   const std::string pki = make_pki(loop);
   secure(loop, pki);
-  run_loop(loop, "5");
+  // Under a sanitizer the services (at SCHED_FIFO) run several times slower and leave this
+  // process's handshake threads little CPU: the observer gets longer, the loop runs longer.
+  run_loop(loop, kTimed ? "5" : "14");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   // The observer: a certificate of the identity CA, permissions to read the three topics only.
   sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
@@ -157,7 +159,9 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
     auto* reader = observer.reader(st, "state.reader", nullptr, 0);
     msg::PlantState s;
     sd::fdds::SampleInfo info;
-    for (const std::int64_t until = monotonic_ns() + 2500000000; monotonic_ns() < until;) {
+    const std::uint64_t enough = kTimed ? 200u : 20u;
+    for (const std::int64_t until = monotonic_ns() + (kTimed ? 2500000000LL : 10000000000LL);
+         monotonic_ns() < until && states <= enough;) {
       while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) states += info.valid_data;
       sleep_ms(5);
     }
