@@ -45,7 +45,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
     dds::fdds::SampleInfo info;
     auto& k = node_.counters_;
     static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
-    if (adopted_tid_.load(std::memory_order_relaxed) != tid) adopt(tid);
+    if (k.control_thread_tid.load(std::memory_order_relaxed) != tid) adopt(tid);
     // read, not take: with KEEP_LAST 1 the sample stays until the next replaces it. Taking it
     // empties the instance, and Fast DDS 2.9 then allocates a map node to re-insert it on the
     // next sample: one heap allocation per state on the control path (measured by a test).
@@ -108,7 +108,6 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   /// controller's real-time set-up (no allocation: the failures are bits, worded later); in
   /// both modes the thread's scheduling, as the kernel has it, goes to the counters and an event.
   void adopt(int tid) noexcept {
-    adopted_tid_.store(tid, std::memory_order_relaxed);
     auto& k = node_.counters_;
     k.control_thread_tid.store(tid, std::memory_order_relaxed);
     if (!node_.own_thread_ && (node_.adopt_.fifo_priority > 0 || node_.adopt_.cpu >= 0))
@@ -123,7 +122,6 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   }
 
   ControllerNode& node_;
-  std::atomic<int> adopted_tid_{0};
   ControlStep step_;
   const std::uint64_t digest_;
   const std::int64_t start_ns_;

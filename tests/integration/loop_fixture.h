@@ -75,6 +75,13 @@ struct Loop {
     extra.insert(extra.end(), {"--telemetry", path("telemetry.csv")});
     plant = std::make_unique<Process>(args(SEGWAY_PLANT_BIN, "plant", extra), path("plant.log"));
   }
+  /// The three services as launch.sh starts them: supervisor, controller, then the plant,
+  /// which runs `duration` seconds of plant time once both have matched.
+  void start_loop(const std::string& duration) {
+    start_supervisor();
+    start_controller();
+    start_plant({"--duration", duration, "--wait-for-supervisor"});
+  }
   /// Waits (up to 10 s) until the plant reports that its loop runs.
   bool wait_for_loop_start() const {
     for (int i = 0; i < 1000; ++i) {

@@ -230,9 +230,7 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
   GTEST_SKIP() << "known to hang in discovery under TSan (deploy/sanitizers/README.md)";
 #endif
   Loop loop("restart_plant", 84, kNearUpright);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "30", "--wait-for-supervisor"});
+  loop.start_loop("30");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(2000);
   loop.plant->signal(SIGKILL);
@@ -269,9 +267,7 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
   // restarted again, and the plant keeps the latch: a new supervisor epoch alone clears nothing.
   Loop loop("restart_supervisor", 85, {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
                                        "simulation.initial_state.omega0=0"});
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "7", "--wait-for-supervisor"});
+  loop.start_loop("7");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(1000);
   loop.supervisor->signal(SIGKILL);
@@ -342,9 +338,7 @@ RunStats run_udp_loop(const std::string& name, int domain, bool with_flood, std:
   Loop loop(name, domain, {});
   loop.common.push_back("--qos-profile");
   loop.common.push_back("udp");
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "8", "--wait-for-supervisor"});
+  loop.start_loop("8");
   std::atomic<bool> stop{false};
   std::uint64_t sent = 0;
   std::thread attacker;
@@ -438,9 +432,7 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   // correct echo: the plant's rules cannot tell it from the controller, but the supervisor sees
   // each state answered twice with one controller configured, and says so (DEGRADED).
   Loop loop("hostile_second_writer", 87, kNearUpright);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "4", "--wait-for-supervisor"});
+  loop.start_loop("4");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(1000);
   Process twin(loop.args(SEGWAY_CONTROLLER_BIN, "controller-twin", {"--controller-id", "1"}), loop.path("controller-twin.log"));

@@ -89,9 +89,7 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
 
 TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   Loop loop("real_time", 72, kDemo);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "10", "--wait-for-supervisor"});
+  loop.start_loop("10");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::seconds(1));
   if (!segway::test::rt_prefix().empty()) expect_real_time_only_where_it_belongs(loop);
@@ -124,9 +122,7 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
 
 TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
   Loop loop("deadline", 73, kDemo);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "10", "--wait-for-supervisor"});
+  loop.start_loop("10");
   // Let the loop run for 4 s, then stall the controller for 200 ms.
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(4000));
@@ -181,9 +177,7 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
   Loop loop("safe_stop", 74, {"simulation.initial_state.phi1_deg=40",
                               "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "1.5", "--wait-for-supervisor"});
+  loop.start_loop("1.5");
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   EXPECT_EQ(loop.controller->stop(), 0);
   EXPECT_EQ(loop.supervisor->stop(), 0);
@@ -211,9 +205,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   // stays latched after the controller is back, until SIGUSR1.
   Loop loop("safe_stop_reset", 75, {"simulation.initial_state.phi1_deg=0",
                                     "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
+  loop.start_loop("6");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   loop.controller->signal(SIGSTOP);

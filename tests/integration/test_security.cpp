@@ -38,12 +38,6 @@ void secure(Loop& loop, const std::string& pki) {
   loop.common.insert(loop.common.end(), {"--qos-profile", "udp", "--security-pki", pki});
 }
 
-void run_loop(Loop& loop, const std::string& duration) {
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", duration, "--wait-for-supervisor"});
-}
-
 void stop_all(Loop& loop) {
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   EXPECT_EQ(loop.controller->stop(), 0) << loop.log("controller");
@@ -89,11 +83,11 @@ std::pair<std::uint64_t, std::uint64_t> echo_attack(int domain, const sd::Networ
 TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) {
   Loop plain("security_plain", 160, {});
   plain.common.insert(plain.common.end(), {"--qos-profile", "udp"});
-  run_loop(plain, "6");
+  plain.start_loop("6");
   ASSERT_NO_FATAL_FAILURE(stop_all(plain));
   Loop loop("security_loop", 160, {});
   secure(loop, make_pki(loop));
-  run_loop(loop, "6");
+  loop.start_loop("6");
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));
   const auto p = plain.summary("plant"), s = loop.summary("plant");
   expect_upright(s);
@@ -113,7 +107,7 @@ TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) 
 TEST(Security, AnOutsiderWithoutACertificateSeesNothingAndNothingItWritesIsApplied) {
   Loop loop("security_outsider", 161, kNearUpright);
   secure(loop, make_pki(loop));
-  run_loop(loop, "5");
+  loop.start_loop("5");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::atomic<bool> stop{false};
   std::pair<std::uint64_t, std::uint64_t> got{0, 0};
@@ -140,7 +134,7 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
   secure(loop, pki);
   // Under a sanitizer the services (at SCHED_FIFO) run several times slower and leave this
   // process's handshake threads little CPU: the observer gets longer, the loop runs longer.
-  run_loop(loop, kTimed ? "5" : "14");
+  loop.start_loop(kTimed ? "5" : "14");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   // The observer: a certificate of the identity CA, permissions to read the three topics only.
   sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");

@@ -139,61 +139,76 @@ TEST(ControlPath, PostingAnEventAllocatesNothingAndItIsWritten) {
 }
 
 namespace {
-// The real ControllerNode in this process, fed by a test plant over shared memory. After a
-// warm-up, every allocation made by the thread that runs its control path (its own WaitSet
-// thread, or Fast DDS's listener thread) is counted.
-void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain) {
-  no_intraprocess_shortcut();
-  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)});
-  const SegwayModel model(cfg.plant);
-  const auto law_ptr = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
-  const ControlLaw& law = *law_ptr;
-  logging::EventLog events("test", "");
-  controller::ControllerOptions options;
-  options.dispatch = dispatch;
-  controller::ControllerNode node(cfg, law, options, events);
-
-  // Listeners first: the participant calls them while it deletes its endpoints.
-  sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
-  sd::CountingReaderListener rl(sd::kCommandTopic, nullptr);
-  sd::Participant plant(domain, cfg.dds.profile, "test-plant");
-  auto* state_topic = plant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-  auto* cmd_topic = plant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  auto* writer = plant.writer(state_topic, "state.writer", &wl, 3000000);
-  plant.reader(cmd_topic, "command.reader", &rl, 3000000);
-  for (int i = 0; i < 300 && (wl.counters.matched.load() == 0 || rl.counters.matched.load() == 0); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_GT(wl.counters.matched.load(), 0);
-
+/// The real ControllerNode in this process (the shipped config and law: maxdoa) and a test
+/// plant that feeds it states over shared memory and reads its commands.
+struct ControllerAndTestPlant {
+  config::SegwayConfig cfg;
+  SegwayModel model;
+  std::unique_ptr<ControlLaw> law;
+  logging::EventLog events{"test", ""};
+  std::unique_ptr<controller::ControllerNode> node;
+  // Listeners before the participant: it calls them while it deletes its endpoints.
+  sd::CountingWriterListener wl{sd::kStateTopic, nullptr};
+  sd::CountingReaderListener rl{sd::kCommandTopic, nullptr};
+  std::unique_ptr<sd::Participant> plant;
+  sd::fdds::DataWriter* writer = nullptr;
   msg::PlantState s;
-  s.phi() = {0.0, 0.05, -0.04};
-  s.omega() = {0.5, 0.0, 0.0};
-  auto publish = [&](int n, std::uint64_t first) {
+
+  ControllerAndTestPlant(int domain, const controller::ControllerOptions& options)
+      : cfg(config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)})),
+        model(cfg.plant),
+        law(make_control_law(model, cfg.controller)) {
+    no_intraprocess_shortcut();
+    node = std::make_unique<controller::ControllerNode>(cfg, *law, options, events);
+    plant = std::make_unique<sd::Participant>(domain, cfg.dds.profile, "test-plant");
+    auto* state_topic = plant->topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+    auto* cmd_topic = plant->topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    writer = plant->writer(state_topic, "state.writer", &wl, 3000000);
+    plant->reader(cmd_topic, "command.reader", &rl, 3000000);
+    for (int i = 0; i < 300 && (wl.counters.matched.load() == 0 || rl.counters.matched.load() == 0); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    s.phi() = {0.0, 0.05, -0.04};
+    s.omega() = {0.5, 0.0, 0.0};
+  }
+  ~ControllerAndTestPlant() {
+    plant.reset();  // the test plant first, then the controller
+    node.reset();
+  }
+  bool matched() const { return wl.counters.matched.load() > 0; }
+  /// n states from seq `first`, one every `gap`, then 50 ms for the last answers.
+  void publish(int n, std::uint64_t first, std::chrono::microseconds gap) {
     for (int i = 0; i < n; ++i) {
       s.seq(first + static_cast<std::uint64_t>(i));
-      s.stamp_ns(static_cast<std::int64_t>(first) + i);
+      s.stamp_ns(static_cast<std::int64_t>(first) + i + 1);
       writer->write(&s);
-      std::this_thread::sleep_for(std::chrono::microseconds(500));
+      std::this_thread::sleep_for(gap);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  };
-  publish(300, 0);
-  const int tid = node.counters().control_thread_tid.load();
+  }
+};
+
+// After a warm-up, every allocation made by the thread that runs the controller's control
+// path (its own WaitSet thread, or Fast DDS's listener thread) is counted.
+void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain) {
+  controller::ControllerOptions options;
+  options.dispatch = dispatch;
+  ControllerAndTestPlant t(domain, options);
+  ASSERT_TRUE(t.matched());
+  t.publish(300, 0, std::chrono::microseconds(500));
+  const int tid = t.node->counters().control_thread_tid.load();
   ASSERT_NE(tid, 0) << "the controller saw no state";
-  const auto commands_before = node.counters().commands.load();
+  const auto commands_before = t.node->counters().commands.load();
   test::watch_thread(tid);
-  publish(1000, 300);
+  t.publish(1000, 300, std::chrono::microseconds(500));
   test::stop_watching();
-  const auto answered = node.counters().commands.load() - commands_before;
+  const auto answered = t.node->counters().commands.load() - commands_before;
   std::cout << dispatch << " control thread " << tid << ": " << test::watched_allocations()
             << " allocations while answering " << answered << " states\n";
   EXPECT_GT(answered, 900u);
   expect_no_watched_allocations();
-  EXPECT_NE(node.summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
+  EXPECT_NE(t.node->summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
 }
-}  // namespace
 
-namespace {
 // The thread that runs the law gets the controller's priority and CPU in both modes: its own
 // WaitSet thread sets itself up; in listener mode the controller adopts Fast DDS's delivering
 // thread. Checked from outside that thread, in the kernel's own account (/proc).
@@ -202,31 +217,15 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
   unsigned probe = 0;
   std::thread([&] { probe = rt::apply_to_this_thread_noexcept(want); }).join();
   if (probe != 0) GTEST_SKIP() << "SCHED_FIFO or pinning to CPU 0 not permitted here";
-  no_intraprocess_shortcut();
-  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)});
-  const SegwayModel model(cfg.plant);
-  const auto law_ptr = make_control_law(model, cfg.controller);
-  logging::EventLog events("test", "");
   controller::ControllerOptions options;
   options.dispatch = dispatch;
   options.rt_priority = want.fifo_priority;
   options.cpu = want.cpu;
   options.lock_memory = false;  // not the whole test process
-  controller::ControllerNode node(cfg, *law_ptr, options, events);
-  sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
-  sd::Participant plant(domain, cfg.dds.profile, "test-plant");
-  auto* state_topic = plant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-  auto* writer = plant.writer(state_topic, "state.writer", &wl, 3000000);
-  for (int i = 0; i < 300 && wl.counters.matched.load() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_GT(wl.counters.matched.load(), 0);
-  msg::PlantState s;
-  for (std::uint64_t i = 0; i < 50; ++i) {
-    s.seq(i);
-    s.stamp_ns(static_cast<std::int64_t>(i) + 1);
-    writer->write(&s);
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ControllerAndTestPlant p(domain, options);
+  ASSERT_TRUE(p.matched());
+  p.publish(50, 0, std::chrono::milliseconds(1));
+  const controller::ControllerNode& node = *p.node;
   const int tid = node.counters().control_thread_tid.load();
   ASSERT_NE(tid, 0) << "the controller saw no state";
   EXPECT_GT(node.counters().states.load(), 40u);
