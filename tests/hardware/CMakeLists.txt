@@ -20,7 +20,8 @@ file(MAKE_DIRECTORY ${SEGWAY_HW_TEST_OUT})
 add_executable(segway_board_sim_tests test_board_sim.cpp)
 target_link_libraries(segway_board_sim_tests PRIVATE segway::hardware segway_warnings nlohmann_json::nlohmann_json
                       GTest::gtest_main)
-target_include_directories(segway_board_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
+target_include_directories(segway_board_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration
+                           ${PROJECT_SOURCE_DIR}/tests/support)
 target_compile_definitions(segway_board_sim_tests PRIVATE
   SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SEGWAY_TEST_OUT="${SEGWAY_HW_TEST_OUT}"

@@ -19,6 +19,7 @@
 
 #include "hardware/protocol.h"
 #include "process.h"
+#include "timed.h"
 
 namespace segway::hw {
 namespace {
@@ -226,8 +227,8 @@ TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   ASSERT_TRUE(fault);
   EXPECT_EQ(std::get<Fault>(fault->msg).code, static_cast<std::uint8_t>(FaultCode::kWatchdog));
   const double after_ms = double(t_fault - t_hello) * 1e-6;
-  EXPECT_GE(after_ms, 50.0);
-  EXPECT_LE(after_ms, 150.0);
+  EXPECT_GE(after_ms, 50.0) << "not before the watchdog's 50 ms";
+  if (segway::test::kTimed) EXPECT_LE(after_ms, 150.0);
   auto sensor = h.wait_for(MsgType::kSensor, 1.0);
   ASSERT_TRUE(sensor);
   EXPECT_TRUE(std::get<SensorFrame>(sensor->msg).status & kStatusWatchdogTripped);

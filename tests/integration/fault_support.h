@@ -15,18 +15,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "timed.h"
+
 namespace segway::test {
 using nlohmann::json;
 
-// The timing targets (failover within the command timeout, a restart answering within
-// 100 ms, the flood's cost) are the release build's and are asserted there. Under a
-// sanitizer every process runs 2-10x slower, so the same scenarios check what they do, not
-// how fast: every functional check is the same.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kTimed = false;
-#else
-constexpr bool kTimed = true;
-#endif
 // Near upright (φ1 = 1°), so that the tilt a fault adds is not hidden in the Fig. 4 transient.
 inline const std::vector<std::string> kNearUpright = {"simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
                                                "simulation.initial_state.omega0=0"};

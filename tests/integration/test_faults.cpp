@@ -125,8 +125,11 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   EXPECT_LE(std::abs(sw[0]["voltage_after"].get<double>() - sw[0]["voltage_before"].get<double>()),
             std::max(a.max_du_before, 1e-3) + 1e-9)
       << "the switch jumps the voltage no more than a normal step";
-  EXPECT_GT(s["commands_applied_by_controller"]["1"].get<int>(), 3000);
-  EXPECT_GT(s["commands_applied_by_controller"]["2"].get<int>(), 3000);
+  // Each ran about half of the 8 s: 3000 answers each at the release build's rate; under a
+  // sanitizer a share of the run's own states.
+  const double share = kTimed ? 3000 : 0.2 * s["states_published"].get<double>();
+  EXPECT_GT(s["commands_applied_by_controller"]["1"].get<int>(), share);
+  EXPECT_GT(s["commands_applied_by_controller"]["2"].get<int>(), share);
   expect_upright(s);
   bool reported = false;
   for (const auto& e : loop.events("supervisor"))
@@ -249,7 +252,7 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
   EXPECT_EQ(c["plant_restarts"].get<int>(), 1);
   EXPECT_EQ(c["states_backwards"].get<int>(), 0) << "the new run's seq 0 is not taken for an old state";
   EXPECT_EQ(sup["plant_restarts"].get<int>(), 1);
-  EXPECT_GT(s["commands_applied"].get<int>(), int(0.95 * s["states_published"].get<int>()));
+  EXPECT_GT(s["commands_applied"].get<int>(), int((kTimed ? 0.95 : 0.5) * s["states_published"].get<int>()));
   // From the new plant's start to its first applied command.
   std::int64_t first_applied = -1;
   for (const auto& e : loop.events("plant"))
@@ -371,7 +374,8 @@ TEST(Hostile, AGarbageFloodAt10kHzLeavesTheLoopAsItIs) {
     EXPECT_LE(flooded.p99_us, 1.5 * quiet.p99_us);
   }
   for (const char* kind : {"non_finite", "out_of_range", "unknown_state", "unknown_controller"})
-    EXPECT_GT(flooded.rejected[kind].get<int>(), kTimed ? 5000 : 500) << kind << ": every rejected sample counted by kind";
+    EXPECT_GT(flooded.rejected[kind].get<int>(), kTimed ? 5000.0 : double(sent) / 40)  // a quarter of the flood each
+        << kind << ": every rejected sample counted by kind";
   report({"garbage flood on segway/command at 10 kHz (udp)",
           flooded.unanswered_fraction <= 0.001 && flooded.p99_us <= 1.5 * quiet.p99_us, NAN, NAN,
           long(std::lround(flooded.unanswered_fraction * 8000)),
@@ -441,8 +445,10 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   EXPECT_EQ(loop.controller->stop(), 0);
   EXPECT_EQ(loop.supervisor->stop(), 0);
   const json sup = loop.summary("supervisor");
-  EXPECT_GT(sup["states_answered_too_often"].get<int>(), 500) << sup.dump(2);
-  EXPECT_GE(sup["mode_seconds"]["DEGRADED"].get<double>(), 2.0) << "DEGRADED while the twin writes" << sup.dump(2);
+  // How long the twin wrote is timing (its start-up under a sanitizer takes a second or more):
+  // the release build's bounds; in every build, that it was seen and DEGRADED.
+  EXPECT_GT(sup["states_answered_too_often"].get<int>(), kTimed ? 500 : 0) << sup.dump(2);
+  EXPECT_GT(sup["mode_seconds"]["DEGRADED"].get<double>(), kTimed ? 2.0 : 0.0) << "DEGRADED while the twin writes" << sup.dump(2);
   const std::string log = loop.log("supervisor");
   EXPECT_NE(log.find("answered 2 times, 1 controllers configured"), std::string::npos) << log;
   report({"a second command writer with a listed id (no security)", true, NAN, NAN, 0,

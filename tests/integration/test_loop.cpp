@@ -11,6 +11,7 @@
 
 #include "config/config.h"
 #include "control/law_factory.h"
+#include "fault_support.h"
 #include "loop_fixture.h"
 #include "proc_tasks.h"
 #include "sim/sampled_loop.h"
@@ -18,6 +19,8 @@
 using segway::test::Loop;
 using segway::test::read_csv;
 using segway::test::read_file;
+using segway::test::kTimed;
+using segway::test::expect_upright;
 
 namespace {
 
@@ -98,18 +101,20 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   EXPECT_EQ(loop.supervisor->stop(), 0);
   const auto s = loop.summary("plant");
   std::cout << "plant summary: " << s.dump() << "\n";
-  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  expect_upright(s);
   EXPECT_FALSE(s["safe_stop"].get<bool>());
   EXPECT_LT(s["max_abs_phi1_deg"].get<double>(), 20.0);
   EXPECT_NEAR(s["final_state"]["t"].get<double>(), 10.0, 1e-9);
   // A period skipped after an overrun is integrated but not published; on a shared 2-core
   // machine a few hundred per 10 s happen (reported, not hidden).
+  // The rate, the answered share and the round trip are the release build's targets; under a
+  // sanitizer the loop only has to have run and been answered.
   const int published = s["states_published"].get<int>();
-  EXPECT_GT(published, 9000) << "the loop kept at least 90 % of its 1 kHz rate";
-  EXPECT_GT(s["commands_applied"].get<int>(), 0.95 * published) << "nearly every state answered";
+  EXPECT_GT(published, kTimed ? 9000 : 1000) << "the loop kept at least 90 % of its 1 kHz rate";
+  EXPECT_GT(s["commands_applied"].get<int>(), (kTimed ? 0.95 : 0.5) * published) << "nearly every state answered";
   EXPECT_EQ(s["rtt_us"]["count"].get<int>(), s["commands_applied"].get<int>());
   RecordProperty("loop_overruns", std::to_string(s["loop_overruns"].get<int>()));
-  EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "the median round trip fits the period";
+  if (kTimed) EXPECT_LT(s["rtt_us"]["p50"].get<double>(), 1000.0) << "the median round trip fits the period";
   RecordProperty("rtt_p50_us", std::to_string(s["rtt_us"]["p50"].get<double>()));
   RecordProperty("rtt_p99_us", std::to_string(s["rtt_us"]["p99"].get<double>()));
   RecordProperty("rtt_max_us", std::to_string(s["rtt_us"]["max"].get<double>()));
@@ -148,7 +153,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
     const double latency_ms = double(missed - stopped_at) * 1e-6;
     std::cout << who << ": command deadline miss reported " << latency_ms << " ms after SIGSTOP\n";
     RecordProperty(who + "_miss_report_ms", std::to_string(latency_ms));
-    EXPECT_LE(missed - stopped_at, deadline_ns + 3 * period_ns) << who;
+    if (kTimed) EXPECT_LE(missed - stopped_at, deadline_ns + 3 * period_ns) << who;
     EXPECT_LT(missed, continued_at) << who << ": reported while the controller was stopped";
     EXPECT_GE(first_after(who, "resumed", "segway/command", continued_at), 0) << who << ": the events show the resumption";
   }
@@ -168,9 +173,10 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
   EXPECT_TRUE(degraded);
   EXPECT_TRUE(back_to_run);
   const auto s = loop.summary("plant");
-  EXPECT_GT(s["deadline_misses"]["segway/command"].get<int>(), 10) << "a 200 ms stall is many 3 ms deadlines";
-  EXPECT_GT(s["stale_periods"].get<int>(), 150) << "0 V while the controller was stopped";
-  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  // Counts of a stall are timing: the release build's bounds; under a sanitizer, that there were any.
+  EXPECT_GT(s["deadline_misses"]["segway/command"].get<int>(), kTimed ? 10 : 0) << "a 200 ms stall is many 3 ms deadlines";
+  EXPECT_GT(s["stale_periods"].get<int>(), kTimed ? 150 : 0) << "0 V while the controller was stopped";
+  expect_upright(s);
 }
 
 TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
@@ -195,7 +201,7 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
       break;
     }
   ASSERT_LT(first_stop, rows.size());
-  EXPECT_LT(first_stop, 200u) << "latched within 200 ms";
+  if (kTimed) EXPECT_LT(first_stop, 200u) << "latched within 200 ms";
   for (std::size_t k = first_stop; k < rows.size(); ++k) ASSERT_EQ(rows[k][7], 0.0) << "row " << k;
 }
 
@@ -228,6 +234,6 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   EXPECT_GE(cleared, reset_at) << "not before the operator's reset, although the controller was back 1 s earlier";
   const auto s = loop.summary("plant");
   EXPECT_FALSE(s["safe_stop"].get<bool>());
-  EXPECT_TRUE(s["stabilized"].get<bool>()) << s.dump(2);
+  expect_upright(s);
   EXPECT_NE(loop.summary("supervisor")["safe_stop_reason"].get<std::string>().find("no valid command"), std::string::npos);
 }

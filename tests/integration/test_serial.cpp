@@ -136,7 +136,7 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   const long corrupted = b["frames_corrupted"].get<long>();
   const json& fr = s["backend"]["frames"];
   const long refused = fr["crc_errors"].get<long>() + fr["framing_errors"].get<long>();
-  EXPECT_GT(corrupted, 20) << "1% of ~6000 frames";
+  EXPECT_GT(corrupted, b["frames_sent"].get<long>() / 200) << "1% of the frames the board sent (~6000)";
   // Each corrupted frame is refused (a byte turned 0x00 splits it in two: two refusals);
   // the last one or two may still be on the line when the bridge stops.
   EXPECT_GE(refused, corrupted - 2);

@@ -12,6 +12,7 @@
 
 #include "alloc_counter.h"
 #include "proc_tasks.h"
+#include "timed.h"
 #include "control/law_factory.h"
 #include "controller_node.h"
 #include "plant_node.h"
@@ -204,7 +205,7 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
   const auto answered = t.node->counters().commands.load() - commands_before;
   std::cout << dispatch << " control thread " << tid << ": " << test::watched_allocations()
             << " allocations while answering " << answered << " states\n";
-  EXPECT_GT(answered, 900u);
+  EXPECT_GT(answered, test::kTimed ? 900u : 500u) << "of 1000 states 500 us apart";
   expect_no_watched_allocations();
   EXPECT_NE(t.node->summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
 }

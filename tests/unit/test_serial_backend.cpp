@@ -17,6 +17,7 @@
 #include "serial_backend.h"
 #include "rt/thread.h"
 #include "timing/periodic.h"
+#include "timed.h"
 
 using namespace segway;
 using namespace segway::plant;
@@ -188,7 +189,7 @@ TEST(SerialBackend, ASilentBoardIsATimeoutAfterTheFrameTimeoutAndAClosedLineADis
   const std::int64_t t0 = timing::monotonic_ns();
   EXPECT_EQ(b.read(m), BackendError::kTimeout);
   const double waited_ms = static_cast<double>(timing::monotonic_ns() - t0) * 1e-6;
-  EXPECT_LE(waited_ms, 5.5) << "frame_timeout_periods (5) after the last frame";
+  if (segway::test::kTimed) EXPECT_LE(waited_ms, 5.5) << "frame_timeout_periods (5) after the last frame";
   EXPECT_GE(waited_ms, 3.0) << "not before";
   EXPECT_NE(std::string(b.error_detail()).find("no sensor frame"), std::string::npos);
   board.streaming = true;
