@@ -4,9 +4,9 @@
 # inside these namespaces (the bridge lives in a fourth namespace, so the machine's own
 # network is never touched).
 #
-#   deploy/hosts.sh up|down|status [--prefix P] [--subnet A.B.C] [--neigh static|dynamic]
-#   deploy/hosts.sh addr plant|ctl|sup [--prefix P] [--subnet A.B.C]   # print one host's address
-#   deploy/hosts.sh ns   plant|ctl|sup [--prefix P]                    # print one host's namespace
+#   deploy/hosts.sh up|down|status [--prefix P] [--subnet A.B.C] [--neigh static|dynamic] [--outsider]
+#   deploy/hosts.sh addr plant|ctl|sup|out [--prefix P] [--subnet A.B.C]   # print one host's address
+#   deploy/hosts.sh ns   plant|ctl|sup|out [--prefix P]                    # print one host's namespace
 #
 # Defaults: --prefix segway (namespaces segway-plant, segway-ctl, segway-sup, and segway-net
 # holding the bridge), --subnet 10.77.0 (plant .1, controller .2, supervisor .3, /24).
@@ -17,18 +17,21 @@
 # where a link that loses carrier flushes the entries and the first ARP retry after the link
 # returns comes up to 1 s later (docs/deployment.md has the measured difference).
 #
+# --outsider: a fourth host on the same bridge, out (.4), for a participant that is not one of
+# the loop's (the secured-loop tests put an outsider there).
 # A link fault between hosts: ip -n segway-net link set ctl down; sleep 0.2; ip -n segway-net link set ctl up
 set -euo pipefail
 cmd=${1:-status}
 shift || true
-prefix=${SEGWAY_NETNS_PREFIX:-segway} subnet=${SEGWAY_NETNS_SUBNET:-10.77.0} who="" neigh=static
+prefix=${SEGWAY_NETNS_PREFIX:-segway} subnet=${SEGWAY_NETNS_SUBNET:-10.77.0} who="" neigh=static outsider=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --prefix) prefix=$2; shift 2 ;;
     --subnet) subnet=$2; shift 2 ;;
     --neigh) neigh=$2; shift 2 ;;
-    plant|ctl|sup) who=$1; shift ;;
-    -h|--help) sed -n '2,21p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    --outsider) outsider=1; shift ;;
+    plant|ctl|sup|out) who=$1; shift ;;
+    -h|--help) sed -n '2,23p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "hosts.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -42,14 +45,15 @@ if ! [[ "$prefix" =~ ^[a-z][a-z0-9-]{0,15}$ ]]; then
 fi
 case "$neigh" in static|dynamic) ;; *) echo "hosts.sh: --neigh static|dynamic (got '$neigh')" >&2; exit 2 ;; esac
 hosts=(plant ctl sup)
-declare -A octet=([plant]=1 [ctl]=2 [sup]=3)
+[ "$outsider" = 1 ] && hosts+=(out)
+declare -A octet=([plant]=1 [ctl]=2 [sup]=3 [out]=4)
 sw="$prefix-net"
 ns_of() { echo "$prefix-$1"; }
 addr_of() { echo "$subnet.${octet[$1]}"; }
 
 case "$cmd" in
-  addr) [ -n "$who" ] || { echo "hosts.sh: addr plant|ctl|sup" >&2; exit 2; }; addr_of "$who"; exit 0 ;;
-  ns) [ -n "$who" ] || { echo "hosts.sh: ns plant|ctl|sup" >&2; exit 2; }; ns_of "$who"; exit 0 ;;
+  addr) [ -n "$who" ] || { echo "hosts.sh: addr plant|ctl|sup|out" >&2; exit 2; }; addr_of "$who"; exit 0 ;;
+  ns) [ -n "$who" ] || { echo "hosts.sh: ns plant|ctl|sup|out" >&2; exit 2; }; ns_of "$who"; exit 0 ;;
   up|down|status) ;;
   *) echo "hosts.sh: unknown command $cmd (up, down, status, addr, ns)" >&2; exit 2 ;;
 esac
@@ -105,7 +109,7 @@ up() {
 
 down() {
   need_root
-  for h in "${hosts[@]}"; do
+  for h in plant ctl sup out; do  # the outsider's too, whether or not --outsider is given
     local ns
     ns=$(ns_of "$h")
     if has_ns "$ns"; then ip netns del "$ns"; fi

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include <arpa/inet.h>
+#include <openssl/asn1.h>
 #include <openssl/err.h>
 #include <openssl/pem.h>
 #include <openssl/pkcs7.h>
@@ -110,10 +111,34 @@ void check_pki(const std::string& pki, const std::string& who) {
                                                X509_free);
     if (!cert) throw std::invalid_argument("dds.security.pki: cannot read the certificate '" + cert_file + "'");
     std::unique_ptr<X509_STORE_CTX, void (*)(X509_STORE_CTX*)> ctx(X509_STORE_CTX_new(), X509_STORE_CTX_free);
-    if (!ctx || X509_STORE_CTX_init(ctx.get(), store.get(), cert.get(), nullptr) != 1 || X509_verify_cert(ctx.get()) != 1)
-      throw std::invalid_argument("dds.security.pki: the certificate '" + cert_file +
-                                  "' is not valid for the identity CA: " +
-                                  X509_verify_cert_error_string(X509_STORE_CTX_get_error(ctx.get())));
+    if (!ctx || X509_STORE_CTX_init(ctx.get(), store.get(), cert.get(), nullptr) != 1)
+      throw std::runtime_error("dds.security.pki: OpenSSL could not set up the check of '" + cert_file + "'");
+    if (X509_verify_cert(ctx.get()) != 1) {
+      const int err = X509_STORE_CTX_get_error(ctx.get());
+      const std::string head = "dds.security.pki: the identity certificate '" + cert_file + "' ";
+      auto time_text = [](const ASN1_TIME* t) {
+        std::unique_ptr<BIO, int (*)(BIO*)> b(BIO_new(BIO_s_mem()), BIO_free);
+        char* text = nullptr;
+        if (!b || ASN1_TIME_print(b.get(), t) != 1) return std::string("?");
+        const long n = BIO_get_mem_data(b.get(), &text);
+        return std::string(text, static_cast<std::size_t>(n));
+      };
+      switch (err) {
+        case X509_V_ERR_CERT_HAS_EXPIRED:
+          throw std::invalid_argument(head + "expired at " + time_text(X509_get0_notAfter(cert.get())));
+        case X509_V_ERR_CERT_NOT_YET_VALID:
+          throw std::invalid_argument(head + "is valid only from " + time_text(X509_get0_notBefore(cert.get())));
+        case X509_V_ERR_UNABLE_TO_GET_ISSUER_CERT:
+        case X509_V_ERR_UNABLE_TO_GET_ISSUER_CERT_LOCALLY:
+        case X509_V_ERR_CERT_SIGNATURE_FAILURE:
+        case X509_V_ERR_DEPTH_ZERO_SELF_SIGNED_CERT:
+          throw std::invalid_argument(head + "is not signed by the identity CA '" + id_ca +
+                                      "' (a certificate of another PKI?): " + X509_verify_cert_error_string(err));
+        default:
+          throw std::invalid_argument(head + "is not valid for the identity CA '" + id_ca +
+                                      "': " + X509_verify_cert_error_string(err));
+      }
+    }
   }
   auto store = ca_store(perm_ca);
   (void)verified_text(store.get(), pki + "/governance.p7s");

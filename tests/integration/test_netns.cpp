@@ -14,6 +14,7 @@
 
 #include "fault_support.h"
 #include "loop_fixture.h"
+#include "pki.h"
 
 using namespace segway::test;
 using nlohmann::json;
@@ -51,8 +52,9 @@ std::string netns_unavailable() {
 struct Hosts {
   std::string prefix, subnet;
   bool up = false;
-  Hosts(const std::string& p, const std::string& s) : prefix(p), subnet(s) {
-    up = sh(script() + " up" + opts() + " >/dev/null") == 0;
+  /// outsider: a fourth host, out (.4), on the same bridge.
+  Hosts(const std::string& p, const std::string& s, bool outsider = false) : prefix(p), subnet(s) {
+    up = sh(script() + " up" + opts() + (outsider ? " --outsider" : "") + " >/dev/null") == 0;
   }
   ~Hosts() { sh(script() + " down" + opts() + " >/dev/null 2>&1"); }
   static std::string script() { return SEGWAY_SOURCE_DIR "/deploy/hosts.sh"; }
@@ -60,8 +62,11 @@ struct Hosts {
   std::string ns(const std::string& host) const { return prefix + "-" + host; }
   std::string addr(int octet) const { return subnet + "." + std::to_string(octet); }
   /// Bytes the bridge received from one host's port (what crossed the "wire").
-  long long rx_bytes(const std::string& host) const {
-    return std::atoll(sh_out("ip netns exec " + prefix + "-net cat /sys/class/net/" + host + "/statistics/rx_bytes").c_str());
+  long long rx_bytes(const std::string& host) const { return port_bytes(host, "rx_bytes"); }
+  /// Bytes the bridge sent to one host's port.
+  long long tx_bytes(const std::string& host) const { return port_bytes(host, "tx_bytes"); }
+  long long port_bytes(const std::string& host, const std::string& counter) const {
+    return std::atoll(sh_out("ip netns exec " + prefix + "-net cat /sys/class/net/" + host + "/statistics/" + counter).c_str());
   }
 };
 
@@ -69,8 +74,9 @@ struct Hosts {
 struct NetLoop {
   Hosts hosts;
   Loop loop;
-  NetLoop(const std::string& name, int domain, int subnet_octet, std::vector<std::string> sets)
-      : hosts("segt" + std::to_string(domain), "10.77." + std::to_string(subnet_octet)), loop(name, domain, std::move(sets)) {
+  NetLoop(const std::string& name, int domain, int subnet_octet, std::vector<std::string> sets, bool outsider = false)
+      : hosts("segt" + std::to_string(domain), "10.77." + std::to_string(subnet_octet), outsider),
+        loop(name, domain, std::move(sets)) {
     loop.common.insert(loop.common.end(), {"--qos-profile", "udp"});
   }
   std::vector<std::string> in(const std::string& host, int octet, std::vector<std::string> argv) const {
@@ -140,7 +146,7 @@ TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
   for (const std::string h : {"plant", "ctl", "sup"}) {
     const long long rx = net.hosts.rx_bytes(h);
     std::cout << "bridge port " << h << ": " << rx << " bytes received from the host\n";
-    if (h != "sup") EXPECT_GT(rx, 500000) << h;
+    if (h != "sup") EXPECT_GT(rx, 60LL * published) << h;
     else EXPECT_GT(rx, 10000) << h;
   }
   const auto sup = loop.summary("supervisor");
@@ -202,7 +208,7 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   ASSERT_GE(lost, 0) << "the plant saw the controller's liveliness change";
   const double liveliness_ms = double(lost - down_at) * 1e-6;
   EXPECT_FALSE(loop.summary("plant")["safe_stop"].get<bool>()) << "a 200 ms outage is under command_loss_safe_stop_ms";
-  EXPECT_LT(lost, up_at + 50 * period_ns) << "liveliness lost within the outage (lease 100 ms)";
+  if (kTimed) EXPECT_LT(lost, up_at + 50 * period_ns) << "liveliness lost within the outage (lease 100 ms)";
   EXPECT_GE(first_event_after(loop, "controller", "deadline_missed", "segway/state", down_cmd_at), 0)
       << "the controller's host missed the states too";
 
@@ -272,4 +278,59 @@ TEST(Netns, DiscoveryServerOnTheSupervisorsHostServesAllThree) {
   EXPECT_GT(sup["states_seen"].get<int>(), published / 2) << "the supervisor, beside the server, saw the states";
   EXPECT_GT(sup["commands_seen"].get<int>(), published / 2);
   EXPECT_EQ(sup["safe_stop_reason"], "");
+}
+
+TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNothing) {
+  // demo.sh --security --hosts netns as a test: DDS Security between three namespaces, and on
+  // a fourth host two outsiders: a supervisor without a certificate and a controller holding a
+  // valid certificate of another identity CA (a complete PKI of its own).
+  SKIP_WITHOUT_NETNS();
+  // Near upright: a delivery stall in the saturated Fig. 4 transient across the veth pairs
+  // once let that state leave the strip (docs/deployment.md); this case is about who talks.
+  NetLoop net("netns_secure", 133, 133, kNearUpright, /*outsider=*/true);
+  ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up --outsider failed";
+  Loop& loop = net.loop;
+  const std::string pki = make_pki(loop), rogue = make_pki(loop, "pki-rogue");
+  loop.common.insert(loop.common.end(), {"--security-pki", pki});
+  auto outsider_args = [&](const std::string& bin, const std::string& who, std::vector<std::string> extra) {
+    std::vector<std::string> a = {bin, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain",
+                                  std::to_string(loop.domain), "--qos-profile", "udp", "--events", loop.path(who + ".jsonl"),
+                                  "--summary", loop.path(who + ".json")};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return net.in("out", 4, a);
+  };
+  Process spy(outsider_args(SEGWAY_SUPERVISOR_BIN, "outsider-supervisor", {}), loop.path("outsider-supervisor.log"));
+  Process rogue_ctl(outsider_args(SEGWAY_CONTROLLER_BIN, "outsider-controller",
+                                  {"--security-pki", rogue, "--controller-id", "1"}),
+                    loop.path("outsider-controller.log"));
+  net.start("8");
+  ASSERT_EQ(loop.plant->wait(120), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0) << loop.log("controller");
+  EXPECT_EQ(loop.supervisor->stop(), 0) << loop.log("supervisor");
+  EXPECT_EQ(spy.stop(), 0) << loop.log("outsider-supervisor");
+  EXPECT_EQ(rogue_ctl.stop(), 0) << loop.log("outsider-controller");
+
+  const auto s = loop.summary("plant"), c = loop.summary("controller"), sup = loop.summary("supervisor");
+  expect_upright(s);
+  EXPECT_FALSE(s["safe_stop"].get<bool>());
+  EXPECT_EQ(sup["safe_stop_reason"], "") << sup.dump(2);
+  const int published = s["states_published"].get<int>();
+  EXPECT_GT(sup["states_seen"].get<int>(), published / 2) << "the secured supervisor on its host saw the states";
+  if (kTimed) EXPECT_GT(s["commands_applied"].get<int>(), 0.9 * published) << "nearly every state answered";
+  // The outsiders were on the wire (their discovery and handshakes out, the loop's
+  // announcements in), so "nothing seen" is the security's doing, not a missing link.
+  const long long out_rx = net.hosts.rx_bytes("out"), out_tx = net.hosts.tx_bytes("out");
+  EXPECT_GT(out_rx, 10000) << "the outsiders sent onto the bridge";
+  EXPECT_GT(out_tx, 10000) << "the loop's traffic reached the outsiders' host";
+  // The outsiders: nothing seen, nothing written that the plant received.
+  const auto spy_s = loop.summary("outsider-supervisor"), rogue_s = loop.summary("outsider-controller");
+  EXPECT_EQ(spy_s["states_seen"].get<int>(), 0) << "without a certificate: no state";
+  EXPECT_EQ(spy_s["commands_seen"].get<int>(), 0) << "without a certificate: no command";
+  EXPECT_EQ(rogue_s["commands_sent"].get<int>(), 0) << "another CA's certificate: no state to answer";
+  EXPECT_LE(s["commands_on_wire"].get<std::uint64_t>(), c["commands_sent"].get<std::uint64_t>())
+      << "the plant received only the loop's controller's commands";
+  std::printf("secured netns loop: %d states, %d applied, rtt p50 %.0f us; outsider host: %lld bytes out, %lld in; "
+              "outsider supervisor saw %d states, the outsider controller (another CA) sent %d commands\n",
+              published, s["commands_applied"].get<int>(), s["rtt_us"]["p50"].get<double>(), out_rx, out_tx,
+              spy_s["states_seen"].get<int>(), rogue_s["commands_sent"].get<int>());
 }

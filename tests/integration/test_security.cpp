@@ -11,10 +11,12 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <tuple>
 
 #include "dds/participant.h"
 #include "fault_support.h"
 #include "loop_fixture.h"
+#include "pki.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 
@@ -24,15 +26,6 @@ namespace msg = segway::msg;
 namespace fs = std::filesystem;
 
 namespace {
-
-/// A PKI for one domain, in the test's folder.
-std::string make_pki(const Loop& loop, const std::string& name = "pki") {
-  const std::string dir = loop.path(name);
-  const std::string cmd = std::string(SEGWAY_SOURCE_DIR "/deploy/security/make-pki.sh ") + dir + " --domain " +
-                          std::to_string(loop.domain) + " >" + loop.path(name + ".log") + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << read_file(loop.path(name + ".log"));
-  return dir;
-}
 
 void secure(Loop& loop, const std::string& pki) {
   loop.common.insert(loop.common.end(), {"--qos-profile", "udp", "--security-pki", pki});
@@ -104,28 +97,123 @@ TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) 
   RecordProperty("plain_rtt_p50_us", std::to_string(p["rtt_us"]["p50"].get<double>()));
 }
 
-TEST(Security, AnOutsiderWithoutACertificateSeesNothingAndNothingItWritesIsApplied) {
-  Loop loop("security_outsider", 161, kNearUpright);
+namespace {
+/// The echoing attacker against a secured loop for 5 s: it reads nothing, and the plant
+/// applied only the controller's commands.
+void expect_outsider_changes_nothing(Loop& loop, const sd::Network& outsider, const char* who) {
   secure(loop, make_pki(loop));
   loop.start_loop("5");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::atomic<bool> stop{false};
   std::pair<std::uint64_t, std::uint64_t> got{0, 0};
-  std::thread attacker([&] { got = echo_attack(loop.domain, {}, stop); });
+  std::thread attacker([&] { got = echo_attack(loop.domain, outsider, stop); });
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));
   stop = true;
   attacker.join();
   const auto s = loop.summary("plant"), c = loop.summary("controller");
-  EXPECT_EQ(got.first, 0u) << "the outsider read no state";
+  EXPECT_EQ(got.first, 0u) << who << ": the outsider read no state";
   EXPECT_LE(s["commands_on_wire"].get<std::uint64_t>(), c["commands_sent"].get<std::uint64_t>())
       << "the plant received only the controller's commands";
-  for (const auto& [kind, n] : s["commands_rejected"].items()) EXPECT_LE(n.get<int>(), 20) << kind;
+  // What an outsider's command would be refused as (it reads no state, so it could only
+  // guess): none, in every build. Every command the plant refused is one of the controller's
+  // own that it did not apply: a bound from the run's own counts, in every build.
+  const auto& rejected = s["commands_rejected"];
+  for (const char* kind : {"non_finite", "out_of_range", "unknown_controller", "config_mismatch", "unknown_state"})
+    EXPECT_EQ(rejected[kind].get<int>(), 0) << kind;
+  std::uint64_t refused = 0;
+  for (const auto& [kind, n] : rejected.items()) refused += n.get<std::uint64_t>();
+  EXPECT_LE(refused + s["commands_applied"].get<std::uint64_t>(), c["commands_sent"].get<std::uint64_t>());
+  // How many of the controller's own answers came too late (stale) or behind a newer one
+  // (out of order) is timing: the sanitizer-slowed loop, or a frozen vCPU, makes more (41
+  // stale once under ASan). The release build's bound only.
+  if (kTimed)
+    for (const char* kind : {"stale", "out_of_order"}) EXPECT_LE(rejected[kind].get<int>(), 20) << kind;
   expect_upright(s);
-  std::printf("outsider without a certificate: %llu states seen, %llu commands written; the plant received %llu "
-              "commands, the controller sent %llu\n",
-              static_cast<unsigned long long>(got.first), static_cast<unsigned long long>(got.second),
+  std::printf("outsider %s: %llu states seen, %llu commands written; the plant received %llu commands, the "
+              "controller sent %llu\n",
+              who, static_cast<unsigned long long>(got.first), static_cast<unsigned long long>(got.second),
               static_cast<unsigned long long>(s["commands_on_wire"].get<std::uint64_t>()),
               static_cast<unsigned long long>(c["commands_sent"].get<std::uint64_t>()));
+}
+}  // namespace
+
+TEST(Security, AnOutsiderWithoutACertificateSeesNothingAndNothingItWritesIsApplied) {
+  Loop loop("security_outsider", 161, kNearUpright);
+  expect_outsider_changes_nothing(loop, {}, "without a certificate");
+}
+
+TEST(Security, AnOutsiderWithACertificateOfAnotherIdentityCaSeesNothingAndNothingItWritesIsApplied) {
+  // A complete PKI of its own (identity CA, permissions CA, governance and permissions for the
+  // same domain and topics): valid on its side, so its participant is created, but its
+  // certificate does not chain to the loop's identity CA, so every handshake fails.
+  Loop loop("security_other_ca", 164, kNearUpright);
+  const std::string rogue = make_pki(loop, "pki-rogue");
+  expect_outsider_changes_nothing(loop, sd::Network{{}, {}, {}, rogue, "controller"}, "with another CA's certificate");
+}
+
+TEST(Security, AServiceWithAnExpiredOrForeignIdentityCertificateIsRefusedAtStartWithExit2) {
+  Loop loop("security_identity", 165, {});
+  const std::string pki = make_pki(loop), rogue = make_pki(loop, "pki-rogue");
+  // Expired: re-issued by the PKI's own identity CA, same key and subject, valid in 2020 only.
+  const fs::path expired = fs::path(loop.path("pki-expired-identity"));
+  fs::copy(pki, expired, fs::copy_options::recursive);
+  ASSERT_EQ(expire_identity(expired.string(), "controller"), 0);
+  // Foreign: the controller's certificate and key of another PKI (another identity CA).
+  const fs::path foreign = fs::path(loop.path("pki-foreign-identity"));
+  fs::copy(pki, foreign, fs::copy_options::recursive);
+  for (const char* f : {"cert.pem", "key.pem"})
+    fs::copy_file(fs::path(rogue) / "controller" / f, foreign / "controller" / f, fs::copy_options::overwrite_existing);
+  for (const auto& [what, dir, reason] :
+       {std::tuple{"expired", expired, "expired at Jan  2 00:00:00 2020 GMT"},
+        std::tuple{"foreign", foreign, "is not signed by the identity CA"}}) {
+    Loop l(std::string("security_identity_") + what, 165, {});
+    secure(l, dir.string());
+    Process controller(l.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}), l.path("controller.log"));
+    EXPECT_EQ(controller.wait(20), 2) << what << ": " << l.log("controller");
+    const std::string log = l.log("controller");
+    EXPECT_NE(log.find("config error: dds.security.pki: the identity certificate"), std::string::npos) << what << ": " << log;
+    EXPECT_NE(log.find((dir / "controller/cert.pem").string()), std::string::npos) << what << ": the file is named: " << log;
+    EXPECT_NE(log.find(reason), std::string::npos) << what << ": the reason is named: " << log;
+    const auto at = log.find("config error:");
+    if (at != std::string::npos) std::printf("%s identity: %s\n", what, log.substr(at, log.find('\n', at) - at).c_str());
+  }
+}
+
+TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
+  // Access control refuses a writer the permissions do not grant, locally, when it is created:
+  // the controller may write segway/command only, the observer nothing at all. And what is
+  // granted is created (the check is not refusing everything).
+  Loop loop("security_grants", 166, {});
+  const std::string pki = make_pki(loop);
+  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
+  auto can_write = [&](const std::string& identity, const std::string& topic_name) {
+    sd::CountingWriterListener wl(topic_name, nullptr);
+    sd::Participant p(loop.domain, "udp", identity, sd::Network{{}, {}, {}, pki, identity});
+    sd::fdds::Topic* topic = nullptr;
+    if (topic_name == sd::kStateTopic)
+      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
+    else if (topic_name == sd::kCommandTopic)
+      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    else
+      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
+    try {
+      const std::string endpoint = topic_name == sd::kStateTopic ? "state" : topic_name == sd::kCommandTopic ? "command" : "safety";
+      auto* w = p.writer(topic, endpoint + ".writer", &wl, 0);
+      p.delete_writer(w);
+      return true;
+    } catch (const std::runtime_error&) {
+      return false;
+    }
+  };
+  EXPECT_TRUE(can_write("controller", sd::kCommandTopic)) << "its own topic";
+  EXPECT_FALSE(can_write("controller", sd::kStateTopic)) << "a controller may not pose as the plant";
+  EXPECT_FALSE(can_write("controller", sd::kSafetyTopic)) << "nor as the supervisor";
+  EXPECT_TRUE(can_write("plant", sd::kStateTopic));
+  EXPECT_FALSE(can_write("plant", sd::kCommandTopic));
+  EXPECT_TRUE(can_write("supervisor", sd::kSafetyTopic));
+  EXPECT_FALSE(can_write("supervisor", sd::kCommandTopic));
+  for (const std::string t : {sd::kStateTopic, sd::kCommandTopic, sd::kSafetyTopic})
+    EXPECT_FALSE(can_write("observer", t)) << "the observer writes nothing: " << t;
 }
 
 TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
