@@ -14,6 +14,8 @@ add_library(segway_core
   control/maxdoa.cpp
   control/law_factory.cpp
   control/control_law.cpp
+  control/rider.cpp
+  control/two_mode_law.cpp
   sim/simulator.cpp)
 add_library(segway::core ALIAS segway_core)
 target_include_directories(segway_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

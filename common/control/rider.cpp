@@ -1,0 +1,107 @@
+#include "control/rider.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "analysis/controllability.h"
+#include "control/law_factory.h"
+#include "control/two_mode_law.h"
+
+namespace segway {
+namespace {
+SegwayParams with_m2(SegwayParams p, double m2) {
+  p.m2 = m2;
+  return p;
+}
+
+void check(const RiderSpec& s) {
+  auto bad = [](const std::string& what) { throw std::invalid_argument("controller.rider: " + what); };
+  if (!(s.m2_min > 0) || !(s.m2_max > s.m2_min)) bad("the range needs 0 < m2_min < m2_max");
+  if (!(s.grid_kg > 0) || s.grid_kg > s.m2_max - s.m2_min) bad("grid_kg must be > 0 and within the range");
+  if (!(s.memory_s > 0)) bad("memory_s must be > 0");
+  if (!(s.max_rate_kg_s > 0)) bad("max_rate_kg_s must be > 0");
+  if (!(s.min_information >= 0)) bad("min_information must be >= 0");
+  if (!(s.information_floor > 0)) bad("information_floor must be > 0");
+}
+
+/// The model's residual r = A ω' + Bω² + ∂Π/∂φ + ∂Φ/∂ω − Q at state x with acceleration dw.
+Vector3 residual(const SegwayModel& m, const Vector6& x, const Vector3& dw, double u) noexcept {
+  const Vector3 phi = x.head<3>(), omega = x.tail<3>();
+  return m.mass_matrix(phi) * dw + m.velocity_terms(phi, omega) + m.potential_gradient(phi) +
+         m.dissipation_gradient(omega) - m.generalized_force(u, omega);
+}
+}  // namespace
+
+RiderEstimator::RiderEstimator(const SegwayParams& nominal, const RiderSpec& spec)
+    : spec_((check(spec), spec)),
+      model_a_(with_m2(nominal, 1.0)),
+      model_b_(with_m2(nominal, 2.0)),
+      a_(1.0),
+      b_(2.0),
+      fit_(NAN),
+      estimate_(std::clamp(nominal.m2, spec.m2_min, spec.m2_max)) {}
+
+void RiderEstimator::update(const Vector6& x_start, const Vector6& x_end, double u_held, double dt) noexcept {
+  if (!(dt > 0) || !std::isfinite(dt) || !std::isfinite(u_held) || !x_start.allFinite() || !x_end.allFinite()) return;
+  const Vector6 mid = 0.5 * (x_start + x_end);
+  const Vector3 dw = (x_end.tail<3>() - x_start.tail<3>()) / dt;
+  const Vector3 ra = residual(model_a_, mid, dw, u_held), rb = residual(model_b_, mid, dw, u_held);
+  const Vector3 g = (rb - ra) / (b_ - a_);
+  const Vector3 h = ra - a_ * g;
+  const double keep = std::exp(-dt / spec_.memory_s);
+  s_gg_ = keep * s_gg_ + g.squaredNorm();
+  s_gh_ = keep * s_gh_ + g.dot(h);
+  ++updates_;
+  // The fit is a ratio: old and new samples fade alike, so a weakly excited stretch still
+  // moves it towards what it says; only when nothing is excited at all (upright at rest,
+  // where every m2 fits) does it hold.
+  if (s_gg_ > spec_.information_floor) fit_ = -s_gh_ / s_gg_;
+  if (std::isfinite(fit_)) {
+    const double target = std::clamp(fit_, spec_.m2_min, spec_.m2_max);
+    const double step = spec_.max_rate_kg_s * dt;
+    estimate_ += std::clamp(target - estimate_, -step, step);
+  }
+}
+
+bool RiderEstimator::converged() const noexcept {
+  return std::isfinite(fit_) && s_gg_ > spec_.min_information &&
+         std::abs(std::clamp(fit_, spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
+}
+
+ScheduledLaw::ScheduledLaw(const SegwayParams& nominal, const ControllerSpec& spec, const RiderSpec& rider) {
+  check(rider);
+  const int n = static_cast<int>(std::ceil((rider.m2_max - rider.m2_min) / rider.grid_kg - 1e-9));
+  for (int i = 0; i <= n; ++i) {
+    const double m2 = std::min(rider.m2_min + i * rider.grid_kg, rider.m2_max);
+    const SegwayModel model(with_m2(nominal, m2));
+    const ControllabilityAnalysis a = analyze_controllability(model);
+    if (!a.strip && canonical_law_name(spec.law) == "maxdoa" && a.unstable_count == 2) {
+      laws_.push_back(std::make_unique<TwoModeLaw>(linearize(model), model.params().motor.u0, spec.maxdoa, spec.saturate));
+      families_.push_back("maxdoa-2");
+    } else {
+      laws_.push_back(make_control_law(model, spec));
+      families_.push_back(canonical_law_name(spec.law));
+    }
+    grid_.push_back(m2);
+  }
+  set_rider(nominal.m2);
+}
+
+void ScheduledLaw::set_rider(double m2) noexcept {
+  if (!std::isfinite(m2)) return;
+  m2_ = std::clamp(m2, grid_.front(), grid_.back());
+  std::size_t i = 0;
+  while (i + 2 < grid_.size() && grid_[i + 1] <= m2_) ++i;
+  lo_ = i;
+  w_ = grid_.size() < 2 ? 0.0 : (m2_ - grid_[i]) / (grid_[i + 1] - grid_[i]);
+}
+
+double ScheduledLaw::voltage(const Vector6& x) const noexcept {
+  const double u_lo = laws_[lo_]->voltage(x);
+  if (w_ <= 0 || lo_ + 1 >= laws_.size()) return u_lo;
+  return (1.0 - w_) * u_lo + w_ * laws_[lo_ + 1]->voltage(x);
+}
+
+}  // namespace segway

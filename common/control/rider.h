@@ -1,0 +1,93 @@
+#pragma once
+/// @file
+/// The rider the machine carries, followed while it balances (docs/controllers.md, "The
+/// rider online"): an estimate of the upper link's mass m2 from the states received and the
+/// voltages applied, and a law scheduled over the range of riders it was designed for.
+///
+/// The equations of motion (7) are linear in m2: every entry of the mass matrix, the
+/// velocity terms and the gravity gradient is a + b·m2 (eq. 14's coefficients). So, with the
+/// residual of the model at a sampled state,
+///     r(m2) = A(φ; m2) ω' + B(φ, ω; m2) + ∂Π/∂φ(φ; m2) + ∂Φ/∂ω(ω) − Q(u, ω) = h + m2·g,
+/// m2 is a scalar least-squares fit of r = 0 over the recent samples (exponential
+/// forgetting), with ω' from the difference of consecutive states and the state and the
+/// voltage held in between at the midpoint. Everything is precomputed at construction: the
+/// updates and the law's voltage allocate nothing and take no lock.
+
+#include <memory>
+#include <vector>
+
+#include "control/control_law.h"
+#include "control/controller_spec.h"
+#include "model/segway_model.h"
+
+namespace segway {
+
+struct RiderSpec {
+  double m2_min = 35.0;      ///< the lightest rider the schedule covers [kg]
+  double m2_max = 125.0;     ///< the heaviest [kg]
+  double grid_kg = 5.0;      ///< the schedule's spacing [kg]
+  double memory_s = 0.5;     ///< forgetting time constant of the fit [s]
+  double max_rate_kg_s = 1000.0;  ///< the fastest the law's rider may change [kg/s]
+  double min_information = 2.0;  ///< Σ|g|² (forgotten) from which the fit counts as converged
+  double information_floor = 1e-5;  ///< below it the data says nothing (at rest upright): the fit holds
+};
+
+/// The recursive fit of m2. One thread (the controller's law thread).
+class RiderEstimator {
+ public:
+  /// @throws std::invalid_argument on a spec out of range.
+  RiderEstimator(const SegwayParams& nominal, const RiderSpec& spec);
+
+  /// One period: the states at its start and end, dt apart, and the voltage held in it.
+  /// A non-finite input or dt ≤ 0 is skipped.
+  void update(const Vector6& x_start, const Vector6& x_end, double u_held, double dt) noexcept;
+
+  /// The rider for the law: the fit, slewed at most max_rate_kg_s and within [m2_min, m2_max].
+  double estimate() const noexcept { return estimate_; }
+  /// The unslewed least-squares value (NaN before any information).
+  double fit() const noexcept { return fit_; }
+  /// The information the fit has now (Σ|g|², forgotten).
+  double information() const noexcept { return s_gg_; }
+  /// Enough information, and the slewed estimate has reached the fit (within 1 kg).
+  bool converged() const noexcept;
+  std::uint64_t updates() const noexcept { return updates_; }
+  const RiderSpec& spec() const noexcept { return spec_; }
+
+ private:
+  RiderSpec spec_;
+  SegwayModel model_a_, model_b_;  ///< the model at m2 = a and m2 = b: the residual's two points
+  double a_, b_;
+  double s_gg_ = 0, s_gh_ = 0;
+  double fit_;
+  double estimate_;
+  std::uint64_t updates_ = 0;
+};
+
+/// The configured law at each m2 of a grid over the rider range, blended linearly between the
+/// two nearest: where the linearisation has one unstable mode the configured law (maxdoa's
+/// strip needs exactly one), where it has two LQR (controller.lqr), which stabilises either.
+class ScheduledLaw final : public ControlLaw {
+ public:
+  /// @throws std::invalid_argument on a range the model refuses.
+  ScheduledLaw(const SegwayParams& nominal, const ControllerSpec& spec, const RiderSpec& rider);
+
+  /// The rider the law is for from now on (clamped to the range). Same thread as voltage().
+  void set_rider(double m2) noexcept;
+  double rider() const noexcept { return m2_; }
+
+  double voltage(const Vector6& x) const noexcept override;
+
+  /// The grid, and which family each point uses ("maxdoa", "lqr", ...).
+  const std::vector<double>& grid() const { return grid_; }
+  const std::vector<std::string>& families() const { return families_; }
+
+ private:
+  std::vector<double> grid_;
+  std::vector<std::string> families_;
+  std::vector<std::unique_ptr<ControlLaw>> laws_;
+  double m2_ = 0;
+  std::size_t lo_ = 0;
+  double w_ = 0;  ///< weight of laws_[lo_ + 1]
+};
+
+}  // namespace segway

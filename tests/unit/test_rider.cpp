@@ -1,0 +1,231 @@
+// The rider online: the recursive fit of m2 from states and voltages, the law scheduled over
+// the rider range, and both together in the sampled loop against a plant whose rider is not
+// the configured one (40 ... 120 kg), and a rider who steps on mid-run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <vector>
+
+#include "alloc_counter.h"
+#include "control/law_factory.h"
+#include "control/rider.h"
+#include "control/two_mode_law.h"
+#include "analysis/linearization.h"
+#include "sim/simulator.h"
+
+using namespace segway;
+
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;  // degrees to radians
+constexpr double kPeriod = 1e-3;
+
+SegwayParams rider(double m2) {
+  SegwayParams p;
+  p.m2 = m2;
+  return p;
+}
+
+struct LoopRun {
+  double final_phi1_deg = NAN, final_phi2_deg = NAN, max_phi1_deg = 0;
+  double estimate_at_5s = NAN, final_estimate = NAN;
+  double first_within_5pct_s = NAN;  ///< from the start (or the step) on
+  bool fell = false;
+};
+
+/// The 1 kHz sampled loop: the controller configured for the paper's rider (50 kg), the plant
+/// with `truth` (and from `step_t` on `truth_after`). online: estimate and schedule; else the
+/// fixed nominal law.
+LoopRun run_loop(double truth, bool online, double seconds = 10.0, double step_t = INFINITY, double truth_after = NAN) {
+  const SegwayParams nominal;
+  const ControllerSpec spec;
+  const RiderSpec rs;
+  ScheduledLaw scheduled(nominal, spec, rs);
+  const auto fixed = make_control_law(SegwayModel(nominal), spec);
+  RiderEstimator est(nominal, rs);
+  const SegwayModel plant(rider(truth));
+  const SegwayModel plant_after(rider(std::isfinite(truth_after) ? truth_after : truth));
+  Simulator sim(plant, {}), sim_after(plant_after, {});
+  Simulator* s = &sim;
+  Vector6 x0 = Vector6::Zero();
+  x0[kPhi1] = 5.0 * kDeg;
+  sim.reset(0.0, x0);
+  LoopRun r;
+  const long steps = std::lround(seconds / kPeriod);
+  double target = truth;
+  double since = 0.0;
+  for (long k = 0; k < steps; ++k) {
+    const double t = k * kPeriod;
+    if (t >= step_t && s == &sim) {
+      sim_after.reset(sim.time(), sim.state());
+      s = &sim_after;
+      target = truth_after;
+      since = t;
+      r.first_within_5pct_s = NAN;
+    }
+    const Vector6 x = s->state();
+    const double u = saturate(online ? scheduled.voltage(x) : fixed->voltage(x), nominal.motor.u0);
+    if (s->step(u, kPeriod) != StepStatus::kOk) {
+      r.fell = true;
+      return r;
+    }
+    const Vector6 x1 = s->state();
+    if (online) {
+      est.update(x, x1, u, kPeriod);
+      scheduled.set_rider(est.estimate());
+    }
+    r.max_phi1_deg = std::max(r.max_phi1_deg, std::abs(x1[kPhi1]) / kDeg);
+    if (std::abs(x1[kPhi1]) > 1.4 || std::abs(x1[kPhi2]) > 1.4) {
+      r.fell = true;
+      return r;
+    }
+    const bool within = std::abs(est.estimate() - target) < 0.05 * target;
+    if (within && std::isnan(r.first_within_5pct_s)) r.first_within_5pct_s = t - since;
+    if (!within) r.first_within_5pct_s = NAN;
+    if (std::abs(t - (since + 5.0)) < 0.5 * kPeriod) r.estimate_at_5s = est.estimate();
+  }
+  r.final_phi1_deg = s->state()[kPhi1] / kDeg;
+  r.final_phi2_deg = s->state()[kPhi2] / kDeg;
+  r.final_estimate = est.estimate();
+  return r;
+}
+}  // namespace
+
+TEST(Rider, TheFitRecoversTheRiderFromAnExcitedTrajectoryExactly) {
+  // Open loop, a voltage that moves everything: the fit of noise-free samples is the truth.
+  for (const double truth : {40.0, 50.0, 80.0, 120.0}) {
+    const SegwayModel plant(rider(truth));
+    Simulator sim(plant, {});
+    Vector6 x0 = Vector6::Zero();
+    x0[kPhi1] = 0.05;
+    sim.reset(0.0, x0);
+    RiderEstimator est(SegwayParams{}, RiderSpec{});
+    for (int k = 0; k < 300; ++k) {
+      const double u = 5.0 * std::sin(0.05 * k);
+      const Vector6 x = sim.state();
+      ASSERT_EQ(sim.step(u, kPeriod), StepStatus::kOk);
+      est.update(x, sim.state(), u, kPeriod);
+    }
+    EXPECT_NEAR(est.fit(), truth, 0.01 * truth) << "the least-squares fit";
+    EXPECT_GT(est.information(), RiderSpec{}.min_information);
+  }
+}
+
+TEST(Rider, AtRestTheDataSaysNothingAndTheEstimateStays) {
+  RiderEstimator est(SegwayParams{}, RiderSpec{});
+  const Vector6 upright = Vector6::Zero();
+  for (int k = 0; k < 2000; ++k) est.update(upright, upright, 0.0, kPeriod);
+  EXPECT_EQ(est.estimate(), 50.0);
+  EXPECT_TRUE(std::isnan(est.fit()));
+  EXPECT_FALSE(est.converged());
+  Vector6 bad = Vector6::Zero();
+  bad[kPhi1] = NAN;
+  est.update(upright, bad, 0.0, kPeriod);
+  est.update(upright, upright, 0.0, -1.0);
+  EXPECT_EQ(est.updates(), 2000u) << "a non-finite state or dt <= 0 is skipped";
+}
+
+TEST(Rider, TheScheduleUsesMaxdoaForOneUnstableModeAndItsTwoModeFormForTwo) {
+  ScheduledLaw law(SegwayParams{}, ControllerSpec{}, RiderSpec{});
+  ASSERT_EQ(law.grid().front(), 35.0);
+  ASSERT_EQ(law.grid().back(), 125.0);
+  for (std::size_t i = 0; i < law.grid().size(); ++i)
+    EXPECT_EQ(law.families()[i], law.grid()[i] < 57.5 ? "maxdoa" : "maxdoa-2") << law.grid()[i];
+  // At a grid point the scheduled law is that point's law; in between a blend, continuous.
+  law.set_rider(50.0);
+  const auto nominal = make_control_law(SegwayModel(SegwayParams{}), ControllerSpec{});
+  Vector6 x = Vector6::Zero();
+  x[kPhi1] = 0.02;
+  x[kOmega0] = 0.3;
+  EXPECT_DOUBLE_EQ(law.voltage(x), nominal->voltage(x));
+  // Between two grid points the voltage is the straight blend of theirs: continuous in the
+  // rider, never outside the two.
+  for (std::size_t i = 0; i + 1 < law.grid().size(); ++i) {
+    law.set_rider(law.grid()[i]);
+    const double u_lo = law.voltage(x);
+    law.set_rider(law.grid()[i + 1]);
+    const double u_hi = law.voltage(x);
+    for (const double a : {0.25, 0.5, 0.75}) {
+      law.set_rider(law.grid()[i] + a * (law.grid()[i + 1] - law.grid()[i]));
+      EXPECT_NEAR(law.voltage(x), (1 - a) * u_lo + a * u_hi, 1e-9) << law.grid()[i] << " + " << a;
+    }
+  }
+  law.set_rider(1000.0);
+  EXPECT_EQ(law.rider(), 125.0) << "clamped to the range";
+}
+
+TEST(Rider, TheEstimateAndTheScheduledLawAllocateNothing) {
+  ScheduledLaw law(SegwayParams{}, ControllerSpec{}, RiderSpec{});
+  RiderEstimator est(SegwayParams{}, RiderSpec{});
+  Vector6 a = Vector6::Zero(), b = Vector6::Zero();
+  a[kPhi1] = 0.03;
+  b[kPhi1] = 0.031;
+  b[kOmega1] = 0.5;
+  test::AllocationCounter guard;
+  double sum = 0;
+  for (int k = 0; k < 1000; ++k) {
+    est.update(a, b, 3.0, kPeriod);
+    law.set_rider(est.estimate());
+    sum += law.voltage(b);
+  }
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+TEST(Rider, WithoutTheEstimateTheNominalLawCannotHoldAHeavierRider) {
+  // The finding, as the baseline the online law is measured against.
+  const LoopRun r = run_loop(60.0, false);
+  ASSERT_FALSE(r.fell);
+  EXPECT_GT(std::abs(r.final_phi1_deg), 5.0) << "it settles leaning";
+}
+
+TEST(Rider, EveryRiderFrom40To120KgIsHeldUprightAndEstimatedWithin5PercentIn5s) {
+  for (const double truth : {40.0, 60.0, 80.0, 100.0, 120.0}) {
+    const LoopRun r = run_loop(truth, true);
+    std::printf("rider %.0f kg: final phi1 %.3f deg, phi2 %.3f deg, max |phi1| %.2f deg, estimate %.2f kg at 5 s, "
+                "%.2f kg at the end, within 5 %% after %.2f s\n",
+                truth, r.final_phi1_deg, r.final_phi2_deg, r.max_phi1_deg, r.estimate_at_5s, r.final_estimate,
+                r.first_within_5pct_s);
+    ASSERT_FALSE(r.fell) << truth;
+    EXPECT_LT(std::abs(r.final_phi1_deg), 0.5) << truth;
+    EXPECT_LT(std::abs(r.final_phi2_deg), 0.5) << truth;
+    EXPECT_LE(r.first_within_5pct_s, 5.0) << truth;
+    EXPECT_NEAR(r.final_estimate, truth, 0.05 * truth) << truth;
+  }
+}
+
+TEST(Rider, ARiderSteppingOnMidRunIsCaught) {
+  // 50 kg, then 80 kg from t = 4 s, the law configured for 50.
+  const LoopRun r = run_loop(50.0, true, 12.0, 4.0, 80.0);
+  std::printf("rider step 50 -> 80 kg at 4 s: final phi1 %.3f deg, max |phi1| %.2f deg, estimate %.2f kg, within 5 %% "
+              "%.2f s after the step\n",
+              r.final_phi1_deg, r.max_phi1_deg, r.final_estimate, r.first_within_5pct_s);
+  ASSERT_FALSE(r.fell);
+  EXPECT_LT(std::abs(r.final_phi1_deg), 0.5);
+  EXPECT_NEAR(r.final_estimate, 80.0, 4.0);
+  EXPECT_LE(r.first_within_5pct_s, 5.0);
+}
+
+TEST(TwoModeLaw, MovesOnlyTheTwoUnstableEigenvaluesAndTheWheelsZero) {
+  for (const double m2 : {60.0, 80.0, 100.0}) {
+    const SegwayModel model(rider(m2));
+    const LinearModel lin = linearize(model);
+    const MaxDoaSpec spec;
+    const TwoModeLaw law(lin, 24.0, spec, false);
+    const Eigen::VectorXcd open = lin.A.eigenvalues();
+    const Eigen::VectorXcd closed = (lin.A - lin.B * law.linear_gain()).eigenvalues();
+    std::vector<std::complex<double>> want;
+    for (const auto& l : open)
+      if (l.real() < -1e-9) want.push_back(l);  // the four stable ones stay
+    want.insert(want.end(), {-spec.unstable_rate, -0.5 * spec.unstable_rate, -spec.wheel_rate});
+    ASSERT_EQ(want.size(), 6u) << m2 << ": two unstable, one zero, three stable";
+    for (const auto& w : want) {
+      double nearest = INFINITY;
+      for (const auto& c : closed) nearest = std::min(nearest, std::abs(c - w));
+      EXPECT_LT(nearest, 1e-6 * (1 + std::abs(w))) << m2 << ": " << w;
+    }
+  }
+  EXPECT_THROW(TwoModeLaw(linearize(SegwayModel(SegwayParams{})), 24.0, MaxDoaSpec{}, true), std::domain_error)
+      << "the paper's plant has one unstable mode";
+}
