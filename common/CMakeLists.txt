@@ -6,6 +6,7 @@ add_library(segway_core
   analysis/linearization.cpp
   analysis/frobenius.cpp
   analysis/controllability.cpp
+  analysis/null_controllable.cpp
   analysis/lyapunov.cpp
   analysis/basin.cpp
   analysis/envelope.cpp

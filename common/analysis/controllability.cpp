@@ -2,8 +2,100 @@
 
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
+#include <utility>
 
 namespace segway {
+
+namespace {
+std::string eigenvalue_text(std::complex<double> l) {
+  std::ostringstream s;
+  s.precision(4);
+  s << l.real();
+  if (l.imag() != 0) s << " ± " << std::abs(l.imag()) << "i";
+  return s.str();
+}
+
+/// The region of two unstable modes i, j (a real pair, or a conjugate pair) of A, whose left
+/// eigenvectors are the columns of V. Sets out.region or out.region_reason.
+void build_two_mode_region(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& B,
+                           double u0, Eigen::Index phi1_index, Eigen::Index omega1_index, const Eigen::MatrixXcd& V,
+                           Eigen::Index i, Eigen::Index j, ControllabilityAnalysis& out) {
+  const std::complex<double> li = out.eigenvalues[i], lj = out.eigenvalues[j];
+  const double b_scale = B.norm();
+  const bool pair = li.imag() != 0.0;
+  // E0 with E0·A = Λ0·E0: two real left eigenvectors, or the real and imaginary parts of one
+  // complex v (Aᵀv = λv gives Aᵀv_r = σv_r − ωv_i, Aᵀv_i = ωv_r + σv_i).
+  Eigen::MatrixXd E0(2, A.cols());
+  if (pair) {
+    const Eigen::Index k = li.imag() > 0 ? i : j;
+    const Eigen::VectorXcd v = V.col(k);
+    if (std::abs(v.dot(B.cast<std::complex<double>>())) <= 1e-9 * v.norm() * b_scale) {
+      out.region_reason = "the unstable pair " + eigenvalue_text(li) + " 1/s is not controllable (e·B = 0)";
+      return;
+    }
+    E0.row(0) = v.real().transpose();
+    E0.row(1) = v.imag().transpose();
+  } else {
+    for (const auto& [row, k] : {std::pair{0, i}, std::pair{1, j}}) {
+      const Eigen::VectorXd v = V.col(k).real();
+      if (std::abs(v.dot(B)) <= 1e-9 * v.norm() * b_scale) {
+        out.region_reason =
+            "the unstable eigenvalue " + eigenvalue_text(out.eigenvalues[k]) + " 1/s is not controllable (e·B = 0)";
+        return;
+      }
+      E0.row(row) = v.transpose();
+    }
+  }
+  // Orthonormal rows spanning the same subspace: E0ᵀ = QR, E = Qᵀ, Λ = E A Eᵀ.
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(E0.transpose());
+  const Eigen::MatrixXd R = qr.matrixQR().topRows(2).triangularView<Eigen::Upper>();
+  if (std::abs(R(1, 1)) < 1e-8 * std::abs(R(0, 0))) {
+    out.region_reason = "the two unstable eigenvalues " + eigenvalue_text(li) + " and " + eigenvalue_text(lj) +
+                        " share an eigenvector (a repeated eigenvalue): not supported";
+    return;
+  }
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(A.cols(), 2);
+  const Eigen::MatrixXd E = Q.transpose();
+  const Eigen::Matrix2d Lambda = E * A * E.transpose();
+  if ((E * A - Lambda * E).norm() > 1e-7 * (1.0 + A.norm()))
+    throw std::logic_error("controllability: the unstable left subspace is not invariant");
+  ControllabilityRegion r;
+  r.modes = 2;
+  r.unstable_eigenvalues = {li, lj};
+  if (r.unstable_eigenvalues[0].real() > r.unstable_eigenvalues[1].real())
+    std::swap(r.unstable_eigenvalues[0], r.unstable_eigenvalues[1]);
+  if (pair && r.unstable_eigenvalues[0].imag() < 0) std::swap(r.unstable_eigenvalues[0], r.unstable_eigenvalues[1]);
+  r.e1 = E.row(0).transpose();
+  r.e2 = E.row(1).transpose();
+  try {
+    r.plane.emplace(Lambda, E * B, u0);
+  } catch (const std::invalid_argument& e) {
+    out.region_reason = e.what();
+    return;
+  }
+  auto extent = [&](Eigen::Index index) {
+    const double g = r.plane->gauge(Eigen::Vector2d(r.e1[index], r.e2[index]));
+    return g > 0 ? 1.0 / g : std::numeric_limits<double>::infinity();
+  };
+  r.limit_angle = extent(phi1_index);
+  r.limit_rate = extent(omega1_index);
+  const double det = r.e1[phi1_index] * r.e2[omega1_index] - r.e1[omega1_index] * r.e2[phi1_index];
+  r.area_phi1_omega1 = det != 0 ? r.plane->area() / std::abs(det) : std::numeric_limits<double>::infinity();
+  out.region = std::move(r);
+}
+}  // namespace
+
+ControllabilityRegion ControllabilityRegion::from_strip(const ControllabilityStrip& strip) {
+  ControllabilityRegion r;
+  r.modes = 1;
+  r.unstable_eigenvalues = {strip.lambda1};
+  r.e1 = strip.e;
+  r.bound = strip.bound;
+  r.limit_angle = strip.limit_angle;
+  r.limit_rate = strip.limit_rate;
+  return r;
+}
 
 ControllabilityAnalysis analyze_controllability(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                                 const Eigen::Ref<const Eigen::VectorXd>& B, double u0,
@@ -15,22 +107,35 @@ ControllabilityAnalysis analyze_controllability(const Eigen::Ref<const Eigen::Ma
   out.eigenvalues = es.eigenvalues();
   // The cyclic φ0 gives a zero eigenvalue that rounding can push to ±ε‖A‖.
   tolerance = std::max(tolerance, 1e-10 * A.norm());
-  Eigen::Index unstable = -1;
+  std::vector<Eigen::Index> unstable_modes;
   for (Eigen::Index i = 0; i < out.eigenvalues.size(); ++i) {
     if (out.eigenvalues[i].real() > tolerance) {
       ++out.unstable_count;
-      unstable = i;
+      unstable_modes.push_back(i);
     }
   }
+  if (out.unstable_count == 2)
+    build_two_mode_region(A, B, u0, phi1_index, omega1_index, es.eigenvectors(), unstable_modes[0], unstable_modes[1],
+                          out);
   if (out.unstable_count != 1) {
     std::ostringstream msg;
     msg << out.unstable_count << " unstable eigenvalues: the strip |e·q| < u0|β|/λ1 needs exactly one";
     out.reason = msg.str();
+    if (out.unstable_count != 2) {
+      std::ostringstream r;
+      r << out.unstable_count << " unstable eigenvalues";
+      for (std::size_t k = 0; k < unstable_modes.size(); ++k)
+        r << (k ? ", " : " (") << eigenvalue_text(out.eigenvalues[unstable_modes[k]]) << (k + 1 == unstable_modes.size() ? " 1/s)" : "");
+      r << ": the null-controllable region is computed for one or two";
+      out.region_reason = r.str();
+    }
     return out;
   }
+  const Eigen::Index unstable = unstable_modes.front();
   const std::complex<double> lambda = out.eigenvalues[unstable];
   if (std::abs(lambda.imag()) > tolerance) {
     out.reason = "the unstable eigenvalue is complex";
+    out.region_reason = out.reason;
     return out;
   }
   ControllabilityStrip s;
@@ -43,12 +148,14 @@ ControllabilityAnalysis analyze_controllability(const Eigen::Ref<const Eigen::Ma
   }
   if (s.beta <= tolerance) {
     out.reason = "the unstable mode is not controllable (e·B = 0)";
+    out.region_reason = "the unstable eigenvalue " + eigenvalue_text(lambda) + " 1/s is not controllable (e·B = 0)";
     return out;
   }
   s.bound = u0 * s.beta / s.lambda1;
   s.limit_angle = s.bound / std::abs(s.e[phi1_index]);
   s.limit_rate = s.bound / std::abs(s.e[omega1_index]);
   out.strip = s;
+  out.region = ControllabilityRegion::from_strip(s);
   return out;
 }
 

@@ -3,12 +3,16 @@
 /// The controllability domain of the bounded-voltage system (Fig. 2) and the limit angle
 /// φ1⁰ (Fig. 3).
 
+#include <complex>
+#include <limits>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Dense>
 
 #include "analysis/linearization.h"
+#include "analysis/null_controllable.h"
 
 namespace segway {
 
@@ -28,15 +32,58 @@ struct ControllabilityStrip {
   double margin(const Eigen::MatrixBase<Derived>& q) const { return std::abs(e.dot(q)) / bound; }
 };
 
-/// The spectrum and, when it has exactly one unstable eigenvalue, the strip.
+/// The linear null-controllable region for one or two unstable modes: the states q from which
+/// some |u| ≤ u0 brings the linearisation to 0. The stable and marginally stable modes (the
+/// wheel's cyclic 0) never limit that, so it is a cylinder over the unstable modal coordinates
+/// z = E q, E with orthonormal rows spanning the left invariant subspace of the unstable
+/// eigenvalues (E A = Λ E, z' = Λ z + b u, b = E B):
+/// - one mode: the strip |e·q| < u0|β|/λ1 (E = eᵀ), exactly ControllabilityStrip;
+/// - two modes (real, or a complex pair): z in the bounded convex region NullControllableRegion2.
+/// docs/controllers.md derives it.
+struct ControllabilityRegion {
+  int modes = 0;                                           ///< 1 or 2
+  std::vector<std::complex<double>> unstable_eigenvalues;  ///< ascending real part
+  Eigen::VectorXd e1, e2;   ///< the rows of E (e2 empty for one mode)
+  double bound = 0;         ///< one mode: u0|β|/λ1, the strip's half-width in z
+  std::optional<NullControllableRegion2> plane;  ///< two modes: the region of z
+  double limit_angle = 0;   ///< the largest φ1 inside, the other states zero [rad]
+  double limit_rate = 0;    ///< the largest ω1 inside, the other states zero [rad/s]
+  /// The area of the region in the (φ1, ω1) plane, other states zero [rad²/s]: infinite for
+  /// the strip (a band), area(C)/|det M| for two modes, M the 2×2 map (φ1, ω1) → z.
+  double area_phi1_omega1 = std::numeric_limits<double>::infinity();
+
+  /// < 1 inside, 1 on the boundary, > 1 where no admissible voltage can recover: one mode
+  /// |e·q|/bound (the strip's margin, bit for bit), two modes the gauge of z = E q.
+  template <class Derived>
+  double margin(const Eigen::MatrixBase<Derived>& q) const {
+    if (modes == 1) return std::abs(e1.dot(q)) / bound;
+    return plane->gauge(Eigen::Vector2d(e1.dot(q), e2.dot(q)));
+  }
+  /// The voltage that drives the margin down fastest: one mode −u0·sign(e·q) (−u0 at e·q = 0,
+  /// as the domain search has it), two modes −u0·sign(∇gauge·b).
+  template <class Derived>
+  double steepest_voltage(const Eigen::MatrixBase<Derived>& q, double u0) const {
+    if (modes == 1) return e1.dot(q) >= 0 ? -u0 : u0;
+    return plane->steepest_input(Eigen::Vector2d(e1.dot(q), e2.dot(q)));
+  }
+
+  /// The strip as a region (e1 = e, bound = the strip's): every margin is the strip's.
+  static ControllabilityRegion from_strip(const ControllabilityStrip& strip);
+};
+
+/// The spectrum, the strip when it has exactly one unstable eigenvalue, and the null-controllable
+/// region when it has one or two.
 struct ControllabilityAnalysis {
   Eigen::VectorXcd eigenvalues;               ///< all eigenvalues of A
   int unstable_count = 0;                     ///< eigenvalues with Re λ > tolerance
   std::optional<ControllabilityStrip> strip;  ///< present iff unstable_count == 1 and λ1 real
   std::string reason;                         ///< why strip is absent, empty otherwise
+  std::optional<ControllabilityRegion> region;  ///< present iff 1 or 2 unstable modes, all controllable
+  std::string region_reason;                    ///< why region is absent (names the count or the mode), empty otherwise
 };
 
-/// Counts unstable eigenvalues (Re λ > max(tolerance, 1e-10‖A‖)); builds the strip when there is exactly one.
+/// Counts unstable eigenvalues (Re λ > max(tolerance, 1e-10‖A‖)); builds the strip when there is
+/// exactly one, and the null-controllable region when there are one or two.
 /// @param phi1_index, omega1_index  where φ1 and ω1 sit in q (1 and n+1 for n DoF).
 ControllabilityAnalysis analyze_controllability(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                                 const Eigen::Ref<const Eigen::VectorXd>& B, double u0,

@@ -4,7 +4,7 @@ include(GoogleTest)
 add_library(segway_alloc_counter STATIC ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
 target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tests/support)
 
-add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_config_fuzz.cpp test_allocation.cpp test_maxdoa.cpp
+add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_config_fuzz.cpp test_allocation.cpp test_maxdoa.cpp test_null_controllable.cpp
                                  test_integrators.cpp
                                  test_rt.cpp)
 target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt
