@@ -32,7 +32,7 @@ void parallel_points(const SegwayModel& model, const SimulatorOptions& options, 
   if (progress) progress(total, total);
 }
 
-std::vector<BasinPoint> grid_points(const ControllabilityStrip& strip, const BasinGrid& grid) {
+std::vector<BasinPoint> grid_points(const ControllabilityRegion& region, const BasinGrid& grid) {
   if (grid.n_phi1 < 2 || grid.n_omega1 < 2) throw std::invalid_argument("basin grid needs at least 2x2 points");
   if (!(grid.horizon > 0)) throw std::invalid_argument("basin horizon must be > 0");
   std::vector<BasinPoint> points(static_cast<size_t>(grid.n_phi1 * grid.n_omega1));
@@ -41,7 +41,7 @@ std::vector<BasinPoint> grid_points(const ControllabilityStrip& strip, const Bas
       BasinPoint& p = points[static_cast<size_t>(j * grid.n_phi1 + i)];
       p.phi1 = grid.phi1_min + (grid.phi1_max - grid.phi1_min) * i / (grid.n_phi1 - 1);
       p.omega1 = grid.omega1_min + (grid.omega1_max - grid.omega1_min) * j / (grid.n_omega1 - 1);
-      p.inside_strip = strip.margin(start_state(p)) < 1.0;
+      p.inside_strip = region.margin(start_state(p)) < 1.0;
       p.result = BasinResult::kTimeout;
     }
   return points;
@@ -56,11 +56,17 @@ Vector6 start_state(const BasinPoint& p) {
 }
 
 BasinGrid BasinGrid::around(const ControllabilityStrip& strip, int n_phi1, int n_omega1, double scale) {
+  return around(ControllabilityRegion::from_strip(strip), n_phi1, n_omega1, scale);
+}
+
+BasinGrid BasinGrid::around(const ControllabilityRegion& region, int n_phi1, int n_omega1, double scale) {
+  if (!(std::isfinite(region.limit_angle) && std::isfinite(region.limit_rate)))
+    throw std::invalid_argument("basin grid: the region does not cross the phi1 or omega1 axis");
   BasinGrid g;
-  g.phi1_min = -scale * strip.limit_angle;
-  g.phi1_max = scale * strip.limit_angle;
-  g.omega1_min = -scale * strip.limit_rate;
-  g.omega1_max = scale * strip.limit_rate;
+  g.phi1_min = -scale * region.limit_angle;
+  g.phi1_max = scale * region.limit_angle;
+  g.omega1_min = -scale * region.limit_rate;
+  g.omega1_max = scale * region.limit_rate;
   g.n_phi1 = n_phi1;
   g.n_omega1 = n_omega1;
   return g;
@@ -138,8 +144,14 @@ BasinResult simulate_to_success(Simulator& sim, const ControlLaw& law, const Suc
 BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityStrip& strip,
                        const BasinGrid& grid, const SimulatorOptions& sim_options, const Progress& progress,
                        const SuccessLimits& limits) {
+  return compute_basin(model, law, ControllabilityRegion::from_strip(strip), grid, sim_options, progress, limits);
+}
+
+BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityRegion& region,
+                       const BasinGrid& grid, const SimulatorOptions& sim_options, const Progress& progress,
+                       const SuccessLimits& limits) {
   BasinMap map;
-  map.points = grid_points(strip, grid);
+  map.points = grid_points(region, grid);
   map.success_set = make_success_set(model, law, limits);
   parallel_points(model, sim_options, int(map.points.size()), grid.threads, progress, [&](int idx, Simulator& sim) {
     BasinPoint& p = map.points[static_cast<size_t>(idx)];
@@ -157,12 +169,19 @@ BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const Co
 DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
                          const ControllabilityStrip& strip, const BasinGrid& grid, const DomainSearch& search,
                          const SimulatorOptions& sim_options, const Progress& progress, const SuccessLimits& limits) {
+  return compute_domain(model, finishers, ControllabilityRegion::from_strip(strip), grid, search, sim_options, progress,
+                        limits);
+}
+
+DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
+                         const ControllabilityRegion& region, const BasinGrid& grid, const DomainSearch& search,
+                         const SimulatorOptions& sim_options, const Progress& progress, const SuccessLimits& limits) {
   if (finishers.empty()) throw std::invalid_argument("the domain search needs at least one finishing law");
   if (!(search.bang_step > 0) || search.bang_max < 0) throw std::invalid_argument("bang_step must be > 0, bang_max >= 0");
   std::vector<SuccessSet> sets;
   for (const ControlLaw* law : finishers) sets.push_back(make_success_set(model, *law, limits));
   DomainMap map;
-  map.points = grid_points(strip, grid);
+  map.points = grid_points(region, grid);
   const double u0 = model.params().motor.u0;
   const int n_bang = int(std::floor(search.bang_max / search.bang_step + 1e-9));
   parallel_points(model, sim_options, int(map.points.size()), grid.threads, progress, [&](int idx, Simulator& sim) {
@@ -180,13 +199,18 @@ DomainMap compute_domain(const SegwayModel& model, const std::vector<const Contr
       p.result = BasinResult::kSuccess;
       return;
     }
-    const double z_sign = strip.e.dot(x0) >= 0 ? 1.0 : -1.0;
-    for (int s = 0; s < (search.both_signs ? 2 : 1); ++s) {
-      const double u = -(s == 0 ? z_sign : -z_sign) * u0;
+    // The constant bang that lowers the margin at x0 (one mode: −u0·sign(e·q0)), its opposite,
+    // and with two modes the bang that re-chooses its sign every step (sequence 2).
+    const double u_first = region.steepest_voltage(x0, u0);
+    const int sequences = (search.both_signs ? 2 : 1) + (region.modes == 2 && search.steepest ? 1 : 0);
+    for (int s = 0; s < sequences; ++s) {
+      const bool steepest = s == (search.both_signs ? 2 : 1);
+      const double u_const = s == 0 ? u_first : -u_first;
       // Integrate the bang phase once, handing each intermediate state to the finishers.
       Vector6 x = x0;
       for (int b = 1; b <= n_bang; ++b) {
         sim.reset(0.0, x);
+        const double u = steepest ? region.steepest_voltage(x, u0) : u_const;
         if (sim.step(u, search.bang_step) != StepStatus::kOk) break;
         x = sim.state();
         if (std::abs(x[kPhi1]) > grid.fall_angle || std::abs(x[kPhi2]) > grid.fall_angle) break;

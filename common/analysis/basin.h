@@ -53,13 +53,15 @@ struct BasinGrid {
 
   /// ±scale·φ1⁰ × ±scale·ω1⁰ around upright: the and the paper's window is scale 1.5.
   static BasinGrid around(const ControllabilityStrip& strip, int n_phi1, int n_omega1, double scale = 1.5);
+  /// The same window from the null-controllable region's limit angle and rate (one or two modes).
+  static BasinGrid around(const ControllabilityRegion& region, int n_phi1, int n_omega1, double scale = 1.5);
 };
 
 enum class BasinResult : std::uint8_t { kSuccess, kFell, kTimeout, kSolverFailure };
 
 struct BasinPoint {
   double phi1, omega1;
-  bool inside_strip;
+  bool inside_strip;  ///< inside the linear null-controllable region (the strip for one mode)
   BasinResult result;
   double time = 0;  ///< when the run ended: entering the success set, a fall, or the horizon [s]
 };
@@ -87,6 +89,10 @@ using Progress = std::function<void(int done, int total)>;
 BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityStrip& strip,
                        const BasinGrid& grid, const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
                        const Progress& progress = {}, const SuccessLimits& limits = {});
+/// The same against the null-controllable region of one or two unstable modes.
+BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityRegion& region,
+                       const BasinGrid& grid, const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
+                       const Progress& progress = {}, const SuccessLimits& limits = {});
 
 /// One run of the basin test from x0 (for re-checking a point on its own).
 BasinResult simulate_to_success(Simulator& sim, const ControlLaw& law, const SuccessSet& success, const Vector6& x0,
@@ -95,10 +101,15 @@ BasinResult simulate_to_success(Simulator& sim, const ControlLaw& law, const Suc
 /// How the nonlinear domain is searched: from each point, a bang phase u = −u0·sign(e·q0)
 /// (the largest admissible action on the unstable coordinate) for t_b ∈ {0, Δ, 2Δ, …, max},
 /// then each finishing law in turn; the point is recoverable when any combination succeeds.
+/// With two unstable modes the constant bang's sign is the one that lowers the region's gauge
+/// at q0, and a third bang phase re-chooses the sign every Δ from the state reached,
+/// u = −u0·sign(∇gauge·b): it switches when the linear extremal does, so it can drive the
+/// second mode too (a constant bang pushes one mode home and the other away).
 struct DomainSearch {
   double bang_step = 0.02;  ///< Δ [s]
   double bang_max = 1.0;    ///< [s]
   bool both_signs = true;   ///< also try the bang of the other sign
+  bool steepest = true;     ///< two modes: also the switching bang u = −u0·sign(∇gauge·b)
 };
 
 struct DomainMap {
@@ -112,6 +123,11 @@ struct DomainMap {
 /// every point marked recoverable has an admissible voltage history that recovers it.
 DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
                          const ControllabilityStrip& strip, const BasinGrid& grid, const DomainSearch& search = {},
+                         const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
+                         const Progress& progress = {}, const SuccessLimits& limits = {});
+/// The same for the null-controllable region of one or two unstable modes.
+DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
+                         const ControllabilityRegion& region, const BasinGrid& grid, const DomainSearch& search = {},
                          const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
                          const Progress& progress = {}, const SuccessLimits& limits = {});
 

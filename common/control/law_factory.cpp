@@ -32,6 +32,9 @@ Eigen::Matrix<double, 1, 6> lqr_gain(const LinearModel& lin, const LqrSpec& s) {
 
 ControllabilityStrip strip_or_throw(const SegwayModel& model) {
   const ControllabilityAnalysis a = analyze_controllability(model);
+  if (!a.strip && a.unstable_count == 2)
+    throw std::domain_error("maxdoa: designed for exactly one unstable mode, this plant has 2 (" + a.reason +
+                            "); lqr and pole_placement design for two");
   if (!a.strip) throw std::domain_error("maxdoa: " + a.reason);
   return *a.strip;
 }

@@ -191,12 +191,47 @@ int cmd_linearize(const CommonOptions& c) {
     j["lambda1"] = nullptr;
     j["strip_note"] = ca.reason;
   }
-  const auto law = segway::make_control_law(model, cfg.controller);
-  const auto K = segway::linear_gain(*law);
-  j["controller"] = {{"law", cfg.controller.law},
-                     {"description", segway::describe_law(model, cfg.controller)},
-                     {"K", vec(K.transpose())},
-                     {"closed_loop_eigenvalues", cvec(segway::closed_loop_eigenvalues(lin, K))}};
+  if (ca.region) {
+    const auto& r = *ca.region;
+    json ev = json::array();
+    for (const auto& l : r.unstable_eigenvalues) ev.push_back({{"re", l.real()}, {"im", l.imag()}});
+    j["limit_angle_deg"] = r.limit_angle * kDeg;
+    j["limit_rate"] = r.limit_rate;
+    json reg = {{"modes", r.modes},
+                {"unstable_eigenvalues", ev},
+                {"limit_angle_deg", r.limit_angle * kDeg},
+                {"limit_rate", r.limit_rate},
+                {"e1", vec(r.e1)}};
+    if (r.modes == 1) {
+      reg["bound"] = r.bound;
+      reg["area_phi1_omega1"] = nullptr;  // a band: unbounded
+      reg["shape"] = "strip |e1.q| < bound";
+    } else {
+      reg["e2"] = vec(r.e2);
+      reg["Lambda"] = mat(r.plane->Lambda());
+      reg["b"] = vec(r.plane->b());
+      reg["area_z"] = r.plane->area();
+      reg["area_phi1_omega1"] = r.area_phi1_omega1;
+      reg["complex_pair"] = r.plane->complex_pair();
+      reg["boundary_vertices"] = r.plane->boundary().size();
+      reg["shape"] = "bounded convex region of z = (e1.q, e2.q), z' = Lambda z + b u, |u| <= u0";
+    }
+    j["null_controllable_region"] = reg;
+  } else {
+    j["limit_angle_deg"] = nullptr;
+    j["null_controllable_region"] = nullptr;
+    j["region_note"] = ca.region_reason;
+  }
+  try {
+    const auto law = segway::make_control_law(model, cfg.controller);
+    const auto K = segway::linear_gain(*law);
+    j["controller"] = {{"law", cfg.controller.law},
+                       {"description", segway::describe_law(model, cfg.controller)},
+                       {"K", vec(K.transpose())},
+                       {"closed_loop_eigenvalues", cvec(segway::closed_loop_eigenvalues(lin, K))}};
+  } catch (const std::domain_error& e) {
+    j["controller"] = {{"law", cfg.controller.law}, {"refused", e.what()}};
+  }
   std::cout << j.dump(2) << "\n";
   return 0;
 }
@@ -208,24 +243,30 @@ int cmd_limit_angle(const CommonOptions& c, const std::string& c0_spec, const st
   auto cfg = c.load();
   CsvOut sink(csv, png);
   std::ostream& out = sink.stream();
-  out << "c0,b0,lambda1,limit_angle_deg\n";
+  // lambda1: the largest unstable eigenvalue (real part); lambda2: the second, or nan with one.
+  out << "c0,b0,lambda1,limit_angle_deg,unstable_count,lambda2\n";
   for (double b0 : b0s) {
     for (double c0 : c0s) {
       segway::SegwayParams p = cfg.plant;
       p.c0 = c0;
       p.b0 = b0;
       const auto ca = segway::analyze_controllability(segway::SegwayModel(p));
-      if (ca.strip)
-        out << c0 << ',' << b0 << ',' << ca.strip->lambda1 << ',' << ca.strip->limit_angle * kDeg << '\n';
-      else {
-        out << c0 << ',' << b0 << ",nan,nan\n";
-        std::cerr << "c0=" << c0 << " b0=" << b0 << ": " << ca.reason << "\n";
+      if (ca.region) {
+        const auto& ev = ca.region->unstable_eigenvalues;
+        out << c0 << ',' << b0 << ',' << ev.back().real() << ',' << ca.region->limit_angle * kDeg << ','
+            << ca.unstable_count << ',';
+        if (ev.size() == 2) out << ev.front().real() << '\n';
+        else out << "nan\n";
+      } else {
+        out << c0 << ',' << b0 << ",nan,nan," << ca.unstable_count << ",nan\n";
+        std::cerr << "c0=" << c0 << " b0=" << b0 << ": " << ca.region_reason << "\n";
       }
     }
     segway::SegwayParams p = cfg.plant;
     p.b0 = b0;
     const auto rigid = segway::analyze_stiff_limit(p);
-    if (rigid.strip) out << "inf," << b0 << ',' << rigid.strip->lambda1 << ',' << rigid.strip->limit_angle * kDeg << '\n';
+    if (rigid.strip)
+      out << "inf," << b0 << ',' << rigid.strip->lambda1 << ',' << rigid.strip->limit_angle * kDeg << ",1,nan\n";
   }
   sink.close();
   if (!png.empty()) run_plot("limit-angle", sink.path(), png);
@@ -308,6 +349,18 @@ segway::ControllabilityStrip strip_of(const segway::SegwayModel& model) {
   return *ca.strip;
 }
 
+/// The null-controllable region (one or two unstable modes), or a refusal naming why.
+segway::ControllabilityRegion region_of(const segway::SegwayModel& model) {
+  const auto ca = segway::analyze_controllability(model);
+  if (!ca.region) throw std::runtime_error("no null-controllable region: " + ca.region_reason);
+  return *ca.region;
+}
+
+/// "the strip" or "the 2-mode region", for messages.
+std::string region_name(const segway::ControllabilityRegion& r) {
+  return r.modes == 1 ? "the strip" : "the two-mode null-controllable region";
+}
+
 std::pair<int, int> parse_grid(const std::string& spec) {
   int n = 0, m = 0;
   if (std::sscanf(spec.c_str(), "%dx%d", &n, &m) != 2 || n < 2 || m < 2 || n > 2001 || m > 2001)
@@ -316,9 +369,9 @@ std::pair<int, int> parse_grid(const std::string& spec) {
 }
 
 /// The grid of doa/domain/tune: ±1.5 φ1⁰ × ±1.5 ω1⁰ unless ranges are given.
-segway::BasinGrid make_grid(const segway::ControllabilityStrip& strip, const DoaOptions& d) {
+segway::BasinGrid make_grid(const segway::ControllabilityRegion& region, const DoaOptions& d) {
   const auto [n, m] = parse_grid(d.grid);
-  segway::BasinGrid g = segway::BasinGrid::around(strip, n, m);
+  segway::BasinGrid g = segway::BasinGrid::around(region, n, m);
   auto range = [](const std::string& spec, double scale, double& lo, double& hi, const char* what) {
     if (spec.empty()) return;
     if (std::sscanf(spec.c_str(), "%lf:%lf", &lo, &hi) != 2 || !(hi > lo))
@@ -352,11 +405,11 @@ segway::Progress progress_line(std::string what) {
 int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto strip = strip_of(model);
+  const auto region = region_of(model);
   cfg.controller.saturate = true;
   const auto law = segway::make_control_law(model, cfg.controller);
-  const segway::BasinGrid g = make_grid(strip, d);
-  const auto map = segway::compute_basin(model, *law, strip, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
+  const segway::BasinGrid g = make_grid(region, d);
+  const auto map = segway::compute_basin(model, *law, region, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
   CsvOut sink(d.csv, d.png);
   std::ostream& out = sink.stream();
   out << "phi1_deg,omega1,inside_strip,success\n";
@@ -365,13 +418,21 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
   sink.close();
   std::printf("law: %s\n", segway::describe_law(model, cfg.controller).c_str());
-  std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n", strip.lambda1,
-              strip.limit_angle * kDeg, strip.limit_rate);
+  if (region.modes == 1)
+    std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n",
+                region.unstable_eigenvalues[0].real(), region.limit_angle * kDeg, region.limit_rate);
+  else
+    std::printf("two unstable modes %.4f%+.4fi and %.4f%+.4fi 1/s: null-controllable region phi1_0 = %.3f deg, "
+                "omega1_0 = %.4f rad/s, area %.4f rad^2/s in the (phi1, omega1) plane\n",
+                region.unstable_eigenvalues[0].real(), region.unstable_eigenvalues[0].imag(),
+                region.unstable_eigenvalues[1].real(), region.unstable_eigenvalues[1].imag(), region.limit_angle * kDeg,
+                region.limit_rate, region.area_phi1_omega1);
   std::printf("success: entering V = q'Pq <= %.4g (|phi0| <= 0.05 rad, |phi1|, |phi2| <= 0.1 rad inside), certified "
               "on the nonlinear model with this law (V' < 0 on every sampled level)\n",
               map.success_set.level);
-  std::printf("coverage: %d of %d grid points succeed; %d of %d inside the strip: coverage = %.4f\n", map.success,
-              int(map.points.size()), map.inside_and_success, map.inside_strip, map.coverage());
+  std::printf("coverage: %d of %d grid points succeed; %d of %d inside %s: coverage = %.4f\n", map.success,
+              int(map.points.size()), map.inside_and_success, map.inside_strip, region_name(region).c_str(),
+              map.coverage());
   if (!d.png.empty()) {
     std::ostringstream extra;
     extra << "--title 'c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0 << ", " << law_label(cfg.controller)
@@ -387,29 +448,39 @@ std::vector<std::unique_ptr<segway::ControlLaw>> domain_finishers(const segway::
   std::vector<std::unique_ptr<segway::ControlLaw>> laws;
   segway::ControllerSpec s = base;
   s.saturate = true;
+  // A law that cannot be designed for this plant (maxdoa with two unstable modes) is left out
+  // and named on stderr.
+  auto add = [&](const segway::ControllerSpec& spec) {
+    try {
+      laws.push_back(segway::make_control_law(model, spec));
+    } catch (const std::domain_error& e) {
+      std::fprintf(stderr, "domain: finishing law %s left out: %s\n", spec.law.c_str(), e.what());
+    }
+  };
   for (const char* law : {"maxdoa", "lqr"}) {
     s.law = law;
-    laws.push_back(segway::make_control_law(model, s));
+    add(s);
   }
-  laws.push_back(segway::make_control_law(model, segway::pole_placement_spec(2.0)));
+  add(segway::pole_placement_spec(2.0));
+  if (laws.empty()) throw std::runtime_error("domain: no finishing law can be designed for this plant");
   return laws;
 }
 
 segway::DomainMap compute_domain_for(const segway::SegwayModel& model, const segway::ControllerSpec& base,
-                                     const segway::ControllabilityStrip& strip, const segway::BasinGrid& g,
+                                     const segway::ControllabilityRegion& region, const segway::BasinGrid& g,
                                      const segway::Progress& progress) {
   const auto laws = domain_finishers(model, base);
   std::vector<const segway::ControlLaw*> finishers;
   for (const auto& l : laws) finishers.push_back(l.get());
-  return segway::compute_domain(model, finishers, strip, g, {}, {.rtol = 1e-7, .atol = 1e-9}, progress);
+  return segway::compute_domain(model, finishers, region, g, {}, {.rtol = 1e-7, .atol = 1e-9}, progress);
 }
 
 int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto strip = strip_of(model);
-  const segway::BasinGrid g = make_grid(strip, d);
-  const auto map = compute_domain_for(model, cfg.controller, strip, g, progress_line("domain"));
+  const auto region = region_of(model);
+  const segway::BasinGrid g = make_grid(region, d);
+  const auto map = compute_domain_for(model, cfg.controller, region, g, progress_line("domain"));
   CsvOut sink(d.csv, d.png);
   std::ostream& out = sink.stream();
   out << "phi1_deg,omega1,inside_strip,recoverable\n";
@@ -418,11 +489,15 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
   sink.close();
   const double cell = (g.phi1_max - g.phi1_min) / (g.n_phi1 - 1) * (g.omega1_max - g.omega1_min) / (g.n_omega1 - 1);
-  std::printf("strip: phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f rad^2/s)\n",
-              strip.limit_angle * kDeg, strip.limit_rate, map.inside_strip, map.inside_strip * cell);
-  std::printf("nonlinear domain (bang u = -u0 sign(e.q) for 0..1 s in 20 ms steps, then maxdoa, LQR or pole "
-              "placement at -2): %d recoverable grid points (area %.4f rad^2/s) = %.4f of the strip's; %d of them "
-              "inside the strip (%.4f of the strip), %d outside\n",
+  std::printf("%s (%d unstable mode%s): phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f "
+              "rad^2/s on the grid)\n",
+              region.modes == 1 ? "strip" : "null-controllable region", region.modes, region.modes == 1 ? "" : "s",
+              region.limit_angle * kDeg, region.limit_rate, map.inside_strip, map.inside_strip * cell);
+  std::printf("nonlinear domain (bang %s for 0..1 s in 20 ms steps, then maxdoa, LQR or pole placement at -2, "
+              "those that can be designed): an inner estimate: %d recoverable grid points (area %.4f rad^2/s) = %.4f "
+              "of the linear region's; %d of them inside it (%.4f of it), %d outside\n",
+              region.modes == 1 ? "u = -u0 sign(e.q) and its opposite"
+                                : "u = -u0 sign(grad gauge . b) at q0, its opposite, and re-chosen every step",
               map.recoverable, map.area, double(map.recoverable) / std::max(1, map.inside_strip),
               map.inside_and_recoverable, double(map.inside_and_recoverable) / std::max(1, map.inside_strip),
               map.recoverable - map.inside_and_recoverable);
@@ -472,9 +547,9 @@ std::vector<segway::ControllerSpec> tuning_candidates(const segway::ControllerSp
 /// A candidate's basin coverage of the strip, or −1 when it cannot be designed for this plant
 /// or has no certified neighbourhood (then it is no candidate).
 double candidate_coverage(const segway::SegwayModel& model, const segway::ControllerSpec& spec,
-                          const segway::ControllabilityStrip& strip, const segway::BasinGrid& g) {
+                          const segway::ControllabilityRegion& region, const segway::BasinGrid& g) {
   try {
-    return segway::compute_basin(model, *segway::make_control_law(model, spec), strip, g).coverage();
+    return segway::compute_basin(model, *segway::make_control_law(model, spec), region, g).coverage();
   } catch (const std::domain_error&) {
     return -1;
   }
@@ -510,8 +585,8 @@ void write_tuned_config(const std::string& source, const std::string& target, co
 int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto strip = strip_of(model);
-  const segway::BasinGrid g = make_grid(strip, t.grid);
+  const auto region = region_of(model);
+  const segway::BasinGrid g = make_grid(region, t.grid);
   auto candidates = tuning_candidates(cfg.controller);
   // The configured parameters go first, so that a tie keeps them.
   candidates.insert(candidates.begin(), cfg.controller);
@@ -520,7 +595,7 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
   segway::ControllerSpec best_spec = cfg.controller;
   const bool tty = isatty(STDERR_FILENO);
   for (std::size_t i = 0; i < candidates.size(); ++i) {
-    const double coverage = candidate_coverage(model, candidates[i], strip, g);
+    const double coverage = candidate_coverage(model, candidates[i], region, g);
     if (coverage > best) {
       best = coverage;
       best_spec = candidates[i];
@@ -529,7 +604,9 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
                  cfg.controller.law.c_str(), i + 1, candidates.size(), best, law_label(best_spec).c_str(),
                  tty && i + 1 < candidates.size() ? "" : "\n");
   }
-  if (best < 0) throw std::runtime_error("no candidate could be designed for this plant");
+  if (best < 0)
+    throw std::runtime_error("no " + cfg.controller.law + " candidate could be designed for this plant (" +
+                             std::to_string(region.modes) + " unstable mode" + (region.modes == 1 ? "" : "s") + ")");
   std::printf("tuned %s for c0 = %g, b0 = %g, u0 = %g V on a %dx%d grid: coverage of the strip %.4f\n",
               cfg.controller.law.c_str(), cfg.plant.c0, cfg.plant.b0, cfg.plant.motor.u0, g.n_phi1, g.n_omega1, best);
   std::printf("  %s\n", segway::describe_law(model, best_spec).c_str());
@@ -541,6 +618,50 @@ struct StudyOptions {
   DoaOptions grid = grid_options("101x101");
   std::string csv, png;
 };
+
+/// One law's basin on a plant of a study, or its refusal (a law that cannot be designed for
+/// the plant, e.g. maxdoa with two unstable modes): never a number then.
+struct StudyRow {
+  std::string law;
+  bool refused = false;
+  std::string why;
+  int basin_points = 0;
+  double coverage_region = NAN, coverage_domain = NAN;
+};
+
+/// The region, the nonlinear domain and every law's basin on one plant's grid.
+struct PlantStudy {
+  segway::ControllabilityRegion region;
+  segway::BasinGrid grid;
+  segway::DomainMap domain;
+  double cell = 0;  ///< grid cell area [rad²/s]
+  std::vector<StudyRow> rows;
+};
+
+PlantStudy study_plant(const segway::SegwayModel& model, const segway::ControllerSpec& base, const DoaOptions& grid,
+                       const std::vector<std::pair<std::string, segway::ControllerSpec>>& laws) {
+  PlantStudy st{.region = region_of(model), .grid = {}, .domain = {}, .cell = 0, .rows = {}};
+  st.grid = make_grid(st.region, grid);
+  st.cell = (st.grid.phi1_max - st.grid.phi1_min) / (st.grid.n_phi1 - 1) * (st.grid.omega1_max - st.grid.omega1_min) /
+            (st.grid.n_omega1 - 1);
+  st.domain = compute_domain_for(model, base, st.region, st.grid, {});
+  for (const auto& [name, spec] : laws) {
+    StudyRow row;
+    row.law = name;
+    try {
+      const auto law = segway::make_control_law(model, spec);
+      const auto map = segway::compute_basin(model, *law, st.region, st.grid);
+      row.basin_points = map.success;
+      row.coverage_region = map.coverage();
+      row.coverage_domain = segway::domain_coverage(map, st.domain);
+    } catch (const std::domain_error& e) {
+      row.refused = true;
+      row.why = e.what();
+    }
+    st.rows.push_back(row);
+  }
+  return st;
+}
 
 /// The spring study: for each (c0, b0), the strip, the nonlinear domain and every law's basin.
 int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
@@ -561,9 +682,7 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
       p.c0 = c0;
       p.b0 = b0;
       const segway::SegwayModel model(p);
-      const auto strip = strip_of(model);
-      const segway::BasinGrid g = make_grid(strip, o.grid);
-      const auto domain = compute_domain_for(model, cfg.controller, strip, g, {});
+      const auto region = region_of(model);
       // The laws compared: the paper's design at -2 and -3, pole placement tuned for this
       // plant, LQR and maxdoa with the shipped parameters.
       std::vector<std::pair<std::string, segway::ControllerSpec>> laws = {
@@ -573,7 +692,7 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         double best = -1;
         segway::ControllerSpec best_spec = pole;
         for (const auto& cand : tuning_candidates(pole)) {
-          const double cov = candidate_coverage(model, cand, strip, make_grid(strip, grid_options("41x41")));
+          const double cov = candidate_coverage(model, cand, region, make_grid(region, grid_options("41x41")));
           if (cov > best) {
             best = cov;
             best_spec = cand;
@@ -589,14 +708,18 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         s.saturate = true;
         laws.emplace_back(law, s);
       }
-      for (const auto& [name, spec] : laws) {
-        const auto map = segway::compute_basin(model, *segway::make_control_law(model, spec), strip, g);
-        const double cov_domain = segway::domain_coverage(map, domain);
-        out << c0 << ',' << b0 << ',' << strip.limit_angle * kDeg << ',' << map.inside_strip << ','
-            << domain.recoverable << ',' << domain.area << ',' << name << ',' << map.success << ',' << map.coverage()
-            << ',' << cov_domain << '\n';
-        std::printf("%6g %4g %8.3f %7d %8d | %-28s %9.4f %9.4f\n", c0, b0, strip.limit_angle * kDeg, map.inside_strip,
-                    domain.recoverable, name.c_str(), map.coverage(), cov_domain);
+      const PlantStudy st = study_plant(model, cfg.controller, o.grid, laws);
+      for (const StudyRow& row : st.rows) {
+        out << c0 << ',' << b0 << ',' << st.region.limit_angle * kDeg << ',' << st.domain.inside_strip << ','
+            << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ',' << row.basin_points << ','
+            << row.coverage_region << ',' << row.coverage_domain << '\n';
+        if (row.refused)
+          std::printf("%6g %4g %8.3f %7d %8d | %-28s refused: %s\n", c0, b0, st.region.limit_angle * kDeg,
+                      st.domain.inside_strip, st.domain.recoverable, row.law.c_str(), row.why.c_str());
+        else
+          std::printf("%6g %4g %8.3f %7d %8d | %-28s %9.4f %9.4f\n", c0, b0, st.region.limit_angle * kDeg,
+                      st.domain.inside_strip, st.domain.recoverable, row.law.c_str(), row.coverage_region,
+                      row.coverage_domain);
       }
       std::fflush(stdout);
       ++done;
@@ -605,6 +728,96 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
     }
   sink.close();
   if (!o.png.empty()) run_plot("spring", sink.path(), o.png);
+  return 0;
+}
+
+struct RiderOptions {
+  std::string m2 = "30:120:10";
+  DoaOptions grid = grid_options("25x25");  // 10 masses in < 3 min on 2 cores
+  std::string csv, png;
+};
+
+/// The rider study: per rider mass m2 (the upper link), the unstable eigenvalues, the limit
+/// angle, the linear region's and the nonlinear domain's area in the (φ1, ω1) plane, and every
+/// law's basin as a fraction of both.
+int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
+  const auto m2s = parse_range(o.m2, "--m2");
+  for (double m : m2s)
+    if (!(m > 0)) throw CLI::ValidationError("--m2", "rider masses must be > 0 kg");
+  const auto cfg = c.load();
+  const auto t0 = std::chrono::steady_clock::now();
+  CsvOut sink(o.csv, o.png);
+  std::ostream& out = sink.stream();
+  out << "m2,unstable_count,lambda_a_re,lambda_a_im,lambda_b_re,lambda_b_im,limit_angle_deg,limit_rate,region_area,"
+         "grid_phi1_deg,grid_omega1,region_points,region_grid_area,domain_points,domain_area,law,basin_points,"
+         "coverage_region,coverage_domain,basin_area,note\n";
+  std::printf("%5s %-22s %8s %9s %10s %9s | %-18s %9s %9s\n", "m2", "unstable [1/s]", "phi1_0", "region", "region",
+              "domain", "law", "of region", "of domain");
+  std::printf("%5s %-22s %8s %9s %10s %9s |\n", "[kg]", "", "[deg]", "exact", "on grid", "on grid");
+  const bool tty = isatty(STDERR_FILENO);
+  int done = 0;
+  for (double m2 : m2s) {
+    segway::SegwayParams p = cfg.plant;
+    p.m2 = m2;
+    const segway::SegwayModel model(p);
+    const auto ca = segway::analyze_controllability(model);
+    if (!ca.region) {
+      // Refused (three or more modes, an uncontrollable one): say so, with no numbers.
+      out << m2 << ',' << ca.unstable_count << ",nan,nan,nan,nan,nan,nan,nan,nan,nan,0,nan,0,nan,,0,nan,nan,nan,"
+          << '"' << ca.region_reason << "\"\n";
+      std::printf("%5g refused: %s\n", m2, ca.region_reason.c_str());
+      continue;
+    }
+    std::vector<std::pair<std::string, segway::ControllerSpec>> laws = {
+        {"pole_placement -2", segway::pole_placement_spec(2.0)}, {"pole_placement -3", segway::pole_placement_spec(3.0)}};
+    for (const char* law : {"lqr", "maxdoa"}) {
+      segway::ControllerSpec s = cfg.controller;
+      s.law = law;
+      s.saturate = true;
+      laws.emplace_back(law, s);
+    }
+    const PlantStudy st = study_plant(model, cfg.controller, o.grid, laws);
+    const auto& ev = st.region.unstable_eigenvalues;
+    std::ostringstream evs;
+    evs.precision(3);
+    for (std::size_t k = 0; k < ev.size(); ++k) {
+      evs << (k ? ", " : "") << ev[k].real();
+      if (ev[k].imag() != 0) evs << (ev[k].imag() > 0 ? "+" : "") << ev[k].imag() << "i";
+    }
+    const double region_grid_area = st.domain.inside_strip * st.cell;
+    for (const StudyRow& row : st.rows) {
+      out << m2 << ',' << st.region.modes << ',' << ev.back().real() << ',' << ev.back().imag() << ',';
+      if (ev.size() == 2) out << ev.front().real() << ',' << ev.front().imag() << ',';
+      else out << "nan,nan,";
+      out << st.region.limit_angle * kDeg << ',' << st.region.limit_rate << ',' << st.region.area_phi1_omega1 << ','
+          << st.grid.phi1_max * kDeg << ',' << st.grid.omega1_max << ',' << st.domain.inside_strip << ','
+          << region_grid_area << ',' << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ','
+          << row.basin_points << ',' << row.coverage_region << ',' << row.coverage_domain << ','
+          << (row.refused ? NAN : row.basin_points * st.cell) << ",\"" << (row.refused ? "refused: " + row.why : "")
+          << "\"\n";
+      if (row.refused)
+        std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s refused: %s\n", m2, evs.str().c_str(),
+                    st.region.limit_angle * kDeg, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
+                    row.law.c_str(),
+                    row.why.find("exactly one unstable mode") != std::string::npos ? "a one-mode law, 2 unstable modes"
+                                                                                   : row.why.c_str());
+      else
+        std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s %9.4f %9.4f\n", m2, evs.str().c_str(),
+                    st.region.limit_angle * kDeg, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
+                    row.law.c_str(), row.coverage_region, row.coverage_domain);
+    }
+    std::fflush(stdout);
+    ++done;
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::fprintf(stderr, "%srider study: %d/%zu masses, %.0f s%s", tty ? "\r" : "", done, m2s.size(), secs,
+                 tty && done < int(m2s.size()) ? "" : "\n");
+  }
+  sink.close();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("grid %s over +-1.5 phi1_0 x +-1.5 omega1_0 of each plant, horizon %g s, %d thread(s); region exact: the "
+              "area of its whole slice (inf: the one-mode strip is a band); on grid: inside the window. Run time %.1f s\n",
+              o.grid.grid.c_str(), o.grid.horizon, o.grid.threads, secs);
+  if (!o.png.empty()) run_plot("rider", sink.path(), o.png);
   return 0;
 }
 // ---- sensors: the basin through the board's encoders and IMU (docs/hardware.md) ----
@@ -659,7 +872,7 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   DoaOptions d = grid_options(grid);
   d.horizon = so.horizon;
   d.threads = so.threads;
-  o.grid = make_grid(strip, d);  // refuses a bad --grid or --horizon, naming it
+  o.grid = make_grid(segway::ControllabilityRegion::from_strip(strip), d);  // refuses a bad --grid or --horizon, naming it
   o.loop.horizon = so.horizon;
   o.loop.fall_angle = o.grid.fall_angle;
   o.loop.period_us = static_cast<std::uint32_t>(cfg.loop.period_us);
@@ -849,6 +1062,14 @@ int main(int argc, char** argv) {
   study->add_option("--csv", studyopt.csv, "CSV output (default stdout)");
   study->add_option("--plot", studyopt.png, "PNG output (basin coverage against c0)");
 
+  auto* rider = app.add_subcommand("rider-study", "per rider mass m2: unstable modes, limit angle, region, domain, every law's basin");
+  common.add_to(rider);
+  RiderOptions rideropt;
+  rider->add_option("--m2", rideropt.m2, "rider masses FROM:TO:STEP or a comma list [kg]")->capture_default_str();
+  add_grid_options(rider, rideropt.grid, false);
+  rider->add_option("--csv", rideropt.csv, "CSV output (default stdout)");
+  rider->add_option("--plot", rideropt.png, "PNG output");
+
   auto* sens = app.add_subcommand("sensors", "the basin through the board's sensors: wheel-encoder resolution x IMU noise");
   common.add_to(sens);
   common.add_controller(sens);
@@ -881,6 +1102,7 @@ int main(int argc, char** argv) {
     if (*dom) return cmd_domain(common, domopt);
     if (*tune) return cmd_tune(common, tuneopt);
     if (*study) return cmd_spring_study(common, studyopt);
+    if (*rider) return cmd_rider_study(common, rideropt);
     if (*sens) return cmd_sensors(common, sensopt);
   } catch (const segway::config::ConfigError& e) {
     std::cerr << "segway-analysis: config error: " << e.what() << "\n";
