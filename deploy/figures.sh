@@ -55,6 +55,11 @@ if [ "$quick" = 0 ]; then
 fi
 
 if [ "$quick" = 0 ]; then
+  echo "== the rider study: m2 = 30..120 kg, one or two unstable modes, region, domain, every law (25x25, < 3 min on 2 cores)"
+  $A rider-study --csv "$out/rider_study.csv" --plot "$out/rider_study.png" | grep -v '^[0-9]*,' | tee "$out/rider_study.txt"
+fi
+
+if [ "$quick" = 0 ]; then
   echo "== the basin through the board's sensors: wheel encoder x IMU noise, maxdoa, 7x7 grid (~1.5 min on 2 cores)"
   $A sensors --json "$out/sensors_basin.json" --csv "$out/sensors_basin.csv" --out "$out/sensors_basin.png" \
     | tee "$out/sensors_basin.txt"

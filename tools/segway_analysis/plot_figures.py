@@ -3,7 +3,7 @@
 
 Usage: plot_figures.py KIND CSV PNG [--title T]
 KIND: limit-angle (Fig. 3), transient (Fig. 4), doa (Fig. 2), domain, spring, telemetry (a demo run),
-sensors (segway-analysis sensors: basin against encoder resolution and IMU noise).
+sensors (segway-analysis sensors: basin against encoder resolution and IMU noise), rider (rider-study).
 """
 import argparse
 import csv
@@ -136,6 +136,49 @@ def spring(rows, png, title):
     fig.savefig(png, dpi=110)
 
 
+def rider(rows, png, title):
+    """Rider study: limit angle and unstable eigenvalues against m2; areas of the region, the
+    nonlinear domain and each law's basin (a refused law has no points)."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    masses = sorted({float(r["m2"]) for r in rows if r["limit_angle_deg"] != "nan"})
+    first = {}
+    for r in rows:
+        first.setdefault(float(r["m2"]), r)
+    plant = [first[m] for m in masses]
+    ax = axes[0]
+    ax.plot(masses, [float(r["limit_angle_deg"]) for r in plant], "o-", color="C0", label="limit angle φ1⁰")
+    ax.set_xlabel("rider mass m2 [kg]")
+    ax.set_ylabel("limit angle φ1⁰ [deg]", color="C0")
+    ax.grid(True, alpha=0.3)
+    tw = ax.twinx()
+    tw.plot(masses, [float(r["lambda_a_re"]) for r in plant], "s--", color="C3", ms=4, label="λ (fast)")
+    tw.plot(masses, [float(r["lambda_b_re"]) for r in plant], "^--", color="C1", ms=4, label="λ (second)")
+    tw.set_ylabel("unstable eigenvalues (real part) [1/s]")
+    ax.legend(loc="lower left", fontsize=7)
+    tw.legend(loc="upper right", fontsize=7)
+    ax.set_title("limit angle and unstable eigenvalues", fontsize=9)
+    ax = axes[1]
+    ax.plot(masses, [float(r["region_grid_area"]) for r in plant], "-", color="k", lw=2,
+            label="linear null-controllable region (in the window)")
+    ax.plot(masses, [float(r["domain_area"]) for r in plant], "--", color="k", lw=2,
+            label="nonlinear domain (inner estimate)")
+    laws = list(dict.fromkeys(r["law"] for r in rows if r["law"]))
+    for i, law in enumerate(laws):
+        sub = sorted((float(r["m2"]), float(r["basin_area"])) for r in rows
+                     if r["law"] == law and r["basin_area"] != "nan")
+        if sub:
+            ax.plot([a for a, _ in sub], [b for _, b in sub], "o-", ms=3, color=f"C{i}", label=f"{law} basin")
+    ax.set_xlabel("rider mass m2 [kg]")
+    ax.set_ylabel("area in the (φ1, ω1) plane [rad²/s]")
+    ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title("areas on each plant's grid (±1.5 φ1⁰ × ±1.5 ω1⁰)", fontsize=9)
+    fig.suptitle(title or "Rider study: what a bounded voltage can catch as the rider gets heavier", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
 def telemetry(rows, png, title):
     t = col(rows, "t")
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
@@ -199,14 +242,14 @@ def sensors(rows, png, title):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "domain", "spring", "telemetry",
-                                       "sensors"])
+                                       "sensors", "rider"])
     ap.add_argument("csv")
     ap.add_argument("png")
     ap.add_argument("--title", default="")
     a = ap.parse_args()
     rows = read(a.csv)
     {"limit-angle": limit_angle, "transient": transient, "doa": doa, "domain": domain, "spring": spring,
-     "telemetry": telemetry, "sensors": sensors}[a.kind](
+     "telemetry": telemetry, "sensors": sensors, "rider": rider}[a.kind](
         rows, a.png, a.title)
 
 
