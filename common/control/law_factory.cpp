@@ -8,6 +8,7 @@
 #include "control/lqr.h"
 #include "control/maxdoa.h"
 #include "control/pole_placement.h"
+#include "control/two_mode_law.h"
 
 namespace segway {
 namespace {
@@ -30,13 +31,13 @@ Eigen::Matrix<double, 1, 6> lqr_gain(const LinearModel& lin, const LqrSpec& s) {
   return linear_quadratic_regulator(lin, q.asDiagonal().toDenseMatrix(), s.r).K;
 }
 
-ControllabilityStrip strip_or_throw(const SegwayModel& model) {
+/// maxdoa for the plant's unstable modes: the strip's law for one, its two-mode form for two.
+std::unique_ptr<ControlLaw> maxdoa_law(const SegwayModel& model, const LinearModel& lin, const ControllerSpec& spec) {
   const ControllabilityAnalysis a = analyze_controllability(model);
-  if (!a.strip && a.unstable_count == 2)
-    throw std::domain_error("maxdoa: designed for exactly one unstable mode, this plant has 2 (" + a.reason +
-                            "); lqr and pole_placement design for two");
-  if (!a.strip) throw std::domain_error("maxdoa: " + a.reason);
-  return *a.strip;
+  const double u0 = model.params().motor.u0;
+  if (a.strip) return std::make_unique<MaxDoaLaw>(lin, *a.strip, u0, spec.maxdoa, spec.saturate);
+  if (a.unstable_count == 2) return std::make_unique<TwoModeLaw>(lin, u0, spec.maxdoa, spec.saturate);
+  throw std::domain_error("maxdoa: designed for one or two unstable modes: " + a.reason);
 }
 }  // namespace
 
@@ -56,7 +57,7 @@ std::unique_ptr<ControlLaw> make_control_law(const SegwayModel& model, const Con
   if (law == "pole_placement")
     return std::make_unique<LinearStateFeedback>(pole_placement_gain(lin, spec.pole_placement), u0, spec.saturate);
   if (law == "lqr") return std::make_unique<LinearStateFeedback>(lqr_gain(lin, spec.lqr), u0, spec.saturate);
-  return std::make_unique<MaxDoaLaw>(lin, strip_or_throw(model), u0, spec.maxdoa, spec.saturate);
+  return maxdoa_law(model, lin, spec);
 }
 
 ControllerSpec pole_placement_spec(double lambda0, bool saturate) {
@@ -94,9 +95,16 @@ std::string describe_law(const SegwayModel& model, const ControllerSpec& spec) {
     std::snprintf(buf, sizeof buf, "LQR, Q = diag(%g, %g, %g, %g, %g, %g), r = %g, %s", q[0], q[1], q[2], q[3], q[4],
                   q[5], spec.lqr.r, sat);
   } else {
-    std::snprintf(buf, sizeof buf,
-                  "maxdoa (bounded-voltage modal law): unstable mode to -%g 1/s, wheel mode to -%g 1/s with %g of u0, %s",
-                  spec.maxdoa.unstable_rate, spec.maxdoa.wheel_rate, spec.maxdoa.wheel_authority, sat);
+    if (analyze_controllability(model).unstable_count == 2)
+      std::snprintf(buf, sizeof buf,
+                    "maxdoa (bounded-voltage modal law, two unstable modes): unstable modes to -%g and -%g 1/s, wheel "
+                    "mode to -%g 1/s with %g of u0, %s",
+                    spec.maxdoa.unstable_rate, 0.5 * spec.maxdoa.unstable_rate, spec.maxdoa.wheel_rate,
+                    spec.maxdoa.wheel_authority, sat);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "maxdoa (bounded-voltage modal law): unstable mode to -%g 1/s, wheel mode to -%g 1/s with %g of u0, %s",
+                    spec.maxdoa.unstable_rate, spec.maxdoa.wheel_rate, spec.maxdoa.wheel_authority, sat);
   }
   char gains[256];
   std::snprintf(gains, sizeof gains, "; K at upright = [%.4g %.4g %.4g %.4g %.4g %.4g]", K[0], K[1], K[2], K[3], K[4],

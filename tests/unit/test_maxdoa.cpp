@@ -96,8 +96,13 @@ TEST(MaxDoa, RefusesImpossibleParameters) {
     s.maxdoa = bad;
     EXPECT_THROW(make_control_law(m, s), std::invalid_argument);
   }
-  // A plant with two unstable modes (a soft joint) has no strip: the law refuses to design.
-  EXPECT_THROW(make_control_law(plant(50.0, 5.0), spec_of("maxdoa")), std::domain_error);
+  // A plant with two unstable modes (a soft joint) has no strip: maxdoa designs its two-mode
+  // form (TwoModeLaw), and the linear closed loop is stable.
+  const SegwayModel soft = plant(50.0, 5.0);
+  ASSERT_EQ(analyze_controllability(soft).unstable_count, 2);
+  const auto law = make_control_law(soft, spec_of("maxdoa"));
+  EXPECT_LT(closed_loop_eigenvalues(linearize(soft), linear_gain(*law)).real().maxCoeff(), 0.0);
+  EXPECT_NE(describe_law(soft, spec_of("maxdoa")).find("two unstable modes"), std::string::npos);
 }
 
 TEST(Factory, BuildsEveryLawAndRefusesAnUnknownOneNamingTheKnown) {
