@@ -1,6 +1,6 @@
 find_package(nlohmann_json REQUIRED)
 # The plant's DDS node and backends, as a library so that tests can drive them too.
-add_library(segway_plant_node plant_node.cpp command_gate.cpp plant_backend.cpp serial_backend.cpp)
+add_library(segway_plant_node plant_node.cpp command_gate.cpp plant_backend.cpp serial_backend.cpp plant_scenario.cpp)
 target_include_directories(segway_plant_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segway_plant_node PUBLIC segway::core segway::config segway::dds segway::idl segway::rt
                       segway::service segway::timing segway::hardware nlohmann_json::nlohmann_json

@@ -3,6 +3,9 @@
 // the nonlinear model integrated by SUNDIALS CVODE, or a motor board on a serial line.
 #include <cstdio>
 #include <iostream>
+#include <optional>
+
+#include <spdlog/fmt/ranges.h>
 
 #include <spdlog/spdlog.h>
 
@@ -37,13 +40,41 @@ int main(int argc, char** argv) {
   app.add_option("--backend", backend_name, "what to drive: simulated (CVODE) or serial (a motor board); overrides plant.backend")
       ->check(CLI::IsMember({"simulated", "serial"}));
   app.add_option("--device", device, "the motor board's tty; overrides plant.serial.device");
+  std::vector<std::string> plant_sets;
+  app.add_option("--plant-set", plant_sets,
+                 "simulated plant only: override a plant.* key of the model it integrates (key.path=value, "
+                 "repeatable), e.g. plant.link2.mass=80: a plant that differs from the model every service, this "
+                 "one's announced digest included, keeps from the config");
+  std::string scenario_text;
+  app.add_option("--scenario", scenario_text,
+                 "simulated plant only: rider:t=T,m2=KG makes the upper link (the rider) KG from plant time T s on");
   service::parse_or_exit(app, argc, argv);
   if (!backend_name.empty()) std_opts.sets.push_back("plant.backend=" + backend_name);
   if (!device.empty()) std_opts.sets.push_back("plant.serial.device=" + device);
   o.wait_for_controller = !no_wait;
+  // The model the simulated plant integrates: the config's, or with --plant-set on top.
+  std::optional<SegwayParams> truth;
+  plant::PlantScenario scenario;
   const config::SegwayConfig cfg = service::load_or_exit(
       "segway-plant", std_opts,
-      [&o](const config::SegwayConfig& c) {
+      [&](const config::SegwayConfig& c) {
+        if ((!plant_sets.empty() || !scenario_text.empty()) && c.plant_io.backend != "simulated")
+          throw std::invalid_argument("--plant-set and --scenario change the simulated plant; plant.backend is " +
+                                      c.plant_io.backend + " (a board has the physics it has)");
+        for (const std::string& s : plant_sets) {
+          const std::string key = s.substr(0, s.find('='));
+          if (key.rfind("plant.", 0) != 0 || key.rfind("plant.serial.", 0) == 0 || key == "plant.backend")
+            throw std::invalid_argument("--plant-set " + s + ": only the model's plant.* keys (not plant.backend or "
+                                        "plant.serial.*); for anything else use --set");
+        }
+        if (!plant_sets.empty()) {
+          std::vector<std::string> all = std_opts.sets;
+          all.insert(all.end(), plant_sets.begin(), plant_sets.end());
+          truth = config::load_config(std_opts.config, all).plant;
+          (void)SegwayModel(*truth);  // refused here, naming the parameter, rather than in the loop
+        }
+        scenario = plant::parse_scenario(scenario_text);
+        if (scenario.rider) (void)SegwayModel(plant::after_rider_step(truth.value_or(c.plant), *scenario.rider));
         segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
         c.dds.security_identity.empty() ? "plant" : c.dds.security_identity});
         if (o.lockstep && c.plant_io.backend != "simulated")
@@ -55,12 +86,18 @@ int main(int argc, char** argv) {
   int rc = service::kExitFailure;
   try {
     logging::EventLog events("plant", std_opts.events_file);
-    const SegwayModel model(cfg.plant);
+    const SegwayModel model(truth.value_or(cfg.plant));
+    if (truth)
+      spdlog::warn("the simulated plant integrates a model that differs from the config's (--plant-set {}): m2 = {} kg, "
+                   "c0 = {} N*m/rad; the services keep the config's",
+                   fmt::join(plant_sets, " "), truth->m2, truth->c0);
+    if (scenario.rider)
+      spdlog::info("scenario: the rider becomes {} kg at t = {} s", scenario.rider->m2, scenario.rider->t);
     std::unique_ptr<plant::PlantBackend> backend;
     if (cfg.plant_io.backend == "serial")
       backend = std::make_unique<plant::SerialBackend>(cfg.plant_io.serial);
     else
-      backend = std::make_unique<plant::SimulatedPlant>(model, cfg.simulation);
+      backend = std::make_unique<plant::SimulatedPlant>(model, cfg.simulation, scenario);
     plant::PlantNode node(cfg, *backend, o, events);
     rc = node.run();
     const std::string summary = node.summary_json();

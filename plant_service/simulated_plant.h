@@ -7,10 +7,18 @@
 /// the backend's own timer and integrates up to it. Plant time is wall time since
 /// activate(): after an overrun the skipped time is integrated too (the machine did not
 /// stop). In lockstep, read() integrates exactly one period with the last voltage written.
+///
+/// A scenario (plant_scenario.h) may change the plant during the run: a rider step swaps, at
+/// its instant, to a second model and integrator built at construction, with the state
+/// carried over, so the loop thread allocates nothing for it.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <memory>
 
 #include "plant_backend.h"
+#include "plant_scenario.h"
 #include "sim/simulator.h"
 #include "timing/periodic.h"
 
@@ -18,7 +26,14 @@ namespace segway::plant {
 
 class SimulatedPlant final : public PlantBackend {
  public:
-  SimulatedPlant(const SegwayModel& model, const SimulatorOptions& options) : sim_(model, options) {}
+  /// @throws std::invalid_argument when the scenario's second model is not physical.
+  SimulatedPlant(const SegwayModel& model, const SimulatorOptions& options, const PlantScenario& scenario = {})
+      : sim_(model, options), scenario_(scenario) {
+    if (scenario_.rider) {
+      after_model_ = std::make_unique<SegwayModel>(after_rider_step(model.params(), *scenario_.rider));
+      after_sim_ = std::make_unique<Simulator>(*after_model_, options);
+    }
+  }
 
   const char* name() const noexcept override { return "simulated"; }
   bool simulated() const noexcept override { return true; }
@@ -26,6 +41,14 @@ class SimulatedPlant final : public PlantBackend {
   BackendError configure(const BackendSetup& setup) override {
     setup_ = setup;
     sim_.reset(0.0, setup.x0);
+    active_ = &sim_;
+    if (after_sim_) {
+      // CVODE allocates on its first integration: do it here, off the loop, once.
+      after_sim_->reset(0.0, setup.x0);
+      if (after_sim_->step(0.0, 1e-6) != StepStatus::kOk) return fail(BackendError::kSolver, "the rider step's model does not integrate");
+    }
+    step_pending_ = scenario_.rider.has_value();
+    step_applied_at_ = NAN;
     u_ = 0.0;
     configured_ = true;
     return BackendError::kNone;
@@ -46,7 +69,7 @@ class SimulatedPlant final : public PlantBackend {
     if (first_read_) {
       first_read_ = false;
     } else if (setup_.lockstep) {
-      if (sim_.step(u_, static_cast<double>(setup_.period_ns) * 1e-9) != StepStatus::kOk) return solver_fault();
+      if (!integrate(static_cast<double>(setup_.period_ns) * 1e-9)) return solver_fault();
     } else {
       next_tick_ns_ += setup_.period_ns;
       const std::int64_t now = timing::monotonic_ns();
@@ -58,8 +81,8 @@ class SimulatedPlant final : public PlantBackend {
       timing::sleep_until_ns(next_tick_ns_);
       if (!advance_to(next_tick_ns_)) return solver_fault();
     }
-    m.t = sim_.time();
-    m.x = sim_.state();
+    m.t = active_->time();
+    m.x = active_->state();
     // The measurement stands for the tick, but a simulated sensor delivers it when the
     // integration is done: that instant is the stamp (as a real sensor's readout would be).
     m.stamp_ns = timing::monotonic_ns();
@@ -80,8 +103,22 @@ class SimulatedPlant final : public PlantBackend {
   std::int64_t origin_ns() const noexcept { return origin_ns_; }
 
   nlohmann::json summary() const override {
-    return {{"name", name()}, {"integrator", "CVODE"}, {"timer_overruns", overruns_}};
+    const SegwayParams& mp = sim_.model().params();
+    // The physics it integrated (with --plant-set, not the config's model).
+    nlohmann::json j = {{"name", name()},
+                        {"integrator", "CVODE"},
+                        {"timer_overruns", overruns_},
+                        {"model", {{"m1", mp.m1}, {"m2", mp.m2}, {"l", mp.l}, {"c0", mp.c0}, {"b0", mp.b0},
+                                   {"c_u", mp.motor.c_u}, {"c_v", mp.motor.c_v}}}};
+    if (scenario_.rider)
+      j["scenario"] = {{"text", scenario_.text},
+                       {"rider_m2_before", sim_.model().params().m2},
+                       {"rider_m2_after", after_model_->params().m2},
+                       {"rider_step_at_t", std::isfinite(step_applied_at_) ? nlohmann::json(step_applied_at_) : nlohmann::json(nullptr)}};
+    return j;
   }
+  /// The plant time the rider step took effect (NaN: not yet, or none).
+  double rider_step_at() const noexcept { return step_applied_at_; }
 
  private:
   /// Integrates up to wall instant ns with the held voltage (never backwards).
@@ -89,10 +126,25 @@ class SimulatedPlant final : public PlantBackend {
     if (ns <= last_ns_) return true;
     const double dt = static_cast<double>(ns - last_ns_) * 1e-9;
     last_ns_ = ns;
-    return sim_.step(u_, dt) == StepStatus::kOk;
+    return integrate(dt);
+  }
+  /// dt of plant time with the held voltage; across the scenario's step, up to it on the
+  /// first model and on from it on the second, the state carried over.
+  bool integrate(double dt) noexcept {
+    if (step_pending_ && active_->time() + dt >= scenario_.rider->t) {
+      const double first = std::max(0.0, scenario_.rider->t - active_->time());
+      if (first > 0 && active_->step(u_, first) != StepStatus::kOk) return false;
+      after_sim_->reset(active_->time(), active_->state());
+      active_ = after_sim_.get();
+      step_pending_ = false;
+      step_applied_at_ = active_->time();
+      dt -= first;
+      if (dt <= 0) return true;
+    }
+    return active_->step(u_, dt) == StepStatus::kOk;
   }
   BackendError solver_fault() noexcept {
-    std::snprintf(detail_, sizeof detail_, "CVODE could not advance the model at t = %.6f s", sim_.time());
+    std::snprintf(detail_, sizeof detail_, "CVODE could not advance the model at t = %.6f s", active_->time());
     return BackendError::kSolver;
   }
   BackendError fail(BackendError e, const char* what) noexcept {
@@ -101,6 +153,12 @@ class SimulatedPlant final : public PlantBackend {
   }
 
   Simulator sim_;
+  PlantScenario scenario_;
+  std::unique_ptr<SegwayModel> after_model_;  ///< the plant after the rider step
+  std::unique_ptr<Simulator> after_sim_;
+  Simulator* active_ = &sim_;
+  bool step_pending_ = false;
+  double step_applied_at_ = NAN;
   BackendSetup setup_{};
   bool configured_ = false;
   bool first_read_ = true;

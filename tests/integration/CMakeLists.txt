@@ -29,6 +29,10 @@ gtest_discover_tests(segway_integration_tests PROPERTIES LABELS integration TIME
 segway_integration_test(segway_loop_tests test_loop.cpp)
 gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
 
+# A plant that differs from the controller's model (--plant-set, a rider step): real time, serial.
+segway_integration_test(segway_mismatch_tests test_mismatch.cpp)
+gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt TIMEOUT 240 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+
 # Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
 # serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
 # select them (deploy/faults.sh runs -L faults and collects the fault table).

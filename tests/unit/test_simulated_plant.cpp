@@ -103,3 +103,87 @@ TEST(SimulatedPlant, ActivateBeforeConfigureIsAConfigError) {
   EXPECT_NE(std::string(p.error_detail()).find("configure"), std::string::npos);
   EXPECT_STREQ(backend_error_name(BackendError::kVersionMismatch), "version_mismatch");
 }
+
+TEST(SimulatedPlant, ARiderStepSwitchesToTheHeavierModelAtItsInstantWithTheStateCarriedOver) {
+  // Lockstep, 1 ms periods, the rider 50 -> 80 kg at t = 20.5 ms: inside period 21, so the
+  // step splits that period. Offline: the same voltages, model A up to 20.5 ms, model B on.
+  const SegwayModel model(SegwayParams{});
+  SimulatedPlant p(model, {}, parse_scenario("rider:t=0.0205,m2=80"));
+  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
+  ASSERT_EQ(p.activate(), BackendError::kNone);
+  SegwayParams heavy;
+  heavy.m2 = 80.0;
+  const SegwayModel model_b(heavy);
+  Simulator a(model, {}), b(model_b, {});
+  a.reset(0.0, setup(true).x0);
+  Measurement m;
+  ASSERT_EQ(p.read(m), BackendError::kNone);
+  bool switched = false;
+  for (int k = 0; k < 40; ++k) {
+    const double u = 2.0 * std::sin(0.2 * k);
+    ASSERT_EQ(p.write(u), BackendError::kNone);
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+    if (k < 20) {
+      ASSERT_EQ(a.step(u, 1e-3), StepStatus::kOk);
+      EXPECT_EQ(m.x, a.state()) << "before the step: model A, bit for bit (" << k << ")";
+      EXPECT_TRUE(std::isnan(p.rider_step_at()));
+    } else if (k == 20) {
+      ASSERT_EQ(a.step(u, 0.5e-3), StepStatus::kOk);
+      b.reset(a.time(), a.state());
+      ASSERT_EQ(b.step(u, 0.5e-3), StepStatus::kOk);
+      switched = true;
+      EXPECT_NEAR(p.rider_step_at(), 0.0205, 1e-12);
+      EXPECT_LT((m.x - b.state()).norm(), 1e-12) << "the step splits the period";
+    } else {
+      ASSERT_EQ(b.step(u, 1e-3), StepStatus::kOk);
+      EXPECT_LT((m.x - b.state()).norm(), 1e-9) << "after the step: model B (" << k << ")";
+    }
+  }
+  ASSERT_TRUE(switched);
+  // And the step is a real change: model A alone ends elsewhere.
+  for (int k = 20; k < 40; ++k) ASSERT_EQ(a.step(2.0 * std::sin(0.2 * k), k == 20 ? 0.5e-3 : 1e-3), StepStatus::kOk);
+  EXPECT_GT((a.state() - b.state()).norm(), 1e-6);
+  EXPECT_EQ(p.summary()["scenario"]["rider_m2_after"].get<double>(), 80.0);
+}
+
+TEST(SimulatedPlant, TheRiderStepOnTheLoopPathDoesNotAllocate) {
+  const SegwayModel model(SegwayParams{});
+  SimulatedPlant p(model, {}, parse_scenario("rider:t=0.05,m2=80"));
+  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
+  ASSERT_EQ(p.activate(), BackendError::kNone);
+  Measurement m;
+  ASSERT_EQ(p.read(m), BackendError::kNone);
+  ASSERT_EQ(p.write(1.0), BackendError::kNone);
+  ASSERT_EQ(p.read(m), BackendError::kNone);
+  test::AllocationCounter guard;
+  for (int k = 0; k < 100; ++k) {  // the step at 50 ms is inside this window
+    ASSERT_EQ(p.write(k % 2 ? 2.0 : -2.0), BackendError::kNone);
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+  }
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_NEAR(p.rider_step_at(), 0.05, 1e-12);
+}
+
+TEST(PlantScenario, BadScenariosAreRefusedNamingWhatIsWrong) {
+  auto refused = [](const std::string& text, const std::string& what) {
+    try {
+      parse_scenario(text);
+      ADD_FAILURE() << text << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << text << ": " << e.what();
+    }
+  };
+  refused("push:t=1", "unknown kind 'push'");
+  refused("rider", "needs t= and m2=");
+  refused("rider:t=4", "needs both t= and m2=");
+  refused("rider:t=4,m2=heavy", "m2=heavy is not a number");
+  refused("rider:t=4,m2=-3", "m2 must be > 0");
+  refused("rider:t=-1,m2=80", "t must be >= 0");
+  refused("rider:t=4,m3=80", "unknown key 'm3'");
+  refused("rider:t=4,m2", "'m2' is not key=value");
+  const PlantScenario ok = parse_scenario("rider:t=4,m2=80");
+  ASSERT_TRUE(ok.rider);
+  EXPECT_EQ(ok.rider->t, 4.0);
+  EXPECT_EQ(ok.rider->m2, 80.0);
+  EXPECT_FALSE(parse_scenario("").rider);
+}
