@@ -223,9 +223,14 @@ ControllerNode::~ControllerNode() {
   participant_.reset();
 }
 
+service::RunResult ControllerNode::result() const {
+  if (counters_.states.load() == 0) return {service::Outcome::kNoPeer, "no plant state received: nothing was answered"};
+  return {service::Outcome::kServed, ""};
+}
+
 std::string ControllerNode::summary_json() const {
   nlohmann::json j;
-  j["process"] = "controller";
+  service::write_common_fields(j, "controller", result(), config::digest_hex(digest_), events_.dropped());
   j["dispatch"] = own_thread_ ? "waitset" : "listener";
   j["spin"] = {{"hits", spin_hits_.load()}, {"misses", spin_misses_.load()}};
   const int policy = counters_.control_thread_policy.load();
@@ -236,7 +241,6 @@ std::string ControllerNode::summary_json() const {
                          {"setup_failures", thread_setup_failures()}};
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
-  j["config_digest"] = config::digest_hex(digest_);
   j["plant_digest_mismatches"] = counters_.plant_digest_mismatches.load();
   j["states_rejected"] = counters_.rejected_states.load();
   j["states_backwards"] = counters_.backwards_states.load();
@@ -244,8 +248,6 @@ std::string ControllerNode::summary_json() const {
   j["plant_restarts"] = counters_.plant_restarts.load();
   j["states_lost"] = counters_.lost_states.load();
   j["write_failures"] = counters_.write_failures.load();
-  j["events_dropped"] = events_.dropped();
-  j["cpu_seconds"] = service::process_cpu_seconds();
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()}};
   j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()}};

@@ -19,6 +19,7 @@
 #include "rt/thread.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
+#include "service/outcome.h"
 
 namespace segway::controller {
 
@@ -77,6 +78,9 @@ class ControllerNode {
   ControllerNode& operator=(const ControllerNode&) = delete;
 
   std::string summary_json() const;
+  /// served when it received plant states, no_peer when it never did (its run stops only
+  /// when it is asked to: the plant's summary says how the loop ended).
+  service::RunResult result() const;
   const ControllerCounters& counters() const { return counters_; }
   /// What could not be set up for the thread that runs the law (SCHED_FIFO, affinity,
   /// mlockall); "" when all worked. In listener mode it is known once the first state came.

@@ -11,6 +11,7 @@
 #include "controller_node.h"
 #include "dds/participant.h"
 #include "rt/thread.h"
+#include "service/outcome.h"
 #include "service/service.h"
 #include "timing/periodic.h"
 
@@ -19,6 +20,8 @@ int main(int argc, char** argv) {
   CLI::App app{"segway-controller: answers each plant state with a voltage command"};
   service::StandardOptions std_opts;
   service::add_standard_options(app, std_opts);
+  app.footer("Exit codes: 0 when asked to stop (SIGINT/SIGTERM), whatever it saw: the summary's outcome says what "
+             "(served, safe_stop, no_peer); 1 error; 2 config_error.");
   controller::ControllerOptions o;
   o.process_start_ns = timing::monotonic_ns();
   app.add_option("--controller-id", o.controller_id, "identity written into every command (listed in loop.controllers)")
@@ -41,6 +44,16 @@ int main(int argc, char** argv) {
       {});
   service::install_signal_handlers();
   int rc = service::kExitOk;
+  // A run that stops on an exception still leaves a summary that says so.
+  auto failed = [&](service::Outcome outcome, const std::string& why) {
+    rc = service::exit_code(outcome);
+    if (std_opts.summary_file.empty()) return;
+    try {
+      service::write_file(std_opts.summary_file, service::failure_summary("controller", {outcome, why}));
+    } catch (const std::exception& e) {
+      spdlog::error("segway-controller: {}", e.what());
+    }
+  };
   try {
     logging::EventLog events("controller", std_opts.events_file);
     const SegwayModel model(cfg.plant);
@@ -74,14 +87,14 @@ int main(int argc, char** argv) {
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());
   } catch (const std::invalid_argument& e) {
     spdlog::critical("segway-controller: {}", e.what());
-    rc = service::kExitUsage;
+    failed(service::Outcome::kConfigError, e.what());
   } catch (const segway::dds::SecurityRefused& e) {
     spdlog::critical("segway-controller: config error: {}", e.what());
     std::fprintf(stderr, "segway-controller: config error: %s\n", e.what());
-    rc = segway::service::kExitUsage;
+    failed(service::Outcome::kConfigError, e.what());
   } catch (const std::exception& e) {
     spdlog::critical("segway-controller: {}", e.what());
-    rc = service::kExitFailure;
+    failed(service::Outcome::kError, e.what());
   }
   logging::shutdown();
   return rc;

@@ -18,6 +18,9 @@ BUILD = os.path.join(ROOT, "build")
 PLANT_STATE_BYTES = 120  # the serialized PlantState (CDR), the UDP baseline's payload
 
 
+FAILED = []  # loop runs that measured nothing: {"hz", "run_dir", "outcome", "reason"}
+
+
 def log(msg):
     print(msg, file=sys.stderr, flush=True)
 
@@ -78,29 +81,38 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets):
         s = json.load(open(os.path.join(run, "supervisor.json")))
     except (OSError, ValueError) as e:
         log(f"  loop at {hz} Hz: no summaries ({e}); see {run}")
+        FAILED.append({"hz": hz, "run_dir": os.path.relpath(run, ROOT), "outcome": None, "reason": f"no summaries ({e})"})
         return None
     states = p["states_published"]
+    if not p.get("loop_ran"):
+        # No state was measured: report how it ended, and no figure that would read as a result.
+        log(f"  loop at {hz} Hz did not run: {p.get('outcome')}: {p.get('reason')}; see {run}")
+        FAILED.append({"hz": hz, "run_dir": os.path.relpath(run, ROOT), "outcome": p.get("outcome"),
+                       "reason": p.get("reason")})
+        return None
     applied = p["commands_applied"]
-    wall = max(p["wall_seconds"], 1e-9)
+    wall = p["wall_seconds"]
     misses = {}
     for who, j in (("plant", p), ("controller", c), ("supervisor", s)):
         misses[who] = sum(j["deadline_misses"].values())
     return {
         "hz": hz,
         "exit_code": rc,
+        "outcome": p["outcome"],
+        "reason": p["reason"],
         "stabilized": p["stabilized"],
         "states": states,
         "rtt_us": dist(p["rtt_us"]),
-        "unanswered_fraction": max(0, states - applied) / max(states, 1),
+        "unanswered_fraction": max(0, states - applied) / states,
         "deadline_misses": misses,
         "wakeup_jitter_us": {"p50": p["wakeup_jitter_us"]["p50"], "p99": p["wakeup_jitter_us"]["p99"]},
-        "cpu_percent": {who: 100.0 * j.get("cpu_seconds", 0) / wall
+        "cpu_percent": {who: (100.0 * j["cpu_seconds"] / wall if wall > 0 and "cpu_seconds" in j else None)
                         for who, j in (("plant", p), ("controller", c), ("supervisor", s))},
         "stages_us": {k: {"p50": v["p50"], "p99": v["p99"]} for k, v in p.get("stages_us", {}).items()},
         "loop_overruns": p["loop_overruns"],
         # periods the plant's own loop did not make (its timer woke more than half a period
         # late): no state was published for them, so they are not in unanswered_fraction
-        "missed_periods_fraction": p["loop_overruns"] / max(states + p["loop_overruns"], 1),
+        "missed_periods_fraction": p["loop_overruns"] / (states + p["loop_overruns"]),
         "dispatch": c.get("dispatch"),
         "control_thread": c.get("control_thread"),
         "quantiles": p["rtt_us"].get("quantiles", []),
@@ -110,6 +122,11 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets):
 
 def fmt(v):
     return "-" if v is None else f"{v:.0f}"
+
+
+def pct(v, width=0):
+    """A fraction as a percentage; '-' when it was not measured."""
+    return f"{'-':>{width}s}" if v is None else f"{100 * v:{width}.3f}"
 
 
 def markdown(result):
@@ -124,12 +141,12 @@ def markdown(result):
         q = lp["rtt_us"]
         out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {result.get('settings', {}).get('seconds', '-')} | {fmt(q['p50'])} | "
                    f"{fmt(q['p90'])} | {fmt(q['p99'])} | "
-                   f"{fmt(q['p999'])} | {fmt(q['max'])} | {100 * lp['unanswered_fraction']:.3f} % | "
-                   f"{100 * lp.get('missed_periods_fraction', 0):.3f} % | "
+                   f"{fmt(q['p999'])} | {fmt(q['max'])} | {pct(lp['unanswered_fraction'])} % | "
+                   f"{pct(lp.get('missed_periods_fraction'))} % | "
                    f"{sum(lp['deadline_misses'].values())} | {fmt(d and d['rtt_us']['p50'])} / {fmt(d and d['rtt_us']['p99'])} | "
                    f"{fmt(u and u['rtt_us']['p50'])} / {fmt(u and u['rtt_us']['p99'])} | "
                    f"{(r['fastdds_pingpong'] or 0):.2f} | {(r['raw_udp'] or 0):.2f} | {fmt(w['p50'])} / {fmt(w['p99'])} | "
-                   f"{c['plant']:.0f} / {c['controller']:.0f} / {c['supervisor']:.0f} |")
+                   f"{fmt(c['plant'])} / {fmt(c['controller'])} / {fmt(c['supervisor'])} |")
     out += ["", "| run | Hz | timer wake-up lateness p50 / p99 / max | wake-ups later than a period |", "|---|---|---|---|"]
     for lp in rows:
         wk = lp["baselines"].get("timer_wakeup")
@@ -204,12 +221,13 @@ def main():
                 hog.terminate()
                 hog.wait()
         if lp:
+            p50 = lp["rtt_us"]["p50"]
             lp["baseline_p50_ratio"] = {
-                "raw_udp": (lp["rtt_us"]["p50"] / u["rtt_us"]["p50"]) if u and u["rtt_us"]["p50"] else None,
-                "fastdds_pingpong": (lp["rtt_us"]["p50"] / d["rtt_us"]["p50"]) if d and d["rtt_us"]["p50"] else None}
+                "raw_udp": (p50 / u["rtt_us"]["p50"]) if p50 is not None and u and u["rtt_us"]["p50"] else None,
+                "fastdds_pingpong": (p50 / d["rtt_us"]["p50"]) if p50 is not None and d and d["rtt_us"]["p50"] else None}
             lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d, "timer_wakeup": wk}
             log(f"   loop p50 {fmt(lp['rtt_us']['p50'])} p99 {fmt(lp['rtt_us']['p99'])} us, unanswered "
-                f"{100 * lp['unanswered_fraction']:.3f} %; bare DDS p50 {fmt(d and d['rtt_us']['p50'])}, "
+                f"{pct(lp['unanswered_fraction'])} %, outcome {lp['outcome']}; bare DDS p50 {fmt(d and d['rtt_us']['p50'])}, "
                 f"UDP p50 {fmt(u and u['rtt_us']['p50'])}")
         return u, d, lp
 
@@ -250,6 +268,7 @@ def main():
             lp["settings"] = {"rt_priority": prio, "qos_profile": profile, "sets": sets, "stress": stress}
             result["variants"].append(lp)
     result["seconds_total"] = time.time() - t0
+    result["failed_runs"] = FAILED
     path = os.path.join(a.out, "bench.json")
     with open(path, "w") as f:
         json.dump(result, f, indent=2)
@@ -265,19 +284,22 @@ def main():
         r = lp["baseline_p50_ratio"]
         cpu = lp["cpu_percent"]
         print(f"{lp.get('name', 'default'):>22s} {lp['hz']:6d} | {fmt(lp['rtt_us']['p50']):>8s} {fmt(lp['rtt_us']['p99']):>6s} "
-              f"{fmt(lp['rtt_us']['p999']):>6s} {100 * lp['unanswered_fraction']:8.3f} "
-              f"{100 * lp['missed_periods_fraction']:8.3f} {sum(lp['deadline_misses'].values()):6d} | "
+              f"{fmt(lp['rtt_us']['p999']):>6s} {pct(lp['unanswered_fraction'], 8)} "
+              f"{pct(lp['missed_periods_fraction'], 8)} {sum(lp['deadline_misses'].values()):6d} | "
               f"{fmt(d and d['rtt_us']['p50']):>7s} {fmt(d and d['rtt_us']['p99']):>5s} | "
               f"{fmt(u and u['rtt_us']['p50']):>7s} {fmt(u and u['rtt_us']['p99']):>5s} | "
               f"{(r['fastdds_pingpong'] or 0):5.2f} {(r['raw_udp'] or 0):5.2f} | "
-              f"{cpu['plant']:.0f}/{cpu['controller']:.0f}/{cpu['supervisor']:.0f}")
+              f"{fmt(cpu['plant'])}/{fmt(cpu['controller'])}/{fmt(cpu['supervisor'])}")
     if result["rates"]:
-        st = result["rates"][[x["hz"] for x in result["rates"]].index(1000)]["stages_us"] if 1000 in rates else \
-            result["rates"][0]["stages_us"]
-        print("stages at " + ("1 kHz" if 1000 in rates else f"{result['rates'][0]['hz']} Hz") + " (p50/p99 us): " +
+        ran = [x["hz"] for x in result["rates"]]
+        st = result["rates"][ran.index(1000)]["stages_us"] if 1000 in ran else result["rates"][0]["stages_us"]
+        print("stages at " + ("1 kHz" if 1000 in ran else f"{result['rates'][0]['hz']} Hz") + " (p50/p99 us): " +
               ", ".join(f"{k} {fmt(v['p50'])}/{fmt(v['p99'])}" for k, v in st.items()))
     print(f"wrote {path} ({result['seconds_total']:.0f} s)")
     plot(result, os.path.join(a.out, "bench_loop.png"))
+    if FAILED:
+        sys.exit(f"bench_loop: {len(FAILED)} loop run(s) measured nothing: " +
+                 "; ".join(f"{f['hz']} Hz: {f['outcome']}: {f['reason']}" for f in FAILED))
 
 
 def plot(result, png):

@@ -8,6 +8,7 @@
 
 #include "plant_node.h"
 #include "dds/participant.h"
+#include "service/outcome.h"
 #include "service/service.h"
 #include "serial_backend.h"
 #include "simulated_plant.h"
@@ -20,6 +21,8 @@ int main(int argc, char** argv) {
   service::add_standard_options(app, std_opts);
   plant::PlantOptions o;
   app.add_flag("--lockstep", o.lockstep, "wait for the answer to each state: deterministic, faster than real time");
+  app.footer("Exit codes: 0 the loop ran to its end (the summary's outcome: stabilized, unsettled or safe_stop) or "
+             "was stopped before it started (stopped); 1 no_peer or error; 2 config_error; 3 backend_fault; 4 fell.");
   app.add_option("--duration", o.duration, "plant time to run [s] (0: until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--telemetry", o.telemetry_file, "CSV of every period: t, phi, omega, u, rtt_us, flags");
@@ -53,6 +56,16 @@ int main(int argc, char** argv) {
       {{"--telemetry", o.telemetry_file}});
   service::install_signal_handlers();
   int rc = service::kExitFailure;
+  // A run that stops on an exception still leaves a summary that says so.
+  auto failed = [&](service::Outcome outcome, const std::string& why) {
+    rc = service::exit_code(outcome);
+    if (std_opts.summary_file.empty()) return;
+    try {
+      service::write_file(std_opts.summary_file, service::failure_summary("plant", {outcome, why}));
+    } catch (const std::exception& e) {
+      spdlog::error("segway-plant: {}", e.what());
+    }
+  };
   try {
     logging::EventLog events("plant", std_opts.events_file);
     const SegwayModel model(cfg.plant);
@@ -69,10 +82,10 @@ int main(int argc, char** argv) {
   } catch (const segway::dds::SecurityRefused& e) {
     spdlog::critical("segway-plant: config error: {}", e.what());
     std::fprintf(stderr, "segway-plant: config error: %s\n", e.what());
-    rc = segway::service::kExitUsage;
+    failed(service::Outcome::kConfigError, e.what());
   } catch (const std::exception& e) {
     spdlog::critical("segway-plant: {}", e.what());
-    rc = service::kExitFailure;
+    failed(service::Outcome::kError, e.what());
   }
   logging::shutdown();
   return rc;

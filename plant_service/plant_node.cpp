@@ -17,6 +17,10 @@ namespace segway::plant {
 
 namespace {
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+/// Upright and at rest, the definition of `stabilized` at the end of a run: both links
+/// within this many degrees of upright, and turning slower than this [1/s].
+constexpr double kSettledDeg = 1.0;
+constexpr double kSettledRate = 0.05;
 
 /// Emits the first few events of a kind, then one in every 1000, so a flood of bad input
 /// cannot flood the log.
@@ -170,10 +174,18 @@ bool PlantNode::wait_for_peers() {
     return controller && supervisor;
   };
   while (!ready()) {
-    if (service::stop_requested()) return false;
+    if (service::stop_requested()) {
+      result_ = {service::Outcome::kStopped, "asked to stop while waiting for the peers: the loop never started"};
+      return false;
+    }
     if (timing::monotonic_ns() > give_up) {
-      spdlog::error("no {} matched within {} ms", options_.wait_for_controller ? "controller" : "supervisor",
+      const bool controller = !options_.wait_for_controller || (command_listener_->counters.matched.load() > 0 &&
+                                                                state_listener_->counters.matched.load() > 0);
+      char why[96];
+      std::snprintf(why, sizeof why, "no %s matched within %d ms", !controller ? "controller" : "supervisor",
                     options_.match_timeout_ms);
+      spdlog::error("{}", why);
+      result_ = {service::Outcome::kNoPeer, std::string(why) + ": the loop never started"};
       return false;
     }
     timing::sleep_until_ns(timing::monotonic_ns() + 5000000);
@@ -249,11 +261,12 @@ int PlantNode::run() {
   const BackendSetup setup{cfg_.initial_state, period_ns_, cfg_.plant.motor.u0, options_.lockstep};
   BackendError err = backend_.configure(setup);
   if (err != BackendError::kNone) return refuse_backend("configure", err);
+  result_ = {service::Outcome::kError, "the loop did not end"};
   spdlog::info("plant backend '{}' configured; waiting for {}{}", backend_.name(),
                options_.wait_for_controller ? "a controller" : "", options_.wait_for_supervisor ? " and the supervisor" : "");
   if (!wait_for_peers()) {
     backend_.deactivate();
-    return service::stop_requested() ? service::kExitOk : service::kExitFailure;
+    return service::exit_code(result_.outcome);
   }
   err = backend_.activate();
   if (err != BackendError::kNone) return refuse_backend("activate", err);
@@ -265,11 +278,15 @@ int PlantNode::run() {
   const std::int64_t t0 = timing::monotonic_ns();
   int rc = options_.lockstep ? run_lockstep() : run_real_time();
   wall_seconds_ = static_cast<double>(timing::monotonic_ns() - t0) * 1e-9;
+  loop_ran_ = states_published_ > 0;
   backend_.deactivate();
+  if (rc == service::kExitOk && fault_ == BackendError::kNone) result_ = loop_result();
   if (fault_ != BackendError::kNone) {
     spdlog::critical("the {} backend failed: {} ({}); the last state was flagged and no more are published",
                      backend_.name(), backend_error_name(fault_), fault_detail_);
-    rc = service::kExitBackendFault;
+    result_ = {service::Outcome::kBackendFault,
+               std::string("the ") + backend_.name() + " backend failed: " + backend_error_name(fault_) + " (" +
+                   fault_detail_ + ")"};
     // The flagged state is the readers' only word of why the stream ends, and it is sent best
     // effort: say it again a few periods apart, and keep the writer a moment longer, since a
     // reader served through shared memory loses a sample whose writer is deleted before the
@@ -289,8 +306,31 @@ int PlantNode::run() {
   command_reader_ = nullptr;
   participant_->delete_reader(safety_reader_);
   safety_reader_ = nullptr;
-  events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_));
-  return rc;
+  events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_) + ",\"outcome\":\"" +
+                              service::outcome_name(result_.outcome) + "\"");
+  if (result_.outcome != service::Outcome::kStabilized)
+    spdlog::warn("the run ended {}: {}", service::outcome_name(result_.outcome), result_.reason);
+  return service::exit_code(result_.outcome);
+}
+
+service::RunResult PlantNode::loop_result() const {
+  using service::Outcome;
+  if (!loop_ran_) return {Outcome::kStopped, "the loop measured no state"};
+  char why[200];
+  if (fell_) {
+    std::snprintf(why, sizeof why, "a link passed horizontal (max |phi1| %.1f deg, max |phi2| %.1f deg)",
+                  max_abs_phi1_ * kRadToDeg, max_abs_phi2_ * kRadToDeg);
+    return {Outcome::kFell, why};
+  }
+  if (latch_.latched()) return {Outcome::kSafeStop, "the supervisor's SAFE_STOP was latched at the end: 0 V applied"};
+  const double p1 = std::abs(last_.x[kPhi1]) * kRadToDeg, p2 = std::abs(last_.x[kPhi2]) * kRadToDeg;
+  const double w1 = std::abs(last_.x[kOmega1]), w2 = std::abs(last_.x[kOmega2]);
+  if (p1 < kSettledDeg && p2 < kSettledDeg && w1 < kSettledRate && w2 < kSettledRate) return {Outcome::kStabilized, ""};
+  std::snprintf(why, sizeof why,
+                "the end state (t = %.2f s) is not upright and at rest: |phi1| %.3g deg, |phi2| %.3g deg (< %.0f), "
+                "|omega1| %.3g, |omega2| %.3g 1/s (< %.2f)",
+                last_.t, p1, p2, kSettledDeg, w1, w2, kSettledRate);
+  return {Outcome::kUnsettled, why};
 }
 
 int PlantNode::refuse_backend(const char* stage, BackendError err) {
@@ -303,7 +343,10 @@ int PlantNode::refuse_backend(const char* stage, BackendError err) {
   spdlog::critical("the {} backend cannot {}: {} ({})", backend_.name(), stage, backend_error_name(err), fault_detail_);
   backend_.deactivate();
   // A setting the backend cannot use is a configuration refused, like any other.
-  return err == BackendError::kConfig ? service::kExitUsage : service::kExitBackendFault;
+  result_ = {err == BackendError::kConfig ? service::Outcome::kConfigError : service::Outcome::kBackendFault,
+             std::string("the ") + backend_.name() + " backend cannot " + stage + ": " + backend_error_name(err) + " (" +
+                 fault_detail_ + "): the loop never started"};
+  return service::exit_code(result_.outcome);
 }
 
 void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept {
@@ -466,6 +509,8 @@ int PlantNode::run_lockstep() {
       if (service::stop_requested()) return service::kExitOk;
       if (now - start > options_.lockstep_timeout_ms * 1000000LL) {
         spdlog::error("lockstep: no answer to state {} within {} ms", seq, options_.lockstep_timeout_ms);
+        result_ = {service::Outcome::kError, "lockstep: no answer to state " + std::to_string(seq) + " within " +
+                                                 std::to_string(options_.lockstep_timeout_ms) + " ms"};
         return service::kExitFailure;
       }
       if (now > resend) {
@@ -501,29 +546,31 @@ int PlantNode::run_lockstep() {
 std::string PlantNode::summary_json() const {
   using nlohmann::json;
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  const bool settled = std::abs(last_.x[kPhi1]) < 1.0 / kRadToDeg && std::abs(last_.x[kPhi2]) < 1.0 / kRadToDeg &&
-                       std::abs(last_.x[kOmega1]) < 0.05 && std::abs(last_.x[kOmega2]) < 0.05;
+  // What the loop measured is null when it never ran: a 0 would read as a perfect run.
+  auto measured = [&](double v) { return loop_ran_ ? num(v) : json(nullptr); };
   json j;
-  j["process"] = "plant";
+  service::write_common_fields(j, "plant", result_, config::digest_hex(digest_), events_.dropped());
   j["mode"] = options_.lockstep ? "lockstep" : "real_time";
   j["period_us"] = cfg_.loop.period_us;
-  j["stabilized"] = settled && !fell_ && !latch_.latched() && fault_ == BackendError::kNone;
-  j["fell"] = fell_;
+  j["loop_ran"] = loop_ran_;
+  j["stabilized"] = result_.outcome == service::Outcome::kStabilized;
+  j["fell"] = loop_ran_ ? json(fell_) : json(nullptr);
   j["safe_stop"] = latch_.latched();
   j["safe_stop_events"] = latch_.latches();
   j["backend"] = backend_.summary();
   j["backend_fault"] = fault_ == BackendError::kNone ? nlohmann::json(nullptr)
                                                       : nlohmann::json{{"error", backend_error_name(fault_)},
                                                                        {"detail", fault_detail_}};
-  j["max_abs_phi1_deg"] = max_abs_phi1_ * kRadToDeg;
-  j["max_abs_phi2_deg"] = max_abs_phi2_ * kRadToDeg;
-  j["final_state"] = {{"t", last_.t},
-                      {"phi0", last_.x[0]},
-                      {"phi1_deg", last_.x[1] * kRadToDeg},
-                      {"phi2_deg", last_.x[2] * kRadToDeg},
-                      {"omega0", last_.x[3]},
-                      {"omega1", last_.x[4]},
-                      {"omega2", last_.x[5]}};
+  j["max_abs_phi1_deg"] = measured(max_abs_phi1_ * kRadToDeg);
+  j["max_abs_phi2_deg"] = measured(max_abs_phi2_ * kRadToDeg);
+  j["final_state"] = !loop_ran_ ? json(nullptr)
+                                : json{{"t", last_.t},
+                                       {"phi0", last_.x[0]},
+                                       {"phi1_deg", last_.x[1] * kRadToDeg},
+                                       {"phi2_deg", last_.x[2] * kRadToDeg},
+                                       {"omega0", last_.x[3]},
+                                       {"omega1", last_.x[4]},
+                                       {"omega2", last_.x[5]}};
   auto dist = [&](const rt::LatencyHistogram& h) {
     json d = {{"count", h.count()}};
     for (const auto& [name, q] : {std::pair{"p50", 0.5}, {"p90", 0.9}, {"p99", 0.99}, {"p999", 0.999}})
@@ -544,7 +591,6 @@ std::string PlantNode::summary_json() const {
   j["wakeup_jitter_us"] = dist(wakeup_late_);
   j["states_published"] = states_published_;
   j["plant_epoch"] = epoch_;
-  j["config_digest"] = config::digest_hex(digest_);
   j["commands_applied"] = gate_.count(Verdict::kApplied);
   j["commands_standby"] = gate_.count(Verdict::kStandby);
   j["commands_on_wire"] = gate_.received();
@@ -564,9 +610,7 @@ std::string PlantNode::summary_json() const {
   j["loop_overruns"] = overruns_;
   j["backend_faults"] = backend_faults_;
   j["telemetry_rows_dropped"] = telemetry_.dropped();
-  j["events_dropped"] = events_.dropped();
-  j["wall_seconds"] = wall_seconds_;
-  j["cpu_seconds"] = service::process_cpu_seconds();
+  j["wall_seconds"] = wall_seconds_;  // 0 when the loop never ran: loop_ran says so
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
                           {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};

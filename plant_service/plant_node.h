@@ -22,6 +22,7 @@
 #include "rt/spsc_ring.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
+#include "service/outcome.h"
 
 namespace segway::plant {
 
@@ -64,9 +65,13 @@ class PlantNode {
   PlantNode(const PlantNode&) = delete;  // owns DDS entities and a writer thread
   PlantNode& operator=(const PlantNode&) = delete;
 
-  /// Runs until the duration, a stop signal or a fault. Returns the exit code.
+  /// Runs until the duration, a stop signal or a fault. Returns the exit code, which is
+  /// service::exit_code(result().outcome).
   int run();
-  /// The run's summary as JSON text (after run()).
+  /// How the run ended and why (after run()).
+  const service::RunResult& result() const noexcept { return result_; }
+  /// The run's summary as JSON text (after run()): the common fields (service/outcome.h),
+  /// then the plant's. Fields measured by the loop are null when the loop never ran.
   std::string summary_json() const;
 
  private:
@@ -79,6 +84,9 @@ class PlantNode {
   static constexpr int kFaultLingerMs = 20;
 
   bool wait_for_peers();
+  /// The outcome of a loop that ran to its end (the duration or a stop request): fell,
+  /// safe_stop, stabilized or unsettled, from the end state and what happened on the way.
+  service::RunResult loop_result() const;
   void publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags);
   int run_real_time();
   int run_lockstep();
@@ -131,6 +139,8 @@ class PlantNode {
   BackendError fault_ = BackendError::kNone;
   char fault_detail_[160] = "";
   double wall_seconds_ = 0;
+  bool loop_ran_ = false;       ///< at least one state was measured and published
+  service::RunResult result_;   ///< set by run()
 
   // Telemetry hand-off.
   rt::SpscRing<TelemetryRow> telemetry_;

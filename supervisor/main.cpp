@@ -6,6 +6,7 @@
 
 #include "analysis/controllability.h"
 #include "dds/participant.h"
+#include "service/outcome.h"
 #include "service/service.h"
 #include "supervisor_node.h"
 
@@ -14,6 +15,8 @@ int main(int argc, char** argv) {
   CLI::App app{"segway-supervisor: safety monitor of the segway loop (SIGUSR1 resets a latched SAFE_STOP)"};
   service::StandardOptions std_opts;
   service::add_standard_options(app, std_opts);
+  app.footer("Exit codes: 0 when asked to stop (SIGINT/SIGTERM), whatever it saw: the summary's outcome says what "
+             "(served, safe_stop, no_peer); 1 error; 2 config_error.");
   service::parse_or_exit(app, argc, argv);
   const config::SegwayConfig cfg = service::load_or_exit(
       "segway-supervisor", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
@@ -21,6 +24,16 @@ int main(int argc, char** argv) {
       {});
   service::install_signal_handlers();
   int rc = service::kExitOk;
+  // A run that stops on an exception still leaves a summary that says so.
+  auto failed = [&](service::Outcome outcome, const std::string& why) {
+    rc = service::exit_code(outcome);
+    if (std_opts.summary_file.empty()) return;
+    try {
+      service::write_file(std_opts.summary_file, service::failure_summary("supervisor", {outcome, why}));
+    } catch (const std::exception& e) {
+      spdlog::error("segway-supervisor: {}", e.what());
+    }
+  };
   try {
     logging::EventLog events("supervisor", std_opts.events_file);
     const auto analysis = analyze_controllability(SegwayModel(cfg.plant));
@@ -36,10 +49,10 @@ int main(int argc, char** argv) {
   } catch (const segway::dds::SecurityRefused& e) {
     spdlog::critical("segway-supervisor: config error: {}", e.what());
     std::fprintf(stderr, "segway-supervisor: config error: %s\n", e.what());
-    rc = segway::service::kExitUsage;
+    failed(service::Outcome::kConfigError, e.what());
   } catch (const std::exception& e) {
     spdlog::critical("segway-supervisor: {}", e.what());
-    rc = service::kExitFailure;
+    failed(service::Outcome::kError, e.what());
   }
   logging::shutdown();
   return rc;

@@ -303,11 +303,16 @@ void SupervisorNode::run() {
   }
 }
 
+service::RunResult SupervisorNode::result() const {
+  if (!safe_stop_reason_.empty()) return {service::Outcome::kSafeStop, "SAFE_STOP latched: " + safe_stop_reason_};
+  if (states_.load() == 0) return {service::Outcome::kNoPeer, "no plant state seen: nothing was supervised"};
+  return {service::Outcome::kServed, ""};
+}
+
 std::string SupervisorNode::summary_json() const {
   nlohmann::json j;
-  j["process"] = "supervisor";
+  service::write_common_fields(j, "supervisor", result(), config::digest_hex(digest_), events_.dropped());
   j["final_mode"] = mode_name(monitor_.mode());
-  j["config_digest"] = config::digest_hex(digest_);
   j["final_reason"] = monitor_.reason();
   j["safe_stop_reason"] = safe_stop_reason_;
   j["mode_changes"] = mode_changes_;
@@ -322,9 +327,8 @@ std::string SupervisorNode::summary_json() const {
   j["controller_in_command"] = in_command_.load();
   j["standby_lost"] = standby_lost_;
   j["statuses_published"] = statuses_;
-  j["events_dropped"] = events_.dropped();
-  j["cpu_seconds"] = service::process_cpu_seconds();
-  j["max_margin"] = max_margin_.load();
+  // The largest margin seen: null when no state was seen (a 0 would read as a safe run).
+  j["max_margin"] = states_.load() > 0 ? nlohmann::json(max_margin_.load()) : nlohmann::json(nullptr);
   j["strip_available"] = strip_.has_value();
   j["recovery_checks"] = recovery_checks_;
   j["recovering_beyond_strip"] = recovered_beyond_strip_;

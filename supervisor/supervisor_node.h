@@ -20,6 +20,7 @@
 #include "safety_monitor.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
+#include "service/outcome.h"
 
 namespace segway::supervisor {
 
@@ -33,6 +34,9 @@ class SupervisorNode {
   /// Publishes status every status period until a stop signal; SIGUSR1 resets the latch.
   void run();
   std::string summary_json() const;
+  /// safe_stop when it latched SAFE_STOP during the run, no_peer when it never saw a plant
+  /// state, served otherwise.
+  service::RunResult result() const;
 
  private:
   class StateListener;

@@ -11,6 +11,8 @@
 
 #include <unistd.h>
 
+#include <spdlog/spdlog.h>
+
 namespace segway::service {
 namespace {
 std::atomic<bool> g_stop{false};
@@ -19,11 +21,75 @@ extern "C" void on_stop_signal(int) { g_stop.store(true); }
 extern "C" void on_reset_signal(int) { g_resets.fetch_add(1); }
 }  // namespace
 
+std::string config_search_help() {
+  return std::string("YAML configuration file (default: $") + kConfigEnv +
+         ", else ./deploy/config/segway.yaml, else the checkout of a build-tree executable, else the installed "
+         "/etc/segway/segway.yaml)";
+}
+
+namespace {
+std::filesystem::path executable_dir() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path() : exe.parent_path();
+}
+
+/// True when `inner` is `outer` or inside it (both absolute, normalised).
+bool is_within(const std::filesystem::path& inner, const std::filesystem::path& outer) {
+  const std::string i = inner.lexically_normal().string(), o = outer.lexically_normal().string();
+  return !o.empty() && i.compare(0, o.size(), o) == 0 && (i.size() == o.size() || i[o.size()] == '/' || o.back() == '/');
+}
+}  // namespace
+
+std::string find_config(const std::string& given) {
+  namespace fs = std::filesystem;
+  if (!given.empty()) return given;  // load_config names it when it cannot be read
+  if (const char* env = std::getenv(kConfigEnv); env != nullptr && *env != '\0') {
+    if (!fs::exists(env)) throw std::invalid_argument(std::string("$") + kConfigEnv + ": no config file '" + env + "'");
+    return env;
+  }
+  std::vector<std::string> looked;
+  auto found = [&looked](const fs::path& p) {
+    looked.push_back(p.string());
+    std::error_code ec;
+    return fs::is_regular_file(p, ec);
+  };
+  const fs::path local = "deploy/config/segway.yaml";
+  if (found(local)) return local.string();
+  const fs::path exe_dir = executable_dir();
+#if defined(SEGWAY_BUILD_TREE) && defined(SEGWAY_SOURCE_TREE)
+  if (!exe_dir.empty() && is_within(exe_dir, SEGWAY_BUILD_TREE)) {
+    if (const fs::path checkout = fs::path(SEGWAY_SOURCE_TREE) / "deploy/config/segway.yaml"; found(checkout))
+      return checkout.string();
+  }
+#endif
+  fs::path installed = "/etc/segway/segway.yaml";
+#ifdef SEGWAY_INSTALLED_BINDIR
+  // <root>/opt/segway-rt/bin/<exe> -> <root>/etc/segway/segway.yaml (root / for the package,
+  // a scratch root for `dpkg -x`).
+  const fs::path bindir = SEGWAY_INSTALLED_BINDIR;
+  const std::vector<fs::path> parts(bindir.begin(), bindir.end());
+  fs::path root = exe_dir;
+  bool match = !root.empty();
+  for (auto it = parts.rbegin(); match && it != parts.rend(); ++it) {
+    match = root.filename() == *it;
+    root = root.parent_path();
+  }
+  if (match) installed = root / "etc/segway/segway.yaml";
+#endif
+  if (found(installed)) return installed.string();
+  std::string list;
+  for (const auto& l : looked) list += (list.empty() ? "" : ", ") + l;
+  throw std::invalid_argument(std::string("no config file: --config not given, $") + kConfigEnv +
+                              " not set, and none of " + list + " exists");
+}
+
 void add_standard_options(CLI::App& app, StandardOptions& o) {
-  app.add_option("--config", o.config, "YAML configuration file")->capture_default_str();
+  app.add_option("--config", o.config, config_search_help());
   app.add_option("--set", o.sets, "override a config key: key.path=value (repeatable)");
   app.add_option("--domain", o.domain, "DDS domain id (default: dds.domain of the config)")->check(CLI::Range(0, 232));
-  app.add_option("--qos-file", o.qos_file, "Fast DDS XML profiles (default: dds.qos_file of the config)");
+  app.add_option("--qos-file", o.qos_file,
+                 "Fast DDS XML profiles (default: dds.qos_file of the config, relative to the config's folder)");
   app.add_option("--qos-profile", o.qos_profile, "profile family in the XML, e.g. default, udp (default: dds.profile)");
   app.add_option("--address", o.address, "this host's IPv4 address for the UDP transports (default: dds.address)");
   app.add_option("--peer", o.peers, "an initial peer's IPv4 address, repeatable (default: dds.peers)");
@@ -95,7 +161,9 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
       for (const auto& p : o.peers) list += (list.empty() ? "" : ", ") + std::string("\"") + p + "\"";
       sets.push_back("dds.peers=[" + list + "]");
     }
-    cfg = config::load_config(o.config, sets);
+    const std::string path = find_config(o.config);
+    spdlog::debug("config: {}", path);
+    cfg = config::load_config(path, sets);
     if (check) check(cfg);
   } catch (const std::exception& e) {
     logging::shutdown();

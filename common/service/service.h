@@ -23,9 +23,30 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;  ///< bad arguments or configuration
 inline constexpr int kExitBackendFault = 3;  ///< the plant backend failed (device lost, board refused, solver)
+inline constexpr int kExitFell = 4;          ///< the plant's loop ran and a link passed horizontal
+
+/// The environment variable that names the config when --config is not given.
+inline constexpr const char* kConfigEnv = "SEGWAY_CONFIG";
+
+/// Where an executable finds its config when --config is not given, in this order:
+///  1. $SEGWAY_CONFIG (a name that does not exist is refused, not skipped);
+///  2. ./deploy/config/segway.yaml (a source checkout as the working directory);
+///  3. an executable run from its build tree: deploy/config/segway.yaml of the checkout it was
+///     built from;
+///  4. the installed config: <root>/etc/segway/segway.yaml, where <root> is the folder that
+///     holds opt/segway-rt/bin/ with this executable (/ for the Debian package), else
+///     /etc/segway/segway.yaml.
+/// The QoS file is the config's dds.qos_file, relative to the config's folder (the
+/// installed config names /etc/segway/qos/segway_qos.xml), unless --qos-file is given.
+/// `given` is --config (empty: not given). Returns the path to load.
+/// @throws std::invalid_argument naming every place looked at when none holds a config.
+std::string find_config(const std::string& given);
+
+/// The search order above in one line, for --help texts.
+std::string config_search_help();
 
 struct StandardOptions {
-  std::string config = "deploy/config/segway.yaml";
+  std::string config;  ///< --config; empty: find_config() looks for it
   std::vector<std::string> sets;
   int domain = -1;           ///< -1: from the config
   std::string qos_file;      ///< empty: from the config

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -42,7 +43,7 @@ struct FaultRow {
   bool survived = false;
   double recovery_ms = NAN;
   double extra_tilt_deg = NAN;
-  long unanswered_states = 0;
+  std::optional<long> unanswered_states;  ///< nullopt: not measured in this case (null in the table, not 0)
   json extra = json::object();
 };
 
@@ -51,7 +52,7 @@ inline void report(const FaultRow& r) {
             {"survived", r.survived},
             {"recovery_ms", std::isfinite(r.recovery_ms) ? json(r.recovery_ms) : json(nullptr)},
             {"extra_tilt_deg", std::isfinite(r.extra_tilt_deg) ? json(r.extra_tilt_deg) : json(nullptr)},
-            {"unanswered_states", r.unanswered_states}};
+            {"unanswered_states", r.unanswered_states ? json(*r.unanswered_states) : json(nullptr)}};
   for (const auto& [k, v] : r.extra.items()) j[k] = v;
   std::cout << "fault-table: " << j.dump() << "\n";
   if (const char* dir = std::getenv("SEGWAY_FAULTS_OUT")) {

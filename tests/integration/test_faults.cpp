@@ -296,7 +296,7 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
   EXPECT_TRUE(s["safe_stop"].get<bool>()) << "still latched after the supervisor's restart";
   EXPECT_FALSE(loop.read_events_contain("plant", "safe_stop_cleared"));
   report({"supervisor SIGKILL + restart (loop running, then with SAFE_STOP latched)",
-          !latched_before && s["safe_stop"].get<bool>() && !s["fell"].get<bool>(), NAN, NAN, 0,
+          !latched_before && s["safe_stop"].get<bool>() && !s["fell"].get<bool>(), NAN, NAN, std::nullopt,
           {{"note", "the loop needs no supervisor to run; a latched SAFE_STOP survives its restart"}}});
 }
 
@@ -426,7 +426,7 @@ TEST(Hostile, NonFiniteAndBackwardsStatesAreRefusedAndCounted) {
   EXPECT_EQ(sup["states_refused"]["non_finite"].get<int>(), 30);
   EXPECT_EQ(sup["states_refused"]["backwards"].get<int>(), 40);
   report({"states with NaN and a stream jumping back in seq (rogue plant)",
-          c["states_rejected"] == 30 && c["states_backwards"] == 40 && c["commands_sent"] == 120, NAN, NAN, 0,
+          c["states_rejected"] == 30 && c["states_backwards"] == 40 && c["commands_sent"] == 120, NAN, NAN, std::nullopt,
           {{"refused_by_controller", c["states_rejected"].get<int>() + c["states_backwards"].get<int>()},
            {"refused_by_supervisor", sup["states_refused"]}}});
 }
@@ -451,6 +451,6 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   EXPECT_GT(sup["mode_seconds"]["DEGRADED"].get<double>(), kTimed ? 2.0 : 0.0) << "DEGRADED while the twin writes" << sup.dump(2);
   const std::string log = loop.log("supervisor");
   EXPECT_NE(log.find("answered 2 times, 1 controllers configured"), std::string::npos) << log;
-  report({"a second command writer with a listed id (no security)", true, NAN, NAN, 0,
+  report({"a second command writer with a listed id (no security)", true, NAN, NAN, std::nullopt,
           {{"states_answered_too_often", sup["states_answered_too_often"]}}});
 }

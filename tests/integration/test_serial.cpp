@@ -147,7 +147,7 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   for (std::size_t k = 1; k < rows.size(); ++k)
     max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kRadToDeg);
   EXPECT_LT(max_step_deg, 1.0);
-  report({"corrupted sensor frames (1%, segway-board-sim --corrupt-rate 0.01)", s["stabilized"].get<bool>(), NAN, NAN, 0,
+  report({"corrupted sensor frames (1%, segway-board-sim --corrupt-rate 0.01)", s["stabilized"].get<bool>(), NAN, NAN, std::nullopt,
           {{"frames_corrupted", corrupted}, {"refused_by_bridge", refused}, {"max_step_deg", max_step_deg}}});
 }
 
@@ -179,7 +179,7 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   EXPECT_FALSE(s["stabilized"].get<bool>()) << "a run that lost its sensors did not end well";
   const json sup = loop.summary("supervisor");
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("backend fault"), std::string::npos) << sup.dump(2);
-  report({"board emulator SIGKILL (pty closed)", true, after_ms, NAN, 0,
+  report({"board emulator SIGKILL (pty closed)", true, after_ms, NAN, std::nullopt,
           {{"plant_exit", kExitBackendFault}, {"supervisor", sup["safe_stop_reason"]}}});
 }
 
@@ -241,7 +241,7 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
   EXPECT_TRUE(latched_to_the_end) << "every state of the last second flagged SAFE_STOP";
   EXPECT_FALSE(loop.read_events_contain("plant", "safe_stop_cleared"));
   report({"bridge SIGSTOP 300 ms (board watchdog), twice; the second with SAFE_STOP latched", max_after_deg < 5.0,
-          NAN, max_after_deg, 0,
+          NAN, max_after_deg, std::nullopt,
           {{"board_watchdog_trips", b["watchdog_trips"]}, {"stale_frames_dropped", s["backend"]["stale_frames"]},
            {"latched_after_resync", s["safe_stop"]}}});
 }

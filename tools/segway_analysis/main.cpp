@@ -22,6 +22,7 @@
 #include "analysis/controllability.h"
 #include "analysis/frobenius.h"
 #include "config/config.h"
+#include "service/service.h"
 #include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
@@ -38,14 +39,14 @@ using nlohmann::json;
 constexpr double kDeg = 180.0 / 3.14159265358979323846;
 
 struct CommonOptions {
-  std::string config = "deploy/config/segway.yaml";
+  mutable std::string config;  // empty: segway::service::find_config() looks for it (load() sets the one found)
   std::vector<std::string> sets;
   double c0 = NAN, b0 = NAN, u0 = NAN, c_u = NAN, c_v = NAN;
   double lambda0 = NAN;
   std::string controller;  // empty: the config's controller.law
 
   void add_to(CLI::App* app, bool spring = true) {
-    app->add_option("--config", config, "YAML configuration")->capture_default_str();
+    app->add_option("--config", config, segway::service::config_search_help());
     app->add_option("--set", sets, "override any config key: key.path=value (repeatable)");
     if (spring) {
       app->add_option("--c0", c0, "inter-link stiffness [N·m/rad]");
@@ -78,6 +79,7 @@ struct CommonOptions {
     num("controller.pole_placement.lambda0", lambda0);
     if (!controller.empty()) o.push_back("controller.law=" + segway::canonical_law_name(controller));
     else if (!std::isnan(lambda0)) o.push_back("controller.law=pole_placement");  // --lambda0 names pole placement
+    config = segway::service::find_config(config);  // the file loaded, for tune --write-config too
     return segway::config::load_config(config, o);
   }
 };

@@ -560,8 +560,8 @@ int main(int argc, char** argv) {
       "segway-board-sim: a motor-board emulator on a pseudo-terminal (protocol: docs/hardware.md). Prints the "
       "slave's path as the first line on stdout, then runs the segway of the config in real time behind it."};
   service::StandardOptions so;
-  app.add_option("--config", so.config, "YAML configuration file (plant, initial_state, loop.period_us)")
-      ->capture_default_str();
+  app.add_option("--config", so.config,
+                 "YAML configuration file (plant, initial_state, loop.period_us); " + service::config_search_help());
   app.add_option("--set", so.sets, "override a config key: key.path=value (repeatable)");
   app.add_option("--log-level", so.log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
