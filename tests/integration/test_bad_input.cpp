@@ -105,8 +105,77 @@ TEST(BadConfig, HelpExitsZero) {
   for (const auto& bin : kServices) {
     Process p({bin, "--help"}, (dir / "help.log").string());
     EXPECT_EQ(p.wait(10), 0) << bin;
-    EXPECT_NE(read_file((dir / "help.log").string()).find("--qos-profile"), std::string::npos);
+    const std::string help = read_file((dir / "help.log").string());
+    EXPECT_NE(help.find("--qos-profile"), std::string::npos);
+    // The config's search order, said once (service::config_search_help).
+    EXPECT_NE(help.find("$SEGWAY_CONFIG"), std::string::npos) << help;
+    EXPECT_NE(help.find("/etc/segway/segway.yaml"), std::string::npos) << help;
+    EXPECT_NE(help.find("Exit codes"), std::string::npos) << help;
   }
+}
+
+// ---------------------------------------------------------------------------- no data seen
+// A run that measured nothing says so (outcome, reason, exit code) and claims nothing: what
+// the loop would have measured is null, never a 0 or a false that reads as a good run.
+
+TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
+  const auto dir = work_dir("no_peer_plant");
+  const std::string summary = (dir / "plant.json").string();
+  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", "226",
+                 "--duration", "5", "--match-timeout-ms", "800", "--summary", summary},
+                (dir / "plant.log").string());
+  ASSERT_EQ(plant.wait(30), 1) << read_file((dir / "plant.log").string());
+  const auto j = nlohmann::json::parse(read_file(summary));
+  EXPECT_EQ(j["process"], "plant");
+  EXPECT_EQ(j["outcome"], "no_peer") << j.dump(2);
+  EXPECT_NE(j["reason"].get<std::string>().find("no controller matched within 800 ms"), std::string::npos) << j["reason"];
+  EXPECT_EQ(j["exit_code"], 1);
+  EXPECT_FALSE(j["stabilized"].get<bool>()) << "a loop that never ran kept nothing up";
+  EXPECT_FALSE(j["loop_ran"].get<bool>());
+  EXPECT_EQ(j["states_published"], 0);
+  for (const char* unmeasured : {"fell", "final_state", "max_abs_phi1_deg", "max_abs_phi2_deg"})
+    EXPECT_TRUE(j[unmeasured].is_null()) << unmeasured << " = " << j[unmeasured];
+  EXPECT_EQ(j["rtt_us"]["count"], 0);
+  EXPECT_TRUE(j["rtt_us"]["p50"].is_null());
+}
+
+TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
+  const auto dir = work_dir("stopped_plant");
+  const std::string summary = (dir / "plant.json").string();
+  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", "226",
+                 "--duration", "5", "--summary", summary},
+                (dir / "plant.log").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_EQ(plant.stop(), 0) << "SIGINT is a clean stop: " << read_file((dir / "plant.log").string());
+  const auto j = nlohmann::json::parse(read_file(summary));
+  EXPECT_EQ(j["outcome"], "stopped") << j.dump(2);
+  EXPECT_NE(j["reason"].get<std::string>().find("never started"), std::string::npos) << j["reason"];
+  EXPECT_FALSE(j["stabilized"].get<bool>());
+  EXPECT_TRUE(j["final_state"].is_null());
+}
+
+TEST(NoData, AControllerAndASupervisorThatSawNoPlantSayNoPeer) {
+  const auto dir = work_dir("no_peer_services");
+  const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
+  Process controller({SEGWAY_CONTROLLER_BIN, "--config", cfg, "--domain", "227", "--summary",
+                      (dir / "controller.json").string()},
+                     (dir / "controller.log").string());
+  Process supervisor({SEGWAY_SUPERVISOR_BIN, "--config", cfg, "--domain", "227", "--summary",
+                      (dir / "supervisor.json").string()},
+                     (dir / "supervisor.log").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_EQ(controller.stop(), 0) << read_file((dir / "controller.log").string());
+  EXPECT_EQ(supervisor.stop(), 0) << read_file((dir / "supervisor.log").string());
+  const auto c = nlohmann::json::parse(read_file((dir / "controller.json").string()));
+  const auto s = nlohmann::json::parse(read_file((dir / "supervisor.json").string()));
+  EXPECT_EQ(c["outcome"], "no_peer") << c.dump(2);
+  EXPECT_EQ(c["states_received"], 0);
+  EXPECT_EQ(s["outcome"], "no_peer") << s.dump(2);
+  EXPECT_EQ(s["states_seen"], 0);
+  EXPECT_TRUE(s["max_margin"].is_null()) << "no state, no margin: " << s["max_margin"];
+  for (const auto* j : {&c, &s})
+    for (const char* common : {"process", "outcome", "reason", "exit_code", "config_digest", "cpu_seconds"})
+      EXPECT_TRUE(j->contains(common)) << common << " missing in " << j->dump(2);
 }
 
 TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
@@ -140,8 +209,11 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   }
-  ASSERT_EQ(plant.wait(30), 0) << read_file((dir / "plant.log").string());
+  // Nothing was applied: the segway, started tilted, fell, and the run says so.
+  ASSERT_EQ(plant.wait(30), 4) << read_file((dir / "plant.log").string());
   const auto j = nlohmann::json::parse(read_file(summary));
+  EXPECT_EQ(j["outcome"], "fell") << j.dump(2);
+  EXPECT_FALSE(j["stabilized"].get<bool>());
   EXPECT_GT(j["commands_rejected"]["non_finite"].get<int>(), 10);
   EXPECT_GT(j["commands_rejected"]["out_of_range"].get<int>(), 10);
   EXPECT_GT(j["commands_rejected"]["unknown_state"].get<int>(), 10);
@@ -247,8 +319,10 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
     }
     ASSERT_GT(rounds, 20);
   }
-  ASSERT_EQ(plant.wait(30), 0) << read_file((dir / "plant.log").string());
+  // A volt now and then does not hold the tilted segway: it fell, and the run says so.
+  ASSERT_EQ(plant.wait(30), 4) << read_file((dir / "plant.log").string());
   const auto j = nlohmann::json::parse(read_file(summary));
+  EXPECT_EQ(j["outcome"], "fell") << j.dump(2);
   std::cout << "rejected: " << j["commands_rejected"].dump() << ", accepted " << j["commands_applied"] << "\n";
   EXPECT_GT(j["commands_rejected"]["stale"].get<int>(), 10);
   EXPECT_GT(j["commands_rejected"]["out_of_order"].get<int>(), 5);

@@ -22,7 +22,8 @@ set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit)
 if(SEGWAY_BUILD_DDS)
   # The DDS side of the control path, with the same allocation counter.
   add_executable(segway_control_path_tests test_control_path_dds.cpp test_safety_monitor.cpp test_command_gate.cpp
-                                           test_safe_stop_latch.cpp test_simulated_plant.cpp test_serial_backend.cpp)
+                                           test_safe_stop_latch.cpp test_simulated_plant.cpp test_serial_backend.cpp
+                                           test_service.cpp)
   target_link_libraries(segway_control_path_tests PRIVATE segway_alloc_counter segway_controller_node
                         segway_supervisor_node segway_plant_node util GTest::gtest_main)
   target_compile_definitions(segway_control_path_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
