@@ -34,3 +34,19 @@ endif()
 add_test(NAME SystemdUnitsHaveNoCrossHostDependencies
          COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/deploy/systemd -P ${CMAKE_CURRENT_SOURCE_DIR}/check_systemd_units.cmake)
 set_tests_properties(SystemdUnitsHaveNoCrossHostDependencies PROPERTIES LABELS unit)
+
+# The numbers README.md and docs/ state about the project's results match the generated files
+# they come from (docs/figures/*), and every table of results names its source or its date.
+add_test(NAME DocsFiguresMatchTheirSources
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/check_figures.py --root ${PROJECT_SOURCE_DIR}
+                 --analysis $<TARGET_FILE:segway-analysis>)
+set_tests_properties(DocsFiguresMatchTheirSources PROPERTIES LABELS unit)
+# ... and the check fails on a figure that no longer matches (the README's old "≥ 0.97"
+# basin, as 0.970), and on a results table without a marker.
+add_test(NAME DocsFiguresCheckRefusesAWrongFigure
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/check_figures.py --root ${PROJECT_SOURCE_DIR}
+                 --analysis $<TARGET_FILE:segway-analysis>
+                 --mutate README.md "0.957–0.981 for every" "0.970–0.981 for every"
+                 --mutate docs/faults.md "<!-- measured: 2026-12-12, one deploy/faults.sh run (its faults.json was not kept) -->" "")
+set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit
+                     PASS_REGULAR_EXPRESSION "docs/faults.md:[0-9]+: a table of numbers with no marker[^\n]*\nREADME.md:[0-9]+: [^\n]*docs say 0.970, the source says 0.9568")
