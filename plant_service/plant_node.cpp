@@ -219,7 +219,10 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
 void PlantNode::record(const Measurement& m, double u, double rtt_us, std::uint32_t flags) {
   max_abs_phi1_ = std::max(max_abs_phi1_, std::abs(m.x[kPhi1]));
   max_abs_phi2_ = std::max(max_abs_phi2_, std::abs(m.x[kPhi2]));
-  fell_ |= std::abs(m.x[kPhi1]) > M_PI / 2 || std::abs(m.x[kPhi2]) > M_PI / 2;
+  if (!fell_ && (std::abs(m.x[kPhi1]) > M_PI / 2 || std::abs(m.x[kPhi2]) > M_PI / 2)) {
+    fell_ = true;
+    fell_under_safe_stop_ = latch_.latched();  // the motor was off by the supervisor's order
+  }
   last_ = m;
   if (!options_.telemetry_file.empty()) {
     TelemetryRow row{m.t, {m.x[0], m.x[1], m.x[2], m.x[3], m.x[4], m.x[5]}, u, rtt_us, flags};
@@ -317,11 +320,15 @@ service::RunResult PlantNode::loop_result() const {
   using service::Outcome;
   if (!loop_ran_) return {Outcome::kStopped, "the loop measured no state"};
   char why[200];
-  if (fell_) {
+  // A fall after the supervisor's SAFE_STOP is what a stopped motor lets happen: the run ended
+  // in the safe stop (the summary's fell says the rest). A fall under the controller is a fall.
+  if (fell_ && !fell_under_safe_stop_) {
     std::snprintf(why, sizeof why, "a link passed horizontal (max |phi1| %.1f deg, max |phi2| %.1f deg)",
                   max_abs_phi1_ * kRadToDeg, max_abs_phi2_ * kRadToDeg);
     return {Outcome::kFell, why};
   }
+  if (fell_)
+    return {Outcome::kSafeStop, "the supervisor's SAFE_STOP was latched: 0 V applied, and then a link passed horizontal"};
   if (latch_.latched()) return {Outcome::kSafeStop, "the supervisor's SAFE_STOP was latched at the end: 0 V applied"};
   const double p1 = std::abs(last_.x[kPhi1]) * kRadToDeg, p2 = std::abs(last_.x[kPhi2]) * kRadToDeg;
   const double w1 = std::abs(last_.x[kOmega1]), w2 = std::abs(last_.x[kOmega2]);
@@ -604,10 +611,12 @@ std::string PlantNode::summary_json() const {
   j["commands_applied_by_controller"] = by_controller;
   j["controller_switches"] = gate_.switches();
   j["controller_in_command"] = gate_.in_command();
-  j["stale_periods"] = stale_periods_;
-  j["late_commands_applied"] = late_commands_;
-  j["saturated_periods"] = saturated_periods_;
-  j["loop_overruns"] = overruns_;
+  // The loop's own counters: null when it never ran (a 0 would read as a clean loop).
+  auto loop_count = [&](std::uint64_t n) { return loop_ran_ ? json(n) : json(nullptr); };
+  j["stale_periods"] = loop_count(stale_periods_);
+  j["late_commands_applied"] = loop_count(late_commands_);
+  j["saturated_periods"] = loop_count(saturated_periods_);
+  j["loop_overruns"] = loop_count(overruns_);
   j["backend_faults"] = backend_faults_;
   j["telemetry_rows_dropped"] = telemetry_.dropped();
   j["wall_seconds"] = wall_seconds_;  // 0 when the loop never ran: loop_ran says so

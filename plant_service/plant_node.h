@@ -136,6 +136,7 @@ class PlantNode {
   double max_abs_phi1_ = 0, max_abs_phi2_ = 0;
   Measurement last_{};
   bool fell_ = false;
+  bool fell_under_safe_stop_ = false;  ///< the first fall came while SAFE_STOP was latched
   BackendError fault_ = BackendError::kNone;
   char fault_detail_[160] = "";
   double wall_seconds_ = 0;

@@ -20,7 +20,8 @@ namespace segway::service {
 enum class Outcome {
   kStabilized,    ///< plant: the loop ran for the requested time (or until a requested stop) and its end state is upright and at rest
   kUnsettled,     ///< plant: the loop ran to its end and did not fall, but its end state is not upright and at rest
-  kFell,          ///< plant: a link passed horizontal
+  kFell,          ///< plant: a link passed horizontal while the controller had the motor (a fall after the
+                  ///< supervisor's SAFE_STOP is kSafeStop, with the summary's fell true)
   kSafeStop,      ///< the supervisor's SAFE_STOP was latched (the plant applied 0 V; the supervisor decided it)
   kServed,        ///< controller, supervisor: saw the plant's states and did their part until asked to stop
   kNoPeer,        ///< the peers a run needs never appeared (the plant's match timeout; no state ever seen)

@@ -133,10 +133,22 @@ TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
   EXPECT_FALSE(j["stabilized"].get<bool>()) << "a loop that never ran kept nothing up";
   EXPECT_FALSE(j["loop_ran"].get<bool>());
   EXPECT_EQ(j["states_published"], 0);
-  for (const char* unmeasured : {"fell", "final_state", "max_abs_phi1_deg", "max_abs_phi2_deg"})
+  for (const char* unmeasured : {"fell", "final_state", "max_abs_phi1_deg", "max_abs_phi2_deg", "stale_periods",
+                                 "saturated_periods", "loop_overruns", "late_commands_applied"})
     EXPECT_TRUE(j[unmeasured].is_null()) << unmeasured << " = " << j[unmeasured];
   EXPECT_EQ(j["rtt_us"]["count"], 0);
   EXPECT_TRUE(j["rtt_us"]["p50"].is_null());
+
+  // The run's summary (deploy/summarize.py, as demo.sh and launch.sh use it) says the same.
+  Process summarize({"/usr/bin/python3", SEGWAY_SOURCE_DIR "/deploy/summarize.py", dir.string()},
+                    (dir / "summarize.log").string());
+  EXPECT_EQ(summarize.wait(30), 1) << "nothing to summarize is a failure: " << read_file((dir / "summarize.log").string());
+  EXPECT_NE(read_file((dir / "summarize.log").string()).find("outcome: no_peer"), std::string::npos)
+      << read_file((dir / "summarize.log").string());
+  const auto run = nlohmann::json::parse(read_file((dir / "summary.json").string()));
+  EXPECT_EQ(run["outcome"], "no_peer");
+  EXPECT_FALSE(run["stabilized"].get<bool>());
+  EXPECT_FALSE(run.contains("rtt_us")) << "no figure of a loop that did not run: " << run.dump(2);
 }
 
 TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
