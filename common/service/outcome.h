@@ -2,7 +2,7 @@
 /// @file
 /// How a run ended, in one vocabulary every service's summary and exit code share.
 ///
-/// Every summary (plant.json, controller.json, supervisor.json) carries the same leading
+/// Every summary (plant.json, controller.json, supervisor.json) carries the same
 /// fields, written by write_common_fields(): `process`, `outcome` (one of the names below),
 /// `reason` (why, in words; empty only for `stabilized` and `served`), `exit_code` (what the
 /// process returns: exit_code(outcome)), `config_digest`, `events_dropped`, `cpu_seconds`.
