@@ -102,9 +102,14 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   const auto s = loop.summary("plant");
   std::cout << "plant summary: " << s.dump() << "\n";
   expect_upright(s);
+  // How the run ended: upright and at rest in the release build; under a sanitizer, never fallen.
+  EXPECT_EQ(s["outcome"], kTimed ? "stabilized" : s["outcome"].get<std::string>()) << s["reason"];
+  EXPECT_NE(s["outcome"], "fell") << s["reason"];
+  EXPECT_TRUE(s["loop_ran"].get<bool>());
   EXPECT_FALSE(s["safe_stop"].get<bool>());
   EXPECT_LT(s["max_abs_phi1_deg"].get<double>(), 20.0);
   EXPECT_NEAR(s["final_state"]["t"].get<double>(), 10.0, 1e-9);
+  EXPECT_EQ(loop.summary("controller")["outcome"], "served");
   // A period skipped after an overrun is integrated but not published; on a shared 2-core
   // machine a few hundred per 10 s happen (reported, not hidden).
   // The rate, the answered share and the round trip are the release build's targets; under a
@@ -122,6 +127,7 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   for (const auto& r : read_csv(loop.path("telemetry.csv"))) ASSERT_LE(std::abs(r[7]), 24.0 + 1e-12);
   const auto sup = loop.summary("supervisor");
   EXPECT_EQ(sup["safe_stop_reason"], "") << sup.dump(2);
+  EXPECT_EQ(sup["outcome"], "served");
   EXPECT_LT(sup["max_margin"].get<double>(), 0.8) << "the Fig. 4 state starts at margin 0.74 and only recovers";
 }
 
@@ -190,8 +196,13 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   const auto sup = loop.summary("supervisor");
   EXPECT_EQ(sup["final_mode"], "SAFE_STOP");
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("controllability strip"), std::string::npos) << sup.dump();
+  EXPECT_EQ(sup["outcome"], "safe_stop");
   const auto s = loop.summary("plant");
   EXPECT_TRUE(s["safe_stop"].get<bool>());
+  // The supervisor's stop ended the run (the motor off by its order), whether or not the
+  // segway then fell: exit 0 above, and it says so.
+  EXPECT_EQ(s["outcome"], "safe_stop") << s["reason"];
+  EXPECT_FALSE(s["stabilized"].get<bool>());
   // From the latch on, the plant applies 0 V.
   const auto rows = read_csv(loop.path("telemetry.csv"));
   std::size_t first_stop = rows.size();
