@@ -282,7 +282,36 @@ def check_transient(where, rows, args, ctx):
                 expect(where, c[6].replace(" rad", ""), t["max_phi0"], f"{c[0]}: max |phi0|")
 
 
-TABLE_KINDS = {"transient": check_transient, "coverage": check_coverage, "limit-angle": check_limit_angle, "spring-study": check_spring_study,
+def check_faults(where, rows, args, ctx):
+    """The fault table against a committed faults.json (deploy/faults.sh): per fault, survived,
+    recovery [ms], extra tilt [°], unanswered states ('—' where the run has null). Every row of
+    the file is in the table and every row of the table is in the file."""
+    path = os.path.join(ctx["root"], args[0])
+    src = {r["fault"]: r for r in json.load(open(path))}
+    seen = set()
+    for r in rows:
+        c = cells(r)
+        f = src.get(c[0])
+        if f is None:
+            errors.append(f"{where}: fault '{c[0]}' is not in {args[0]}")
+            continue
+        seen.add(c[0])
+        checked[0] += 1
+        if (c[1] == "yes") != f["survived"]:
+            errors.append(f"{where}: {c[0]}: survived '{c[1]}', {args[0]} says {f['survived']}")
+        for k, key in ((2, "recovery_ms"), (3, "extra_tilt_deg"), (4, "unanswered_states")):
+            if f[key] is None:
+                checked[0] += 1
+                if c[k] != "—":
+                    errors.append(f"{where}: {c[0]}: {key} '{c[k]}', {args[0]} has none (write —)")
+            else:
+                expect(where, c[k], f[key], f"{c[0]}: {key}")
+    for name in src:
+        if name not in seen:
+            errors.append(f"{where}: fault '{name}' of {args[0]} is not in the table")
+
+
+TABLE_KINDS = {"faults": check_faults, "transient": check_transient, "coverage": check_coverage, "limit-angle": check_limit_angle, "spring-study": check_spring_study,
                "sensors": check_sensors, "bench": check_bench}
 
 
@@ -358,7 +387,19 @@ def claims(ctx):
     area = ctx["areas"]
     tr = lambda law, saturate=True: ctx["transients"](law, saturate) or {"settled_s": math.nan, "peak_u": math.nan}
     lqr_basin = lambda c0, b0: at(c0, b0, "lqr", 1) * area(c0, b0)
+    b60 = {r["hz"]: r for r in json.load(open(os.path.join(ctx["root"], "docs/figures/bench_loop_60s.json")))["rates"]}
+    unanswered = lambda hz: b60[hz]["unanswered_fraction"] * b60[hz]["states"]
     return [
+        ("docs/performance.md", r"\| ([\d.]+)× / ([\d.]+)× \(60 s\)",
+         [b60[1000]["baseline_p50_ratio"]["fastdds_pingpong"], b60[1000]["baseline_p50_ratio"]["raw_udp"]]),
+        ("docs/performance.md", r"\| 1 kHz p99 ≤ 250 µs \| ([\d.]+) µs \(60 s\)", [b60[1000]["rtt_us"]["p99"]]),
+        ("docs/performance.md", r"\| (\d+) of (\d[\d ]*) published states \(([\d.]+) %\), and (\d+) periods \(([\d.]+) %\) missed",
+         [unanswered(1000), b60[1000]["states"], 100 * b60[1000]["unanswered_fraction"], b60[1000]["loop_overruns"],
+          100 * b60[1000]["missed_periods_fraction"]]),
+        ("docs/performance.md", r"\| ([\d.]+) % \((\d+) of (\d[\d ]*)\), p99 ([\d.]+) µs, (\d+) misses reported; (\d[\d ]*) periods "
+                                r"\(([\d.]+) %\) missed",
+         [100 * b60[5000]["unanswered_fraction"], unanswered(5000), b60[5000]["states"], b60[5000]["rtt_us"]["p99"],
+          sum(b60[5000]["deadline_misses"].values()), b60[5000]["loop_overruns"], 100 * b60[5000]["missed_periods_fraction"]]),
         ("README.md", r"lambda1 = ([\d.]+) 1/s; controllability strip \|e\.q\| < ([\d.]+); limit angle phi1_0 = ([\d.]+) deg "
                       r"\(c0 -> inf: ([\d.]+) deg\)",
          [lin["lambda1"], lin["strip_bound"], lin["limit_angle_deg"], lin["stiff_limit"]["limit_angle_deg"]]),
