@@ -389,7 +389,11 @@ def claims(ctx):
     lqr_basin = lambda c0, b0: at(c0, b0, "lqr", 1) * area(c0, b0)
     b60 = {r["hz"]: r for r in json.load(open(os.path.join(ctx["root"], "docs/figures/bench_loop_60s.json")))["rates"]}
     unanswered = lambda hz: b60[hz]["unanswered_fraction"] * b60[hz]["states"]
+    faults = {r["fault"]: r for r in json.load(open(os.path.join(ctx["root"], "docs/figures/faults.json")))}
+    restart = faults["controller primary SIGKILL + restart after 150 ms (pair)"]
     return [
+        ("docs/faults.md", r"\(([\d.]+) ms, (\d+) ms after its `main` began, in the run of the table",
+         [restart["recovery_ms"], restart["answering_since_main_ms"]]),
         ("docs/performance.md", r"\| ([\d.]+)× / ([\d.]+)× \(60 s\)",
          [b60[1000]["baseline_p50_ratio"]["fastdds_pingpong"], b60[1000]["baseline_p50_ratio"]["raw_udp"]]),
         ("docs/performance.md", r"\| 1 kHz p99 ≤ 250 µs \| ([\d.]+) µs \(60 s\)", [b60[1000]["rtt_us"]["p99"]]),
