@@ -47,6 +47,6 @@ add_test(NAME DocsFiguresCheckRefusesAWrongFigure
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/check_figures.py --root ${PROJECT_SOURCE_DIR}
                  --analysis $<TARGET_FILE:segway-analysis>
                  --mutate README.md "0.957–0.981 for every" "0.970–0.981 for every"
-                 --mutate docs/faults.md "<!-- measured: 2026-12-12, one deploy/faults.sh run (its faults.json was not kept) -->" "")
+                 --mutate docs/faults.md "<!-- figures: faults docs/figures/faults.json -->" "")
 set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit
                      PASS_REGULAR_EXPRESSION "docs/faults.md:[0-9]+: a table of numbers with no marker[^\n]*\nREADME.md:[0-9]+: [^\n]*docs say 0.970, the source says 0.9568")
