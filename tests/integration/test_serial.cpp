@@ -177,6 +177,7 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   const json s = loop.summary("plant");
   EXPECT_EQ(s["backend_fault"]["error"], "disconnected");
   EXPECT_FALSE(s["stabilized"].get<bool>()) << "a run that lost its sensors did not end well";
+  EXPECT_EQ(s["outcome"], "backend_fault") << s["reason"];
   const json sup = loop.summary("supervisor");
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("backend fault"), std::string::npos) << sup.dump(2);
   report({"board emulator SIGKILL (pty closed)", true, after_ms, NAN, std::nullopt,
@@ -257,6 +258,13 @@ TEST(Serial, ABoardOfAnotherProtocolVersionIsRefusedAtTheHandshake) {
   EXPECT_NE(log.find("version 1"), std::string::npos) << log;
   EXPECT_FALSE(loop.read_events_contain("plant", "loop_start")) << "refused before any state";
   EXPECT_TRUE(loop.read_events_contain("board-sim", "handshake_refused"));
+  // The summary says so, and claims nothing of a loop that never ran.
+  const json s = loop.summary("plant");
+  EXPECT_EQ(s["outcome"], "backend_fault") << s.dump(2);
+  EXPECT_NE(s["reason"].get<std::string>().find("the loop never started"), std::string::npos) << s["reason"];
+  EXPECT_FALSE(s["stabilized"].get<bool>());
+  EXPECT_FALSE(s["loop_ran"].get<bool>());
+  EXPECT_TRUE(s["final_state"].is_null());
 }
 
 TEST(Serial, LockstepOrNoDeviceWithTheSerialBackendIsAConfigError) {
