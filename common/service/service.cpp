@@ -1,5 +1,7 @@
 #include "service/service.h"
 
+#include "service/outcome.h"
+
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -128,8 +130,18 @@ void check_writable(const std::string& option, const std::string& path) {
     throw std::invalid_argument(option + ": cannot write '" + p.string() + "'");
 }
 
-[[noreturn]] void refuse(const std::string& name, const std::string& what) {
+/// Refuses the start: the message, and a summary that says so where --summary names one (so
+/// that no summary of an earlier run is left there to be read as this one's).
+[[noreturn]] void refuse(const std::string& name, const std::string& what, const std::string& summary_file) {
   std::cerr << name << ": config error: " << what << "\n";
+  if (!summary_file.empty()) {
+    const std::string process = name.rfind("segway-", 0) == 0 ? name.substr(7) : name;
+    try {
+      write_file(summary_file, failure_summary(process, {Outcome::kConfigError, what}));
+    } catch (const std::exception&) {
+      // an unwritable --summary is itself what was refused
+    }
+  }
   std::exit(kExitUsage);
 }
 }  // namespace
@@ -143,7 +155,7 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
     for (const auto& [option, path] : extra_outputs) check_writable(option, path);
     logging::setup(name, o.log_level, o.log_file);
   } catch (const std::exception& e) {
-    refuse(name, e.what());
+    refuse(name, e.what(), o.summary_file);
   }
   config::SegwayConfig cfg;
   try {
@@ -167,7 +179,7 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
     if (check) check(cfg);
   } catch (const std::exception& e) {
     logging::shutdown();
-    refuse(name, e.what());
+    refuse(name, e.what(), o.summary_file);
   }
   return cfg;
 }

@@ -151,6 +151,22 @@ TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
   EXPECT_FALSE(run.contains("rtt_us")) << "no figure of a loop that did not run: " << run.dump(2);
 }
 
+TEST(NoData, ARefusedConfigLeavesASummarySayingSoNotAnOldOne) {
+  const auto dir = work_dir("refused_summary");
+  for (const auto& bin : kServices) {
+    const std::string summary = (dir / (fs::path(bin).filename().string() + ".json")).string();
+    std::ofstream(summary) << R"({"outcome": "stabilized", "stabilized": true})" << "\n";  // an earlier run's
+    Process p({bin, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.motor.u0=0", "--summary",
+               summary},
+              (dir / "refused.log").string());
+    ASSERT_EQ(p.wait(20), 2) << bin;
+    const auto j = nlohmann::json::parse(read_file(summary));
+    EXPECT_EQ(j["outcome"], "config_error") << bin << ": " << j.dump(2);
+    EXPECT_NE(j["reason"].get<std::string>().find("plant.motor.u0"), std::string::npos) << j["reason"];
+    EXPECT_FALSE(j.contains("stabilized")) << bin;
+  }
+}
+
 TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
   const auto dir = work_dir("stopped_plant");
   const std::string summary = (dir / "plant.json").string();
