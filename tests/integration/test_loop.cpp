@@ -103,7 +103,7 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   std::cout << "plant summary: " << s.dump() << "\n";
   expect_upright(s);
   // How the run ended: upright and at rest in the release build; under a sanitizer, never fallen.
-  EXPECT_EQ(s["outcome"], kTimed ? "stabilized" : s["outcome"].get<std::string>()) << s["reason"];
+  if (kTimed) EXPECT_EQ(s["outcome"], "stabilized") << s["reason"];
   EXPECT_NE(s["outcome"], "fell") << s["reason"];
   EXPECT_TRUE(s["loop_ran"].get<bool>());
   EXPECT_FALSE(s["safe_stop"].get<bool>());
