@@ -128,10 +128,12 @@ class Transients:
                     errors.append("the transients need --analysis (segway-analysis)")
                 return None
             args = {"maxdoa": ["--controller", "maxdoa"], "lqr": ["--controller", "lqr"],
+                    "maxdoa slow": ["--controller", "maxdoa", "--set", "controller.maxdoa.wheel_rate=0.6",
+                                    "--set", "controller.maxdoa.wheel_authority=0.25"],
                     "pole -2": ["--controller", "pole", "--lambda0", "2"],
                     "pole -3": ["--controller", "pole", "--lambda0", "3"]}[law]
             cmd = [self.analysis, "transient", "--config", os.path.join(self.root, "deploy/config/segway.yaml"),
-                   "--duration", "10", "--output-dt", "0.001"] + args + (["--saturate"] if saturate else [])
+                   "--duration", "20" if law == "maxdoa slow" else "10", "--output-dt", "0.001"] + args + (["--saturate"] if saturate else [])
             out = subprocess.run(cmd, capture_output=True, text=True)
             rows = [[float(v) for v in l.split(",")] for l in out.stdout.splitlines()[1:] if l]
             if not rows:
@@ -391,7 +393,16 @@ def claims(ctx):
     unanswered = lambda hz: b60[hz]["unanswered_fraction"] * b60[hz]["states"]
     faults = {r["fault"]: r for r in json.load(open(os.path.join(ctx["root"], "docs/figures/faults.json")))}
     restart = faults["controller primary SIGKILL + restart after 150 ms (pair)"]
+    sensors = open(os.path.join(ctx["root"], "docs/figures/sensors_basin.txt")).read()
+    g = re.search(r"grid: (\d+)x(\d+) over phi1 in \[-[\d.]+, ([\d.]+)\] deg x omega1 in \[-[\d.]+, ([\d.]+)\] rad/s "
+                  r"\((\d+) points, (\d+) inside the strip\)", sensors)
+    grid = [float(v) for v in g.groups()] if g else [math.nan] * 6
+    sj = json.load(open(os.path.join(ctx["root"], "docs/figures/sensors_basin.json")))
     return [
+        ("docs/hardware.md", r"its file\), ([\d.]+) s wall on the default (\d+)\s+threads",
+         [sj["run_time_s"], sj["threads"]]),
+        ("docs/hardware.md", r"grid \*\*(\d+)×(\d+)\*\* over ±1\.5 φ1⁰ × ±1\.5 ω1⁰ \(φ1 ∈ ±([\d.]+)°, ω1 ∈ ±([\d.]+)\s+"
+                             r"rad/s; (\d+) starts, (\d+) inside the strip\)", grid),
         ("docs/faults.md", r"\(([\d.]+) ms, (\d+) ms after its `main` began, in the run of the table",
          [restart["recovery_ms"], restart["answering_since_main_ms"]]),
         ("docs/performance.md", r"\| ([\d.]+)× / ([\d.]+)× \(60 s\)",
@@ -413,6 +424,8 @@ def claims(ctx):
         ("README.md", r"catches the\s+Fig\. 4 state under 24 V in ([\d.]+) s\.\s+The paper's own design \(all six poles at "
                       r"−λ0, λ0 = 3\) demands ([\d.]+) V from that state",
          [tr("maxdoa")["settled_s"], tr("pole -3", saturate=False)["peak_u"]]),
+        ("docs/controllers.md", r"ε = 0\.6, δ = 0\.25 settle the\s+Fig\. 4 state in ([\d.]+) s, ε = 1\.5, δ = 0\.4 in ([\d.]+) s",
+         [tr("maxdoa slow")["settled_s"], tr("maxdoa")["settled_s"]]),
         ("docs/controllers.md", r"one unstable eigenvalue λ1 \(([\d.]+) 1/s", [lin["lambda1"]]),
         ("docs/controllers.md", r"reached \(([\d.]+), ([\d.]+)\)", [at(100, 5, "maxdoa"), at(100, 5, "maxdoa", 1)]),
         ("docs/controllers.md", r"parameters: ([\d.]+) … ([\d.]+) of the strip \(target ≥ 0\.95\) and ([\d.]+) of the domain",
