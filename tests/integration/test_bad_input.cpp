@@ -118,6 +118,18 @@ TEST(BadConfig, HelpExitsZero) {
 // A run that measured nothing says so (outcome, reason, exit code) and claims nothing: what
 // the loop would have measured is null, never a 0 or a false that reads as a good run.
 
+namespace {
+/// Waits (up to 30 s: a sanitizer build starts slowly) until the log holds text: the process
+/// is then past its start-up and handles SIGINT.
+bool wait_for_log(const fs::path& log, const std::string& text) {
+  for (int i = 0; i < 3000; ++i) {
+    if (read_file(log.string()).find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+}  // namespace
+
 TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
   const auto dir = work_dir("no_peer_plant");
   const std::string summary = (dir / "plant.json").string();
@@ -173,7 +185,8 @@ TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
   Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", "226",
                  "--duration", "5", "--summary", summary},
                 (dir / "plant.log").string());
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_TRUE(wait_for_log(dir / "plant.log", "waiting for")) << read_file((dir / "plant.log").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   ASSERT_EQ(plant.stop(), 0) << "SIGINT is a clean stop: " << read_file((dir / "plant.log").string());
   const auto j = nlohmann::json::parse(read_file(summary));
   EXPECT_EQ(j["outcome"], "stopped") << j.dump(2);
@@ -191,7 +204,9 @@ TEST(NoData, AControllerAndASupervisorThatSawNoPlantSayNoPeer) {
   Process supervisor({SEGWAY_SUPERVISOR_BIN, "--config", cfg, "--domain", "227", "--summary",
                       (dir / "supervisor.json").string()},
                      (dir / "supervisor.log").string());
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_TRUE(wait_for_log(dir / "controller.log", "running on domain")) << read_file((dir / "controller.log").string());
+  ASSERT_TRUE(wait_for_log(dir / "supervisor.log", "controllability strip")) << read_file((dir / "supervisor.log").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   EXPECT_EQ(controller.stop(), 0) << read_file((dir / "controller.log").string());
   EXPECT_EQ(supervisor.stop(), 0) << read_file((dir / "supervisor.log").string());
   const auto c = nlohmann::json::parse(read_file((dir / "controller.json").string()));
