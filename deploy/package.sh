@@ -60,10 +60,16 @@ near=(--set simulation.initial_state.phi1_deg=1 --set simulation.initial_state.p
   [ "$crc" = 0 ] || { cat ctl.log >&2; fail "segway-controller from the package exited $crc"; }
   [ "$src" = 0 ] || { cat sup.log >&2; fail "segway-supervisor from the package exited $src"; }
   grep -q "config: $root/etc/segway/segway.yaml" sup.log || { cat sup.log >&2; fail "the supervisor did not load /etc/segway/segway.yaml of the package"; }
-  /usr/bin/python3 - plant.json <<'PY' || fail "the installed loop did not run 5 s and stabilize (plant.json above)"
+  # A sanitizer build (deploy/test.sh --sanitizers packages it too) runs 2-10x slower: there the
+  # loop must run its 5 s and not fall; a release build must settle.
+  timed=1
+  if ldd "$bin/segway-plant" | grep -q 'libasan\|libtsan'; then timed=0; fi
+  /usr/bin/python3 - plant.json "$timed" <<'PY' || fail "the installed loop did not run 5 s and stabilize (plant.json above)"
 import json, sys
 j = json.load(open(sys.argv[1]))
-ok = j["outcome"] == "stabilized" and j["loop_ran"] and j["final_state"]["t"] >= 4.99 and j["states_published"] >= 4000
+timed = sys.argv[2] == "1"
+ended = j["outcome"] == "stabilized" if timed else j["outcome"] in ("stabilized", "unsettled")
+ok = ended and j["loop_ran"] and j["final_state"]["t"] >= 4.99 and j["states_published"] >= (4000 if timed else 500)
 print(f"package.sh: installed loop: outcome {j['outcome']} ({j['reason'] or 'upright and at rest'}), "
       f"{j['states_published']} states, t = {j['final_state']['t'] if j['final_state'] else None} s", file=sys.stderr)
 if not ok:
