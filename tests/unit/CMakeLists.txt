@@ -22,7 +22,8 @@ set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit)
 if(SEGWAY_BUILD_DDS)
   # The DDS side of the control path, with the same allocation counter.
   add_executable(segway_control_path_tests test_control_path_dds.cpp test_safety_monitor.cpp test_command_gate.cpp
-                                           test_safe_stop_latch.cpp test_simulated_plant.cpp test_serial_backend.cpp)
+                                           test_safe_stop_latch.cpp test_simulated_plant.cpp test_serial_backend.cpp
+                                           test_service.cpp)
   target_link_libraries(segway_control_path_tests PRIVATE segway_alloc_counter segway_controller_node
                         segway_supervisor_node segway_plant_node util GTest::gtest_main)
   target_compile_definitions(segway_control_path_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -33,3 +34,25 @@ endif()
 add_test(NAME SystemdUnitsHaveNoCrossHostDependencies
          COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/deploy/systemd -P ${CMAKE_CURRENT_SOURCE_DIR}/check_systemd_units.cmake)
 set_tests_properties(SystemdUnitsHaveNoCrossHostDependencies PROPERTIES LABELS unit)
+
+# The numbers README.md and docs/ state about the project's results match the generated files
+# they come from (docs/figures/*), and every table of results names its source or its date.
+add_test(NAME DocsFiguresMatchTheirSources
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/check_figures.py --root ${PROJECT_SOURCE_DIR}
+                 --analysis $<TARGET_FILE:segway-analysis>)
+set_tests_properties(DocsFiguresMatchTheirSources PROPERTIES LABELS unit)
+# ... and the check fails on a figure that no longer matches (the README's old "≥ 0.97"
+# basin, as 0.970), and on a results table without a marker.
+add_test(NAME DocsFiguresCheckRefusesAWrongFigure
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/check_figures.py --root ${PROJECT_SOURCE_DIR}
+                 --analysis $<TARGET_FILE:segway-analysis>
+                 --mutate README.md "0.957–0.981 for every" "0.970–0.981 for every"
+                 --mutate docs/faults.md "<!-- figures: faults docs/figures/faults.json -->" "")
+set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit
+                     PASS_REGULAR_EXPRESSION "docs/faults.md:[0-9]+: a table of numbers with no marker[^\n]*\nREADME.md:[0-9]+: [^\n]*docs say 0.970, the source says 0.9568")
+
+# The run reports (deploy/bench_loop.py, deploy/summarize.py) claim nothing of a loop that did
+# not run, and print '-' for a figure nobody measured.
+add_test(NAME ReportsClaimNothingOfARunThatDidNotRun
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/test_reports.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(ReportsClaimNothingOfARunThatDidNotRun PROPERTIES LABELS unit)
