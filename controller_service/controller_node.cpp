@@ -22,7 +22,12 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
     x[3 + i] = state.omega()[i];
   }
   if (!x.allFinite()) return false;
-  command.voltage(law_.voltage(x));
+  if (rider_) {
+    command.voltage(rider_->voltage(x, state.sim_time(), state.seq(), state.applied_voltage()));
+    command.rider_estimate_kg(rider_->estimate_kg());
+  } else {
+    command.voltage(law_.voltage(x));
+  }
   command.state_seq(state.seq());
   command.state_stamp_ns(state.stamp_ns());
   command.command_seq(++command_seq_);
@@ -34,8 +39,8 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
 class ControllerNode::StateListener final : public dds::CountingReaderListener {
  public:
   StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, std::uint64_t digest,
-                std::int64_t start_ns, dds::EventSink sink)
-      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id, digest), digest_(digest),
+                std::int64_t start_ns, dds::EventSink sink, RiderOnline* rider)
+      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id, digest, rider), digest_(digest),
         start_ns_(start_ns) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override { process(reader); }
@@ -133,12 +138,13 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
 
 ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
                                const ControllerOptions& options, logging::EventLog& events)
-    : events_(events), digest_(config::model_digest(cfg)) {
+    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider) {
   dds::load_profiles(cfg.dds.qos_file);
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(
-      *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink);
+      *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink,
+      options.rider);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller",
                                                   dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server, cfg.dds.security_pki,
@@ -239,6 +245,17 @@ std::string ControllerNode::summary_json() const {
                          {"priority", counters_.control_thread_priority.load()},
                          {"allowed_cpus", counters_.control_thread_allowed_cpus.load()},
                          {"setup_failures", thread_setup_failures()}};
+  if (rider_) {
+    const double fit = rider_->fit_kg();
+    j["rider"] = {{"online", true},
+                  {"estimate_kg", rider_->estimate_kg()},
+                  {"fit_kg", std::isfinite(fit) ? nlohmann::json(fit) : nlohmann::json(nullptr)},
+                  {"converged", rider_->converged()},
+                  {"updates", rider_->updates()},
+                  {"range_kg", {rider_->law().grid().front(), rider_->law().grid().back()}}};
+  } else {
+    j["rider"] = {{"online", false}};
+  }
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();
   j["plant_digest_mismatches"] = counters_.plant_digest_mismatches.load();

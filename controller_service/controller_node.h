@@ -14,6 +14,7 @@
 
 #include "config/config.h"
 #include "control/control_law.h"
+#include "control/rider.h"
 #include "dds/participant.h"
 #include "logging/logging.h"
 #include "rt/thread.h"
@@ -36,6 +37,9 @@ struct ControllerOptions {
   bool lock_memory = true;               ///< mlockall with rt_priority (off for tests sharing a process)
   std::int64_t spin_ns = 0;              ///< poll this long either side of the next state's due time (waitset; 0: block)
   std::int64_t period_ns = 1000000;      ///< loop.period_us: when the next state is due
+  /// controller.rider.online: the rider estimated and the law scheduled for it (the law
+  /// passed to the node is then not used for states). Owned by the caller; nullptr: off.
+  RiderOnline* rider = nullptr;
 };
 
 /// The part of a control step that is not DDS: validate the state, compute, fill the command.
@@ -44,8 +48,9 @@ class ControlStep {
  public:
   /// config_digest: config::model_digest of this controller's config, announced in every
   /// command (0: not announced).
-  ControlStep(const ControlLaw& law, std::uint32_t controller_id, std::uint64_t config_digest = 0)
-      : law_(law), controller_id_(controller_id), config_digest_(config_digest) {}
+  ControlStep(const ControlLaw& law, std::uint32_t controller_id, std::uint64_t config_digest = 0,
+              RiderOnline* rider = nullptr)
+      : law_(law), controller_id_(controller_id), config_digest_(config_digest), rider_(rider) {}
   /// False (and nothing written) when the state is not usable (non-finite).
   bool operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept;
 
@@ -53,6 +58,7 @@ class ControlStep {
   const ControlLaw& law_;
   const std::uint32_t controller_id_;
   const std::uint64_t config_digest_;
+  RiderOnline* const rider_;
   std::uint64_t command_seq_ = 0;
 };
 
@@ -92,6 +98,7 @@ class ControllerNode {
   ControllerCounters counters_;
   logging::EventLog& events_;
   std::uint64_t digest_ = 0;  ///< config::model_digest of this controller's config
+  const RiderOnline* rider_ = nullptr;  ///< read for the summary only (its atomics)
   std::unique_ptr<dds::CountingWriterListener> command_listener_;
   std::unique_ptr<StateListener> state_listener_;
   std::unique_ptr<dds::Participant> participant_;

@@ -60,6 +60,14 @@ int main(int argc, char** argv) {
     const std::unique_ptr<ControlLaw> law_ptr = make_control_law(model, cfg.controller);
     const ControlLaw& law = *law_ptr;
     spdlog::info("control law: {}", describe_law(model, cfg.controller));
+    // The rider online: built here, off the control path (every law of the schedule).
+    std::unique_ptr<RiderOnline> rider;
+    if (cfg.controller.rider.online) {
+      rider = std::make_unique<RiderOnline>(cfg.plant, cfg.controller);
+      spdlog::info("rider online: m2 estimated from {} kg, the law scheduled over {}-{} kg every {} kg",
+                   cfg.plant.m2, cfg.controller.rider.m2_min, cfg.controller.rider.m2_max, cfg.controller.rider.grid_kg);
+      o.rider = rider.get();
+    }
     o.dispatch = cfg.controller_service.dispatch;
     o.spin_ns = cfg.controller_service.spin_us * 1000LL;
     o.period_ns = cfg.loop.period_us * 1000LL;

@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
         if (!plant_sets.empty()) {
           std::vector<std::string> all = std_opts.sets;
           all.insert(all.end(), plant_sets.begin(), plant_sets.end());
-          truth = config::load_config(std_opts.config, all).plant;
+          truth = config::load_config(service::find_config(std_opts.config), all).plant;
           (void)SegwayModel(*truth);  // refused here, naming the parameter, rather than in the loop
         }
         scenario = plant::parse_scenario(scenario_text);

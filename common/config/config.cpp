@@ -497,6 +497,20 @@ const std::vector<Key>& keys() {
       number("controller.maxdoa.wheel_authority", cfg(&C::controller, &Ctl::maxdoa, &MaxDoaSpec::wheel_authority),
              open_interval(0, 1), "", "maxdoa: δ, the share of u0 the inner (wheel) loop may use"),
 
+      boolean("controller.rider.online", cfg(&C::controller, &Ctl::rider, &RiderSpec::online),
+              "estimate the rider (the upper link's mass m2) from the states and the applied voltages while "
+              "balancing, and schedule the law over controller.rider.min_kg..max_kg (docs/controllers.md)"),
+      number("controller.rider.min_kg", cfg(&C::controller, &Ctl::rider, &RiderSpec::m2_min), greater(0), "kg",
+             "rider online: the lightest rider the schedule covers"),
+      number("controller.rider.max_kg", cfg(&C::controller, &Ctl::rider, &RiderSpec::m2_max), greater(0), "kg",
+             "rider online: the heaviest rider the schedule covers"),
+      number("controller.rider.grid_kg", cfg(&C::controller, &Ctl::rider, &RiderSpec::grid_kg), greater(0), "kg",
+             "rider online: the spacing of the laws the schedule blends"),
+      number("controller.rider.memory_s", cfg(&C::controller, &Ctl::rider, &RiderSpec::memory_s), greater(0), "s",
+             "rider online: the forgetting time constant of the fit"),
+      number("controller.rider.max_rate_kg_s", cfg(&C::controller, &Ctl::rider, &RiderSpec::max_rate_kg_s), greater(0),
+             "kg/s", "rider online: the fastest the law's rider may change"),
+
       number("simulation.rtol", cfg(&C::simulation, &S::rtol), open_interval(0, 1), "", "CVODE relative tolerance"),
       number("simulation.atol", cfg(&C::simulation, &S::atol), greater(0), "", "CVODE absolute tolerance"),
       integrator("simulation.integrator",
@@ -613,6 +627,12 @@ const std::vector<CrossRule>& cross_rules() {
       {{"loop.command_timeout_us", ">= period_us"},
        [](const Draft& d) { return d.cfg.loop.command_timeout_us >= d.cfg.loop.period_us; },
        [](const Draft& d) { return d.cfg.loop.command_timeout_us; }},
+      {{"controller.rider.max_kg", "> min_kg, with grid_kg no wider than the range"},
+       [](const Draft& d) {
+         const auto& r = d.cfg.controller.rider;
+         return r.m2_max > r.m2_min && r.grid_kg <= r.m2_max - r.m2_min;
+       },
+       [](const Draft& d) { return d.cfg.controller.rider.m2_max; }},
       {{"plant.serial.device", "set when plant.backend is serial"},
        [](const Draft& d) { return d.cfg.plant_io.backend != "serial" || !d.cfg.plant_io.serial.device.empty(); },
        {}},

@@ -32,9 +32,23 @@ struct MaxDoaSpec {
   double wheel_authority = 0.4;   ///< δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
 };
 
+/// The rider followed online (control/rider.h): the fit of the upper link's mass and the
+/// range the law is scheduled over.
+struct RiderSpec {
+  bool online = false;       ///< estimate the rider and schedule the law (controller service)
+  double m2_min = 35.0;      ///< the lightest rider the schedule covers [kg]
+  double m2_max = 125.0;     ///< the heaviest [kg]
+  double grid_kg = 5.0;      ///< the schedule's spacing [kg]
+  double memory_s = 0.5;     ///< forgetting time constant of the fit [s]
+  double max_rate_kg_s = 1000.0;  ///< the fastest the law's rider may change [kg/s]
+  double min_information = 2.0;  ///< Σ|g|² (forgotten) from which the fit counts as converged
+  double information_floor = 1e-5;  ///< below it the data says nothing (at rest upright): the fit holds
+};
+
 struct ControllerSpec {
   std::string law = "maxdoa";  ///< pole_placement | lqr | maxdoa
   bool saturate = true;        ///< apply |u| ≤ u0 in the law as well as in the plant
+  RiderSpec rider;
   PolePlacementSpec pole_placement;
   LqrSpec lqr;
   MaxDoaSpec maxdoa;

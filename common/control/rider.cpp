@@ -58,6 +58,7 @@ void RiderEstimator::update(const Vector6& x_start, const Vector6& x_end, double
   // moves it towards what it says; only when nothing is excited at all (upright at rest,
   // where every m2 fits) does it hold.
   if (s_gg_ > spec_.information_floor) fit_ = -s_gh_ / s_gg_;
+  informed_ = informed_ || s_gg_ > spec_.min_information;
   if (std::isfinite(fit_)) {
     const double target = std::clamp(fit_, spec_.m2_min, spec_.m2_max);
     const double step = spec_.max_rate_kg_s * dt;
@@ -66,8 +67,7 @@ void RiderEstimator::update(const Vector6& x_start, const Vector6& x_end, double
 }
 
 bool RiderEstimator::converged() const noexcept {
-  return std::isfinite(fit_) && s_gg_ > spec_.min_information &&
-         std::abs(std::clamp(fit_, spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
+  return std::isfinite(fit_) && informed_ && std::abs(std::clamp(fit_, spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
 }
 
 ScheduledLaw::ScheduledLaw(const SegwayParams& nominal, const ControllerSpec& spec, const RiderSpec& rider) {
@@ -102,6 +102,27 @@ double ScheduledLaw::voltage(const Vector6& x) const noexcept {
   const double u_lo = laws_[lo_]->voltage(x);
   if (w_ <= 0 || lo_ + 1 >= laws_.size()) return u_lo;
   return (1.0 - w_) * u_lo + w_ * laws_[lo_ + 1]->voltage(x);
+}
+
+RiderOnline::RiderOnline(const SegwayParams& nominal, const ControllerSpec& spec)
+    : est_(nominal, spec.rider), law_(nominal, spec, spec.rider) {
+  estimate_.store(est_.estimate());
+}
+
+double RiderOnline::voltage(const Vector6& x, double plant_time, std::uint64_t seq, double applied_voltage) noexcept {
+  // Only consecutive states of one run make a period to fit (a lost state, a restart or a
+  // reordered sample makes none); the plant time gives its exact length.
+  if (have_prev_ && seq == seq_prev_ + 1) est_.update(x_prev_, x, applied_voltage, plant_time - t_prev_);
+  x_prev_ = x;
+  t_prev_ = plant_time;
+  seq_prev_ = seq;
+  have_prev_ = true;
+  law_.set_rider(est_.estimate());
+  estimate_.store(est_.estimate(), std::memory_order_relaxed);
+  fit_.store(est_.fit(), std::memory_order_relaxed);
+  converged_.store(est_.converged(), std::memory_order_relaxed);
+  updates_.store(est_.updates(), std::memory_order_relaxed);
+  return law_.voltage(x);
 }
 
 }  // namespace segway

@@ -13,7 +13,11 @@
 /// voltage held in between at the midpoint. Everything is precomputed at construction: the
 /// updates and the law's voltage allocate nothing and take no lock.
 
+#include <atomic>
+#include <cmath>
+#include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "control/control_law.h"
@@ -22,15 +26,6 @@
 
 namespace segway {
 
-struct RiderSpec {
-  double m2_min = 35.0;      ///< the lightest rider the schedule covers [kg]
-  double m2_max = 125.0;     ///< the heaviest [kg]
-  double grid_kg = 5.0;      ///< the schedule's spacing [kg]
-  double memory_s = 0.5;     ///< forgetting time constant of the fit [s]
-  double max_rate_kg_s = 1000.0;  ///< the fastest the law's rider may change [kg/s]
-  double min_information = 2.0;  ///< Σ|g|² (forgotten) from which the fit counts as converged
-  double information_floor = 1e-5;  ///< below it the data says nothing (at rest upright): the fit holds
-};
 
 /// The recursive fit of m2. One thread (the controller's law thread).
 class RiderEstimator {
@@ -48,7 +43,8 @@ class RiderEstimator {
   double fit() const noexcept { return fit_; }
   /// The information the fit has now (Σ|g|², forgotten).
   double information() const noexcept { return s_gg_; }
-  /// Enough information, and the slewed estimate has reached the fit (within 1 kg).
+  /// The fit has had enough information once (a transient that excited m2), and the slewed
+  /// estimate has reached it (within 1 kg).
   bool converged() const noexcept;
   std::uint64_t updates() const noexcept { return updates_; }
   const RiderSpec& spec() const noexcept { return spec_; }
@@ -58,6 +54,7 @@ class RiderEstimator {
   SegwayModel model_a_, model_b_;  ///< the model at m2 = a and m2 = b: the residual's two points
   double a_, b_;
   double s_gg_ = 0, s_gh_ = 0;
+  bool informed_ = false;
   double fit_;
   double estimate_;
   std::uint64_t updates_ = 0;
@@ -88,6 +85,34 @@ class ScheduledLaw final : public ControlLaw {
   double m2_ = 0;
   std::size_t lo_ = 0;
   double w_ = 0;  ///< weight of laws_[lo_ + 1]
+};
+
+/// The controller's rider online (controller.rider.online): on each state the fit takes the
+/// period since the previous state of the same run — the state, its plant time, and the
+/// voltage the plant reports applied at its end (the one held in it, saturation and stale
+/// periods included) — then the scheduled law answers for the estimated rider.
+class RiderOnline {
+ public:
+  /// @throws std::invalid_argument on a bad spec or a rider range the model refuses.
+  RiderOnline(const SegwayParams& nominal, const ControllerSpec& spec);
+  double voltage(const Vector6& x, double plant_time, std::uint64_t seq, double applied_voltage) noexcept;
+  const ScheduledLaw& law() const noexcept { return law_; }
+  /// The estimator's state as last published by the law's thread: any thread may read it.
+  double estimate_kg() const noexcept { return estimate_.load(std::memory_order_relaxed); }
+  double fit_kg() const noexcept { return fit_.load(std::memory_order_relaxed); }
+  bool converged() const noexcept { return converged_.load(std::memory_order_relaxed); }
+  std::uint64_t updates() const noexcept { return updates_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<double> estimate_{0}, fit_{NAN};
+  std::atomic<bool> converged_{false};
+  std::atomic<std::uint64_t> updates_{0};
+  RiderEstimator est_;
+  ScheduledLaw law_;
+  Vector6 x_prev_ = Vector6::Zero();
+  double t_prev_ = 0;
+  std::uint64_t seq_prev_ = 0;
+  bool have_prev_ = false;
 };
 
 }  // namespace segway

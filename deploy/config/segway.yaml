@@ -34,6 +34,13 @@ controller:
     unstable_rate: 6.0      # α [1/s]: z' = −α z while the outer loop is unsaturated
     wheel_rate: 1.5         # ε [1/s]: the wheel's zero mode decays as e^(−εt)
     wheel_authority: 0.4    # δ: the share of u0 the wheel loop may take from the unstable mode
+  rider:                    # the rider (m2) estimated while balancing, the law scheduled for it
+    online: false           # true: estimate and schedule (docs/controllers.md, "The rider online")
+    min_kg: 35.0            # the schedule's range [kg]
+    max_kg: 125.0
+    grid_kg: 5.0            # one law every grid_kg, blended between the two nearest
+    memory_s: 0.5           # forgetting time constant of the fit [s]
+    max_rate_kg_s: 1000.0   # the fastest the law's rider may change [kg/s]
 
 simulation:
   integrator: cvode         # cvode (adaptive BDF, the reference) | rk4 (fixed step, cheaper at high rates)

@@ -16,24 +16,30 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+int p_exit(const json& plant) { return plant["exit_code"].get<int>(); }
 
 /// 6 s from φ1 = 5° (other states zero) with the plant's own parameters on top of the config.
-json run_mismatched(const std::string& name, int domain, const std::vector<std::string>& plant_extra) {
-  Loop loop(name, domain, {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
-                           "simulation.initial_state.omega0=0"});
+json run_mismatched(const std::string& name, int domain, const std::vector<std::string>& plant_extra,
+                    const std::vector<std::string>& sets = {}, const std::string& duration = "6") {
+  std::vector<std::string> all = {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
+                                  "simulation.initial_state.omega0=0"};
+  all.insert(all.end(), sets.begin(), sets.end());
+  Loop loop(name, domain, all);
   loop.start_supervisor();
   loop.start_controller();
-  std::vector<std::string> extra = {"--duration", "6", "--wait-for-supervisor"};
+  std::vector<std::string> extra = {"--duration", duration, "--wait-for-supervisor"};
   extra.insert(extra.end(), plant_extra.begin(), plant_extra.end());
   loop.start_plant(extra);
-  EXPECT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  const int rc = loop.plant->wait(60);
   EXPECT_EQ(loop.controller->stop(), 0);
   EXPECT_EQ(loop.supervisor->stop(), 0);
   json out = {{"plant", loop.summary("plant")}, {"supervisor", loop.summary("supervisor")},
               {"controller", loop.summary("controller")}};
   const auto rows = read_csv(loop.path("telemetry.csv"));
   out["rows"] = rows.size();
+  out["exit"] = rc;
+  // The plant's exit code is its outcome's (a fall is 4): every run here ends on its own.
+  EXPECT_EQ(rc, p_exit(out["plant"])) << loop.log("plant");
   return out;
 }
 
@@ -70,4 +76,52 @@ TEST(Mismatch, APlantOfOtherParametersRunsTheLoopUnderTheConfigsDigest) {
     // Lighter riders and stiffer joints are within what the nominal law tolerates.
     if (std::string(c.name) == "m2_45" || std::string(c.name) == "c0_130") expect_upright(p);
   }
+}
+
+TEST(RiderOnline, EveryRiderFrom40To120KgIsHeldByTheControllerConfiguredFor50) {
+  // controller.rider.online: the controller estimates m2 from the states and the voltages the
+  // plant reports applied, and schedules its law; the plant integrates the true rider.
+  int domain = 106;
+  for (const double m2 : {40.0, 60.0, 80.0, 100.0, 120.0}) {
+    char set[64];
+    std::snprintf(set, sizeof set, "plant.link2.mass=%g", m2);
+    const json r = run_mismatched("rider_online_" + std::to_string(int(m2)), domain++, {"--plant-set", set},
+                                  {"controller.rider.online=true"});
+    const json& p = r["plant"];
+    const json& est = r["controller"]["rider"];
+    std::printf("rider %g kg, online: outcome %s, final phi1 %.3f deg phi2 %.3f deg, max |phi1| %.2f deg; estimate "
+                "%.2f kg (fit %s), converged %d\n",
+                m2, p["outcome"].get<std::string>().c_str(), p["final_state"]["phi1_deg"].get<double>(),
+                p["final_state"]["phi2_deg"].get<double>(), p["max_abs_phi1_deg"].get<double>(),
+                est["estimate_kg"].get<double>(), est["fit_kg"].dump().c_str(), est["converged"].get<bool>());
+    EXPECT_TRUE(est["online"].get<bool>());
+    EXPECT_TRUE(est["converged"].get<bool>()) << m2;
+    EXPECT_EQ(r["exit"], 0) << m2;
+    EXPECT_NEAR(est["estimate_kg"].get<double>(), m2, 0.05 * m2) << m2 << ": the estimate within 5 %";
+    EXPECT_FALSE(p["safe_stop"].get<bool>()) << m2;
+    expect_upright(p);
+    if (kTimed) {
+      EXPECT_LT(std::abs(p["final_state"]["phi1_deg"].get<double>()), 0.5) << m2;
+      EXPECT_LT(std::abs(p["final_state"]["phi2_deg"].get<double>()), 0.5) << m2;
+    }
+  }
+}
+
+TEST(RiderOnline, ARiderSteppingOnMidRunIsCaughtWithoutSafeStop) {
+  // 50 kg, then 80 kg from plant time 4 s (segway-plant --scenario), the controller
+  // configured for 50 with the rider online; and, as the baseline, the same without it.
+  const json online = run_mismatched("rider_step_online", 111, {"--scenario", "rider:t=4,m2=80"},
+                                     {"controller.rider.online=true"}, "10");
+  const json fixed = run_mismatched("rider_step_fixed", 112, {"--scenario", "rider:t=4,m2=80"}, {}, "10");
+  for (const auto& [name, r] : {std::pair{"online", online}, std::pair{"fixed", fixed}})
+    std::printf("rider step 50 -> 80 kg at 4 s, %s: outcome %s, max |phi1| %.2f deg, final phi1 %.3f deg; step at %s\n",
+                name, r["plant"]["outcome"].get<std::string>().c_str(), r["plant"]["max_abs_phi1_deg"].get<double>(),
+                r["plant"]["final_state"]["phi1_deg"].get<double>(),
+                r["plant"]["backend"]["scenario"]["rider_step_at_t"].dump().c_str());
+  const json& p = online["plant"];
+  EXPECT_NEAR(p["backend"]["scenario"]["rider_step_at_t"].get<double>(), 4.0, 0.01) << "the step happened";
+  EXPECT_FALSE(p["safe_stop"].get<bool>());
+  expect_upright(p);
+  EXPECT_NEAR(online["controller"]["rider"]["estimate_kg"].get<double>(), 80.0, 4.0);
+  EXPECT_FALSE(fixed["plant"]["outcome"] == "stabilized") << "without the estimate the nominal law does not hold 80 kg";
 }

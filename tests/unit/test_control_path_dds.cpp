@@ -181,6 +181,10 @@ struct ControllerAndTestPlant {
     for (int i = 0; i < n; ++i) {
       s.seq(first + static_cast<std::uint64_t>(i));
       s.stamp_ns(static_cast<std::int64_t>(first) + i + 1);
+      // Plant time and a state that moves, so that a rider-online controller fits every period.
+      s.sim_time(1e-3 * static_cast<double>(first + static_cast<std::uint64_t>(i)));
+      s.phi()[1] = 0.05 * std::cos(0.01 * static_cast<double>(first + static_cast<std::uint64_t>(i)));
+      s.applied_voltage(3.0);
       writer->write(&s);
       std::this_thread::sleep_for(gap);
     }
@@ -190,9 +194,14 @@ struct ControllerAndTestPlant {
 
 // After a warm-up, every allocation made by the thread that runs the controller's control
 // path (its own WaitSet thread, or Fast DDS's listener thread) is counted.
-void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain) {
+void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain, bool rider_online = false) {
   controller::ControllerOptions options;
   options.dispatch = dispatch;
+  std::unique_ptr<RiderOnline> rider;
+  if (rider_online) {
+    rider = std::make_unique<RiderOnline>(SegwayParams{}, ControllerSpec{});
+    options.rider = rider.get();
+  }
   ControllerAndTestPlant t(domain, options);
   ASSERT_TRUE(t.matched());
   t.publish(300, 0, std::chrono::microseconds(500));
@@ -208,6 +217,7 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
   EXPECT_GT(answered, test::kTimed ? 900u : 500u) << "of 1000 states 500 us apart";
   expect_no_watched_allocations();
   EXPECT_NE(t.node->summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
+  if (rider) EXPECT_GT(rider->updates(), 900u) << "the rider was fitted on every consecutive state";
 }
 
 // The thread that runs the law gets the controller's priority and CPU in both modes: its own
@@ -290,3 +300,6 @@ TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
   EXPECT_EQ(allocations, 0u);
   EXPECT_GT(controller.counters().commands.load(), 1500u) << "the loop really ran";
 }
+
+// The rider online adds the fit and the scheduled law to every state: still nothing allocated.
+TEST(ControlPath, ControllerWithTheRiderOnlineAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 99, true); }
