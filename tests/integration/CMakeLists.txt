@@ -30,8 +30,12 @@ segway_integration_test(segway_loop_tests test_loop.cpp)
 gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
 
 # A plant that differs from the controller's model (--plant-set, a rider step): real time, serial.
+# Label integration-rt-model: selected by -L integration and -L rt; deploy/test.sh leaves it out
+# under TSan (the rider's cross-thread state is TSan-tested in ControlPath.*; these 12 runs of
+# 6-10 s are the model's, and take TSan minutes).
 segway_integration_test(segway_mismatch_tests test_mismatch.cpp)
-gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt TIMEOUT 240 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt-model TIMEOUT 240 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)
 
 # Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
 # serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
