@@ -13,6 +13,18 @@
 
 namespace segway {
 
+/// @throws std::invalid_argument naming the maxdoa parameter out of range (or u0 ≤ 0).
+void check_maxdoa_spec(const MaxDoaSpec& spec, double u0);
+
+/// The inner loop of maxdoa, for any outer gain: e_w the left eigenvector of A − B·outerᵀ for
+/// its zero eigenvalue (the wheel's cyclic φ0), k_w = ε/(e_w·B), the cap δ·u0.
+struct WheelLoop {
+  Vector6 w;
+  double k_w = 0, inner_limit = 0;
+};
+/// @throws std::domain_error when there is no zero mode, or it is not controllable.
+WheelLoop wheel_loop(const LinearModel& lin, const Vector6& outer, const MaxDoaSpec& spec, double u0);
+
 /// @f[ u = \mathrm{sat}_{u_0}\!\left( -k_z\, z - \mathrm{sat}_{\delta u_0}(k_w\, w) \right),
 ///     \quad z = e \cdot q,\ k_z = (\lambda_1 + \alpha)/\beta,\ w = e_w \cdot q,\ k_w = \varepsilon/\beta_w @f]
 /// e is the left eigenvector of A for λ1 (β = e·B), e_w the left eigenvector of

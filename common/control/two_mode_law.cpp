@@ -1,5 +1,7 @@
 #include "control/two_mode_law.h"
 
+#include "control/maxdoa.h"
+
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -8,13 +10,7 @@ namespace segway {
 
 TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec, bool saturate)
     : u0_(u0), saturate_(saturate) {
-  if (!(std::isfinite(spec.unstable_rate) && spec.unstable_rate > 0))
-    throw std::invalid_argument("maxdoa: unstable_rate must be > 0");
-  if (!(std::isfinite(spec.wheel_rate) && spec.wheel_rate > 0))
-    throw std::invalid_argument("maxdoa: wheel_rate must be > 0");
-  if (!(spec.wheel_authority > 0 && spec.wheel_authority < 1))
-    throw std::invalid_argument("maxdoa: wheel_authority must be in (0, 1)");
-  if (!(std::isfinite(u0) && u0 > 0)) throw std::invalid_argument("maxdoa: u0 must be > 0");
+  check_maxdoa_spec(spec, u0);
   const Eigen::EigenSolver<Matrix6> left(lin.A.transpose(), true);
   const double tol = 1e-9 * (1.0 + lin.A.norm());
   std::vector<int> unstable;
@@ -46,22 +42,10 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
   const Eigen::RowVector2d k = Eigen::RowVector2d(0.0, 1.0) * C.inverse() * p;
   outer_ = (k * E).transpose();
   // The wheel's zero mode on A1 = A − B K_z, as in maxdoa.
-  const Matrix6 A1 = lin.A - lin.B * outer_.transpose();
-  const Eigen::EigenSolver<Matrix6> es(A1.transpose(), true);
-  int zero = 0;
-  for (int i = 1; i < 6; ++i)
-    if (std::abs(es.eigenvalues()[i]) < std::abs(es.eigenvalues()[zero])) zero = i;
-  if (std::abs(es.eigenvalues()[zero]) > 1e-6 * (1.0 + A1.norm()) || es.eigenvectors().col(zero).imag().norm() > 1e-9)
-    throw std::domain_error("maxdoa: the plant has no zero (wheel) mode to place");
-  w_ = es.eigenvectors().col(zero).real().normalized();
-  double beta_w = w_.dot(lin.B);
-  if (beta_w < 0) {
-    w_ = -w_;
-    beta_w = -beta_w;
-  }
-  if (beta_w < 1e-9) throw std::domain_error("maxdoa: the wheel mode is not controllable");
-  k_w_ = spec.wheel_rate / beta_w;
-  inner_limit_ = spec.wheel_authority * u0;
+  const WheelLoop wl = wheel_loop(lin, outer_, spec, u0);
+  w_ = wl.w;
+  k_w_ = wl.k_w;
+  inner_limit_ = wl.inner_limit;
 }
 
 }  // namespace segway
