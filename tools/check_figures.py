@@ -230,6 +230,64 @@ def check_spring_study(where, rows, args, ctx):
         expect(where, c[8], e["laws"]["maxdoa"][0], f"{key}: maxdoa")
 
 
+def load_rider_study(root):
+    """{m2: {"unstable": [..], "phi1_0", "region", "on_grid", "domain", "laws": {law: (of_region, of_domain)}}}
+    from docs/figures/rider_study.txt (segway-analysis rider-study)."""
+    study = {}
+    for line in open(os.path.join(root, "docs/figures/rider_study.txt")):
+        if "|" not in line or not re.match(r"\s*\d", line):
+            continue
+        left, right = line.split("|")
+        m = re.match(r"\s*(\d+)\s+(.*?)\s+([\d.]+)\s+(inf|[\d.]+)\s+([\d.]+)\s+([\d.]+)\s*$", left)
+        if not m:
+            continue
+        m2 = int(m.group(1))
+        e = study.setdefault(m2, {"unstable": [float(x) for x in m.group(2).split(",")], "phi1_0": float(m.group(3)),
+                                  "region": float(m.group(4)), "on_grid": float(m.group(5)),
+                                  "domain": float(m.group(6)), "laws": {}})
+        parts = right.split()
+        if parts[-1] == "refused" or len(parts) < 3:
+            e["laws"][" ".join(parts[:-1])] = None
+            continue
+        e["laws"][" ".join(parts[:-2])] = (float(parts[-2]), float(parts[-1]))
+    return study
+
+
+def check_rider_study(where, rows, args, ctx):
+    """| m2 | unstable | φ1⁰ | region area, slice | region on grid | domain on grid | pole −2 | pole −3 | LQR | maxdoa |
+    against docs/figures/rider_study.txt, every cell."""
+    study = ctx.setdefault("rider", load_rider_study(ctx["root"]))
+    for r in rows:
+        c = cells(r)
+        m2 = int(c[0])
+        if m2 not in study:
+            errors.append(f"{where}: m2 = {m2} is not in docs/figures/rider_study.txt")
+            continue
+        e = study[m2]
+        for shown, value in zip(c[1].split(","), e["unstable"]):
+            expect(where, shown, value, f"m2 = {m2}: unstable eigenvalue")
+        expect(where, c[2], e["phi1_0"], f"m2 = {m2}: limit angle")
+        if "∞" in c[3]:
+            if math.isfinite(e["region"]):
+                errors.append(f"{where}: m2 = {m2}: docs say the region is unbounded, the source says {e['region']}")
+        else:
+            expect(where, c[3], e["region"], f"m2 = {m2}: region area")
+        expect(where, c[4], e["on_grid"], f"m2 = {m2}: region on grid")
+        expect(where, c[5], e["domain"], f"m2 = {m2}: domain on grid")
+        for col, law in zip(c[6:10], ["pole_placement -2", "pole_placement -3", "lqr", "maxdoa"]):
+            got = e["laws"].get(law)
+            if got is None:
+                if "refused" not in col:
+                    errors.append(f"{where}: m2 = {m2}: {law}: the source has no basin (docs say {col})")
+                continue
+            m = re.match(r"([\d.]+) \(([\d.]+)\)", col)
+            if not m:
+                errors.append(f"{where}: m2 = {m2}: {law}: cell '{col}' is not 'of region (of domain)'")
+                continue
+            expect(where, m.group(1), got[0], f"m2 = {m2}: {law} of the region")
+            expect(where, m.group(2), got[1], f"m2 = {m2}: {law} of the domain")
+
+
 def check_sensors(where, rows, args, ctx):
     """The sensor study's table against docs/figures/sensors_basin.txt, row by row."""
     path = os.path.join(ctx["root"], args[0])
@@ -314,7 +372,7 @@ def check_faults(where, rows, args, ctx):
 
 
 TABLE_KINDS = {"faults": check_faults, "transient": check_transient, "coverage": check_coverage, "limit-angle": check_limit_angle, "spring-study": check_spring_study,
-               "sensors": check_sensors, "bench": check_bench}
+               "sensors": check_sensors, "bench": check_bench, "rider-study": check_rider_study}
 
 
 MUTATIONS = []  # --mutate FILE OLD NEW: (file, old, new), to show that the check fails
