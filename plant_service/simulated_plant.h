@@ -130,15 +130,24 @@ class SimulatedPlant final : public PlantBackend {
   }
   /// dt of plant time with the held voltage; across the scenario's step, up to it on the
   /// first model and on from it on the second, the state carried over.
+  /// A split closer than this to either end of the step is not made (CVODE cannot step a
+  /// few ulps of plant time: a step on a period's boundary, t = 4 s after 4000 periods of
+  /// 1 ms, lands 1e-16 s from it): the whole dt goes to the nearer side.
+  static constexpr double kSplitTolerance = 1e-9;
   bool integrate(double dt) noexcept {
-    if (step_pending_ && active_->time() + dt >= scenario_.rider->t) {
-      const double first = std::max(0.0, scenario_.rider->t - active_->time());
-      if (first > 0 && active_->step(u_, first) != StepStatus::kOk) return false;
+    if (step_pending_ && active_->time() + dt >= scenario_.rider->t - kSplitTolerance) {
+      const double first = scenario_.rider->t - active_->time();
+      if (first > dt - kSplitTolerance) {  // the step is at this dt's end: all of it on the old model
+        if (active_->step(u_, dt) != StepStatus::kOk) return false;
+        dt = 0;
+      } else if (first > kSplitTolerance) {
+        if (active_->step(u_, first) != StepStatus::kOk) return false;
+        dt -= first;
+      }
       after_sim_->reset(active_->time(), active_->state());
       active_ = after_sim_.get();
       step_pending_ = false;
       step_applied_at_ = active_->time();
-      dt -= first;
       if (dt <= 0) return true;
     }
     return active_->step(u_, dt) == StepStatus::kOk;

@@ -187,3 +187,25 @@ TEST(PlantScenario, BadScenariosAreRefusedNamingWhatIsWrong) {
   EXPECT_EQ(ok.rider->m2, 80.0);
   EXPECT_FALSE(parse_scenario("").rider);
 }
+
+TEST(SimulatedPlant, ARiderStepOnAPeriodsBoundaryIsMadeWhereverRoundingPutsIt) {
+  // t = 20 ms after 20 periods of 1 ms: the plant time lands a few ulps either side of the
+  // step, and a split that close is no step CVODE can make (it failed the loop in CI: "CVODE
+  // could not advance the model at t = 4.000000 s"). Every step time near a boundary works.
+  const SegwayModel model(SegwayParams{});
+  for (const double t_step : {0.02, 0.02 + 1e-16, 0.02 - 1e-16, 0.02 + 5e-10, 0.02 - 5e-10, 0.0, 0.001}) {
+    char text[64];
+    std::snprintf(text, sizeof text, "rider:t=%.17g,m2=80", t_step);
+    SimulatedPlant p(model, {}, parse_scenario(text));
+    ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
+    ASSERT_EQ(p.activate(), BackendError::kNone);
+    Measurement m;
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+    for (int k = 0; k < 40; ++k) {
+      ASSERT_EQ(p.write(1.0), BackendError::kNone);
+      ASSERT_EQ(p.read(m), BackendError::kNone) << text << " at period " << k << ": " << p.error_detail();
+    }
+    EXPECT_NEAR(p.rider_step_at(), t_step, 1e-9) << text;
+    EXPECT_NEAR(m.t, 0.04, 1e-12) << text << ": no plant time lost";
+  }
+}
