@@ -288,6 +288,45 @@ def check_rider_study(where, rows, args, ctx):
             expect(where, m.group(2), got[1], f"m2 = {m2}: {law} of the domain")
 
 
+def check_linearize_m2(where, rows, args, ctx):
+    """| m2 [kg] (a note may follow the number) | unstable eigenvalues | φ1⁰ | ω1⁰ | area of the slice |
+    against `segway-analysis linearize --set plant.link2.mass=M --json` (milliseconds each).
+    "one"/"two ..." in the eigenvalue cell are checked as the count; an empty cell is not stated."""
+    for r in rows:
+        c = cells(r)
+        m2 = float(re.match(r"\s*([\d.]+)", c[0]).group(1))
+        if not ctx["analysis"]:
+            errors.append(f"{where}: needs --analysis to run segway-analysis linearize")
+            return
+        out = subprocess.run([ctx["analysis"], "linearize", "--config", os.path.join(ctx["root"], "deploy/config/segway.yaml"),
+                              "--set", f"plant.link2.mass={m2}", "--json"], capture_output=True, text=True)
+        if out.returncode != 0:
+            errors.append(f"{where}: segway-analysis linearize at m2 = {m2} failed: {out.stderr.strip()}")
+            continue
+        j = json.loads(out.stdout)
+        region = j["null_controllable_region"]
+        eigs = sorted(e["re"] for e in region["unstable_eigenvalues"])
+        if c[1].startswith("one") or c[1].startswith("two"):
+            checked[0] += 1
+            if (1 if c[1].startswith("one") else 2) != j["unstable_count"]:
+                errors.append(f"{where}: m2 = {m2}: docs say {c[1]}, the source has {j['unstable_count']} unstable")
+        else:
+            shown = [x for x in c[1].split(",") if x.strip()]
+            if len(shown) != len(eigs):
+                errors.append(f"{where}: m2 = {m2}: {len(shown)} eigenvalues shown, the source has {len(eigs)}")
+            for x, v in zip(shown, eigs):
+                expect(where, x, v, f"m2 = {m2}: unstable eigenvalue")
+        expect(where, c[2], j["limit_angle_deg"], f"m2 = {m2}: limit angle")
+        if c[3]:
+            expect(where, c[3], j["limit_rate"], f"m2 = {m2}: limit rate")
+        if "∞" in c[4]:
+            checked[0] += 1
+            if j["unstable_count"] != 1:
+                errors.append(f"{where}: m2 = {m2}: docs say the slice is unbounded, the plant has two unstable modes")
+        elif c[4]:
+            expect(where, c[4], region["area_phi1_omega1"], f"m2 = {m2}: area of the slice")
+
+
 def check_sensors(where, rows, args, ctx):
     """The sensor study's table against docs/figures/sensors_basin.txt, row by row."""
     path = os.path.join(ctx["root"], args[0])
@@ -372,7 +411,8 @@ def check_faults(where, rows, args, ctx):
 
 
 TABLE_KINDS = {"faults": check_faults, "transient": check_transient, "coverage": check_coverage, "limit-angle": check_limit_angle, "spring-study": check_spring_study,
-               "sensors": check_sensors, "bench": check_bench, "rider-study": check_rider_study}
+               "sensors": check_sensors, "bench": check_bench, "rider-study": check_rider_study,
+               "linearize-m2": check_linearize_m2}
 
 
 MUTATIONS = []  # --mutate FILE OLD NEW: (file, old, new), to show that the check fails
@@ -539,7 +579,7 @@ def main():
     if a.analysis and not os.access(a.analysis, os.X_OK):
         sys.exit(f"check_figures: --analysis '{a.analysis}' is not an executable")
     study = load_spring_study(a.root)
-    ctx = {"root": a.root, "lin": load_linearize(a.root), "study": study}
+    ctx = {"root": a.root, "lin": load_linearize(a.root), "study": study, "analysis": a.analysis}
     ctx["areas"] = Areas(a.analysis, a.root, study)
     ctx["transients"] = Transients(a.analysis, a.root)
     files = ["README.md"] + sorted(os.path.join("docs", f) for f in os.listdir(os.path.join(a.root, "docs"))
