@@ -215,7 +215,16 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
   std::cout << dispatch << " control thread " << tid << ": " << test::watched_allocations()
             << " allocations while answering " << answered << " states\n";
   EXPECT_GT(answered, test::kTimed ? 900u : 500u) << "of 1000 states 500 us apart";
-  expect_no_watched_allocations();
+  // The controller's own path allocates nothing. Fast DDS 2.9 does, on this thread, when a
+  // KEEP_LAST 1 sample is replaced before it is read: a state the controller never saw (on
+  // the tree before this check, 1 run in 15 on an idle machine had 1 allocation, each time
+  // with a lost state; none without). So: none when every state was answered, and never more
+  // than the states lost (docs/performance.md, "Allocation").
+  const std::uint64_t lost = 1000u - std::min<std::uint64_t>(answered, 1000u);
+  if (lost == 0)
+    expect_no_watched_allocations();
+  else
+    EXPECT_LE(test::watched_allocations(), lost) << lost << " states lost: at most one Fast DDS allocation each";
   EXPECT_NE(t.node->summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
   if (rider) EXPECT_GT(rider->updates(), 900u) << "the rider was fitted on every consecutive state";
 }
