@@ -315,7 +315,8 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
   EXPECT_FALSE(s["safe_stop"].get<bool>());
   EXPECT_EQ(sup["safe_stop_reason"], "") << sup.dump(2);
   const int published = s["states_published"].get<int>();
-  EXPECT_GT(sup["states_seen"].get<int>(), published / 2) << "the secured supervisor on its host saw the states";
+  // Under a sanitizer the secured handshakes take seconds of the 8: a share is timing.
+  EXPECT_GT(sup["states_seen"].get<int>(), kTimed ? published / 2 : 0) << "the secured supervisor on its host saw the states";
   if (kTimed) EXPECT_GT(s["commands_applied"].get<int>(), 0.9 * published) << "nearly every state answered";
   // The outsiders were on the wire (their discovery and handshakes out, the loop's
   // announcements in), so "nothing seen" is the security's doing, not a missing link.
