@@ -89,13 +89,7 @@ int main(int argc, char** argv) {
   int rc = service::kExitFailure;
   // A run that stops on an exception still leaves a summary that says so.
   auto failed = [&](service::Outcome outcome, const std::string& why) {
-    rc = service::exit_code(outcome);
-    if (std_opts.summary_file.empty()) return;
-    try {
-      service::write_file(std_opts.summary_file, service::failure_summary("plant", {outcome, why}));
-    } catch (const std::exception& e) {
-      spdlog::error("segway-plant: {}", e.what());
-    }
+    rc = service::record_failure("plant", std_opts.summary_file, {outcome, why});
   };
   try {
     logging::EventLog events("plant", std_opts.events_file);

@@ -26,13 +26,7 @@ int main(int argc, char** argv) {
   int rc = service::kExitOk;
   // A run that stops on an exception still leaves a summary that says so.
   auto failed = [&](service::Outcome outcome, const std::string& why) {
-    rc = service::exit_code(outcome);
-    if (std_opts.summary_file.empty()) return;
-    try {
-      service::write_file(std_opts.summary_file, service::failure_summary("supervisor", {outcome, why}));
-    } catch (const std::exception& e) {
-      spdlog::error("segway-supervisor: {}", e.what());
-    }
+    rc = service::record_failure("supervisor", std_opts.summary_file, {outcome, why});
   };
   try {
     logging::EventLog events("supervisor", std_opts.events_file);

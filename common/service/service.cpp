@@ -184,6 +184,17 @@ config::SegwayConfig load_or_exit(const std::string& name, const StandardOptions
   return cfg;
 }
 
+int record_failure(std::string_view process, const std::string& summary_file, const RunResult& result) noexcept {
+  if (!summary_file.empty()) {
+    try {
+      write_file(summary_file, failure_summary(process, result));
+    } catch (const std::exception& e) {
+      spdlog::error("segway-{}: {}", process, e.what());
+    }
+  }
+  return exit_code(result.outcome);
+}
+
 double process_cpu_seconds() {
   rusage r{};
   getrusage(RUSAGE_SELF, &r);

@@ -9,12 +9,14 @@
 #include <functional>
 #include <utility>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "config/config.h"
 #include "logging/logging.h"
+#include "service/outcome.h"
 
 namespace segway::service {
 
@@ -86,6 +88,11 @@ std::uint64_t reset_requests();
 
 /// Writes text to a file atomically (temp file + rename). @throws std::runtime_error.
 void write_file(const std::string& path, const std::string& text);
+
+/// A run that stopped on an error: writes failure_summary(process, result) to summary_file
+/// (when one is named; a file that cannot be written is logged, not thrown) and returns the
+/// outcome's exit code.
+int record_failure(std::string_view process, const std::string& summary_file, const RunResult& result) noexcept;
 
 /// CPU time this process used so far, user + system [s] (for the summaries' cpu_seconds).
 double process_cpu_seconds();
