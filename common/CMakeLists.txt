@@ -3,6 +3,7 @@
 add_library(segway_core
   model/segway_params.cpp
   model/segway_model.cpp
+  model/steady_motion.cpp
   analysis/linearization.cpp
   analysis/frobenius.cpp
   analysis/controllability.cpp
@@ -17,6 +18,7 @@ add_library(segway_core
   control/control_law.cpp
   control/rider.cpp
   control/two_mode_law.cpp
+  control/drive.cpp
   sim/simulator.cpp)
 add_library(segway::core ALIAS segway_core)
 target_include_directories(segway_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -410,9 +410,31 @@ def check_faults(where, rows, args, ctx):
             errors.append(f"{where}: fault '{name}' of {args[0]} is not in the table")
 
 
+def check_limit_speed(where, rows, args, ctx):
+    """| v [m/s] | u* [V] | narrow side [deg] | wide side [deg] | ... against
+    `segway-analysis linearize --speed V --json` (milliseconds each); later columns are not read."""
+    if not ctx["analysis"]:
+        errors.append(f"{where}: needs --analysis to run segway-analysis linearize")
+        return
+    for r in rows:
+        c = cells(r)
+        v = num(c[0])[0]
+        out = subprocess.run([ctx["analysis"], "linearize", "--config", os.path.join(ctx["root"], "deploy/config/segway.yaml"),
+                              "--speed", repr(v), "--json"], capture_output=True, text=True)
+        if out.returncode != 0:
+            errors.append(f"{where}: segway-analysis linearize --speed {v} failed: {out.stderr.strip()}")
+            continue
+        j = json.loads(out.stdout)
+        sm = j.get("steady_motion") or {"bias_voltage": 0.0, "limit_angle_narrow_deg": j["limit_angle_deg"],
+                                        "limit_angle_wide_deg": j["limit_angle_deg"]}
+        expect(where, c[1], sm["bias_voltage"], f"v = {v}: bias voltage")
+        expect(where, c[2], sm["limit_angle_narrow_deg"], f"v = {v}: narrow side")
+        expect(where, c[3], sm["limit_angle_wide_deg"], f"v = {v}: wide side")
+
+
 TABLE_KINDS = {"faults": check_faults, "transient": check_transient, "coverage": check_coverage, "limit-angle": check_limit_angle, "spring-study": check_spring_study,
                "sensors": check_sensors, "bench": check_bench, "rider-study": check_rider_study,
-               "linearize-m2": check_linearize_m2}
+               "linearize-m2": check_linearize_m2, "limit-speed": check_limit_speed}
 
 
 MUTATIONS = []  # --mutate FILE OLD NEW: (file, old, new), to show that the check fails

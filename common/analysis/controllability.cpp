@@ -1,8 +1,10 @@
 #include "analysis/controllability.h"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace segway {
@@ -95,6 +97,57 @@ ControllabilityRegion ControllabilityRegion::from_strip(const ControllabilityStr
   r.limit_angle = strip.limit_angle;
   r.limit_rate = strip.limit_rate;
   return r;
+}
+
+ControllabilityRegion ControllabilityRegion::seen_from(const SteadyMotion& m) const {
+  if (e1.size() != 6) throw std::invalid_argument("seen_from: needs the 6-state segway's region");
+  ControllabilityRegion r = *this;
+  r.offset = m.state();
+  r.bias = m.bias_voltage;
+  r.limit_angle = sided_limit_angles(r).narrow();
+  return r;
+}
+
+SidedLimitAngles sided_limit_angles(const ControllabilityRegion& region) {
+  const Eigen::Index n = region.e1.size();
+  if (n != 6) throw std::invalid_argument("sided_limit_angles: needs the 6-state segway's region");
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+  SidedLimitAngles s;
+  if (!(region.margin(zero) < 1.0)) return s;  // the steady motion itself cannot be held
+  auto side = [&](double sign) {
+    Eigen::VectorXd q = zero;
+    auto m = [&](double phi1) {
+      q[kPhi1] = sign * phi1;
+      return region.margin(q);
+    };
+    // The margin is convex along the ray (a gauge, or |affine|) and < 1 at 0: one crossing.
+    double lo = 0, hi = 0.01;
+    while (m(hi) < 1.0) {
+      lo = hi;
+      hi *= 2;
+      if (hi > 1e3) return std::numeric_limits<double>::infinity();
+    }
+    for (int i = 0; i < 200 && hi - lo > 1e-14 * hi; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (m(mid) < 1.0 ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  };
+  s.positive = side(1.0);
+  s.negative = side(-1.0);
+  return s;
+}
+
+double speed_for_limit_angle(const ControllabilityRegion& region, const SegwayParams& p, double min_angle) {
+  auto narrow_at = [&](double v) { return sided_limit_angles(region.seen_from(steady_motion(p, v))).narrow(); };
+  if (!(narrow_at(0.0) >= min_angle)) return 0.0;  // even at rest: it may stand, not drive
+  double lo = 0, hi = max_steady_speed(p);
+  if (!std::isfinite(hi)) hi = 1e3;
+  for (int i = 0; i < 100 && hi - lo > 1e-12; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (narrow_at(mid) >= min_angle ? lo : hi) = mid;
+  }
+  return lo;
 }
 
 ControllabilityAnalysis analyze_controllability(const Eigen::Ref<const Eigen::MatrixXd>& A,

@@ -13,6 +13,7 @@
 
 #include "analysis/linearization.h"
 #include "analysis/null_controllable.h"
+#include "model/steady_motion.h"
 
 namespace segway {
 
@@ -52,24 +53,67 @@ struct ControllabilityRegion {
   /// the strip (a band), area(C)/|det M| for two modes, M the 2×2 map (φ1, ω1) → z.
   double area_phi1_omega1 = std::numeric_limits<double>::infinity();
 
+  /// The frame the states q are measured in: empty (or zero) for absolute states; the steady
+  /// motion's state x* for deviations q = x − x* from it (seen_from()). The region itself is one
+  /// set of absolute states: the model is exact in ω0 (model/steady_motion.h).
+  Eigen::VectorXd offset;
+  /// The steady motion's voltage u*: steepest_voltage() answers ũ = u − u* in that frame.
+  double bias = 0;
+
   /// < 1 inside, 1 on the boundary, > 1 where no admissible voltage can recover: one mode
   /// |e·q|/bound (the strip's margin, bit for bit), two modes the gauge of z = E q.
   template <class Derived>
   double margin(const Eigen::MatrixBase<Derived>& q) const {
-    if (modes == 1) return std::abs(e1.dot(q)) / bound;
-    return plane->gauge(Eigen::Vector2d(e1.dot(q), e2.dot(q)));
+    if (offset.size()) return absolute_margin(q + offset);
+    return absolute_margin(q);
   }
   /// The voltage that drives the margin down fastest: one mode −u0·sign(e·q) (−u0 at e·q = 0,
-  /// as the domain search has it), two modes −u0·sign(∇gauge·b).
+  /// as the domain search has it), two modes −u0·sign(∇gauge·b). Seen from a steady motion,
+  /// the same voltage less u*.
   template <class Derived>
   double steepest_voltage(const Eigen::MatrixBase<Derived>& q, double u0) const {
-    if (modes == 1) return e1.dot(q) >= 0 ? -u0 : u0;
-    return plane->steepest_input(Eigen::Vector2d(e1.dot(q), e2.dot(q)));
+    if (offset.size()) return absolute_steepest(q + offset, u0) - bias;
+    return absolute_steepest(q, u0);
   }
 
   /// The strip as a region (e1 = e, bound = the strip's): every margin is the strip's.
   static ControllabilityRegion from_strip(const ControllabilityStrip& strip);
+
+  /// The same region seen from the steady motion m (6-state segway only): margins of the
+  /// deviations x − x*, voltages as ũ = u − u*. Its limit_angle is the narrow side's.
+  ControllabilityRegion seen_from(const SteadyMotion& m) const;
+
+ private:
+  template <class Derived>
+  double absolute_margin(const Eigen::MatrixBase<Derived>& q) const {
+    if (modes == 1) return std::abs(e1.dot(q)) / bound;
+    return plane->gauge(Eigen::Vector2d(e1.dot(q), e2.dot(q)));
+  }
+  template <class Derived>
+  double absolute_steepest(const Eigen::MatrixBase<Derived>& q, double u0) const {
+    if (modes == 1) return e1.dot(q) >= 0 ? -u0 : u0;
+    return plane->steepest_input(Eigen::Vector2d(e1.dot(q), e2.dot(q)));
+  }
 };
+
+/// The limit angle on each side of a region seen from a steady motion: the deflections φ1 > 0
+/// and φ1 < 0 (the other deviations zero) where its margin reaches 1. At rest both are
+/// limit_angle; at speed one side narrows linearly with |u*| (one mode: (u0 − |u*|)/u0·φ1⁰)
+/// and the other widens, up to where the steady motion itself leaves the region (margin ≥ 1 at
+/// x*: both 0).
+struct SidedLimitAngles {
+  double positive = 0;  ///< the largest φ1 > 0 inside [rad]
+  double negative = 0;  ///< the largest |φ1|, φ1 < 0, inside [rad]
+  double narrow() const { return positive < negative ? positive : negative; }
+  double wide() const { return positive > negative ? positive : negative; }
+};
+/// @param region  a region seen_from() a steady motion (or absolute: at rest).
+SidedLimitAngles sided_limit_angles(const ControllabilityRegion& region);
+
+/// The fastest steady motion at which the narrow side's limit angle is still ≥ min_angle [rad],
+/// by bisection on [0, max_steady_speed): the speed envelope's base (control/drive.h). 0 when
+/// even the region at rest is narrower than min_angle.
+double speed_for_limit_angle(const ControllabilityRegion& region, const SegwayParams& p, double min_angle);
 
 /// The spectrum, the strip when it has exactly one unstable eigenvalue, and the null-controllable
 /// region when it has one or two.

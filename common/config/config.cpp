@@ -511,6 +511,25 @@ const std::vector<Key>& keys() {
       number("controller.rider.max_rate_kg_s", cfg(&C::controller, &Ctl::rider, &RiderSpec::max_rate_kg_s), greater(0),
              "kg/s", "rider online: the fastest the law's rider may change"),
 
+      number("controller.drive.min_limit_angle_deg", cfg(&C::controller, &Ctl::drive, &DriveSpec::min_limit_angle_deg),
+             open_interval(0, 90), "deg",
+             "driving: the speed envelope keeps the narrow side's limit angle about the steady motion at least this"),
+      number("controller.drive.envelope_fraction", cfg(&C::controller, &Ctl::drive, &DriveSpec::envelope_fraction),
+             open_interval(0, 1.000001), "",
+             "driving: the speed limit is this share of the speed at which the narrow side reaches min_limit_angle_deg"),
+      number("controller.drive.max_accel", cfg(&C::controller, &Ctl::drive, &DriveSpec::max_accel), greater(0), "m/s²",
+             "driving: the reference motion's largest acceleration (and the deceleration of a controlled stop)"),
+      number("controller.drive.max_jerk", cfg(&C::controller, &Ctl::drive, &DriveSpec::max_jerk), greater(0), "m/s³",
+             "driving: the reference's largest jerk (the corners of its S-curve)"),
+      number("controller.drive.position_window_m", cfg(&C::controller, &Ctl::drive, &DriveSpec::position_window),
+             greater(0), "m",
+             "driving: the reference position is kept this close to the measured one (a speed loop with a small "
+             "position memory: no overshoot to catch up a lag, a stop where the profile says)"),
+      integer("controller.drive.setpoint_timeout_ms", cfg(&C::controller, &Ctl::drive, &DriveSpec::setpoint_timeout_ms),
+              closed_interval(2, 10000), "ms",
+              "driving: a setpoint older than this is lost and the segway comes to a controlled stop; also the "
+              "setpoint topic's deadline"),
+
       number("simulation.rtol", cfg(&C::simulation, &S::rtol), open_interval(0, 1), "", "CVODE relative tolerance"),
       number("simulation.atol", cfg(&C::simulation, &S::atol), greater(0), "", "CVODE absolute tolerance"),
       integrator("simulation.integrator",

@@ -45,10 +45,22 @@ struct RiderSpec {
   double information_floor = 1e-5;  ///< below it the data says nothing (at rest upright): the fit holds
 };
 
+/// Driving at a commanded speed (control/drive.h): the envelope the reference motion keeps to,
+/// and what a stale setpoint does.
+struct DriveSpec {
+  double min_limit_angle_deg = 10.0;  ///< the narrow side's limit angle the envelope keeps at least [deg]
+  double envelope_fraction = 0.8;     ///< the envelope: this share of the speed where the narrow side is min_limit_angle_deg
+  double max_accel = 0.5;             ///< the reference's largest acceleration [m/s²]
+  double max_jerk = 2.0;              ///< the reference's largest jerk [m/s³]: the S-curve's corners
+  double position_window = 0.05;      ///< the reference position stays this close to the measured one [m]
+  int setpoint_timeout_ms = 250;      ///< a setpoint older than this is lost: the reference stops at max_accel
+};
+
 struct ControllerSpec {
   std::string law = "maxdoa";  ///< pole_placement | lqr | maxdoa
   bool saturate = true;        ///< apply |u| ≤ u0 in the law as well as in the plant
   RiderSpec rider;
+  DriveSpec drive;
   PolePlacementSpec pole_placement;
   LqrSpec lqr;
   MaxDoaSpec maxdoa;

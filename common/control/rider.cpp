@@ -109,7 +109,8 @@ RiderOnline::RiderOnline(const SegwayParams& nominal, const ControllerSpec& spec
   estimate_.store(est_.estimate());
 }
 
-double RiderOnline::voltage(const Vector6& x, double plant_time, std::uint64_t seq, double applied_voltage) noexcept {
+double RiderOnline::voltage(const Vector6& x, const Vector6& law_state, double plant_time, std::uint64_t seq,
+                            double applied_voltage) noexcept {
   // Only consecutive states of one run make a period to fit (a lost state, a restart or a
   // reordered sample makes none); the plant time gives its exact length.
   if (have_prev_ && seq == seq_prev_ + 1) est_.update(x_prev_, x, applied_voltage, plant_time - t_prev_);
@@ -122,7 +123,7 @@ double RiderOnline::voltage(const Vector6& x, double plant_time, std::uint64_t s
   fit_.store(est_.fit(), std::memory_order_relaxed);
   converged_.store(est_.converged(), std::memory_order_relaxed);
   updates_.store(est_.updates(), std::memory_order_relaxed);
-  return law_.voltage(x);
+  return law_.voltage(law_state);
 }
 
 }  // namespace segway

@@ -95,7 +95,13 @@ class RiderOnline {
  public:
   /// @throws std::invalid_argument on a bad spec or a rider range the model refuses.
   RiderOnline(const SegwayParams& nominal, const ControllerSpec& spec);
-  double voltage(const Vector6& x, double plant_time, std::uint64_t seq, double applied_voltage) noexcept;
+  double voltage(const Vector6& x, double plant_time, std::uint64_t seq, double applied_voltage) noexcept {
+    return voltage(x, x, plant_time, seq, applied_voltage);
+  }
+  /// The same, with the law answering law_state (driving: the deviation from the reference
+  /// motion) while the fit takes the measured state x.
+  double voltage(const Vector6& x, const Vector6& law_state, double plant_time, std::uint64_t seq,
+                 double applied_voltage) noexcept;
   const ScheduledLaw& law() const noexcept { return law_; }
   /// The estimator's state as last published by the law's thread: any thread may read it.
   double estimate_kg() const noexcept { return estimate_.load(std::memory_order_relaxed); }

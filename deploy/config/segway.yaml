@@ -41,6 +41,13 @@ controller:
     grid_kg: 5.0            # one law every grid_kg, blended between the two nearest
     memory_s: 0.5           # forgetting time constant of the fit [s]
     max_rate_kg_s: 1000.0   # the fastest the law's rider may change [kg/s]
+  drive:                    # driving at a commanded speed (segway-drive; docs/controllers.md, "Steady motions")
+    min_limit_angle_deg: 10.0  # the envelope keeps the narrow side's limit angle at least this [deg]
+    envelope_fraction: 0.8  # speed limit = this × the speed where the narrow side is min_limit_angle_deg
+    max_accel: 0.5          # the reference's largest acceleration, and a controlled stop's [m/s²]
+    max_jerk: 2.0           # the reference's largest jerk: its S-curve's corners [m/s³]
+    position_window_m: 0.05 # the reference position stays this close to the measured one [m]
+    setpoint_timeout_ms: 250  # an older setpoint is lost: controlled stop (also the topic's deadline)
 
 simulation:
   integrator: cvode         # cvode (adaptive BDF, the reference) | rk4 (fixed step, cheaper at high rates)

@@ -23,6 +23,7 @@
 #include "analysis/frobenius.h"
 #include "config/config.h"
 #include "service/service.h"
+#include "control/drive.h"
 #include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
@@ -160,7 +161,21 @@ std::string law_label(const segway::ControllerSpec& c) {
   return s.str();
 }
 
-int cmd_linearize(const CommonOptions& c) {
+/// The "steady_motion" block of linearize --speed V: u*, and the region's limit angle on each side.
+json steady_motion_json(const segway::SegwayParams& p, const segway::ControllabilityRegion& region, double speed) {
+  const segway::SteadyMotion m = segway::steady_motion(p, speed);
+  const segway::SidedLimitAngles s = segway::sided_limit_angles(region.seen_from(m));
+  return {{"speed", speed},
+          {"wheel_rate", m.wheel_rate},
+          {"bias_voltage", m.bias_voltage},
+          {"max_steady_speed", segway::max_steady_speed(p)},
+          {"limit_angle_positive_deg", s.positive * kDeg},
+          {"limit_angle_negative_deg", s.negative * kDeg},
+          {"limit_angle_narrow_deg", s.narrow() * kDeg},
+          {"limit_angle_wide_deg", s.wide() * kDeg}};
+}
+
+int cmd_linearize(const CommonOptions& c, double speed) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
   const segway::LinearModel lin = segway::linearize(model);
@@ -219,6 +234,18 @@ int cmd_linearize(const CommonOptions& c) {
       reg["shape"] = "bounded convex region of z = (e1.q, e2.q), z' = Lambda z + b u, |u| <= u0";
     }
     j["null_controllable_region"] = reg;
+    if (speed != 0) {
+      // About the steady motion: the same linearisation (the model is exact in ω0), the
+      // region seen from it. limit_angle_deg is the narrow side's.
+      const json sm = steady_motion_json(cfg.plant, r, speed);
+      j["steady_motion"] = sm;
+      j["bias_voltage"] = sm["bias_voltage"];
+      j["limit_angle_deg"] = sm["limit_angle_narrow_deg"];
+      j["limit_angle_positive_deg"] = sm["limit_angle_positive_deg"];
+      j["limit_angle_negative_deg"] = sm["limit_angle_negative_deg"];
+    } else {
+      j["bias_voltage"] = 0.0;
+    }
   } else {
     j["limit_angle_deg"] = nullptr;
     j["null_controllable_region"] = nullptr;
@@ -235,6 +262,30 @@ int cmd_linearize(const CommonOptions& c) {
     j["controller"] = {{"law", cfg.controller.law}, {"refused", e.what()}};
   }
   std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
+segway::ControllabilityRegion region_of(const segway::SegwayModel& model);
+
+/// limit-angle --speed: the limit angle on each side of the steady motion, against its speed.
+int cmd_limit_angle_speed(const CommonOptions& c, const std::string& speed_spec, std::string csv, const std::string& png) {
+  const auto speeds = parse_range(speed_spec, "--speed");
+  const auto cfg = c.load();
+  const segway::SegwayModel model(cfg.plant);
+  const auto region = region_of(model);
+  CsvOut sink(csv, png);
+  std::ostream& out = sink.stream();
+  out << "speed,bias_voltage,limit_positive_deg,limit_negative_deg,narrow_deg,wide_deg\n";
+  for (double v : speeds) {
+    const segway::SteadyMotion m = segway::steady_motion(cfg.plant, v);
+    const segway::SidedLimitAngles s = segway::sided_limit_angles(region.seen_from(m));
+    out << v << ',' << m.bias_voltage << ',' << s.positive * kDeg << ',' << s.negative * kDeg << ','
+        << s.narrow() * kDeg << ',' << s.wide() * kDeg << '\n';
+  }
+  sink.close();
+  std::fprintf(stderr, "limit-angle: %d speeds; no steady motion is held beyond %.4f m/s (u* = u0)\n",
+               int(speeds.size()), segway::max_steady_speed(cfg.plant));
+  if (!png.empty()) run_plot("limit-speed", sink.path(), png);
   return 0;
 }
 
@@ -320,6 +371,8 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
 }
 
 struct DoaOptions {
+  double speed = 0;  ///< about the steady motion at this speed [m/s]
+  bool of_domain = false;  ///< doa: also the nonlinear domain on the same grid, and the basin's share of it
   std::string grid = "101x101";
   double horizon = 20;
   std::string phi1_range, omega1_range;
@@ -333,6 +386,9 @@ void add_grid_options(CLI::App* app, DoaOptions& d, bool with_output) {
   app->add_option("--horizon", d.horizon, "simulated time per point [s]")->capture_default_str();
   app->add_option("--threads", d.threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
   if (!with_output) return;
+  app->add_option("--speed", d.speed,
+                  "about the steady motion at this forward speed [m/s]: deviations from it, the region seen from it")
+      ->capture_default_str();
   app->add_option("--phi1-range", d.phi1_range, "LO:HI [deg] (default ±1.5 phi1_0)");
   app->add_option("--omega1-range", d.omega1_range, "LO:HI [rad/s] (default ±1.5 omega1_0)");
   app->add_option("--csv", d.csv, "CSV output (default stdout)");
@@ -404,13 +460,74 @@ segway::Progress progress_line(std::string what) {
   };
 }
 
+/// The finishing laws of the domain search: the shipped maxdoa, LQR and pole placement at −2.
+/// A law tracking a steady motion, owning the unsaturated law it wraps.
+class MovingLaw final : public segway::ControlLaw {
+ public:
+  MovingLaw(std::unique_ptr<segway::ControlLaw> inner, const segway::SteadyMotion& m, double u0)
+      : inner_(std::move(inner)), law_(*inner_, m, u0) {}
+  double voltage(const Vector6& x) const noexcept override { return law_.voltage(x); }
+
+ private:
+  std::unique_ptr<segway::ControlLaw> inner_;
+  segway::SteadyMotionLaw law_;
+};
+
+/// spec's law (saturated) at rest; at speed, the same law built unsaturated and tracking the
+/// steady motion on its deviations (control/drive.h), as the controller runs it.
+std::unique_ptr<segway::ControlLaw> tracking_law(const segway::SegwayModel& model, segway::ControllerSpec spec,
+                                                 const segway::SteadyMotion& motion) {
+  if (motion.speed == 0) return segway::make_control_law(model, spec);
+  const bool saturate = spec.saturate;
+  spec.saturate = false;
+  auto inner = segway::make_control_law(model, spec);
+  if (!saturate) return inner;
+  return std::make_unique<MovingLaw>(std::move(inner), motion, model.params().motor.u0);
+}
+
+std::vector<std::unique_ptr<segway::ControlLaw>> domain_finishers(const segway::SegwayModel& model,
+                                                                  const segway::ControllerSpec& base,
+                                                                  const segway::SteadyMotion& motion = {}) {
+  std::vector<std::unique_ptr<segway::ControlLaw>> laws;
+  segway::ControllerSpec s = base;
+  s.saturate = true;
+  // A law that cannot be designed for this plant (maxdoa with two unstable modes) is left out
+  // and named on stderr.
+  auto add = [&](const segway::ControllerSpec& spec) {
+    try {
+      laws.push_back(tracking_law(model, spec, motion));
+    } catch (const std::domain_error& e) {
+      std::fprintf(stderr, "domain: finishing law %s left out: %s\n", spec.law.c_str(), e.what());
+    }
+  };
+  for (const char* law : {"maxdoa", "lqr"}) {
+    s.law = law;
+    add(s);
+  }
+  add(segway::pole_placement_spec(2.0));
+  if (laws.empty()) throw std::runtime_error("domain: no finishing law can be designed for this plant");
+  return laws;
+}
+
+segway::DomainMap compute_domain_for(const segway::SegwayModel& model, const segway::ControllerSpec& base,
+                                     const segway::ControllabilityRegion& region, const segway::BasinGrid& g,
+                                     const segway::Progress& progress, const segway::SteadyMotion& motion = {}) {
+  const auto laws = domain_finishers(model, base, motion);
+  std::vector<const segway::ControlLaw*> finishers;
+  for (const auto& l : laws) finishers.push_back(l.get());
+  return segway::compute_domain(model, finishers, region, g, {}, {.rtol = 1e-7, .atol = 1e-9}, progress);
+}
+
 int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto region = region_of(model);
+  const auto rest = region_of(model);
+  const segway::SteadyMotion motion = segway::steady_motion(cfg.plant, d.speed);
+  // At speed: deviations from the steady motion, the region seen from it, the law tracking it.
+  const auto region = d.speed != 0 ? rest.seen_from(motion) : rest;
   cfg.controller.saturate = true;
-  const auto law = segway::make_control_law(model, cfg.controller);
-  const segway::BasinGrid g = make_grid(region, d);
+  const auto law = tracking_law(model, cfg.controller, motion);
+  const segway::BasinGrid g = make_grid(rest, d);  // the window at rest holds the region at every speed
   const auto map = segway::compute_basin(model, *law, region, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
   CsvOut sink(d.csv, d.png);
   std::ostream& out = sink.stream();
@@ -429,60 +546,45 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
                 region.unstable_eigenvalues[0].real(), region.unstable_eigenvalues[0].imag(),
                 region.unstable_eigenvalues[1].real(), region.unstable_eigenvalues[1].imag(), region.limit_angle * kDeg,
                 region.limit_rate, region.area_phi1_omega1);
+  if (d.speed != 0) {
+    const auto sides = segway::sided_limit_angles(region);
+    std::printf("steady motion: %.4g m/s (omega0* = %.4f rad/s), u* = %.4f V; limit angle %.3f deg (phi1 > 0) and "
+                "%.3f deg (phi1 < 0) about it\n",
+                motion.speed, motion.wheel_rate, motion.bias_voltage, sides.positive * kDeg, sides.negative * kDeg);
+  }
   std::printf("success: entering V = q'Pq <= %.4g (|phi0| <= 0.05 rad, |phi1|, |phi2| <= 0.1 rad inside), certified "
               "on the nonlinear model with this law (V' < 0 on every sampled level)\n",
               map.success_set.level);
   std::printf("coverage: %d of %d grid points succeed; %d of %d inside %s: coverage = %.4f\n", map.success,
               int(map.points.size()), map.inside_and_success, map.inside_strip, region_name(region).c_str(),
               map.coverage());
+  if (d.of_domain) {
+    const auto domain = compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion);
+    std::printf("of domain: %d grid points recoverable (the nonlinear domain's inner estimate); the basin holds %.4f "
+                "of them\n",
+                domain.recoverable, segway::domain_coverage(map, domain));
+  }
   if (!d.png.empty()) {
     std::ostringstream extra;
     extra << "--title 'c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0 << ", " << law_label(cfg.controller)
-          << ", u0=" << cfg.plant.motor.u0 << " V, coverage " << map.coverage() << "'";
+          << ", u0=" << cfg.plant.motor.u0 << " V" << (d.speed != 0 ? ", v=" + std::to_string(d.speed) + " m/s" : "")
+          << ", coverage " << map.coverage() << "'";
     run_plot("doa", sink.path(), d.png, extra.str());
   }
   return 0;
 }
 
-/// The finishing laws of the domain search: the shipped maxdoa, LQR and pole placement at −2.
-std::vector<std::unique_ptr<segway::ControlLaw>> domain_finishers(const segway::SegwayModel& model,
-                                                                  const segway::ControllerSpec& base) {
-  std::vector<std::unique_ptr<segway::ControlLaw>> laws;
-  segway::ControllerSpec s = base;
-  s.saturate = true;
-  // A law that cannot be designed for this plant (maxdoa with two unstable modes) is left out
-  // and named on stderr.
-  auto add = [&](const segway::ControllerSpec& spec) {
-    try {
-      laws.push_back(segway::make_control_law(model, spec));
-    } catch (const std::domain_error& e) {
-      std::fprintf(stderr, "domain: finishing law %s left out: %s\n", spec.law.c_str(), e.what());
-    }
-  };
-  for (const char* law : {"maxdoa", "lqr"}) {
-    s.law = law;
-    add(s);
-  }
-  add(segway::pole_placement_spec(2.0));
-  if (laws.empty()) throw std::runtime_error("domain: no finishing law can be designed for this plant");
-  return laws;
-}
-
-segway::DomainMap compute_domain_for(const segway::SegwayModel& model, const segway::ControllerSpec& base,
-                                     const segway::ControllabilityRegion& region, const segway::BasinGrid& g,
-                                     const segway::Progress& progress) {
-  const auto laws = domain_finishers(model, base);
-  std::vector<const segway::ControlLaw*> finishers;
-  for (const auto& l : laws) finishers.push_back(l.get());
-  return segway::compute_domain(model, finishers, region, g, {}, {.rtol = 1e-7, .atol = 1e-9}, progress);
-}
-
 int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto region = region_of(model);
-  const segway::BasinGrid g = make_grid(region, d);
-  const auto map = compute_domain_for(model, cfg.controller, region, g, progress_line("domain"));
+  const auto rest = region_of(model);
+  const segway::SteadyMotion motion = segway::steady_motion(cfg.plant, d.speed);
+  const auto region = d.speed != 0 ? rest.seen_from(motion) : rest;
+  const segway::BasinGrid g = make_grid(rest, d);
+  const auto map = compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion);
+  if (d.speed != 0)
+    std::printf("about the steady motion at %.4g m/s (u* = %.4f V): deviations from it\n", motion.speed,
+                motion.bias_voltage);
   CsvOut sink(d.csv, d.png);
   std::ostream& out = sink.stream();
   out << "phi1_deg,omega1,inside_strip,recoverable\n";
@@ -1011,12 +1113,18 @@ int main(int argc, char** argv) {
   common.add_controller(lin);
   bool as_json = true;
   lin->add_flag("--json", as_json, "print JSON (the only format)");
+  double lin_speed = 0;
+  lin->add_option("--speed", lin_speed, "also about the steady motion at this forward speed [m/s]: bias_voltage, "
+                                        "the limit angle on each side (limit_angle_deg: the narrow one)");
 
   auto* la = app.add_subcommand("limit-angle", "Fig. 3: limit angle phi1_0 against c0 for several b0");
   common.add_to(la, false);
   std::string c0_spec = "100:500:10", b0_spec = "5,15,25", la_csv, la_png;
   la->add_option("--c0", c0_spec, "stiffness values FROM:TO:STEP or a comma list [N·m/rad]")->capture_default_str();
   la->add_option("--b0", b0_spec, "damping values, comma separated [N·m·s/rad]")->capture_default_str();
+  std::string speed_spec;
+  la->add_option("--speed", speed_spec, "instead of --c0/--b0: the limit angle on each side of the steady motion "
+                                        "against its speed, FROM:TO:STEP or a comma list [m/s]");
   la->add_option("--csv", la_csv, "CSV output (default stdout)");
   la->add_option("--plot", la_png, "PNG output");
 
@@ -1042,6 +1150,7 @@ int main(int argc, char** argv) {
   common.add_controller(doa);
   DoaOptions dopt;
   add_grid_options(doa, dopt, true);
+  doa->add_flag("--of-domain", dopt.of_domain, "also estimate the nonlinear domain on the same grid: the basin's share of it");
 
   auto* dom = app.add_subcommand("domain", "the nonlinear controllability domain in the (phi1, omega1) plane");
   common.add_to(dom);
@@ -1097,7 +1206,8 @@ int main(int argc, char** argv) {
     return rc;
   }
   try {
-    if (*lin) return cmd_linearize(common);
+    if (*lin) return cmd_linearize(common, lin_speed);
+    if (*la && !speed_spec.empty()) return cmd_limit_angle_speed(common, speed_spec, la_csv, la_png);
     if (*la) return cmd_limit_angle(common, c0_spec, b0_spec, la_csv, la_png);
     if (*tr) return cmd_transient(common, topt);
     if (*doa) return cmd_doa(common, dopt);

@@ -49,6 +49,45 @@ def limit_angle(rows, png, title):
     fig.savefig(png, dpi=120)
 
 
+def limit_speed(rows, png, title):
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    v = col(rows, "speed")
+    ax.plot(v, col(rows, "limit_positive_deg"), marker="o", ms=3, label="φ1 > 0 side")
+    ax.plot(v, col(rows, "limit_negative_deg"), marker="s", ms=3, label="φ1 < 0 side")
+    ax.plot(v, col(rows, "narrow_deg"), color="black", lw=2, alpha=0.35, label="narrow side")
+    ax.set_xlabel("steady speed v of the wheel centre [m/s]")
+    ax.set_ylabel("limit angle about the steady motion [deg]")
+    ax.set_title(title or "limit angle on each side of a steady motion against its speed")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+
+
+def drive(rows, png, title, R=0.2):
+    """A driving run from the plant's telemetry: speed and position of the wheel centre, the
+    links' angles and the voltage against time."""
+    t = col(rows, "t")
+    v = [-R * w for w in col(rows, "omega0")]
+    x = [-R * p for p in col(rows, "phi0")]
+    fig, ax = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+    ax[0].plot(t, v, label="speed v = -R·ω0 [m/s]")
+    ax[0].plot(t, x, label="position x_O = -R·φ0 [m]")
+    ax[0].legend()
+    ax[0].grid(True, alpha=0.3)
+    ax[1].plot(t, [math.degrees(a) for a in col(rows, "phi1")], label="φ1 [deg]")
+    ax[1].plot(t, [math.degrees(a) for a in col(rows, "phi2")], label="φ2 [deg]")
+    ax[1].legend()
+    ax[1].grid(True, alpha=0.3)
+    ax[2].plot(t, col(rows, "u"), label="u [V]", color="C3")
+    ax[2].set_xlabel("plant time t [s]")
+    ax[2].legend()
+    ax[2].grid(True, alpha=0.3)
+    ax[0].set_title(title or "driving at a commanded speed")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
 def transient(rows, png, title):
     t = col(rows, "t")
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
@@ -242,14 +281,14 @@ def sensors(rows, png, title):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("kind", choices=["limit-angle", "transient", "doa", "domain", "spring", "telemetry",
-                                       "sensors", "rider"])
+                                       "sensors", "rider", "limit-speed", "drive"])
     ap.add_argument("csv")
     ap.add_argument("png")
     ap.add_argument("--title", default="")
     a = ap.parse_args()
     rows = read(a.csv)
     {"limit-angle": limit_angle, "transient": transient, "doa": doa, "domain": domain, "spring": spring,
-     "telemetry": telemetry, "sensors": sensors, "rider": rider}[a.kind](
+     "telemetry": telemetry, "sensors": sensors, "rider": rider, "limit-speed": limit_speed, "drive": drive}[a.kind](
         rows, a.png, a.title)
 
 
