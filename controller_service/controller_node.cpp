@@ -22,7 +22,26 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
     x[3 + i] = state.omega()[i];
   }
   if (!x.allFinite()) return false;
-  if (rider_) {
+  if (drive_) {
+    // The law answers the deviation from the reference motion, the bias u* holds its speed.
+    const bool new_run = !have_prev_ || state.plant_epoch() != epoch_ || state.sim_time() < t_prev_;
+    const double dt = new_run ? 0.0 : std::min(state.sim_time() - t_prev_, 0.1);
+    have_prev_ = true;
+    epoch_ = state.plant_epoch();
+    t_prev_ = state.sim_time();
+    const DriveStep d = drive_->step(x, dt, new_run, timing::monotonic_ns());
+    const Vector6 deviation = x - d.reference;
+    double u = d.bias;
+    if (rider_) {
+      u += rider_->voltage(x, deviation, state.sim_time(), state.seq(), state.applied_voltage());
+      command.rider_estimate_kg(rider_->estimate_kg());
+    } else {
+      u += law_.voltage(deviation);
+    }
+    command.voltage(saturate_ ? saturate(u, u0_) : u);
+    command.reference_speed(drive_->reference().speed());
+    command.reference_position(drive_->reference().position());
+  } else if (rider_) {
     command.voltage(rider_->voltage(x, state.sim_time(), state.seq(), state.applied_voltage()));
     command.rider_estimate_kg(rider_->estimate_kg());
   } else {
@@ -36,12 +55,36 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
   return true;
 }
 
+/// Setpoints to the drive: each checked, the newest handed over lock-free.
+class ControllerNode::SetpointListener final : public dds::CountingReaderListener {
+ public:
+  SetpointListener(DriveInput& drive, dds::EventSink sink) : CountingReaderListener(dds::kSetpointTopic, sink), drive_(drive) {}
+  void on_data_available(dds::fdds::DataReader* reader) override {
+    dds::fdds::SampleInfo info;
+    while (reader->take_next_sample(&setpoint_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      note_sample();
+      if (!drive_.offer(setpoint_, timing::monotonic_ns())) {
+        const std::uint64_t n = drive_.rejected();
+        if (n <= 20 || n % 1000 == 0)
+          emit("setpoint_rejected", R"("reason":"bad_mode_or_value","mode":%u,"seq":%llu,"count":%llu)",
+               unsigned(setpoint_.mode()), static_cast<unsigned long long>(setpoint_.seq()),
+               static_cast<unsigned long long>(n));
+      }
+    }
+  }
+
+ private:
+  DriveInput& drive_;
+  msg::DriveSetpoint setpoint_{};
+};
+
 class ControllerNode::StateListener final : public dds::CountingReaderListener {
  public:
   StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, std::uint64_t digest,
-                std::int64_t start_ns, dds::EventSink sink, RiderOnline* rider)
-      : CountingReaderListener(dds::kStateTopic, sink), node_(node), step_(law, id, digest, rider), digest_(digest),
-        start_ns_(start_ns) {}
+                std::int64_t start_ns, dds::EventSink sink, const ControllerOptions& o)
+      : CountingReaderListener(dds::kStateTopic, sink), node_(node),
+        step_(law, id, digest, o.rider, o.drive, o.u0, o.saturate), digest_(digest), start_ns_(start_ns) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override { process(reader); }
 
@@ -138,13 +181,13 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
 
 ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
                                const ControllerOptions& options, logging::EventLog& events)
-    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider) {
+    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider), drive_(options.drive) {
   dds::load_profiles(cfg.dds.qos_file);
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(
       *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink,
-      options.rider);
+      options);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller",
                                                   dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server, cfg.dds.security_pki,
@@ -157,6 +200,14 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   // The writer exists before the reader, so the first state already has somewhere to go.
   command_writer_ = participant_->writer(command_topic, "command.writer", command_listener_.get(), deadline,
                                          options.ownership_strength);
+  if (options.drive) {
+    // Setpoints before states: the first state of a drive already has its target.
+    setpoint_listener_ = std::make_unique<SetpointListener>(*options.drive, sink);
+    auto* setpoint_topic =
+        participant_->topic(dds::kSetpointTopic, dds::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
+    participant_->reader(setpoint_topic, "setpoint.reader", setpoint_listener_.get(),
+                         cfg.controller.drive.setpoint_timeout_ms * 1000000LL);
+  }
   if (options.dispatch == "listener") {
     // The law runs on the Fast DDS thread that delivers the states: the listener applies the
     // priority and CPU to it when it first runs (StateListener::adopt); memory is locked here.
@@ -255,6 +306,18 @@ std::string ControllerNode::summary_json() const {
                   {"range_kg", {rider_->law().grid().front(), rider_->law().grid().back()}}};
   } else {
     j["rider"] = {{"online", false}};
+  }
+  if (drive_) {
+    j["drive"] = {{"speed_limit", drive_->speed_limit()},
+                  {"max_accel", drive_->reference().max_accel()},
+                  {"setpoints", drive_->setpoints()},
+                  {"setpoints_rejected", drive_->rejected()},
+                  {"clips", drive_->clips()},
+                  {"clipped_periods", drive_->clipped_periods()},
+                  {"setpoints_lost", drive_->losses()},
+                  {"max_reference_speed", drive_->max_reference_speed()},
+                  {"reference_position", drive_->reference_position()},
+                  {"reference_speed", drive_->reference_speed()}};
   }
   j["states_received"] = counters_.states.load();
   j["commands_sent"] = counters_.commands.load();

@@ -16,6 +16,7 @@
 #include "control/control_law.h"
 #include "control/rider.h"
 #include "dds/participant.h"
+#include "drive_input.h"
 #include "logging/logging.h"
 #include "rt/thread.h"
 #include "segway.h"
@@ -40,6 +41,12 @@ struct ControllerOptions {
   /// controller.rider.online: the rider estimated and the law scheduled for it (the law
   /// passed to the node is then not used for states). Owned by the caller; nullptr: off.
   RiderOnline* rider = nullptr;
+  /// Driving (segway/setpoint): the law passed to the node is then the unsaturated one, and the
+  /// command u = u* + law(x − x_r), saturated when `saturate`. Owned by the caller; nullptr: the
+  /// law as given, no setpoint reader.
+  DriveInput* drive = nullptr;
+  double u0 = 24.0;       ///< with drive: the bound
+  bool saturate = true;   ///< with drive: controller.saturate
 };
 
 /// The part of a control step that is not DDS: validate the state, compute, fill the command.
@@ -48,9 +55,11 @@ class ControlStep {
  public:
   /// config_digest: config::model_digest of this controller's config, announced in every
   /// command (0: not announced).
+  /// drive: see ControllerOptions::drive (law then unsaturated; u0 and saturate apply).
   ControlStep(const ControlLaw& law, std::uint32_t controller_id, std::uint64_t config_digest = 0,
-              RiderOnline* rider = nullptr)
-      : law_(law), controller_id_(controller_id), config_digest_(config_digest), rider_(rider) {}
+              RiderOnline* rider = nullptr, DriveInput* drive = nullptr, double u0 = 24.0, bool saturate = true)
+      : law_(law), controller_id_(controller_id), config_digest_(config_digest), rider_(rider), drive_(drive), u0_(u0),
+        saturate_(saturate) {}
   /// False (and nothing written) when the state is not usable (non-finite).
   bool operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept;
 
@@ -59,7 +68,13 @@ class ControlStep {
   const std::uint32_t controller_id_;
   const std::uint64_t config_digest_;
   RiderOnline* const rider_;
+  DriveInput* const drive_;
+  const double u0_;
+  const bool saturate_;
   std::uint64_t command_seq_ = 0;
+  std::uint64_t epoch_ = 0;  ///< drive: the run of the previous state, and its plant time
+  double t_prev_ = 0;
+  bool have_prev_ = false;
 };
 
 struct ControllerCounters {
@@ -99,6 +114,9 @@ class ControllerNode {
   logging::EventLog& events_;
   std::uint64_t digest_ = 0;  ///< config::model_digest of this controller's config
   const RiderOnline* rider_ = nullptr;  ///< read for the summary only (its atomics)
+  const DriveInput* drive_ = nullptr;   ///< read for the summary only (its atomics)
+  class SetpointListener;
+  std::unique_ptr<SetpointListener> setpoint_listener_;
   std::unique_ptr<dds::CountingWriterListener> command_listener_;
   std::unique_ptr<StateListener> state_listener_;
   std::unique_ptr<dds::Participant> participant_;

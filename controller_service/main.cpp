@@ -51,9 +51,27 @@ int main(int argc, char** argv) {
   try {
     logging::EventLog events("controller", std_opts.events_file);
     const SegwayModel model(cfg.plant);
-    const std::unique_ptr<ControlLaw> law_ptr = make_control_law(model, cfg.controller);
+    // Driving: the law built unsaturated answers the deviation from the reference motion; the
+    // bias and the bound are the node's (control/drive.h). At rest it is the law as configured.
+    ControllerSpec unsaturated = cfg.controller;
+    unsaturated.saturate = false;
+    const std::unique_ptr<ControlLaw> law_ptr = make_control_law(model, unsaturated);
     const ControlLaw& law = *law_ptr;
     spdlog::info("control law: {}", describe_law(model, cfg.controller));
+    const auto region = analyze_controllability(model).region;
+    controller::DriveInput drive(cfg.plant, cfg.controller.drive,
+                     region ? drive_speed_limit(*region, cfg.plant, cfg.controller.drive) : 0.0);
+    if (drive.speed_limit() == 0)
+      spdlog::warn("drive: the region at rest is narrower than controller.drive.min_limit_angle_deg ({} deg): this "
+                   "segway may stand but not drive (every setpoint is clipped to 0)",
+                   cfg.controller.drive.min_limit_angle_deg);
+    spdlog::info("drive: speed limit {:.3f} m/s (no steady motion beyond {:.3f} m/s), acceleration {} m/s^2, "
+                 "setpoint timeout {} ms",
+                 drive.speed_limit(), max_steady_speed(cfg.plant), cfg.controller.drive.max_accel,
+                 cfg.controller.drive.setpoint_timeout_ms);
+    o.drive = &drive;
+    o.u0 = cfg.plant.motor.u0;
+    o.saturate = cfg.controller.saturate;
     // The rider online: built here, off the control path (every law of the schedule).
     std::unique_ptr<RiderOnline> rider;
     if (cfg.controller.rider.online) {

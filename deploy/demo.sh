@@ -6,7 +6,7 @@
 #   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
-#                  [--security [--pki DIR]]
+#                  [--security [--pki DIR]] [--drive "t:v,t:v,..."]
 #
 # The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
 # --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
@@ -17,14 +17,20 @@
 # --security runs the loop with DDS Security (udp family): first the same run over plain UDP,
 # then secured, and prints both round trips; it makes a PKI for the domain in OUT/pki
 # (deploy/security/make-pki.sh) unless --pki DIR gives one.
+# --drive "0:0,2:1.0,8:1.0,10:0" drives instead of catching Fig. 4: from upright at rest,
+# segway-drive writes that speed profile (t [s]: v [m/s], linear in between) and the controller
+# tracks it within its speed envelope; the run lasts the profile and 4 s more unless --duration
+# says otherwise. The summary adds the distance, the speed error in steady cruise, the peak
+# voltage and the least margin, and OUT/drive.png.
 # --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
-plant=simulated board_args="" hosts=local profile_given=0 security=0 pki=""
+plant=simulated board_args="" hosts=local profile_given=0 security=0 pki="" drive="" duration_given=0
 while [ $# -gt 0 ]; do
   case "$1" in
-    --duration) duration=$2; shift 2 ;;
+    --duration) duration=$2; duration_given=1; shift 2 ;;
+    --drive) drive=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --domain) domain=$2; shift 2 ;;
     --lambda0) lambda0=$2; shift 2 ;;
@@ -37,7 +43,7 @@ while [ $# -gt 0 ]; do
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,21p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) sed -n '2,26p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -66,6 +72,15 @@ case "$controller" in
   *) echo "demo.sh: unknown controller '$controller' (known: maxdoa, lqr, pole)" >&2; exit 2 ;;
 esac
 [ -z "$lambda0" ] || sets+=(--set "controller.pole_placement.lambda0=$lambda0")
+launch_drive=()
+if [ -n "$drive" ]; then
+  # From upright at rest; the run lasts the profile and 4 s to settle.
+  sets+=(--set simulation.initial_state.phi1_deg=0 --set simulation.initial_state.phi2_deg=0
+         --set simulation.initial_state.omega0=0)
+  last=${drive##*,}
+  [ "$duration_given" = 1 ] || duration=$(/usr/bin/python3 -c "print(float('${last%%:*}') + 4)")
+  launch_drive=(--drive "$drive")
+fi
 lin=$(mktemp)
 $A linearize --json "${sets[@]}" >"$lin"
 note=$(/usr/bin/python3 - "$lin" <<'PY'
@@ -89,7 +104,11 @@ case "$plant" in
   serial) echo "== board emulator on a pty + serial bridge, controller and supervisor over Fast DDS (domain $domain), $duration s at 1 kHz" ;;
   *) echo "demo.sh: unknown plant '$plant' (simulated, serial)" >&2; exit 2 ;;
 esac
-echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
+if [ -n "$drive" ]; then
+  echo "   from upright at rest, driving the speed profile $drive [s:m/s]"
+else
+  echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
+fi
 fastdds shm clean >/dev/null 2>&1 || true
 rc=0
 if [ "$security" = 1 ]; then
@@ -104,7 +123,7 @@ if [ "$security" = 1 ]; then
   sets+=(--security-pki "$(cd "$pki" && pwd)")
 fi
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  --plant "$plant" --board-args "$board_args" --hosts "$hosts" -- "${sets[@]}" || rc=$?
+  --plant "$plant" --board-args "$board_args" --hosts "$hosts" "${launch_drive[@]}" -- "${sets[@]}" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$security" = 1 ]; then
   /usr/bin/python3 - "$out/plain/plant.json" "$out/plant.json" <<'PY'

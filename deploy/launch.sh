@@ -18,6 +18,9 @@
 #                           segway-plant --backend serial against it (docs/hardware.md); it
 #                           writes board-sim.{pid,log,jsonl,json}
 #          --board-args "ARGS"  extra options for segway-board-sim (imperfections, faults)
+#          --drive PROFILE  also start segway-drive --profile PROFILE ("t:v,..." [s:m/s]) once the
+#                           loop runs: the controller drives at the commanded speed (it writes
+#                           drive.{pid,log,jsonl,json}; on the controller's host with --hosts netns)
 #          --hosts local|netns  local (default): every service on this host's loopback, as the
 #                           profile says; netns: each service in its own network namespace
 #                           (deploy/hosts.sh, brought up if needed; root), over UDP on the test
@@ -39,7 +42,7 @@ run=${2:?run directory}
 shift 2
 
 stop_all() {
-  for n in plant controller controller-backup supervisor board-sim discovery-server; do
+  for n in drive plant controller controller-backup supervisor board-sim discovery-server; do
     [ -f "$run/$n.pid" ] || continue
     local pid
     pid=$(cat "$run/$n.pid")
@@ -69,7 +72,7 @@ fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
 domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
-board_args="" ds_port="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
+board_args="" drive_profile="" ds_port="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -82,6 +85,7 @@ while [ $# -gt 0 ]; do
     --standby) standby=1; shift ;;
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
+    --drive) drive_profile=$2; shift 2 ;;
     --hosts) hosts=$2; shift 2 ;;
     --netns-prefix) netns_prefix=$2; shift 2 ;;
     --netns-subnet) netns_subnet=$2; shift 2 ;;
@@ -122,13 +126,14 @@ if [ "$rt" -gt 0 ]; then
   fi
 fi
 host_of() {  # service name -> its host in deploy/hosts.sh
-  case "$1" in supervisor) echo sup ;; controller*) echo ctl ;; *) echo plant ;; esac
+  case "$1" in supervisor) echo sup ;; controller* | drive) echo ctl ;; *) echo plant ;; esac
 }
 start_one() {  # name executable args...
   local name=$1 exe=$2
   shift 2
   local l=("${launcher[@]}") net=() where=()
   [ "$name" = supervisor ] && l=("${sup_launcher[@]}")
+  [ "$name" = drive ] && l=()
   if [ "$hosts" = netns ]; then
     local h
     h=$(host_of "$name")
@@ -184,7 +189,9 @@ start_one controller "$bin/controller_service/segway-controller" --controller-id
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
   --wait-for-supervisor "${plant_args[@]}" "${loop_rt[@]}"
 sleep 0.3
-for n in discovery-server board-sim supervisor controller controller-backup plant; do
+# The driver (a throttle, an operator) is not on the real-time path: normal scheduling.
+[ -n "$drive_profile" ] && start_one drive "$bin/tools/segway_drive/segway-drive" --profile "$drive_profile"
+for n in discovery-server board-sim supervisor controller controller-backup plant drive; do
   [ -f "$run/$n.pid" ] || continue
   pid=$(cat "$run/$n.pid")
   if ! kill -0 "$pid" 2>/dev/null; then

@@ -2,6 +2,7 @@
 """Merges the services' summaries of a run into RUN/summary.json, draws its PNG plots and
 prints a short human summary. Usage: summarize.py RUN_DIR [--note TEXT]"""
 import argparse
+import csv
 import json
 import math
 import os
@@ -25,6 +26,52 @@ def exit_code(run, name):
         return int(open(os.path.join(run, name + ".exit")).read().strip())
     except (OSError, ValueError):
         return None
+
+
+def drive_summary(run, tel, drive, ctl, sup, plant):
+    """The drive's run from the plant's telemetry: the distance, the speed error in steady
+    cruise (where the profile has held one speed for 3 s; its last 2.5 s), the peak voltage,
+    the least margin. The drive's clock started at its drive_start event."""
+    R = plant.get("backend", {}).get("model", {}).get("R", 0.2)
+    rows = list(csv.DictReader(open(tel)))
+    t = [float(r["t"]) for r in rows]
+    v = [-R * float(r["omega0"]) for r in rows]
+    x = [-R * float(r["phi0"]) for r in rows]
+    u = [abs(float(r["u"])) for r in rows]
+    t0 = None
+    events = lambda name: [json.loads(l) for l in open(os.path.join(run, name + ".jsonl")) if l.strip()]
+    try:
+        start = [e["mono_ns"] for e in events("plant") if e["event"] == "loop_start"][0]
+        t0 = ([e["mono_ns"] for e in events("drive") if e["event"] == "drive_start"][0] - start) * 1e-9
+    except (IndexError, OSError, KeyError):
+        t0 = None
+    points = []
+    if drive.get("profile"):
+        points = [tuple(float(c) for c in p.split(":")) for p in drive["profile"].split(",")]
+    cruise = None
+    if t0 is not None and len(points) >= 2:
+        errs = []
+        for (ta, va), (tb, vb) in zip(points, points[1:]):
+            if va == vb and va != 0 and tb - ta >= 3.0:
+                errs += [vi - va for ti, vi in zip(t, v) if t0 + tb - 2.5 <= ti <= t0 + tb]
+        if errs:
+            cruise = {"max_abs": max(abs(e) for e in errs), "mean": sum(errs) / len(errs), "seconds": len(errs) * 1e-3}
+    dist = None
+    if len(points) >= 2:
+        dist = sum(0.5 * (va + vb) * (tb - ta) for (ta, va), (tb, vb) in zip(points, points[1:]))
+    cd = (ctl or {}).get("drive", {})
+    mm = (sup or {}).get("max_margin")
+    out = {"mode": drive.get("mode"), "profile": drive.get("profile"), "distance_m": x[-1] - x[0],
+           "profile_distance_m": None if dist is None else round(dist, 6), "peak_speed": max(abs(s) for s in v),
+           "speed_limit": cd.get("speed_limit", float("nan")), "cruise_speed_error": cruise, "peak_voltage": max(u),
+           "max_margin": mm if mm is not None else float("nan"),
+           "least_margin_to_edge": 1 - mm if mm is not None else float("nan"),
+           "clips": cd.get("clips"), "setpoints_lost": cd.get("setpoints_lost"), "figure": None}
+    png = os.path.join(run, "drive.png")
+    if subprocess.run(["/usr/bin/python3", plot, "drive", tel, png, "--title",
+                       f"drive {drive.get('profile') or drive.get('mode')}"], check=False).returncode == 0:
+        out["figure"] = png
+    return out
 
 
 def main():
@@ -88,11 +135,14 @@ def main():
         summary["liveliness_changes"]["supervisor"] = sup["liveliness_changes"]
         summary["supervisor"] = {k: sup[k] for k in ("final_mode", "safe_stop_reason", "mode_changes", "mode_seconds",
                                                      "max_margin")}
+    drive = load(os.path.join(run, "drive.json"))
+    tel = os.path.join(run, "telemetry.csv")
+    if drive and os.path.exists(tel):
+        summary["drive"] = drive_summary(run, tel, drive, ctl, sup, plant)
     with open(os.path.join(run, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2)
         f.write("\n")
 
-    tel = os.path.join(run, "telemetry.csv")
     if os.path.exists(tel):
         subprocess.run(["/usr/bin/python3", plot, "telemetry", tel, os.path.join(run, "telemetry.png")], check=False)
 
@@ -138,6 +188,18 @@ def main():
         if outcomes[n] not in (None, "served", "safe_stop"):
             j = ctl if n == "controller" else sup
             print(f"  {n}: {outcomes[n]}: {j.get('reason', '')}")
+    if "drive" in summary:
+        d = summary["drive"]
+        ce = d["cruise_speed_error"]
+        cruise = ("n/a (no cruise of 3 s or more)" if ce is None else
+                  f"{ce['max_abs']:.4f} m/s at worst, {ce['mean']:+.4f} m/s on average over {ce['seconds']:.1f} s")
+        print(f"  drive: {d['profile'] or d['mode']}: {d['distance_m']:.3f} m covered (the profile: "
+              f"{d['profile_distance_m'] if d['profile_distance_m'] is not None else 'n/a'} m), peak speed "
+              f"{d['peak_speed']:.3f} m/s (envelope {d['speed_limit']:.3f} m/s), speed error in steady cruise {cruise};"
+              f" peak |u| {d['peak_voltage']:.2f} V; least distance to the strip's edge {d['least_margin_to_edge']:.3f}"
+              f" (max margin {d['max_margin']:.3f}); setpoints clipped {d['clips']}, lost {d['setpoints_lost']}")
+        if d.get("figure"):
+            print(f"  drive figure: {d['figure']}")
     for n in a.note:
         print(f"  note: {n}")
     print(f"  files: {run}/summary.json, telemetry.csv, telemetry.png, *.jsonl (events), *.log")

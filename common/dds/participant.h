@@ -31,6 +31,7 @@ namespace fdds = eprosima::fastdds::dds;
 inline constexpr const char* kStateTopic = "segway/state";
 inline constexpr const char* kCommandTopic = "segway/command";
 inline constexpr const char* kSafetyTopic = "segway/safety";
+inline constexpr const char* kSetpointTopic = "segway/setpoint";
 
 /// Where a participant is on the network, when the profile's own addresses are not it: one
 /// profile template for several hosts, the addresses filled in from the config (dds.address,

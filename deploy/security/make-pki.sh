@@ -8,12 +8,14 @@
 #                               mishandles a single CA for both (fixed in 2.9.2)
 # DIR/governance.xml, .p7s      discovery and liveliness protected (ENCRYPT), RTPS and
 #                               payload encrypted (AES-GCM), unauthenticated participants refused
-# DIR/<who>/cert.pem, key.pem   one identity per service: plant, controller, supervisor, observer
+# DIR/<who>/cert.pem, key.pem   one identity per service: plant, controller, supervisor, observer, operator
 # DIR/<who>/permissions.xml,.p7s signed by the permissions CA:
 #     plant      publishes segway/state, subscribes segway/command and segway/safety
-#     controller subscribes segway/state, publishes segway/command
+#     controller subscribes segway/state and segway/setpoint, publishes segway/command
 #     supervisor subscribes segway/state and segway/command, publishes segway/safety
-#     observer   subscribes to all three, publishes nothing
+#     observer   subscribes to all four, publishes nothing
+#     operator   publishes segway/setpoint (segway-drive), subscribes segway/safety: the only
+#                identity that may drive
 #
 # --domain N: the domain the permissions grant (default 0; deploy/demo.sh --security makes a
 # PKI for the domain it runs on). --days D: validity of certificates and permissions (365).
@@ -135,8 +137,9 @@ EOF
   sign "$who/permissions.xml" "$who/permissions.p7s"
 }
 grant plant "state" "command safety"
-grant controller "command" "state"
+grant controller "command" "state setpoint"
 grant supervisor "safety" "state command"
-grant observer "" "state command safety"
+grant observer "" "state command safety setpoint"
+grant operator "setpoint" "safety"
 chmod 644 ./*.pem ./*.p7s ./*.xml ./*/cert.pem ./*/permissions.*
-echo "PKI for domain $domain in $(pwd): identity CA, permissions CA, governance, and plant, controller, supervisor, observer"
+echo "PKI for domain $domain in $(pwd): identity CA, permissions CA, governance, and plant, controller, supervisor, observer, operator"

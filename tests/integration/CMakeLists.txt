@@ -17,8 +17,9 @@ function(segway_integration_test name)
     SEGWAY_PLANT_BIN="$<TARGET_FILE:segway-plant>"
     SEGWAY_CONTROLLER_BIN="$<TARGET_FILE:segway-controller>"
     SEGWAY_SUPERVISOR_BIN="$<TARGET_FILE:segway-supervisor>"
-    SEGWAY_BOARD_SIM_BIN="$<TARGET_FILE:segway-board-sim>")
-  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim)
+    SEGWAY_BOARD_SIM_BIN="$<TARGET_FILE:segway-board-sim>"
+    SEGWAY_DRIVE_BIN="$<TARGET_FILE:segway-drive>")
+  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim segway-drive)
 endfunction()
 
 segway_integration_test(segway_integration_tests test_bad_input.cpp)
@@ -33,7 +34,7 @@ gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 
 # Label integration-rt-model: selected by -L integration and -L rt; deploy/test.sh leaves it out
 # under TSan (the rider's cross-thread state is TSan-tested in ControlPath.*; these 12 runs of
 # 6-10 s are the model's, and take TSan minutes).
-segway_integration_test(segway_mismatch_tests test_mismatch.cpp)
+segway_integration_test(segway_mismatch_tests test_mismatch.cpp test_drive.cpp)
 gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt-model TIMEOUT 240 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
 

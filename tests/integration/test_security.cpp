@@ -196,10 +196,15 @@ TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
       topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
     else if (topic_name == sd::kCommandTopic)
       topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    else if (topic_name == sd::kSetpointTopic)
+      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
     else
       topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
     try {
-      const std::string endpoint = topic_name == sd::kStateTopic ? "state" : topic_name == sd::kCommandTopic ? "command" : "safety";
+      const std::string endpoint = topic_name == sd::kStateTopic     ? "state"
+                                   : topic_name == sd::kCommandTopic ? "command"
+                                   : topic_name == sd::kSetpointTopic ? "setpoint"
+                                                                      : "safety";
       auto* w = p.writer(topic, endpoint + ".writer", &wl, 0);
       p.delete_writer(w);
       return true;
@@ -214,8 +219,14 @@ TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
   EXPECT_FALSE(can_write("plant", sd::kCommandTopic));
   EXPECT_TRUE(can_write("supervisor", sd::kSafetyTopic));
   EXPECT_FALSE(can_write("supervisor", sd::kCommandTopic));
-  for (const std::string t : {sd::kStateTopic, sd::kCommandTopic, sd::kSafetyTopic})
+  for (const std::string t : {sd::kStateTopic, sd::kCommandTopic, sd::kSafetyTopic, sd::kSetpointTopic})
     EXPECT_FALSE(can_write("observer", t)) << "the observer writes nothing: " << t;
+  // Driving: only the operator (segway-drive) may write the setpoint, and it may write nothing else.
+  EXPECT_TRUE(can_write("operator", sd::kSetpointTopic));
+  for (const std::string who : {"plant", "controller", "supervisor"})
+    EXPECT_FALSE(can_write(who, sd::kSetpointTopic)) << who << " may not drive";
+  for (const std::string t : {sd::kStateTopic, sd::kCommandTopic, sd::kSafetyTopic})
+    EXPECT_FALSE(can_write("operator", t)) << "the operator drives, nothing else: " << t;
 }
 
 TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {

@@ -22,6 +22,7 @@
 #include "config/config.h"
 #include "dds/participant.h"
 #include "rt/thread.h"
+#include "timing/periodic.h"
 #include <nlohmann/json.hpp>
 
 using namespace segway;
@@ -46,6 +47,75 @@ void expect_no_watched_allocations() {
 #endif
 }
 }  // namespace
+
+TEST(ControlPath, ControlStepWithTheDriveAnswersAsTheLawAtRestTracksASetpointAndAllocatesNothing) {
+  const SegwayModel m{SegwayParams{}};
+  ControllerSpec spec;  // maxdoa, saturated
+  const auto saturated = make_control_law(m, spec);
+  spec.saturate = false;
+  const auto unsaturated = make_control_law(m, spec);
+  DriveSpec ds;
+  ds.setpoint_timeout_ms = 50;
+  controller::DriveInput drive(m.params(), ds, 1.2);
+  controller::ControlStep step(*unsaturated, 3, 0, nullptr, &drive, m.params().motor.u0, true);
+  msg::PlantState s;
+  s.plant_epoch(99);
+  s.phi() = {0.01, 0.2, -0.2};
+  s.omega() = {6.0, 0.0, 0.0};
+  msg::VoltageCommand c;
+  // No setpoint: the law at rest, bit for bit.
+  for (int i = 0; i < 50; ++i) {
+    s.seq(std::uint64_t(i));
+    s.sim_time(1e-3 * i);
+    s.phi()[1] = 0.2 * std::cos(0.1 * i);
+    ASSERT_TRUE(step(s, c));
+    ASSERT_EQ(c.voltage(), saturated->voltage((Vector6() << 0.01, s.phi()[1], -0.2, 6.0, 0.0, 0.0).finished())) << i;
+    ASSERT_EQ(c.reference_speed(), 0.0);
+  }
+  // A setpoint: the reference moves toward it; the control path allocates nothing.
+  msg::DriveSetpoint sp;
+  sp.mode(msg::DRIVE_SPEED);
+  sp.speed(1.0);
+  ASSERT_TRUE(drive.offer(sp, timing::monotonic_ns() + 10'000'000'000LL));  // fresh for the whole loop below
+  std::size_t allocations = 0;
+  {
+    test::AllocationCounter counter;
+    for (int i = 50; i < 1050; ++i) {
+      s.seq(std::uint64_t(i));
+      s.sim_time(1e-3 * i);
+      ASSERT_TRUE(step(s, c));
+    }
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(c.reference_speed(), 0.2);
+  EXPECT_TRUE(drive.driving());
+  // Refused setpoints change nothing and are counted.
+  sp.mode(7);
+  EXPECT_FALSE(drive.offer(sp, timing::monotonic_ns()));
+  sp.mode(msg::DRIVE_SPEED);
+  sp.speed(std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(drive.offer(sp, timing::monotonic_ns()));
+  EXPECT_EQ(drive.rejected(), 2u);
+  EXPECT_EQ(drive.setpoints(), 1u);
+  // A setpoint older than the timeout: lost once, the reference slows (never jumps to 0).
+  sp.speed(1.0);
+  ASSERT_TRUE(drive.offer(sp, timing::monotonic_ns() - 1'000'000'000LL));
+  const double before = c.reference_speed();
+  s.seq(1050);
+  s.sim_time(1.050);
+  ASSERT_TRUE(step(s, c));
+  EXPECT_EQ(drive.losses(), 1u);
+  EXPECT_FALSE(drive.driving());
+  EXPECT_NEAR(c.reference_speed(), before, 0.5 * 1e-3 + 1e-12) << "no jump: at most max_accel·dt from where it was";
+  // A new plant run: the reference starts over at rest (no live setpoint).
+  s.plant_epoch(100);
+  s.seq(0);
+  s.sim_time(0.0);
+  ASSERT_TRUE(step(s, c));
+  EXPECT_EQ(c.reference_speed(), 0.0);
+  EXPECT_EQ(c.reference_position(), 0.0);
+}
 
 TEST(ControlPath, ControlStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
