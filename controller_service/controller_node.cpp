@@ -315,6 +315,7 @@ std::string ControllerNode::summary_json() const {
                   {"clips", drive_->clips()},
                   {"clipped_periods", drive_->clipped_periods()},
                   {"setpoints_lost", drive_->losses()},
+                  {"setpoint_streams_ended", drive_->ends()},
                   {"max_reference_speed", drive_->max_reference_speed()},
                   {"reference_position", drive_->reference_position()},
                   {"reference_speed", drive_->reference_speed()}};

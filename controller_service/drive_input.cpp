@@ -31,7 +31,14 @@ DriveStep DriveInput::step(const Vector6& x, double dt, bool new_run, std::int64
   Latest l;
   if (latest_.try_load(l, version) && version > 0) seen_ = l;
   const bool live = seen_.received_ns > 0 && now_ns - seen_.received_ns <= timeout_ns_;
-  if (was_live_ && !live) losses_.fetch_add(1, std::memory_order_relaxed);  // lost: a controlled stop
+  if (was_live_ && !live) {
+    // Lost while it asked for motion: a controlled stop. Lost once it had brought the segway to
+    // rest where it asked (the drive ended): an end.
+    const bool at_rest = ref_.speed() == 0 && (seen_.target.mode == DriveMode::kSpeed
+                                                   ? seen_.target.value == 0
+                                                   : std::abs(seen_.target.value - ref_.position()) < 1e-3);
+    (at_rest ? ends_ : losses_).fetch_add(1, std::memory_order_relaxed);
+  }
   was_live_ = live;
   live_.store(live, std::memory_order_relaxed);
   if (new_run) {

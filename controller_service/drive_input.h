@@ -42,7 +42,10 @@ class DriveInput {
   std::uint64_t rejected() const noexcept { return rejected_.load(std::memory_order_relaxed); }
   std::uint64_t clipped_periods() const noexcept { return clipped_periods_.load(std::memory_order_relaxed); }
   std::uint64_t clips() const noexcept { return clips_.load(std::memory_order_relaxed); }
+  /// Setpoint streams lost while they asked for motion (each a controlled stop).
   std::uint64_t losses() const noexcept { return losses_.load(std::memory_order_relaxed); }
+  /// ... and those that ended with the segway at rest where they asked (a drive that finished).
+  std::uint64_t ends() const noexcept { return ends_.load(std::memory_order_relaxed); }
   double max_reference_speed() const noexcept { return max_speed_.load(std::memory_order_relaxed); }
   double reference_speed() const noexcept { return speed_.load(std::memory_order_relaxed); }
   double reference_position() const noexcept { return position_.load(std::memory_order_relaxed); }
@@ -59,7 +62,7 @@ class DriveInput {
   rt::SeqLock<Latest> latest_;
   Latest seen_{};        // control path: the last setpoint it loaded
   bool was_live_ = false, was_clipped_ = false;
-  std::atomic<std::uint64_t> setpoints_{0}, rejected_{0}, clipped_periods_{0}, clips_{0}, losses_{0};
+  std::atomic<std::uint64_t> setpoints_{0}, rejected_{0}, clipped_periods_{0}, clips_{0}, losses_{0}, ends_{0};
   std::atomic<double> max_speed_{0}, speed_{0}, position_{0};
   std::atomic<bool> live_{false};
 };

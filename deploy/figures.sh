@@ -28,6 +28,8 @@ PY
 echo "== Fig. 3: limit angle against c0 (100..500) for b0 = 5, 15, 25"
 $A limit-angle --c0 100:500:10 --b0 5,15,25 --csv "$out/fig3_limit_angle.csv" --plot "$out/fig3_limit_angle.png"
 grep -E '^(100|500|inf),' "$out/fig3_limit_angle.csv" | sed 's/^/  /'
+echo "== the limit angle on each side of a steady motion against its speed"
+$A limit-angle --speed 0:2.4:0.1 --csv "$out/limit_speed.csv" --plot "$out/limit_speed.png"
 
 echo "== Fig. 4: transient from phi1 = 12.7, phi2 = -13.5 deg, omega0 = 6 1/s, lambda0 = 3, no voltage bound"
 $A transient --lambda0 3 --phi1 12.7 --phi2 -13.5 --omega0 6 --duration 10 \

@@ -371,3 +371,39 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
   EXPECT_GT(j["commands_rejected"]["out_of_order"].get<int>(), 5);
   EXPECT_GT(j["commands_applied"].get<int>(), 5) << "the fresh, in-order answers were accepted";
 }
+
+// ---------------------------------------------------------------------------- segway-drive
+TEST(BadDrive, EveryRefusedSetpointArgumentIsNamedAndExitsTwo) {
+  const auto dir = work_dir("bad_drive");
+  const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
+  struct Case {
+    std::vector<std::string> args;
+    std::string named;
+  };
+  const std::vector<Case> cases = {
+      {{}, "exactly one of --speed, --profile, --position"},
+      {{"--profile", "0:0,2:x"}, "'2:x' is not t:v"},
+      {{"--profile", "1:0,2:1"}, "the first point must be at t = 0"},
+      {{"--profile", "0:0,2:1,2:0"}, "times must ascend"},
+      {{"--speed", "1", "--position", "2"}, "excludes"},
+      {{"--speed", "1", "--period-ms", "300"}, "is not below controller.drive.setpoint_timeout_ms"},
+      {{"--speed", "1", "--set", "controller.drive.max_accel=0"}, "controller.drive.max_accel"},
+  };
+  int i = 0;
+  for (const auto& c : cases) {
+    const std::string log = (dir / ("drive" + std::to_string(i++) + ".log")).string();
+    const std::string summary = (dir / "drive.json").string();
+    fs::remove(summary);
+    std::vector<std::string> argv{SEGWAY_DRIVE_BIN, "--config", cfg, "--domain", "229", "--summary", summary};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    Process p(argv, log);
+    EXPECT_EQ(p.wait(20), 2) << read_file(log);
+    EXPECT_NE(read_file(log).find(c.named), std::string::npos) << "does not name '" << c.named << "': " << read_file(log);
+  }
+  Process help({SEGWAY_DRIVE_BIN, "--help"}, (dir / "help.log").string());
+  EXPECT_EQ(help.wait(10), 0);
+  const std::string h = read_file((dir / "help.log").string());
+  EXPECT_NE(h.find("--profile"), std::string::npos);
+  EXPECT_NE(h.find("operator"), std::string::npos) << "says who may drive";
+  EXPECT_NE(h.find("Exit codes"), std::string::npos);
+}

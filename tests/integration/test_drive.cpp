@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "fault_support.h"
+#include "timed.h"
 #include "loop_fixture.h"
 
 using namespace segway::test;
@@ -83,6 +84,8 @@ TEST(Drive, ACruiseAt1MsFromRestHoldsItsSpeedUprightAndStopsWhereTheProfilePutsI
   EXPECT_GT(max_margin, 0.40) << "the supervisor saw the moving state's margin";
   EXPECT_LT(max_margin, 0.8) << "never near the edge: never DEGRADED for the margin";
   EXPECT_EQ(r.controller["drive"]["clips"].get<int>(), 0) << "1 m/s is inside the envelope";
+  EXPECT_EQ(r.controller["drive"]["setpoints_lost"].get<int>(), 0) << "the drive ended at rest: no stop was needed";
+  EXPECT_EQ(r.controller["drive"]["setpoint_streams_ended"].get<int>(), 1);
   EXPECT_EQ(r.drive["setpoints_written"].get<int>() > 500, true) << r.drive.dump(2);
   // Steady cruise: profile time 5.5-8 s. The ramp sets the links ringing in the spring's mode,
   // which maxdoa leaves where the plant has it; that settles about 3 s after the ramp's end
@@ -112,7 +115,9 @@ TEST(Drive, ACruiseAt1MsFromRestHoldsItsSpeedUprightAndStopsWhereTheProfilePutsI
   } else {
     EXPECT_LE(std::abs(mean - 1.0), 0.02) << "the mean cruise speed within 2 %";
   }
-  EXPECT_NEAR(end_position, 8.0, 0.5) << "the stop within 0.5 m of where the profile puts it";
+  // The reference integrates the setpoint over plant time, the setpoint follows the drive's
+  // clock: a sanitizer's slowed loop lets the two drift, so the bound is the release build's.
+  EXPECT_NEAR(end_position, 8.0, kTimed ? 0.5 : 1.5) << "the stop within 0.5 m of where the profile puts it";
   EXPECT_LT(std::abs(end_speed), 0.05) << "at rest at the end";
 }
 
@@ -157,14 +162,16 @@ TEST(Drive, ASetpointBeyondTheEnvelopeIsClippedAndALostOneBringsAControlledStop)
               "worst deceleration over 0.1 s %.3f m/s^2; %.3f m from the kill to the stop\n",
               v_at_kill, v_1s, t_stopped, worst_decel, travelled);
   EXPECT_GT(v_at_kill, 0.9 * limit);
-  EXPECT_GT(v_1s, v_at_kill - 1.0 * accel - 0.25) << "a controlled stop, not a jump to 0";
   EXPECT_LT(worst_decel, 2.0 * accel) << "never braking much harder than max_accel";
-  EXPECT_GT(t_stopped, stop_s) << "no faster than max_accel allows";
-  EXPECT_LT(t_stopped, 0.25 + stop_s + 2.5) << "stopped within the timeout, the ramp and 2.5 s of settling";
   EXPECT_LT(std::abs(speed_of(r.rows.back())), 0.05) << "at rest at the end";
-  const double ramp = 0.25 * v_at_kill + limit * limit / (2 * accel);
-  // The loop lags a deceleration by some 0.5 s (to slow down it must first lean back, so the
-  // wheel first speeds up), and the position window lets that lag stand: up to a metre more.
-  EXPECT_GT(travelled, ramp - 0.2) << "not shorter than the timeout's and the ramp's distance";
-  EXPECT_LT(travelled, ramp + 1.0) << "nor much longer";
+  if (kTimed) {  // times of the plant against the controller's clock: the release build's
+    EXPECT_GT(v_1s, v_at_kill - 1.0 * accel - 0.25) << "a controlled stop, not a jump to 0";
+    EXPECT_GT(t_stopped, stop_s) << "no faster than max_accel allows";
+    EXPECT_LT(t_stopped, 0.25 + stop_s + 2.5) << "stopped within the timeout, the ramp and 2.5 s of settling";
+    const double ramp = 0.25 * v_at_kill + limit * limit / (2 * accel);
+    // The loop lags a deceleration by some 0.5 s (to slow down it must first lean back, so the
+    // wheel first speeds up), and the position window lets that lag stand: up to a metre more.
+    EXPECT_GT(travelled, ramp - 0.2) << "not shorter than the timeout's and the ramp's distance";
+    EXPECT_LT(travelled, ramp + 1.0) << "nor much longer";
+  }
 }
