@@ -34,9 +34,9 @@ DriveStep DriveInput::step(const Vector6& x, double dt, bool new_run, std::int64
   if (was_live_ && !live) {
     // Lost while it asked for motion: a controlled stop. Lost once it had brought the segway to
     // rest where it asked (the drive ended): an end.
-    const bool at_rest = ref_.speed() == 0 && (seen_.target.mode == DriveMode::kSpeed
-                                                   ? seen_.target.value == 0
-                                                   : std::abs(seen_.target.value - ref_.position()) < 1e-3);
+    const bool at_rest = std::abs(ref_.speed()) <= 1e-3 && (seen_.target.mode == DriveMode::kSpeed
+                                                                ? std::abs(seen_.target.value) <= 1e-3
+                                                                : std::abs(seen_.target.value - ref_.position()) <= 0.01);
     (at_rest ? ends_ : losses_).fetch_add(1, std::memory_order_relaxed);
   }
   was_live_ = live;
@@ -47,8 +47,10 @@ DriveStep DriveInput::step(const Vector6& x, double dt, bool new_run, std::int64
   } else {
     const DriveTarget target = live ? seen_.target : DriveTarget{DriveMode::kSpeed, 0.0};
     const bool clipped = ref_.advance(dt, target);
-    // The position window only while driving: at rest the reference holds (the law at rest).
-    if (live || ref_.speed() != 0) ref_.drag_within(-R_ * x[kPhi0], window_);
+    // The position window only while driving at a speed (or stopping): at rest the reference
+    // holds (the law at rest), and toward a position the reference's own position is the goal.
+    const bool to_position = live && seen_.target.mode == DriveMode::kPosition;
+    if (!to_position && (live || ref_.speed() != 0)) ref_.drag_within(-R_ * x[kPhi0], window_);
     if (clipped) {
       clipped_periods_.fetch_add(1, std::memory_order_relaxed);
       if (!was_clipped_) clips_.fetch_add(1, std::memory_order_relaxed);

@@ -523,8 +523,8 @@ const std::vector<Key>& keys() {
              "driving: the reference's largest jerk (the corners of its S-curve)"),
       number("controller.drive.position_window_m", cfg(&C::controller, &Ctl::drive, &DriveSpec::position_window),
              greater(0), "m",
-             "driving: the reference position is kept this close to the measured one (a speed loop with a small "
-             "position memory: no overshoot to catch up a lag, a stop where the profile says)"),
+             "driving at a speed: the reference position is kept this close to the measured one (a speed loop with a "
+             "small position memory: no overshoot to catch up a lag, a stop where the profile says)"),
       integer("controller.drive.setpoint_timeout_ms", cfg(&C::controller, &Ctl::drive, &DriveSpec::setpoint_timeout_ms),
               closed_interval(2, 10000), "ms",
               "driving: a setpoint older than this is lost and the segway comes to a controlled stop; also the "

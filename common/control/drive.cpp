@@ -7,7 +7,7 @@
 namespace segway {
 
 namespace {
-constexpr double kApproachRate = 1.0;  ///< [1/s]: the last part of a position approach
+constexpr double kApproachRate = 2.0;  ///< [1/s]: the last part of a position approach
 }  // namespace
 
 void check_drive_spec(const DriveSpec& spec) {
@@ -55,7 +55,7 @@ bool MotionReference::advance(double dt, const DriveTarget& target) noexcept {
     v_target = saturate(target.value, limit_);
   } else {
     // Toward a position: a speed from which half of max_accel stops at it (the other half is
-    // the jerk-limited acceleration's lag), and near it a first-order approach (1/s) that the
+    // the jerk-limited acceleration's lag), and near it a first-order approach (kApproachRate) that the
     // S-curve follows without a limit cycle.
     const double d = target.value - position_;
     v_target = std::copysign(std::min({std::sqrt(accel_ * std::abs(d)), kApproachRate * std::abs(d), limit_}), d);

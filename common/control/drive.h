@@ -14,8 +14,9 @@
 /// of the speed at which the narrow side of the region is still the configured angle),
 /// |v_r'| ≤ max_accel and |v_r''| ≤ max_jerk. A setpoint beyond the limit is clipped and
 /// counted; a lost one (older than the timeout) sets the target to 0: a controlled stop at
-/// max_accel, never a jump. While it drives (a live setpoint, or the reference still moving)
-/// the reference position is kept within position_window of the measured one: the loop lags a ramp (to lean forward the wheel must first roll back), and a
+/// max_accel, never a jump. While it drives at a speed (a live speed setpoint, or the reference
+/// still moving) the reference position is kept within position_window of the measured one
+/// (toward a position it is not: there the reference's position is the goal): the loop lags a ramp (to lean forward the wheel must first roll back), and a
 /// full position memory would make it overshoot the speed to catch up; with the window it is
 /// a speed loop whose small position memory still stops it where the profile says.
 

@@ -175,3 +175,30 @@ TEST(Drive, ASetpointBeyondTheEnvelopeIsClippedAndALostOneBringsAControlledStop)
     EXPECT_LT(travelled, ramp + 1.0) << "nor much longer";
   }
 }
+
+TEST(Drive, APositionSetpointIsReachedAndHeld) {
+  // --position 2: the reference cruises toward it within the envelope, slows and stops on it.
+  const DriveRun r = run_drive("drive_position", 173, {"--position", "2.0", "--duration", "9"}, "12");
+  ASSERT_TRUE(std::isfinite(r.drive_start_t));
+  const json& d = r.controller["drive"];
+  double v_max = 0, x_max = 0;
+  for (const auto& row : r.rows) {
+    v_max = std::max(v_max, speed_of(row));
+    x_max = std::max(x_max, position_of(row));
+  }
+  const double end = position_of(r.rows.back());
+  std::printf("position: end at %.4f m (asked 2.0), %.4f m/s; peak speed %.3f m/s, farthest %.3f m; lost %d, ended %d\n",
+              end, speed_of(r.rows.back()), v_max, x_max, d["setpoints_lost"].get<int>(),
+              d["setpoint_streams_ended"].get<int>());
+  // The loop lags the reference's braking (to slow down it first leans back) and overshoots;
+  // toward a position the reference keeps its full position memory, and brings it back.
+  EXPECT_LT(x_max - 2.0, 0.4) << "overshoot";
+  EXPECT_FALSE(r.plant["safe_stop"].get<bool>()) << r.plant.dump(2);
+  EXPECT_FALSE(r.plant["fell"].get<bool>());
+  EXPECT_NEAR(end, 2.0, 0.05) << "stopped on the position asked";
+  EXPECT_LT(std::abs(speed_of(r.rows.back())), 0.02);
+  EXPECT_LT(v_max, d["speed_limit"].get<double>() * 1.1);
+  EXPECT_EQ(d["clips"].get<int>(), 0);
+  EXPECT_EQ(d["setpoints_lost"].get<int>(), 0) << "it had arrived when the drive ended: an end, not a loss";
+  EXPECT_EQ(d["setpoint_streams_ended"].get<int>(), 1);
+}
