@@ -28,6 +28,14 @@ def col(rows, name):
     return [float(r[name]) for r in rows]
 
 
+def finish(fig, ax, png, dpi=120):
+    """Grid, legend, layout, and the PNG."""
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=dpi)
+
+
 def limit_angle(rows, png, title):
     fig, ax = plt.subplots(figsize=(7, 4.5))
     b0s = sorted({float(r["b0"]) for r in rows})
@@ -43,10 +51,7 @@ def limit_angle(rows, png, title):
     ax.set_xlabel("inter-link stiffness c0 [N·m/rad]")
     ax.set_ylabel("limit angle φ1⁰ [deg]")
     ax.set_title(title or "Fig. 3: limit angle of the first link against the joint stiffness")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(png, dpi=120)
+    finish(fig, ax, png)
 
 
 def limit_speed(rows, png, title):
@@ -58,10 +63,7 @@ def limit_speed(rows, png, title):
     ax.set_xlabel("steady speed v of the wheel centre [m/s]")
     ax.set_ylabel("limit angle about the steady motion [deg]")
     ax.set_title(title or "limit angle on each side of a steady motion against its speed")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(png, dpi=120)
+    finish(fig, ax, png)
 
 
 def drive(rows, png, title, R=0.2):
