@@ -61,7 +61,9 @@ class ControllerNode::SetpointListener final : public dds::CountingReaderListene
   SetpointListener(DriveInput& drive, dds::EventSink sink) : CountingReaderListener(dds::kSetpointTopic, sink), drive_(drive) {}
   void on_data_available(dds::fdds::DataReader* reader) override {
     dds::fdds::SampleInfo info;
-    while (reader->take_next_sample(&setpoint_, &info) == ReturnCode_t::RETCODE_OK) {
+    // read, not take, as the state reader does: with KEEP_LAST 1 a take makes Fast DDS 2.9
+    // allocate on the next sample, and in listener dispatch this may be the control thread.
+    while (reader->read_next_sample(&setpoint_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
       if (!drive_.offer(setpoint_, timing::monotonic_ns())) {
