@@ -221,9 +221,12 @@ struct ControllerAndTestPlant {
   // Listeners before the participant: it calls them while it deletes its endpoints.
   sd::CountingWriterListener wl{sd::kStateTopic, nullptr};
   sd::CountingReaderListener rl{sd::kCommandTopic, nullptr};
+  sd::CountingWriterListener spl{sd::kSetpointTopic, nullptr};
   std::unique_ptr<sd::Participant> plant;
   sd::fdds::DataWriter* writer = nullptr;
+  sd::fdds::DataWriter* setpoint_writer = nullptr;  // with options.drive: a driver in the test plant's participant
   msg::PlantState s;
+  msg::DriveSetpoint sp;
 
   ControllerAndTestPlant(int domain, const controller::ControllerOptions& options)
       : cfg(config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)})),
@@ -236,6 +239,14 @@ struct ControllerAndTestPlant {
     auto* cmd_topic = plant->topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
     writer = plant->writer(state_topic, "state.writer", &wl, 3000000);
     plant->reader(cmd_topic, "command.reader", &rl, 3000000);
+    if (options.drive) {
+      auto* sp_topic = plant->topic(sd::kSetpointTopic, sd::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
+      setpoint_writer = plant->writer(sp_topic, "setpoint.writer", &spl, 250000000);
+      sp.mode(msg::DRIVE_SPEED);
+      sp.speed(0.3);
+      for (int i = 0; i < 300 && spl.counters.matched.load() == 0; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     for (int i = 0; i < 300 && (wl.counters.matched.load() == 0 || rl.counters.matched.load() == 0); ++i)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     s.phi() = {0.0, 0.05, -0.04};
@@ -256,6 +267,10 @@ struct ControllerAndTestPlant {
       s.phi()[1] = 0.05 * std::cos(0.01 * static_cast<double>(first + static_cast<std::uint64_t>(i)));
       s.applied_voltage(3.0);
       writer->write(&s);
+      if (setpoint_writer && i % 20 == 0) {  // 100 Hz of setpoints beside 2 kHz of states
+        sp.seq(sp.seq() + 1);
+        setpoint_writer->write(&sp);
+      }
       std::this_thread::sleep_for(gap);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -264,13 +279,19 @@ struct ControllerAndTestPlant {
 
 // After a warm-up, every allocation made by the thread that runs the controller's control
 // path (its own WaitSet thread, or Fast DDS's listener thread) is counted.
-void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain, bool rider_online = false) {
+void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain, bool rider_online = false,
+                                             bool driving = false) {
   controller::ControllerOptions options;
   options.dispatch = dispatch;
   std::unique_ptr<RiderOnline> rider;
   if (rider_online) {
     rider = std::make_unique<RiderOnline>(SegwayParams{}, ControllerSpec{});
     options.rider = rider.get();
+  }
+  std::unique_ptr<controller::DriveInput> drive;
+  if (driving) {
+    drive = std::make_unique<controller::DriveInput>(SegwayParams{}, DriveSpec{}, 1.2);
+    options.drive = drive.get();
   }
   ControllerAndTestPlant t(domain, options);
   ASSERT_TRUE(t.matched());
@@ -297,6 +318,10 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
     EXPECT_LE(test::watched_allocations(), lost) << lost << " states lost: at most one Fast DDS allocation each";
   EXPECT_NE(t.node->summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
   if (rider) EXPECT_GT(rider->updates(), 900u) << "the rider was fitted on every consecutive state";
+  if (drive) {
+    EXPECT_GT(drive->setpoints(), 50u) << "setpoints arrived while the thread was watched";
+    EXPECT_GT(drive->reference_speed(), 0.0) << "and the reference followed them";
+  }
 }
 
 // The thread that runs the law gets the controller's priority and CPU in both modes: its own
@@ -382,3 +407,7 @@ TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
 
 // The rider online adds the fit and the scheduled law to every state: still nothing allocated.
 TEST(ControlPath, ControllerWithTheRiderOnlineAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 99, true); }
+
+// Driving: setpoints arrive on the same participant (in listener dispatch possibly on the
+// thread that runs the law), and the reference moves on every state.
+TEST(ControlPath, ControllerDrivingAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 174, false, true); }
