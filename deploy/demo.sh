@@ -43,7 +43,7 @@ while [ $# -gt 0 ]; do
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,26p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done

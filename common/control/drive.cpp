@@ -3,7 +3,6 @@
 #include <cmath>
 #include <stdexcept>
 
-
 namespace segway {
 
 namespace {
@@ -55,8 +54,8 @@ bool MotionReference::advance(double dt, const DriveTarget& target) noexcept {
     v_target = saturate(target.value, limit_);
   } else {
     // Toward a position: a speed from which half of max_accel stops at it (the other half is
-    // the jerk-limited acceleration's lag), and near it a first-order approach (kApproachRate) that the
-    // S-curve follows without a limit cycle.
+    // the jerk-limited acceleration's lag), and near it a first-order approach (kApproachRate)
+    // that the S-curve follows without a limit cycle.
     const double d = target.value - position_;
     v_target = std::copysign(std::min({std::sqrt(accel_ * std::abs(d)), kApproachRate * std::abs(d), limit_}), d);
   }
