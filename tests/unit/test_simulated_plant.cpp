@@ -46,36 +46,43 @@ TEST(SimulatedPlant, LockstepReadIsOneOfflinePeriodWithTheVoltageWritten) {
 
 TEST(SimulatedPlant, RealTimeHoldsEachVoltageFromTheInstantItIsWritten) {
   const SegwayModel model(SegwayParams{});
-  SimulatedPlant p(model, {});
-  ASSERT_EQ(p.configure(setup(false)), BackendError::kNone);
-  ASSERT_EQ(p.activate(), BackendError::kNone);
-  Measurement m;
-  ASSERT_EQ(p.read(m), BackendError::kNone);
-  ASSERT_EQ(p.read(m), BackendError::kNone);  // one period of 0 V
-  EXPECT_NEAR(m.t, 1e-3, 1e-12) << "plant time is the tick's wall time since activate()";
-  // Write 10 V some way into the next period; the instant is known to within the call.
-  timing::sleep_until_ns(p.origin_ns() + kPeriod + 400000);
-  const std::int64_t before = timing::monotonic_ns();
-  ASSERT_EQ(p.write(10.0), BackendError::kNone);
-  const std::int64_t after = timing::monotonic_ns();
-  ASSERT_EQ(p.read(m), BackendError::kNone);
-  ASSERT_NEAR(m.t, 2e-3, 1e-12);
-  // Offline: the same voltages with the switch at the earliest and latest possible instant.
-  auto offline = [&](std::int64_t switch_ns) {
-    Simulator s(model, {});
-    s.reset(0.0, setup(false).x0);
-    const double t_switch = static_cast<double>(switch_ns - p.origin_ns()) * 1e-9;
-    EXPECT_EQ(s.step(0.0, t_switch), StepStatus::kOk);
-    EXPECT_EQ(s.step(10.0, 2e-3 - t_switch), StepStatus::kOk);
-    return s.state();
-  };
-  const Vector6 early = offline(before), late = offline(after);
-  // 10 V held longer spins the wheel further: ω0 lies between the two bounds.
-  ASSERT_NE(early[kOmega0], late[kOmega0]);
-  EXPECT_LE(m.x[kOmega0], std::max(early[kOmega0], late[kOmega0]) + 1e-9);
-  EXPECT_GE(m.x[kOmega0], std::min(early[kOmega0], late[kOmega0]) - 1e-9);
-  EXPECT_GT(std::abs(m.x[kOmega0] - offline(p.origin_ns() + kPeriod)[kOmega0]), 1e-6)
-      << "a hold from the period's start would differ: the split is at the write";
+  // The premise is a write some way into the second period and a read at its end. A thread
+  // that the machine holds off past a tick (a sanitizer build beside other tests) reads a
+  // later tick: then the attempt says nothing, and a fresh one is made (at most 10).
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    SimulatedPlant p(model, {});
+    ASSERT_EQ(p.configure(setup(false)), BackendError::kNone);
+    ASSERT_EQ(p.activate(), BackendError::kNone);
+    Measurement m;
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+    ASSERT_EQ(p.read(m), BackendError::kNone);  // one period of 0 V
+    if (std::abs(m.t - 1e-3) > 1e-12) continue;  // plant time is the tick's wall time since activate()
+    // Write 10 V some way into the next period; the instant is known to within the call.
+    timing::sleep_until_ns(p.origin_ns() + kPeriod + 400000);
+    const std::int64_t before = timing::monotonic_ns();
+    ASSERT_EQ(p.write(10.0), BackendError::kNone);
+    const std::int64_t after = timing::monotonic_ns();
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+    if (std::abs(m.t - 2e-3) > 1e-12 || after - p.origin_ns() >= 2 * kPeriod) continue;
+    // Offline: the same voltages with the switch at the earliest and latest possible instant.
+    auto offline = [&](std::int64_t switch_ns) {
+      Simulator s(model, {});
+      s.reset(0.0, setup(false).x0);
+      const double t_switch = static_cast<double>(switch_ns - p.origin_ns()) * 1e-9;
+      EXPECT_EQ(s.step(0.0, t_switch), StepStatus::kOk);
+      EXPECT_EQ(s.step(10.0, 2e-3 - t_switch), StepStatus::kOk);
+      return s.state();
+    };
+    const Vector6 early = offline(before), late = offline(after);
+    // 10 V held longer spins the wheel further: ω0 lies between the two bounds.
+    ASSERT_NE(early[kOmega0], late[kOmega0]);
+    EXPECT_LE(m.x[kOmega0], std::max(early[kOmega0], late[kOmega0]) + 1e-9);
+    EXPECT_GE(m.x[kOmega0], std::min(early[kOmega0], late[kOmega0]) - 1e-9);
+    EXPECT_GT(std::abs(m.x[kOmega0] - offline(p.origin_ns() + kPeriod)[kOmega0]), 1e-6)
+        << "a hold from the period's start would differ: the split is at the write";
+    return;
+  }
+  FAIL() << "in 10 attempts the thread never wrote and read within the second period";
 }
 
 TEST(SimulatedPlant, TheLoopPathDoesNotAllocate) {
