@@ -32,7 +32,12 @@ def drive_summary(run, tel, drive, ctl, sup, plant):
     """The drive's run from the plant's telemetry: the distance, the speed error in steady
     cruise (where the profile has held one speed for 3 s; its last 2.5 s), the peak voltage,
     the least margin. The drive's clock started at its drive_start event."""
-    R = plant.get("backend", {}).get("model", {}).get("R", 0.2)
+    # The wheel radius the plant integrated (a simulated plant reports it); a board does not:
+    # then the paper's, and the summary says so.
+    R = plant.get("backend", {}).get("model", {}).get("R")
+    radius_note = None
+    if R is None:
+        R, radius_note = 0.2, "wheel radius not in the plant's summary: the paper's 0.2 m assumed"
     rows = list(csv.DictReader(open(tel)))
     t = [float(r["t"]) for r in rows]
     v = [-R * float(r["omega0"]) for r in rows]
@@ -66,9 +71,10 @@ def drive_summary(run, tel, drive, ctl, sup, plant):
            "speed_limit": cd.get("speed_limit", float("nan")), "cruise_speed_error": cruise, "peak_voltage": max(u),
            "max_margin": mm if mm is not None else float("nan"),
            "least_margin_to_edge": 1 - mm if mm is not None else float("nan"),
-           "clips": cd.get("clips"), "setpoints_lost": cd.get("setpoints_lost"), "figure": None}
+           "clips": cd.get("clips"), "setpoints_lost": cd.get("setpoints_lost"), "figure": None,
+           "radius_m": R, "radius_note": radius_note}
     png = os.path.join(run, "drive.png")
-    if subprocess.run(["/usr/bin/python3", plot, "drive", tel, png, "--title",
+    if subprocess.run(["/usr/bin/python3", plot, "drive", tel, png, "--radius", str(R), "--title",
                        f"drive {drive.get('profile') or drive.get('mode')}"], check=False).returncode == 0:
         out["figure"] = png
     return out
@@ -198,6 +204,8 @@ def main():
               f"{d['peak_speed']:.3f} m/s (envelope {d['speed_limit']:.3f} m/s), speed error in steady cruise {cruise};"
               f" peak |u| {d['peak_voltage']:.2f} V; least distance to the strip's edge {d['least_margin_to_edge']:.3f}"
               f" (max margin {d['max_margin']:.3f}); setpoints clipped {d['clips']}, lost {d['setpoints_lost']}")
+        if d.get("radius_note"):
+            print(f"  drive: {d['radius_note']}")
         if d.get("figure"):
             print(f"  drive figure: {d['figure']}")
     for n in a.note:

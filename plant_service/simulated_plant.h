@@ -109,7 +109,7 @@ class SimulatedPlant final : public PlantBackend {
                         {"integrator", "CVODE"},
                         {"timer_overruns", overruns_},
                         {"model", {{"m1", mp.m1}, {"m2", mp.m2}, {"l", mp.l}, {"c0", mp.c0}, {"b0", mp.b0},
-                                   {"c_u", mp.motor.c_u}, {"c_v", mp.motor.c_v}}}};
+                                   {"c_u", mp.motor.c_u}, {"c_v", mp.motor.c_v}, {"R", mp.R}}}};
     if (scenario_.rider)
       j["scenario"] = {{"text", scenario_.text},
                        {"rider_m2_before", sim_.model().params().m2},

@@ -4,7 +4,6 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
-#include <string>
 #include <utility>
 
 namespace segway {

@@ -15,10 +15,11 @@
 /// |v_r'| ≤ max_accel and |v_r''| ≤ max_jerk. A setpoint beyond the limit is clipped and
 /// counted; a lost one (older than the timeout) sets the target to 0: a controlled stop at
 /// max_accel, never a jump. While it drives at a speed (a live speed setpoint, or the reference
-/// still moving) the reference position is kept within position_window of the measured one
-/// (toward a position it is not: there the reference's position is the goal): the loop lags a ramp (to lean forward the wheel must first roll back), and a
-/// full position memory would make it overshoot the speed to catch up; with the window it is
-/// a speed loop whose small position memory still stops it where the profile says.
+/// still moving) the reference position is kept within position_window of the measured one;
+/// toward a position it is not, since there the reference's position is the goal. The loop
+/// lags a ramp (to lean forward the wheel must first roll back), and a full position memory
+/// would make it overshoot the speed to catch up; with the window it is a speed loop whose
+/// small position memory still stops it where the profile says.
 
 #include <cstdint>
 
@@ -47,7 +48,8 @@ struct DriveTarget {
 };
 
 /// The reference motion: position, speed and acceleration of the wheel centre (an S-curve:
-/// acceleration and jerk bounded), advanced once per state. Allocation-free and noexcept after construction (it runs on the control path).
+/// acceleration and jerk bounded), advanced once per state. Allocation-free and noexcept after
+/// construction (it runs on the control path).
 class MotionReference {
  public:
   /// @throws std::invalid_argument on a speed limit < 0 (0: it stands), max_accel or max_jerk not > 0.

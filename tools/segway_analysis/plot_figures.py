@@ -287,10 +287,14 @@ def main():
     ap.add_argument("csv")
     ap.add_argument("png")
     ap.add_argument("--title", default="")
+    ap.add_argument("--radius", type=float, default=0.2, help="drive: the wheel radius R [m]")
     a = ap.parse_args()
     rows = read(a.csv)
+    if a.kind == "drive":
+        drive(rows, a.png, a.title, R=a.radius)
+        return
     {"limit-angle": limit_angle, "transient": transient, "doa": doa, "domain": domain, "spring": spring,
-     "telemetry": telemetry, "sensors": sensors, "rider": rider, "limit-speed": limit_speed, "drive": drive}[a.kind](
+     "telemetry": telemetry, "sensors": sensors, "rider": rider, "limit-speed": limit_speed}[a.kind](
         rows, a.png, a.title)
 
 
