@@ -26,6 +26,18 @@ inline const std::vector<std::string> kNearUpright = {"simulation.initial_state.
                                                "simulation.initial_state.omega0=0"};
 inline const std::vector<std::string> kPair = {"loop.controllers=[1, 2]", kNearUpright[0], kNearUpright[1], kNearUpright[2]};
 
+/// Under a sanitizer the secured round trip does not fit the 1 ms period. Under TSan it was
+/// 2.3 ms p50 (plain udp 0.32 ms; secured in the release build 0.50 ms), and 2.4-2.6 ms at a
+/// 5 ms period too, so a per-message cost, not load: at 1 kHz a third of the commands came
+/// stale, the plant applied 0 V for them, and the pendulum fell even from near upright (CI of
+/// stop 23, three cases, twice each). There the secured loop runs at a period its round trip
+/// fits (5 ms, stale after 15 ms), and every functional check is the same; the release build
+/// runs the cases at 1 kHz.
+inline std::vector<std::string> secured_pace(std::vector<std::string> sets) {
+  if (!kTimed) sets.insert(sets.end(), {"loop.period_us=5000", "loop.deadline_us=7000", "loop.command_timeout_us=15000"});
+  return sets;
+}
+
 inline void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
 
 /// Upright at the end: settled in the release build; under a sanitizer, where the slowed loop

@@ -287,7 +287,7 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
   SKIP_WITHOUT_NETNS();
   // Near upright: a delivery stall in the saturated Fig. 4 transient across the veth pairs
   // once let that state leave the strip (docs/deployment.md); this case is about who talks.
-  NetLoop net("netns_secure", 133, 133, kNearUpright, /*outsider=*/true);
+  NetLoop net("netns_secure", 133, 133, secured_pace(kNearUpright), /*outsider=*/true);
   ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up --outsider failed";
   Loop& loop = net.loop;
   const std::string pki = make_pki(loop), rogue = make_pki(loop, "pki-rogue");

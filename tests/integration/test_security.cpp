@@ -78,9 +78,9 @@ TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) 
   plain.common.insert(plain.common.end(), {"--qos-profile", "udp"});
   plain.start_loop("6");
   ASSERT_NO_FATAL_FAILURE(stop_all(plain));
-  // Under a sanitizer the secured loop is slowed past what the saturated Fig. 4 catch needs
-  // (it fell once under TSan): there it starts near upright; the release build catches Fig. 4.
-  Loop loop("security_loop", 160, kTimed ? std::vector<std::string>{} : kNearUpright);
+  // Under a sanitizer it starts near upright, at the secured pace; the release build catches
+  // Fig. 4 at 1 kHz.
+  Loop loop("security_loop", 160, secured_pace(kTimed ? std::vector<std::string>{} : kNearUpright));
   secure(loop, make_pki(loop));
   loop.start_loop("6");
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));
@@ -140,7 +140,7 @@ void expect_outsider_changes_nothing(Loop& loop, const sd::Network& outsider, co
 }  // namespace
 
 TEST(Security, AnOutsiderWithoutACertificateSeesNothingAndNothingItWritesIsApplied) {
-  Loop loop("security_outsider", 161, kNearUpright);
+  Loop loop("security_outsider", 161, secured_pace(kNearUpright));
   expect_outsider_changes_nothing(loop, {}, "without a certificate");
 }
 
@@ -148,7 +148,7 @@ TEST(Security, AnOutsiderWithACertificateOfAnotherIdentityCaSeesNothingAndNothin
   // A complete PKI of its own (identity CA, permissions CA, governance and permissions for the
   // same domain and topics): valid on its side, so its participant is created, but its
   // certificate does not chain to the loop's identity CA, so every handshake fails.
-  Loop loop("security_other_ca", 164, kNearUpright);
+  Loop loop("security_other_ca", 164, secured_pace(kNearUpright));
   const std::string rogue = make_pki(loop, "pki-rogue");
   expect_outsider_changes_nothing(loop, sd::Network{{}, {}, {}, rogue, "controller"}, "with another CA's certificate");
 }
@@ -230,7 +230,7 @@ TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
 }
 
 TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
-  Loop loop("security_observer", 162, kNearUpright);
+  Loop loop("security_observer", 162, secured_pace(kNearUpright));
   const std::string pki = make_pki(loop);
   secure(loop, pki);
   // Under a sanitizer the services (at SCHED_FIFO) run several times slower and leave this
