@@ -89,14 +89,17 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
     take = true;
   } else {
     Slot& boss = slots_[static_cast<std::size_t>(in_command_slot_)];
+    // The one in command has not answered the state before this one: it is gone or stalled.
+    const bool boss_gone = boss.last_seq + 1 < c.state_seq;
     if (me < in_command_slot_) {
       // At start-up priority decides at once; after a failover, back in command only when
-      // proven alive by an unbroken streak (no flapping).
-      take = taken_at_start_ || s->streak >= cfg_.failback_states;
-      failback = take && !taken_at_start_;
+      // proven alive by an unbroken streak (no flapping), or at once when the one in command
+      // is gone too: a stalled backup must not leave the plant at 0 V while the primary
+      // answers (found by the soak: 210 ms of stale periods, up to failback_states).
+      take = taken_at_start_ || s->streak >= cfg_.failback_states || boss_gone;
+      failback = take && !taken_at_start_ && !boss_gone;
     } else {
-      // The one in command has not answered the state before this one: it is gone or stalled.
-      take = boss.last_seq + 1 < c.state_seq;
+      take = boss_gone;
     }
     // Never apply an answer to an older state than one already applied.
     if (take && c.state_seq < boss.last_seq) take = false;

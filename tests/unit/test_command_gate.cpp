@@ -155,6 +155,35 @@ TEST(CommandGate, APrimaryThatFailsOverCannotTakeBackWithTheStreakItHadBefore) {
   EXPECT_EQ(r.gate.in_command(), 2u);
 }
 
+TEST(CommandGate, WhenTheBackupInCommandStallsTooThePrimaryTakesOverAtOnceWithoutItsStreak) {
+  // The soak's finding: the primary failed over to the backup (a glitch), is answering again
+  // but has not yet the streak to take command back, and then the backup stalls. The primary
+  // must take command at the next state, not after failback_states of stale periods.
+  Rig r(pair());
+  EXPECT_EQ(r.answer(1), Verdict::kApplied);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kStandby);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kApplied) << "the primary missed a state: failover";
+  EXPECT_EQ(r.answer(1), Verdict::kStandby);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kApplied);
+  EXPECT_EQ(r.answer(1), Verdict::kStandby) << "streak 2 of 5: not yet";
+  // The backup stalls from here; the primary answers on.
+  r.next();
+  EXPECT_EQ(r.answer(1), Verdict::kStandby) << "the backup answered the state before this one: not gone yet";
+  r.next();
+  ControllerSwitch sw;
+  EXPECT_EQ(r.answer(1, 1.0, 100000, &sw), Verdict::kApplied) << "the backup missed a state: the primary, at once";
+  EXPECT_EQ(sw.from, 2u);
+  EXPECT_EQ(sw.to, 1u);
+  EXPECT_FALSE(sw.failback) << "a failover to the primary, not a failback";
+  EXPECT_EQ(r.gate.in_command(), 1u);
+  r.next();
+  EXPECT_EQ(r.answer(2), Verdict::kStandby) << "the returning backup stands by";
+  EXPECT_EQ(r.answer(1), Verdict::kApplied);
+}
+
 TEST(CommandGate, NeverAppliesAnAnswerToAnOlderStateThanOneApplied) {
   Rig r(pair());
   r.next();
