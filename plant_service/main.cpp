@@ -1,6 +1,7 @@
 // segway-plant: the segway as a DDS plant. Publishes PlantState every control period and
 // obeys VoltageCommand and SafetyStatus, driving a PlantBackend chosen by plant.backend:
 // the nonlinear model integrated by SUNDIALS CVODE, or a motor board on a serial line.
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -15,6 +16,11 @@
 #include "service/service.h"
 #include "serial_backend.h"
 #include "simulated_plant.h"
+
+namespace {
+/// The simulated plant a SIGUSR1 pushes (scenario push without t=); set before the handler.
+segway::plant::SimulatedPlant* g_pushed = nullptr;
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace segway;
@@ -50,7 +56,10 @@ int main(int argc, char** argv) {
                  "one's announced digest included, keeps from the config");
   std::string scenario_text;
   app.add_option("--scenario", scenario_text,
-                 "simulated plant only: rider:t=T,m2=KG makes the upper link (the rider) KG from plant time T s on");
+                 "simulated plant only, items joined by ';': rider:t=T,m2=KG makes the upper link (the rider) KG "
+                 "from plant time T s on; push:t=T,torque=NM,ms=MS[,link=1|2] pushes the upper (or lower) link with "
+                 "NM N*m for MS ms from T s (up to 16); push:torque=NM,ms=MS[,link=1|2] (no t=) pushes each time "
+                 "the plant receives SIGUSR1");
   service::parse_or_exit(app, argc, argv);
   if (!backend_name.empty()) std_opts.sets.push_back("plant.backend=" + backend_name);
   if (!device.empty()) std_opts.sets.push_back("plant.serial.device=" + device);
@@ -100,13 +109,29 @@ int main(int argc, char** argv) {
                    fmt::join(plant_sets, " "), truth->m2, truth->c0);
     if (scenario.rider)
       spdlog::info("scenario: the rider becomes {} kg at t = {} s", scenario.rider->m2, scenario.rider->t);
+    for (const plant::Push& p : scenario.pushes)
+      spdlog::info("scenario: a push of {} N*m on link {} for {} ms at t = {} s", p.torque, p.link, p.duration * 1e3, p.t);
+    if (scenario.signal_push)
+      spdlog::info("scenario: a push of {} N*m on link {} for {} ms on each SIGUSR1", scenario.signal_push->torque,
+                   scenario.signal_push->link, scenario.signal_push->duration * 1e3);
     std::unique_ptr<plant::PlantBackend> backend;
-    if (cfg.plant_io.backend == "serial")
+    if (cfg.plant_io.backend == "serial") {
       backend = std::make_unique<plant::SerialBackend>(cfg.plant_io.serial);
-    else
-      backend = std::make_unique<plant::SimulatedPlant>(model, cfg.simulation, scenario);
+    } else {
+      auto simulated = std::make_unique<plant::SimulatedPlant>(model, cfg.simulation, scenario);
+      if (scenario.signal_push) {
+        g_pushed = simulated.get();
+        struct sigaction sa {};
+        sa.sa_handler = [](int) { g_pushed->request_push(); };
+        sigemptyset(&sa.sa_mask);
+        sa.sa_flags = SA_RESTART;
+        sigaction(SIGUSR1, &sa, nullptr);
+      }
+      backend = std::move(simulated);
+    }
     plant::PlantNode node(cfg, *backend, o, events);
     rc = node.run();
+    if (scenario.signal_push) std::signal(SIGUSR1, SIG_IGN);  // the backend goes before the handler would
     const std::string summary = node.summary_json();
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, summary);
     spdlog::info("plant done (exit {})", rc);

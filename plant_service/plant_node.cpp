@@ -434,6 +434,7 @@ int PlantNode::run_real_time() {
         u = 0.0;
         flags |= msg::STATE_SAFE_STOP;
         wrote = true;
+        ++safe_stop_periods_;
         break;
       }
       std::uint64_t version = seen_version;
@@ -446,6 +447,7 @@ int PlantNode::run_real_time() {
         if (cmd.state_seq >= seq) {  // the answer to this period's state
           write_command(cmd, u, flags, rtt_us, err);
           wrote = true;
+          ++answered_periods_;
           break;
         }
         late_pending = true;
@@ -469,9 +471,12 @@ int PlantNode::run_real_time() {
         u = 0.0;  // no fresh valid command: the motor is not driven
         flags |= msg::STATE_COMMAND_STALE;
         ++stale_periods_;
+      } else {
+        ++held_periods_;  // the last valid command, still fresh, held another period
       }
       err = backend_.write(u);
     }
+    ++periods_decided_;
     if (err != BackendError::kNone) break;
     // 2. The next measurement: the backend paces the loop.
     err = backend_.read(next);
@@ -614,6 +619,14 @@ std::string PlantNode::summary_json() const {
   // The loop's own counters: null when it never ran (a 0 would read as a clean loop).
   auto loop_count = [&](std::uint64_t n) { return loop_ran_ ? json(n) : json(nullptr); };
   j["stale_periods"] = loop_count(stale_periods_);
+  // Every period the loop decided a voltage for, by what it applied: the answer to its state,
+  // a late answer to an older one, the last command held (still fresh), 0 V for want of a
+  // fresh one (stale), or 0 V under SAFE_STOP. The five add up to `decided`. (Real time only:
+  // in lockstep every period waits for its answer.)
+  j["periods"] = loop_ran_ && !options_.lockstep
+                     ? json{{"decided", periods_decided_}, {"answered", answered_periods_}, {"late", late_commands_},
+                            {"held", held_periods_},       {"stale", stale_periods_},       {"safe_stop", safe_stop_periods_}}
+                     : json(nullptr);
   j["late_commands_applied"] = loop_count(late_commands_);
   j["saturated_periods"] = loop_count(saturated_periods_);
   j["loop_overruns"] = loop_count(overruns_);

@@ -129,6 +129,7 @@ class PlantNode {
   // Loop statistics (loop thread only, read after the run).
   std::uint64_t states_published_ = 0;
   std::uint64_t stale_periods_ = 0;
+  std::uint64_t answered_periods_ = 0, held_periods_ = 0, safe_stop_periods_ = 0, periods_decided_ = 0;
   std::uint64_t late_commands_ = 0;  ///< answers to an older state, written at a period's deadline
   std::uint64_t saturated_periods_ = 0;
   std::uint64_t backend_faults_ = 0;

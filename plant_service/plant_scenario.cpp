@@ -1,8 +1,11 @@
 #include "plant_scenario.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 namespace segway::plant {
 namespace {
@@ -15,19 +18,10 @@ double number(const std::string& key, const std::string& value, const std::strin
 }
 }  // namespace
 
-PlantScenario parse_scenario(const std::string& text) {
-  PlantScenario s;
-  s.text = text;
-  if (text.empty()) return s;
-  const auto colon = text.find(':');
-  const std::string kind = text.substr(0, colon);
-  if (kind != "rider")
-    throw std::invalid_argument("--scenario '" + text + "': unknown kind '" + kind + "' (known: rider:t=T,m2=KG)");
-  if (colon == std::string::npos)
-    throw std::invalid_argument("--scenario '" + text + "': rider needs t= and m2=, e.g. rider:t=4,m2=80");
-  RiderStep r;
-  bool has_t = false, has_m2 = false;
-  std::string rest = text.substr(colon + 1);
+namespace {
+/// key=value items of one scenario item after its "kind:".
+std::vector<std::pair<std::string, std::string>> items(const std::string& rest, const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
   std::size_t at = 0;
   while (at <= rest.size()) {
     const auto comma = rest.find(',', at);
@@ -35,7 +29,17 @@ PlantScenario parse_scenario(const std::string& text) {
     const auto eq = item.find('=');
     if (eq == std::string::npos)
       throw std::invalid_argument("--scenario '" + text + "': '" + item + "' is not key=value");
-    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
+    if (comma == std::string::npos) break;
+    at = comma + 1;
+  }
+  return out;
+}
+
+RiderStep parse_rider(const std::string& rest, const std::string& text) {
+  RiderStep r;
+  bool has_t = false, has_m2 = false;
+  for (const auto& [key, value] : items(rest, text)) {
     if (key == "t") {
       r.t = number(key, value, text);
       has_t = true;
@@ -45,13 +49,85 @@ PlantScenario parse_scenario(const std::string& text) {
     } else {
       throw std::invalid_argument("--scenario '" + text + "': unknown key '" + key + "' for rider (t, m2)");
     }
-    if (comma == std::string::npos) break;
-    at = comma + 1;
   }
   if (!has_t || !has_m2) throw std::invalid_argument("--scenario '" + text + "': rider needs both t= and m2=");
   if (r.t < 0) throw std::invalid_argument("--scenario '" + text + "': t must be >= 0 s");
   if (r.m2 <= 0) throw std::invalid_argument("--scenario '" + text + "': m2 must be > 0 kg");
-  s.rider = r;
+  return r;
+}
+
+/// A push; `scheduled` says whether it had t=.
+Push parse_push(const std::string& rest, const std::string& text, bool& scheduled) {
+  Push p;
+  bool has_torque = false, has_ms = false;
+  scheduled = false;
+  for (const auto& [key, value] : items(rest, text)) {
+    if (key == "t") {
+      p.t = number(key, value, text);
+      scheduled = true;
+    } else if (key == "torque") {
+      p.torque = number(key, value, text);
+      has_torque = true;
+    } else if (key == "ms") {
+      p.duration = number(key, value, text) * 1e-3;
+      has_ms = true;
+    } else if (key == "link") {
+      const double l = number(key, value, text);
+      if (l != 1 && l != 2) throw std::invalid_argument("--scenario '" + text + "': link must be 1 or 2");
+      p.link = static_cast<int>(l);
+    } else {
+      throw std::invalid_argument("--scenario '" + text + "': unknown key '" + key + "' for push (t, torque, ms, link)");
+    }
+  }
+  if (!has_torque || !has_ms)
+    throw std::invalid_argument("--scenario '" + text + "': push needs torque= and ms=, e.g. push:t=3,torque=40,ms=100");
+  if (scheduled && p.t < 0) throw std::invalid_argument("--scenario '" + text + "': t must be >= 0 s");
+  if (!(p.duration > 0) || p.duration > 10)
+    throw std::invalid_argument("--scenario '" + text + "': ms must be in (0, 10000]");
+  if (std::abs(p.torque) > 1000)
+    throw std::invalid_argument("--scenario '" + text + "': |torque| must be <= 1000 N·m");
+  return p;
+}
+}  // namespace
+
+PlantScenario parse_scenario(const std::string& text) {
+  PlantScenario s;
+  s.text = text;
+  if (text.empty()) return s;
+  std::size_t at = 0;
+  while (at <= text.size()) {
+    const auto semi = text.find(';', at);
+    const std::string one = text.substr(at, semi == std::string::npos ? std::string::npos : semi - at);
+    const auto colon = one.find(':');
+    const std::string kind = one.substr(0, colon);
+    if (kind != "rider" && kind != "push")
+      throw std::invalid_argument("--scenario '" + text + "': unknown kind '" + kind +
+                                  "' (known: rider:t=T,m2=KG; push:[t=T,]torque=NM,ms=MS[,link=1|2])");
+    if (colon == std::string::npos)
+      throw std::invalid_argument("--scenario '" + text + "': " + kind +
+                                  (kind == "rider" ? " needs t= and m2=, e.g. rider:t=4,m2=80"
+                                                   : " needs torque= and ms=, e.g. push:t=3,torque=40,ms=100"));
+    const std::string rest = one.substr(colon + 1);
+    if (kind == "rider") {
+      if (s.rider) throw std::invalid_argument("--scenario '" + text + "': one rider step at most");
+      s.rider = parse_rider(rest, text);
+    } else {
+      bool scheduled = false;
+      const Push p = parse_push(rest, text, scheduled);
+      if (!scheduled) {
+        if (s.signal_push) throw std::invalid_argument("--scenario '" + text + "': one signalled push (without t=) at most");
+        s.signal_push = p;
+      } else {
+        if (s.pushes.size() == kMaxScheduledPushes)
+          throw std::invalid_argument("--scenario '" + text + "': at most " + std::to_string(kMaxScheduledPushes) +
+                                      " scheduled pushes");
+        s.pushes.push_back(p);
+      }
+    }
+    if (semi == std::string::npos) break;
+    at = semi + 1;
+  }
+  std::sort(s.pushes.begin(), s.pushes.end(), [](const Push& a, const Push& b) { return a.t < b.t; });
   return s;
 }
 

@@ -10,9 +10,12 @@
 ///
 /// A scenario (plant_scenario.h) may change the plant during the run: a rider step swaps, at
 /// its instant, to a second model and integrator built at construction, with the state
-/// carried over, so the loop thread allocates nothing for it.
+/// carried over, so the loop thread allocates nothing for it; a push holds an external torque
+/// on a link over its interval (scheduled, or started by request_push() from SIGUSR1).
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -49,6 +52,9 @@ class SimulatedPlant final : public PlantBackend {
     }
     step_pending_ = scenario_.rider.has_value();
     step_applied_at_ = NAN;
+    signal_push_start_ = -1;
+    push_requests_seen_ = push_requests_.load(std::memory_order_relaxed);
+    pushes_signalled_ = 0;
     u_ = 0.0;
     configured_ = true;
     return BackendError::kNone;
@@ -110,15 +116,33 @@ class SimulatedPlant final : public PlantBackend {
                         {"timer_overruns", overruns_},
                         {"model", {{"m1", mp.m1}, {"m2", mp.m2}, {"l", mp.l}, {"c0", mp.c0}, {"b0", mp.b0},
                                    {"c_u", mp.motor.c_u}, {"c_v", mp.motor.c_v}, {"R", mp.R}}}};
-    if (scenario_.rider)
-      j["scenario"] = {{"text", scenario_.text},
-                       {"rider_m2_before", sim_.model().params().m2},
-                       {"rider_m2_after", after_model_->params().m2},
-                       {"rider_step_at_t", std::isfinite(step_applied_at_) ? nlohmann::json(step_applied_at_) : nlohmann::json(nullptr)}};
+    if (!scenario_.text.empty()) j["scenario"] = {{"text", scenario_.text}};
+    if (scenario_.rider) {
+      j["scenario"]["rider_m2_before"] = sim_.model().params().m2;
+      j["scenario"]["rider_m2_after"] = after_model_->params().m2;
+      j["scenario"]["rider_step_at_t"] = std::isfinite(step_applied_at_) ? nlohmann::json(step_applied_at_) : nlohmann::json(nullptr);
+    }
+    if (!scenario_.pushes.empty()) {
+      const double now = active_->time();
+      int done = 0;
+      for (const Push& p : scenario_.pushes) done += p.t <= now;
+      j["scenario"]["pushes_scheduled"] = scenario_.pushes.size();
+      j["scenario"]["pushes_reached"] = done;
+    }
+    if (scenario_.signal_push) {
+      nlohmann::json at = nlohmann::json::array();
+      for (std::uint64_t i = 0; i < std::min<std::uint64_t>(pushes_signalled_, kPushLog); ++i) at.push_back(push_log_[i]);
+      j["scenario"]["pushes_signalled"] = pushes_signalled_;
+      j["scenario"]["pushes_signalled_at_t"] = at;  // the first kPushLog
+    }
     return j;
   }
   /// The plant time the rider step took effect (NaN: not yet, or none).
   double rider_step_at() const noexcept { return step_applied_at_; }
+  /// Asks for the scenario's signalled push (from a signal handler: one lock-free atomic
+  /// increment); it starts at the next integration. Without one in the scenario: ignored.
+  void request_push() noexcept { push_requests_.fetch_add(1, std::memory_order_relaxed); }
+  std::uint64_t pushes_signalled() const noexcept { return pushes_signalled_; }
 
  private:
   /// Integrates up to wall instant ns with the held voltage (never backwards).
@@ -128,29 +152,65 @@ class SimulatedPlant final : public PlantBackend {
     last_ns_ = ns;
     return integrate(dt);
   }
-  /// dt of plant time with the held voltage; across the scenario's step, up to it on the
-  /// first model and on from it on the second, the state carried over.
-  /// A split closer than this to either end of the step is not made (CVODE cannot step a
-  /// few ulps of plant time: a step on a period's boundary, t = 4 s after 4000 periods of
-  /// 1 ms, lands 1e-16 s from it): the whole dt goes to the nearer side.
+  /// dt of plant time with the held voltage. The scenario's instants inside dt split it: the
+  /// rider step (up to it on the first model, on from it on the second, the state carried
+  /// over) and each push's start and end (the push's torque held in between).
+  /// A split closer than this to either end of dt is not made (CVODE cannot step a few ulps
+  /// of plant time: a step on a period's boundary, t = 4 s after 4000 periods of 1 ms, lands
+  /// 1e-16 s from it): the whole dt goes to the nearer side.
   static constexpr double kSplitTolerance = 1e-9;
   bool integrate(double dt) noexcept {
-    if (step_pending_ && active_->time() + dt >= scenario_.rider->t - kSplitTolerance) {
-      const double first = scenario_.rider->t - active_->time();
-      if (first > dt - kSplitTolerance) {  // the step is at this dt's end: all of it on the old model
-        if (active_->step(u_, dt) != StepStatus::kOk) return false;
-        dt = 0;
-      } else if (first > kSplitTolerance) {
-        if (active_->step(u_, first) != StepStatus::kOk) return false;
-        dt -= first;
-      }
-      after_sim_->reset(active_->time(), active_->state());
-      active_ = after_sim_.get();
-      step_pending_ = false;
-      step_applied_at_ = active_->time();
-      if (dt <= 0) return true;
+    take_signalled_push();
+    while (dt > 0) {
+      const double t = active_->time();
+      if (step_pending_ && t >= scenario_.rider->t - kSplitTolerance) swap_model();
+      double chunk = dt;
+      const double next = next_instant_after(t + kSplitTolerance);
+      if (next - t < dt - kSplitTolerance) chunk = next - t;  // what is left after it is > tolerance
+      active_->set_disturbance(disturbance_at(t + 0.5 * chunk));
+      if (active_->step(u_, chunk) != StepStatus::kOk) return false;
+      dt -= chunk;
     }
-    return active_->step(u_, dt) == StepStatus::kOk;
+    if (step_pending_ && active_->time() >= scenario_.rider->t - kSplitTolerance) swap_model();
+    return true;
+  }
+  void swap_model() noexcept {
+    after_sim_->reset(active_->time(), active_->state());
+    active_ = after_sim_.get();
+    step_pending_ = false;
+    step_applied_at_ = active_->time();
+  }
+  /// The first scenario instant later than t (+inf: none).
+  double next_instant_after(double t) const noexcept {
+    double next = INFINITY;
+    if (step_pending_ && scenario_.rider->t > t) next = scenario_.rider->t;
+    auto consider = [&](double start, double duration) {
+      if (start > t) next = std::min(next, start);
+      else if (start + duration > t) next = std::min(next, start + duration);
+    };
+    for (const Push& p : scenario_.pushes) consider(p.t, p.duration);
+    if (signal_push_start_ >= 0) consider(signal_push_start_, scenario_.signal_push->duration);
+    return next;
+  }
+  /// The generalised force of the pushes acting at plant time t.
+  Vector3 disturbance_at(double t) const noexcept {
+    Vector3 q = Vector3::Zero();
+    auto add = [&](const Push& p, double start) {
+      if (t >= start && t < start + p.duration) q[p.link] += p.torque;
+    };
+    for (const Push& p : scenario_.pushes) add(p, p.t);
+    if (signal_push_start_ >= 0) add(*scenario_.signal_push, signal_push_start_);
+    return q;
+  }
+  /// A SIGUSR1 since the last integration starts the signalled push now.
+  void take_signalled_push() noexcept {
+    if (!scenario_.signal_push) return;
+    const std::uint32_t requested = push_requests_.load(std::memory_order_relaxed);
+    if (requested == push_requests_seen_) return;
+    push_requests_seen_ = requested;
+    signal_push_start_ = active_->time();
+    if (pushes_signalled_ < kPushLog) push_log_[pushes_signalled_] = signal_push_start_;
+    ++pushes_signalled_;
   }
   BackendError solver_fault() noexcept {
     std::snprintf(detail_, sizeof detail_, "CVODE could not advance the model at t = %.6f s", active_->time());
@@ -168,6 +228,12 @@ class SimulatedPlant final : public PlantBackend {
   Simulator* active_ = &sim_;
   bool step_pending_ = false;
   double step_applied_at_ = NAN;
+  static constexpr std::size_t kPushLog = 256;
+  std::atomic<std::uint32_t> push_requests_{0};  ///< SIGUSR1s (request_push)
+  std::uint32_t push_requests_seen_ = 0;
+  double signal_push_start_ = -1;                  ///< plant time of the signalled push (-1: none yet)
+  std::uint64_t pushes_signalled_ = 0;
+  std::array<double, kPushLog> push_log_{};        ///< their start times, the first kPushLog
   BackendSetup setup_{};
   bool configured_ = false;
   bool first_read_ = true;

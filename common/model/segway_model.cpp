@@ -56,10 +56,12 @@ Vector3 SegwayModel::generalized_force(double u, const Vector3& omega) const {
   return Vector3(-L, L, 0.0);
 }
 
-Vector6 SegwayModel::derivative(const Vector6& x, double u) const {
+Vector6 SegwayModel::derivative(const Vector6& x, double u) const { return derivative(x, u, Vector3::Zero()); }
+
+Vector6 SegwayModel::derivative(const Vector6& x, double u, const Vector3& external) const {
   const Vector3 phi = x.head<3>();
   const Vector3 omega = x.tail<3>();
-  const Vector3 rhs = generalized_force(u, omega) - velocity_terms(phi, omega) -
+  const Vector3 rhs = generalized_force(u, omega) + external - velocity_terms(phi, omega) -
                       potential_gradient(phi) - dissipation_gradient(omega);
   Vector6 dx;
   dx.head<3>() = omega;

@@ -47,6 +47,10 @@ class SegwayModel {
 
   /// Eq. (7): ẋ = (ω, A⁻¹(Q − Bφ'² − ∂Π/∂φ − ∂Φ/∂φ')).
   Vector6 derivative(const Vector6& x, double u) const;
+  /// The same with an external generalised force added to Q: a disturbance from outside the
+  /// machine, e.g. (0, 0, τ) for a torque τ on the upper link about its joint from the world
+  /// (δW = τ·δφ2), a push on the rider.
+  Vector6 derivative(const Vector6& x, double u, const Vector3& external) const;
 
   double kinetic_energy(const Vector6& x) const;    ///< T, eq. (1)
   double potential_energy(const Vector6& x) const;  ///< Π, eq. (2), zero reference at y = 0

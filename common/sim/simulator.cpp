@@ -94,8 +94,14 @@ int Simulator::evaluate(const double* x_raw, double* dx_raw) const noexcept {
   const Eigen::Map<const Vector6> x(x_raw);
   Eigen::Map<Vector6> dx(dx_raw);
   const double u = law_ ? law_->voltage(x) : held_u_;
-  dx = model_.derivative(x, u);
+  dx = model_.derivative(x, u, disturbance_);
   return dx.allFinite() ? 0 : 1;  // positive: recoverable, CVODE retries with a smaller step
+}
+
+void Simulator::set_disturbance(const Vector3& q) noexcept {
+  if (q == disturbance_) return;
+  disturbance_ = q;
+  needs_reinit_ = true;  // the right-hand side is discontinuous here
 }
 
 void Simulator::reset(double t0, const Vector6& x0) {
@@ -142,10 +148,10 @@ StepStatus Simulator::step_rk4(double u, double dt) noexcept {
   const double h = dt / static_cast<double>(steps);
   Vector6 x = x_;
   for (long i = 0; i < steps; ++i) {
-    const Vector6 k1 = model_.derivative(x, u);
-    const Vector6 k2 = model_.derivative(x + 0.5 * h * k1, u);
-    const Vector6 k3 = model_.derivative(x + 0.5 * h * k2, u);
-    const Vector6 k4 = model_.derivative(x + h * k3, u);
+    const Vector6 k1 = model_.derivative(x, u, disturbance_);
+    const Vector6 k2 = model_.derivative(x + 0.5 * h * k1, u, disturbance_);
+    const Vector6 k3 = model_.derivative(x + 0.5 * h * k2, u, disturbance_);
+    const Vector6 k4 = model_.derivative(x + h * k3, u, disturbance_);
     x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   }
   if (!x.allFinite()) return StepStatus::kSolverFailure;  // state stays at the last good value

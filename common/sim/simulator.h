@@ -49,6 +49,11 @@ class Simulator {
 
   /// Advances dt seconds holding voltage u (no saturation here: the caller applies (6)).
   StepStatus step(double u, double dt);
+  /// An external generalised force held, like u, over every later step until changed
+  /// (SegwayModel::derivative's `external`; zero at construction). A change re-initialises
+  /// CVODE at the next step, as a change of u does.
+  void set_disturbance(const Vector3& q) noexcept;
+  const Vector3& disturbance() const noexcept { return disturbance_; }
 
   /// Runs u = law(x) continuously (the law inside the right-hand side) until t_end, or until
   /// stop(t, x) returns true after an internal step. For analysis, not for the real-time loop.
@@ -79,6 +84,7 @@ class Simulator {
   double t_ = 0.0;
   Vector6 x_ = Vector6::Zero();
   double held_u_ = 0.0;
+  Vector3 disturbance_ = Vector3::Zero();
   const ControlLaw* law_ = nullptr;  // closed-loop mode when set
   bool needs_reinit_ = true;
 };

@@ -180,7 +180,14 @@ TEST(PlantScenario, BadScenariosAreRefusedNamingWhatIsWrong) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << text << ": " << e.what();
     }
   };
-  refused("push:t=1", "unknown kind 'push'");
+  refused("kick:t=1", "unknown kind 'kick'");
+  refused("push:t=1", "push needs torque= and ms=");
+  refused("push:t=1,torque=40,ms=0", "ms must be in (0, 10000]");
+  refused("push:t=1,torque=4000,ms=10", "|torque| must be <= 1000");
+  refused("push:t=1,torque=40,ms=10,link=3", "link must be 1 or 2");
+  refused("push:torque=40,ms=10;push:torque=20,ms=10", "one signalled push");
+  refused("rider:t=1,m2=60;rider:t=2,m2=70", "one rider step at most");
+  refused("push:t=1,torque=40,ms=10,force=3", "unknown key 'force' for push");
   refused("rider", "needs t= and m2=");
   refused("rider:t=4", "needs both t= and m2=");
   refused("rider:t=4,m2=heavy", "m2=heavy is not a number");
@@ -193,6 +200,85 @@ TEST(PlantScenario, BadScenariosAreRefusedNamingWhatIsWrong) {
   EXPECT_EQ(ok.rider->t, 4.0);
   EXPECT_EQ(ok.rider->m2, 80.0);
   EXPECT_FALSE(parse_scenario("").rider);
+  const PlantScenario both = parse_scenario("push:t=6,torque=-30,ms=50;rider:t=4,m2=80;push:t=2,torque=20,ms=100,link=1;push:torque=40,ms=80");
+  ASSERT_TRUE(both.rider);
+  ASSERT_EQ(both.pushes.size(), 2u);
+  EXPECT_EQ(both.pushes[0].t, 2.0) << "by start time";
+  EXPECT_EQ(both.pushes[0].link, 1);
+  EXPECT_DOUBLE_EQ(both.pushes[1].duration, 0.05);
+  EXPECT_EQ(both.pushes[1].torque, -30.0);
+  EXPECT_EQ(both.pushes[1].link, 2) << "the rider by default";
+  ASSERT_TRUE(both.signal_push);
+  EXPECT_EQ(both.signal_push->torque, 40.0);
+}
+
+TEST(SimulatedPlant, AScheduledPushIsItsTorqueOnTheLinkOverItsIntervalAndNothingElse) {
+  // Lockstep, 1 ms periods; a push of 40 N*m on the upper link from 10.5 ms for 5 ms: it splits
+  // periods 10 and 15. Offline: the same voltages, the disturbance (0, 0, 40) over the interval.
+  const SegwayModel model(SegwayParams{});
+  SimulatedPlant p(model, {}, parse_scenario("push:t=0.0105,torque=40,ms=5"));
+  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
+  ASSERT_EQ(p.activate(), BackendError::kNone);
+  Simulator offline(model, {}), unpushed(model, {});
+  offline.reset(0.0, setup(true).x0);
+  unpushed.reset(0.0, setup(true).x0);
+  Measurement m;
+  ASSERT_EQ(p.read(m), BackendError::kNone);
+  const Vector3 push(0.0, 0.0, 40.0);
+  for (int k = 0; k < 30; ++k) {
+    const double u = 2.0 * std::sin(0.2 * k);
+    ASSERT_EQ(p.write(u), BackendError::kNone);
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+    ASSERT_EQ(unpushed.step(u, 1e-3), StepStatus::kOk);
+    if (k == 10 || k == 15) {  // split at the push's start, then its end
+      offline.set_disturbance(k == 10 ? Vector3::Zero() : push);
+      ASSERT_EQ(offline.step(u, 0.5e-3), StepStatus::kOk);
+      offline.set_disturbance(k == 10 ? push : Vector3::Zero());
+      ASSERT_EQ(offline.step(u, 0.5e-3), StepStatus::kOk);
+    } else {
+      offline.set_disturbance(k > 10 && k < 15 ? push : Vector3::Zero());
+      ASSERT_EQ(offline.step(u, 1e-3), StepStatus::kOk);
+    }
+    EXPECT_LT((m.x - offline.state()).norm(), 1e-9) << "period " << k;
+    if (k < 10) EXPECT_EQ(m.x, unpushed.state()) << "before the push nothing changes (" << k << ")";
+  }
+  // The upper link turned the way it was pushed, and the lower one less.
+  const Vector6 d = m.x - unpushed.state();
+  EXPECT_GT(d[kOmega2], 0.02) << d.transpose();
+  EXPECT_GT(d[kOmega2], std::abs(d[kOmega1]));
+  EXPECT_EQ(p.summary()["scenario"]["pushes_reached"].get<int>(), 1);
+}
+
+TEST(SimulatedPlant, ASignalledPushStartsAtTheNextIntegrationAndAllocatesNothing) {
+  const SegwayModel model(SegwayParams{});
+  SimulatedPlant p(model, {}, parse_scenario("push:torque=-30,ms=20,link=1"));
+  SimulatedPlant quiet(model, {});
+  for (SimulatedPlant* q : {&p, &quiet}) {
+    ASSERT_EQ(q->configure(setup(true)), BackendError::kNone);
+    ASSERT_EQ(q->activate(), BackendError::kNone);
+  }
+  Measurement m, mq;
+  ASSERT_EQ(p.read(m), BackendError::kNone);
+  ASSERT_EQ(quiet.read(mq), BackendError::kNone);
+  for (SimulatedPlant* q : {&p, &quiet}) {  // CVODE allocates on its first integration
+    ASSERT_EQ(q->write(1.0), BackendError::kNone);
+    ASSERT_EQ(q->read(q == &p ? m : mq), BackendError::kNone);
+  }
+  test::AllocationCounter guard;
+  for (int k = 1; k < 60; ++k) {
+    if (k == 20) p.request_push();  // as the SIGUSR1 handler does
+    ASSERT_EQ(p.write(1.0), BackendError::kNone);
+    ASSERT_EQ(p.read(m), BackendError::kNone);
+    ASSERT_EQ(quiet.write(1.0), BackendError::kNone);
+    ASSERT_EQ(quiet.read(mq), BackendError::kNone);
+    if (k < 20) ASSERT_EQ(m.x, mq.x) << k;
+  }
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_EQ(p.pushes_signalled(), 1u);
+  EXPECT_LT(m.x[kOmega1] - mq.x[kOmega1], -0.01) << "the lower link turned clockwise, as pushed";
+  const auto j = p.summary()["scenario"];
+  EXPECT_EQ(j["pushes_signalled"].get<int>(), 1);
+  EXPECT_NEAR(j["pushes_signalled_at_t"][0].get<double>(), 0.020, 1e-12) << "from the period after the signal";
 }
 
 TEST(SimulatedPlant, ARiderStepOnAPeriodsBoundaryIsMadeWhereverRoundingPutsIt) {
