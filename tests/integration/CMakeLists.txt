@@ -42,6 +42,7 @@ gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt-mode
 # serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
 # select them (deploy/faults.sh runs -L faults and collects the fault table).
 segway_integration_test(segway_fault_tests test_faults.cpp test_config_digest.cpp)
+target_link_libraries(segway_fault_tests PRIVATE segway_garbage_flood)
 gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
 

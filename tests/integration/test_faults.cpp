@@ -13,6 +13,7 @@
 
 #include "dds/participant.h"
 #include "fault_support.h"
+#include "garbage_flood.h"
 #include "loop_fixture.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
@@ -301,8 +302,8 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
 }
 
 namespace {
-/// Writes garbage to segway/command at `hz` until `stop`: NaN, 1e9 V, wrong echoes, unlisted
-/// and impersonated ids — everything the plant must reject.
+/// Writes garbage to segway/command at `hz` until `stop` (tools/segway_flood/garbage_flood.h):
+/// NaN, 1e9 V, wrong echoes, unlisted and impersonated ids — everything the plant must reject.
 void flood(int domain, const std::string& profile, double hz, const std::atomic<bool>& stop, std::uint64_t& sent) {
   namespace sd = segway::dds;
   namespace msg = segway::msg;
@@ -311,26 +312,7 @@ void flood(int domain, const std::string& profile, double hz, const std::atomic<
   sd::Participant participant(domain, profile, "flood");
   auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
   auto* writer = participant.writer(topic, "command.writer", &listener, 3000000, 1000000);
-  msg::VoltageCommand c;
-  // Bursts of hz/1000 samples every millisecond: the same rate, without a busy wait of the
-  // attacker's own taking a core.
-  const auto burst = static_cast<std::uint64_t>(std::max(1.0, hz / 1000.0));
-  std::int64_t next = monotonic_ns();
-  for (std::uint64_t i = 0; !stop.load(); ++i) {
-    switch (i % 4) {
-      case 0: c.voltage(std::numeric_limits<double>::quiet_NaN()); c.controller_id(1); break;
-      case 1: c.voltage(1e9); c.controller_id(1); break;
-      case 2: c.voltage(24.0); c.controller_id(1); c.state_seq(i); c.state_stamp_ns(12345); break;  // wrong echo
-      case 3: c.voltage(24.0); c.controller_id(77); c.state_seq(i); c.state_stamp_ns(1); break;     // unlisted id
-    }
-    writer->write(&c);
-    ++sent;
-    if ((i + 1) % burst == 0) {
-      next += 1000000;
-      const std::int64_t left = next - monotonic_ns();
-      if (left > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(left));
-    }
-  }
+  sent = segway::flood::garbage_flood(writer, hz, [&] { return stop.load(); });
 }
 
 struct RunStats {
