@@ -123,7 +123,15 @@
           <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
         </liveliness>
         <ownership><kind>SHARED</kind></ownership>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <!-- No data-sharing into the command readers (the plant's, the supervisor's): in Fast
+             DDS 2.9.1 a writer that laps its data-sharing pool while the reader's listener reads
+             it crashes the reading process (SIGSEGV in DataSharingListener::process_new_data;
+             found by deploy/soak.sh: a 10 kHz burst flood from a second host process killed the
+             plant at its 2nd flood of 2, 2 floods of 3 in the soak; with this off, 12 of 12
+             survived). Commands come by the shared-memory transport instead: measured 118 -> 160
+             us p50 round trip (docs/faults.md). The segway/command writers keep it on: a reader
+             that does not take it is served by the transport. -->
+        <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
