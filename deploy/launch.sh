@@ -18,6 +18,7 @@
 #                           segway-plant --backend serial against it (docs/hardware.md); it
 #                           writes board-sim.{pid,log,jsonl,json}
 #          --board-args "ARGS"  extra options for segway-board-sim (imperfections, faults)
+#          --plant-args "ARGS"  extra options for segway-plant only (e.g. --scenario, --plant-set)
 #          --drive PROFILE  also start segway-drive --profile PROFILE ("t:v,..." [s:m/s]) once the
 #                           loop runs: the controller drives at the commanded speed (it writes
 #                           drive.{pid,log,jsonl,json}; on the controller's host with --hosts netns)
@@ -72,7 +73,7 @@ fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
 domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
-board_args="" drive_profile="" ds_port="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
+board_args="" plant_extra="" drive_profile="" ds_port="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -85,6 +86,7 @@ while [ $# -gt 0 ]; do
     --standby) standby=1; shift ;;
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
+    --plant-args) plant_extra=$2; shift 2 ;;
     --drive) drive_profile=$2; shift 2 ;;
     --hosts) hosts=$2; shift 2 ;;
     --netns-prefix) netns_prefix=$2; shift 2 ;;
@@ -186,8 +188,9 @@ loop_rt=()
 [ ${#launcher[@]} -gt 0 ] && loop_rt=(--rt-priority $((rt + 1)))
 start_one controller "$bin/controller_service/segway-controller" --controller-id 1 "${loop_rt[@]}"
 [ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2 "${loop_rt[@]}"
+# shellcheck disable=SC2086  # plant_extra is a list of options
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \
-  --wait-for-supervisor "${plant_args[@]}" "${loop_rt[@]}"
+  --wait-for-supervisor "${plant_args[@]}" "${loop_rt[@]}" $plant_extra
 sleep 0.3
 # The driver (a throttle, an operator) is not on the real-time path: normal scheduling.
 [ -n "$drive_profile" ] && start_one drive "$bin/tools/segway_drive/segway-drive" --profile "$drive_profile"

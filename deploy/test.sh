@@ -56,9 +56,11 @@ for kind in asan tsan; do
     export LSAN_OPTIONS="suppressions=$san/lsan.supp:print_suppressions=0"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$san/ubsan.supp"
     export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$san/tsan.supp"
-    # TSan leaves out the model cases (label integration-rt-model, deploy/sanitizers/README.md).
-    exclude=()
-    [ "$kind" = tsan ] && exclude=(-LE integration-rt-model)
+    # Both leave out the soak (its RSS target is the release build's: a sanitizer's quarantine
+    # grows the heap by design); TSan the model cases too (label integration-rt-model,
+    # deploy/sanitizers/README.md).
+    exclude=(-LE integration-rt-soak)
+    [ "$kind" = tsan ] && exclude=(-LE 'integration-rt-model|integration-rt-soak')
     run_ctest "build-$kind" -L "unit|integration" "${exclude[@]}" "$@"
   )
 done

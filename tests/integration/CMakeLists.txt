@@ -76,3 +76,14 @@ add_test(NAME Package.TheDebianPackageInstallsIntoAScratchRootAndRuns
          COMMAND sh -c "cpack -G DEB -B '${CMAKE_BINARY_DIR}/package-test' --config '${CMAKE_BINARY_DIR}/CPackConfig.cmake' >/dev/null && '${PROJECT_SOURCE_DIR}/deploy/package.sh' --check-only \"$(ls -t '${CMAKE_BINARY_DIR}'/package-test/segway-rt_*.deb | head -1)\""
          WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(Package.TheDebianPackageInstallsIntoAScratchRootAndRuns PROPERTIES LABELS integration-package TIMEOUT 300)
+
+# The soak (deploy/soak.sh, issue 17's short form): three minutes of the loop with hot standby
+# and a fault every ~10 s, every kind at least once; the test is its verdict (no fall, no
+# unexpected SAFE_STOP, every period accounted for, every process's RSS and fds flat). Real
+# time, so serial; label integration-rt-soak. deploy/test.sh leaves it out under the
+# sanitizers: their allocators' quarantine grows RSS by design, and the per-fault cases run there.
+add_test(NAME Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor
+         COMMAND ${PROJECT_SOURCE_DIR}/deploy/soak.sh --minutes 3 --mean-interval 10 --seed 1 --domain 230
+                 --bin ${CMAKE_BINARY_DIR} --out ${SEGWAY_TEST_OUT}/soak --log-level warn)
+set_tests_properties(Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor PROPERTIES
+                     LABELS integration-rt-soak TIMEOUT 420 RUN_SERIAL TRUE)
