@@ -101,6 +101,40 @@ TEST(Model, WithVoltageEnergyChangesByTheMotorsWork) {
   EXPECT_GT(std::abs(work), 1.0);  // the voltage did real work
 }
 
+TEST(Model, AnExternalTorqueOnALinkDoesTheWorkOfATorqueOnThatLink) {
+  // A push (the plant scenario's): a torque tau on link 2 (then link 1) from the world is the
+  // generalised force tau on its angle, so the energy changes by the motor's work plus the
+  // integral of tau * omega_link, less what is dissipated.
+  const SegwayModel m{SegwayParams{}};
+  for (const int link : {1, 2}) {
+    Simulator sim(m, {.rtol = 1e-11, .atol = 1e-13});
+    sim.reset(0.0, fig4_initial_state());
+    Vector3 q = Vector3::Zero();
+    q[link] = 40.0;
+    sim.set_disturbance(q);
+    const double u = 5.0, dt = 1e-4;
+    double work = 0, pushed = 0, lost = 0;
+    const double e0 = m.total_energy(sim.state());
+    for (int k = 0; k < 3000; ++k) {
+      const Vector6 a = sim.state();
+      ASSERT_EQ(sim.step(u, dt), StepStatus::kOk);
+      const Vector6 b = sim.state();
+      work += 0.5 * dt * (m.input_power(a, u) + m.input_power(b, u));
+      pushed += 0.5 * dt * q[link] * (a[3 + link] + b[3 + link]);
+      lost += 0.5 * dt * (m.dissipated_power(a) + m.dissipated_power(b));
+    }
+    const double de = m.total_energy(sim.state()) - e0;
+    EXPECT_NEAR(de, work + pushed - lost, 1e-5 * (std::abs(work) + std::abs(pushed) + std::abs(lost))) << "link " << link;
+    EXPECT_GT(std::abs(pushed), 0.5) << "link " << link << ": the push did real work";
+    // And the right-hand side: the push enters as A^-1 (0, .., tau, ..).
+    const Vector6 x = fig4_initial_state();
+    const Vector6 d = m.derivative(x, u, q) - m.derivative(x, u);
+    const Vector3 expect = m.mass_matrix(x.head<3>()).llt().solve(q);
+    EXPECT_LT((d.tail<3>() - expect).norm(), 1e-12);
+    EXPECT_EQ(d.head<3>().norm(), 0.0);
+  }
+}
+
 TEST(Model, LinearizationEqualsCentralDifferenceJacobian) {
   for (double c0 : {100.0, 300.0, 500.0}) {
     SegwayParams p;
