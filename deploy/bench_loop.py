@@ -173,8 +173,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
-    ap.add_argument("--variants", default="listener,spin,rk4,pmqos,normal,shm,udp,stress",
-                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, shm, udp, "
+    ap.add_argument("--variants", default="listener,spin,rk4,pmqos,normal,nods,udp,stress",
+                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, nods (data-sharing off), udp, "
                          "stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
     ap.add_argument("--out", required=True)
@@ -187,8 +187,8 @@ def main():
         sys.exit("bench_loop: --rates must be within 10..20000 Hz")
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
-        if v not in ("listener", "spin", "rk4", "pmqos", "normal", "shm", "udp", "stress"):
-            sys.exit(f"bench_loop: unknown variant '{v}' (listener, spin, rk4, pmqos, normal, shm, udp, stress)")
+        if v not in ("listener", "spin", "rk4", "pmqos", "normal", "nods", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (listener, spin, rk4, pmqos, normal, nods, udp, stress)")
     rt = a.rt_priority
     if not rt_permitted(rt):
         log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
@@ -252,8 +252,8 @@ def main():
         plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
     if "normal" in variants and rt > 0:
         plan.append(("normal_priority", 1000, 0, a.qos_profile, [], False))
-    if "shm" in variants:
-        plan.append(("shm_no_data_sharing", 1000, rt, a.qos_profile, ["dds.data_sharing=false"], False))
+    if "nods" in variants:
+        plan.append(("no_data_sharing", 1000, rt, a.qos_profile, ["dds.data_sharing=false"], False))
     if "udp" in variants and a.qos_profile != "udp":
         plan.append(("udp_transport", 1000, rt, "udp", [], False))
     if "stress" in variants:

@@ -1,5 +1,9 @@
 #include "plant_node.h"
 
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -37,6 +41,8 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       : CountingReaderListener(dds::kCommandTopic, sink), node_(node) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
+    static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
+    thread_tid.store(tid, std::memory_order_relaxed);  // the thread that delivers commands (tests watch it)
     dds::fdds::SampleInfo info;
     while (reader->read_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -84,7 +90,12 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
 
   PlantNode& node_;
   msg::VoltageCommand sample_{};
+
+ public:
+  std::atomic<int> thread_tid{0};
 };
+
+int PlantNode::command_thread_tid() const noexcept { return command_listener_->thread_tid.load(std::memory_order_relaxed); }
 
 class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  public:

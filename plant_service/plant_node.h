@@ -73,6 +73,9 @@ class PlantNode {
   /// The run's summary as JSON text (after run()): the common fields (service/outcome.h),
   /// then the plant's. Fields measured by the loop are null when the loop never ran.
   std::string summary_json() const;
+  /// The kernel id of the thread that last delivered commands to the gate (0: none yet): the
+  /// command half of the control path, for the allocation tests.
+  int command_thread_tid() const noexcept;
 
  private:
   class CommandListener;

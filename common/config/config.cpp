@@ -596,8 +596,8 @@ const std::vector<Key>& keys() {
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
       text("dds.profile", cfg(&C::dds, &D::profile), "QoS/transport profile family in qos_file"),
       boolean("dds.data_sharing", cfg(&C::dds, &D::data_sharing),
-              "false: data-sharing off on every endpoint, so data takes the family's transport (shared memory "
-              "for default, UDP for udp); docs/performance.md compares them"),
+              "false: data-sharing off on every endpoint, so data takes the family's transport (UDP: on "
+              "loopback for default, as configured for udp); docs/performance.md compares them"),
       ipv4("dds.address", cfg(&C::dds, &D::address),
            "this host's address: the profile's UDP transports bind to it and announce it (empty: the profile's, "
            "127.0.0.1 for udp; docs/deployment.md)"),

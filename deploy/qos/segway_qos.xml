@@ -28,15 +28,25 @@
         <transport_id>segway_udp</transport_id>
         <type>UDPv4</type>
         <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+        <!-- Initial announcements go to the ports of participant ids 0..31 on each peer (the
+             default 4 is too few for a host with the services, a standby, a driver, tools and
+             tests: two participants with ids of 4 or more never found each other once the
+             shared-memory transport, which discovered them too, left the default family). -->
+        <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
     </transport_descriptors>
 
-    <!-- ===== family 'default': one host: data-sharing, shared memory, UDP ===== -->
+    <!-- ===== family 'default': one host: data-sharing, UDP on loopback ===== -->
     <participant profile_name="default.participant">
       <rtps>
         <name>segway</name>
-        <!-- One host. Data goes by shared memory (data-sharing on top where QoS allow);
-             discovery (metatraffic) goes over UDP on the loopback interface only: with
+        <!-- One host. Data goes by data-sharing where QoS allow (the states, the safety
+             status, the setpoint), else by UDP on loopback (the commands: their readers
+             take no data-sharing, see default.command.reader). No shared-memory transport:
+             in Fast DDS 2.9.1 its receive thread allocates once per sample (measured: ~1000
+             a second on the plant's command thread whenever the commands came that way,
+             0 over UDP), and the commands are the control path.
+             Discovery (metatraffic) goes over UDP on the loopback interface only: with
              discovery on shared memory a restarted process waited about a second for the
              port a killed one left behind, over loopback UDP it is found in ~25 ms
              (docs/faults.md). Nothing leaves this host. -->
@@ -62,7 +72,7 @@
           </metatrafficUnicastLocatorList>
         </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
-        <userTransports><transport_id>segway_shm</transport_id><transport_id>segway_udp</transport_id></userTransports>
+        <userTransports><transport_id>segway_udp</transport_id></userTransports>
       </rtps>
     </participant>
     <data_writer profile_name="default.state.writer">
@@ -128,9 +138,9 @@
              it crashes the reading process (SIGSEGV in DataSharingListener::process_new_data;
              found by deploy/soak.sh: a 10 kHz burst flood from a second host process killed the
              plant at its 2nd flood of 2, 2 floods of 3 in the soak; with this off, 12 of 12
-             survived). Commands come by the shared-memory transport instead: measured 118 -> 160
-             us p50 round trip (docs/faults.md). The segway/command writers keep it on: a reader
-             that does not take it is served by the transport. -->
+             survived). Commands come by UDP on loopback instead (docs/faults.md has the cost).
+             The segway/command writers keep it on: a reader that does not take it is served
+             by the transport. -->
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>

@@ -372,11 +372,12 @@ TEST(ControlPath, ControllerWaitSetThreadAllocatesNothing) { expect_control_thre
 
 TEST(ControlPath, ControllerListenerThreadAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 96); }
 
-TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
-  // The real PlantNode (SUNDIALS backend) and ControllerNode in this process, over shared
-  // memory. Allocations of the plant's loop thread are counted in the middle of the run.
+namespace {
+/// The real PlantNode (SUNDIALS backend) and ControllerNode in this process, over shared
+/// memory; the allocations of one of the plant's threads counted from 1 s to 2 s after start.
+void expect_plant_thread_allocates_nothing(bool command_thread, int domain) {
   no_intraprocess_shortcut();
-  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=94"});
+  auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)});
   const SegwayModel model(cfg.plant);
   const auto law_ptr = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
   const ControlLaw& law = *law_ptr;
@@ -394,16 +395,31 @@ TEST(ControlPath, PlantLoopThreadAllocatesNothing) {
   });
   // Matching takes ~0.3 s, then the loop starts; count from 1.0 s to 2.0 s after start.
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  test::watch_thread(loop_tid.load());
+  const int tid = command_thread ? node.command_thread_tid() : loop_tid.load();
+  ASSERT_NE(tid, 0) << "no command delivered yet";
+  test::watch_thread(tid);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   test::stop_watching();
   const std::size_t allocations = test::watched_allocations();
   loop.join();
   EXPECT_EQ(rc, 0);
-  std::cout << "plant loop thread: " << allocations << " allocations in 1 s of the 1 kHz loop\n";
+  // Where the thread waits says which transport delivered (UDP: __skb_wait_for_more_packets).
+  std::string wchan;
+  std::getline(std::ifstream("/proc/self/task/" + std::to_string(tid) + "/wchan"), wchan);
+  std::cout << (command_thread ? "plant command thread " : "plant loop thread ") << tid << " (waits in " << wchan
+            << "): " << allocations
+            << " allocations in 1 s of the 1 kHz loop\n";
   EXPECT_EQ(allocations, 0u);
   EXPECT_GT(controller.counters().commands.load(), 1500u) << "the loop really ran";
 }
+}  // namespace
+
+TEST(ControlPath, PlantLoopThreadAllocatesNothing) { expect_plant_thread_allocates_nothing(false, 94); }
+
+// The commands reach the gate on the UDP receive thread (the command readers take no
+// data-sharing and the default family has no shared-memory transport, whose receive thread
+// allocated once per command: docs/faults.md): the command half of the control path.
+TEST(ControlPath, PlantCommandThreadAllocatesNothing) { expect_plant_thread_allocates_nothing(true, 175); }
 
 // The rider online adds the fit and the scheduled law to every state: still nothing allocated.
 TEST(ControlPath, ControllerWithTheRiderOnlineAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 99, true); }
