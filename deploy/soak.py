@@ -14,6 +14,8 @@ import time
 
 here = os.path.dirname(os.path.abspath(__file__))
 root = os.path.dirname(here)
+sys.path.insert(0, here)
+from summarize import load  # noqa: E402  (a summary file, or None when absent or not JSON)
 
 # The fault table: what each kind does, how often it is drawn (weight). A kind that restarts a
 # process restarts it after a pause; a kill of one controller is never injected while the other
@@ -29,8 +31,15 @@ KINDS = {
     "push": ("a torque pulse on the rider (the plant's signalled push, SIGUSR1)", 3),
     "cpu_hog": ("stress-ng: one CPU hog at normal priority for 3-8 s", 2),
     "link_down": ("--hosts netns only: the controllers' host's link down for 200 ms", 2),
+    "corrupt_burst": ("--plant serial only: 3 SENSOR frames in a row corrupted (the board emulator's SIGUSR1; below "
+                      "the bridge's frame timeout of 5 periods)", 2),
+    "board_disconnect": ("--plant serial only: SIGKILL the board emulator (the machine is gone: a backend fault, "
+                         "an expected SAFE_STOP), then a new board, a new plant run and the operator's reset", 1),
 }
 CONTROLLER_FAULTS = ("stop_primary", "stop_backup", "kill_primary", "kill_backup", "link_down")
+# The board emulator's faults take the plant with them: not while a plant or board fault is
+# in progress, and no plant restart during one.
+PLANT_FAULTS = ("plant_restart", "board_disconnect")
 PUSH_SCENARIO = "push:torque=30,ms=100,link=2"
 
 
@@ -143,7 +152,10 @@ def parse():
     ap.add_argument("--rate", type=float, default=1000.0, help="loop rate [Hz] (loop.period_us = 1e6/rate)")
     ap.add_argument("--mean-interval", type=float, default=30.0, help="mean time between faults [s]")
     ap.add_argument("--kinds", default=None,
-                    help="the fault kinds to draw from, comma-separated (default: all that apply to --hosts)")
+                    help="the fault kinds to draw from, comma-separated (default: all that apply to --hosts and --plant)")
+    ap.add_argument("--plant", choices=["simulated", "serial"], default="simulated",
+                    help="simulated: segway-plant integrates the model (adds push); serial: the plant is the bridge to "
+                    "the board emulator on a pty (adds corrupt_burst and board_disconnect)")
     ap.add_argument("--hosts", choices=["local", "netns"], default="local",
                     help="local: every service on loopback (the default QoS family); netns: each in its own network "
                     "namespace over UDP (deploy/hosts.sh, root), which adds link_down")
@@ -160,15 +172,17 @@ def parse():
         ap.error("--rate must be in [10, 10000] Hz")
     if a.mean_interval < 1:
         ap.error("--mean-interval must be >= 1 s")
-    applicable = [k for k in KINDS if a.hosts == "netns" or k != "link_down"]
+    only = {"link_down": a.hosts == "netns", "push": a.plant == "simulated",
+            "corrupt_burst": a.plant == "serial", "board_disconnect": a.plant == "serial"}
+    applicable = [k for k in KINDS if only.get(k, True)]
     kinds = [k for k in (a.kinds or ",".join(applicable)).split(",") if k]
     bad = [k for k in kinds if k not in applicable]
     if bad or not kinds:
-        ap.error(f"--kinds: unknown or not with --hosts {a.hosts}: {','.join(bad) or '(none)'}; "
+        ap.error(f"--kinds: unknown or not with --hosts {a.hosts} --plant {a.plant}: {','.join(bad) or '(none)'}; "
                  f"known: {','.join(applicable)}")
     a.kinds = kinds
     for exe in ("plant_service/segway-plant", "controller_service/segway-controller", "supervisor/segway-supervisor",
-                "tools/segway_flood/segway-flood"):
+                "tools/segway_flood/segway-flood") + (("tools/segway_board_sim/segway-board-sim",) if a.plant == "serial" else ()):
         if not os.access(os.path.join(a.bin, exe), os.X_OK):
             ap.error(f"{os.path.join(a.bin, exe)} is missing: build first (deploy/build.sh) or give --bin")
     if a.rt_priority is None:
@@ -218,13 +232,17 @@ class Soak:
                 "simulation.initial_state.omega0=0"]
         cmd = [os.path.join(here, "launch.sh"), "start", a.out, "--standby", "--domain", str(a.domain),
                "--bin", a.bin, "--rt-priority", str(a.rt_priority), "--duration", "0",
-               "--plant-args", f"--scenario {PUSH_SCENARIO}", "--hosts", a.hosts, "--"]
+               "--hosts", a.hosts, "--plant", a.plant]
+        if a.plant == "simulated":
+            cmd += ["--plant-args", f"--scenario {PUSH_SCENARIO}"]
+        cmd += ["--"]
         for s in sets:
             cmd += ["--set", s]
         cmd += ["--log-level", a.log_level]
         log(f"starting the loop in {a.out} (rate {a.rate:g} Hz, hot standby, domain {a.domain})")
         subprocess.run(cmd, check=True)
-        self.svc = {n: Service(a.out, n) for n in ("supervisor", "controller", "controller-backup", "plant")}
+        names = ["supervisor", "controller", "controller-backup", "plant"] + (["board-sim"] if a.plant == "serial" else [])
+        self.svc = {n: Service(a.out, n) for n in names}
         self.t0 = mono()
 
     def down(self, name):
@@ -238,6 +256,8 @@ class Soak:
         busy = any(r["kind"] in CONTROLLER_FAULTS and r["end_s"] is None for r in self.faults)
         if kind in CONTROLLER_FAULTS and busy:
             return None  # one controller fault at a time: the pair tolerates one
+        if kind in PLANT_FAULTS and any(r["kind"] in PLANT_FAULTS and r["end_s"] is None for r in self.faults):
+            return None
         if kind in ("stop_primary", "stop_backup"):
             name = "controller" if kind == "stop_primary" else "controller-backup"
             s[name].signal(signal.SIGSTOP)
@@ -287,6 +307,32 @@ class Soak:
             rec["duration_s"] = 0.2
             self.later(0.2, lambda: (subprocess.run(["ip", "-n", bridge, "link", "set", "ctl", "up"], check=True),
                                      self.end(rec)))
+        elif kind == "corrupt_burst":
+            s["board-sim"].signal(signal.SIGUSR1)
+            rec["duration_s"] = 0.05
+            self.end(rec)
+        elif kind == "board_disconnect":
+            # The board (and its physics) is gone: the bridge must see it at once (a backend
+            # fault, exit 3) and the supervisor stop the loop. Then a new board, a new plant run
+            # once the pty is there, and the operator's reset of the latch (SIGUSR1).
+            s["board-sim"].signal(signal.SIGKILL)
+            s["board-sim"].wait(5)
+            rec["plant_exited"] = s["plant"].wait(5)
+            s["plant"].stop()  # in case it did not
+            rec["expected_safe_stop"] = True
+            tty = os.path.join(self.a.out, "board.tty")
+            try:
+                os.remove(tty)
+            except OSError:
+                pass
+            s["board-sim"].restart()
+            for _ in range(100):
+                if os.path.exists(tty):
+                    break
+                time.sleep(0.05)
+            s["plant"].restart()
+            rec["duration_s"] = None
+            self.later(2.0, lambda: (s["supervisor"].signal(signal.SIGUSR1), self.end(rec)))
         elif kind == "cpu_hog":
             proc = subprocess.Popen(["stress-ng", "--cpu", "1", "--timeout", f"{p['hog_s']:.1f}s", "--quiet"],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -322,6 +368,7 @@ class Soak:
                 if rec is None:
                     self.faults.append({"t_s": round(now, 3), "kind": kind, "skipped": True, "end_s": round(now, 3),
                                         "why": "another controller fault in progress" if kind in CONTROLLER_FAULTS
+                                        else "a plant fault in progress" if kind in PLANT_FAULTS
                                         else "the supervisor was down"})
                 else:
                     self.faults.append(rec)
@@ -359,14 +406,6 @@ class Soak:
                 pass
 
 
-def load(path):
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
-
-
 def events(path):
     out = []
     try:
@@ -398,6 +437,9 @@ def analyse(soak):
              "max_abs_phi1_deg": s.get("max_abs_phi1_deg"), "plant_epoch": s.get("plant_epoch"),
              "controller_switches": s.get("controller_switches"),
              "controller_switch_events": sum(1 for e in evs if e.get("event") == "controller_switch")}
+        life_end = life["end_ns"] if life["end_ns"] is not None else mono()
+        r["board_gone"] = any(f["kind"] == "board_disconnect" and not f.get("skipped") and
+                              life["start_ns"] <= t0 + f["t_s"] * 1e9 <= life_end for f in soak.faults)
         p = r["periods"] or {}
         parts = sum(p.get(k, 0) for k in ("answered", "late", "held", "stale", "safe_stop"))
         r["accounted"] = bool(p) and parts == p.get("decided") and \
@@ -460,12 +502,22 @@ def analyse(soak):
                     v[key + "_monotone"] = monotone
             resources[name].append(v)
     # SAFE_STOPs: from the supervisors' summaries, every generation.
+    # SAFE_STOPs: every supervisor's mode changes to SAFE_STOP, on the soak's clock; one is
+    # expected for each board disconnect (within 5 s of it), any other is not.
     sup = soak.svc["supervisor"]
     safe_stops = []
+    disconnects = [f["t_s"] for f in soak.faults if f["kind"] == "board_disconnect" and not f.get("skipped")]
     for life in sup.lives:
-        s = load(sup.files(life["gen"])["summary"]) or {}
-        if s.get("safe_stop"):
-            safe_stops.append({"gen": life["gen"], "reason": s.get("safe_stop_reason")})
+        for e in events(sup.files(life["gen"])["events"]):
+            if e.get("event") == "mode_change" and e.get("to") == "SAFE_STOP":
+                t_s = (e["mono_ns"] - t0) * 1e-9
+                expected = any(0 <= t_s - d <= 5.0 for d in disconnects)
+                safe_stops.append({"gen": life["gen"], "t_s": round(t_s, 3), "reason": e.get("reason"),
+                                   "expected": expected})
+    for d in disconnects:
+        if not any(x["expected"] and 0 <= x["t_s"] - d <= 5.0 for x in safe_stops):
+            safe_stops.append({"gen": None, "t_s": d, "reason": "a board disconnect the supervisor did not stop",
+                               "expected": False})
     return runs, series, resources, safe_stops
 
 
@@ -474,7 +526,8 @@ def verdict(soak, runs, resources, safe_stops):
     for r in runs:
         if r["fell"]:
             bad.append(f"plant run {r['gen']} fell")
-        if r["outcome"] not in ("stabilized", "stopped", "unsettled") and r["outcome"] is not None:
+        ok = ("stabilized", "stopped", "unsettled") + (("backend_fault",) if r.get("board_gone") else ())
+        if r["outcome"] not in ok and r["outcome"] is not None:
             bad.append(f"plant run {r['gen']} ended {r['outcome']}")
         if r["outcome"] is None:
             bad.append(f"plant run {r['gen']} left no summary")
@@ -486,8 +539,9 @@ def verdict(soak, runs, resources, safe_stops):
     epochs = [r["plant_epoch"] for r in runs]
     if len(set(epochs)) != len(epochs):
         bad.append("two plant runs announced the same epoch")
-    for s in safe_stops:  # none of the fault kinds is one the loop may not survive
-        bad.append(f"unexpected SAFE_STOP (supervisor {s['gen']}): {s['reason']}")
+    for s in safe_stops:  # only a board disconnect is one the loop may not ride through
+        if not s["expected"]:
+            bad.append(f"unexpected SAFE_STOP at {s['t_s']} s (supervisor {s['gen']}): {s['reason']}")
     for f in soak.faults:
         if not f.get("skipped") and not f.get("held"):
             bad.append(f"fault {f['kind']} at {f['t_s']} s was not held (extra tilt {f.get('extra_tilt_deg')}, "
@@ -520,12 +574,12 @@ def plot(soak, series, resources, path):
             alpha=0.7, label="|phi2| (rider)")
     colors = {"stop_primary": "C0", "stop_backup": "C1", "kill_primary": "C3", "kill_backup": "C4",
               "supervisor_restart": "C5", "plant_restart": "k", "flood": "C6", "push": "C2", "cpu_hog": "C7",
-              "link_down": "C8"}
+              "link_down": "C8", "corrupt_burst": "C9", "board_disconnect": "m"}
     seen = set()
     for f in soak.faults:
         if f.get("skipped"):
             continue
-        ax.axvline(f["t_s"] / 60, color=colors[f["kind"]], lw=0.8, alpha=0.6,
+        ax.axvline(f["t_s"] / 60, color=colors.get(f["kind"], "grey"), lw=0.8, alpha=0.6,
                    label=f["kind"] if f["kind"] not in seen else None)
         seen.add(f["kind"])
     ax.set_ylabel("tilt [deg]")
@@ -581,8 +635,8 @@ def main():
     totals["garbage_rejected"] = sum(totals["commands_rejected"].get(k, 0)
                                      for k in ("non_finite", "out_of_range", "unknown_controller", "unknown_state"))
     totals["pushes_applied"] = sum(r["pushes"] or 0 for r in runs)
-    totals["safe_stops_expected"] = 0
-    totals["safe_stops_unexpected"] = len(safe_stops)
+    totals["safe_stops_expected"] = sum(1 for x in safe_stops if x["expected"])
+    totals["safe_stops_unexpected"] = sum(1 for x in safe_stops if not x["expected"])
     bad = verdict(soak, runs, resources, safe_stops)
     injected = [f for f in soak.faults if not f.get("skipped")]
     result = {"minutes": a.minutes, "rate_hz": a.rate, "seed": a.seed, "mean_interval_s": a.mean_interval,

@@ -13,7 +13,9 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -38,6 +40,9 @@ namespace {
 
 using namespace segway;
 using namespace segway::hw;
+
+/// SIGUSR1s received: each starts a burst of corrupted SENSOR frames (--corrupt-burst).
+std::atomic<std::uint32_t> g_bursts_requested{0};
 
 /// A number >= 0, with a refusal that reads well ("--imu-noise: must be a number >= 0 (got -1)").
 CLI::Validator non_negative() {
@@ -65,6 +70,7 @@ struct SimOptions {
   std::int64_t delay_us = 0;
   double drop_rate = 0;
   double corrupt_rate = 0;
+  std::uint32_t corrupt_burst = 3;  ///< SENSOR frames corrupted after each SIGUSR1
   int watchdog_ms = 20;
   int protocol_version = kProtocolVersion;
   std::uint64_t seed = 1;
@@ -151,6 +157,7 @@ struct Counters {
   std::uint64_t watchdog_trips = 0, host_disconnects = 0;
   std::uint64_t tx_bytes_unsent = 0, tx_short_writes = 0;
   std::uint64_t overruns = 0, solver_failures = 0;
+  std::uint64_t bursts = 0;  ///< corrupt bursts started (SIGUSR1)
 };
 
 class BoardSim {
@@ -224,6 +231,7 @@ class BoardSim {
     kv("frames_sent", c_.frames_sent);
     kv("frames_dropped", c_.frames_dropped);
     kv("frames_corrupted", c_.frames_corrupted);
+    kv("corrupt_bursts", c_.bursts);
     kv("commands_received", c_.commands_received);
     kv("commands_ignored", c_.commands_ignored);
     kv("commands_overflow", c_.commands_overflow);
@@ -335,7 +343,15 @@ class BoardSim {
       ++c_.frames_dropped;  // its seq is spent: the host sees the gap
       return;
     }
-    if (lossy && o_.corrupt_rate > 0 && uniform_(rng_) < o_.corrupt_rate) {
+    const std::uint32_t bursts = g_bursts_requested.load(std::memory_order_relaxed);
+    if (bursts != bursts_seen_) {  // a SIGUSR1: the next corrupt_burst SENSOR frames
+      bursts_seen_ = bursts;
+      burst_left_ = o_.corrupt_burst;
+      ++c_.bursts;
+    }
+    const bool in_burst = lossy && burst_left_ > 0;
+    if (in_burst) --burst_left_;
+    if (in_burst || (lossy && o_.corrupt_rate > 0 && uniform_(rng_) < o_.corrupt_rate)) {
       std::uniform_int_distribution<std::size_t> at(0, n - 1);
       std::uniform_int_distribution<int> x(1, 255);
       packet[at(rng_)] ^= static_cast<std::uint8_t>(x(rng_));
@@ -534,6 +550,7 @@ class BoardSim {
   FrameDecoder decoder_;
   SeqCounter tx_seq_;
   Counters c_;
+  std::uint32_t bursts_seen_ = 0, burst_left_ = 0;
 
   std::int64_t default_period_ns_;
   std::int64_t period_ns_ = 0;
@@ -591,6 +608,11 @@ int main(int argc, char** argv) {
   app.add_option("--corrupt-rate", o.corrupt_rate,
                  "probability that a SENSOR frame gets one byte changed after its CRC was computed")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--corrupt-burst", o.corrupt_burst,
+                 "on each SIGUSR1, this many SENSOR frames in a row get one byte changed after their CRC (a burst of "
+                 "line noise, for fault runs); below plant.serial.frame_timeout_periods the loop rides through it, "
+                 "at or above it the bridge ends on a backend fault, as it must")
+      ->check(CLI::Range(1u, 100000u))->capture_default_str();
   app.add_option("--watchdog-ms", o.watchdog_ms, "command watchdog when the HELLO asks for 0 [ms]")
       ->check(CLI::Range(1, 65535))->capture_default_str();
   app.add_option("--protocol-version", o.protocol_version, "the protocol version this board speaks")
@@ -611,6 +633,13 @@ int main(int argc, char** argv) {
           throw std::invalid_argument("--delay-us: must be shorter than --watchdog-ms");
       });
   service::install_signal_handlers();
+  {
+    struct sigaction sa {};
+    sa.sa_handler = [](int) { g_bursts_requested.fetch_add(1, std::memory_order_relaxed); };
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;
+    sigaction(SIGUSR1, &sa, nullptr);
+  }
   int rc = service::kExitFailure;
   try {
     logging::EventLog events("board-sim", so.events_file);
