@@ -16,22 +16,27 @@ double number(const std::string& key, const std::string& value, const std::strin
     throw std::invalid_argument("--scenario '" + text + "': " + key + "=" + value + " is not a number");
   return v;
 }
-}  // namespace
 
-namespace {
+/// The pieces of `text` between the separators (an empty text is one empty piece).
+std::vector<std::string> split(const std::string& text, char separator) {
+  std::vector<std::string> out;
+  std::size_t at = 0;
+  for (auto next = text.find(separator); next != std::string::npos; next = text.find(separator, at)) {
+    out.push_back(text.substr(at, next - at));
+    at = next + 1;
+  }
+  out.push_back(text.substr(at));
+  return out;
+}
+
 /// key=value items of one scenario item after its "kind:".
 std::vector<std::pair<std::string, std::string>> items(const std::string& rest, const std::string& text) {
   std::vector<std::pair<std::string, std::string>> out;
-  std::size_t at = 0;
-  while (at <= rest.size()) {
-    const auto comma = rest.find(',', at);
-    const std::string item = rest.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
+  for (const std::string& item : split(rest, ',')) {
     const auto eq = item.find('=');
     if (eq == std::string::npos)
       throw std::invalid_argument("--scenario '" + text + "': '" + item + "' is not key=value");
     out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
-    if (comma == std::string::npos) break;
-    at = comma + 1;
   }
   return out;
 }
@@ -94,10 +99,7 @@ PlantScenario parse_scenario(const std::string& text) {
   PlantScenario s;
   s.text = text;
   if (text.empty()) return s;
-  std::size_t at = 0;
-  while (at <= text.size()) {
-    const auto semi = text.find(';', at);
-    const std::string one = text.substr(at, semi == std::string::npos ? std::string::npos : semi - at);
+  for (const std::string& one : split(text, ';')) {
     const auto colon = one.find(':');
     const std::string kind = one.substr(0, colon);
     if (kind != "rider" && kind != "push")
@@ -124,8 +126,6 @@ PlantScenario parse_scenario(const std::string& text) {
         s.pushes.push_back(p);
       }
     }
-    if (semi == std::string::npos) break;
-    at = semi + 1;
   }
   std::sort(s.pushes.begin(), s.pushes.end(), [](const Push& a, const Push& b) { return a.t < b.t; });
   return s;
