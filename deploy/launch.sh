@@ -16,7 +16,8 @@
 #          --plant serial   the plant is the serial bridge to a motor board: starts the board
 #                           emulator segway-board-sim on a pty (RUN_DIR/board.tty) and runs
 #                           segway-plant --backend serial against it (docs/hardware.md); it
-#                           writes board-sim.{pid,log,jsonl,json}
+#                           writes board-sim.{pid,log,jsonl,json}. With --rt-priority P the
+#                           emulator (the machine) runs at SCHED_FIFO P+2, above the loop threads
 #          --board-args "ARGS"  extra options for segway-board-sim (imperfections, faults)
 #          --plant-args "ARGS"  extra options for segway-plant only (e.g. --scenario, --plant-set)
 #          --drive PROFILE  also start segway-drive --profile PROFILE ("t:v,..." [s:m/s]) once the
@@ -153,10 +154,15 @@ case "$plant" in
   simulated) ;;
   serial)
     # The board first: it creates the pty the bridge opens. Same config (model, initial
-    # state, period); the emulator is the machine, so it runs at the loop's priority too.
+    # state, period). The emulator is the machine, whose physics and sensor frames are never
+    # late on account of the host: it runs above every service's threads (the loop's are at
+    # rt + 1). At the services' priority a controller starting up on the same core held its
+    # frames off for 5 ms, which the bridge rightly calls a dead board (the serial soak).
+    board_launcher=()
+    [ ${#launcher[@]} -gt 0 ] && board_launcher=(chrt -f $((rt + 2)))
     rm -f "$run/board.tty"
     # shellcheck disable=SC2086  # board_args is a list of options
-    "${launcher[@]}" "$bin/tools/segway_board_sim/segway-board-sim" --config "$config" "${extra[@]}" \
+    "${board_launcher[@]}" "$bin/tools/segway_board_sim/segway-board-sim" --config "$config" "${extra[@]}" \
       --link "$run/board.tty" --events "$run/board-sim.jsonl" --summary "$run/board-sim.json" $board_args \
       >"$run/board-sim.log" 2>&1 &
     echo $! >"$run/board-sim.pid"

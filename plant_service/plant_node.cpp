@@ -119,8 +119,12 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
       } else if (change == LatchChange::kCleared) {
         emit("safe_stop_cleared", R"("reset_count":%llu)", static_cast<unsigned long long>(sample_.reset_count()));
       }
+      status_seen.store(true, std::memory_order_release);  // after the latch has it
     }
   }
+
+  /// A first status has reached the latch: the loop knows whether it starts under SAFE_STOP.
+  std::atomic<bool> status_seen{false};
 
  private:
   PlantNode& node_;
@@ -181,7 +185,10 @@ bool PlantNode::wait_for_peers() {
   auto ready = [&] {
     const bool controller = !options_.wait_for_controller ||
                             (command_listener_->counters.matched.load() > 0 && state_listener_->counters.matched.load() > 0);
-    const bool supervisor = !options_.wait_for_supervisor || safety_listener_->counters.matched.load() > 0;
+    // Its first status, not only the match: a plant that starts while the supervisor holds a
+    // SAFE_STOP (a new plant run after a backend fault) must not drive a single period.
+    const bool supervisor = !options_.wait_for_supervisor || (safety_listener_->counters.matched.load() > 0 &&
+                                                              safety_listener_->status_seen.load(std::memory_order_acquire));
     return controller && supervisor;
   };
   while (!ready()) {
@@ -193,7 +200,10 @@ bool PlantNode::wait_for_peers() {
       const bool controller = !options_.wait_for_controller || (command_listener_->counters.matched.load() > 0 &&
                                                                 state_listener_->counters.matched.load() > 0);
       char why[96];
-      std::snprintf(why, sizeof why, "no %s matched within %d ms", !controller ? "controller" : "supervisor",
+      std::snprintf(why, sizeof why, "no %s within %d ms",
+                    !controller ? "controller matched"
+                    : safety_listener_->counters.matched.load() > 0 ? "status from the matched supervisor"
+                                                                     : "supervisor matched",
                     options_.match_timeout_ms);
       spdlog::error("{}", why);
       result_ = {service::Outcome::kNoPeer, std::string(why) + ": the loop never started"};

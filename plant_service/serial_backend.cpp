@@ -132,8 +132,10 @@ BackendError SerialBackend::activate() {
   board_us_ = 0;
   last_frame_ns_ = timing::monotonic_ns();
   active_ = true;
-  // Arms the driver at 0 V: from here the board's watchdog expects a command every period.
-  return send(hw::Command{0, hw::kCommandEnable, sensor_seq_});
+  // 0 V with the driver off: the first write() arms it (and from then the board's watchdog
+  // expects a command every period). A loop that starts under a latched SAFE_STOP never
+  // writes, so a board on its stand stays there until the operator's reset.
+  return send(hw::Command{0, 0, sensor_seq_});
 }
 
 void SerialBackend::deactivate() noexcept {

@@ -45,9 +45,11 @@ struct SerialLoop : Loop {
 
   std::string tty() const { return path("board.tty"); }
 
-  /// The emulator, at the loop's priority (it is the machine); returns once its pty exists.
+  /// The emulator, above the services' priority (it is the machine: launch.sh runs it so);
+  /// returns once its pty exists.
   bool start_board(const std::vector<std::string>& extra = {}) {
     std::vector<std::string> a = rt_prefix();
+    if (!a.empty()) a.back() = std::to_string(std::stoi(a.back()) + 2);
     a.push_back(SEGWAY_BOARD_SIM_BIN);
     for (std::size_t i = 0; i < common.size(); ++i) {
       if (common[i] == "--domain") {  // the board is no DDS participant
@@ -182,6 +184,55 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("backend fault"), std::string::npos) << sup.dump(2);
   report({"board emulator SIGKILL (pty closed)", true, after_ms, NAN, std::nullopt,
           {{"plant_exit", kExitBackendFault}, {"supervisor", sup["safe_stop_reason"]}}});
+}
+
+// The machine back after the board died: the supervisor still holds its SAFE_STOP, so the new
+// plant run on the new board may not drive a single period. The board stays on its stand (it
+// is released by the first COMMAND with ENABLE) until the operator's reset, and then the loop
+// catches it. Before, the bridge armed the driver at activation: the fresh board was released
+// under the latch, the motor stayed off and the pendulum fell before the reset (the serial soak).
+TEST(Serial, ANewBoardUnderTheLatchedSafeStopStaysOnItsStandUntilTheOperatorResets) {
+  SKIP_UNDER_TSAN();
+  SerialLoop loop("serial_board_replaced", 89, kNearUpright);
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
+  sleep_ms(1500);
+  loop.board->signal(SIGKILL);
+  EXPECT_EQ(loop.plant->wait(10), kExitBackendFault) << loop.log("plant");
+  loop.board->wait(5);
+  sleep_ms(300);  // the supervisor latches SAFE_STOP on the flagged last state
+  bool latched = false;
+  for (const auto& e : loop.events("supervisor")) latched |= e["event"] == "mode_change" && e["to"] == "SAFE_STOP";
+  ASSERT_TRUE(latched) << loop.log("supervisor");
+  // The first machine's files aside; the new board and plant run write their own.
+  for (const char* f : {"board-sim.jsonl", "board-sim.json", "board-sim.log", "plant.jsonl", "plant.json", "plant.log",
+                        "telemetry.csv"})
+    if (fs::exists(loop.path(f))) fs::rename(loop.path(f), loop.path(std::string("first.") + f));  // (a killed board leaves no summary)
+  fs::remove(loop.tty());
+
+  ASSERT_TRUE(loop.start_board()) << loop.log("board-sim");
+  loop.start_bridge({"--duration", "9", "--wait-for-supervisor"});
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  sleep_ms(1500);
+  EXPECT_TRUE(loop.read_events_contain("plant", "safe_stop_latched")) << "the new run starts under the latch";
+  EXPECT_EQ(loop.count_events("board-sim", "released"), 0) << "under SAFE_STOP the board stays on its stand";
+  const std::int64_t reset_at = monotonic_ns();
+  loop.supervisor->signal(SIGUSR1);  // the operator's reset
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  stop_rest(loop);
+
+  const json s = loop.summary("plant");
+  expect_upright(s);
+  EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);
+  EXPECT_TRUE(loop.read_events_contain("plant", "safe_stop_cleared")) << loop.log("plant");
+  std::int64_t released_at = -1;
+  for (const auto& e : loop.events("board-sim"))
+    if (e["event"] == "released") released_at = e["mono_ns"].get<std::int64_t>();
+  ASSERT_GE(released_at, 0) << "the reset lets the loop drive: the board is released";
+  EXPECT_GT(released_at, reset_at) << "released by the reset, not before it";
+  EXPECT_GT(s["periods"]["safe_stop"].get<long>(), 0) << "the periods under the latch are counted";
+  report({"a new board after the old one died, under the latched SAFE_STOP", !s["fell"].get<bool>(),
+          double(released_at - reset_at) * 1e-6, NAN, std::nullopt,
+          {{"max_abs_phi1_deg", s["max_abs_phi1_deg"]}, {"safe_stop_periods", s["periods"]["safe_stop"]}}});
 }
 
 TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchronises) {
