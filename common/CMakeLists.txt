@@ -11,6 +11,7 @@ add_library(segway_core
   analysis/lyapunov.cpp
   analysis/basin.cpp
   analysis/envelope.cpp
+  analysis/robustness.cpp
   control/pole_placement.cpp
   control/lqr.cpp
   control/maxdoa.cpp

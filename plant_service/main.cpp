@@ -73,16 +73,8 @@ int main(int argc, char** argv) {
         if ((!plant_sets.empty() || !scenario_text.empty()) && c.plant_io.backend != "simulated")
           throw std::invalid_argument("--plant-set and --scenario change the simulated plant; plant.backend is " +
                                       c.plant_io.backend + " (a board has the physics it has)");
-        for (const std::string& s : plant_sets) {
-          const std::string key = s.substr(0, s.find('='));
-          if (key.rfind("plant.", 0) != 0 || key.rfind("plant.serial.", 0) == 0 || key == "plant.backend")
-            throw std::invalid_argument("--plant-set " + s + ": only the model's plant.* keys (not plant.backend or "
-                                        "plant.serial.*); for anything else use --set");
-        }
         if (!plant_sets.empty()) {
-          std::vector<std::string> all = std_opts.sets;
-          all.insert(all.end(), plant_sets.begin(), plant_sets.end());
-          truth = config::load_config(service::find_config(std_opts.config), all).plant;
+          truth = config::load_plant_overrides(service::find_config(std_opts.config), std_opts.sets, plant_sets);
           (void)SegwayModel(*truth);  // refused here, naming the parameter, rather than in the loop
         }
         scenario = plant::parse_scenario(scenario_text);

@@ -591,6 +591,10 @@ const std::vector<Key>& keys() {
               closed_interval(0, 5000), "ms",
               "beyond margin_safe_stop, SAFE_STOP only if full voltage cannot bring the margin below 0.95 within "
               "this time on the nonlinear model (0: the linear strip alone decides)"),
+      number("supervisor.model_uncertainty", cfg(&C::supervisor, &V::model_uncertainty), closed_interval(0, 0.5), "",
+             "the plant is not its model: beyond margin_safe_stop the full-voltage test also tries the plants at the "
+             "corners of +-this relative error on c_u, c_v, m2 and l, and SAFE_STOP comes only when none recovers "
+             "(0: the config's model alone)"),
 
       integer("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
@@ -886,6 +890,19 @@ SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::s
   } catch (const YAML::Exception& e) {  // e.g. a key that is not a scalar
     throw ConfigError("<file>", std::string("unexpected YAML structure: ") + e.what());
   }
+}
+
+SegwayParams load_plant_overrides(const std::string& path, const std::vector<std::string>& overrides,
+                                  const std::vector<std::string>& plant_overrides) {
+  for (const std::string& s : plant_overrides) {
+    const std::string key = s.substr(0, s.find('='));
+    if (key.rfind("plant.", 0) != 0 || key.rfind("plant.serial.", 0) == 0 || key == "plant.backend")
+      throw std::invalid_argument("--plant-set " + s + ": only the model's plant.* keys (not plant.backend or "
+                                  "plant.serial.*); for anything else use --set");
+  }
+  std::vector<std::string> all = overrides;
+  all.insert(all.end(), plant_overrides.begin(), plant_overrides.end());
+  return load_config(path, all).plant;
 }
 
 SegwayConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {

@@ -54,6 +54,10 @@ struct SupervisorConfig {
   /// Beyond margin_safe_stop, SAFE_STOP only when full voltage cannot bring the margin back
   /// below 0.95 within this time on the nonlinear model (0: the linear strip alone decides).
   int recovery_horizon_ms = 1000;
+  /// The plant is not its model: the full-voltage test also tries the plants at the corners of
+  /// ±this relative error on c_u, c_v, m2 and l, and stops only when none recovers (0: the
+  /// config's model alone).
+  double model_uncertainty = 0.05;
 };
 
 struct DdsConfig {
@@ -155,5 +159,13 @@ SegwayConfig load_config(const std::string& path, const std::vector<std::string>
 
 /// The same from YAML text (for tests and for the --set of the tools).
 SegwayConfig parse_config(const std::string& yaml_text, const std::vector<std::string>& overrides = {});
+
+/// The physics of a plant that differs from the model every service keeps (`--plant-set` of
+/// segway-plant and segway-analysis): the file with `overrides`, then `plant_overrides` on top,
+/// and only its `plant` section. Each plant override must be a model key, `plant.*` but not
+/// `plant.backend` or `plant.serial.*`; another is refused naming it.
+/// @throws std::invalid_argument (a key that is no model key), ConfigError (a bad value)
+SegwayParams load_plant_overrides(const std::string& path, const std::vector<std::string>& overrides,
+                                  const std::vector<std::string>& plant_overrides);
 
 }  // namespace segway::config

@@ -19,6 +19,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "analysis/basin.h"
+#include "analysis/robustness.h"
 #include "analysis/controllability.h"
 #include "analysis/frobenius.h"
 #include "config/config.h"
@@ -45,6 +46,7 @@ struct CommonOptions {
   double c0 = NAN, b0 = NAN, u0 = NAN, c_u = NAN, c_v = NAN;
   double lambda0 = NAN;
   std::string controller;  // empty: the config's controller.law
+  std::vector<std::string> plant_sets;  // --plant-set: the simulated plant's own plant.* (the law keeps the config's)
 
   void add_to(CLI::App* app, bool spring = true) {
     app->add_option("--config", config, segway::service::config_search_help());
@@ -62,7 +64,26 @@ struct CommonOptions {
         ->check(CLI::IsMember({"maxdoa", "lqr", "pole", "pole_placement"}));
     app->add_option("--lambda0", lambda0, "pole placement: all six poles at -lambda0 [1/s] (implies --controller pole)");
   }
+  void add_plant_set(CLI::App* app) {
+    app->add_option("--plant-set", plant_sets,
+                    "simulate a plant that differs from the controller's model: a plant.* key of the plant only "
+                    "(key.path=value, repeatable), e.g. plant.link2.mass=60; the law is designed from the config "
+                    "with --set, as the controller service designs it");
+  }
+  /// The plant simulated: the config's model, or with --plant-set on top (after load()).
+  segway::SegwayParams plant(const segway::config::SegwayConfig& cfg) const {
+    if (plant_sets.empty()) return cfg.plant;
+    segway::SegwayParams p = segway::config::load_plant_overrides(config, load_overrides(), plant_sets);
+    (void)segway::SegwayModel(p);  // refused here, naming the parameter
+    return p;
+  }
   segway::config::SegwayConfig load() const {
+    config = segway::service::find_config(config);  // the file loaded, for tune --write-config too
+    return segway::config::load_config(config, load_overrides());
+  }
+
+ private:
+  std::vector<std::string> load_overrides() const {
     std::vector<std::string> o = sets;
     auto num = [&](const char* key, double v) {
       if (!std::isnan(v)) {
@@ -80,8 +101,7 @@ struct CommonOptions {
     num("controller.pole_placement.lambda0", lambda0);
     if (!controller.empty()) o.push_back("controller.law=" + segway::canonical_law_name(controller));
     else if (!std::isnan(lambda0)) o.push_back("controller.law=pole_placement");  // --lambda0 names pole placement
-    config = segway::service::find_config(config);  // the file loaded, for tune --write-config too
-    return segway::config::load_config(config, o);
+    return o;
   }
 };
 
@@ -333,17 +353,27 @@ struct TransientOptions {
   std::string csv, png;
 };
 
+/// Says on stderr which plant parameters differ from the controller's model (--plant-set).
+void note_mismatch(const char* what, const CommonOptions& c, const segway::SegwayParams& plant) {
+  if (c.plant_sets.empty()) return;
+  std::fprintf(stderr, "%s: the plant simulated differs from the controller's model (--plant-set", what);
+  for (const auto& s : c.plant_sets) std::fprintf(stderr, " %s", s.c_str());
+  std::fprintf(stderr, "): m2 = %g kg, c0 = %g N*m/rad; the law is designed from the config\n", plant.m2, plant.c0);
+}
+
 int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
   auto cfg = c.load();
-  const segway::SegwayModel model(cfg.plant);
+  const segway::SegwayModel model(cfg.plant);  // the controller's model: the law is designed from it
+  const segway::SegwayModel plant(c.plant(cfg));  // the plant simulated (--plant-set: another one)
   cfg.controller.saturate = t.saturate;
   const auto law_ptr = segway::make_control_law(model, cfg.controller);
   const segway::ControlLaw& law = *law_ptr;
+  note_mismatch("transient", c, plant.params());
   const double dt = std::isnan(t.dt) ? cfg.loop.period_us * 1e-6 : t.dt;
   if (!(dt > 0) || !(t.duration > 0) || !(t.output_dt > 0)) throw CLI::ValidationError("--dt/--duration", "must be > 0");
   Vector6 x0;
   x0 << t.phi0 / kDeg, t.phi1 / kDeg, t.phi2 / kDeg, t.omega0, t.omega1, t.omega2;
-  segway::Simulator sim(model, cfg.simulation);
+  segway::Simulator sim(plant, cfg.simulation);
   sim.reset(0.0, x0);
   CsvOut sink(t.csv, t.png);
   std::ostream& out = sink.stream();
@@ -364,7 +394,8 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
   sink.close();
   const Vector6& xf = sim.state();
   std::cerr << "transient: max|u| = " << max_u << " V (u0 = " << cfg.plant.motor.u0 << " V), max|phi1| = "
-            << max_phi1 * kDeg << " deg, final |x| = " << xf.norm()
+            << max_phi1 * kDeg << " deg, final phi1 = " << xf[1] * kDeg << " deg, phi2 = " << xf[2] * kDeg
+            << " deg, u = " << law.voltage(xf) << " V, final |x| = " << xf.norm()
             << (status == segway::StepStatus::kOk ? "" : " (solver failure)") << "\n";
   if (!t.png.empty()) run_plot("transient", sink.path(), t.png);
   return status == segway::StepStatus::kOk ? 0 : 1;
@@ -446,16 +477,16 @@ segway::BasinGrid make_grid(const segway::ControllabilityRegion& region, const D
 }
 
 /// Progress on stderr: a live line on a terminal, a line per 10% otherwise.
-segway::Progress progress_line(std::string what) {
+segway::Progress progress_line(std::string what, std::string unit = "points") {
   const bool tty = isatty(STDERR_FILENO);
   auto last_decile = std::make_shared<int>(-1);
   return [=](int done, int total) {
     const int pct = 100 * done / total;
     if (tty) {
-      std::fprintf(stderr, "\r%s: %d/%d points (%d%%)%s", what.c_str(), done, total, pct, done == total ? "\n" : "");
+      std::fprintf(stderr, "\r%s: %d/%d %s (%d%%)%s", what.c_str(), done, total, unit.c_str(), pct, done == total ? "\n" : "");
     } else if (pct / 10 != *last_decile) {
       *last_decile = pct / 10;
-      std::fprintf(stderr, "%s: %d/%d points (%d%%)\n", what.c_str(), done, total, pct);
+      std::fprintf(stderr, "%s: %d/%d %s (%d%%)\n", what.c_str(), done, total, unit.c_str(), pct);
     }
   };
 }
@@ -520,13 +551,17 @@ segway::DomainMap compute_domain_for(const segway::SegwayModel& model, const seg
 
 int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   auto cfg = c.load();
-  const segway::SegwayModel model(cfg.plant);
+  const segway::SegwayModel design(cfg.plant);  // the controller's model: the law is designed from it
+  const segway::SegwayModel model(c.plant(cfg));  // the plant simulated, whose region and domain these are
+  if (!c.plant_sets.empty() && d.speed != 0)
+    throw CLI::ValidationError("--plant-set", "not with --speed: the steady motion is the plant's own");
+  note_mismatch("doa", c, model.params());
   const auto rest = region_of(model);
   const segway::SteadyMotion motion = segway::steady_motion(cfg.plant, d.speed);
   // At speed: deviations from the steady motion, the region seen from it, the law tracking it.
   const auto region = d.speed != 0 ? rest.seen_from(motion) : rest;
   cfg.controller.saturate = true;
-  const auto law = tracking_law(model, cfg.controller, motion);
+  const auto law = tracking_law(design, cfg.controller, motion);
   const segway::BasinGrid g = make_grid(rest, d);  // the window at rest holds the region at every speed
   const auto map = segway::compute_basin(model, *law, region, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
   CsvOut sink(d.csv, d.png);
@@ -536,7 +571,7 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
     out << p.phi1 * kDeg << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
   sink.close();
-  std::printf("law: %s\n", segway::describe_law(model, cfg.controller).c_str());
+  std::printf("law: %s\n", segway::describe_law(design, cfg.controller).c_str());
   if (region.modes == 1)
     std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n",
                 region.unstable_eigenvalues[0].real(), region.limit_angle * kDeg, region.limit_rate);
@@ -1101,6 +1136,96 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   }
   return 0;
 }
+struct RobustnessCliOptions {
+  double box = 0.05;
+  DoaOptions grid = grid_options("41x41");
+  bool no_basin = false;
+  double duration = 15;
+  std::string csv, json_file;
+};
+
+/// The law of the config (designed on its model) on every corner of a box of relative errors.
+int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
+  auto cfg = c.load();
+  const segway::SegwayModel model(cfg.plant);
+  cfg.controller.saturate = true;
+  const auto law = segway::make_control_law(model, cfg.controller);
+  segway::RobustnessOptions ro;
+  ro.fraction = o.box;
+  ro.period = cfg.loop.period_us * 1e-6;
+  ro.duration = o.duration;
+  ro.basin = !o.no_basin;
+  const auto region = region_of(model);
+  ro.grid = make_grid(region, o.grid);
+  if (!(o.box > 0 && o.box < 1)) throw CLI::ValidationError("--box", "a fraction in (0, 1), e.g. 0.05 for +-5 %");
+  const auto& params = segway::default_box_parameters();
+  std::fprintf(stderr, "robustness: %s on the %d corners of +-%g %% on", law_label(cfg.controller).c_str(),
+               1 << params.size(), o.box * 100);
+  for (const auto& p : params) std::fprintf(stderr, " %s", p.name);
+  std::fprintf(stderr, "\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  const segway::RobustnessStudy st = segway::study_mismatch_box(model, *law, ro, params, progress_line("robustness", "corners"));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  CsvOut sink(o.csv, "");
+  std::ostream& out = sink.stream();
+  out << "corner";
+  for (const auto& p : params) out << ',' << p.name;
+  out << ",unstable_count,closed_loop_max_real,fell,final_phi1_deg,final_phi2_deg,max_abs_phi1_deg,upright,"
+         "basin_points,basin_ratio\n";
+  auto row = [&](const segway::CornerResult& r) {
+    out << r.index;
+    segway::SegwayParams p = r.plant;
+    for (const auto& bp : params) out << ',' << bp.of(p);
+    out << ',' << r.unstable_count << ',' << r.closed_loop_max_real << ',' << int(r.fell) << ',' << r.final_phi1_deg
+        << ',' << r.final_phi2_deg << ',' << r.max_abs_phi1_deg << ',' << int(r.upright) << ',' << r.basin_points << ','
+        << (r.index < 0 ? 1.0 : r.basin_ratio) << '\n';
+  };
+  row(st.nominal);
+  for (const auto& r : st.corners) row(r);
+  sink.close();
+
+  int one_mode = 0, stable = 0, upright = 0;
+  double worst_tilt = 0;
+  for (const auto& r : st.corners) {
+    one_mode += r.unstable_count == 1;
+    stable += r.closed_loop_max_real < 0;
+    upright += r.upright;
+    worst_tilt = std::max(worst_tilt, r.fell ? INFINITY : std::max(std::abs(r.final_phi1_deg), std::abs(r.final_phi2_deg)));
+  }
+  const int n = int(st.corners.size());
+  const auto& wc = st.corners[st.worst_closed_loop];
+  const auto& wb = st.corners[st.worst_basin];
+  std::printf("box: +-%g %% on m2, c0, b0, c_u, c_v, m1, l: %d corners (%.1f s)\n", o.box * 100, n, seconds);
+  std::printf("one unstable mode at %d of %d corners; the law's linear closed loop stable at %d (worst max Re = %.4f 1/s, "
+              "corner %d)\n", one_mode, n, stable, wc.closed_loop_max_real, wc.index);
+  std::printf("Fig. 4 catch (saturated, %g s): upright (|phi1|, |phi2| < %.1f deg at the end) at %d of %d corners; "
+              "worst end tilt %.4f deg (corner %d)\n", o.duration, ro.upright_deg, upright, n, worst_tilt,
+              st.corners[st.worst_final_tilt].index);
+  if (ro.basin)
+    std::printf("basin on %s: nominal %d points; worst corner %d: %d points = %.4f of nominal\n", o.grid.grid.c_str(),
+                st.nominal.basin_points, wb.index, wb.basin_points, wb.basin_ratio);
+  if (!o.json_file.empty()) {
+    json j;
+    j["box"] = o.box;
+    j["law"] = cfg.controller.law;
+    j["grid"] = ro.basin ? json(o.grid.grid) : json(nullptr);
+    j["duration_s"] = o.duration;
+    j["run_time_s"] = seconds;
+    j["corners"] = n;
+    j["one_mode"] = one_mode;
+    j["closed_loop_stable"] = stable;
+    j["upright"] = upright;
+    j["worst_closed_loop_max_real"] = wc.closed_loop_max_real;
+    j["worst_final_tilt_deg"] = std::isfinite(worst_tilt) ? json(worst_tilt) : json(nullptr);
+    j["nominal_basin_points"] = ro.basin ? json(st.nominal.basin_points) : json(nullptr);
+    j["worst_basin_ratio"] = ro.basin ? json(wb.basin_ratio) : json(nullptr);
+    std::ofstream f(o.json_file);
+    f << j.dump(2) << "\n";
+    if (!f) throw std::runtime_error("cannot write " + o.json_file);
+  }
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -1131,6 +1256,7 @@ int main(int argc, char** argv) {
   auto* tr = app.add_subcommand("transient", "Fig. 4: nonlinear closed-loop transient (sampled loop, ZOH)");
   common.add_to(tr);
   common.add_controller(tr);
+  common.add_plant_set(tr);
   TransientOptions topt;
   tr->add_flag("--saturate", topt.saturate, "apply |u| <= u0 (Fig. 4 is without it)");
   tr->add_option("--phi0", topt.phi0, "initial phi0 [deg]")->capture_default_str();
@@ -1148,6 +1274,7 @@ int main(int argc, char** argv) {
   auto* doa = app.add_subcommand("doa", "Fig. 2: controllability strip and simulated basin of attraction");
   common.add_to(doa);
   common.add_controller(doa);
+  common.add_plant_set(doa);
   DoaOptions dopt;
   add_grid_options(doa, dopt, true);
   doa->add_flag("--of-domain", dopt.of_domain, "also estimate the nonlinear domain on the same grid: the basin's share of it");
@@ -1180,6 +1307,17 @@ int main(int argc, char** argv) {
   add_grid_options(rider, rideropt.grid, false);
   rider->add_option("--csv", rideropt.csv, "CSV output (default stdout)");
   rider->add_option("--plot", rideropt.png, "PNG output");
+
+  auto* rob = app.add_subcommand("robustness", "one fixed law on every corner of a box of parameter errors (m2, c0, b0, c_u, c_v, m1, l)");
+  common.add_to(rob);
+  common.add_controller(rob);
+  RobustnessCliOptions robopt;
+  rob->add_option("--box", robopt.box, "each parameter at (1 +- BOX) x its value, e.g. 0.05 or 0.1")->capture_default_str();
+  add_grid_options(rob, robopt.grid, false);
+  rob->add_flag("--no-basin", robopt.no_basin, "only the modes, the linear closed loop and the Fig. 4 catch");
+  rob->add_option("--duration", robopt.duration, "how long the Fig. 4 catch runs [s]")->capture_default_str();
+  rob->add_option("--csv", robopt.csv, "a row per corner (default stdout), the model itself first (corner -1)");
+  rob->add_option("--json", robopt.json_file, "the totals and the worst corners as JSON");
 
   auto* sens = app.add_subcommand("sensors", "the basin through the board's sensors: wheel-encoder resolution x IMU noise");
   common.add_to(sens);
@@ -1216,6 +1354,7 @@ int main(int argc, char** argv) {
     if (*study) return cmd_spring_study(common, studyopt);
     if (*rider) return cmd_rider_study(common, rideropt);
     if (*sens) return cmd_sensors(common, sensopt);
+    if (*rob) return cmd_robustness(common, robopt);
   } catch (const segway::config::ConfigError& e) {
     std::cerr << "segway-analysis: config error: " << e.what() << "\n";
     return 2;

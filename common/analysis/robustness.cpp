@@ -1,0 +1,123 @@
+#include "analysis/robustness.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numbers>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "analysis/linearization.h"
+#include "control/law_factory.h"
+#include "model/paper_scenarios.h"
+#include "sim/sampled_loop.h"
+
+namespace segway {
+
+const std::vector<BoxParameter>& default_box_parameters() {
+  static const std::vector<BoxParameter> params = {
+      {"m2", &SegwayParams::m2, nullptr},           {"c0", &SegwayParams::c0, nullptr},
+      {"b0", &SegwayParams::b0, nullptr},           {"c_u", nullptr, &MotorParams::c_u},
+      {"c_v", nullptr, &MotorParams::c_v},          {"m1", &SegwayParams::m1, nullptr},
+      {"l", &SegwayParams::l, nullptr}};
+  return params;
+}
+
+CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw& law, const RobustnessOptions& o,
+                                   const ControllabilityRegion& grid_region) {
+  constexpr double kDeg = 180.0 / std::numbers::pi;
+  CornerResult r;
+  r.plant = params;
+  const SegwayModel plant(params);
+  const ControllabilityAnalysis ca = analyze_controllability(plant);
+  r.unstable_count = ca.unstable_count;
+  const LinearModel lin = linearize(plant);
+  const Eigen::Matrix<double, 1, 6> K = linear_gain(law);
+  r.closed_loop_max_real = (lin.A - lin.B * K).eigenvalues().real().maxCoeff();
+
+  // The saturated Fig. 4 catch on the nonlinear plant, as the loop runs it (ZOH at the period).
+  Simulator sim(plant, {.rtol = 1e-8, .atol = 1e-10});
+  sim.reset(0.0, fig4_initial_state());
+  const long steps = std::lround(o.duration / o.period);
+  double max_phi1 = 0;
+  bool fell = false;
+  const StepStatus st = run_sampled_loop(sim, law, o.period, steps, true, [&](const LoopSample& s) {
+    max_phi1 = std::max(max_phi1, std::abs(s.x[kPhi1]));
+    fell = fell || std::abs(s.x[kPhi1]) > std::numbers::pi / 2 || std::abs(s.x[kPhi2]) > std::numbers::pi / 2;
+  });
+  const Vector6& xf = sim.state();
+  r.solver_failure = st != StepStatus::kOk;
+  r.fell = fell;
+  r.final_phi1_deg = xf[kPhi1] * kDeg;
+  r.final_phi2_deg = xf[kPhi2] * kDeg;
+  r.final_omega0 = xf[kOmega0];
+  r.max_abs_phi1_deg = max_phi1 * kDeg;
+  r.upright = !fell && !r.solver_failure && std::abs(r.final_phi1_deg) < o.upright_deg &&
+              std::abs(r.final_phi2_deg) < o.upright_deg;
+
+  if (o.basin) {
+    try {
+      r.basin_points = compute_basin(plant, law, grid_region, o.grid).success;
+    } catch (const std::domain_error& e) {  // no certified neighbourhood: the loop is not stable there
+      r.basin_points = 0;
+      r.note = e.what();
+    }
+  }
+  return r;
+}
+
+RobustnessStudy study_mismatch_box(const SegwayModel& model, const ControlLaw& law, const RobustnessOptions& o,
+                                   const std::vector<BoxParameter>& parameters, const Progress& progress) {
+  if (!(o.fraction > 0 && o.fraction < 1)) throw std::invalid_argument("robustness: the box's fraction must be in (0, 1)");
+  if (parameters.empty() || parameters.size() > 16)
+    throw std::invalid_argument("robustness: between 1 and 16 parameters in the box");
+  const ControllabilityAnalysis nominal_ca = analyze_controllability(model);
+  if (!nominal_ca.region) throw std::invalid_argument("robustness: the model itself: " + nominal_ca.region_reason);
+  const ControllabilityRegion& region = *nominal_ca.region;
+  // The corners on grid.threads threads, each corner's basin on one (the law is const and
+  // thread-safe: the controller's own contract).
+  RobustnessOptions one = o;
+  one.grid.threads = 1;
+  RobustnessStudy study;
+  study.nominal = study_plant_under_law(model.params(), law, one, region);
+  study.nominal.index = -1;
+  const int n = 1 << parameters.size();
+  study.corners.resize(n);
+  std::atomic<int> next{0}, done{0};
+  std::mutex progress_mutex;
+  auto work = [&] {
+    for (int c = next++; c < n; c = next++) {
+      SegwayParams p = model.params();
+      for (std::size_t k = 0; k < parameters.size(); ++k)
+        parameters[k].of(p) *= (c >> k & 1) ? 1 + o.fraction : 1 - o.fraction;
+      CornerResult r = study_plant_under_law(p, law, one, region);
+      r.index = c;
+      if (o.basin && study.nominal.basin_points > 0) r.basin_ratio = double(r.basin_points) / study.nominal.basin_points;
+      study.corners[c] = std::move(r);
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        progress(d, n);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, o.grid.threads); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  auto worst = [&](auto key) {
+    std::size_t w = 0;
+    for (std::size_t i = 1; i < study.corners.size(); ++i)
+      if (key(study.corners[i]) > key(study.corners[w])) w = i;
+    return w;
+  };
+  study.worst_closed_loop = worst([](const CornerResult& r) { return r.closed_loop_max_real; });
+  study.worst_basin = worst([](const CornerResult& r) { return -r.basin_ratio; });
+  study.worst_final_tilt = worst([](const CornerResult& r) {
+    return r.fell ? INFINITY : std::max(std::abs(r.final_phi1_deg), std::abs(r.final_phi2_deg));
+  });
+  return study;
+}
+
+}  // namespace segway
