@@ -34,9 +34,14 @@ int main(int argc, char** argv) {
     if (analysis.strip)
       spdlog::info("controllability strip: lambda1 = {:.4f} 1/s, bound {:.4f}, limit angle {:.3f} deg",
                    analysis.strip->lambda1, analysis.strip->bound, analysis.strip->limit_angle * 180 / M_PI);
+    else if (analysis.region)
+      spdlog::info("two unstable modes ({:.4f} and {:.4f} 1/s): the margin is the gauge of the null-controllable region, "
+                   "limit angle {:.3f} deg",
+                   analysis.region->unstable_eigenvalues[0].real(), analysis.region->unstable_eigenvalues[1].real(),
+                   analysis.region->limit_angle * 180 / M_PI);
     else
-      spdlog::warn("no controllability strip ({}): the margin is not monitored", analysis.reason);
-    supervisor::SupervisorNode node(cfg, analysis.strip, events);
+      spdlog::warn("no null-controllable region ({}): the margin is not monitored", analysis.region_reason);
+    supervisor::SupervisorNode node(cfg, analysis.region, events);
     node.run();
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());
     spdlog::info("supervisor done");

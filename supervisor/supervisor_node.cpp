@@ -49,7 +49,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
         continue;
       }
       last_seq_ = s_.seq();
-      const double margin = node_.strip_ ? node_.strip_->margin(x) : NAN;
+      const double margin = node_.region_ ? node_.region_->margin(x) : NAN;
       const double phi_max = std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2]));
       node_.margin_.store(margin);
       node_.last_state_.store({x[0], x[1], x[2], x[3], x[4], x[5]});
@@ -133,16 +133,18 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
   std::array<Answers, 64> answers_{};  // listener thread only
 };
 
-SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityStrip> strip,
+SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityRegion> region,
                                logging::EventLog& events)
     : cfg_(cfg),
-      strip_(std::move(strip)),
+      region_(std::move(region)),
       events_(events),
       monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL),
       model_(cfg.plant),
       epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()),
       digest_(config::model_digest(cfg)) {
-  recovery_.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3;
+  if (region_)
+    envelope_.emplace(model_, *region_, RecoveryTest{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3},
+                      cfg_.supervisor.model_uncertainty);
   dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
@@ -214,13 +216,13 @@ void SupervisorNode::run() {
     o.last_state_ns = last_state_ns_.load();
     o.first_state_ns = first_state_ns_.load();
     o.margin = margin_.load();
-    if (strip_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
+    if (region_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
         cfg_.supervisor.recovery_horizon_ms > 0) {
       std::array<double, 6> a{};
       last_state_.load(a);
       const Vector6 x = Eigen::Map<const Vector6>(a.data());
-      o.margin = strip_->margin(x);  // the state checked, not a newer one
-      o.recovering = recovers_under_full_voltage(model_, *strip_, x, recovery_);
+      o.margin = region_->margin(x);  // the state checked, not a newer one
+      o.recovering = envelope_->recovers(x);
       ++recovery_checks_;
       recovered_beyond_strip_ += o.recovering;
     }
@@ -329,8 +331,10 @@ std::string SupervisorNode::summary_json() const {
   j["statuses_published"] = statuses_;
   // The largest margin seen: null when no state was seen (a 0 would read as a safe run).
   j["max_margin"] = states_.load() > 0 ? nlohmann::json(max_margin_.load()) : nlohmann::json(nullptr);
-  j["strip_available"] = strip_.has_value();
+  j["strip_available"] = region_.has_value();  // the strip, or the two-mode region
+  j["region_modes"] = region_ ? nlohmann::json(region_->modes) : nlohmann::json(nullptr);
   j["recovery_checks"] = recovery_checks_;
+  j["recovery_models"] = envelope_ ? nlohmann::json(envelope_->models()) : nlohmann::json(nullptr);
   j["recovering_beyond_strip"] = recovered_beyond_strip_;
   j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
                           {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},

@@ -26,7 +26,9 @@ namespace segway::supervisor {
 
 class SupervisorNode {
  public:
-  SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityStrip> strip, logging::EventLog& events);
+  /// @param region  the null-controllable region of the config's model (one or two unstable
+  ///        modes); none: the margin is not monitored.
+  SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityRegion> region, logging::EventLog& events);
   ~SupervisorNode();
   SupervisorNode(const SupervisorNode&) = delete;  // owns DDS entities
   SupervisorNode& operator=(const SupervisorNode&) = delete;
@@ -44,7 +46,7 @@ class SupervisorNode {
   void publish(const Observation& o);
 
   const config::SegwayConfig cfg_;
-  const std::optional<ControllabilityStrip> strip_;
+  const std::optional<ControllabilityRegion> region_;
   logging::EventLog& events_;
   SafetyMonitor monitor_;
   const SegwayModel model_;  ///< for the nonlinear envelope
@@ -71,7 +73,7 @@ class SupervisorNode {
   int controller_slot(std::uint32_t id) const noexcept;
 
   // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.
-  RecoveryTest recovery_;
+  std::optional<RecoveryEnvelope> envelope_;  ///< the model and its uncertainty corners (with a region)
   std::uint64_t recovery_checks_ = 0, recovered_beyond_strip_ = 0;
   bool pair_full_ = false;          ///< status loop: every configured controller answering
   bool plant_digest_reported_ = false;         ///< status loop: a config_mismatch event is out

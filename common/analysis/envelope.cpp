@@ -1,6 +1,7 @@
 #include "analysis/envelope.h"
 
 #include <cmath>
+#include <utility>
 
 namespace segway {
 
@@ -20,6 +21,48 @@ bool recovers_under_full_voltage(const SegwayModel& model, const Controllability
     const Vector6 k4 = model.derivative(x + h * k3, u);
     x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   }
+  return false;
+}
+
+bool recovers_under_full_voltage(const SegwayModel& model, const ControllabilityRegion& region, const Vector6& x0,
+                                 const RecoveryTest& test) noexcept {
+  if (!x0.allFinite() || region.e1.size() != 6) return false;
+  const double u0 = model.params().motor.u0;
+  Vector6 x = x0;
+  const double h = test.step;
+  const int steps = int(std::ceil(test.horizon / h));
+  for (int k = 0; k <= steps; ++k) {
+    if (region.margin(x) < test.target) return true;
+    if (std::abs(x[kPhi1]) > test.fall_angle || std::abs(x[kPhi2]) > test.fall_angle || !x.allFinite()) return false;
+    const double u = region.steepest_voltage(x, u0);  // held over the step
+    const Vector6 k1 = model.derivative(x, u);
+    const Vector6 k2 = model.derivative(x + 0.5 * h * k1, u);
+    const Vector6 k3 = model.derivative(x + 0.5 * h * k2, u);
+    const Vector6 k4 = model.derivative(x + h * k3, u);
+    x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+  return false;
+}
+
+RecoveryEnvelope::RecoveryEnvelope(const SegwayModel& model, ControllabilityRegion region, RecoveryTest test,
+                                   double uncertainty)
+    : region_(std::move(region)), test_(test) {
+  models_.push_back(model);
+  if (!(uncertainty > 0)) return;
+  for (int c = 0; c < 16; ++c) {
+    SegwayParams p = model.params();
+    auto at = [&](int bit) { return (c >> bit & 1) ? 1 + uncertainty : 1 - uncertainty; };
+    p.motor.c_u *= at(0);
+    p.motor.c_v *= at(1);
+    p.m2 *= at(2);
+    p.l *= at(3);
+    models_.emplace_back(p);
+  }
+}
+
+bool RecoveryEnvelope::recovers(const Vector6& x) const noexcept {
+  for (const SegwayModel& m : models_)
+    if (recovers_under_full_voltage(m, region_, x, test_)) return true;
   return false;
 }
 

@@ -71,6 +71,7 @@ supervisor:
   command_loss_safe_stop_ms: 500
   status_period_us: 10000
   recovery_horizon_ms: 1000 # beyond the strip, SAFE_STOP only if full voltage cannot bring the margin below 0.95 this fast
+  model_uncertainty: 0.05   # the plant is not its model: SAFE_STOP only if no plant within +-5 % on c_u, c_v, m2, l recovers
 
 dds:
   domain: 0

@@ -7,6 +7,7 @@
 
 #include "analysis/basin.h"
 #include "analysis/envelope.h"
+#include "analysis/robustness.h"
 #include "config/config.h"
 #include "control/law_factory.h"
 #include "control/lqr.h"
@@ -264,4 +265,126 @@ TEST(Envelope, StatesThatFallAreStillStopped) {
   Vector6 falling = Vector6::Zero();
   falling[kPhi1] = 40 * M_PI / 180;  // the integration test's SAFE_STOP state
   EXPECT_FALSE(recovers_under_full_voltage(m, strip, falling));
+}
+
+namespace {
+/// The supervisor's judgement of `plant` under `law` (designed on another model, or the same),
+/// at every 1 kHz sample, by an envelope that knows only `model` and the uncertainty: on the
+/// grid's near-edge recoveries, the samples beyond margin_safe_stop it would have stopped; on
+/// the grid's starts that fall, whether it stopped each before the fall.
+struct EnvelopeCount {
+  int near_edge = 0, beyond = 0, stopped = 0;  ///< recovering trajectories
+  int falls = 0, caught_before_fall = 0;         ///< falling trajectories
+  double worst = 0, least_lead_s = INFINITY;    ///< largest margin on a recovery; least time from SAFE_STOP to a fall
+};
+EnvelopeCount judge(const SegwayModel& model, const SegwayModel& plant, const ControlLaw& law, int n, double uncertainty,
+                    int max_falls = 40) {
+  const auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  const ControllabilityRegion region = *analyze_controllability(model).region;
+  const RecoveryEnvelope envelope(model, region, {.horizon = cfg.supervisor.recovery_horizon_ms * 1e-3}, uncertainty);
+  const BasinMap map = compute_basin(plant, law, region, BasinGrid::around(region, n, n));
+  int all_falls = 0;
+  for (const auto& p : map.points) all_falls += p.result == BasinResult::kFell;
+  const int every = std::max(1, all_falls / max_falls);  // an even sample of the falls
+  Simulator sim(plant, {.rtol = 1e-8, .atol = 1e-10});
+  const double u0 = plant.params().motor.u0;
+  EnvelopeCount c;
+  int fall_index = 0;
+  for (const auto& p : map.points) {
+    const Vector6 x0 = start_state(p);
+    const bool recovers = p.result == BasinResult::kSuccess;
+    if (recovers && region.margin(x0) < 0.9) continue;
+    if (!recovers && (p.result != BasinResult::kFell || fall_index++ % every)) continue;
+    recovers ? ++c.near_edge : ++c.falls;
+    sim.reset(0.0, x0);
+    double stopped_at = -1;
+    // The 1 kHz loop; the supervisor looks every 10 ms, as its status loop does.
+    for (int k = 0; k < 20000; ++k) {
+      const Vector6& x = sim.state();
+      if (std::abs(x[kPhi1]) > M_PI / 2 || std::abs(x[kPhi2]) > M_PI / 2) {
+        if (!recovers && stopped_at >= 0) {
+          ++c.caught_before_fall;
+          c.least_lead_s = std::min(c.least_lead_s, sim.time() - stopped_at);
+        }
+        break;
+      }
+      if (recovers && k >= 3000) break;
+      if (k % 10 == 0 && stopped_at < 0) {
+        const double margin = region.margin(x);
+        if (recovers) c.worst = std::max(c.worst, margin);
+        if (margin >= cfg.supervisor.margin_safe_stop) {
+          if (recovers) ++c.beyond;
+          if (!envelope.recovers(x)) {
+            if (recovers) ++c.stopped;
+            else stopped_at = sim.time();
+          }
+        }
+      }
+      if (sim.step(saturate(law.voltage(x), u0), 1e-3) != StepStatus::kOk) break;
+    }
+  }
+  return c;
+}
+
+void report(const char* what, const EnvelopeCount& c) {
+  std::printf("%s: %d near-edge recoveries (largest margin %.4f, %d samples beyond, %d stopped); %d falls, %d stopped "
+              "before the fall (least lead %.3f s)\n",
+              what, c.near_edge, c.worst, c.beyond, c.stopped, c.falls, c.caught_before_fall, c.least_lead_s);
+}
+}  // namespace
+
+TEST(Envelope, TheRegionsOverloadIsTheStripsWithOneMode) {
+  const SegwayModel m{SegwayParams{}};
+  const auto ca = analyze_controllability(m);
+  const BasinGrid g = BasinGrid::around(*ca.strip, 21, 21);
+  int judged = 0;
+  for (int i = 0; i < g.n_phi1; ++i)
+    for (int j = 0; j < g.n_omega1; ++j) {
+      Vector6 x = Vector6::Zero();
+      x[kPhi1] = g.phi1_min + (g.phi1_max - g.phi1_min) * i / (g.n_phi1 - 1);
+      x[kOmega1] = g.omega1_min + (g.omega1_max - g.omega1_min) * j / (g.n_omega1 - 1);
+      ASSERT_EQ(recovers_under_full_voltage(m, *ca.region, x), recovers_under_full_voltage(m, *ca.strip, x)) << x.transpose();
+      ++judged;
+    }
+  EXPECT_EQ(judged, 441);
+}
+
+TEST(Envelope, WithTwoUnstableModesTheSupervisorLetsRecoveriesThroughAndStopsEveryFallBeforeIt) {
+  // A rider of 80 kg: two unstable modes, the region (not a strip), maxdoa's two-mode form.
+  SegwayParams p;
+  p.m2 = 80;
+  const SegwayModel m(p);
+  ASSERT_EQ(analyze_controllability(m).unstable_count, 2);
+  const auto law = make_control_law(m, spec_of("maxdoa"));
+  const EnvelopeCount c = judge(m, m, *law, 31, 0.0);
+  report("m2 = 80", c);
+  EXPECT_GE(c.least_lead_s, 0.0);
+  EXPECT_GT(c.near_edge, 5);
+  EXPECT_EQ(c.stopped, 0) << "samples of recovering trajectories the supervisor would have stopped";
+  EXPECT_GT(c.falls, 20);
+  EXPECT_EQ(c.caught_before_fall, c.falls) << "falls the supervisor did not stop before the link passed horizontal";
+}
+
+TEST(Envelope, UnderMismatchTheSupervisorLetsThePlantsRecoveriesThroughAndStopsEveryFallBeforeIt) {
+  // The supervisor knows the config's model and supervisor.model_uncertainty (0.05); the plant
+  // is a corner of the ±5 % box (m2, c0, b0, c_u, c_v, m1, l: segway-analysis robustness), the
+  // law the model's. The model alone would stop recoveries of corners 0 and 105 (619 and 3306
+  // samples at 1 kHz); its uncertainty corners let every one through.
+  const SegwayModel model{SegwayParams{}};
+  const auto law = make_control_law(model, spec_of("maxdoa"));
+  const auto& box = default_box_parameters();
+  const double uncertainty = config::SupervisorConfig{}.model_uncertainty;
+  for (int corner : {0, 105, 117, 127}) {  // all low, the worst closed loop, the worst basin, all high
+    SegwayParams p;
+    for (std::size_t k = 0; k < box.size(); ++k) box[k].of(p) *= (corner >> k & 1) ? 1.05 : 0.95;
+    const EnvelopeCount c = judge(model, SegwayModel(p), *law, 25, uncertainty);
+    report(("corner " + std::to_string(corner)).c_str(), c);
+    EXPECT_EQ(c.stopped, 0) << "corner " << corner << ": recovering samples the supervisor would have stopped";
+    EXPECT_GT(c.falls, 20) << "corner " << corner;
+    EXPECT_EQ(c.caught_before_fall, c.falls) << "corner " << corner << ": falls not stopped before the link passed horizontal";
+  }
+  // Without the uncertainty, the model alone stops recoveries of the plant: the case for it.
+  SegwayParams p0;
+  for (const auto& b : box) b.of(p0) *= 0.95;
+  EXPECT_GT(judge(model, SegwayModel(p0), *law, 25, 0.0, 1).stopped, 0);
 }
