@@ -37,6 +37,7 @@ json run_mismatched(const std::string& name, int domain, const std::vector<std::
               {"controller", loop.summary("controller")}};
   const auto rows = read_csv(loop.path("telemetry.csv"));
   out["rows"] = rows.size();
+  out["controller_log"] = loop.log("controller");
   out["exit"] = rc;
   // The plant's exit code is its outcome's (a fall is 4): every run here ends on its own.
   EXPECT_EQ(rc, p_exit(out["plant"])) << loop.log("plant");
@@ -124,4 +125,28 @@ TEST(RiderOnline, ARiderSteppingOnMidRunIsCaughtWithoutSafeStop) {
   expect_upright(p);
   EXPECT_NEAR(online["controller"]["rider"]["estimate_kg"].get<double>(), 80.0, 4.0);
   EXPECT_FALSE(fixed["plant"]["outcome"] == "stabilized") << "without the estimate the nominal law does not hold 80 kg";
+}
+
+TEST(TwoModes, TheLoopConfiguredForAn80KgRiderHoldsItWithTheTwoModeLawAndTheRegionsSupervisor) {
+  // Every service configured for 80 kg: the linearisation has two unstable modes, the controller
+  // runs maxdoa's two-mode form and the supervisor judges the region's gauge (not a strip).
+  const json r = run_mismatched("two_modes_80", 113, {}, {"plant.link2.mass=80"});
+  const json& p = r["plant"];
+  const json& s = r["supervisor"];
+  std::printf("80 kg, configured: outcome %s, max |phi1| %.2f deg, final phi1 %.3f phi2 %.3f deg; supervisor region "
+              "modes %s, max margin %s, final mode %s\n",
+              p["outcome"].get<std::string>().c_str(), p["max_abs_phi1_deg"].get<double>(),
+              p["final_state"]["phi1_deg"].get<double>(), p["final_state"]["phi2_deg"].get<double>(),
+              s["region_modes"].dump().c_str(), s["max_margin"].dump().c_str(), s["final_mode"].dump().c_str());
+  EXPECT_EQ(s["region_modes"], 2);
+  EXPECT_TRUE(s["strip_available"].get<bool>()) << "the margin is monitored";
+  EXPECT_GT(s["max_margin"].get<double>(), 0.0);
+  EXPECT_LT(s["max_margin"].get<double>(), 1.0) << "a start of 5 deg is well inside the region";
+  EXPECT_FALSE(p["safe_stop"].get<bool>());
+  EXPECT_NE(r["controller_log"].get<std::string>().find("two unstable modes"), std::string::npos) << r["controller_log"];
+  expect_upright(p);
+  if (kTimed) {
+    EXPECT_LT(std::abs(p["final_state"]["phi1_deg"].get<double>()), 0.5);
+    EXPECT_LT(std::abs(p["final_state"]["phi2_deg"].get<double>()), 0.5);
+  }
 }
