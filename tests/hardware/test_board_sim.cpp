@@ -359,6 +359,10 @@ TEST(BoardSim, RefusesBadOptionsNamingThem) {
       {{"--imu-noise", "-1"}, "--imu-noise"},       {{"--imu-rate-noise", "-0.5"}, "--imu-rate-noise"},
       {{"--delay-us", "-5"}, "--delay-us"},         {{"--duration", "-1"}, "--duration"},
       {{"--delay-us", "30000"}, "--delay-us"},  // longer than the watchdog
+      {{"--plant-set", "plant.serial.device=/dev/null"}, "--plant-set"},  // not a model key
+      {{"--plant-set", "plant.link2.mass=-3"}, "plant.link2.mass"},
+      {{"--scenario", "push:t=1,torque=5,ms=10"}, "--scenario"},  // the simulated plant's, not the board's
+      {{"--scenario", "rider:t=1,m2=0"}, "m2"},
   };
   int i = 0;
   for (const auto& [args, option] : cases) {

@@ -235,6 +235,33 @@ TEST(Serial, ANewBoardUnderTheLatchedSafeStopStaysOnItsStandUntilTheOperatorRese
           {{"max_abs_phi1_deg", s["max_abs_phi1_deg"]}, {"safe_stop_periods", s["periods"]["safe_stop"]}}});
 }
 
+// The machine is not the model: the board's segway has its own physics (segway-board-sim
+// --plant-set) and its rider steps on mid-run (--scenario rider:...), while every host service
+// keeps the config's model (50 kg). A lighter machine and a rider of 55 kg stepping on are
+// within what the fixed law holds. (80 kg is not: the plant then has a second unstable mode,
+// the buckling of the joint, which the 50 kg model has not; the supervisor's margin does not
+// see it and the loop falls, docs/controllers.md.)
+TEST(Serial, TheBoardsOwnPhysicsAndARiderSteppingOnAreHeld) {
+  SKIP_UNDER_TSAN();
+  SerialLoop loop("serial_rider_step", 114, {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
+                                             "simulation.initial_state.omega0=0"});
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "10", {"--plant-set", "plant.link1.mass=23", "--scenario", "rider:t=4,m2=55"}));
+  const int rc = loop.plant->wait(60);
+  stop_rest(loop);
+  const json s = loop.summary("plant"), b = loop.summary("board-sim"), sup = loop.summary("supervisor");
+  std::printf("board: m1 23 kg, rider 50 -> 55 kg at %s s: plant exit %d, outcome %s, max |phi1| %.2f deg, final phi1 "
+              "%.3f deg\n",
+              b["rider_step_at"].dump().c_str(), rc, s["outcome"].get<std::string>().c_str(),
+              s["max_abs_phi1_deg"].get<double>(), s["final_state"]["phi1_deg"].get<double>());
+  EXPECT_EQ(rc, 0) << loop.log("plant");
+  EXPECT_EQ(b["m2"].get<double>(), 55.0) << "the board's rider stepped on";
+  EXPECT_NEAR(b["rider_step_at"].get<double>(), 4.0, 0.002);
+  EXPECT_EQ(b["m1"].get<double>(), 23.0) << "the board integrated its own lower link";
+  EXPECT_EQ(s["config_digest"], loop.summary("controller")["config_digest"]) << "the host services keep the config's model";
+  EXPECT_EQ(sup["safe_stop_reason"], "");
+  expect_upright(s);
+}
+
 TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchronises) {
   SKIP_UNDER_TSAN();
   SerialLoop loop("serial_bridge_stalled", 93, kNearUpright);

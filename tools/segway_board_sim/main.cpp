@@ -26,13 +26,18 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <optional>
 #include <string>
+#include <vector>
 
+#include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "hardware/board_model.h"
 #include "hardware/protocol.h"
 #include "service/service.h"
+#include "config/config.h"
+#include "plant_scenario.h"
 #include "sim/simulator.h"
 #include "timing/periodic.h"
 
@@ -76,6 +81,7 @@ struct SimOptions {
   std::uint64_t seed = 1;
   bool free_run = false;  ///< integrate from start-up, not from the first enabled command
   double duration = 0;
+  std::optional<plant::RiderStep> rider;  ///< --scenario rider:t=,m2= (t: the board's physics time)
 };
 
 /// The pseudo-terminal: master side owned here, the slave's path for the host.
@@ -162,13 +168,17 @@ struct Counters {
 
 class BoardSim {
  public:
-  BoardSim(const config::SegwayConfig& cfg, const SimOptions& o, const Pty& pty, logging::EventLog& events)
+  /// @param physics  the machine's own parameters: the config's plant, or with --plant-set.
+  BoardSim(const config::SegwayConfig& cfg, const SegwayParams& physics, const SimOptions& o, const Pty& pty,
+           logging::EventLog& events)
       : cfg_(cfg),
         o_(o),
         fd_(pty.fd()),
         events_(events),
-        model_(cfg.plant),
+        model_(physics),
         sim_(model_, cfg.simulation),
+        after_model_(o.rider ? plant::after_rider_step(physics, *o.rider) : physics),
+        after_sim_(after_model_, cfg.simulation),
         board_(BoardImperfections{.wheel_counts_per_rev = o.wheel_cpr,
                                   .joint_counts_per_rev = o.joint_cpr,
                                   .imu_angle_noise_rad = o.imu_noise,
@@ -187,6 +197,8 @@ class BoardSim {
     period_ns_ = default_period_ns_;
     next_tick_ns_ = start_ns_ + period_ns_;
     sim_.reset(0.0, cfg_.initial_state);
+    active_ = &sim_;
+    step_pending_ = o_.rider.has_value();
     held_ = !o_.free_run;
     note_extremes(sim_.state());
     const std::int64_t end_ns =
@@ -221,7 +233,7 @@ class BoardSim {
   }
 
   std::string summary_json() const {
-    const Vector6& x = sim_.state();
+    const Vector6& x = active_->state();
     const double half_pi = std::numbers::pi / 2;
     const bool fell = max_phi1_ > half_pi || max_phi2_ > half_pi;
     std::ostringstream s;
@@ -252,7 +264,11 @@ class BoardSim {
     kv("max_step_us", static_cast<double>(max_step_ns_) * 1e-3);
     kv("solver_failures", c_.solver_failures);
     kv("protocol_version", o_.protocol_version);
-    kv("sim_time", sim_.time());
+    kv("sim_time", active_->time());
+    kv("m1", active_->model().params().m1);
+    kv("m2", active_->model().params().m2);
+    kv("c0", active_->model().params().c0);
+    if (o_.rider) kv("rider_step_at", std::isfinite(step_applied_at_) ? std::to_string(step_applied_at_) : "null");
     s << "  \"final_state\": [";
     for (int i = 0; i < 6; ++i) s << (i ? ", " : "") << x[i];
     s << "],\n";
@@ -510,16 +526,31 @@ class BoardSim {
     }
     const double u = applied_voltage();
     if (!solver_failed_) {
-      const double dt = double(t - phys_ns_) * 1e-9;
+      double dt = double(t - phys_ns_) * 1e-9;
       const std::int64_t t0 = timing::monotonic_ns();
-      const StepStatus st = sim_.step(u, dt);
+      StepStatus st = StepStatus::kOk;
+      // A rider step inside dt splits it: up to it on the first model, on from it on the
+      // second, the state carried over (no split within 1 ns of either end: CVODE cannot step
+      // a few ulps, as in the simulated plant).
+      if (step_pending_ && active_->time() + dt > o_.rider->t - 1e-9) {
+        const double first = o_.rider->t - active_->time();
+        if (first > 1e-9) st = active_->step(u, first), dt -= first;
+        if (st == StepStatus::kOk) {
+          after_sim_.reset(active_->time(), active_->state());
+          active_ = &after_sim_;
+          step_pending_ = false;
+          step_applied_at_ = active_->time();
+          events_.post("rider_step", "\"m2\":" + std::to_string(after_model_.params().m2));
+        }
+      }
+      if (st == StepStatus::kOk && dt > 1e-9) st = active_->step(u, dt);
       max_step_ns_ = std::max(max_step_ns_, timing::monotonic_ns() - t0);
       if (st != StepStatus::kOk) {
         solver_failed_ = true;  // the state stays frozen; the protocol goes on
         ++c_.solver_failures;
         events_.post("solver_failure");
       } else {
-        note_extremes(sim_.state());
+        note_extremes(active_->state());
       }
     }
     phys_ns_ = t;
@@ -532,7 +563,7 @@ class BoardSim {
 
   void send_sensor(std::int64_t tick) {
     applied_voltage();  // the board model's applied_mv and MOTOR_ENABLED as of now
-    SensorFrame f = board_.sense(sim_.state(), board_time_us(tick));
+    SensorFrame f = board_.sense(active_->state(), board_time_us(tick));
     if (tripped_) f.status |= kStatusWatchdogTripped;
     if (solver_failed_) f.status |= kStatusFault;
     send(f, true);
@@ -544,6 +575,11 @@ class BoardSim {
   logging::EventLog& events_;
   SegwayModel model_;
   Simulator sim_;
+  SegwayModel after_model_;  ///< the machine after the rider step (the same without one)
+  Simulator after_sim_;
+  Simulator* active_ = &sim_;
+  bool step_pending_ = false;
+  double step_applied_at_ = NAN;
   BoardModel board_;
   std::mt19937_64 rng_;
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
@@ -623,7 +659,16 @@ int main(int argc, char** argv) {
                "(on its stand) until the first enabled COMMAND arms the motor");
   app.add_option("--duration", o.duration, "how long to run [s] (0: until SIGINT/SIGTERM)")
       ->check(non_negative())->capture_default_str();
+  std::vector<std::string> plant_sets;
+  app.add_option("--plant-set", plant_sets,
+                 "the machine's own physics: a plant.* key of the board's segway only (key.path=value, repeatable), "
+                 "e.g. plant.link2.mass=80, while the host's services keep the config's model");
+  std::string scenario_text;
+  app.add_option("--scenario", scenario_text,
+                 "rider:t=T,m2=KG: the rider (the upper link) becomes KG at T s of the board's physics time (from its "
+                 "release off the stand); pushes are the simulated plant's (segway-plant --scenario)");
   service::parse_or_exit(app, argc, argv);
+  SegwayParams physics;
 
   const config::SegwayConfig cfg = service::load_or_exit(
       "segway-board-sim", so, [&](const config::SegwayConfig& c) {
@@ -631,6 +676,16 @@ int main(int argc, char** argv) {
           throw std::invalid_argument("plant.motor.u0: the board protocol carries at most 32.767 V");
         if (o.delay_us * 1000 >= std::int64_t(o.watchdog_ms) * 1'000'000)
           throw std::invalid_argument("--delay-us: must be shorter than --watchdog-ms");
+        physics = plant_sets.empty()
+                      ? c.plant
+                      : config::load_plant_overrides(service::find_config(so.config), so.sets, plant_sets);
+        (void)SegwayModel(physics);  // refused here, naming the parameter
+        const plant::PlantScenario sc = plant::parse_scenario(scenario_text);
+        if (!sc.pushes.empty() || sc.signal_push)
+          throw std::invalid_argument("--scenario " + scenario_text + ": the board emulator takes rider:t=,m2= only "
+                                      "(pushes are segway-plant's)");
+        o.rider = sc.rider;
+        if (o.rider) (void)SegwayModel(plant::after_rider_step(physics, *o.rider));
       });
   service::install_signal_handlers();
   {
@@ -654,7 +709,11 @@ int main(int argc, char** argv) {
       logging::shutdown();
       return service::kExitUsage;
     }
-    BoardSim board(cfg, o, pty, events);
+    if (!plant_sets.empty())
+      spdlog::warn("the board's segway differs from the config's model (--plant-set {}): m2 = {} kg, c0 = {} N*m/rad",
+                   fmt::join(plant_sets, " "), physics.m2, physics.c0);
+    if (o.rider) spdlog::info("scenario: the rider becomes {} kg at t = {} s of the board's physics", o.rider->m2, o.rider->t);
+    BoardSim board(cfg, physics, o, pty, events);
     spdlog::info("board emulator on {} (protocol v{}, period {} us, wheel {} / joint {} counts per rev)",
                  pty.slave(), o.protocol_version, cfg.loop.period_us, o.wheel_cpr, o.joint_cpr);
     char f[256];
