@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
+#include "analysis/envelope.h"
 #include "control/law_factory.h"
 #include "sim/simulator.h"
 
@@ -51,4 +52,25 @@ TEST(Allocation, PlantStepAllocatesNothing) {
   test::AllocationCounter c;
   for (int i = 0; i < 1000; ++i) ASSERT_EQ(sim.step(law.voltage(sim.state()), 1e-3), StepStatus::kOk);
   EXPECT_EQ(c.count(), 0u);
+}
+
+TEST(Allocation, TheSupervisorsEnvelopeAllocatesNothingWithOneOrTwoModesAndItsUncertainty) {
+  // The supervisor's status loop runs it beyond margin_safe_stop: every model of the envelope
+  // (the model and its 16 uncertainty corners), to a fall, a recovery or the horizon.
+  for (const double m2 : {50.0, 80.0}) {
+    SegwayParams p;
+    p.m2 = m2;
+    const SegwayModel m(p);
+    const RecoveryEnvelope envelope(m, *analyze_controllability(m).region, {}, 0.05);
+    ASSERT_EQ(envelope.models(), 17u);
+    Vector6 lost = Vector6::Zero(), edge = Vector6::Zero();
+    lost[kPhi1] = 40 * M_PI / 180;  // no model recovers it: all 17 run
+    edge[kPhi1] = 0.99 * envelope.region().limit_angle;
+    test::AllocationCounter c;
+    const bool a = envelope.recovers(lost);
+    const bool b = envelope.recovers(edge);
+    EXPECT_EQ(c.count(), 0u) << "m2 = " << m2;
+    EXPECT_FALSE(a);
+    EXPECT_TRUE(b) << "m2 = " << m2;
+  }
 }
