@@ -12,7 +12,6 @@
 #include "dds/participant.h"
 #include "rt/thread.h"
 #include "service/outcome.h"
-#include "service/deferred_realtime.h"
 #include "service/service.h"
 #include "timing/periodic.h"
 
@@ -44,7 +43,6 @@ int main(int argc, char** argv) {
         c.dds.security_identity.empty() ? "controller" : c.dds.security_identity}); },
       {});
   service::install_signal_handlers();
-  service::DeferredRealtime realtime;  // start-up at normal priority (service/deferred_realtime.h)
   int rc = service::kExitOk;
   // A run that stops on an exception still leaves a summary that says so.
   auto failed = [&](service::Outcome outcome, const std::string& why) {
@@ -89,7 +87,6 @@ int main(int argc, char** argv) {
     if (cfg.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
       spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
     controller::ControllerNode node(cfg, law, o, events);
-    if (realtime.resume() != 0) spdlog::warn("cannot return every thread to SCHED_FIFO {}", realtime.priority());
     const std::string setup_failures = node.thread_setup_failures();
     if (!setup_failures.empty()) spdlog::warn("control thread: {}", setup_failures);
     events.emit("ready", "\"since_start_ms\":" + std::to_string(static_cast<double>(timing::monotonic_ns() - o.process_start_ns) * 1e-6));

@@ -13,7 +13,6 @@
 #include "plant_node.h"
 #include "dds/participant.h"
 #include "service/outcome.h"
-#include "service/deferred_realtime.h"
 #include "service/service.h"
 #include "serial_backend.h"
 #include "simulated_plant.h"
@@ -88,7 +87,6 @@ int main(int argc, char** argv) {
       },
       {{"--telemetry", o.telemetry_file}});
   service::install_signal_handlers();
-  service::DeferredRealtime realtime;  // start-up at normal priority (service/deferred_realtime.h)
   int rc = service::kExitFailure;
   // A run that stops on an exception still leaves a summary that says so.
   auto failed = [&](service::Outcome outcome, const std::string& why) {
@@ -124,7 +122,6 @@ int main(int argc, char** argv) {
       backend = std::move(simulated);
     }
     plant::PlantNode node(cfg, *backend, o, events);
-    if (realtime.resume() != 0) spdlog::warn("cannot return every thread to SCHED_FIFO {}", realtime.priority());
     rc = node.run();
     if (scenario.signal_push) std::signal(SIGUSR1, SIG_IGN);  // the backend goes before the handler would
     const std::string summary = node.summary_json();

@@ -7,7 +7,6 @@
 #include "analysis/controllability.h"
 #include "dds/participant.h"
 #include "service/outcome.h"
-#include "service/deferred_realtime.h"
 #include "service/service.h"
 #include "supervisor_node.h"
 
@@ -24,7 +23,6 @@ int main(int argc, char** argv) {
         c.dds.security_identity.empty() ? "supervisor" : c.dds.security_identity}); },
       {});
   service::install_signal_handlers();
-  service::DeferredRealtime realtime;  // start-up at normal priority (service/deferred_realtime.h)
   int rc = service::kExitOk;
   // A run that stops on an exception still leaves a summary that says so.
   auto failed = [&](service::Outcome outcome, const std::string& why) {
@@ -44,7 +42,6 @@ int main(int argc, char** argv) {
     else
       spdlog::warn("no null-controllable region ({}): the margin is not monitored", analysis.region_reason);
     supervisor::SupervisorNode node(cfg, analysis.region, events);
-    if (realtime.resume() != 0) spdlog::warn("cannot return every thread to SCHED_FIFO {}", realtime.priority());
     node.run();
     if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());
     spdlog::info("supervisor done");
