@@ -56,3 +56,13 @@ set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit
 add_test(NAME ReportsClaimNothingOfARunThatDidNotRun
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/test_reports.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(ReportsClaimNothingOfARunThatDidNotRun PROPERTIES LABELS unit)
+
+# segway-analysis refuses a bad box and a --plant-set that is no model key, exit 2, naming it.
+add_test(NAME AnalysisRefusesABadBoxNamingIt
+         COMMAND sh -c "$<TARGET_FILE:segway-analysis> robustness --box 1.5 --no-basin 2>&1; echo exit=$?")
+set_tests_properties(AnalysisRefusesABadBoxNamingIt PROPERTIES LABELS unit
+                     PASS_REGULAR_EXPRESSION "--box: a fraction in \\(0, 1\\)[^\n]*\nexit=2")
+add_test(NAME AnalysisRefusesAPlantSetThatIsNoModelKey
+         COMMAND sh -c "$<TARGET_FILE:segway-analysis> transient --saturate --plant-set plant.serial.device=/dev/null 2>&1; echo exit=$?")
+set_tests_properties(AnalysisRefusesAPlantSetThatIsNoModelKey PROPERTIES LABELS unit
+                     PASS_REGULAR_EXPRESSION "--plant-set plant.serial.device=/dev/null: only the model's plant[^\n]*\nexit=2")

@@ -1146,6 +1146,8 @@ struct RobustnessCliOptions {
 
 /// The law of the config (designed on its model) on every corner of a box of relative errors.
 int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
+  if (!(o.box > 0 && o.box < 1)) throw CLI::ValidationError("--box", "a fraction in (0, 1), e.g. 0.05 for +-5 %");
+  if (!(o.duration > 0)) throw CLI::ValidationError("--duration", "must be > 0");
   auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
   cfg.controller.saturate = true;
@@ -1157,7 +1159,6 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
   ro.basin = !o.no_basin;
   const auto region = region_of(model);
   ro.grid = make_grid(region, o.grid);
-  if (!(o.box > 0 && o.box < 1)) throw CLI::ValidationError("--box", "a fraction in (0, 1), e.g. 0.05 for +-5 %");
   const auto& params = segway::default_box_parameters();
   std::fprintf(stderr, "robustness: %s on the %d corners of +-%g %% on", law_label(cfg.controller).c_str(),
                1 << params.size(), o.box * 100);
