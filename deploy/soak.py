@@ -397,8 +397,11 @@ class Soak:
                 h.wait(15)
             except subprocess.TimeoutExpired:
                 h.kill()
-        for n in ("plant", "controller", "controller-backup", "supervisor"):
-            self.svc[n].stop()
+        # The board emulator too, last: a restarted one (board_disconnect) is no longer in
+        # launch.sh's pid file, and was left running at SCHED_FIFO after the soak.
+        for n in ("plant", "controller", "controller-backup", "supervisor", "board-sim"):
+            if n in self.svc:
+                self.svc[n].stop()
         for n in self.svc:
             try:
                 os.remove(os.path.join(a.out, n + ".pid"))
