@@ -1,5 +1,7 @@
 #include "analysis/envelope.h"
 
+#include "analysis/robustness.h"
+
 #include <cmath>
 #include <utility>
 
@@ -48,15 +50,11 @@ RecoveryEnvelope::RecoveryEnvelope(const SegwayModel& model, ControllabilityRegi
     : region_(std::move(region)), test_(test) {
   models_.push_back(model);
   if (!(uncertainty > 0)) return;
-  for (int c = 0; c < 16; ++c) {
-    SegwayParams p = model.params();
-    auto at = [&](int bit) { return (c >> bit & 1) ? 1 + uncertainty : 1 - uncertainty; };
-    p.motor.c_u *= at(0);
-    p.motor.c_v *= at(1);
-    p.m2 *= at(2);
-    p.l *= at(3);
-    models_.emplace_back(p);
-  }
+  const std::vector<BoxParameter> box = {{"c_u", nullptr, &MotorParams::c_u},
+                                         {"c_v", nullptr, &MotorParams::c_v},
+                                         {"m2", &SegwayParams::m2, nullptr},
+                                         {"l", &SegwayParams::l, nullptr}};
+  for (int c = 0; c < 1 << box.size(); ++c) models_.emplace_back(box_corner(model.params(), box, uncertainty, c));
 }
 
 bool RecoveryEnvelope::recovers(const Vector6& x) const noexcept {

@@ -24,6 +24,13 @@ const std::vector<BoxParameter>& default_box_parameters() {
   return params;
 }
 
+SegwayParams box_corner(const SegwayParams& nominal, const std::vector<BoxParameter>& parameters, double fraction,
+                        int corner) {
+  SegwayParams p = nominal;
+  for (std::size_t k = 0; k < parameters.size(); ++k) parameters[k].of(p) *= (corner >> k & 1) ? 1 + fraction : 1 - fraction;
+  return p;
+}
+
 CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw& law, const RobustnessOptions& o,
                                    const ControllabilityRegion& grid_region) {
   constexpr double kDeg = 180.0 / std::numbers::pi;
@@ -51,7 +58,6 @@ CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw&
   r.fell = fell;
   r.final_phi1_deg = xf[kPhi1] * kDeg;
   r.final_phi2_deg = xf[kPhi2] * kDeg;
-  r.final_omega0 = xf[kOmega0];
   r.max_abs_phi1_deg = max_phi1 * kDeg;
   r.upright = !fell && !r.solver_failure && std::abs(r.final_phi1_deg) < o.upright_deg &&
               std::abs(r.final_phi2_deg) < o.upright_deg;
@@ -59,9 +65,8 @@ CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw&
   if (o.basin) {
     try {
       r.basin_points = compute_basin(plant, law, grid_region, o.grid).success;
-    } catch (const std::domain_error& e) {  // no certified neighbourhood: the loop is not stable there
+    } catch (const std::domain_error&) {  // no certified neighbourhood: the loop is not stable there
       r.basin_points = 0;
-      r.note = e.what();
     }
   }
   return r;
@@ -88,10 +93,7 @@ RobustnessStudy study_mismatch_box(const SegwayModel& model, const ControlLaw& l
   std::mutex progress_mutex;
   auto work = [&] {
     for (int c = next++; c < n; c = next++) {
-      SegwayParams p = model.params();
-      for (std::size_t k = 0; k < parameters.size(); ++k)
-        parameters[k].of(p) *= (c >> k & 1) ? 1 + o.fraction : 1 - o.fraction;
-      CornerResult r = study_plant_under_law(p, law, one, region);
+      CornerResult r = study_plant_under_law(box_corner(model.params(), parameters, o.fraction, c), law, one, region);
       r.index = c;
       if (o.basin && study.nominal.basin_points > 0) r.basin_ratio = double(r.basin_points) / study.nominal.basin_points;
       study.corners[c] = std::move(r);

@@ -7,7 +7,6 @@
 /// (does it end upright, or on a tilted equilibrium?), and the basin on a grid as a fraction of
 /// the basin on the model itself (docs/controllers.md, "Robust to a plant that is not its model").
 
-#include <string>
 #include <vector>
 
 #include "analysis/basin.h"
@@ -26,6 +25,11 @@ struct BoxParameter {
 /// m2, c0, b0, c_u, c_v, m1 and the first link's length l: the seven.
 const std::vector<BoxParameter>& default_box_parameters();
 
+/// Corner `corner` of the box around `nominal`: parameter k at (1 + fraction) × its value when
+/// bit k of `corner` is set, else at (1 − fraction).
+SegwayParams box_corner(const SegwayParams& nominal, const std::vector<BoxParameter>& parameters, double fraction,
+                        int corner);
+
 struct RobustnessOptions {
   double fraction = 0.05;     ///< each parameter at (1 ± fraction) × its nominal value
   double period = 1e-3;       ///< the sampled loop's period for the Fig. 4 catch [s]
@@ -42,11 +46,10 @@ struct CornerResult {
   double closed_loop_max_real = 0;  ///< max Re λ(A_p − B_p K), K the law's gain at upright [1/s]
   bool fell = false;           ///< the Fig. 4 catch: a link passed horizontal
   bool solver_failure = false;
-  double final_phi1_deg = 0, final_phi2_deg = 0, final_omega0 = 0, max_abs_phi1_deg = 0;
+  double final_phi1_deg = 0, final_phi2_deg = 0, max_abs_phi1_deg = 0;
   bool upright = false;        ///< not fallen and |φ1|, |φ2| < upright_deg at the end
   int basin_points = -1;       ///< grid points caught (-1: not computed)
-  double basin_ratio = 0;      ///< basin_points / the nominal plant's
-  std::string note;            ///< why no basin (the closed loop is not Hurwitz: no success set)
+  double basin_ratio = 0;      ///< basin_points / the nominal plant's (0 where the loop is not stable)
 };
 
 struct RobustnessStudy {

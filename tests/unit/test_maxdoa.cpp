@@ -375,16 +375,12 @@ TEST(Envelope, UnderMismatchTheSupervisorLetsThePlantsRecoveriesThroughAndStopsE
   const auto& box = default_box_parameters();
   const double uncertainty = config::SupervisorConfig{}.model_uncertainty;
   for (int corner : {0, 105, 117, 127}) {  // all low, the worst closed loop, the worst basin, all high
-    SegwayParams p;
-    for (std::size_t k = 0; k < box.size(); ++k) box[k].of(p) *= (corner >> k & 1) ? 1.05 : 0.95;
-    const EnvelopeCount c = judge(model, SegwayModel(p), *law, 25, uncertainty);
+    const EnvelopeCount c = judge(model, SegwayModel(box_corner(SegwayParams{}, box, 0.05, corner)), *law, 25, uncertainty);
     report(("corner " + std::to_string(corner)).c_str(), c);
     EXPECT_EQ(c.stopped, 0) << "corner " << corner << ": recovering samples the supervisor would have stopped";
     EXPECT_GT(c.falls, 20) << "corner " << corner;
     EXPECT_EQ(c.caught_before_fall, c.falls) << "corner " << corner << ": falls not stopped before the link passed horizontal";
   }
   // Without the uncertainty, the model alone stops recoveries of the plant: the case for it.
-  SegwayParams p0;
-  for (const auto& b : box) b.of(p0) *= 0.95;
-  EXPECT_GT(judge(model, SegwayModel(p0), *law, 25, 0.0, 1).stopped, 0);
+  EXPECT_GT(judge(model, SegwayModel(box_corner(SegwayParams{}, box, 0.05, 0)), *law, 25, 0.0, 1).stopped, 0);
 }

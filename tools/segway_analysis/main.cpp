@@ -1187,13 +1187,13 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
   sink.close();
 
   int one_mode = 0, stable = 0, upright = 0;
-  double worst_tilt = 0;
   for (const auto& r : st.corners) {
     one_mode += r.unstable_count == 1;
     stable += r.closed_loop_max_real < 0;
     upright += r.upright;
-    worst_tilt = std::max(worst_tilt, r.fell ? INFINITY : std::max(std::abs(r.final_phi1_deg), std::abs(r.final_phi2_deg)));
   }
+  const auto& wt = st.corners[st.worst_final_tilt];
+  const double worst_tilt = wt.fell ? INFINITY : std::max(std::abs(wt.final_phi1_deg), std::abs(wt.final_phi2_deg));
   const int n = int(st.corners.size());
   const auto& wc = st.corners[st.worst_closed_loop];
   const auto& wb = st.corners[st.worst_basin];
