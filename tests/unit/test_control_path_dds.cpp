@@ -258,7 +258,16 @@ struct ControllerAndTestPlant {
   }
   bool matched() const { return wl.counters.matched.load() > 0; }
   /// n states from seq `first`, one every `gap`, then 50 ms for the last answers.
-  void publish(int n, std::uint64_t first, std::chrono::microseconds gap) {
+  void publish(int n, std::uint64_t first, std::chrono::microseconds gap) { publish(n, first, gap, false); }
+  /// n states from seq `first` in lock-step: each one after the controller answered the one
+  /// before (or 250 ms went by), then `gap`. A state is never replaced unread, whatever the
+  /// machine's load; returns the states left unanswered within 250 ms.
+  int publish_lockstep(int n, std::uint64_t first, std::chrono::microseconds gap) { return publish(n, first, gap, true); }
+
+ private:
+  int publish(int n, std::uint64_t first, std::chrono::microseconds gap, bool lockstep) {
+    int unanswered = 0;
+    const auto base = node->counters().commands.load();
     for (int i = 0; i < n; ++i) {
       s.seq(first + static_cast<std::uint64_t>(i));
       s.stamp_ns(static_cast<std::int64_t>(first) + i + 1);
@@ -267,13 +276,21 @@ struct ControllerAndTestPlant {
       s.phi()[1] = 0.05 * std::cos(0.01 * static_cast<double>(first + static_cast<std::uint64_t>(i)));
       s.applied_voltage(3.0);
       writer->write(&s);
-      if (setpoint_writer && i % 20 == 0) {  // 100 Hz of setpoints beside 2 kHz of states
+      if (setpoint_writer && i % 10 == 0) {  // a setpoint beside every 10th state
         sp.seq(sp.seq() + 1);
         setpoint_writer->write(&sp);
+      }
+      if (lockstep) {
+        const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(250);
+        while (node->counters().commands.load() < base + static_cast<std::uint64_t>(i) + 1 &&
+               std::chrono::steady_clock::now() < until)
+          std::this_thread::sleep_for(std::chrono::microseconds(20));
+        if (node->counters().commands.load() < base + static_cast<std::uint64_t>(i) + 1) ++unanswered;
       }
       std::this_thread::sleep_for(gap);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return unanswered;
   }
 };
 
@@ -299,23 +316,20 @@ void expect_control_thread_allocates_nothing(const std::string& dispatch, int do
   const int tid = t.node->counters().control_thread_tid.load();
   ASSERT_NE(tid, 0) << "the controller saw no state";
   const auto commands_before = t.node->counters().commands.load();
+  // In lock-step: each state is written after the answer to the one before, so none is
+  // replaced unread whatever the machine's load. (Fast DDS 2.9 allocates on this thread when
+  // a KEEP_LAST 1 sample is replaced before it is read, a state the controller never saw:
+  // paced at 2 kHz on a loaded CI machine, 140 of 1000 were, with 21 allocations. That is
+  // Fast DDS's, docs/performance.md "Allocation"; the controller's own path is what is tested.)
   test::watch_thread(tid);
-  t.publish(1000, 300, std::chrono::microseconds(500));
+  const int unanswered = t.publish_lockstep(1000, 300, std::chrono::microseconds(100));
   test::stop_watching();
   const auto answered = t.node->counters().commands.load() - commands_before;
   std::cout << dispatch << " control thread " << tid << ": " << test::watched_allocations()
             << " allocations while answering " << answered << " states\n";
-  EXPECT_GT(answered, test::kTimed ? 900u : 500u) << "of 1000 states 500 us apart";
-  // The controller's own path allocates nothing. Fast DDS 2.9 does, on this thread, when a
-  // KEEP_LAST 1 sample is replaced before it is read: a state the controller never saw (on
-  // the tree before this check, 1 run in 15 on an idle machine had 1 allocation, each time
-  // with a lost state; none without). So: none when every state was answered, and never more
-  // than the states lost (docs/performance.md, "Allocation").
-  const std::uint64_t lost = 1000u - std::min<std::uint64_t>(answered, 1000u);
-  if (lost == 0)
-    expect_no_watched_allocations();
-  else
-    EXPECT_LE(test::watched_allocations(), lost) << lost << " states lost: at most one Fast DDS allocation each";
+  EXPECT_EQ(unanswered, 0) << "states the controller did not answer within 250 ms";
+  EXPECT_EQ(answered, 1000u) << "of 1000 states, each written after the answer to the one before";
+  expect_no_watched_allocations();
   EXPECT_NE(t.node->summary_json().find("\"dispatch\": \"" + dispatch + "\""), std::string::npos);
   if (rider) EXPECT_GT(rider->updates(), 900u) << "the rider was fitted on every consecutive state";
   if (drive) {
