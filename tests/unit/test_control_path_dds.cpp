@@ -163,21 +163,34 @@ TEST(ControlPath, CommandWriteAllocatesNothingAfterWarmUp) {
       c.command_seq(static_cast<std::uint64_t>(i));
       writer->write(&c);
     }
+    // Each write counted on its own, and the next one only after the reader has this one: in
+    // lock-step the transport never has a queue to overflow, so the writes counted are writes
+    // that went through (paced freely, a loaded CI machine's shared-memory port was full and
+    // the reader's last sample was a warm-up one, seq 156).
     std::size_t allocations = 0;
-    {
-      test::AllocationCounter counter;
-      for (int i = 0; i < 1000; ++i) {
-        c.command_seq(static_cast<std::uint64_t>(1000 + i));
-        writer->write(&c);
-      }
-      allocations = counter.count();
-    }
-    // And the commands did go through.
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    int delivered = 0;
     msg::VoltageCommand got;
     sd::fdds::SampleInfo info;
-    ASSERT_EQ(reader->take_next_sample(&got, &info), ReturnCode_t::RETCODE_OK) << family;
-    EXPECT_GE(got.command_seq(), 1000u) << family;
+    for (int i = 0; i < 1000; ++i) {
+      const std::uint64_t seq = 1000u + static_cast<std::uint64_t>(i);
+      c.command_seq(seq);
+      {
+        test::AllocationCounter counter;
+        writer->write(&c);
+        allocations += counter.count();
+      }
+      // Until this one (a warm-up sample still in flight is taken and passed over), or 250 ms.
+      const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(250);
+      while (std::chrono::steady_clock::now() < until &&
+             reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 250000000)))
+        if (reader->take_next_sample(&got, &info) == ReturnCode_t::RETCODE_OK && info.valid_data &&
+            got.command_seq() >= seq) {
+          delivered += got.command_seq() == seq;
+          break;
+        }
+    }
+    // Best effort, as the loop's commands are: a loss is the transport's, but not more than a few.
+    EXPECT_GE(delivered, 990) << family << ": of 1000 commands written, each after the one before arrived";
     std::cout << family << ": " << allocations << " allocations in 1000 writes\n";
     RecordProperty(family + "_allocations_per_1000_writes", std::to_string(allocations));
     EXPECT_EQ(allocations, 0u) << family;
@@ -353,11 +366,11 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
   options.lock_memory = false;  // not the whole test process
   ControllerAndTestPlant p(domain, options);
   ASSERT_TRUE(p.matched());
-  p.publish(50, 0, std::chrono::milliseconds(1));
+  EXPECT_EQ(p.publish_lockstep(50, 0, std::chrono::milliseconds(1)), 0) << "states unanswered within 250 ms";
   const controller::ControllerNode& node = *p.node;
   const int tid = node.counters().control_thread_tid.load();
   ASSERT_NE(tid, 0) << "the controller saw no state";
-  EXPECT_GT(node.counters().states.load(), 40u);
+  EXPECT_EQ(node.counters().states.load(), 50u);
   const test::TaskSched t = test::task_sched(::getpid(), tid);
   EXPECT_EQ(t.policy, SCHED_FIFO) << "policy of the law's thread " << tid << " (" << t.name << ")";
   EXPECT_EQ(t.rt_priority, want.fifo_priority) << "rt_priority of the law's thread " << tid;
