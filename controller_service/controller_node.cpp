@@ -10,7 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "rt/thread.h"
-#include "service/service.h"
+#include "loop/plant_state.h"
+#include "service/runtime.h"
 #include "timing/periodic.h"
 
 namespace segway::controller {
@@ -68,7 +69,7 @@ class ControllerNode::SetpointListener final : public dds::CountingReaderListene
       note_sample();
       if (!drive_.offer(setpoint_, timing::monotonic_ns())) {
         const std::uint64_t n = drive_.rejected();
-        if (n <= 20 || n % 1000 == 0)
+        if (logging::worth_reporting(n))
           emit("setpoint_rejected", R"("reason":"bad_mode_or_value","mode":%u,"seq":%llu,"count":%llu)",
                unsigned(setpoint_.mode()), static_cast<unsigned long long>(setpoint_.seq()),
                static_cast<unsigned long long>(n));
@@ -103,16 +104,14 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
       if (!info.valid_data) continue;
       note_sample();
       ++k.states;
-      // A restarted plant is a new epoch: its seq 0 is a new run, not an old state.
-      if (have_last_ && state_.plant_epoch() != epoch_) {
-        ++k.plant_restarts;
-        have_last_ = false;
-      }
-      if (have_last_ && state_.seq() < last_seq_) {
+      // Epoch, order, finiteness and the plant's fault flag (loop/state_stream.h).
+      const loop::StreamStep seen = stream_.check(loop::state_header(state_));
+      if (seen.restart) ++k.plant_restarts;
+      if (seen.verdict == loop::StateVerdict::kBackwards) {
         const std::uint64_t n = ++k.backwards_states;  // refused: the stream jumped back within one run
-        if (n <= 20 || n % 1000 == 0)
+        if (logging::worth_reporting(n))
           emit("state_rejected", R"("reason":"backwards","seq":%llu,"last_seq":%llu,"count":%llu)",
-               static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(last_seq_),
+               static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(stream_.last_seq()),
                static_cast<unsigned long long>(n));
         continue;
       }
@@ -122,11 +121,8 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
           emit("config_mismatch", R"("plant_digest":"%016llx","own_digest":"%016llx")",
                static_cast<unsigned long long>(state_.config_digest()), static_cast<unsigned long long>(digest_));
       }
-      if (have_last_ && state_.seq() > last_seq_ + 1) k.lost_states += state_.seq() - last_seq_ - 1;
-      last_seq_ = state_.seq();
-      epoch_ = state_.plant_epoch();
-      have_last_ = true;
-      if (state_.status_flags() & msg::STATE_BACKEND_FAULT) {
+      k.lost_states += seen.skipped;
+      if (seen.verdict == loop::StateVerdict::kBackendFault) {
         // The plant's last word: it can no longer drive, nothing to answer. The plant
         // repeats this state so that best-effort readers get it; one event says so.
         if (k.plant_fault_states++ == 0)
@@ -134,9 +130,9 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
         continue;
       }
       command_.received_ns(timing::monotonic_ns());
-      if (!step_(state_, command_)) {
+      if (seen.verdict == loop::StateVerdict::kNonFinite || !step_(state_, command_)) {
         const std::uint64_t n = ++k.rejected_states;
-        if (n <= 20 || n % 1000 == 0)
+        if (logging::worth_reporting(n))
           emit("state_rejected", R"("reason":"non_finite_state","seq":%llu,"count":%llu)",
                static_cast<unsigned long long>(state_.seq()), static_cast<unsigned long long>(n));
         continue;
@@ -167,7 +163,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
     k.control_thread_priority.store(t.priority, std::memory_order_relaxed);
     k.control_thread_allowed_cpus.store(t.allowed_cpus, std::memory_order_relaxed);
     emit("control_thread", R"("tid":%d,"dispatch":"%s","policy":"%s","priority":%d,"cpu":%d,"allowed_cpus":%d)", tid,
-         node_.own_thread_ ? "waitset" : "listener", t.policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_OTHER",
+         dispatch_name(node_.own_thread_ ? Dispatch::kWaitSet : Dispatch::kListener), t.policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_OTHER",
          t.priority, t.cpu, t.allowed_cpus);
   }
 
@@ -177,51 +173,38 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   const std::int64_t start_ns_;
   msg::PlantState state_{};
   msg::VoltageCommand command_{};
-  std::uint64_t last_seq_ = 0, epoch_ = 0;
-  bool have_last_ = false;
+  loop::StateStreamFilter stream_;
 };
 
 ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
                                const ControllerOptions& options, logging::EventLog& events)
     : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider), drive_(options.drive) {
-  dds::load_profiles(cfg.dds.qos_file);
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(
       *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink,
       options);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
-  participant_ = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-controller",
-                                                  dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server, cfg.dds.security_pki,
-        cfg.dds.security_identity.empty() ? "controller" : cfg.dds.security_identity});
-  participant_->set_data_sharing(cfg.dds.data_sharing);
-  auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-  auto* command_topic =
-      participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  const std::int64_t deadline = cfg.loop.deadline_us * 1000LL;
+  endpoints_ = std::make_unique<service::LoopEndpoints>(cfg, "controller", "controller");
   // The writer exists before the reader, so the first state already has somewhere to go.
-  command_writer_ = participant_->writer(command_topic, "command.writer", command_listener_.get(), deadline,
-                                         options.ownership_strength);
+  command_writer_ = endpoints_->command_writer(command_listener_.get(), options.ownership_strength);
   if (options.drive) {
     // Setpoints before states: the first state of a drive already has its target.
     setpoint_listener_ = std::make_unique<SetpointListener>(*options.drive, sink);
-    auto* setpoint_topic =
-        participant_->topic(dds::kSetpointTopic, dds::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
-    participant_->reader(setpoint_topic, "setpoint.reader", setpoint_listener_.get(),
-                         cfg.controller.drive.setpoint_timeout_ms * 1000000LL);
+    endpoints_->setpoint_reader(setpoint_listener_.get());
   }
-  if (options.dispatch == "listener") {
+  if (options.dispatch == Dispatch::kListener) {
     // The law runs on the Fast DDS thread that delivers the states: the listener applies the
     // priority and CPU to it when it first runs (StateListener::adopt); memory is locked here.
     adopt_ = {options.rt_priority, options.cpu, false};
     if (options.rt_priority > 0 && options.lock_memory) setup_failures_ = rt::apply_to_this_thread({0, -1, true});
-    state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
+    state_reader_ = endpoints_->state_reader(state_listener_.get());
     return;
   }
   // The listener keeps counting deadlines, liveliness and matches; data goes to the WaitSet.
   dds::fdds::StatusMask mask = dds::fdds::StatusMask::all();
   mask >> dds::fdds::StatusMask::data_available();
-  state_reader_ = participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline, mask);
+  state_reader_ = endpoints_->state_reader(state_listener_.get(), mask);
   own_thread_ = true;
   thread_ = std::thread([this, options] { control_thread(options); });
   while (!thread_ready_.load()) timing::sleep_until_ns(timing::monotonic_ns() + 100000);
@@ -235,10 +218,11 @@ void ControllerNode::control_thread(const ControllerOptions& options) {
   dds::fdds::StatusCondition& condition = state_reader_->get_statuscondition();
   condition.set_enabled_statuses(dds::fdds::StatusMask::data_available());
   waitset.attach_condition(condition);
+  waitset.attach_condition(stop_guard_);  // the destructor triggers it: no polling for stop_
   dds::fdds::ConditionSeq active;
   active.reserve(4);  // wait() fills it: no allocation on the loop
   thread_ready_.store(true);
-  const eprosima::fastrtps::Duration_t timeout(0, 100000000);  // to see stop_ within 100 ms
+  const eprosima::fastrtps::Duration_t forever = eprosima::fastrtps::c_TimeInfinite;
   // With spin_ns: sleep until spin_ns before the next state is due, then poll for it until
   // spin_ns after (a CPU that never idles there wakes no later than the data): the cost is a
   // core busy 2·spin_ns per period.
@@ -252,7 +236,8 @@ void ControllerNode::control_thread(const ControllerOptions& options) {
       if (sleep_ns > 0 &&
           waitset.wait(active, eprosima::fastrtps::Duration_t(0, static_cast<std::uint32_t>(sleep_ns))) ==
               ReturnCode_t::RETCODE_OK)
-        got = true;  // early: take it now
+        got = true;  // early: take it now (or the stop guard)
+      if (stop_.load(std::memory_order_relaxed)) break;
       while (!got && timing::monotonic_ns() < due + spin) got = state_reader_->get_unread_count() > 0;
       if (got) {
         last_arrival = timing::monotonic_ns();
@@ -262,11 +247,12 @@ void ControllerNode::control_thread(const ControllerOptions& options) {
       }
       ++spin_misses_;  // late beyond the window: back to blocking
     }
-    if (waitset.wait(active, timeout) == ReturnCode_t::RETCODE_OK) {
+    if (waitset.wait(active, forever) == ReturnCode_t::RETCODE_OK && !stop_.load(std::memory_order_relaxed)) {
       last_arrival = timing::monotonic_ns();
       state_listener_->process(state_reader_);
     }
   }
+  waitset.detach_condition(stop_guard_);
   waitset.detach_condition(condition);
 }
 
@@ -277,9 +263,10 @@ std::string ControllerNode::thread_setup_failures() const {
 
 ControllerNode::~ControllerNode() {
   stop_.store(true);
+  stop_guard_.set_trigger_value(true);
   if (thread_.joinable()) thread_.join();
   // Stop callbacks before the writer goes: the participant deletes everything it contains.
-  participant_.reset();
+  endpoints_.reset();
 }
 
 service::RunResult ControllerNode::result() const {
@@ -290,7 +277,7 @@ service::RunResult ControllerNode::result() const {
 std::string ControllerNode::summary_json() const {
   nlohmann::json j;
   service::write_common_fields(j, "controller", result(), config::digest_hex(digest_), events_.dropped());
-  j["dispatch"] = own_thread_ ? "waitset" : "listener";
+  j["dispatch"] = dispatch_name(own_thread_ ? Dispatch::kWaitSet : Dispatch::kListener);
   j["spin"] = {{"hits", spin_hits_.load()}, {"misses", spin_misses_.load()}};
   const int policy = counters_.control_thread_policy.load();
   j["control_thread"] = {{"tid", counters_.control_thread_tid.load()},
@@ -331,9 +318,8 @@ std::string ControllerNode::summary_json() const {
   j["plant_restarts"] = counters_.plant_restarts.load();
   j["states_lost"] = counters_.lost_states.load();
   j["write_failures"] = counters_.write_failures.load();
-  j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
-                          {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()}};
-  j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()}};
+  service::write_endpoint_counts(j, {{dds::kStateTopic, &state_listener_->counters, true},
+                                     {dds::kCommandTopic, &command_listener_->counters, false}});
   return j.dump(2) + "\n";
 }
 

@@ -10,7 +10,10 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <thread>
+
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
 
 #include "config/config.h"
 #include "control/control_law.h"
@@ -22,14 +25,27 @@
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 #include "service/outcome.h"
+#include "service/runtime.h"
 
 namespace segway::controller {
+
+/// Which thread runs the law (controller.dispatch).
+enum class Dispatch : std::uint8_t {
+  kListener,  ///< the Fast DDS thread that delivers the states (the faster)
+  kWaitSet,   ///< the controller's own thread, woken by a WaitSet
+};
+
+/// "listener" or "waitset", as in the config and the summary.
+constexpr const char* dispatch_name(Dispatch d) { return d == Dispatch::kWaitSet ? "waitset" : "listener"; }
+
+/// The config's controller.dispatch (validated there: listener | waitset).
+constexpr Dispatch parse_dispatch(std::string_view s) { return s == "waitset" ? Dispatch::kWaitSet : Dispatch::kListener; }
 
 struct ControllerOptions {
   std::uint32_t controller_id = 1;
   std::int32_t ownership_strength = -1;  ///< -1: as in the XML profile
   std::int64_t process_start_ns = 0;     ///< monotonic time main() began: the first_command event says how long the start took
-  std::string dispatch = "listener";     ///< listener | waitset (controller.dispatch)
+  Dispatch dispatch = Dispatch::kListener;  ///< controller.dispatch
   /// SCHED_FIFO priority of the thread that runs the law (0: left as it is): the controller's
   /// own thread (waitset), or the Fast DDS thread that delivers the states (listener), which
   /// the controller adopts when it first runs the law on it.
@@ -119,10 +135,11 @@ class ControllerNode {
   std::unique_ptr<SetpointListener> setpoint_listener_;
   std::unique_ptr<dds::CountingWriterListener> command_listener_;
   std::unique_ptr<StateListener> state_listener_;
-  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<service::LoopEndpoints> endpoints_;
   dds::fdds::DataWriter* command_writer_ = nullptr;
   dds::fdds::DataReader* state_reader_ = nullptr;
   std::atomic<bool> stop_{false};
+  dds::fdds::GuardCondition stop_guard_;  ///< wakes the WaitSet thread to stop
   std::atomic<bool> thread_ready_{false};
   std::atomic<std::uint64_t> spin_hits_{0}, spin_misses_{0};
   std::string setup_failures_;  ///< written by the control thread before thread_ready_ (or the constructor)

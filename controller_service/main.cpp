@@ -1,6 +1,5 @@
 // segway-controller: the stabilizing controller. Answers every PlantState with a
 // VoltageCommand computed by the configured law of common/ (pole placement by default).
-#include <cstdio>
 #include <cmath>
 #include <thread>
 
@@ -9,19 +8,16 @@
 #include "analysis/controllability.h"
 #include "control/law_factory.h"
 #include "controller_node.h"
-#include "dds/participant.h"
 #include "rt/thread.h"
-#include "service/outcome.h"
-#include "service/service.h"
+#include "service/runtime.h"
 #include "timing/periodic.h"
 
 int main(int argc, char** argv) {
   using namespace segway;
-  CLI::App app{"segway-controller: answers each plant state with a voltage command"};
-  service::StandardOptions std_opts;
-  service::add_standard_options(app, std_opts);
-  app.footer("Exit codes: 0 when asked to stop (SIGINT/SIGTERM), whatever it saw: the summary's outcome says what "
-             "(served, safe_stop, no_peer); 1 error; 2 config_error.");
+  service::Runtime runtime("controller", "segway-controller: answers each plant state with a voltage command");
+  runtime.footer("Exit codes: 0 when asked to stop (SIGINT/SIGTERM), whatever it saw: the summary's outcome says what "
+                 "(served, safe_stop, no_peer); 1 error; 2 config_error.");
+  CLI::App& app = runtime.app();
   controller::ControllerOptions o;
   o.process_start_ns = timing::monotonic_ns();
   app.add_option("--controller-id", o.controller_id, "identity written into every command (listed in loop.controllers)")
@@ -37,19 +33,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99))->capture_default_str();
   app.add_option("--cpu", o.cpu, "pin the thread that runs the law to this CPU (either dispatch)")
       ->check(CLI::Range(0, 1023));
-  service::parse_or_exit(app, argc, argv);
-  const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-controller", std_opts, [](const config::SegwayConfig& c) { segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
-        c.dds.security_identity.empty() ? "controller" : c.dds.security_identity}); },
-      {});
-  service::install_signal_handlers();
-  int rc = service::kExitOk;
-  // A run that stops on an exception still leaves a summary that says so.
-  auto failed = [&](service::Outcome outcome, const std::string& why) {
-    rc = service::record_failure("controller", std_opts.summary_file, {outcome, why});
-  };
-  try {
-    logging::EventLog events("controller", std_opts.events_file);
+  return runtime.run(argc, argv, [&](const config::SegwayConfig& cfg, logging::EventLog& events) {
     const SegwayModel model(cfg.plant);
     // Driving: the law built unsaturated answers the deviation from the reference motion; the
     // bias and the bound are the node's (control/drive.h). At rest it is the law as configured.
@@ -80,7 +64,7 @@ int main(int argc, char** argv) {
                    cfg.plant.m2, cfg.controller.rider.m2_min, cfg.controller.rider.m2_max, cfg.controller.rider.grid_kg);
       o.rider = rider.get();
     }
-    o.dispatch = cfg.controller_service.dispatch;
+    o.dispatch = controller::parse_dispatch(cfg.controller_service.dispatch);
     o.spin_ns = cfg.controller_service.spin_us * 1000LL;
     o.period_ns = cfg.loop.period_us * 1000LL;
     const rt::CpuLatencyRequest pm_qos(cfg.loop.cpu_dma_latency_us);
@@ -91,12 +75,12 @@ int main(int argc, char** argv) {
     if (!setup_failures.empty()) spdlog::warn("control thread: {}", setup_failures);
     events.emit("ready", "\"since_start_ms\":" + std::to_string(static_cast<double>(timing::monotonic_ns() - o.process_start_ns) * 1e-6));
     spdlog::info("controller {} running on domain {} (profile {}), the law on {}", o.controller_id, cfg.dds.domain,
-                 cfg.dds.profile, o.dispatch == "waitset" ? "its own thread (WaitSet)" : "the Fast DDS listener");
+                 cfg.dds.profile, o.dispatch == controller::Dispatch::kWaitSet ? "its own thread (WaitSet)" : "the Fast DDS listener");
     bool warned = false;
     while (!service::stop_requested()) {
       timing::sleep_until_ns(timing::monotonic_ns() + 20000000);
       // In listener mode the thread that runs the law is set up when the first state comes.
-      if (!warned && o.dispatch == "listener" && node.counters().control_thread_tid.load() != 0) {
+      if (!warned && o.dispatch == controller::Dispatch::kListener && node.counters().control_thread_tid.load() != 0) {
         warned = true;
         if (const std::string f = node.thread_setup_failures(); f != setup_failures)
           spdlog::warn("control thread (Fast DDS's, adopted): {}", f);
@@ -104,18 +88,6 @@ int main(int argc, char** argv) {
     }
     spdlog::info("controller stopping: {} states, {} commands", node.counters().states.load(),
                  node.counters().commands.load());
-    if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, node.summary_json());
-  } catch (const std::invalid_argument& e) {
-    spdlog::critical("segway-controller: {}", e.what());
-    failed(service::Outcome::kConfigError, e.what());
-  } catch (const segway::dds::SecurityRefused& e) {
-    spdlog::critical("segway-controller: config error: {}", e.what());
-    std::fprintf(stderr, "segway-controller: config error: %s\n", e.what());
-    failed(service::Outcome::kConfigError, e.what());
-  } catch (const std::exception& e) {
-    spdlog::critical("segway-controller: {}", e.what());
-    failed(service::Outcome::kError, e.what());
-  }
-  logging::shutdown();
-  return rc;
+    return service::Ran{service::kExitOk, node.summary_json()};
+  });
 }

@@ -8,7 +8,7 @@ target_link_libraries(segway_plant_scenario PUBLIC segway::core PRIVATE segway_w
 add_library(segway_plant_node plant_node.cpp command_gate.cpp plant_backend.cpp serial_backend.cpp)
 target_include_directories(segway_plant_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segway_plant_node PUBLIC segway::core segway::config segway::dds segway::idl segway::rt
-                      segway::service segway::timing segway::hardware segway_plant_scenario nlohmann_json::nlohmann_json
+                      segway::runtime segway::timing segway::hardware segway_plant_scenario nlohmann_json::nlohmann_json
                       PRIVATE segway_warnings)
 
 add_executable(segway-plant main.cpp)

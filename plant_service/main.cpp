@@ -11,9 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "plant_node.h"
-#include "dds/participant.h"
-#include "service/outcome.h"
-#include "service/service.h"
+#include "service/runtime.h"
 #include "serial_backend.h"
 #include "simulated_plant.h"
 
@@ -24,14 +22,15 @@ segway::plant::SimulatedPlant* g_pushed = nullptr;
 
 int main(int argc, char** argv) {
   using namespace segway;
-  CLI::App app{"segway-plant: the segway behind the DDS plant topics (idl/README.md): the CVODE simulation, or a "
-               "motor board on a serial line (docs/hardware.md)"};
-  service::StandardOptions std_opts;
-  service::add_standard_options(app, std_opts);
+  service::Runtime runtime("plant",
+                           "segway-plant: the segway behind the DDS plant topics (idl/README.md): the CVODE "
+                           "simulation, or a motor board on a serial line (docs/hardware.md)");
+  CLI::App& app = runtime.app();
+  service::StandardOptions& std_opts = runtime.options();
   plant::PlantOptions o;
   app.add_flag("--lockstep", o.lockstep, "wait for the answer to each state: deterministic, faster than real time");
-  app.footer("Exit codes: 0 the loop ran to its end (the summary's outcome: stabilized, unsettled or safe_stop) or "
-             "was stopped before it started (stopped); 1 no_peer or error; 2 config_error; 3 backend_fault; 4 fell.");
+  runtime.footer("Exit codes: 0 the loop ran to its end (the summary's outcome: stabilized, unsettled or safe_stop) or "
+                 "was stopped before it started (stopped); 1 no_peer or error; 2 config_error; 3 backend_fault; 4 fell.");
   app.add_option("--duration", o.duration, "plant time to run [s] (0: until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--telemetry", o.telemetry_file, "CSV of every period: t, phi, omega, u, rtt_us, flags");
@@ -60,40 +59,32 @@ int main(int argc, char** argv) {
                  "from plant time T s on; push:t=T,torque=NM,ms=MS[,link=1|2] pushes the upper (or lower) link with "
                  "NM N*m for MS ms from T s (up to 16); push:torque=NM,ms=MS[,link=1|2] (no t=) pushes each time "
                  "the plant receives SIGUSR1");
-  service::parse_or_exit(app, argc, argv);
-  if (!backend_name.empty()) std_opts.sets.push_back("plant.backend=" + backend_name);
-  if (!device.empty()) std_opts.sets.push_back("plant.serial.device=" + device);
-  o.wait_for_controller = !no_wait;
   // The model the simulated plant integrates: the config's, or with --plant-set on top.
   std::optional<SegwayParams> truth;
   plant::PlantScenario scenario;
-  const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-plant", std_opts,
-      [&](const config::SegwayConfig& c) {
-        if ((!plant_sets.empty() || !scenario_text.empty()) && c.plant_io.backend != "simulated")
-          throw std::invalid_argument("--plant-set and --scenario change the simulated plant; plant.backend is " +
-                                      c.plant_io.backend + " (a board has the physics it has)");
-        if (!plant_sets.empty()) {
-          truth = config::load_plant_overrides(service::find_config(std_opts.config), std_opts.sets, plant_sets);
-          (void)SegwayModel(*truth);  // refused here, naming the parameter, rather than in the loop
-        }
-        scenario = plant::parse_scenario(scenario_text);
-        if (scenario.rider) (void)SegwayModel(plant::after_rider_step(truth.value_or(c.plant), *scenario.rider));
-        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile, {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki,
-        c.dds.security_identity.empty() ? "plant" : c.dds.security_identity});
-        if (o.lockstep && c.plant_io.backend != "simulated")
-          throw std::invalid_argument("--lockstep needs plant.backend simulated (a " + c.plant_io.backend +
-                                      " plant runs in real time)");
-      },
-      {{"--telemetry", o.telemetry_file}});
-  service::install_signal_handlers();
-  int rc = service::kExitFailure;
-  // A run that stops on an exception still leaves a summary that says so.
-  auto failed = [&](service::Outcome outcome, const std::string& why) {
-    rc = service::record_failure("plant", std_opts.summary_file, {outcome, why});
-  };
-  try {
-    logging::EventLog events("plant", std_opts.events_file);
+  runtime.check([&](const config::SegwayConfig& c) {
+    // Parsed by now: --backend and --device are overrides of the config's keys.
+    if ((!plant_sets.empty() || !scenario_text.empty()) && c.plant_io.backend != "simulated")
+      throw std::invalid_argument("--plant-set and --scenario change the simulated plant; plant.backend is " +
+                                  c.plant_io.backend + " (a board has the physics it has)");
+    if (!plant_sets.empty()) {
+      truth = config::load_plant_overrides(service::find_config(std_opts.config), std_opts.sets, plant_sets);
+      (void)SegwayModel(*truth);  // refused here, naming the parameter, rather than in the loop
+    }
+    scenario = plant::parse_scenario(scenario_text);
+    if (scenario.rider) (void)SegwayModel(plant::after_rider_step(truth.value_or(c.plant), *scenario.rider));
+    if (o.lockstep && c.plant_io.backend != "simulated")
+      throw std::invalid_argument("--lockstep needs plant.backend simulated (a " + c.plant_io.backend +
+                                  " plant runs in real time)");
+  });
+  runtime.output("--telemetry", o.telemetry_file);
+  // --backend and --device become --set overrides once parsed: before the config is loaded.
+  app.parse_complete_callback([&] {
+    if (!backend_name.empty()) std_opts.sets.push_back("plant.backend=" + backend_name);
+    if (!device.empty()) std_opts.sets.push_back("plant.serial.device=" + device);
+    o.wait_for_controller = !no_wait;
+  });
+  return runtime.run(argc, argv, [&](const config::SegwayConfig& cfg, logging::EventLog& events) {
     const SegwayModel model(truth.value_or(cfg.plant));
     if (truth)
       spdlog::warn("the simulated plant integrates a model that differs from the config's (--plant-set {}): m2 = {} kg, "
@@ -122,19 +113,8 @@ int main(int argc, char** argv) {
       backend = std::move(simulated);
     }
     plant::PlantNode node(cfg, *backend, o, events);
-    rc = node.run();
+    const int rc = node.run();
     if (scenario.signal_push) std::signal(SIGUSR1, SIG_IGN);  // the backend goes before the handler would
-    const std::string summary = node.summary_json();
-    if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, summary);
-    spdlog::info("plant done (exit {})", rc);
-  } catch (const segway::dds::SecurityRefused& e) {
-    spdlog::critical("segway-plant: config error: {}", e.what());
-    std::fprintf(stderr, "segway-plant: config error: %s\n", e.what());
-    failed(service::Outcome::kConfigError, e.what());
-  } catch (const std::exception& e) {
-    spdlog::critical("segway-plant: {}", e.what());
-    failed(service::Outcome::kError, e.what());
-  }
-  logging::shutdown();
-  return rc;
+    return service::Ran{rc, node.summary_json()};
+  });
 }

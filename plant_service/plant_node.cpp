@@ -14,7 +14,7 @@
 #include <spdlog/spdlog.h>
 
 #include "rt/thread.h"
-#include "service/service.h"
+#include "service/runtime.h"
 #include "timing/periodic.h"
 
 namespace segway::plant {
@@ -25,10 +25,6 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 /// within this many degrees of upright, and turning slower than this [1/s].
 constexpr double kSettledDeg = 1.0;
 constexpr double kSettledRate = 0.05;
-
-/// Emits the first few events of a kind, then one in every 1000, so a flood of bad input
-/// cannot flood the log.
-bool worth_reporting(std::uint64_t n) { return n <= 20 || n % 1000 == 0; }
 }  // namespace
 
 // ---------------------------------------------------------------------------- listeners
@@ -76,7 +72,7 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
  private:
   void reject(Verdict v) {
     const std::uint64_t n = node_.gate_.count(v);
-    if (!worth_reporting(n)) return;
+    if (!logging::worth_reporting(n)) return;
     const double u = sample_.voltage();
     const auto seq = static_cast<unsigned long long>(sample_.state_seq());
     const auto count = static_cast<unsigned long long>(n);
@@ -141,7 +137,7 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
       events_(events),
       period_(cfg.loop.period_us * 1e-6),
       period_ns_(cfg.loop.period_us * 1000LL),
-      epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()),
+      epoch_(service::random_epoch()),
       digest_(config::model_digest(cfg)),
       gate_(GateConfig{.max_command_v = cfg.loop.max_command_v,
                        .timeout_ns = cfg.loop.command_timeout_us * 1000LL,
@@ -152,26 +148,16 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
             published_),
       rtt_(200000),
       telemetry_(1 << 16) {
-  dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
   state_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kStateTopic, sink);
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
   safety_listener_ = std::make_unique<SafetyListener>(*this, sink);
-  participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-plant",
-                                                  dds::Network{cfg_.dds.address, cfg_.dds.peers, cfg_.dds.discovery_server, cfg_.dds.security_pki,
-        cfg_.dds.security_identity.empty() ? "plant" : cfg_.dds.security_identity});
-  participant_->set_data_sharing(cfg_.dds.data_sharing);
-  auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-  auto* command_topic =
-      participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  auto* safety_topic = participant_->topic(dds::kSafetyTopic, dds::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
   // The same deadlines in lockstep (the controllers request them); a lockstep round trip is
   // far shorter than the deadline unless something stalls.
-  const std::int64_t deadline = cfg_.loop.deadline_us * 1000LL;
-  state_writer_ = participant_->writer(state_topic, "state.writer", state_listener_.get(), deadline);
-  command_reader_ = participant_->reader(command_topic, "command.reader", command_listener_.get(), deadline);
-  safety_reader_ = participant_->reader(safety_topic, "safety.reader", safety_listener_.get(),
-                                        std::max<std::int64_t>(3LL * cfg_.supervisor.status_period_us * 1000, 0));
+  endpoints_ = std::make_unique<service::LoopEndpoints>(cfg_, "plant", "plant");
+  state_writer_ = endpoints_->state_writer(state_listener_.get());
+  command_reader_ = endpoints_->command_reader(command_listener_.get());
+  safety_reader_ = endpoints_->safety_reader(safety_listener_.get());
   if (!options_.telemetry_file.empty()) telemetry_thread_ = std::thread([this] { telemetry_writer(); });
 }
 
@@ -240,7 +226,7 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
 void PlantNode::record(const Measurement& m, double u, double rtt_us, std::uint32_t flags) {
   max_abs_phi1_ = std::max(max_abs_phi1_, std::abs(m.x[kPhi1]));
   max_abs_phi2_ = std::max(max_abs_phi2_, std::abs(m.x[kPhi2]));
-  if (!fell_ && (std::abs(m.x[kPhi1]) > M_PI / 2 || std::abs(m.x[kPhi2]) > M_PI / 2)) {
+  if (!fell_ && fallen(m.x)) {
     fell_ = true;
     fell_under_safe_stop_ = latch_.latched();  // the motor was off by the supervisor's order
   }
@@ -323,12 +309,12 @@ int PlantNode::run() {
   }
   // End of the stream: readers see the state writer go at once, rather than a run of
   // missed deadlines while this process shuts down.
-  participant_->delete_writer(state_writer_);
+  endpoints_->participant().delete_writer(state_writer_);
   state_writer_ = nullptr;
   // And stop listening, so the summary's counters are one consistent snapshot of the run.
-  participant_->delete_reader(command_reader_);
+  endpoints_->participant().delete_reader(command_reader_);
   command_reader_ = nullptr;
-  participant_->delete_reader(safety_reader_);
+  endpoints_->participant().delete_reader(safety_reader_);
   safety_reader_ = nullptr;
   events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_) + ",\"outcome\":\"" +
                               service::outcome_name(result_.outcome) + "\"");
@@ -654,11 +640,9 @@ std::string PlantNode::summary_json() const {
   j["backend_faults"] = backend_faults_;
   j["telemetry_rows_dropped"] = telemetry_.dropped();
   j["wall_seconds"] = wall_seconds_;  // 0 when the loop never ran: loop_ran says so
-  j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
-                          {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
-                          {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};
-  j["liveliness_changes"] = {{dds::kCommandTopic, command_listener_->counters.liveliness_changes.load()},
-                             {dds::kSafetyTopic, safety_listener_->counters.liveliness_changes.load()}};
+  service::write_endpoint_counts(j, {{dds::kStateTopic, &state_listener_->counters, false},
+                                     {dds::kCommandTopic, &command_listener_->counters, true},
+                                     {dds::kSafetyTopic, &safety_listener_->counters, true}});
   return j.dump(2) + "\n";
 }
 

@@ -23,6 +23,7 @@
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 #include "service/outcome.h"
+#include "service/runtime.h"
 
 namespace segway::plant {
 
@@ -157,7 +158,7 @@ class PlantNode {
   std::unique_ptr<dds::CountingWriterListener> state_listener_;
   std::unique_ptr<CommandListener> command_listener_;
   std::unique_ptr<SafetyListener> safety_listener_;
-  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<service::LoopEndpoints> endpoints_;
   dds::fdds::DataWriter* state_writer_ = nullptr;
   dds::fdds::DataReader* command_reader_ = nullptr;
   dds::fdds::DataReader* safety_reader_ = nullptr;

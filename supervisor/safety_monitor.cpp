@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "model/segway_model.h"
+
 namespace segway::supervisor {
 
 const char* mode_name(Mode m) {
@@ -27,7 +29,7 @@ Mode SafetyMonitor::update(const Observation& o) {
   // SAFE_STOP: the state cannot be recovered, or the loop has lost its controller.
   if (o.plant_backend_fault) return set(Mode::kSafeStop, "plant backend fault: the plant cannot measure or drive");
   if (o.any_state) {
-    if (o.abs_phi_max > M_PI / 2) return set(Mode::kSafeStop, "fallen: a link is past horizontal");
+    if (o.abs_phi_max > kFallAngle) return set(Mode::kSafeStop, "fallen: a link is past horizontal");
     if (std::isfinite(o.margin) && o.margin >= cfg_.margin_safe_stop && !o.recovering) {
       std::snprintf(buf, sizeof buf, "outside the controllability strip and not recoverable (margin %.3f)", o.margin);
       return set(Mode::kSafeStop, buf);
@@ -43,8 +45,8 @@ Mode SafetyMonitor::update(const Observation& o) {
   if (o.deadline_misses > last_misses_) degraded_until_ns_ = o.now_ns + 100000000;  // hold 100 ms
   last_misses_ = o.deadline_misses;
   if (!o.any_state) return set(Mode::kDegraded, "waiting for the plant");
-  if (o.now_ns - o.last_state_ns > 3 * period_ns_ + 2000000) return set(Mode::kDegraded, "plant state late");
-  if (!o.any_command || o.now_ns - o.last_command_ns > 3 * period_ns_ + 2000000)
+  if (o.now_ns - o.last_state_ns > config::alive_window_ns(period_ns_)) return set(Mode::kDegraded, "plant state late");
+  if (!o.any_command || o.now_ns - o.last_command_ns > config::alive_window_ns(period_ns_))
     return set(Mode::kDegraded, "command late");
   // A writer too many is named before the deadlines it may be costing.
   if (o.excess_answers > last_excess_) excess_until_ns_ = o.now_ns + 1000000000;  // hold 1 s

@@ -7,7 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include "service/service.h"
+#include "loop/plant_state.h"
+#include "service/runtime.h"
 #include "timing/periodic.h"
 
 namespace segway::supervisor {
@@ -34,21 +35,18 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
         x[i] = s_.phi()[i];
         x[3 + i] = s_.omega()[i];
       }
-      // A restarted plant is a new epoch: its seq 0 is not an old state.
-      if (!have_epoch_ || s_.plant_epoch() != epoch_) {
-        if (have_epoch_) ++node_.plant_restarts_;
-        node_.plant_backend_fault_.store(false);  // that fault was the old run's (a SAFE_STOP it caused stays latched)
-        have_epoch_ = true;
-        epoch_ = s_.plant_epoch();
-      } else if (s_.seq() < last_seq_) {
+      // Epoch, order, finiteness and the plant's fault flag (loop/state_stream.h).
+      const loop::StreamStep seen = stream_.check(loop::state_header(s_));
+      if (seen.restart) ++node_.plant_restarts_;
+      if (seen.new_epoch) node_.plant_backend_fault_.store(false);  // that fault was the old run's (a SAFE_STOP it caused stays latched)
+      if (seen.verdict == loop::StateVerdict::kBackwards) {
         ++node_.states_backwards_;  // refused: the stream jumped back within one plant run
         continue;
       }
-      if (!x.allFinite()) {
+      if (seen.verdict == loop::StateVerdict::kNonFinite) {
         ++node_.states_non_finite_;  // refused: not a state
         continue;
       }
-      last_seq_ = s_.seq();
       const double margin = node_.region_ ? node_.region_->margin(x) : NAN;
       const double phi_max = std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2]));
       node_.margin_.store(margin);
@@ -57,7 +55,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       node_.abs_phi_max_.store(phi_max);
       node_.in_command_.store(s_.controller_id());
       node_.plant_digest_.store(s_.config_digest());
-      if (s_.status_flags() & msg::STATE_BACKEND_FAULT) node_.plant_backend_fault_.store(true);
+      if (seen.verdict == loop::StateVerdict::kBackendFault) node_.plant_backend_fault_.store(true);
       node_.last_state_seq_.store(s_.seq());
       node_.last_state_ns_.store(now);
       if (!node_.any_state_.exchange(true)) node_.first_state_ns_.store(now);
@@ -68,8 +66,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
  private:
   SupervisorNode& node_;
   msg::PlantState s_{};
-  bool have_epoch_ = false;  // listener thread only
-  std::uint64_t epoch_ = 0, last_seq_ = 0;
+  loop::StateStreamFilter stream_;  // listener thread only
 };
 
 namespace {
@@ -140,33 +137,23 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
       events_(events),
       monitor_(cfg.supervisor, cfg.loop.period_us * 1000LL),
       model_(cfg.plant),
-      epoch_((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}()),
+      epoch_(service::random_epoch()),
       digest_(config::model_digest(cfg)) {
   if (region_)
     envelope_.emplace(model_, *region_, RecoveryTest{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3},
                       cfg_.supervisor.model_uncertainty);
-  dds::load_profiles(cfg_.dds.qos_file);
   const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, sink);
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
-  participant_ = std::make_unique<dds::Participant>(cfg_.dds.domain, cfg_.dds.profile, "segway-supervisor",
-                                                  dds::Network{cfg_.dds.address, cfg_.dds.peers, cfg_.dds.discovery_server, cfg_.dds.security_pki,
-        cfg_.dds.security_identity.empty() ? "supervisor" : cfg_.dds.security_identity});
-  participant_->set_data_sharing(cfg_.dds.data_sharing);
-  auto* state_topic = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-  auto* command_topic =
-      participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  auto* safety_topic = participant_->topic(dds::kSafetyTopic, dds::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
-  const std::int64_t deadline = cfg_.loop.deadline_us * 1000LL;
-  safety_writer_ = participant_->writer(safety_topic, "safety.writer", safety_listener_.get(),
-                                        3LL * cfg_.supervisor.status_period_us * 1000);
-  participant_->reader(state_topic, "state.reader", state_listener_.get(), deadline);
-  participant_->reader(command_topic, "command.reader", command_listener_.get(), deadline);
+  endpoints_ = std::make_unique<service::LoopEndpoints>(cfg_, "supervisor", "supervisor");
+  safety_writer_ = endpoints_->safety_writer(safety_listener_.get());
+  endpoints_->state_reader(state_listener_.get());
+  endpoints_->command_reader(command_listener_.get());
 }
 
-SupervisorNode::~SupervisorNode() { participant_.reset(); }
+SupervisorNode::~SupervisorNode() { endpoints_.reset(); }
 
 int SupervisorNode::controller_slot(std::uint32_t id) const noexcept {
   for (std::size_t i = 0; i < cfg_.loop.controllers.size() && i < kMaxControllers; ++i)
@@ -232,7 +219,7 @@ void SupervisorNode::run() {
     o.controllers_alive = 0;
     for (std::size_t i = 0; i < cfg_.loop.controllers.size(); ++i) {
       const std::int64_t t = controller_last_ns_[i].load();
-      if (t > 0 && o.now_ns - t <= 3 * cfg_.loop.period_us * 1000LL + 2000000) ++o.controllers_alive;
+      if (t > 0 && o.now_ns - t <= config::alive_window_ns(cfg_.loop.period_us * 1000LL)) ++o.controllers_alive;
       else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
     }
     if (o.controllers_configured > 1 && o.any_state && o.now_ns - o.last_state_ns < 100000000) {
@@ -249,7 +236,7 @@ void SupervisorNode::run() {
     {
       const std::uint64_t p = plant_digest_.load();
       o.plant_digest_differs = o.any_state && p != 0 && p != digest_;
-      const std::int64_t alive_ns = 3 * cfg_.loop.period_us * 1000LL + 2000000;
+      const std::int64_t alive_ns = config::alive_window_ns(cfg_.loop.period_us * 1000LL);
       for (std::size_t i = 0; i < cfg_.loop.controllers.size() && o.controller_digest_differs == 0; ++i) {
         const std::uint64_t d = controller_digest_[i].load();
         const std::int64_t t = controller_last_ns_[i].load();
@@ -336,11 +323,9 @@ std::string SupervisorNode::summary_json() const {
   j["recovery_checks"] = recovery_checks_;
   j["recovery_models"] = envelope_ ? nlohmann::json(envelope_->models()) : nlohmann::json(nullptr);
   j["recovering_beyond_strip"] = recovered_beyond_strip_;
-  j["deadline_misses"] = {{dds::kStateTopic, state_listener_->counters.deadline_missed.load()},
-                          {dds::kCommandTopic, command_listener_->counters.deadline_missed.load()},
-                          {dds::kSafetyTopic, safety_listener_->counters.deadline_missed.load()}};
-  j["liveliness_changes"] = {{dds::kStateTopic, state_listener_->counters.liveliness_changes.load()},
-                             {dds::kCommandTopic, command_listener_->counters.liveliness_changes.load()}};
+  service::write_endpoint_counts(j, {{dds::kStateTopic, &state_listener_->counters, true},
+                                     {dds::kCommandTopic, &command_listener_->counters, true},
+                                     {dds::kSafetyTopic, &safety_listener_->counters, false}});
   return j.dump(2) + "\n";
 }
 

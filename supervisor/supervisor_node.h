@@ -21,6 +21,7 @@
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 #include "service/outcome.h"
+#include "service/runtime.h"
 
 namespace segway::supervisor {
 
@@ -89,7 +90,7 @@ class SupervisorNode {
   std::unique_ptr<dds::CountingWriterListener> safety_listener_;
   std::unique_ptr<StateListener> state_listener_;
   std::unique_ptr<CommandListener> command_listener_;
-  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<service::LoopEndpoints> endpoints_;
   dds::fdds::DataWriter* safety_writer_ = nullptr;
 };
 

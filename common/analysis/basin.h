@@ -48,7 +48,7 @@ struct BasinGrid {
   double omega1_min, omega1_max;  ///< [rad/s]
   int n_phi1 = 101, n_omega1 = 101;
   double horizon = 20.0;          ///< [s]
-  double fall_angle = 1.5707963267948966;  ///< |φ1| or |φ2| beyond this is a fall [rad]
+  double fall_angle = kFallAngle;  ///< |φ1| or |φ2| beyond this is a fall [rad]
   int threads = 2;
 
   /// ±scale·φ1⁰ × ±scale·ω1⁰ around upright: the and the paper's window is scale 1.5.

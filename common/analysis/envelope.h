@@ -19,7 +19,7 @@ struct RecoveryTest {
   double horizon = 1.0;      ///< how long the full voltage may take [s]
   double step = 0.002;       ///< RK4 step [s]
   double target = 0.95;       ///< margin to reach
-  double fall_angle = 1.5707963267948966;  ///< |φ1| or |φ2| beyond this is a fall [rad]
+  double fall_angle = kFallAngle;  ///< |φ1| or |φ2| beyond this is a fall [rad]
 };
 
 /// True when, on the nonlinear model, u = −u0·sign(e·x) held from x brings the margin below

@@ -51,7 +51,7 @@ CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw&
   bool fell = false;
   const StepStatus st = run_sampled_loop(sim, law, o.period, steps, true, [&](const LoopSample& s) {
     max_phi1 = std::max(max_phi1, std::abs(s.x[kPhi1]));
-    fell = fell || std::abs(s.x[kPhi1]) > std::numbers::pi / 2 || std::abs(s.x[kPhi2]) > std::numbers::pi / 2;
+    fell = fell || fallen(s.x);
   });
   const Vector6& xf = sim.state();
   r.solver_failure = st != StepStatus::kOk;

@@ -40,6 +40,10 @@ struct LoopConfig {
   int cpu_dma_latency_us = -1;   ///< PM QoS request while the loop runs (/dev/cpu_dma_latency); -1: none
 };
 
+/// How long a peer of the loop counts as alive (answering, publishing) after its last sample:
+/// three periods, and 2 ms for the deadline timer's whole-ms truncation (Fast DDS 2.9.1).
+constexpr std::int64_t alive_window_ns(std::int64_t period_ns) { return 3 * period_ns + 2000000; }
+
 /// How the controller service runs its law (not the law itself: that is ControllerSpec).
 struct ControllerServiceConfig {
   std::string dispatch = "listener";  ///< listener: on Fast DDS's receive thread (the faster); waitset: on a thread it owns

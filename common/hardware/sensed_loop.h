@@ -17,7 +17,7 @@ namespace segway::hw {
 struct SensedLoopOptions {
   std::uint32_t period_us = 1000;
   double horizon = 20.0;                   ///< [s]
-  double fall_angle = 1.5707963267948966;  ///< |φ1| or |φ2| of the true state beyond this is a fall [rad]
+  double fall_angle = kFallAngle;  ///< |φ1| or |φ2| of the true state beyond this is a fall [rad]
   BridgeConfig bridge;
 };
 

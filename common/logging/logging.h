@@ -72,6 +72,10 @@ class EventLog {
   std::thread writer_;
 };
 
+/// Whether the n-th event of a kind (from 1) is written: the first 20, then one in every 1000,
+/// so that a flood of bad input cannot flood the log (the counters count every one).
+constexpr bool worth_reporting(std::uint64_t n) { return n <= 20 || n % 1000 == 0; }
+
 /// Escapes a string for a JSON string literal (without the quotes).
 std::string json_escape(std::string_view s);
 /// json_escape into a fixed buffer, for listener threads: never allocates; what does not

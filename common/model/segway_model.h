@@ -4,6 +4,8 @@
 /// State x = (φ0, φ1, φ2, ω0, ω1, ω2): wheel rotation and link deflections from the
 /// vertical (counter-clockwise, rad) and their rates (rad/s). Wheel centre x_O = −R·φ0.
 
+#include <cmath>
+
 #include <Eigen/Dense>
 
 #include "model/segway_params.h"
@@ -19,6 +21,13 @@ using Matrix6 = Eigen::Matrix<double, 6, 6>;
 enum StateIndex : int { kPhi0 = 0, kPhi1 = 1, kPhi2 = 2, kOmega0 = 3, kOmega1 = 4, kOmega2 = 5 };
 
 /// |u| ≤ u0, eq. (6).
+/// A link past horizontal (|φ1| or |φ2| beyond this) is a fall: the one fall angle of the
+/// project, for the plant's outcome, the supervisor, the analysis and the board emulator [rad].
+inline constexpr double kFallAngle = 1.5707963267948966;  // π/2
+
+/// Whether a link of state x is past horizontal.
+inline bool fallen(const Vector6& x) { return std::abs(x[kPhi1]) > kFallAngle || std::abs(x[kPhi2]) > kFallAngle; }
+
 inline double saturate(double u, double u0) { return u > u0 ? u0 : (u < -u0 ? -u0 : u); }
 
 /// The plant. Immutable after construction; every member function is const, reads only

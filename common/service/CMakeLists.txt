@@ -9,3 +9,11 @@ target_link_libraries(segway_service PUBLIC segway::config segway::logging CLI11
 # installed layout <root>/opt/segway-rt/bin -> <root>/etc/segway.
 target_compile_definitions(segway_service PRIVATE SEGWAY_SOURCE_TREE="${PROJECT_SOURCE_DIR}"
                            SEGWAY_BUILD_TREE="${PROJECT_BINARY_DIR}" SEGWAY_INSTALLED_BINDIR="${SEGWAY_INSTALL_BINDIR}")
+
+# segway_runtime: the service runtime (runtime.h): what every process on the loop does before
+# and after its own logic, and its participant, made once.
+if(SEGWAY_BUILD_DDS)
+  add_library(segway_runtime runtime.cpp)
+  add_library(segway::runtime ALIAS segway_runtime)
+  target_link_libraries(segway_runtime PUBLIC segway::service segway::dds PRIVATE segway::idl segway_warnings)
+endif()

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <random>
 #include <stdexcept>
 
 #include <unistd.h>
@@ -193,6 +194,11 @@ int record_failure(std::string_view process, const std::string& summary_file, co
     }
   }
   return exit_code(result.outcome);
+}
+
+std::uint64_t random_epoch() {
+  std::random_device rd;
+  return (std::uint64_t{rd()} << 32) ^ rd();
 }
 
 double process_cpu_seconds() {

@@ -5,6 +5,7 @@
 /// signal handling for a clean shutdown, and a small JSON writer for summaries.
 
 #include <atomic>
+#include <cstdint>
 #include <csignal>
 #include <functional>
 #include <utility>
@@ -93,6 +94,10 @@ void write_file(const std::string& path, const std::string& text);
 /// (when one is named; a file that cannot be written is logged, not thrown) and returns the
 /// outcome's exit code.
 int record_failure(std::string_view process, const std::string& summary_file, const RunResult& result) noexcept;
+
+/// A random 64-bit number naming one run of a stream (a plant run, a supervisor's life, a
+/// drive): a restarted process is a new epoch, and its seq 0 is not an old sample.
+std::uint64_t random_epoch();
 
 /// CPU time this process used so far, user + system [s] (for the summaries' cpu_seconds).
 double process_cpu_seconds();

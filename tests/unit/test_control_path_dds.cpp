@@ -312,7 +312,7 @@ struct ControllerAndTestPlant {
 void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain, bool rider_online = false,
                                              bool driving = false) {
   controller::ControllerOptions options;
-  options.dispatch = dispatch;
+  options.dispatch = controller::parse_dispatch(dispatch);
   std::unique_ptr<RiderOnline> rider;
   if (rider_online) {
     rider = std::make_unique<RiderOnline>(SegwayParams{}, ControllerSpec{});
@@ -360,7 +360,7 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
   std::thread([&] { probe = rt::apply_to_this_thread_noexcept(want); }).join();
   if (probe != 0) GTEST_SKIP() << "SCHED_FIFO or pinning to CPU 0 not permitted here";
   controller::ControllerOptions options;
-  options.dispatch = dispatch;
+  options.dispatch = controller::parse_dispatch(dispatch);
   options.rt_priority = want.fifo_priority;
   options.cpu = want.cpu;
   options.lock_memory = false;  // not the whole test process

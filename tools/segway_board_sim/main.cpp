@@ -234,8 +234,7 @@ class BoardSim {
 
   std::string summary_json() const {
     const Vector6& x = active_->state();
-    const double half_pi = std::numbers::pi / 2;
-    const bool fell = max_phi1_ > half_pi || max_phi2_ > half_pi;
+    const bool fell = max_phi1_ > kFallAngle || max_phi2_ > kFallAngle;
     std::ostringstream s;
     s.precision(9);
     s << "{\n";

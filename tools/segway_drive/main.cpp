@@ -4,26 +4,24 @@
 // process stops (or its setpoints stop arriving), the controller brings the segway to a
 // controlled stop.
 #include <cmath>
-#include <cstdio>
 #include <random>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include "dds/participant.h"
 #include "drive_profile.h"
 #include "logging/logging.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
-#include "service/outcome.h"
-#include "service/service.h"
+#include "service/runtime.h"
 #include "timing/periodic.h"
 
 int main(int argc, char** argv) {
   using namespace segway;
-  CLI::App app{"segway-drive: writes the drive setpoint (segway/setpoint): a speed, a speed profile or a position"};
-  service::StandardOptions std_opts;
-  service::add_standard_options(app, std_opts);
+  service::Runtime runtime(
+      "drive", "segway-drive: writes the drive setpoint (segway/setpoint): a speed, a speed profile or a position",
+      "operator");
+  CLI::App& app = runtime.app();
   double speed = NAN, position = NAN, duration = NAN, hold = 1.0, match_timeout = 10.0;
   int period_ms = 20;
   std::string profile_spec;
@@ -43,50 +41,25 @@ int main(int argc, char** argv) {
   app.add_option("--match-timeout", match_timeout, "wait this long for a controller before giving up [s]; the "
                                                    "profile's clock starts when one is matched")
       ->check(CLI::PositiveNumber)->capture_default_str();
-  app.footer("Exactly one of --speed, --profile, --position. Under DDS Security it runs as the 'operator' identity, "
-             "the only one the permissions let write segway/setpoint. Exit codes: 0 served or stopped; 1 no_peer "
-             "(no controller matched) or error; 2 config_error.");
-  service::parse_or_exit(app, argc, argv);
-  const int given = int(!std::isnan(speed)) + int(!profile_spec.empty()) + int(!std::isnan(position));
-  if (given != 1) {
-    std::fprintf(stderr, "segway-drive: give exactly one of --speed, --profile, --position\n");
-    return service::kExitUsage;
-  }
+  runtime.footer("Exactly one of --speed, --profile, --position. Under DDS Security it runs as the 'operator' identity, "
+                 "the only one the permissions let write segway/setpoint. Exit codes: 0 served or stopped; 1 no_peer "
+                 "(no controller matched) or error; 2 config_error.");
   std::unique_ptr<drive::SpeedProfile> profile;
-  try {
+  runtime.check([&](const config::SegwayConfig& c) {
+    if (int(!std::isnan(speed)) + int(!profile_spec.empty()) + int(!std::isnan(position)) != 1)
+      throw std::invalid_argument("give exactly one of --speed, --profile, --position");
     if (!profile_spec.empty()) profile = std::make_unique<drive::SpeedProfile>(profile_spec);
     if (!std::isnan(speed) && !std::isfinite(speed)) throw std::invalid_argument("--speed must be finite");
     if (!std::isnan(position) && !std::isfinite(position)) throw std::invalid_argument("--position must be finite");
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "segway-drive: %s\n", e.what());
-    return service::kExitUsage;
-  }
-  auto identity = [](const config::SegwayConfig& c) {
-    return c.dds.security_identity.empty() ? std::string("operator") : c.dds.security_identity;
-  };
-  const config::SegwayConfig cfg = service::load_or_exit(
-      "segway-drive", std_opts, [&](const config::SegwayConfig& c) {
-        if (period_ms >= c.controller.drive.setpoint_timeout_ms)
-          throw std::invalid_argument("--period-ms " + std::to_string(period_ms) +
-                                      " is not below controller.drive.setpoint_timeout_ms (" +
-                                      std::to_string(c.controller.drive.setpoint_timeout_ms) + ")");
-        segway::dds::check_profiles(c.dds.qos_file, c.dds.profile,
-                            {c.dds.address, c.dds.peers, c.dds.discovery_server, c.dds.security_pki, identity(c)});
-      },
-      {});
-  service::install_signal_handlers();
-  int rc = service::kExitOk;
-  try {
-    logging::EventLog events("drive", std_opts.events_file);
-    segway::dds::load_profiles(cfg.dds.qos_file);
+    if (period_ms >= c.controller.drive.setpoint_timeout_ms)
+      throw std::invalid_argument("--period-ms " + std::to_string(period_ms) +
+                                  " is not below controller.drive.setpoint_timeout_ms (" +
+                                  std::to_string(c.controller.drive.setpoint_timeout_ms) + ")");
+  });
+  return runtime.run(argc, argv, [&](const config::SegwayConfig& cfg, logging::EventLog& events) {
     segway::dds::CountingWriterListener listener(segway::dds::kSetpointTopic, &events);
-    segway::dds::Participant participant(cfg.dds.domain, cfg.dds.profile, "segway-drive",
-                                 segway::dds::Network{cfg.dds.address, cfg.dds.peers, cfg.dds.discovery_server,
-                                              cfg.dds.security_pki, identity(cfg)});
-    participant.set_data_sharing(cfg.dds.data_sharing);
-    auto* topic = participant.topic(segway::dds::kSetpointTopic, segway::dds::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
-    auto* writer = participant.writer(topic, "setpoint.writer", &listener,
-                                      cfg.controller.drive.setpoint_timeout_ms * 1000000LL);
+    service::LoopEndpoints endpoints(cfg, runtime.process(), runtime.identity());
+    auto* writer = endpoints.setpoint_writer(&listener);
     const char* mode = profile ? "profile" : !std::isnan(speed) ? "speed" : "position";
     spdlog::info("segway-drive: {} on domain {}, every {} ms; waiting for a controller", mode, cfg.dds.domain, period_ms);
     const std::int64_t wait_end = timing::monotonic_ns() + std::llround(match_timeout * 1e9);
@@ -106,7 +79,7 @@ int main(int argc, char** argv) {
       events.emit("drive_start", std::string(R"("mode":")") + mode + "\"");
       const double end = profile ? profile->duration() + hold : std::isnan(duration) ? INFINITY : duration;
       msg::DriveSetpoint s{};
-      s.drive_epoch((std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}());
+      s.drive_epoch(service::random_epoch());
       const std::int64_t period_ns = period_ms * 1000000LL;
       std::int64_t next = start;
       while (!service::stop_requested()) {
@@ -145,18 +118,6 @@ int main(int argc, char** argv) {
     j["last_speed"] = last_speed;
     j["deadline_misses"] = listener.counters.deadline_missed.load();
     spdlog::info("segway-drive: {} setpoints in {:.2f} s", written, elapsed);
-    if (!std_opts.summary_file.empty()) service::write_file(std_opts.summary_file, j.dump(2) + "\n");
-    rc = service::exit_code(result.outcome);
-  } catch (const segway::dds::SecurityRefused& e) {
-    std::fprintf(stderr, "segway-drive: config error: %s\n", e.what());
-    rc = service::record_failure("drive", std_opts.summary_file, {service::Outcome::kConfigError, e.what()});
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "segway-drive: %s\n", e.what());
-    rc = service::record_failure("drive", std_opts.summary_file, {service::Outcome::kConfigError, e.what()});
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "segway-drive: %s\n", e.what());
-    rc = service::record_failure("drive", std_opts.summary_file, {service::Outcome::kError, e.what()});
-  }
-  logging::shutdown();
-  return rc;
+    return service::Ran{service::exit_code(result.outcome), j.dump(2) + "\n"};
+  });
 }

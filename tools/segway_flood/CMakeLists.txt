@@ -5,5 +5,5 @@ target_compile_features(segway_garbage_flood PUBLIC cxx_std_20)
 target_link_libraries(segway_garbage_flood PUBLIC segway::idl PRIVATE segway::timing segway_warnings)
 
 add_executable(segway-flood main.cpp)
-target_link_libraries(segway-flood PRIVATE segway_garbage_flood segway::dds segway::idl segway::config segway::service
+target_link_libraries(segway-flood PRIVATE segway_garbage_flood segway::dds segway::idl segway::config segway::runtime
                       segway::timing segway::logging nlohmann_json::nlohmann_json segway_warnings)
