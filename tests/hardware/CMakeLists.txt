@@ -5,13 +5,13 @@ include(GoogleTest)
 
 add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp test_sensed_loop.cpp test_sensor_study.cpp)
 target_link_libraries(segway_hardware_tests PRIVATE segway::hardware segway_warnings GTest::gtest_main)
-gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
 
 # Its own executable: the allocation counter interposes malloc for the whole program.
 add_executable(segway_hardware_alloc_tests test_hw_allocation.cpp)
 target_link_libraries(segway_hardware_alloc_tests PRIVATE segway_alloc_counter segway::hardware segway_warnings
                       GTest::gtest_main)
-gtest_discover_tests(segway_hardware_alloc_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(segway_hardware_alloc_tests PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
 
 # The emulator over its pty: real time, so serial (like the loop tests), label integration.
 find_package(nlohmann_json REQUIRED)
@@ -27,5 +27,5 @@ target_compile_definitions(segway_board_sim_tests PRIVATE
   SEGWAY_TEST_OUT="${SEGWAY_HW_TEST_OUT}"
   SEGWAY_BOARD_SIM_BIN="$<TARGET_FILE:segway-board-sim>")
 add_dependencies(segway_board_sim_tests segway-board-sim)
-gtest_discover_tests(segway_board_sim_tests PROPERTIES LABELS integration TIMEOUT 60 RUN_SERIAL TRUE
+gtest_discover_tests(segway_board_sim_tests PROPERTIES LABELS integration-pty TIMEOUT 60 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)

@@ -11,36 +11,50 @@ target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::cor
                       yaml-cpp GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(segway_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
-gtest_discover_tests(segway_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+# Labels say what a test needs (README.md, "Tests"): unit-pure (the CPU only), unit-dds (Fast
+# DDS inside the test process), unit-pty (a pseudo-terminal); unit-pure-slow the pure studies
+# that take tens of seconds. `ctest -L pure -LE slow` runs in seconds anywhere; `-L unit` is all.
+# (One label each: gtest_discover_tests cannot pass a list of labels through in CMake 3.25.)
+gtest_discover_tests(segway_unit_tests TEST_FILTER "-Robustness.*:Envelope.*"
+                     PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(segway_unit_tests TEST_FILTER "Robustness.*:Envelope.*" TEST_LIST segway_unit_tests_slow
+                     PROPERTIES LABELS unit-pure-slow DISCOVERY_TIMEOUT 60)
 
 # docs/config.md is generated from the key declarations: fail when it drifts from them.
 add_test(NAME ConfigDocsUpToDate
          COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:segway-config> -DDOC=${PROJECT_SOURCE_DIR}/docs/config.md
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/config.md.generated -P ${CMAKE_CURRENT_SOURCE_DIR}/check_config_docs.cmake)
-set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit)
+set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit-pure)
 
 if(SEGWAY_BUILD_DDS)
-  # The DDS side of the control path, with the same allocation counter.
-  add_executable(segway_control_path_tests test_control_path_dds.cpp test_safety_monitor.cpp test_command_gate.cpp
-                                           test_safe_stop_latch.cpp test_simulated_plant.cpp test_serial_backend.cpp
-                                           test_service.cpp)
-  target_link_libraries(segway_control_path_tests PRIVATE segway_alloc_counter segway_controller_node
-                        segway_supervisor_node segway_plant_node util GTest::gtest_main)
-  target_compile_definitions(segway_control_path_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(segway_control_path_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  # The services' pure parts (the gate, the latch, the monitor, the simulated backend, the
+  # runtime's config search and outcomes), the DDS side of the control path, and the serial
+  # backend over a pty: one executable each, with the same allocation counter.
+  add_executable(segway_service_unit_tests test_safety_monitor.cpp test_command_gate.cpp test_safe_stop_latch.cpp
+                                           test_simulated_plant.cpp test_service.cpp)
+  add_executable(segway_control_path_tests test_control_path_dds.cpp)
+  add_executable(segway_serial_backend_tests test_serial_backend.cpp)
+  foreach(t segway_service_unit_tests segway_control_path_tests segway_serial_backend_tests)
+    target_link_libraries(${t} PRIVATE segway_alloc_counter segway_controller_node segway_supervisor_node
+                          segway_plant_node util GTest::gtest_main)
+    target_compile_definitions(${t} PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endforeach()
+  gtest_discover_tests(segway_service_unit_tests PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(segway_control_path_tests PROPERTIES LABELS unit-dds DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(segway_serial_backend_tests PROPERTIES LABELS unit-pty DISCOVERY_TIMEOUT 60)
 endif()
 
 # The systemd units hold on several hosts (deploy/systemd/README.md).
 add_test(NAME SystemdUnitsHaveNoCrossHostDependencies
          COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/deploy/systemd -P ${CMAKE_CURRENT_SOURCE_DIR}/check_systemd_units.cmake)
-set_tests_properties(SystemdUnitsHaveNoCrossHostDependencies PROPERTIES LABELS unit)
+set_tests_properties(SystemdUnitsHaveNoCrossHostDependencies PROPERTIES LABELS unit-pure)
 
 # The numbers README.md and docs/ state about the project's results match the generated files
 # they come from (docs/figures/*), and every table of results names its source or its date.
 add_test(NAME DocsFiguresMatchTheirSources
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/check_figures.py --root ${PROJECT_SOURCE_DIR}
                  --analysis $<TARGET_FILE:segway-analysis>)
-set_tests_properties(DocsFiguresMatchTheirSources PROPERTIES LABELS unit)
+set_tests_properties(DocsFiguresMatchTheirSources PROPERTIES LABELS unit-pure)
 # ... and the check fails on a figure that no longer matches (the README's old "≥ 0.97"
 # basin, as 0.970), and on a results table without a marker.
 add_test(NAME DocsFiguresCheckRefusesAWrongFigure
@@ -48,21 +62,21 @@ add_test(NAME DocsFiguresCheckRefusesAWrongFigure
                  --analysis $<TARGET_FILE:segway-analysis>
                  --mutate README.md "0.957–0.981 for every" "0.970–0.981 for every"
                  --mutate docs/faults.md "<!-- figures: faults docs/figures/faults.json -->" "")
-set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit
+set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit-pure
                      PASS_REGULAR_EXPRESSION "docs/faults.md:[0-9]+: a table of numbers with no marker[^\n]*\nREADME.md:[0-9]+: [^\n]*docs say 0.970, the source says 0.9568")
 
 # The run reports (deploy/bench_loop.py, deploy/summarize.py) claim nothing of a loop that did
 # not run, and print '-' for a figure nobody measured.
 add_test(NAME ReportsClaimNothingOfARunThatDidNotRun
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/test_reports.py ${PROJECT_SOURCE_DIR})
-set_tests_properties(ReportsClaimNothingOfARunThatDidNotRun PROPERTIES LABELS unit)
+set_tests_properties(ReportsClaimNothingOfARunThatDidNotRun PROPERTIES LABELS unit-pure)
 
 # segway-analysis refuses a bad box and a --plant-set that is no model key, exit 2, naming it.
 add_test(NAME AnalysisRefusesABadBoxNamingIt
          COMMAND sh -c "$<TARGET_FILE:segway-analysis> robustness --box 1.5 --no-basin 2>&1; echo exit=$?")
-set_tests_properties(AnalysisRefusesABadBoxNamingIt PROPERTIES LABELS unit
+set_tests_properties(AnalysisRefusesABadBoxNamingIt PROPERTIES LABELS unit-pure
                      PASS_REGULAR_EXPRESSION "--box: a fraction in \\(0, 1\\)[^\n]*\nexit=2")
 add_test(NAME AnalysisRefusesAPlantSetThatIsNoModelKey
          COMMAND sh -c "$<TARGET_FILE:segway-analysis> transient --saturate --plant-set plant.serial.device=/dev/null 2>&1; echo exit=$?")
-set_tests_properties(AnalysisRefusesAPlantSetThatIsNoModelKey PROPERTIES LABELS unit
+set_tests_properties(AnalysisRefusesAPlantSetThatIsNoModelKey PROPERTIES LABELS unit-pure
                      PASS_REGULAR_EXPRESSION "--plant-set plant.serial.device=/dev/null: only the model's plant[^\n]*\nexit=2")
