@@ -431,8 +431,15 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   // the release build's bounds; in every build, that it was seen and DEGRADED.
   EXPECT_GT(sup["states_answered_too_often"].get<int>(), kTimed ? 500 : 0) << sup.dump(2);
   EXPECT_GT(sup["mode_seconds"]["DEGRADED"].get<double>(), kTimed ? 2.0 : 0.0) << "DEGRADED while the twin writes" << sup.dump(2);
+  // The reason is said while the supervisor is DEGRADED for it. Under a sanitizer the two
+  // controllers' start-up can starve the loop into a SAFE_STOP first (no valid command for
+  // 500 ms: a TSan run of CI, 2026-12-18), and a latched SAFE_STOP keeps its own reason: then
+  // the count above is what says the twin was seen. In the release build, always the reason.
   const std::string log = loop.log("supervisor");
-  EXPECT_NE(log.find("answered 2 times, 1 controllers configured"), std::string::npos) << log;
+  const bool latched_first = !sup["safe_stop_reason"].get<std::string>().empty();
+  if (kTimed || !latched_first)
+    EXPECT_NE(log.find("answered 2 times, 1 controllers configured"), std::string::npos) << log;
+  if (kTimed) EXPECT_FALSE(latched_first) << sup.dump(2);
   report({"a second command writer with a listed id (no security)", true, NAN, NAN, std::nullopt,
           {{"states_answered_too_often", sup["states_answered_too_often"]}}});
 }
