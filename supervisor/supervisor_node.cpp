@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstring>
-#include <random>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -12,14 +11,6 @@
 #include "timing/periodic.h"
 
 namespace segway::supervisor {
-
-namespace {
-void atomic_max(std::atomic<double>& a, double v) {
-  double cur = a.load();
-  while (v > cur && !a.compare_exchange_weak(cur, v)) {
-  }
-}
-}  // namespace
 
 class SupervisorNode::StateListener final : public dds::CountingReaderListener {
  public:
@@ -37,29 +28,27 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       }
       // Epoch, order, finiteness and the plant's fault flag (loop/state_stream.h).
       const loop::StreamStep seen = stream_.check(loop::state_header(s_));
-      if (seen.restart) ++node_.plant_restarts_;
-      if (seen.new_epoch) node_.plant_backend_fault_.store(false);  // that fault was the old run's (a SAFE_STOP it caused stays latched)
-      if (seen.verdict == loop::StateVerdict::kBackwards) {
-        ++node_.states_backwards_;  // refused: the stream jumped back within one plant run
+      if (seen.restart) ++v_.restarts;
+      if (seen.new_epoch) v_.backend_fault = false;  // that fault was the old run's (a SAFE_STOP it caused stays latched)
+      if (seen.verdict == loop::StateVerdict::kBackwards || seen.verdict == loop::StateVerdict::kNonFinite) {
+        // refused: the stream jumped back within one plant run, or not a state
+        ++(seen.verdict == loop::StateVerdict::kBackwards ? v_.backwards : v_.non_finite);
+        node_.state_view_.store(v_);
         continue;
       }
-      if (seen.verdict == loop::StateVerdict::kNonFinite) {
-        ++node_.states_non_finite_;  // refused: not a state
-        continue;
-      }
-      const double margin = node_.region_ ? node_.region_->margin(x) : NAN;
-      const double phi_max = std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2]));
-      node_.margin_.store(margin);
-      node_.last_state_.store({x[0], x[1], x[2], x[3], x[4], x[5]});
-      if (std::isfinite(margin)) atomic_max(node_.max_margin_, margin);
-      node_.abs_phi_max_.store(phi_max);
-      node_.in_command_.store(s_.controller_id());
-      node_.plant_digest_.store(s_.config_digest());
-      if (seen.verdict == loop::StateVerdict::kBackendFault) node_.plant_backend_fault_.store(true);
-      node_.last_state_seq_.store(s_.seq());
-      node_.last_state_ns_.store(now);
-      if (!node_.any_state_.exchange(true)) node_.first_state_ns_.store(now);
-      ++node_.states_;
+      v_.margin = node_.region_ ? node_.region_->margin(x) : NAN;
+      v_.abs_phi_max = std::max(std::abs(x[kPhi1]), std::abs(x[kPhi2]));
+      for (int i = 0; i < 6; ++i) v_.x[static_cast<std::size_t>(i)] = x[i];
+      if (std::isfinite(v_.margin)) v_.max_margin = std::max(v_.max_margin, v_.margin);
+      v_.in_command = s_.controller_id();
+      v_.plant_digest = s_.config_digest();
+      if (seen.verdict == loop::StateVerdict::kBackendFault) v_.backend_fault = true;
+      v_.last_seq = s_.seq();
+      v_.last_ns = now;
+      if (!v_.any) v_.first_ns = now;
+      v_.any = true;
+      ++v_.states;
+      node_.state_view_.store(v_);
     }
   }
 
@@ -67,6 +56,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
   SupervisorNode& node_;
   msg::PlantState s_{};
   loop::StateStreamFilter stream_;  // listener thread only
+  StateView v_{};                   // listener thread only: the copy it hands over
 };
 
 namespace {
@@ -87,23 +77,26 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
     while (reader->read_next_sample(&c_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       note_sample();
-      ++node_.commands_;
+      ++v_.commands;
       if (!std::isfinite(c_.voltage()) || std::abs(c_.voltage()) > node_.cfg_.loop.max_command_v) {
-        ++node_.bad_commands_;  // the plant rejects it too; it does not count as a live controller
+        ++v_.bad;  // the plant rejects it too; it does not count as a live controller
+        node_.command_view_.store(v_);
         continue;
       }
       const std::int64_t now = timing::monotonic_ns();
       const int slot = node_.controller_slot(c_.controller_id());
       if (slot < 0) {
-        ++node_.unlisted_commands_;  // the plant rejects it too (unknown_controller)
-        node_.unlisted_id_.store(c_.controller_id());
+        ++v_.unlisted;  // the plant rejects it too (unknown_controller)
+        v_.unlisted_id = c_.controller_id();
+        node_.command_view_.store(v_);
         continue;
       }
       count_answer();
-      node_.controller_last_ns_[static_cast<std::size_t>(slot)].store(now);
-      node_.controller_digest_[static_cast<std::size_t>(slot)].store(c_.config_digest());
-      node_.last_command_ns_.store(now);
-      node_.any_command_.store(true);
+      v_.controller_last_ns[static_cast<std::size_t>(slot)] = now;
+      v_.controller_digest[static_cast<std::size_t>(slot)] = c_.config_digest();
+      v_.last_ns = now;
+      v_.any = true;
+      node_.command_view_.store(v_);
     }
   }
 
@@ -115,9 +108,9 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
     if (a.seq != c_.state_seq() || a.stamp != c_.state_stamp_ns()) a = {c_.state_seq(), c_.state_stamp_ns(), 0};
     const int configured = std::max<int>(1, static_cast<int>(node_.cfg_.loop.controllers.size()));
     if (++a.count > configured) {
-      node_.excess_state_seq_.store(a.seq);
-      node_.excess_count_.store(a.count);
-      ++node_.excess_answers_;
+      v_.excess_seq = a.seq;
+      v_.excess_count = a.count;
+      ++v_.excess;
     }
   }
   struct Answers {
@@ -128,6 +121,7 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
   SupervisorNode& node_;
   msg::VoltageCommand c_{};
   std::array<Answers, 64> answers_{};  // listener thread only
+  CommandView v_{};                    // listener thread only: the copy it hands over
 };
 
 SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<ControllabilityRegion> region,
@@ -161,26 +155,118 @@ int SupervisorNode::controller_slot(std::uint32_t id) const noexcept {
   return -1;
 }
 
-void SupervisorNode::publish(const Observation& o) {
+void SupervisorNode::publish(const Observation& o, const StateView& sv, const CommandView& cv) {
   status_.mode(static_cast<std::uint8_t>(monitor_.mode()));
   std::memset(status_.reason().data(), 0, status_.reason().size());
   std::strncpy(status_.reason().data(), monitor_.reason().c_str(), status_.reason().size() - 1);
   status_.stamp_ns(o.now_ns);
-  status_.last_state_seq(last_state_seq_.load());
+  status_.last_state_seq(sv.last_seq);
   status_.controllability_margin(o.margin);
   status_.supervisor_epoch(epoch_);
   status_.reset_count(monitor_.reset_count());
   status_.config_digest(digest_);
-  status_.states_seen(states_.load());
-  status_.commands_seen(commands_.load());
+  status_.states_seen(sv.states);
+  status_.commands_seen(cv.commands);
   status_.state_deadline_misses(state_listener_->counters.deadline_missed.load());
   status_.command_deadline_misses(command_listener_->counters.deadline_missed.load());
   status_.liveliness_changes(state_listener_->counters.liveliness_changes.load() +
                              command_listener_->counters.liveliness_changes.load());
-  status_.controller_in_command(in_command_.load());
+  status_.controller_in_command(sv.in_command);
   status_.controllers_alive(static_cast<std::uint32_t>(o.controllers_alive));
   safety_writer_->write(&status_);
   ++statuses_;
+}
+
+Observation SupervisorNode::observe(const StateView& sv, const CommandView& cv) {
+  Observation o;
+  o.now_ns = timing::monotonic_ns();
+  o.any_state = sv.any;
+  o.last_state_ns = sv.last_ns;
+  o.first_state_ns = sv.first_ns;
+  o.margin = sv.margin;
+  if (region_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
+      cfg_.supervisor.recovery_horizon_ms > 0) {
+    const Vector6 x = Eigen::Map<const Vector6>(sv.x.data());  // the state of that margin
+    o.recovering = envelope_->recovers(x);
+    ++recovery_checks_;
+    recovered_beyond_strip_ += o.recovering;
+  }
+  o.abs_phi_max = sv.abs_phi_max;
+  o.plant_backend_fault = sv.backend_fault;
+  o.controllers_configured = static_cast<int>(cfg_.loop.controllers.size());
+  const std::int64_t alive_ns = config::alive_window_ns(cfg_.loop.period_us * 1000LL);
+  for (std::size_t i = 0; i < cfg_.loop.controllers.size(); ++i) {
+    const std::int64_t t = cv.controller_last_ns[i];
+    if (t > 0 && o.now_ns - t <= alive_ns) ++o.controllers_alive;
+    else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
+  }
+  o.plant_digest_differs = o.any_state && sv.plant_digest != 0 && sv.plant_digest != digest_;
+  for (std::size_t i = 0; i < cfg_.loop.controllers.size() && o.controller_digest_differs == 0; ++i) {
+    const std::uint64_t d = cv.controller_digest[i];
+    const std::int64_t t = cv.controller_last_ns[i];
+    if (d != 0 && d != digest_ && t > 0 && o.now_ns - t <= alive_ns)  // only while it answers
+      o.controller_digest_differs = cfg_.loop.controllers[i];
+  }
+  o.unlisted_commands = cv.unlisted;
+  o.unlisted_controller = cv.unlisted_id;
+  o.excess_answers = cv.excess;
+  o.excess_state_seq = cv.excess_seq;
+  o.excess_count = cv.excess_count;
+  o.any_command = cv.any;
+  o.last_command_ns = cv.last_ns;
+  o.deadline_misses = state_listener_->counters.deadline_missed.load() + command_listener_->counters.deadline_missed.load();
+  return o;
+}
+
+void SupervisorNode::report_peers(const Observation& o, std::uint64_t plant_digest) {
+  if (o.controllers_configured > 1 && o.any_state && o.now_ns - o.last_state_ns < 100000000) {
+    const bool full = o.controllers_alive == o.controllers_configured;
+    if (!full && pair_full_) {
+      ++standby_lost_;
+      events_.emit("standby_lost", "\"silent_controller\":" + std::to_string(o.silent_controller) +
+                                       ",\"alive\":" + std::to_string(o.controllers_alive));
+    } else if (full && !pair_full_ && standby_lost_ > 0) {
+      events_.emit("standby_back", "\"alive\":" + std::to_string(o.controllers_alive));
+    }
+    pair_full_ = full;
+  }
+  if (o.plant_digest_differs != plant_digest_reported_) {
+    plant_digest_reported_ = o.plant_digest_differs;
+    if (o.plant_digest_differs)
+      events_.emit("config_mismatch", "\"service\":\"plant\",\"digest\":\"" + config::digest_hex(plant_digest) +
+                                          "\",\"own_digest\":\"" + config::digest_hex(digest_) + "\"");
+  }
+  if (o.controller_digest_differs != controller_digest_reported_) {
+    controller_digest_reported_ = o.controller_digest_differs;
+    if (o.controller_digest_differs != 0)
+      events_.emit("config_mismatch", "\"service\":\"controller\",\"controller_id\":" +
+                                          std::to_string(o.controller_digest_differs) + ",\"own_digest\":\"" +
+                                          config::digest_hex(digest_) + "\"");
+  }
+}
+
+void SupervisorNode::report_mode(Mode m, Mode& previous, std::string& previous_kind, const Observation& o) {
+  // Account time only while the plant is running (states fresher than 100 ms).
+  if (o.any_state && o.now_ns - o.last_state_ns < 100000000)
+    mode_seconds_[static_cast<int>(m)] += cfg_.supervisor.status_period_us * 1e-6;
+  if (m != previous) {
+    ++mode_changes_;
+    events_.emit("mode_change", std::string("\"from\":\"") + mode_name(previous) + "\",\"to\":\"" + mode_name(m) +
+                                    "\",\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
+    if (m == Mode::kSafeStop) {
+      safe_stop_reason_ = monitor_.reason();
+      spdlog::error("SAFE_STOP: {}", monitor_.reason());
+    } else {
+      spdlog::info("{} -> {}: {}", mode_name(previous), mode_name(m), monitor_.reason());
+    }
+    previous = m;
+    previous_kind = reason_kind(monitor_.reason());
+  } else if (m == Mode::kDegraded && reason_kind(monitor_.reason()) != previous_kind) {
+    // Still DEGRADED, for another reason: say so (numbers aside, or the margin would flood the log).
+    previous_kind = reason_kind(monitor_.reason());
+    events_.emit("degraded_reason", "\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
+    spdlog::info("DEGRADED: {}", monitor_.reason());
+  }
 }
 
 void SupervisorNode::run() {
@@ -190,6 +276,8 @@ void SupervisorNode::run() {
   std::string previous_kind;
   events_.emit("mode", std::string("\"mode\":\"") + mode_name(previous) + "\",\"reason\":\"" +
                            logging::json_escape(monitor_.reason()) + "\"");
+  StateView sv;
+  CommandView cv;
   while (!service::stop_requested()) {
     if (service::reset_requests() != resets_seen) {
       resets_seen = service::reset_requests();
@@ -197,108 +285,30 @@ void SupervisorNode::run() {
       events_.emit("reset", "\"reset_count\":" + std::to_string(monitor_.reset_count()));
       spdlog::warn("operator reset {}", monitor_.reset_count());
     }
-    Observation o;
-    o.now_ns = timing::monotonic_ns();
-    o.any_state = any_state_.load();
-    o.last_state_ns = last_state_ns_.load();
-    o.first_state_ns = first_state_ns_.load();
-    o.margin = margin_.load();
-    if (region_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
-        cfg_.supervisor.recovery_horizon_ms > 0) {
-      std::array<double, 6> a{};
-      last_state_.load(a);
-      const Vector6 x = Eigen::Map<const Vector6>(a.data());
-      o.margin = region_->margin(x);  // the state checked, not a newer one
-      o.recovering = envelope_->recovers(x);
-      ++recovery_checks_;
-      recovered_beyond_strip_ += o.recovering;
-    }
-    o.abs_phi_max = abs_phi_max_.load();
-    o.plant_backend_fault = plant_backend_fault_.load();
-    o.controllers_configured = static_cast<int>(cfg_.loop.controllers.size());
-    o.controllers_alive = 0;
-    for (std::size_t i = 0; i < cfg_.loop.controllers.size(); ++i) {
-      const std::int64_t t = controller_last_ns_[i].load();
-      if (t > 0 && o.now_ns - t <= config::alive_window_ns(cfg_.loop.period_us * 1000LL)) ++o.controllers_alive;
-      else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
-    }
-    if (o.controllers_configured > 1 && o.any_state && o.now_ns - o.last_state_ns < 100000000) {
-      const bool full = o.controllers_alive == o.controllers_configured;
-      if (!full && pair_full_) {
-        ++standby_lost_;
-        events_.emit("standby_lost", "\"silent_controller\":" + std::to_string(o.silent_controller) +
-                                         ",\"alive\":" + std::to_string(o.controllers_alive));
-      } else if (full && !pair_full_ && standby_lost_ > 0) {
-        events_.emit("standby_back", "\"alive\":" + std::to_string(o.controllers_alive));
-      }
-      pair_full_ = full;
-    }
-    {
-      const std::uint64_t p = plant_digest_.load();
-      o.plant_digest_differs = o.any_state && p != 0 && p != digest_;
-      const std::int64_t alive_ns = config::alive_window_ns(cfg_.loop.period_us * 1000LL);
-      for (std::size_t i = 0; i < cfg_.loop.controllers.size() && o.controller_digest_differs == 0; ++i) {
-        const std::uint64_t d = controller_digest_[i].load();
-        const std::int64_t t = controller_last_ns_[i].load();
-        if (d != 0 && d != digest_ && t > 0 && o.now_ns - t <= alive_ns)  // only while it answers
-          o.controller_digest_differs = cfg_.loop.controllers[i];
-      }
-      if (o.plant_digest_differs != plant_digest_reported_) {
-        plant_digest_reported_ = o.plant_digest_differs;
-        if (o.plant_digest_differs)
-          events_.emit("config_mismatch", "\"service\":\"plant\",\"digest\":\"" + config::digest_hex(p) +
-                                              "\",\"own_digest\":\"" + config::digest_hex(digest_) + "\"");
-      }
-      if (o.controller_digest_differs != controller_digest_reported_) {
-        controller_digest_reported_ = o.controller_digest_differs;
-        if (o.controller_digest_differs != 0)
-          events_.emit("config_mismatch", "\"service\":\"controller\",\"controller_id\":" +
-                                              std::to_string(o.controller_digest_differs) + ",\"own_digest\":\"" +
-                                              config::digest_hex(digest_) + "\"");
-      }
-    }
-    o.unlisted_commands = unlisted_commands_.load();
-    o.unlisted_controller = unlisted_id_.load();
-    o.excess_answers = excess_answers_.load();
-    o.excess_state_seq = excess_state_seq_.load();
-    o.excess_count = excess_count_.load();
-    o.any_command = any_command_.load();
-    o.last_command_ns = last_command_ns_.load();
-    o.deadline_misses = state_listener_->counters.deadline_missed.load() + command_listener_->counters.deadline_missed.load();
+    state_view_.load(sv);
+    command_view_.load(cv);
+    const Observation o = observe(sv, cv);
+    report_peers(o, sv.plant_digest);
     const Mode m = monitor_.update(o);
-    // Account time only while the plant is running (states fresher than 100 ms).
-    if (o.any_state && o.now_ns - o.last_state_ns < 100000000)
-      mode_seconds_[static_cast<int>(m)] += cfg_.supervisor.status_period_us * 1e-6;
-    if (m != previous) {
-      ++mode_changes_;
-      events_.emit("mode_change", std::string("\"from\":\"") + mode_name(previous) + "\",\"to\":\"" + mode_name(m) +
-                                      "\",\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
-      if (m == Mode::kSafeStop) {
-        safe_stop_reason_ = monitor_.reason();
-        spdlog::error("SAFE_STOP: {}", monitor_.reason());
-      } else {
-        spdlog::info("{} -> {}: {}", mode_name(previous), mode_name(m), monitor_.reason());
-      }
-      previous = m;
-      previous_kind = reason_kind(monitor_.reason());
-    } else if (m == Mode::kDegraded && reason_kind(monitor_.reason()) != previous_kind) {
-      // Still DEGRADED, for another reason: say so (numbers aside, or the margin would flood the log).
-      previous_kind = reason_kind(monitor_.reason());
-      events_.emit("degraded_reason", "\"reason\":\"" + logging::json_escape(monitor_.reason()) + "\"");
-      spdlog::info("DEGRADED: {}", monitor_.reason());
-    }
-    publish(o);
+    report_mode(m, previous, previous_kind, o);
+    publish(o, sv, cv);
     timer.wait();
   }
 }
 
 service::RunResult SupervisorNode::result() const {
   if (!safe_stop_reason_.empty()) return {service::Outcome::kSafeStop, "SAFE_STOP latched: " + safe_stop_reason_};
-  if (states_.load() == 0) return {service::Outcome::kNoPeer, "no plant state seen: nothing was supervised"};
+  StateView sv;
+  state_view_.load(sv);
+  if (sv.states == 0) return {service::Outcome::kNoPeer, "no plant state seen: nothing was supervised"};
   return {service::Outcome::kServed, ""};
 }
 
 std::string SupervisorNode::summary_json() const {
+  StateView sv;
+  state_view_.load(sv);
+  CommandView cv;
+  command_view_.load(cv);
   nlohmann::json j;
   service::write_common_fields(j, "supervisor", result(), config::digest_hex(digest_), events_.dropped());
   j["final_mode"] = mode_name(monitor_.mode());
@@ -306,18 +316,18 @@ std::string SupervisorNode::summary_json() const {
   j["safe_stop_reason"] = safe_stop_reason_;
   j["mode_changes"] = mode_changes_;
   j["mode_seconds"] = {{"RUN", mode_seconds_[0]}, {"DEGRADED", mode_seconds_[1]}, {"SAFE_STOP", mode_seconds_[2]}};
-  j["states_seen"] = states_.load();
-  j["commands_seen"] = commands_.load();
-  j["bad_commands"] = bad_commands_.load();
-  j["commands_unlisted_controller"] = unlisted_commands_.load();
-  j["states_answered_too_often"] = excess_answers_.load();
-  j["states_refused"] = {{"non_finite", states_non_finite_.load()}, {"backwards", states_backwards_.load()}};
-  j["plant_restarts"] = plant_restarts_.load();
-  j["controller_in_command"] = in_command_.load();
+  j["states_seen"] = sv.states;
+  j["commands_seen"] = cv.commands;
+  j["bad_commands"] = cv.bad;
+  j["commands_unlisted_controller"] = cv.unlisted;
+  j["states_answered_too_often"] = cv.excess;
+  j["states_refused"] = {{"non_finite", sv.non_finite}, {"backwards", sv.backwards}};
+  j["plant_restarts"] = sv.restarts;
+  j["controller_in_command"] = sv.in_command;
   j["standby_lost"] = standby_lost_;
   j["statuses_published"] = statuses_;
   // The largest margin seen: null when no state was seen (a 0 would read as a safe run).
-  j["max_margin"] = states_.load() > 0 ? nlohmann::json(max_margin_.load()) : nlohmann::json(nullptr);
+  j["max_margin"] = sv.states > 0 ? nlohmann::json(sv.max_margin) : nlohmann::json(nullptr);
   j["strip_available"] = region_.has_value();  // the strip, or the two-mode region
   j["region_modes"] = region_ ? nlohmann::json(region_->modes) : nlohmann::json(nullptr);
   j["recovery_checks"] = recovery_checks_;

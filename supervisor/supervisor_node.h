@@ -44,7 +44,13 @@ class SupervisorNode {
  private:
   class StateListener;
   class CommandListener;
-  void publish(const Observation& o);
+  struct StateView;
+  struct CommandView;
+  /// observe -> decide (SafetyMonitor::update) -> report, once a status period.
+  Observation observe(const StateView& sv, const CommandView& cv);
+  void report_peers(const Observation& o, std::uint64_t plant_digest);
+  void report_mode(Mode m, Mode& previous, std::string& previous_kind, const Observation& o);
+  void publish(const Observation& o, const StateView& sv, const CommandView& cv);
 
   const config::SegwayConfig cfg_;
   const std::optional<ControllabilityRegion> region_;
@@ -53,24 +59,35 @@ class SupervisorNode {
   const SegwayModel model_;  ///< for the nonlinear envelope
   const std::uint64_t epoch_;  ///< random per start, so a plant can tell a restarted supervisor
 
-  // Written by the listeners.
-  std::atomic<bool> any_state_{false}, any_command_{false};
-  std::atomic<std::int64_t> first_state_ns_{0}, last_state_ns_{0}, last_command_ns_{0};
-  std::atomic<std::uint64_t> last_state_seq_{0}, states_{0}, commands_{0}, bad_commands_{0};
-  std::atomic<double> margin_{0.0}, max_margin_{0.0}, abs_phi_max_{0.0};
-  rt::SeqLock<std::array<double, 6>> last_state_;  ///< for the nonlinear envelope
-  std::atomic<bool> plant_backend_fault_{false};  ///< a state flagged STATE_BACKEND_FAULT was seen
-  std::atomic<std::uint32_t> in_command_{0};        ///< PlantState.controller_id of the newest state
-  std::atomic<std::uint64_t> states_non_finite_{0}, states_backwards_{0}, plant_restarts_{0};
   static constexpr std::size_t kMaxControllers = 8;
-  std::array<std::atomic<std::int64_t>, kMaxControllers> controller_last_ns_{};  ///< by loop.controllers slot
+  /// What the state listener saw, as one value: the listener thread writes it after every
+  /// sample, the status loop and the summary read a consistent copy (a SeqLock: neither side
+  /// blocks or allocates).
+  struct StateView {
+    bool any = false;
+    std::int64_t first_ns = 0, last_ns = 0;
+    std::uint64_t states = 0, last_seq = 0;
+    double margin = 0, max_margin = 0, abs_phi_max = 0;
+    std::array<double, 6> x{};     ///< the newest state, for the nonlinear envelope
+    bool backend_fault = false;    ///< a state of this plant run was flagged STATE_BACKEND_FAULT
+    std::uint32_t in_command = 0;  ///< PlantState.controller_id of the newest state
+    std::uint64_t plant_digest = 0;  ///< of the newest state (0: not announced)
+    std::uint64_t non_finite = 0, backwards = 0, restarts = 0;
+  };
+  /// The same of the command listener's.
+  struct CommandView {
+    bool any = false;  ///< a valid command from a listed controller
+    std::int64_t last_ns = 0;
+    std::uint64_t commands = 0, bad = 0, unlisted = 0;
+    std::uint32_t unlisted_id = 0;
+    std::uint64_t excess = 0, excess_seq = 0;  ///< states answered more often than controllers configured
+    int excess_count = 0;
+    std::array<std::int64_t, kMaxControllers> controller_last_ns{};  ///< by loop.controllers slot
+    std::array<std::uint64_t, kMaxControllers> controller_digest{};  ///< newest command's, by slot
+  };
+  rt::SeqLock<StateView> state_view_;
+  rt::SeqLock<CommandView> command_view_;
   const std::uint64_t digest_;  ///< config::model_digest of this supervisor's config
-  std::atomic<std::uint64_t> plant_digest_{0};  ///< of the newest state (0: not announced)
-  std::array<std::atomic<std::uint64_t>, kMaxControllers> controller_digest_{};  ///< newest command's, by slot
-  std::atomic<std::uint64_t> unlisted_commands_{0};
-  std::atomic<std::uint32_t> unlisted_id_{0};
-  std::atomic<std::uint64_t> excess_answers_{0}, excess_state_seq_{0};
-  std::atomic<int> excess_count_{0};
   int controller_slot(std::uint32_t id) const noexcept;
 
   // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.
