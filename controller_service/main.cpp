@@ -8,7 +8,6 @@
 #include "analysis/controllability.h"
 #include "control/law_factory.h"
 #include "controller_node.h"
-#include "rt/thread.h"
 #include "service/runtime.h"
 #include "timing/periodic.h"
 
@@ -67,9 +66,7 @@ int main(int argc, char** argv) {
     o.dispatch = controller::parse_dispatch(cfg.controller_service.dispatch);
     o.spin_ns = cfg.controller_service.spin_us * 1000LL;
     o.period_ns = cfg.loop.period_us * 1000LL;
-    const rt::CpuLatencyRequest pm_qos(cfg.loop.cpu_dma_latency_us);
-    if (cfg.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
-      spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
+    const service::CpuLatencyHold pm_qos(cfg.loop.cpu_dma_latency_us);
     controller::ControllerNode node(cfg, law, o, events);
     const std::string setup_failures = node.thread_setup_failures();
     if (!setup_failures.empty()) spdlog::warn("control thread: {}", setup_failures);

@@ -265,9 +265,7 @@ int PlantNode::run() {
   if (const std::string f = rt::apply_to_this_thread({options_.rt_priority, options_.cpu, options_.rt_priority > 0});
       !f.empty())
     spdlog::warn("loop thread: {}; running without it", f);
-  const rt::CpuLatencyRequest pm_qos(cfg_.loop.cpu_dma_latency_us);
-  if (cfg_.loop.cpu_dma_latency_us >= 0 && !pm_qos.active())
-    spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
+  const service::CpuLatencyHold pm_qos(cfg_.loop.cpu_dma_latency_us);
   const BackendSetup setup{cfg_.initial_state, period_ns_, cfg_.plant.motor.u0, options_.lockstep};
   BackendError err = backend_.configure(setup);
   if (err != BackendError::kNone) return refuse_backend("configure", err);

@@ -17,12 +17,12 @@ int main(int argc, char** argv) {
     const auto analysis = analyze_controllability(SegwayModel(cfg.plant));
     if (analysis.strip)
       spdlog::info("controllability strip: lambda1 = {:.4f} 1/s, bound {:.4f}, limit angle {:.3f} deg",
-                   analysis.strip->lambda1, analysis.strip->bound, analysis.strip->limit_angle * 180 / M_PI);
+                   analysis.strip->lambda1, analysis.strip->bound, analysis.strip->limit_angle * kDegPerRad);
     else if (analysis.region)
       spdlog::info("two unstable modes ({:.4f} and {:.4f} 1/s): the margin is the gauge of the null-controllable region, "
                    "limit angle {:.3f} deg",
                    analysis.region->unstable_eigenvalues[0].real(), analysis.region->unstable_eigenvalues[1].real(),
-                   analysis.region->limit_angle * 180 / M_PI);
+                   analysis.region->limit_angle * kDegPerRad);
     else
       spdlog::warn("no null-controllable region ({}): the margin is not monitored", analysis.region_reason);
     supervisor::SupervisorNode node(cfg, analysis.region, events);

@@ -22,7 +22,6 @@
 namespace segway::config {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// What the reader fills: the configuration, and what the YAML states in its own terms
@@ -151,8 +150,8 @@ auto plate(M m) {
 
 /// An initial angle: read in degrees, stored in radians in SegwayConfig::initial_state.
 Binding<double> degrees(StateIndex i) {
-  return {[i](const Draft& d) { return d.cfg.initial_state[i] / kDeg; },
-          [i](Draft& d, double v) { d.cfg.initial_state[i] = v * kDeg; }};
+  return {[i](const Draft& d) { return d.cfg.initial_state[i] / kRadPerDeg; },
+          [i](Draft& d, double v) { d.cfg.initial_state[i] = v * kRadPerDeg; }};
 }
 
 /// An initial rate [rad/s] in SegwayConfig::initial_state.

@@ -25,7 +25,7 @@ void check_drive_spec(const DriveSpec& spec) {
 
 double drive_speed_limit(const ControllabilityRegion& region, const SegwayParams& p, const DriveSpec& spec) {
   check_drive_spec(spec);
-  return spec.envelope_fraction * speed_for_limit_angle(region, p, spec.min_limit_angle_deg * M_PI / 180.0);
+  return spec.envelope_fraction * speed_for_limit_angle(region, p, spec.min_limit_angle_deg * kRadPerDeg);
 }
 
 MotionReference::MotionReference(const SegwayParams& p, double speed_limit, double max_accel, double max_jerk)

@@ -8,9 +8,8 @@ namespace segway {
 
 /// Fig. 4's initial state: φ0 = 0, φ1 = 12.7°, φ2 = −13.5°, φ0' = 6 1/s, φ1' = φ2' = 0.
 inline Vector6 fig4_initial_state() {
-  constexpr double kDeg = 3.14159265358979323846 / 180.0;
   Vector6 x;
-  x << 0.0, 12.7 * kDeg, -13.5 * kDeg, 6.0, 0.0, 0.0;
+  x << 0.0, 12.7 * kRadPerDeg, -13.5 * kRadPerDeg, 6.0, 0.0, 0.0;
   return x;
 }
 

@@ -21,6 +21,10 @@ using Matrix6 = Eigen::Matrix<double, 6, 6>;
 enum StateIndex : int { kPhi0 = 0, kPhi1 = 1, kPhi2 = 2, kOmega0 = 3, kOmega1 = 4, kOmega2 = 5 };
 
 /// |u| ≤ u0, eq. (6).
+/// Degrees and radians, one meaning each: x_deg * kRadPerDeg is radians, x_rad * kDegPerRad degrees.
+inline constexpr double kRadPerDeg = 3.14159265358979323846 / 180.0;
+inline constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+
 /// A link past horizontal (|φ1| or |φ2| beyond this) is a fall: the one fall angle of the
 /// project, for the plant's outcome, the supervisor, the analysis and the board emulator [rad].
 inline constexpr double kFallAngle = 1.5707963267948966;  // π/2

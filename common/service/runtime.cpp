@@ -88,6 +88,11 @@ void write_endpoint_counts(nlohmann::json& j, std::initializer_list<EndpointRepo
   j["liveliness_changes"] = liveliness;
 }
 
+CpuLatencyHold::CpuLatencyHold(int latency_us) : request_(latency_us) {
+  if (latency_us >= 0 && !request_.active())
+    spdlog::warn("cannot hold a PM QoS request on /dev/cpu_dma_latency (needs root): idle CPUs may wake slowly");
+}
+
 Runtime::Runtime(std::string process, std::string description, std::string identity)
     : process_(std::move(process)), identity_(identity.empty() ? process_ : std::move(identity)),
       app_(std::move(description)) {

@@ -24,6 +24,7 @@
 #include "config/config.h"
 #include "dds/participant.h"
 #include "logging/logging.h"
+#include "rt/thread.h"
 #include "service/service.h"
 
 namespace segway::service {
@@ -90,6 +91,16 @@ struct EndpointReport {
 /// The summary's tail every service shares: "deadline_misses" {topic: n} of every endpoint,
 /// "liveliness_changes" {topic: n} of those that report it.
 void write_endpoint_counts(nlohmann::json& j, std::initializer_list<EndpointReport> endpoints);
+
+/// loop.cpu_dma_latency_us: holds the PM QoS request while it lives (-1: none), and warns when
+/// it cannot (not root).
+class CpuLatencyHold {
+ public:
+  explicit CpuLatencyHold(int latency_us);
+
+ private:
+  rt::CpuLatencyRequest request_;
+};
 
 /// What a body returns: the exit code and the summary JSON text (empty: none to write).
 struct Ran {

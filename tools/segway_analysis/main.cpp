@@ -37,8 +37,8 @@
 namespace {
 
 using segway::Vector6;
+using segway::kDegPerRad;
 using nlohmann::json;
-constexpr double kDeg = 180.0 / 3.14159265358979323846;
 
 struct CommonOptions {
   mutable std::string config;  // empty: segway::service::find_config() looks for it (load() sets the one found)
@@ -189,10 +189,10 @@ json steady_motion_json(const segway::SegwayParams& p, const segway::Controllabi
           {"wheel_rate", m.wheel_rate},
           {"bias_voltage", m.bias_voltage},
           {"max_steady_speed", segway::max_steady_speed(p)},
-          {"limit_angle_positive_deg", s.positive * kDeg},
-          {"limit_angle_negative_deg", s.negative * kDeg},
-          {"limit_angle_narrow_deg", s.narrow() * kDeg},
-          {"limit_angle_wide_deg", s.wide() * kDeg}};
+          {"limit_angle_positive_deg", s.positive * kDegPerRad},
+          {"limit_angle_negative_deg", s.negative * kDegPerRad},
+          {"limit_angle_narrow_deg", s.narrow() * kDegPerRad},
+          {"limit_angle_wide_deg", s.wide() * kDegPerRad}};
 }
 
 int cmd_linearize(const CommonOptions& c, double speed) {
@@ -213,16 +213,16 @@ int cmd_linearize(const CommonOptions& c, double speed) {
     j["e"] = vec(s.e);
     j["beta"] = s.beta;
     j["strip_bound"] = s.bound;
-    j["limit_angle_deg"] = s.limit_angle * kDeg;
+    j["limit_angle_deg"] = s.limit_angle * kDegPerRad;
     j["limit_rate"] = s.limit_rate;
     const Eigen::VectorXd delta = segway::deflate(f.char_poly, s.lambda1);
     j["frobenius"]["delta_ascending"] = vec(delta);  // δ1 … δ5, 1
     const auto stiff = segway::analyze_stiff_limit(cfg.plant);
     const auto rigid = segway::analyze_rigid_pendulum(cfg.plant);
     if (stiff.strip) j["stiff_limit"] = {{"c0", segway::kStiffLimitC0}, {"lambda1", stiff.strip->lambda1},
-                                         {"limit_angle_deg", stiff.strip->limit_angle * kDeg}};
+                                         {"limit_angle_deg", stiff.strip->limit_angle * kDegPerRad}};
     if (rigid.strip) j["rigid_pendulum"] = {{"lambda1", rigid.strip->lambda1},
-                                            {"tilt_limit_deg", rigid.strip->limit_angle * kDeg},
+                                            {"tilt_limit_deg", rigid.strip->limit_angle * kDegPerRad},
                                             {"limit_rate", rigid.strip->limit_rate}};
   } else {
     j["lambda1"] = nullptr;
@@ -232,11 +232,11 @@ int cmd_linearize(const CommonOptions& c, double speed) {
     const auto& r = *ca.region;
     json ev = json::array();
     for (const auto& l : r.unstable_eigenvalues) ev.push_back({{"re", l.real()}, {"im", l.imag()}});
-    j["limit_angle_deg"] = r.limit_angle * kDeg;
+    j["limit_angle_deg"] = r.limit_angle * kDegPerRad;
     j["limit_rate"] = r.limit_rate;
     json reg = {{"modes", r.modes},
                 {"unstable_eigenvalues", ev},
-                {"limit_angle_deg", r.limit_angle * kDeg},
+                {"limit_angle_deg", r.limit_angle * kDegPerRad},
                 {"limit_rate", r.limit_rate},
                 {"e1", vec(r.e1)}};
     if (r.modes == 1) {
@@ -299,8 +299,8 @@ int cmd_limit_angle_speed(const CommonOptions& c, const std::string& speed_spec,
   for (double v : speeds) {
     const segway::SteadyMotion m = segway::steady_motion(cfg.plant, v);
     const segway::SidedLimitAngles s = segway::sided_limit_angles(region.seen_from(m));
-    out << v << ',' << m.bias_voltage << ',' << s.positive * kDeg << ',' << s.negative * kDeg << ','
-        << s.narrow() * kDeg << ',' << s.wide() * kDeg << '\n';
+    out << v << ',' << m.bias_voltage << ',' << s.positive * kDegPerRad << ',' << s.negative * kDegPerRad << ','
+        << s.narrow() * kDegPerRad << ',' << s.wide() * kDegPerRad << '\n';
   }
   sink.close();
   std::fprintf(stderr, "limit-angle: %d speeds; no steady motion is held beyond %.4f m/s (u* = u0)\n",
@@ -326,7 +326,7 @@ int cmd_limit_angle(const CommonOptions& c, const std::string& c0_spec, const st
       const auto ca = segway::analyze_controllability(segway::SegwayModel(p));
       if (ca.region) {
         const auto& ev = ca.region->unstable_eigenvalues;
-        out << c0 << ',' << b0 << ',' << ev.back().real() << ',' << ca.region->limit_angle * kDeg << ','
+        out << c0 << ',' << b0 << ',' << ev.back().real() << ',' << ca.region->limit_angle * kDegPerRad << ','
             << ca.unstable_count << ',';
         if (ev.size() == 2) out << ev.front().real() << '\n';
         else out << "nan\n";
@@ -339,7 +339,7 @@ int cmd_limit_angle(const CommonOptions& c, const std::string& c0_spec, const st
     p.b0 = b0;
     const auto rigid = segway::analyze_stiff_limit(p);
     if (rigid.strip)
-      out << "inf," << b0 << ',' << rigid.strip->lambda1 << ',' << rigid.strip->limit_angle * kDeg << ",1,nan\n";
+      out << "inf," << b0 << ',' << rigid.strip->lambda1 << ',' << rigid.strip->limit_angle * kDegPerRad << ",1,nan\n";
   }
   sink.close();
   if (!png.empty()) run_plot("limit-angle", sink.path(), png);
@@ -372,7 +372,7 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
   const double dt = std::isnan(t.dt) ? cfg.loop.period_us * 1e-6 : t.dt;
   if (!(dt > 0) || !(t.duration > 0) || !(t.output_dt > 0)) throw CLI::ValidationError("--dt/--duration", "must be > 0");
   Vector6 x0;
-  x0 << t.phi0 / kDeg, t.phi1 / kDeg, t.phi2 / kDeg, t.omega0, t.omega1, t.omega2;
+  x0 << t.phi0 / kDegPerRad, t.phi1 / kDegPerRad, t.phi2 / kDegPerRad, t.omega0, t.omega1, t.omega2;
   segway::Simulator sim(plant, cfg.simulation);
   sim.reset(0.0, x0);
   CsvOut sink(t.csv, t.png);
@@ -387,14 +387,14 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
                                                  max_u = std::max(max_u, std::abs(s.u));
                                                  max_phi1 = std::max(max_phi1, std::abs(s.x[1]));
                                                  if (k++ % every) return;
-                                                 out << s.t << ',' << s.x[0] << ',' << s.x[1] * kDeg << ','
-                                                     << s.x[2] * kDeg << ',' << s.x[3] << ',' << s.x[4] << ','
+                                                 out << s.t << ',' << s.x[0] << ',' << s.x[1] * kDegPerRad << ','
+                                                     << s.x[2] * kDegPerRad << ',' << s.x[3] << ',' << s.x[4] << ','
                                                      << s.x[5] << ',' << s.u << '\n';
                                                });
   sink.close();
   const Vector6& xf = sim.state();
   std::cerr << "transient: max|u| = " << max_u << " V (u0 = " << cfg.plant.motor.u0 << " V), max|phi1| = "
-            << max_phi1 * kDeg << " deg, final phi1 = " << xf[1] * kDeg << " deg, phi2 = " << xf[2] * kDeg
+            << max_phi1 * kDegPerRad << " deg, final phi1 = " << xf[1] * kDegPerRad << " deg, phi2 = " << xf[2] * kDegPerRad
             << " deg, u = " << law.voltage(xf) << " V, final |x| = " << xf.norm()
             << (status == segway::StepStatus::kOk ? "" : " (solver failure)") << "\n";
   if (!t.png.empty()) run_plot("transient", sink.path(), t.png);
@@ -468,7 +468,7 @@ segway::BasinGrid make_grid(const segway::ControllabilityRegion& region, const D
     lo /= scale;
     hi /= scale;
   };
-  range(d.phi1_range, kDeg, g.phi1_min, g.phi1_max, "--phi1-range");
+  range(d.phi1_range, kDegPerRad, g.phi1_min, g.phi1_max, "--phi1-range");
   range(d.omega1_range, 1.0, g.omega1_min, g.omega1_max, "--omega1-range");
   if (!(d.horizon > 0)) throw CLI::ValidationError("--horizon", "must be > 0");
   g.horizon = d.horizon;
@@ -568,24 +568,24 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   std::ostream& out = sink.stream();
   out << "phi1_deg,omega1,inside_strip,success\n";
   for (const auto& p : map.points)
-    out << p.phi1 * kDeg << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
+    out << p.phi1 * kDegPerRad << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
   sink.close();
   std::printf("law: %s\n", segway::describe_law(design, cfg.controller).c_str());
   if (region.modes == 1)
     std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n",
-                region.unstable_eigenvalues[0].real(), region.limit_angle * kDeg, region.limit_rate);
+                region.unstable_eigenvalues[0].real(), region.limit_angle * kDegPerRad, region.limit_rate);
   else
     std::printf("two unstable modes %.4f%+.4fi and %.4f%+.4fi 1/s: null-controllable region phi1_0 = %.3f deg, "
                 "omega1_0 = %.4f rad/s, area %.4f rad^2/s in the (phi1, omega1) plane\n",
                 region.unstable_eigenvalues[0].real(), region.unstable_eigenvalues[0].imag(),
-                region.unstable_eigenvalues[1].real(), region.unstable_eigenvalues[1].imag(), region.limit_angle * kDeg,
+                region.unstable_eigenvalues[1].real(), region.unstable_eigenvalues[1].imag(), region.limit_angle * kDegPerRad,
                 region.limit_rate, region.area_phi1_omega1);
   if (d.speed != 0) {
     const auto sides = segway::sided_limit_angles(region);
     std::printf("steady motion: %.4g m/s (omega0* = %.4f rad/s), u* = %.4f V; limit angle %.3f deg (phi1 > 0) and "
                 "%.3f deg (phi1 < 0) about it\n",
-                motion.speed, motion.wheel_rate, motion.bias_voltage, sides.positive * kDeg, sides.negative * kDeg);
+                motion.speed, motion.wheel_rate, motion.bias_voltage, sides.positive * kDegPerRad, sides.negative * kDegPerRad);
   }
   std::printf("success: entering V = q'Pq <= %.4g (|phi0| <= 0.05 rad, |phi1|, |phi2| <= 0.1 rad inside), certified "
               "on the nonlinear model with this law (V' < 0 on every sampled level)\n",
@@ -624,14 +624,14 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
   std::ostream& out = sink.stream();
   out << "phi1_deg,omega1,inside_strip,recoverable\n";
   for (const auto& p : map.points)
-    out << p.phi1 * kDeg << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
+    out << p.phi1 * kDegPerRad << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
   sink.close();
   const double cell = (g.phi1_max - g.phi1_min) / (g.n_phi1 - 1) * (g.omega1_max - g.omega1_min) / (g.n_omega1 - 1);
   std::printf("%s (%d unstable mode%s): phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f "
               "rad^2/s on the grid)\n",
               region.modes == 1 ? "strip" : "null-controllable region", region.modes, region.modes == 1 ? "" : "s",
-              region.limit_angle * kDeg, region.limit_rate, map.inside_strip, map.inside_strip * cell);
+              region.limit_angle * kDegPerRad, region.limit_rate, map.inside_strip, map.inside_strip * cell);
   std::printf("nonlinear domain (bang %s for 0..1 s in 20 ms steps, then maxdoa, LQR or pole placement at -2, "
               "those that can be designed): an inner estimate: %d recoverable grid points (area %.4f rad^2/s) = %.4f "
               "of the linear region's; %d of them inside it (%.4f of it), %d outside\n",
@@ -849,14 +849,14 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
       }
       const PlantStudy st = study_plant(model, cfg.controller, o.grid, laws);
       for (const StudyRow& row : st.rows) {
-        out << c0 << ',' << b0 << ',' << st.region.limit_angle * kDeg << ',' << st.domain.inside_strip << ','
+        out << c0 << ',' << b0 << ',' << st.region.limit_angle * kDegPerRad << ',' << st.domain.inside_strip << ','
             << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ',' << row.basin_points << ','
             << row.coverage_region << ',' << row.coverage_domain << '\n';
         if (row.refused)
-          std::printf("%6g %4g %8.3f %7d %8d | %-28s refused: %s\n", c0, b0, st.region.limit_angle * kDeg,
+          std::printf("%6g %4g %8.3f %7d %8d | %-28s refused: %s\n", c0, b0, st.region.limit_angle * kDegPerRad,
                       st.domain.inside_strip, st.domain.recoverable, row.law.c_str(), row.why.c_str());
         else
-          std::printf("%6g %4g %8.3f %7d %8d | %-28s %9.4f %9.4f\n", c0, b0, st.region.limit_angle * kDeg,
+          std::printf("%6g %4g %8.3f %7d %8d | %-28s %9.4f %9.4f\n", c0, b0, st.region.limit_angle * kDegPerRad,
                       st.domain.inside_strip, st.domain.recoverable, row.law.c_str(), row.coverage_region,
                       row.coverage_domain);
       }
@@ -928,21 +928,21 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
       out << m2 << ',' << st.region.modes << ',' << ev.back().real() << ',' << ev.back().imag() << ',';
       if (ev.size() == 2) out << ev.front().real() << ',' << ev.front().imag() << ',';
       else out << "nan,nan,";
-      out << st.region.limit_angle * kDeg << ',' << st.region.limit_rate << ',' << st.region.area_phi1_omega1 << ','
-          << st.grid.phi1_max * kDeg << ',' << st.grid.omega1_max << ',' << st.domain.inside_strip << ','
+      out << st.region.limit_angle * kDegPerRad << ',' << st.region.limit_rate << ',' << st.region.area_phi1_omega1 << ','
+          << st.grid.phi1_max * kDegPerRad << ',' << st.grid.omega1_max << ',' << st.domain.inside_strip << ','
           << region_grid_area << ',' << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ','
           << row.basin_points << ',' << row.coverage_region << ',' << row.coverage_domain << ','
           << (row.refused ? NAN : row.basin_points * st.cell) << ",\"" << (row.refused ? "refused: " + row.why : "")
           << "\"\n";
       if (row.refused)
         std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s refused: %s\n", m2, evs.str().c_str(),
-                    st.region.limit_angle * kDeg, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
+                    st.region.limit_angle * kDegPerRad, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
                     row.law.c_str(),
                     row.why.find("exactly one unstable mode") != std::string::npos ? "a one-mode law, 2 unstable modes"
                                                                                    : row.why.c_str());
       else
         std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s %9.4f %9.4f\n", m2, evs.str().c_str(),
-                    st.region.limit_angle * kDeg, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
+                    st.region.limit_angle * kDegPerRad, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
                     row.law.c_str(), row.coverage_region, row.coverage_domain);
     }
     std::fflush(stdout);
@@ -1032,7 +1032,7 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   const auto sweep = segway::hw::run_sensor_sweep(model, *law, strip, o, [&](const SensorCell& cell, int done, int total) {
     std::fprintf(stderr, "%ssensors: %d/%d boards (%s): caught %.3f of the grid, phi1 max %.2f deg, %.0f s%s",
                  tty ? "\r\033[K" : "", done, total, sensor_board_label(cell).c_str(), cell.fraction,
-                 cell.phi1_max() * kDeg, elapsed(), tty && done < total ? "" : "\n");
+                 cell.phi1_max() * kDegPerRad, elapsed(), tty && done < total ? "" : "\n");
   });
   const double seconds = elapsed();
 
@@ -1040,14 +1040,14 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   std::printf("law: %s\n", segway::describe_law(model, cfg.controller).c_str());
   std::printf("grid: %dx%d over phi1 in [%.2f, %.2f] deg x omega1 in [%.3f, %.3f] rad/s (%d points, %d inside the strip), "
               "horizon %g s, loop %u us, rate bandwidth %g Hz, seed %llu\n",
-              o.grid.n_phi1, o.grid.n_omega1, o.grid.phi1_min * kDeg, o.grid.phi1_max * kDeg, o.grid.omega1_min,
+              o.grid.n_phi1, o.grid.n_omega1, o.grid.phi1_min * kDegPerRad, o.grid.phi1_max * kDegPerRad, o.grid.omega1_min,
               o.grid.omega1_max, sweep.grid_points, sweep.inside_strip, o.loop.horizon, o.loop.period_us,
               o.loop.bridge.rate_bandwidth_hz, static_cast<unsigned long long>(o.seed));
   if (o.joint_counts_per_rev) std::printf("joint encoder %u counts/rev on every board; ", o.joint_counts_per_rev);
   else std::printf("joint encoder %ux the wheel's; ", o.joint_factor);
   std::printf("IMU rate noise = %g/s x the angle noise; phi1 max on omega1 = 0 "
               "(scan %.2f deg, bisected to %.3f deg, min of both signs)\n",
-              o.rate_noise_per_angle, o.line_step * kDeg, o.line_resolution * kDeg);
+              o.rate_noise_per_angle, o.line_step * kDegPerRad, o.line_resolution * kDegPerRad);
   std::printf("caught: the true state entered the certified set; held: caught, or still upright at the horizon\n");
   std::printf("%10s %10s %10s %10s %7s %8s %8s %7s %12s\n", "wheel cpr", "joint cpr", "sigma rad", "rate rad/s",
               "caught", "of grid", "x ideal", "held", "phi1 max deg");
@@ -1056,7 +1056,7 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
     else std::printf("%10u %10u %10g %10g", cell.wheel_counts_per_rev, cell.joint_counts_per_rev,
                      cell.imu_angle_noise_rad, cell.imu_rate_noise_rad_s);
     std::printf(" %7d %8.3f %8.3f %7d %12.2f\n", cell.caught, cell.fraction, cell.ratio, cell.caught + cell.timeout,
-                cell.phi1_max() * kDeg);
+                cell.phi1_max() * kDegPerRad);
   };
   row(sweep.baseline);
   for (const auto& cell : sweep.cells) row(cell);
@@ -1078,20 +1078,20 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
                   {"solver_failure", cell.solver_failure},
                   {"fraction", cell.fraction},
                   {"ratio_to_ideal", cell.ratio},
-                  {"phi1_max_deg", cell.phi1_max() * kDeg},
-                  {"phi1_max_pos_deg", cell.phi1_max_pos * kDeg},
-                  {"phi1_max_neg_deg", cell.phi1_max_neg * kDeg},
+                  {"phi1_max_deg", cell.phi1_max() * kDegPerRad},
+                  {"phi1_max_pos_deg", cell.phi1_max_pos * kDegPerRad},
+                  {"phi1_max_neg_deg", cell.phi1_max_neg * kDegPerRad},
                   {"runs", cell.runs}};
     };
     json j;
     j["law"] = cfg.controller.law;
     j["law_description"] = segway::describe_law(model, cfg.controller);
     j["grid"] = {{"n_phi1", o.grid.n_phi1}, {"n_omega1", o.grid.n_omega1},
-                 {"phi1_deg", {o.grid.phi1_min * kDeg, o.grid.phi1_max * kDeg}},
+                 {"phi1_deg", {o.grid.phi1_min * kDegPerRad, o.grid.phi1_max * kDegPerRad}},
                  {"omega1", {o.grid.omega1_min, o.grid.omega1_max}},
                  {"points", sweep.grid_points}, {"inside_strip", sweep.inside_strip}};
-    j["line"] = {{"omega1", 0}, {"step_deg", o.line_step * kDeg}, {"resolution_deg", o.line_resolution * kDeg},
-                 {"max_deg", o.line_max * kDeg}};
+    j["line"] = {{"omega1", 0}, {"step_deg", o.line_step * kDegPerRad}, {"resolution_deg", o.line_resolution * kDegPerRad},
+                 {"max_deg", o.line_max * kDegPerRad}};
     j["horizon_s"] = o.loop.horizon;
     j["period_us"] = o.loop.period_us;
     j["rate_bandwidth_hz"] = o.loop.bridge.rate_bandwidth_hz;
@@ -1120,7 +1120,7 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
       f << int(cell.ideal) << ',' << cell.wheel_counts_per_rev << ',' << cell.joint_counts_per_rev << ','
         << cell.imu_angle_noise_rad << ',' << cell.imu_rate_noise_rad_s << ',' << cell.caught << ','
         << cell.caught + cell.timeout << ',' << sweep.grid_points << ',' << cell.fraction
-        << ',' << cell.ratio << ',' << cell.phi1_max() * kDeg << '\n';
+        << ',' << cell.ratio << ',' << cell.phi1_max() * kDegPerRad << '\n';
     };
     line(sweep.baseline);
     for (const auto& cell : sweep.cells) line(cell);
@@ -1130,7 +1130,7 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
       extra << "--title '" << law_label(cfg.controller) << ", " << o.grid.n_phi1 << "x" << o.grid.n_omega1
             << " grid, seed " << o.seed << ": ideal board catches " << sweep.baseline.caught << " of "
             << sweep.grid_points << ", phi1 max " << std::fixed << std::setprecision(2)
-            << sweep.baseline.phi1_max() * kDeg << " deg'";
+            << sweep.baseline.phi1_max() * kDegPerRad << " deg'";
       run_plot("sensors", path, so.png, extra.str());
     }
   }
