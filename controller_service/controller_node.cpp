@@ -156,14 +156,14 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   void adopt(int tid) noexcept {
     auto& k = node_.counters_;
     k.control_thread_tid.store(tid, std::memory_order_relaxed);
-    if (!node_.own_thread_ && (node_.adopt_.fifo_priority > 0 || node_.adopt_.cpu >= 0))
+    if (node_.dispatch_ == Dispatch::kListener && (node_.adopt_.fifo_priority > 0 || node_.adopt_.cpu >= 0))
       node_.adopt_failures_.fetch_or(rt::apply_to_this_thread_noexcept(node_.adopt_));
     const rt::ThreadSched t = rt::this_thread_sched();
     k.control_thread_policy.store(t.policy, std::memory_order_relaxed);
     k.control_thread_priority.store(t.priority, std::memory_order_relaxed);
     k.control_thread_allowed_cpus.store(t.allowed_cpus, std::memory_order_relaxed);
     emit("control_thread", R"("tid":%d,"dispatch":"%s","policy":"%s","priority":%d,"cpu":%d,"allowed_cpus":%d)", tid,
-         dispatch_name(node_.own_thread_ ? Dispatch::kWaitSet : Dispatch::kListener), t.policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_OTHER",
+         dispatch_name(node_.dispatch_), t.policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_OTHER",
          t.priority, t.cpu, t.allowed_cpus);
   }
 
@@ -178,7 +178,8 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
 
 ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
                                const ControllerOptions& options, logging::EventLog& events)
-    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider), drive_(options.drive) {
+    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider), drive_(options.drive),
+      dispatch_(options.dispatch) {
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(
@@ -193,7 +194,7 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
     setpoint_listener_ = std::make_unique<SetpointListener>(*options.drive, sink);
     endpoints_->setpoint_reader(setpoint_listener_.get());
   }
-  if (options.dispatch == Dispatch::kListener) {
+  if (dispatch_ == Dispatch::kListener) {
     // The law runs on the Fast DDS thread that delivers the states: the listener applies the
     // priority and CPU to it when it first runs (StateListener::adopt); memory is locked here.
     adopt_ = {options.rt_priority, options.cpu, false};
@@ -205,7 +206,6 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   dds::fdds::StatusMask mask = dds::fdds::StatusMask::all();
   mask >> dds::fdds::StatusMask::data_available();
   state_reader_ = endpoints_->state_reader(state_listener_.get(), mask);
-  own_thread_ = true;
   thread_ = std::thread([this, options] { control_thread(options); });
   while (!thread_ready_.load()) timing::sleep_until_ns(timing::monotonic_ns() + 100000);
 }
@@ -277,7 +277,7 @@ service::RunResult ControllerNode::result() const {
 std::string ControllerNode::summary_json() const {
   nlohmann::json j;
   service::write_common_fields(j, "controller", result(), config::digest_hex(digest_), events_.dropped());
-  j["dispatch"] = dispatch_name(own_thread_ ? Dispatch::kWaitSet : Dispatch::kListener);
+  j["dispatch"] = dispatch_name(dispatch_);
   j["spin"] = {{"hits", spin_hits_.load()}, {"misses", spin_misses_.load()}};
   const int policy = counters_.control_thread_policy.load();
   j["control_thread"] = {{"tid", counters_.control_thread_tid.load()},

@@ -145,7 +145,7 @@ class ControllerNode {
   std::string setup_failures_;  ///< written by the control thread before thread_ready_ (or the constructor)
   rt::ThreadSetup adopt_{};     ///< what the listener applies to a delivering thread (listener mode)
   std::atomic<unsigned> adopt_failures_{0};  ///< rt::SetupFailure bits of that
-  bool own_thread_ = false;     ///< waitset mode: set before the thread starts
+  const Dispatch dispatch_;     ///< which thread runs the law (options.dispatch)
   std::thread thread_;          ///< the control thread (waitset mode)
 };
 

@@ -17,6 +17,7 @@ dds::Network network_of(const config::DdsConfig& d, std::string_view default_ide
           d.security_identity.empty() ? std::string(default_identity) : d.security_identity};
 }
 
+namespace {
 std::unique_ptr<dds::Participant> make_participant(const config::SegwayConfig& cfg, std::string_view process,
                                                    std::string_view identity) {
   dds::load_profiles(cfg.dds.qos_file);
@@ -25,6 +26,7 @@ std::unique_ptr<dds::Participant> make_participant(const config::SegwayConfig& c
   p->set_data_sharing(cfg.dds.data_sharing);
   return p;
 }
+}  // namespace
 
 LoopEndpoints::LoopEndpoints(const config::SegwayConfig& cfg, std::string_view process, std::string_view identity)
     : participant_(make_participant(cfg, process, identity)),

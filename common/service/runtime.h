@@ -34,13 +34,7 @@ namespace segway::service {
 /// empty: each process has its own identity in the PKI (make-pki.sh).
 dds::Network network_of(const config::DdsConfig& dds, std::string_view default_identity);
 
-/// The loop's participant for process `process` (its name on the wire "segway-<process>")
-/// with DDS Security identity `identity` by default: the config's QoS profiles loaded, the
-/// family's participant profile with network_of() applied, and data-sharing as configured.
-std::unique_ptr<dds::Participant> make_participant(const config::SegwayConfig& cfg, std::string_view process,
-                                                   std::string_view identity);
-
-/// The loop's participant (make_participant) and its endpoints, made in one place from the
+/// The loop's participant and its endpoints, made in one place from the
 /// config: each topic once with its type, each endpoint with its QoS profile
 /// ("<family>.<topic>.writer|reader" in deploy/qos/) and its deadline: the state and command
 /// topics the loop's (loop.deadline_us), the safety topic three status periods, the setpoint
@@ -48,6 +42,10 @@ std::unique_ptr<dds::Participant> make_participant(const config::SegwayConfig& c
 /// are its own and must outlive this.
 class LoopEndpoints {
  public:
+  /// The participant of process `process` (its name on the wire "segway-<process>"), with DDS
+  /// Security identity `identity` unless dds.security.identity names one: the config's QoS
+  /// profiles loaded, the family's participant profile with network_of() applied, and
+  /// data-sharing as configured.
   LoopEndpoints(const config::SegwayConfig& cfg, std::string_view process, std::string_view identity);
   ~LoopEndpoints();
   LoopEndpoints(const LoopEndpoints&) = delete;
@@ -66,11 +64,6 @@ class LoopEndpoints {
   dds::fdds::DataReader* safety_reader(dds::fdds::DataReaderListener* listener);
   dds::fdds::DataWriter* setpoint_writer(dds::fdds::DataWriterListener* listener);
   dds::fdds::DataReader* setpoint_reader(dds::fdds::DataReaderListener* listener);
-
-  /// The deadlines above [ns].
-  std::int64_t loop_deadline_ns() const { return loop_deadline_ns_; }
-  std::int64_t safety_deadline_ns() const { return safety_deadline_ns_; }
-  std::int64_t setpoint_deadline_ns() const { return setpoint_deadline_ns_; }
 
  private:
   enum Topic { kState, kCommand, kSafety, kSetpoint, kTopics };
