@@ -281,11 +281,13 @@ eprosima::fastrtps::Duration_t duration_ns(std::int64_t ns) {
 
 namespace {
 /// Counts a miss; true when its event is worth posting (first few of an episode, then 1 in 100).
-bool count_miss(EndpointCounters& k, std::uint32_t& total) noexcept {
+/// `episode` is the miss's place in its episode: a reader of the events can tell the first miss
+/// of an episode (1) from a thinned later one.
+bool count_miss(EndpointCounters& k, std::uint32_t& total, std::uint32_t& episode) noexcept {
   total = k.deadline_missed.fetch_add(1) + 1;
   const std::int64_t now = timing::monotonic_ns();
   const std::int64_t last = k.last_miss_ns.exchange(now);
-  const std::uint32_t episode = now - last > 50000000 ? (k.episode_misses.store(1), 1U) : k.episode_misses.fetch_add(1) + 1;
+  episode = now - last > 50000000 ? (k.episode_misses.store(1), 1U) : k.episode_misses.fetch_add(1) + 1;
   return episode <= 5 || episode % 100 == 0;
 }
 
@@ -332,8 +334,9 @@ void CountingWriterListener::on_publication_matched(fdds::DataWriter*, const fdd
 void CountingWriterListener::on_offered_deadline_missed(fdds::DataWriter*, const fdds::OfferedDeadlineMissedStatus&) {
   if (counters.matched.load() <= 0) return;  // nobody to miss it
   if (gate_ && gate_->matched.load() <= 0) return;
-  std::uint32_t n = 0;
-  if (count_miss(counters, n)) emit("deadline_missed", R"("side":"writer","count":%u)", n);
+  std::uint32_t n = 0, episode = 0;
+  if (count_miss(counters, n, episode))
+    emit("deadline_missed", R"("side":"writer","count":%u,"episode":%u)", n, episode);
 }
 void CountingWriterListener::on_offered_incompatible_qos(fdds::DataWriter*, const fdds::OfferedIncompatibleQosStatus& s) {
   emit("incompatible_qos", R"("side":"writer","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
@@ -351,8 +354,9 @@ void CountingReaderListener::on_requested_deadline_missed(fdds::DataReader*,
                                                           const fdds::RequestedDeadlineMissedStatus&) {
   if (!started_.load() || counters.matched.load() <= 0) return;  // stream not running
   if (gate_ && gate_->matched.load() <= 0) return;
-  std::uint32_t n = 0;
-  if (count_miss(counters, n)) emit("deadline_missed", R"("side":"reader","count":%u)", n);
+  std::uint32_t n = 0, episode = 0;
+  if (count_miss(counters, n, episode))
+    emit("deadline_missed", R"("side":"reader","count":%u,"episode":%u)", n, episode);
 }
 void CountingReaderListener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
   counters.liveliness_changes.fetch_add(1);

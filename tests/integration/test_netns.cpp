@@ -110,12 +110,19 @@ struct NetLoop {
     if (!why.empty()) GTEST_SKIP() << "network namespaces: " << why; \
   } while (0)
 
+/// The first `event` on `topic` that `who` reported at or after t0 (monotonic ns), or null.
+nlohmann::json first_event_json(const Loop& loop, const std::string& who, const std::string& event,
+                                const std::string& topic, std::int64_t t0) {
+  for (const auto& e : loop.events(who))
+    if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0) return e;
+  return nullptr;
+}
+
+/// Its time, or -1.
 std::int64_t first_event_after(const Loop& loop, const std::string& who, const std::string& event,
                                const std::string& topic, std::int64_t t0) {
-  for (const auto& e : loop.events(who))
-    if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0)
-      return e["mono_ns"].get<std::int64_t>();
-  return -1;
+  const nlohmann::json e = first_event_json(loop, who, event, topic, t0);
+  return e.is_null() ? -1 : e["mono_ns"].get<std::int64_t>();
 }
 
 }  // namespace
@@ -189,16 +196,21 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   double detect_ms[2] = {NAN, NAN};
   int i = 0;
   for (const std::string who : {"plant", "supervisor"}) {
-    const std::int64_t missed = first_event_after(loop, who, "deadline_missed", "segway/command", down_cmd_at);
-    ASSERT_GE(missed, 0) << who << " reported no missed command deadline";
+    const nlohmann::json miss = first_event_json(loop, who, "deadline_missed", "segway/command", down_cmd_at);
+    ASSERT_FALSE(miss.is_null()) << who << " reported no missed command deadline";
+    const std::int64_t missed = miss["mono_ns"].get<std::int64_t>();
     detect_ms[i++] = double(missed - down_at) * 1e-6;
-    // Miss events are thinned per episode (first 5, then 1 in 100; a new episode after 50 ms
-    // without a miss): when a glitch just before the fault had started an episode, the first
-    // event after it may be a thinned later one, so the latency bound holds only otherwise.
-    const std::int64_t before = first_event_after(loop, who, "deadline_missed", "segway/command", down_cmd_at - 60000000);
-    const bool fresh_episode = before < 0 || before >= down_cmd_at;
-    if (kTimed && fresh_episode)
-      EXPECT_LE(missed - down_at, deadline_ns + 3 * period_ns) << who << ": from the down command's return";
+    // Miss events are thinned per episode (the first 5, then 1 in 100; a new episode after
+    // 50 ms without a miss), and each names its place in its episode. When misses before the
+    // fault (a loaded machine) had run an episode on into it, the first event after the fault
+    // may be a thinned later one: the latency bound holds for an event that was not thinned.
+    const bool unthinned = miss.value("episode", 0U) <= 5;
+    if (kTimed && unthinned)
+      EXPECT_LE(missed - down_at, deadline_ns + 3 * period_ns)
+          << who << ": from the down command's return; " << miss.dump();
+    if (!unthinned)
+      std::printf("%s: the first miss event after the fault is number %u of an episode that began before it\n",
+                  who.c_str(), miss.value("episode", 0U));
     EXPECT_LT(missed, up_at) << who << ": reported while the link was down";
     // The link comes up somewhere inside the `ip ... up` command (12 ms once): the commands
     // may resume, and be reported, before it returns.
