@@ -21,6 +21,16 @@ const char* verdict_name(Verdict v) {
   return "?";
 }
 
+const char* switch_why_name(SwitchWhy w) {
+  switch (w) {
+    case SwitchWhy::kStart: return "start";
+    case SwitchWhy::kPriority: return "priority";
+    case SwitchWhy::kFailover: return "failover";
+    case SwitchWhy::kFailback: return "failback";
+  }
+  return "?";
+}
+
 PublishedStates::PublishedStates() : stamps_(std::make_unique<std::atomic<std::int64_t>[]>(kRing)) {
   for (std::size_t i = 0; i < kRing; ++i) stamps_[i].store(-1);
 }
@@ -84,7 +94,8 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
   const int me = static_cast<int>(s - slots_.data());
 
   // Arbitration. Lower slot index = higher priority.
-  bool take = false, failback = false;
+  bool take = false;
+  SwitchWhy why = SwitchWhy::kStart;
   if (in_command_slot_ < 0 || in_command_slot_ == me) {
     take = true;
   } else {
@@ -97,9 +108,10 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
       // is gone too: a stalled backup must not leave the plant at 0 V while the primary
       // answers (found by the soak: 210 ms of stale periods, up to failback_states).
       take = taken_at_start_ || s->streak >= cfg_.failback_states || boss_gone;
-      failback = take && !taken_at_start_ && !boss_gone;
+      why = boss_gone ? SwitchWhy::kFailover : taken_at_start_ ? SwitchWhy::kPriority : SwitchWhy::kFailback;
     } else {
       take = boss_gone;
+      why = SwitchWhy::kFailover;
     }
     // Never apply an answer to an older state than one already applied.
     if (take && c.state_seq < boss.last_seq) take = false;
@@ -117,11 +129,11 @@ Verdict CommandGate::offer(const CommandSample& c, std::int64_t now_ns, Controll
       sw->gap_ns = in_command_slot_ < 0 ? 0 : now_ns - slots_[static_cast<std::size_t>(in_command_slot_)].last_arrival_ns;
       sw->voltage_before = in_command_slot_ < 0 ? 0 : slots_[static_cast<std::size_t>(in_command_slot_)].last_voltage;
       sw->voltage_after = c.voltage;
-      sw->failback = failback;
+      sw->why = why;
     }
     taken_at_start_ = in_command_slot_ < 0 || (taken_at_start_ && me < in_command_slot_);
     // The one that lost command must prove itself afresh before it may take it back.
-    if (in_command_slot_ >= 0 && !failback) slots_[static_cast<std::size_t>(in_command_slot_)].streak = 0;
+    if (in_command_slot_ >= 0 && why != SwitchWhy::kFailback) slots_[static_cast<std::size_t>(in_command_slot_)].streak = 0;
     in_command_slot_ = me;
     in_command_.store(s->id, std::memory_order_relaxed);
     switches_.fetch_add(1, std::memory_order_relaxed);

@@ -69,13 +69,22 @@ struct GateConfig {
   std::uint64_t config_digest = 0;
 };
 
+/// Why command changed hands.
+enum class SwitchWhy : std::uint8_t {
+  kStart,     ///< the first answer of the run
+  kPriority,  ///< at start-up (no failover yet) a higher-priority controller takes command at once
+  kFailover,  ///< the one in command had not answered the state before this one
+  kFailback,  ///< a higher-priority controller answered failback_states states in a row
+};
+const char* switch_why_name(SwitchWhy w);
+
 /// A change of the controller in command, for the `controller_switch` event.
 struct ControllerSwitch {
   std::uint32_t from = 0, to = 0;     ///< 0: none before
   std::uint64_t state_seq = 0;        ///< the state whose answer is the first applied from `to`
   std::int64_t gap_ns = 0;            ///< since the last command applied from `from`
   double voltage_before = 0, voltage_after = 0;
-  bool failback = false;              ///< true: a higher-priority controller took command back
+  SwitchWhy why = SwitchWhy::kStart;
 };
 
 class CommandGate {

@@ -60,9 +60,9 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
         node_.wakeup_.post();
         if (node_.gate_.switches() != switches)
           emit("controller_switch",
-               R"("from":%u,"to":%u,"state_seq":%llu,"gap_us":%.1f,"voltage_before":%.6g,"voltage_after":%.6g,"failback":%s)",
+               R"("from":%u,"to":%u,"state_seq":%llu,"gap_us":%.1f,"voltage_before":%.6g,"voltage_after":%.6g,"failback":%s,"why":"%s")",
                sw.from, sw.to, static_cast<unsigned long long>(sw.state_seq), static_cast<double>(sw.gap_ns) * 1e-3,
-               sw.voltage_before, sw.voltage_after, sw.failback ? "true" : "false");
+               sw.voltage_before, sw.voltage_after, sw.why == SwitchWhy::kFailback ? "true" : "false", switch_why_name(sw.why));
       } else if (v != Verdict::kStandby) {
         reject(v);
       }

@@ -166,11 +166,22 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   const std::vector<json> sw = {over, back};
   EXPECT_EQ(sw[0]["to"], 2);
   EXPECT_LT(sw[0]["mono_ns"].get<std::int64_t>(), continued_at);
-  EXPECT_FALSE(sw[0]["failback"].get<bool>());
+  EXPECT_EQ(sw[0]["why"], "failover") << sw[0].dump();
   EXPECT_EQ(sw[1]["to"], 1);
-  EXPECT_TRUE(sw[1]["failback"].get<bool>());
   const double back_after_ms = double(sw[1]["mono_ns"].get<std::int64_t>() - continued_at) * 1e-6;
-  EXPECT_GE(back_after_ms, 500.0 * 0.9) << "only after loop.failback_states (500) answers in a row";
+  // The primary takes command back after loop.failback_states (500) answers in a row, or at
+  // once when the backup in command misses a state meanwhile (a failover: the gate's rule,
+  // tests/unit/test_command_gate.cpp). On this 2-core machine a controller answers a state
+  // more than a period late about once a second, so both happen; either way once.
+  const std::string why = sw[1].value("why", "");
+  if (why == "failback") {
+    EXPECT_GE(back_after_ms, 500.0 * 0.9) << "only after loop.failback_states (500) answers in a row";
+  } else {
+    EXPECT_EQ(why, "failover") << sw[1].dump();
+    EXPECT_GT(sw[1]["gap_us"].get<double>(), 1000.0) << "the backup in command was more than a period late";
+    std::printf("the backup in command missed a state %.0f ms after the primary returned: failover to the primary\n",
+                back_after_ms);
+  }
   const double gap_us = sw[0]["gap_us"].get<double>();
   if (kTimed) EXPECT_LE(gap_us, 3000.0);
   const double t_fault = plant_time(loop, stopped_at);

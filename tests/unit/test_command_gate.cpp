@@ -87,7 +87,7 @@ TEST(CommandGate, PrimaryInCommandBackupStandsByThenTakesOverOnTheSecondMissedSt
   EXPECT_EQ(sw.gap_ns, 2 * kMs + 50000) << "from the last primary command to this one";
   EXPECT_DOUBLE_EQ(sw.voltage_before, 2.0);
   EXPECT_DOUBLE_EQ(sw.voltage_after, 2.6);
-  EXPECT_FALSE(sw.failback);
+  EXPECT_EQ(sw.why, SwitchWhy::kFailover);
   EXPECT_EQ(r.gate.switches(), 2u);  // none -> 1 at the start, 1 -> 2
 }
 
@@ -96,7 +96,7 @@ TEST(CommandGate, AtStartPriorityDecidesAtOnce) {
   EXPECT_EQ(r.answer(2), Verdict::kApplied) << "with no one in command, any listed controller is taken";
   ControllerSwitch sw;
   EXPECT_EQ(r.answer(1, 1.0, 150000, &sw), Verdict::kApplied) << "the primary, at start-up, at once";
-  EXPECT_FALSE(sw.failback);
+  EXPECT_EQ(sw.why, SwitchWhy::kPriority);
   r.next();
   EXPECT_EQ(r.answer(2), Verdict::kStandby);
   EXPECT_EQ(r.gate.in_command(), 1u);
@@ -126,7 +126,7 @@ TEST(CommandGate, TheReturningPrimaryTakesBackOnlyAfterAnUnbrokenStreak) {
   }
   ControllerSwitch sw;
   EXPECT_EQ(r.answer(1, 1.0, 100000, &sw), Verdict::kApplied) << "the fifth answer in a row";
-  EXPECT_TRUE(sw.failback);
+  EXPECT_EQ(sw.why, SwitchWhy::kFailback);
   EXPECT_EQ(r.answer(2), Verdict::kStandby);
   EXPECT_EQ(r.gate.switches(), 3u);  // none -> 1, 1 -> 2, 2 -> 1
   const auto by = r.gate.applied_by_controller();
@@ -177,7 +177,7 @@ TEST(CommandGate, WhenTheBackupInCommandStallsTooThePrimaryTakesOverAtOnceWithou
   EXPECT_EQ(r.answer(1, 1.0, 100000, &sw), Verdict::kApplied) << "the backup missed a state: the primary, at once";
   EXPECT_EQ(sw.from, 2u);
   EXPECT_EQ(sw.to, 1u);
-  EXPECT_FALSE(sw.failback) << "a failover to the primary, not a failback";
+  EXPECT_EQ(sw.why, SwitchWhy::kFailover) << "a failover to the primary, not a failback";
   EXPECT_EQ(r.gate.in_command(), 1u);
   r.next();
   EXPECT_EQ(r.answer(2), Verdict::kStandby) << "the returning backup stands by";
