@@ -3,13 +3,29 @@
 // publishes a PlantState at a fixed rate (as the plant does), the "pong" answers each with a
 // VoltageCommand echoing seq and stamp (as a controller does, from the listener), and the
 // ping measures the round trip on arrival (as the plant's command listener does).
-// deploy/bench.sh --loop runs it beside the real loop at the same rate and priority.
+// deploy/bench.sh --loop runs it beside the real loop at the same rate and priority;
+// deploy/bench.sh --parts runs it once for each part of the round trip taken away or changed
+// (--no-deadline, --no-liveliness, --no-data-sharing, --shm-transport, --waitset), and it
+// reports how often each process's threads were switched per round trip (from /proc): the
+// wake-ups a round trip costs.
+#include <dirent.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
+#include <map>
+#include <optional>
+#include <memory>
 #include <string>
+#include <thread>
+
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include <CLI/CLI.hpp>
 
@@ -25,11 +41,51 @@ using segway::timing::monotonic_ns;
 
 namespace {
 
+/// --housekeeping-normal: the real-time priority the threads that deliver data take on their
+/// first sample (0: they keep what they were created with).
+std::atomic<int> g_adopt_priority{0};
+
+/// Gives the calling thread (a Fast DDS thread delivering a sample) g_adopt_priority, once.
+void adopt_once() noexcept {
+  thread_local bool adopted = false;
+  const int p = g_adopt_priority.load(std::memory_order_relaxed);
+  if (adopted || p <= 0) return;
+  adopted = true;
+  sched_param sp{};
+  sp.sched_priority = p;
+  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+}
+
+/// While alive, the calling thread is SCHED_OTHER, so that the threads Fast DDS creates meanwhile
+/// (the timed-event thread, the receive threads, the data-sharing listener) inherit normal
+/// scheduling; restores the thread's policy after.
+class NormalScheduling {
+ public:
+  NormalScheduling() {
+    pthread_getschedparam(pthread_self(), &policy_, &param_);
+    if (policy_ == SCHED_FIFO || policy_ == SCHED_RR) {
+      g_adopt_priority.store(param_.sched_priority);
+      sched_param normal{};
+      pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+    }
+  }
+  ~NormalScheduling() { pthread_setschedparam(pthread_self(), policy_, &param_); }
+  NormalScheduling(const NormalScheduling&) = delete;
+  NormalScheduling& operator=(const NormalScheduling&) = delete;
+
+ private:
+  int policy_ = SCHED_OTHER;
+  sched_param param_{};
+};
+
+/// Answers each state with a command, from the listener or (waitset) from a thread of its own.
 class Pong final : public sd::CountingReaderListener {
  public:
   Pong() : CountingReaderListener(sd::kStateTopic, nullptr) {}
   sd::fdds::DataWriter* writer = nullptr;
-  void on_data_available(sd::fdds::DataReader* reader) override {
+  void on_data_available(sd::fdds::DataReader* reader) override { take(reader); }
+  void take(sd::fdds::DataReader* reader) {
+    adopt_once();
     sd::fdds::SampleInfo info;
     while (reader->read_next_sample(&state_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -47,12 +103,137 @@ class Pong final : public sd::CountingReaderListener {
   msg::VoltageCommand command_{};
 };
 
+/// A thread that waits on a reader's data_available and hands it to `take` (as the
+/// controller's dispatch=waitset does); stopped by a GuardCondition.
+class WaitLoop {
+ public:
+  template <class Take>
+  WaitLoop(sd::fdds::DataReader* reader, Take take) {
+    auto& condition = reader->get_statuscondition();
+    condition.set_enabled_statuses(sd::fdds::StatusMask::data_available());
+    waitset_.attach_condition(condition);
+    waitset_.attach_condition(stop_);
+    thread_ = std::thread([this, reader, take] {
+      sd::fdds::ConditionSeq active;
+      active.reserve(4);
+      const eprosima::fastrtps::Duration_t forever(eprosima::fastrtps::c_TimeInfinite);
+      while (!stopping_.load()) {
+        if (waitset_.wait(active, forever) == ReturnCode_t::RETCODE_OK && !stopping_.load()) take(reader);
+      }
+    });
+  }
+  ~WaitLoop() {
+    stopping_.store(true);
+    stop_.set_trigger_value(true);
+    thread_.join();
+  }
+  WaitLoop(const WaitLoop&) = delete;
+  WaitLoop& operator=(const WaitLoop&) = delete;
+
+ private:
+  sd::fdds::WaitSet waitset_;
+  sd::fdds::GuardCondition stop_;
+  std::atomic<bool> stopping_{false};
+  std::thread thread_;
+};
+
+/// The parts of the round trip a run leaves out or changes.
+struct Parts {
+  bool deadline = true, liveliness = true, automatic_liveliness = false, data_sharing = true, shm_transport = false;
+  bool housekeeping_normal = false;
+  bool waitset_ping = false, waitset_pong = false;
+};
+
+sd::QosOverrides overrides(const Parts& parts) {
+  sd::QosOverrides o;
+  if (!parts.liveliness) {
+    // The DDS default: automatic, infinite lease: nothing is asserted or checked.
+    o.writer = [](sd::fdds::DataWriterQos& q) {
+      q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS;
+      q.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
+      q.liveliness().announcement_period = eprosima::fastrtps::c_TimeInfinite;
+    };
+    o.reader = [](sd::fdds::DataReaderQos& q) {
+      q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS;
+      q.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
+    };
+  }
+  if (parts.liveliness && parts.automatic_liveliness) {
+    // The profile's lease, kind AUTOMATIC: Fast DDS asserts it from a timer, not on each write.
+    // (an automatic writer announces itself: Fast DDS wants that period under the lease)
+    o.writer = [](sd::fdds::DataWriterQos& q) {
+      q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS;
+      q.liveliness().announcement_period = sd::duration_ns(q.liveliness().lease_duration.to_ns() / 4);
+    };
+    o.reader = [](sd::fdds::DataReaderQos& q) { q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS; };
+  }
+  if (parts.shm_transport) {
+    // User data over Fast DDS's shared-memory transport; discovery stays on loopback UDP.
+    o.participant = [](sd::fdds::DomainParticipantQos& q) {
+      auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+      udp->interfaceWhiteList.emplace_back("127.0.0.1");
+      q.transport().user_transports.clear();
+      q.transport().user_transports.push_back(std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>());
+      q.transport().user_transports.push_back(udp);
+      q.transport().use_builtin_transports = false;
+    };
+  }
+  return o;
+}
+
+/// Context switches (voluntary + involuntary) of every thread of a process, by thread id.
+std::map<int, std::pair<std::string, long>> thread_switches(pid_t pid) {
+  std::map<int, std::pair<std::string, long>> out;
+  const std::string dir = "/proc/" + std::to_string(pid) + "/task";
+  DIR* d = opendir(dir.c_str());
+  if (!d) return out;
+  while (dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    FILE* f = std::fopen((dir + "/" + e->d_name + "/status").c_str(), "r");
+    if (!f) continue;
+    char line[256], name[64] = "?";
+    long n = 0, v = 0;
+    while (std::fgets(line, sizeof line, f)) {
+      if (std::sscanf(line, "Name: %63s", name) == 1) continue;
+      if (std::sscanf(line, "voluntary_ctxt_switches: %ld", &v) == 1) n += v;
+      else if (std::sscanf(line, "nonvoluntary_ctxt_switches: %ld", &v) == 1) n += v;
+    }
+    std::fclose(f);
+    out[std::atoi(e->d_name)] = {name, n};
+  }
+  closedir(d);
+  return out;
+}
+
+/// {"total": switches per round trip, "threads": [per thread that switched at least once in
+/// ten round trips]} between two snapshots.
+std::string switches_json(const std::map<int, std::pair<std::string, long>>& a,
+                          const std::map<int, std::pair<std::string, long>>& b, double round_trips, int main_tid) {
+  std::string threads;
+  double total = 0;
+  for (const auto& [tid, v] : b) {
+    const auto it = a.find(tid);
+    const double per = double(v.second - (it == a.end() ? 0 : it->second.second)) / std::max(1.0, round_trips);
+    total += per;
+    if (per < 0.1) continue;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s{\"tid\": %d, \"name\": \"%s\", \"main\": %s, \"per_round_trip\": %.2f}",
+                  threads.empty() ? "" : ", ", tid, v.first.c_str(), tid == main_tid ? "true" : "false", per);
+    threads += buf;
+  }
+  char head[64];
+  std::snprintf(head, sizeof head, "{\"total\": %.2f, \"threads\": [", total);
+  return head + threads + "]}";
+}
+
 class PingReader final : public sd::CountingReaderListener {
  public:
   PingReader() : CountingReaderListener(sd::kCommandTopic, nullptr), rtt(200000) {}
   segway::rt::LatencyHistogram rtt;
   std::atomic<std::uint64_t> answered{0};
-  void on_data_available(sd::fdds::DataReader* reader) override {
+  void on_data_available(sd::fdds::DataReader* reader) override { take(reader); }
+  void take(sd::fdds::DataReader* reader) {
+    adopt_once();
     sd::fdds::SampleInfo info;
     while (reader->read_next_sample(&command_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -65,15 +246,27 @@ class PingReader final : public sd::CountingReaderListener {
   msg::VoltageCommand command_{};
 };
 
-int run_pong(int domain, const std::string& family, bool data_sharing, std::int64_t deadline_ns, double seconds) {
+/// A reader's status mask: all, or all but data_available when a WaitSet serves its data.
+sd::fdds::StatusMask mask_for(bool waitset) {
+  sd::fdds::StatusMask m = sd::fdds::StatusMask::all();
+  if (waitset) m >> sd::fdds::StatusMask::data_available();
+  return m;
+}
+
+int run_pong(int domain, const std::string& family, const Parts& parts, std::int64_t deadline_ns, double seconds) {
   sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
   Pong pong;
-  sd::Participant p(domain, family, "pingpong-pong");
-  p.set_data_sharing(data_sharing);
+  std::optional<NormalScheduling> normal;
+  if (parts.housekeeping_normal) normal.emplace();
+  sd::Participant p(domain, family, "pingpong-pong", {}, overrides(parts));
+  p.set_data_sharing(parts.data_sharing);
   auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
   auto* ct = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
   pong.writer = p.writer(ct, "command.writer", &wl, deadline_ns);
-  p.reader(st, "state.reader", &pong, deadline_ns);
+  auto* reader = p.reader(st, "state.reader", &pong, deadline_ns, mask_for(parts.waitset_pong));
+  normal.reset();
+  std::unique_ptr<WaitLoop> loop;
+  if (parts.waitset_pong) loop = std::make_unique<WaitLoop>(reader, [&pong](sd::fdds::DataReader* r) { pong.take(r); });
   const std::int64_t until = monotonic_ns() + static_cast<std::int64_t>(seconds * 1e9);
   while (monotonic_ns() < until) segway::timing::sleep_until_ns(monotonic_ns() + 20000000);
   return 0;
@@ -91,9 +284,32 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain")->check(CLI::Range(0, 232))->capture_default_str();
   app.add_option("--qos-file", qos_file, "QoS XML")->capture_default_str();
   app.add_option("--qos-profile", family, "profile family")->capture_default_str();
-  bool no_data_sharing = false;
+  Parts parts;
+  bool no_data_sharing = false, no_deadline = false, no_liveliness = false, automatic = false, shm = false;
+  std::string waitset = "none";
   app.add_flag("--no-data-sharing", no_data_sharing, "data-sharing off (as dds.data_sharing: false)");
+  app.add_flag("--no-deadline", no_deadline, "no deadline QoS on either side (the loop's: period + 2 ms)");
+  app.add_flag("--no-liveliness", no_liveliness, "liveliness AUTOMATIC with an infinite lease (the loop's: MANUAL_BY_TOPIC, 100 ms)");
+  app.add_flag("--housekeeping-normal", parts.housekeeping_normal,
+               "under SCHED_FIFO: create the participant and endpoints at normal scheduling, so that Fast DDS's "
+               "threads inherit it, and give the real-time priority back only to the threads that deliver samples, "
+               "on their first one");
+  app.add_flag("--automatic-liveliness", automatic, "liveliness AUTOMATIC with the profile's lease")
+      ->excludes("--no-liveliness");
+  app.add_flag("--shm-transport", shm,
+               "user data over Fast DDS's shared-memory transport instead of the profile's (discovery stays on UDP); "
+               "with data-sharing on, the states still go by data-sharing");
+  app.add_option("--waitset", waitset, "which side reads from a WaitSet thread instead of the listener")
+      ->check(CLI::IsMember({"none", "ping", "pong", "both"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  parts.deadline = !no_deadline;
+  parts.liveliness = !no_liveliness;
+  parts.automatic_liveliness = automatic;
+  parts.data_sharing = !no_data_sharing;
+  parts.shm_transport = shm;
+  parts.waitset_ping = waitset == "ping" || waitset == "both";
+  parts.waitset_pong = waitset == "pong" || waitset == "both";
   try {
     sd::load_profiles(qos_file);
     sd::check_profiles(qos_file, family);
@@ -102,20 +318,26 @@ int main(int argc, char** argv) {
     return 2;
   }
   const auto period = static_cast<std::int64_t>(1e9 / rate);
-  const std::int64_t deadline = period + 2000000;  // as loop.deadline_us defaults: period + 2 ms
+  // as loop.deadline_us defaults: period + 2 ms; 0: none
+  const std::int64_t deadline = parts.deadline ? period + 2000000 : 0;
   const pid_t child = fork();
-  if (child == 0) _exit(run_pong(domain, family, !no_data_sharing, deadline, duration + 8));
+  if (child == 0) _exit(run_pong(domain, family, parts, deadline, duration + 8));
 
   int rc = 0;
   {
     sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
     PingReader pr;
-    sd::Participant p(domain, family, "pingpong-ping");
-    p.set_data_sharing(!no_data_sharing);
+    std::optional<NormalScheduling> normal;
+    if (parts.housekeeping_normal) normal.emplace();
+    sd::Participant p(domain, family, "pingpong-ping", {}, overrides(parts));
+    p.set_data_sharing(parts.data_sharing);
     auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
     auto* ct = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
     auto* writer = p.writer(st, "state.writer", &wl, deadline);
-    p.reader(ct, "command.reader", &pr, deadline);
+    auto* reader = p.reader(ct, "command.reader", &pr, deadline, mask_for(parts.waitset_ping));
+    normal.reset();
+    std::unique_ptr<WaitLoop> loop;
+    if (parts.waitset_ping) loop = std::make_unique<WaitLoop>(reader, [&pr](sd::fdds::DataReader* r) { pr.take(r); });
     const std::int64_t give_up = monotonic_ns() + 10000000000LL;
     while ((wl.counters.matched.load() == 0 || pr.counters.matched.load() == 0) && monotonic_ns() < give_up)
       segway::timing::sleep_until_ns(monotonic_ns() + 5000000);
@@ -123,6 +345,7 @@ int main(int argc, char** argv) {
     msg::PlantState s{};
     segway::timing::PeriodicTimer timer(period);
     const long pings = std::lround(duration * rate);
+    const auto ping_before = thread_switches(getpid()), pong_before = thread_switches(child);
     for (long k = 0; k < pings; ++k) {
       timer.wait();
       s.seq(static_cast<std::uint64_t>(k));
@@ -130,6 +353,7 @@ int main(int argc, char** argv) {
       writer->write(&s);
     }
     segway::timing::sleep_until_ns(monotonic_ns() + 50000000);  // the last answers
+    const auto ping_after = thread_switches(getpid()), pong_after = thread_switches(child);
     const auto& h = pr.rtt;
     const auto n = static_cast<unsigned long long>(pings);
     const auto got = static_cast<unsigned long long>(pr.answered.load());
@@ -141,7 +365,14 @@ int main(int argc, char** argv) {
     const double qs[] = {0.001, 0.01, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 0.995, 0.999};
     for (std::size_t i = 0; i < sizeof qs / sizeof qs[0]; ++i)
       std::printf("%s[%g, %.1f]", i ? ", " : "", qs[i], h.count() ? h.quantile_us(qs[i]) : 0.0);
-    std::printf("]}\n");
+    const double rts = double(pr.answered.load());
+    std::printf("], \"parts\": {\"deadline\": %s, \"liveliness\": \"%s\", \"data_sharing\": %s, \"shm_transport\": %s, "
+                "\"waitset\": \"%s\", \"housekeeping_normal\": %s}, \"switches\": {\"ping\": %s, \"pong\": %s}}\n",
+                parts.deadline ? "true" : "false",
+                !parts.liveliness ? "none" : parts.automatic_liveliness ? "automatic" : "profile", parts.data_sharing ? "true" : "false",
+                parts.shm_transport ? "true" : "false", waitset.c_str(), parts.housekeeping_normal ? "true" : "false",
+                switches_json(ping_before, ping_after, rts, static_cast<int>(gettid())).c_str(),
+                switches_json(pong_before, pong_after, rts, -1).c_str());
     if (got == 0) rc = 1;
   }
   kill(child, SIGTERM);

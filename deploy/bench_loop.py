@@ -8,7 +8,9 @@ Called by deploy/bench.sh --loop; see --help."""
 import argparse
 import json
 import os
+import re
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -40,7 +42,7 @@ def dist(d):
     return {k: d.get(k) for k in ("p50", "p90", "p99", "p999", "max")}
 
 
-def baseline(kind, hz, seconds, rt, profile, domain, sets=()):
+def baseline(kind, hz, seconds, rt, profile, domain, sets=(), extra=()):
     exe = os.path.join(BUILD, "bench", kind)
     if kind == "udp_pingpong":
         cmd = [exe, "--rate", str(hz), "--duration", str(seconds), "--payload", str(PLANT_STATE_BYTES)]
@@ -49,6 +51,7 @@ def baseline(kind, hz, seconds, rt, profile, domain, sets=()):
                "--qos-file", os.path.join(ROOT, "deploy", "qos", "segway_qos.xml")]
         if "dds.data_sharing=false" in sets:
             cmd.append("--no-data-sharing")
+        cmd += list(extra)
     if kind == "wakeup_latency":
         cmd = [exe, "--rate", str(hz), "--duration", str(seconds)]
     out = subprocess.run(prefix(rt) + cmd, capture_output=True, text=True, timeout=seconds + 60)
@@ -59,7 +62,50 @@ def baseline(kind, hz, seconds, rt, profile, domain, sets=()):
     if kind == "wakeup_latency":
         return {"hz": hz, "late_us": {k: j[k + "_us"] for k in ("p50", "p99", "p999", "max")},
                 "later_than_a_period": j["later_than_a_period"]}
-    return {"hz": hz, "rtt_us": dist(j), "lost": j["lost"], "quantiles": j.get("quantiles", [])}
+    r = {"hz": hz, "rtt_us": dist(j), "lost": j["lost"], "quantiles": j.get("quantiles", [])}
+    if "switches" in j:
+        r["switches_per_round_trip"] = {side: j["switches"][side]["total"] for side in ("ping", "pong")}
+        r["threads"] = j["switches"]
+    return r
+
+
+DDSPERF_LINE = re.compile(r"size (\d+) mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us "
+                          r"99% ([\d.]+)us max ([\d.]+)us cnt (\d+)")
+
+
+def cyclone_baseline(hz, seconds, rt, domain):
+    """Cyclone DDS's own ping-pong (Debian's cyclonedds-tools: ddsperf), best effort over UDP
+    on loopback as the loop's state and command topics are, with the PlantState's payload, at
+    the same rate and priority. ddsperf prints its round-trip statistics once a second; the
+    run's p50/p90/p99 are the medians of those per-second figures (the first second, which
+    includes matching, left out), max the largest; p99.9 is not printed by ddsperf."""
+    exe = shutil.which("ddsperf")
+    if not exe:
+        log("  ddsperf not installed (deploy/install-deps.sh installs cyclonedds-tools): no Cyclone baseline")
+        return None
+    env = dict(os.environ, CYCLONEDDS_URI="<General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+                                          "</General>")
+    rate = f"{hz}Hz"
+    pong = subprocess.Popen(prefix(rt) + [exe, "-i", str(domain), "-u", "-D", str(int(seconds + 5)), "pong"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    try:
+        time.sleep(0.5)
+        out = subprocess.run(prefix(rt) + [exe, "-i", str(domain), "-u", "-D", str(int(seconds + 1)), "ping", rate, "size",
+                                           str(PLANT_STATE_BYTES)], capture_output=True, text=True, timeout=seconds + 30,
+                             env=env)
+    finally:
+        pong.terminate()
+        pong.wait()
+    rows = [tuple(float(x) for x in m.groups()) for m in DDSPERF_LINE.finditer(out.stdout)]
+    if len(rows) < 2:
+        log(f"  ddsperf at {hz} Hz measured nothing ({out.returncode}): {(out.stdout + out.stderr).strip()[-300:]}")
+        return None
+    rows = rows[1:]
+    med = lambda i: statistics.median(r[i] for r in rows)
+    count = int(sum(r[7] for r in rows))
+    return {"hz": hz, "rtt_us": {"p50": med(3), "p90": med(4), "p99": med(5), "p999": None, "max": max(r[6] for r in rows)},
+            "lost": max(0, int(round(hz * len(rows))) - count), "count": count, "seconds": len(rows),
+            "aggregation": "median of ddsperf's per-second statistics", "quantiles": []}
 
 
 def loop_run(hz, seconds, rt, profile, domain, run, sets):
@@ -120,6 +166,75 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets):
     }
 
 
+# The parts of the bare round trip, each run on its own (deploy/bench.sh --parts): name, QoS
+# family, dds_pingpong's flags.
+PARTS = [
+    ("loop QoS (default family)", "default", []),
+    ("no deadline", "default", ["--no-deadline"]),
+    ("no liveliness", "default", ["--no-liveliness"]),
+    ("no deadline, no liveliness", "default", ["--no-deadline", "--no-liveliness"]),
+    ("liveliness AUTOMATIC (same lease)", "default", ["--automatic-liveliness"]),
+    ("Fast DDS's threads at normal priority, the delivering ones adopted", "default", ["--housekeeping-normal"]),
+    ("no data-sharing (all UDP loopback)", "default", ["--no-data-sharing"]),
+    ("shared-memory transport, no data-sharing", "default", ["--no-data-sharing", "--shm-transport"]),
+    ("WaitSet on the pong", "default", ["--waitset", "pong"]),
+    ("WaitSet on the ping", "default", ["--waitset", "ping"]),
+    ("WaitSet on both", "default", ["--waitset", "both"]),
+    ("no deadline, liveliness, data-sharing", "default", ["--no-deadline", "--no-liveliness", "--no-data-sharing"]),
+    ("udp family: loop QoS", "udp", []),
+    ("udp family: no deadline, no liveliness", "udp", ["--no-deadline", "--no-liveliness"]),
+]
+
+
+def run_parts(hz, seconds, rt, rounds, domain, out_dir):
+    """Each part of PARTS, raw UDP and Cyclone's ddsperf, `rounds` times in turn (the machine's
+    noise moves between minutes, so every variant is measured in each round). Writes
+    OUT/parts.json and prints the markdown table of docs/performance.md."""
+    runs = {name: [] for name, _, _ in PARTS}
+    runs["raw UDP"], runs["Cyclone DDS ddsperf"] = [], []
+    t0 = time.time()
+    for k in range(rounds):
+        for name, family, flags in PARTS:
+            domain += 1
+            log(f"== round {k + 1}/{rounds}: {name} ({time.time() - t0:.0f} s so far)")
+            r = baseline("dds_pingpong", hz, seconds, rt, family, domain, extra=flags)
+            if r:
+                r["family"], r["flags"] = family, flags
+                runs[name].append(r)
+        runs["raw UDP"].append(baseline("udp_pingpong", hz, seconds, rt, "default", domain))
+        runs["Cyclone DDS ddsperf"].append(cyclone_baseline(hz, seconds, rt, domain + 1))
+        domain += 1
+    med = lambda rs, k: statistics.median(r["rtt_us"][k] for r in rs) if rs and all(r["rtt_us"][k] is not None for r in rs) else None
+    rows = []
+    for name, rs in runs.items():
+        rs = [r for r in rs if r]
+        sw = [r["switches_per_round_trip"] for r in rs if "switches_per_round_trip" in r]
+        rows.append({"name": name, "runs": rs, "p50": med(rs, "p50"), "p99": med(rs, "p99"),
+                     "switches_ping": statistics.median(x["ping"] for x in sw) if sw else None,
+                     "switches_pong": statistics.median(x["pong"] for x in sw) if sw else None,
+                     "lost": sum(r["lost"] for r in rs)})
+    cy = next(r for r in rows if r["name"] == "Cyclone DDS ddsperf")["p50"]
+    full = rows[0]["p50"]
+    result = {"machine": {"cpus": os.cpu_count(), "host": os.uname().nodename, "kernel": os.uname().release},
+              "settings": {"hz": hz, "seconds": seconds, "rt_priority": rt, "rounds": rounds},
+              "parts": rows, "seconds_total": time.time() - t0}
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, "parts.json")
+    with open(path, "w") as f:
+        json.dump(result, f, indent=2)
+        f.write("\n")
+    ratio = lambda v, b: f"{v / b:.2f}" if v and b else "-"
+    print(f"| round trip at {hz} Hz, {'SCHED_FIFO ' + str(rt) if rt else 'normal priority'}, median of {rounds} runs of "
+          f"{seconds:.0f} s | p50 [µs] | p99 [µs] | p50 × Cyclone | p50 × loop QoS | thread switches per round trip, "
+          f"ping / pong | lost |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        sw = f"{r['switches_ping']:.1f} / {r['switches_pong']:.1f}" if r["switches_ping"] is not None else "-"
+        print(f"| {r['name']} | {fmt(r['p50'])} | {fmt(r['p99'])} | {ratio(r['p50'], cy)} | {ratio(r['p50'], full)} | {sw} | "
+              f"{r['lost']} |")
+    log(f"wrote {path} ({result['seconds_total']:.0f} s)")
+
+
 def fmt(v):
     return "-" if v is None else f"{v:.0f}"
 
@@ -133,10 +248,12 @@ def markdown(result):
     """The tables of docs/performance.md from a bench.json."""
     rows = result["rates"] + result["variants"]
     out = ["| run | Hz | s | loop p50 | p90 | p99 | p99.9 | max | unanswered | periods missed | deadline misses | "
-           "bare DDS p50 / p99 | raw UDP p50 / p99 | p50 × DDS | p50 × UDP | wake jitter p50 / p99 | CPU % plant / ctl / sup |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "bare DDS p50 / p99 | Cyclone p50 / p99 | raw UDP p50 / p99 | p50 × DDS | p50 × UDP | wake jitter p50 / p99 | "
+           "CPU % plant / ctl / sup |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for lp in rows:
         d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
+        cy = lp["baselines"].get("cyclone_ddsperf")
         r, c, w = lp["baseline_p50_ratio"], lp["cpu_percent"], lp["wakeup_jitter_us"]
         q = lp["rtt_us"]
         out.append(f"| {lp.get('name', 'default')} | {lp['hz']} | {result.get('settings', {}).get('seconds', '-')} | {fmt(q['p50'])} | "
@@ -144,6 +261,7 @@ def markdown(result):
                    f"{fmt(q['p999'])} | {fmt(q['max'])} | {pct(lp['unanswered_fraction'])} % | "
                    f"{pct(lp.get('missed_periods_fraction'))} % | "
                    f"{sum(lp['deadline_misses'].values())} | {fmt(d and d['rtt_us']['p50'])} / {fmt(d and d['rtt_us']['p99'])} | "
+                   f"{fmt(cy and cy['rtt_us']['p50'])} / {fmt(cy and cy['rtt_us']['p99'])} | "
                    f"{fmt(u and u['rtt_us']['p50'])} / {fmt(u and u['rtt_us']['p99'])} | "
                    f"{(r['fastdds_pingpong'] or 0):.2f} | {(r['raw_udp'] or 0):.2f} | {fmt(w['p50'])} / {fmt(w['p99'])} | "
                    f"{fmt(c['plant'])} / {fmt(c['controller'])} / {fmt(c['supervisor'])} |")
@@ -169,7 +287,8 @@ def main():
         return
     ap = argparse.ArgumentParser(description=__doc__ + "\n\n--markdown BENCH.json prints the docs' tables of a run.",
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--rates", default="100,1000,2000,5000,10000", help="loop rates [Hz], comma-separated")
+    ap.add_argument("--rates", default=None,
+                    help="loop rates [Hz], comma-separated (default 100,1000,2000,5000,10000; with --parts 1000)")
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
@@ -177,8 +296,14 @@ def main():
                     help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, nods (data-sharing off), udp, "
                          "stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
+    ap.add_argument("--parts", action="store_true",
+                    help="take the bare Fast DDS round trip apart instead (each part on its own, beside raw UDP and "
+                         "Cyclone's ddsperf): OUT/parts.json and a table; the first of --rates")
+    ap.add_argument("--rounds", type=int, default=2, help="with --parts: runs of each part, in turn")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
+    if a.rates is None:
+        a.rates = "1000" if a.parts else "100,1000,2000,5000,10000"
     try:
         rates = [int(r) for r in a.rates.split(",") if r]
     except ValueError:
@@ -195,9 +320,14 @@ def main():
         rt = 0
     os.makedirs(a.out, exist_ok=True)
     subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+    if a.parts:
+        if a.rounds < 1:
+            sys.exit("bench_loop: --rounds must be at least 1")
+        run_parts(rates[0], a.seconds, rt, a.rounds, a.domain, a.out)
+        return
     result = {"machine": {"cpus": os.cpu_count(), "host": os.uname().nodename, "kernel": os.uname().release},
               "settings": {"seconds": a.seconds, "rt_priority": rt, "qos_profile": a.qos_profile},
-              "rates": [], "baselines": {"raw_udp": [], "fastdds_pingpong": []}, "variants": []}
+              "rates": [], "baselines": {"raw_udp": [], "fastdds_pingpong": [], "cyclone_ddsperf": []}, "variants": []}
     domain = a.domain
     t0 = time.time()
 
@@ -215,6 +345,7 @@ def main():
             wk = baseline("wakeup_latency", hz, min(a.seconds, 5), prio, profile, domain)
             u = baseline("udp_pingpong", hz, a.seconds, prio, profile, domain)
             d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain - 100, sets)  # its own domain
+            cy = cyclone_baseline(hz, a.seconds, prio, domain - 50)
             lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets))
         finally:
             if hog:
@@ -224,19 +355,22 @@ def main():
             p50 = lp["rtt_us"]["p50"]
             lp["baseline_p50_ratio"] = {
                 "raw_udp": (p50 / u["rtt_us"]["p50"]) if p50 is not None and u and u["rtt_us"]["p50"] else None,
-                "fastdds_pingpong": (p50 / d["rtt_us"]["p50"]) if p50 is not None and d and d["rtt_us"]["p50"] else None}
-            lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d, "timer_wakeup": wk}
+                "fastdds_pingpong": (p50 / d["rtt_us"]["p50"]) if p50 is not None and d and d["rtt_us"]["p50"] else None,
+                "cyclone_ddsperf": (p50 / cy["rtt_us"]["p50"]) if p50 is not None and cy and cy["rtt_us"]["p50"] else None}
+            lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d, "cyclone_ddsperf": cy, "timer_wakeup": wk}
             log(f"   loop p50 {fmt(lp['rtt_us']['p50'])} p99 {fmt(lp['rtt_us']['p99'])} us, unanswered "
                 f"{pct(lp['unanswered_fraction'])} %, outcome {lp['outcome']}; bare DDS p50 {fmt(d and d['rtt_us']['p50'])}, "
-                f"UDP p50 {fmt(u and u['rtt_us']['p50'])}")
-        return u, d, lp
+                f"UDP p50 {fmt(u and u['rtt_us']['p50'])}, Cyclone p50 {fmt(cy and cy['rtt_us']['p50'])}")
+        return u, d, cy, lp
 
     for hz in rates:
-        u, d, lp = one_rate(hz, rt, a.qos_profile)
+        u, d, cy, lp = one_rate(hz, rt, a.qos_profile)
         if u:
             result["baselines"]["raw_udp"].append(u)
         if d:
             result["baselines"]["fastdds_pingpong"].append(d)
+        if cy:
+            result["baselines"]["cyclone_ddsperf"].append(cy)
         if lp:
             result["rates"].append(lp)
     plan = []
@@ -262,7 +396,7 @@ def main():
         else:
             log("bench_loop: stress-ng not installed (deploy/install-deps.sh installs it); no stress variant")
     for name, hz, prio, profile, sets, stress in plan:
-        u, d, lp = one_rate(hz, prio, profile, sets, stress, name)
+        u, d, cy, lp = one_rate(hz, prio, profile, sets, stress, name)
         if lp:
             lp["name"] = name
             lp["settings"] = {"rt_priority": prio, "qos_profile": profile, "sets": sets, "stress": stress}
@@ -278,15 +412,18 @@ def main():
           "loop round trip (plant clock) vs baselines in the same run; normal priority")
     print(f"{'run':>22s} {'hz':>6s} | {'loop p50':>8s} {'p99':>6s} {'p999':>6s} {'unans %':>8s} {'missed %':>8s} "
           f"{'misses':>6s} | "
-          f"{'DDS p50':>7s} {'p99':>5s} | {'UDP p50':>7s} {'p99':>5s} | {'x DDS':>5s} {'x UDP':>5s} | cpu % p/c/s")
+          f"{'DDS p50':>7s} {'p99':>5s} | {'Cyc p50':>7s} {'p99':>5s} | {'UDP p50':>7s} {'p99':>5s} | {'x DDS':>5s} {'x UDP':>5s} | "
+          f"cpu % p/c/s")
     for lp in result["rates"] + result["variants"]:
         d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
+        cy = lp["baselines"].get("cyclone_ddsperf")
         r = lp["baseline_p50_ratio"]
         cpu = lp["cpu_percent"]
         print(f"{lp.get('name', 'default'):>22s} {lp['hz']:6d} | {fmt(lp['rtt_us']['p50']):>8s} {fmt(lp['rtt_us']['p99']):>6s} "
               f"{fmt(lp['rtt_us']['p999']):>6s} {pct(lp['unanswered_fraction'], 8)} "
               f"{pct(lp['missed_periods_fraction'], 8)} {sum(lp['deadline_misses'].values()):6d} | "
               f"{fmt(d and d['rtt_us']['p50']):>7s} {fmt(d and d['rtt_us']['p99']):>5s} | "
+              f"{fmt(cy and cy['rtt_us']['p50']):>7s} {fmt(cy and cy['rtt_us']['p99']):>5s} | "
               f"{fmt(u and u['rtt_us']['p50']):>7s} {fmt(u and u['rtt_us']['p99']):>5s} | "
               f"{(r['fastdds_pingpong'] or 0):5.2f} {(r['raw_udp'] or 0):5.2f} | "
               f"{fmt(cpu['plant'])}/{fmt(cpu['controller'])}/{fmt(cpu['supervisor'])}")
@@ -320,6 +457,9 @@ def plot(result, png):
                                 ("raw UDP", (lp["baselines"]["raw_udp"] or {}).get("quantiles", []), ":")):
             if q:
                 ax.plot([v for _, v in q], [p for p, _ in q], style, label=label)
+        cy = lp["baselines"].get("cyclone_ddsperf")
+        if cy and cy["rtt_us"]["p50"]:
+            ax.plot([cy["rtt_us"]["p50"], cy["rtt_us"]["p99"]], [0.5, 0.99], "x", label="Cyclone ddsperf p50, p99")
         ax.set_xscale("log")
         ax.set_title(f"{lp['hz']} Hz")
         ax.set_xlabel("round trip [µs]")

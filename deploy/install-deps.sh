@@ -16,6 +16,7 @@ packages=(
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
   stress-ng                                 # the loaded-machine case of deploy/bench.sh --loop
+  cyclonedds-tools                          # ddsperf: the other DDS's round trip, a baseline of deploy/bench.sh
   iproute2                                  # deploy/hosts.sh: network-namespace hosts
   openssl libssl-dev                        # deploy/security/make-pki.sh; the PKI checks of common/dds
 )

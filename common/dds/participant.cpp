@@ -367,8 +367,9 @@ void CountingReaderListener::on_requested_incompatible_qos(fdds::DataReader*,
   emit("incompatible_qos", R"("side":"reader","policy_id":%u)", static_cast<unsigned>(s.last_policy_id));
 }
 
-Participant::Participant(int domain, std::string family, const std::string& name, const Network& net)
-    : family_(std::move(family)) {
+Participant::Participant(int domain, std::string family, const std::string& name, const Network& net,
+                         QosOverrides overrides)
+    : family_(std::move(family)), overrides_(std::move(overrides)) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos pqos;
   try {
@@ -377,6 +378,7 @@ Participant::Participant(int domain, std::string family, const std::string& name
     throw std::runtime_error(e.what());
   }
   pqos.name(name);
+  if (overrides_.participant) overrides_.participant(pqos);
   if (!net.discovery_server.empty()) spdlog::info("DDS discovery: client of the discovery server(s) {}", net.discovery_server);
   if (!net.address.empty() || !net.peers.empty()) {
     std::string peers;
@@ -424,6 +426,7 @@ fdds::DataWriter* Participant::writer(fdds::Topic* topic, const std::string& end
   if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
   if (ownership_strength >= 0) q.ownership_strength().value = static_cast<std::uint32_t>(ownership_strength);
   if (!data_sharing_) q.data_sharing().off();
+  if (overrides_.writer) overrides_.writer(q);
   fdds::DataWriter* w = publisher_->create_datawriter(topic, q, listener, fdds::StatusMask::all());
   if (!w) throw std::runtime_error("cannot create the writer of '" + topic->get_name() + "' with profile '" + profile + "'");
   return w;
@@ -448,6 +451,7 @@ fdds::DataReader* Participant::reader(fdds::Topic* topic, const std::string& end
     throw std::runtime_error("no data_reader profile '" + profile + "' in the loaded QoS files");
   if (deadline_ns > 0) q.deadline().period = duration_ns(deadline_ns);
   if (!data_sharing_) q.data_sharing().off();
+  if (overrides_.reader) overrides_.reader(q);
   fdds::DataReader* r = subscriber_->create_datareader(topic, q, listener, mask);
   if (!r) throw std::runtime_error("cannot create the reader of '" + topic->get_name() + "' with profile '" + profile + "'");
   return r;

@@ -5,6 +5,7 @@
 /// must know: deadline misses, matches, liveliness changes.
 
 #include <atomic>
+#include <functional>
 #include <stdexcept>
 #include <cstdint>
 #include <string>
@@ -139,13 +140,23 @@ class CountingReaderListener : public fdds::DataReaderListener {
   EventSink sink_;
 };
 
+/// Changes to every QoS a Participant builds, applied last (after the profile and the settings
+/// of the config): for the benchmark that takes the round trip apart (bench/dds_pingpong:
+/// no deadline, no liveliness, another transport). The services leave them empty.
+struct QosOverrides {
+  std::function<void(fdds::DomainParticipantQos&)> participant;
+  std::function<void(fdds::DataWriterQos&)> writer;
+  std::function<void(fdds::DataReaderQos&)> reader;
+};
+
 /// One service's participant with its publisher, subscriber, topics, writers and readers.
 /// QoS come from the profiles "<family>.participant" and "<family>.<endpoint>" (endpoint e.g.
 /// "state.writer"); only the deadline is set here, from the control period in the config.
 class Participant {
  public:
   /// @throws std::runtime_error naming the profile or entity that could not be created.
-  Participant(int domain, std::string family, const std::string& name, const Network& net = {});
+  Participant(int domain, std::string family, const std::string& name, const Network& net = {},
+              QosOverrides overrides = {});
   ~Participant();
   // Owns the DomainParticipant and everything it contains; they must be deleted exactly once.
   Participant(const Participant&) = delete;
@@ -175,6 +186,7 @@ class Participant {
 
  private:
   std::string family_;
+  QosOverrides overrides_;
   bool data_sharing_ = true;
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* publisher_ = nullptr;
