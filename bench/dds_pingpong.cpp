@@ -5,12 +5,10 @@
 // ping measures the round trip on arrival (as the plant's command listener does).
 // deploy/bench.sh --loop runs it beside the real loop at the same rate and priority;
 // deploy/bench.sh --parts runs it once for each part of the round trip taken away or changed
-// (--no-deadline, --no-liveliness, --no-data-sharing, --shm-transport, --waitset), and it
+// (--no-deadline, --no-liveliness, --no-data-sharing, --shm-transport, --waitset, --housekeeping), and it
 // reports how often each process's threads were switched per round trip (from /proc): the
 // wake-ups a round trip costs.
 #include <dirent.h>
-#include <pthread.h>
-#include <sched.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -31,6 +29,7 @@
 
 #include "dds/participant.h"
 #include "rt/latency_histogram.h"
+#include "rt/thread.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 #include "timing/periodic.h"
@@ -41,42 +40,9 @@ using segway::timing::monotonic_ns;
 
 namespace {
 
-/// --housekeeping-normal: the real-time priority the threads that deliver data take on their
-/// first sample (0: they keep what they were created with).
-std::atomic<int> g_adopt_priority{0};
-
-/// Gives the calling thread (a Fast DDS thread delivering a sample) g_adopt_priority, once.
-void adopt_once() noexcept {
-  thread_local bool adopted = false;
-  const int p = g_adopt_priority.load(std::memory_order_relaxed);
-  if (adopted || p <= 0) return;
-  adopted = true;
-  sched_param sp{};
-  sp.sched_priority = p;
-  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-}
-
-/// While alive, the calling thread is SCHED_OTHER, so that the threads Fast DDS creates meanwhile
-/// (the timed-event thread, the receive threads, the data-sharing listener) inherit normal
-/// scheduling; restores the thread's policy after.
-class NormalScheduling {
- public:
-  NormalScheduling() {
-    pthread_getschedparam(pthread_self(), &policy_, &param_);
-    if (policy_ == SCHED_FIFO || policy_ == SCHED_RR) {
-      g_adopt_priority.store(param_.sched_priority);
-      sched_param normal{};
-      pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
-    }
-  }
-  ~NormalScheduling() { pthread_setschedparam(pthread_self(), policy_, &param_); }
-  NormalScheduling(const NormalScheduling&) = delete;
-  NormalScheduling& operator=(const NormalScheduling&) = delete;
-
- private:
-  int policy_ = SCHED_OTHER;
-  sched_param param_{};
-};
+/// --housekeeping: what the threads that deliver samples take on their first one (as the
+/// services' listeners do).
+segway::rt::FifoAdoption g_adoption;
 
 /// Answers each state with a command, from the listener or (waitset) from a thread of its own.
 class Pong final : public sd::CountingReaderListener {
@@ -85,7 +51,7 @@ class Pong final : public sd::CountingReaderListener {
   sd::fdds::DataWriter* writer = nullptr;
   void on_data_available(sd::fdds::DataReader* reader) override { take(reader); }
   void take(sd::fdds::DataReader* reader) {
-    adopt_once();
+    g_adoption.on_this_thread();
     sd::fdds::SampleInfo info;
     while (reader->read_next_sample(&state_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -140,7 +106,7 @@ class WaitLoop {
 /// The parts of the round trip a run leaves out or changes.
 struct Parts {
   bool deadline = true, liveliness = true, automatic_liveliness = false, data_sharing = true, shm_transport = false;
-  bool housekeeping_normal = false;
+  bool housekeeping = false;
   bool waitset_ping = false, waitset_pong = false;
 };
 
@@ -233,7 +199,7 @@ class PingReader final : public sd::CountingReaderListener {
   std::atomic<std::uint64_t> answered{0};
   void on_data_available(sd::fdds::DataReader* reader) override { take(reader); }
   void take(sd::fdds::DataReader* reader) {
-    adopt_once();
+    g_adoption.on_this_thread();
     sd::fdds::SampleInfo info;
     while (reader->read_next_sample(&command_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -256,8 +222,9 @@ sd::fdds::StatusMask mask_for(bool waitset) {
 int run_pong(int domain, const std::string& family, const Parts& parts, std::int64_t deadline_ns, double seconds) {
   sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
   Pong pong;
-  std::optional<NormalScheduling> normal;
-  if (parts.housekeeping_normal) normal.emplace();
+  std::optional<segway::rt::HousekeepingScope> normal;
+  if (parts.housekeeping) normal.emplace(true);
+  if (normal) g_adoption.set({normal->fifo_priority(), -1, false});
   sd::Participant p(domain, family, "pingpong-pong", {}, overrides(parts));
   p.set_data_sharing(parts.data_sharing);
   auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
@@ -290,10 +257,10 @@ int main(int argc, char** argv) {
   app.add_flag("--no-data-sharing", no_data_sharing, "data-sharing off (as dds.data_sharing: false)");
   app.add_flag("--no-deadline", no_deadline, "no deadline QoS on either side (the loop's: period + 2 ms)");
   app.add_flag("--no-liveliness", no_liveliness, "liveliness AUTOMATIC with an infinite lease (the loop's: MANUAL_BY_TOPIC, 100 ms)");
-  app.add_flag("--housekeeping-normal", parts.housekeeping_normal,
-               "under SCHED_FIFO: create the participant and endpoints at normal scheduling, so that Fast DDS's "
-               "threads inherit it, and give the real-time priority back only to the threads that deliver samples, "
-               "on their first one");
+  app.add_flag("--housekeeping", parts.housekeeping,
+               "under SCHED_FIFO, as dds.housekeeping_normal: create the participant and endpoints at normal "
+               "scheduling, so that Fast DDS's threads inherit it, and give the real-time class back only to the "
+               "threads that deliver samples, on their first one (rt::HousekeepingScope)");
   app.add_flag("--automatic-liveliness", automatic, "liveliness AUTOMATIC with the profile's lease")
       ->excludes("--no-liveliness");
   app.add_flag("--shm-transport", shm,
@@ -327,8 +294,9 @@ int main(int argc, char** argv) {
   {
     sd::CountingWriterListener wl(sd::kStateTopic, nullptr);
     PingReader pr;
-    std::optional<NormalScheduling> normal;
-    if (parts.housekeeping_normal) normal.emplace();
+    std::optional<segway::rt::HousekeepingScope> normal;
+    if (parts.housekeeping) normal.emplace(true);
+    if (normal) g_adoption.set({normal->fifo_priority(), -1, false});
     sd::Participant p(domain, family, "pingpong-ping", {}, overrides(parts));
     p.set_data_sharing(parts.data_sharing);
     auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
@@ -367,10 +335,10 @@ int main(int argc, char** argv) {
       std::printf("%s[%g, %.1f]", i ? ", " : "", qs[i], h.count() ? h.quantile_us(qs[i]) : 0.0);
     const double rts = double(pr.answered.load());
     std::printf("], \"parts\": {\"deadline\": %s, \"liveliness\": \"%s\", \"data_sharing\": %s, \"shm_transport\": %s, "
-                "\"waitset\": \"%s\", \"housekeeping_normal\": %s}, \"switches\": {\"ping\": %s, \"pong\": %s}}\n",
+                "\"waitset\": \"%s\", \"housekeeping\": %s}, \"switches\": {\"ping\": %s, \"pong\": %s}}\n",
                 parts.deadline ? "true" : "false",
                 !parts.liveliness ? "none" : parts.automatic_liveliness ? "automatic" : "profile", parts.data_sharing ? "true" : "false",
-                parts.shm_transport ? "true" : "false", waitset.c_str(), parts.housekeeping_normal ? "true" : "false",
+                parts.shm_transport ? "true" : "false", waitset.c_str(), parts.housekeeping ? "true" : "false",
                 switches_json(ping_before, ping_after, rts, static_cast<int>(gettid())).c_str(),
                 switches_json(pong_before, pong_after, rts, -1).c_str());
     if (got == 0) rc = 1;

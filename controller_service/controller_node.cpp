@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <nlohmann/json.hpp>
@@ -186,6 +187,11 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
       *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink,
       options);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
+  // dds.housekeeping_normal, in listener mode: Fast DDS's own threads at normal scheduling, and
+  // the one that delivers the states takes the law's class on its first state. With a WaitSet
+  // the delivering thread never calls us, so there they keep the process's class.
+  std::optional<rt::HousekeepingScope> housekeeping;
+  if (dispatch_ == Dispatch::kListener) housekeeping.emplace(cfg.dds.housekeeping_normal);
   endpoints_ = std::make_unique<service::LoopEndpoints>(cfg, "controller", "controller");
   // The writer exists before the reader, so the first state already has somewhere to go.
   command_writer_ = endpoints_->command_writer(command_listener_.get(), options.ownership_strength);
@@ -197,7 +203,8 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   if (dispatch_ == Dispatch::kListener) {
     // The law runs on the Fast DDS thread that delivers the states: the listener applies the
     // priority and CPU to it when it first runs (StateListener::adopt); memory is locked here.
-    adopt_ = {options.rt_priority, options.cpu, false};
+    // --rt-priority, or else the class the process was started with (chrt, the unit)
+    adopt_ = {options.rt_priority > 0 ? options.rt_priority : housekeeping->fifo_priority(), options.cpu, false};
     if (options.rt_priority > 0 && options.lock_memory) setup_failures_ = rt::apply_to_this_thread({0, -1, true});
     state_reader_ = endpoints_->state_reader(state_listener_.get());
     return;

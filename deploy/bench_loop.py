@@ -174,7 +174,7 @@ PARTS = [
     ("no liveliness", "default", ["--no-liveliness"]),
     ("no deadline, no liveliness", "default", ["--no-deadline", "--no-liveliness"]),
     ("liveliness AUTOMATIC (same lease)", "default", ["--automatic-liveliness"]),
-    ("Fast DDS's threads at normal priority, the delivering ones adopted", "default", ["--housekeeping-normal"]),
+    ("Fast DDS's threads at normal priority, the delivering ones adopted", "default", ["--housekeeping"]),
     ("no data-sharing (all UDP loopback)", "default", ["--no-data-sharing"]),
     ("shared-memory transport, no data-sharing", "default", ["--no-data-sharing", "--shm-transport"]),
     ("WaitSet on the pong", "default", ["--waitset", "pong"]),
@@ -247,10 +247,12 @@ def pct(v, width=0):
 def markdown(result):
     """The tables of docs/performance.md from a bench.json."""
     rows = result["rates"] + result["variants"]
+    # runs from before the Cyclone baseline (docs/figures/bench_loop*.json) keep their columns
+    has_cy = any(lp["baselines"].get("cyclone_ddsperf") for lp in rows)
     out = ["| run | Hz | s | loop p50 | p90 | p99 | p99.9 | max | unanswered | periods missed | deadline misses | "
-           "bare DDS p50 / p99 | Cyclone p50 / p99 | raw UDP p50 / p99 | p50 × DDS | p50 × UDP | wake jitter p50 / p99 | "
-           "CPU % plant / ctl / sup |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "bare DDS p50 / p99 | " + ("Cyclone p50 / p99 | " if has_cy else "") + "raw UDP p50 / p99 | p50 × DDS | "
+           "p50 × UDP | wake jitter p50 / p99 | CPU % plant / ctl / sup |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if has_cy else "")]
     for lp in rows:
         d, u = lp["baselines"]["fastdds_pingpong"], lp["baselines"]["raw_udp"]
         cy = lp["baselines"].get("cyclone_ddsperf")
@@ -261,7 +263,7 @@ def markdown(result):
                    f"{fmt(q['p999'])} | {fmt(q['max'])} | {pct(lp['unanswered_fraction'])} % | "
                    f"{pct(lp.get('missed_periods_fraction'))} % | "
                    f"{sum(lp['deadline_misses'].values())} | {fmt(d and d['rtt_us']['p50'])} / {fmt(d and d['rtt_us']['p99'])} | "
-                   f"{fmt(cy and cy['rtt_us']['p50'])} / {fmt(cy and cy['rtt_us']['p99'])} | "
+                   + (f"{fmt(cy and cy['rtt_us']['p50'])} / {fmt(cy and cy['rtt_us']['p99'])} | " if has_cy else "") +
                    f"{fmt(u and u['rtt_us']['p50'])} / {fmt(u and u['rtt_us']['p99'])} | "
                    f"{(r['fastdds_pingpong'] or 0):.2f} | {(r['raw_udp'] or 0):.2f} | {fmt(w['p50'])} / {fmt(w['p99'])} | "
                    f"{fmt(c['plant'])} / {fmt(c['controller'])} / {fmt(c['supervisor'])} |")

@@ -7,7 +7,9 @@
 #   deploy/launch.sh stop  RUN_DIR                                      # SIGINT each (plant first)
 # options: --domain N (default 0)  --config FILE  --duration S (plant time; 0: until stopped)
 #          --bin BUILD_DIR (default build/)  --qos-profile NAME
-#          --rt-priority P  run plant and controllers (all their threads) at SCHED_FIFO P with chrt,
+#          --rt-priority P  run plant and controllers (all their threads; with
+#                           dds.housekeeping_normal Fast DDS's own ones leave: docs/performance.md)
+#                           at SCHED_FIFO P with chrt, their loop threads at P+1,
 #                           and the supervisor at nice -10 outside the real-time class, when
 #                           permitted (root or CAP_SYS_NICE); 0: normal scheduling
 #          --standby        also start a backup controller (id 2) on the same command topic, and

@@ -1,6 +1,5 @@
 #include "plant_node.h"
 
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -37,8 +36,7 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
       : CountingReaderListener(dds::kCommandTopic, sink), node_(node) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override {
-    static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
-    thread_tid.store(tid, std::memory_order_relaxed);  // the thread that delivers commands (tests watch it)
+    adoption.on_this_thread();  // the thread that delivers commands: real-time (tests watch it)
     dds::fdds::SampleInfo info;
     while (reader->read_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -88,10 +86,10 @@ class PlantNode::CommandListener final : public dds::CountingReaderListener {
   msg::VoltageCommand sample_{};
 
  public:
-  std::atomic<int> thread_tid{0};
+  rt::FifoAdoption adoption;
 };
 
-int PlantNode::command_thread_tid() const noexcept { return command_listener_->thread_tid.load(std::memory_order_relaxed); }
+int PlantNode::command_thread_tid() const noexcept { return command_listener_->adoption.tid(); }
 
 class PlantNode::SafetyListener final : public dds::CountingReaderListener {
  public:
@@ -101,6 +99,7 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
   // The latch decides; this thread only reports (lock-free events, no logging) and wakes the
   // loop so that SAFE_STOP reaches the motor within the current period.
   void on_data_available(dds::fdds::DataReader* reader) override {
+    adoption.on_this_thread();  // SAFE_STOP reaches the motor at the loop's class
     dds::fdds::SampleInfo info;
     while (reader->read_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -121,6 +120,7 @@ class PlantNode::SafetyListener final : public dds::CountingReaderListener {
 
   /// A first status has reached the latch: the loop knows whether it starts under SAFE_STOP.
   std::atomic<bool> status_seen{false};
+  rt::FifoAdoption adoption;
 
  private:
   PlantNode& node_;
@@ -152,12 +152,18 @@ PlantNode::PlantNode(const config::SegwayConfig& cfg, PlantBackend& backend, con
   state_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kStateTopic, sink);
   command_listener_ = std::make_unique<CommandListener>(*this, sink);
   safety_listener_ = std::make_unique<SafetyListener>(*this, sink);
+  // dds.housekeeping_normal: Fast DDS's own threads at normal scheduling; the two that deliver
+  // commands and statuses take the process's class back on their first sample.
+  rt::HousekeepingScope housekeeping(cfg.dds.housekeeping_normal);
+  command_listener_->adoption.set({housekeeping.fifo_priority(), -1, false});
+  safety_listener_->adoption.set({housekeeping.fifo_priority(), -1, false});
   // The same deadlines in lockstep (the controllers request them); a lockstep round trip is
   // far shorter than the deadline unless something stalls.
   endpoints_ = std::make_unique<service::LoopEndpoints>(cfg_, "plant", "plant");
   state_writer_ = endpoints_->state_writer(state_listener_.get());
   command_reader_ = endpoints_->command_reader(command_listener_.get());
   safety_reader_ = endpoints_->safety_reader(safety_listener_.get());
+  housekeeping.restore();
   if (!options_.telemetry_file.empty()) telemetry_thread_ = std::thread([this] { telemetry_writer(); });
 }
 

@@ -601,6 +601,11 @@ const std::vector<Key>& keys() {
       boolean("dds.data_sharing", cfg(&C::dds, &D::data_sharing),
               "false: data-sharing off on every endpoint, so data takes the family's transport (UDP: on "
               "loopback for default, as configured for udp); docs/performance.md compares them"),
+      boolean("dds.housekeeping_normal", cfg(&C::dds, &D::housekeeping_normal),
+              "true: a plant or controller started under SCHED_FIFO runs Fast DDS's own threads (timed events, "
+              "discovery, receive) at normal scheduling, and only those that deliver the loop's samples real-time: "
+              "at 5 kHz 5x fewer missed periods and a quarter less plant CPU here, but discovery at normal priority "
+              "made a restarted controller answer in 130 ms, not 40 (docs/performance.md)"),
       ipv4("dds.address", cfg(&C::dds, &D::address),
            "this host's address: the profile's UDP transports bind to it and announce it (empty: the profile's, "
            "127.0.0.1 for udp; docs/deployment.md)"),

@@ -69,6 +69,9 @@ struct DdsConfig {
   std::string qos_file = "../qos/segway_qos.xml";  ///< relative: to the config file's folder
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
   bool data_sharing = true;         ///< false: data-sharing off on every endpoint (the family's transport only)
+  /// true: under SCHED_FIFO, Fast DDS's own threads at normal scheduling and only those that
+  /// deliver the loop's samples real-time (rt::HousekeepingScope; plant and controller)
+  bool housekeeping_normal = false;
   /// This host's IPv4 address: the UDP transports bind to it and announce it (metatraffic and
   /// user data). Empty: the profile's own (127.0.0.1 for the udp family).
   std::string address;

@@ -9,10 +9,13 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 
 namespace segway::rt {
@@ -86,6 +89,85 @@ inline void leave_real_time() noexcept {
   sched_param sp{};
   pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
 }
+
+/// May this process put a thread back into SCHED_FIFO `priority` after leaving it? Root,
+/// CAP_SYS_NICE in the effective set, or RLIMIT_RTPRIO at least `priority`.
+inline bool may_regain_fifo(int priority) noexcept {
+  if (::geteuid() == 0) return true;
+  rlimit r{};
+  if (::getrlimit(RLIMIT_RTPRIO, &r) == 0 && (r.rlim_cur == RLIM_INFINITY || r.rlim_cur >= static_cast<rlim_t>(priority)))
+    return true;
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return false;
+  char line[128];
+  unsigned long long eff = 0;
+  bool found = false;
+  while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "CapEff: %llx", &eff) == 1;
+  std::fclose(f);
+  return found && (eff >> 23 & 1ULL);  // CAP_SYS_NICE is capability 23
+}
+
+/// The real-time class only where the loop's data goes (dds.housekeeping_normal). A service
+/// started under SCHED_FIFO (chrt, a systemd unit) creates its DDS participant and endpoints
+/// inside this scope: when `on`, the calling thread runs SCHED_OTHER meanwhile, so that the
+/// threads Fast DDS creates then (its timed-event thread, which every sample with a deadline or
+/// a liveliness lease wakes; the discovery and receive threads; the data-sharing listeners)
+/// inherit normal scheduling, and the destructor gives the thread its class back. The threads
+/// that deliver the loop's samples take the class back on their first one (FifoAdoption).
+/// What it gains and costs (discovery at normal priority): docs/performance.md, "The round
+/// trip taken apart". Nothing is done when off, when the thread is not real-time, or when the
+/// process could not return to the class (may_regain_fifo). (One priority below instead of
+/// SCHED_OTHER gained nothing: a real-time wake-up of a sleeping vCPU is the cost, not the order.)
+class HousekeepingScope {
+ public:
+  explicit HousekeepingScope(bool on) noexcept {
+    if (!on || pthread_getschedparam(pthread_self(), &policy_, &param_) != 0) return;
+    if ((policy_ != SCHED_FIFO && policy_ != SCHED_RR) || !may_regain_fifo(param_.sched_priority)) return;
+    sched_param normal{};
+    demoted_ = pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal) == 0;
+  }
+  ~HousekeepingScope() { restore(); }
+  HousekeepingScope(const HousekeepingScope&) = delete;
+  HousekeepingScope& operator=(const HousekeepingScope&) = delete;
+  /// Gives the thread its class back now (the destructor does otherwise); true when it has it.
+  bool restore() noexcept {
+    if (!demoted_) return true;
+    demoted_ = false;
+    restored_ = pthread_setschedparam(pthread_self(), policy_, &param_) == 0;
+    return restored_;
+  }
+  /// The SCHED_FIFO priority the threads that deliver samples are to take back (0: the scope
+  /// changed nothing, they keep the class they were created with).
+  int fifo_priority() const noexcept { return demoted_ || restored_ ? param_.sched_priority : 0; }
+
+ private:
+  int policy_ = SCHED_OTHER;
+  sched_param param_{};
+  bool demoted_ = false, restored_ = false;
+};
+
+/// A listener's real-time set-up of the Fast DDS thread that calls it: applied the first time
+/// each thread delivers (the thread id is cached per thread), allocation-free, for the control
+/// path. The failures are SetupFailure bits, to word later.
+class FifoAdoption {
+ public:
+  void set(const ThreadSetup& s) noexcept { setup_ = s; }
+  /// On the delivering thread, at each sample: the set-up the first time this thread comes.
+  void on_this_thread() noexcept {
+    static thread_local const int tid = static_cast<int>(::gettid());
+    if (tid_.load(std::memory_order_relaxed) == tid) return;
+    tid_.store(tid, std::memory_order_relaxed);
+    if (setup_.fifo_priority > 0 || setup_.cpu >= 0) failures_.fetch_or(apply_to_this_thread_noexcept(setup_));
+  }
+  int tid() const noexcept { return tid_.load(std::memory_order_relaxed); }
+  unsigned failures() const noexcept { return failures_.load(); }
+  const ThreadSetup& setup() const noexcept { return setup_; }
+
+ private:
+  ThreadSetup setup_{};
+  std::atomic<int> tid_{0};
+  std::atomic<unsigned> failures_{0};
+};
 
 /// Names the calling thread (at most 15 characters), as `top -H` and /proc/PID/task/TID/comm show it.
 inline void name_this_thread(const char* name) noexcept { pthread_setname_np(pthread_self(), name); }

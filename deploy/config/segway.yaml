@@ -78,6 +78,9 @@ dds:
   qos_file: ../qos/segway_qos.xml   # relative to this file's folder
   profile: default
   data_sharing: true        # false: data over the family's transport only (shared memory / UDP)
+  # true: under SCHED_FIFO, Fast DDS's own threads at normal scheduling, only the loop's real-time
+  # (faster loop at 5 kHz, slower discovery: docs/performance.md)
+  housekeeping_normal: false
   # Across hosts (docs/deployment.md): dds.profile udp, this host's address here or with
   # --address, and every host's in peers (or --peer, repeatable). Empty: the profile's own
   # (udp: 127.0.0.1, one host).

@@ -30,13 +30,24 @@ const std::vector<std::string> kDemo = {};
 
 /// Under chrt (as the tests, launch.sh and the units run the services) every thread inherits
 /// SCHED_FIFO; the file writers must leave it (one formatting telemetry rows held off the
-/// thread that receives the commands), and the threads that run the loop must keep it.
-void expect_real_time_only_where_it_belongs(const Loop& loop) {
+/// thread that receives the commands), and the threads that run the loop must keep it. With
+/// dds.housekeeping_normal so must Fast DDS's own threads (its timed-event thread, woken by every
+/// sample's deadline and liveliness timers: docs/performance.md): then only the loop's threads
+/// are real-time: the plant's loop (its main thread) and the two Fast DDS threads that deliver
+/// its commands and statuses; the controller's main thread and the one that runs the law.
+void expect_real_time_only_where_it_belongs(const Loop& loop, bool housekeeping_normal = false) {
   using segway::test::tasks_of;
   for (const std::string who : {"plant", "controller"}) {
     const pid_t pid = who == "plant" ? loop.plant->pid() : loop.controller->pid();
     std::set<std::string> writers;
+    std::string fifo;
+    int fifo_threads = 0, threads = 0;
     for (const auto& t : tasks_of(pid)) {
+      ++threads;
+      if (t.policy == 1) {
+        ++fifo_threads;
+        fifo += " " + std::to_string(t.tid) + " (" + t.name + ")";
+      }
       if (t.name == "telemetry" || t.name == "events" || t.name == "log") {
         writers.insert(t.name);
         EXPECT_EQ(t.policy, 0) << who << "'s " << t.name << " writer runs at SCHED_OTHER";
@@ -45,6 +56,13 @@ void expect_real_time_only_where_it_belongs(const Loop& loop) {
     }
     EXPECT_TRUE(writers.count("events") && writers.count("log")) << who << ": the writers are named";
     if (who == "plant") EXPECT_TRUE(writers.count("telemetry"));
+    if (housekeeping_normal) {
+      EXPECT_LE(fifo_threads, who == "plant" ? 3 : 2)
+          << who << ": SCHED_FIFO only for the loop's threads, not Fast DDS's own; FIFO:" << fifo << " of " << threads;
+      EXPECT_GE(threads - fifo_threads, 6) << who << ": Fast DDS's own threads and the writers at SCHED_OTHER";
+    } else {
+      EXPECT_GE(fifo_threads, 4) << who << ": by default Fast DDS's threads keep the process's class;" << fifo;
+    }
   }
   int law_tid = 0;
   for (const auto& e : loop.events("controller"))
@@ -88,6 +106,25 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
   const auto s = loop.summary("plant");
   EXPECT_EQ(s["states_published"].get<int>(), 3001);
   EXPECT_GE(s["commands_applied"].get<int>(), 3000);  // the last state may be answered too
+}
+
+TEST(RealTime, WithHousekeepingNormalOnlyTheLoopsThreadsAreRealTimeAndTheLoopHolds) {
+  if (segway::test::rt_prefix().empty()) GTEST_SKIP() << "needs SCHED_FIFO (root or CAP_SYS_NICE)";
+  std::vector<std::string> sets = segway::test::kNearUpright;
+  sets.push_back("dds.housekeeping_normal=true");
+  Loop loop("real_time_housekeeping", 76, sets);
+  loop.start_loop("4");
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  expect_real_time_only_where_it_belongs(loop, true);
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  const auto s = loop.summary("plant");
+  expect_upright(s);
+  EXPECT_FALSE(s["safe_stop"].get<bool>());
+  const int published = s["states_published"].get<int>();
+  EXPECT_GT(s["commands_applied"].get<int>(), (kTimed ? 0.95 : 0.5) * published) << "nearly every state answered";
 }
 
 TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
