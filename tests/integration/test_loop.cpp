@@ -57,7 +57,12 @@ void expect_real_time_only_where_it_belongs(const Loop& loop, bool housekeeping_
     EXPECT_TRUE(writers.count("events") && writers.count("log")) << who << ": the writers are named";
     if (who == "plant") EXPECT_TRUE(writers.count("telemetry"));
     if (housekeeping_normal) {
-      EXPECT_LE(fifo_threads, who == "plant" ? 3 : 2)
+#if defined(__SANITIZE_THREAD__)
+      const int sanitizer = 1;  // ThreadSanitizer's background thread, started before main() under chrt
+#else
+      const int sanitizer = 0;
+#endif
+      EXPECT_LE(fifo_threads, (who == "plant" ? 3 : 2) + sanitizer)
           << who << ": SCHED_FIFO only for the loop's threads, not Fast DDS's own; FIFO:" << fifo << " of " << threads;
       EXPECT_GE(threads - fifo_threads, 6) << who << ": Fast DDS's own threads and the writers at SCHED_OTHER";
     } else {
