@@ -1,6 +1,5 @@
 #include "controller_node.h"
 
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -96,8 +95,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   void process(dds::fdds::DataReader* reader) noexcept {
     dds::fdds::SampleInfo info;
     auto& k = node_.counters_;
-    static thread_local const int tid = static_cast<int>(::syscall(SYS_gettid));
-    if (k.control_thread_tid.load(std::memory_order_relaxed) != tid) adopt(tid);
+    if (node_.adoption_.on_this_thread()) report_thread(node_.adoption_.tid());
     // read, not take: with KEEP_LAST 1 the sample stays until the next replaces it. Taking it
     // empties the instance, and Fast DDS 2.9 then allocates a map node to re-insert it on the
     // next sample: one heap allocation per state on the control path (measured by a test).
@@ -151,14 +149,12 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   }
 
  private:
-  /// The first time a thread runs the law: in listener mode it is Fast DDS's, and gets the
-  /// controller's real-time set-up (no allocation: the failures are bits, worded later); in
-  /// both modes the thread's scheduling, as the kernel has it, goes to the counters and an event.
-  void adopt(int tid) noexcept {
+  /// The first time a thread runs the law (in listener mode it is Fast DDS's, and adoption_ has
+  /// just given it the controller's real-time set-up): its scheduling, as the kernel has it,
+  /// goes to the counters and an event.
+  void report_thread(int tid) noexcept {
     auto& k = node_.counters_;
     k.control_thread_tid.store(tid, std::memory_order_relaxed);
-    if (node_.dispatch_ == Dispatch::kListener && (node_.adopt_.fifo_priority > 0 || node_.adopt_.cpu >= 0))
-      node_.adopt_failures_.fetch_or(rt::apply_to_this_thread_noexcept(node_.adopt_));
     const rt::ThreadSched t = rt::this_thread_sched();
     k.control_thread_policy.store(t.policy, std::memory_order_relaxed);
     k.control_thread_priority.store(t.priority, std::memory_order_relaxed);
@@ -202,9 +198,9 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   }
   if (dispatch_ == Dispatch::kListener) {
     // The law runs on the Fast DDS thread that delivers the states: the listener applies the
-    // priority and CPU to it when it first runs (StateListener::adopt); memory is locked here.
+    // priority and CPU to it when it first runs (adoption_); memory is locked here.
     // --rt-priority, or else the class the process was started with (chrt, the unit)
-    adopt_ = {options.rt_priority > 0 ? options.rt_priority : housekeeping->fifo_priority(), options.cpu, false};
+    adoption_.set({options.rt_priority > 0 ? options.rt_priority : housekeeping->fifo_priority(), options.cpu, false});
     if (options.rt_priority > 0 && options.lock_memory) setup_failures_ = rt::apply_to_this_thread({0, -1, true});
     state_reader_ = endpoints_->state_reader(state_listener_.get());
     return;
@@ -264,7 +260,7 @@ void ControllerNode::control_thread(const ControllerOptions& options) {
 }
 
 std::string ControllerNode::thread_setup_failures() const {
-  const std::string late = rt::describe_setup_failures(adopt_failures_.load(), adopt_);
+  const std::string late = rt::describe_setup_failures(adoption_.failures(), adoption_.setup());
   return setup_failures_.empty() ? late : late.empty() ? setup_failures_ : setup_failures_ + "; " + late;
 }
 

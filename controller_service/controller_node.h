@@ -143,8 +143,9 @@ class ControllerNode {
   std::atomic<bool> thread_ready_{false};
   std::atomic<std::uint64_t> spin_hits_{0}, spin_misses_{0};
   std::string setup_failures_;  ///< written by the control thread before thread_ready_ (or the constructor)
-  rt::ThreadSetup adopt_{};     ///< what the listener applies to a delivering thread (listener mode)
-  std::atomic<unsigned> adopt_failures_{0};  ///< rt::SetupFailure bits of that
+  /// The thread that runs the law, and in listener mode (set there) the real-time set-up the
+  /// listener applies to the Fast DDS thread that delivers the states, with its failures.
+  rt::FifoAdoption adoption_;
   const Dispatch dispatch_;     ///< which thread runs the law (options.dispatch)
   std::thread thread_;          ///< the control thread (waitset mode)
 };

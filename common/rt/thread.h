@@ -153,11 +153,13 @@ class FifoAdoption {
  public:
   void set(const ThreadSetup& s) noexcept { setup_ = s; }
   /// On the delivering thread, at each sample: the set-up the first time this thread comes.
-  void on_this_thread() noexcept {
+  /// True then (the caller may report the thread), false on every later sample.
+  bool on_this_thread() noexcept {
     static thread_local const int tid = static_cast<int>(::gettid());
-    if (tid_.load(std::memory_order_relaxed) == tid) return;
+    if (tid_.load(std::memory_order_relaxed) == tid) return false;
     tid_.store(tid, std::memory_order_relaxed);
     if (setup_.fifo_priority > 0 || setup_.cpu >= 0) failures_.fetch_or(apply_to_this_thread_noexcept(setup_));
+    return true;
   }
   int tid() const noexcept { return tid_.load(std::memory_order_relaxed); }
   unsigned failures() const noexcept { return failures_.load(); }
