@@ -606,6 +606,10 @@ const std::vector<Key>& keys() {
               "discovery, receive) at normal scheduling, and only those that deliver the loop's samples real-time: "
               "at 5 kHz 5x fewer missed periods and a quarter less plant CPU here, but discovery at normal priority "
               "made a restarted controller answer in 130 ms, not 40 (docs/performance.md)"),
+      boolean("dds.ros2_naming", cfg(&C::dds, &D::ros2_naming),
+              "true: topics and types under ROS 2's names (rt/segway/state, segway::msg::dds_::PlantState_) so that "
+              "ros2 topic list/echo see the loop (the interface package is idl/ros2/segway); every participant of a "
+              "loop must agree (docs/observability.md)"),
       ipv4("dds.address", cfg(&C::dds, &D::address),
            "this host's address: the profile's UDP transports bind to it and announce it (empty: the profile's, "
            "127.0.0.1 for udp; docs/deployment.md)"),

@@ -72,6 +72,11 @@ struct DdsConfig {
   /// true: under SCHED_FIFO, Fast DDS's own threads at normal scheduling and only those that
   /// deliver the loop's samples real-time (rt::HousekeepingScope; plant and controller)
   bool housekeeping_normal = false;
+  /// true: the loop's topics and types under ROS 2's names ("rt/segway/state",
+  /// "segway::msg::dds_::PlantState_"), so ROS 2 tools on the domain see them; false: the
+  /// project's own ("segway/state", "segway::msg::PlantState"). Every participant of a loop
+  /// must agree.
+  bool ros2_naming = false;
   /// This host's IPv4 address: the UDP transports bind to it and announce it (metatraffic and
   /// user data). Empty: the profile's own (127.0.0.1 for the udp family).
   std::string address;

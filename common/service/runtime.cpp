@@ -19,37 +19,53 @@ dds::Network network_of(const config::DdsConfig& d, std::string_view default_ide
 
 namespace {
 std::unique_ptr<dds::Participant> make_participant(const config::SegwayConfig& cfg, std::string_view process,
-                                                   std::string_view identity) {
+                                                   std::string_view identity, dds::QosOverrides overrides) {
   dds::load_profiles(cfg.dds.qos_file);
   auto p = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-" + std::string(process),
-                                              network_of(cfg.dds, identity));
+                                              network_of(cfg.dds, identity), std::move(overrides));
   p->set_data_sharing(cfg.dds.data_sharing);
   return p;
 }
+
+/// A type support under the config's naming.
+dds::fdds::TypeSupport named(bool ros2_naming, dds::fdds::TopicDataType* type) {
+  dds::fdds::TypeSupport t(type);
+  t->setName(type_name(ros2_naming, type->getName()).c_str());
+  return t;
+}
 }  // namespace
 
-LoopEndpoints::LoopEndpoints(const config::SegwayConfig& cfg, std::string_view process, std::string_view identity)
-    : participant_(make_participant(cfg, process, identity)),
+std::string topic_name(bool ros2_naming, std::string_view base) {
+  return (ros2_naming ? "rt/" : "") + std::string(base);
+}
+
+std::string type_name(bool ros2_naming, std::string_view scoped) {
+  if (!ros2_naming) return std::string(scoped);
+  const std::size_t last = scoped.rfind("::");
+  if (last == std::string_view::npos) return std::string(scoped);
+  return std::string(scoped.substr(0, last)) + "::dds_::" + std::string(scoped.substr(last + 2)) + "_";
+}
+
+LoopEndpoints::LoopEndpoints(const config::SegwayConfig& cfg, std::string_view process, std::string_view identity,
+                             dds::QosOverrides overrides)
+    : participant_(make_participant(cfg, process, identity, std::move(overrides))),
       loop_deadline_ns_(cfg.loop.deadline_us * 1000LL),
       safety_deadline_ns_(std::max<std::int64_t>(3LL * cfg.supervisor.status_period_us * 1000, 0)),
-      setpoint_deadline_ns_(cfg.controller.drive.setpoint_timeout_ms * 1000000LL) {}
+      setpoint_deadline_ns_(cfg.controller.drive.setpoint_timeout_ms * 1000000LL),
+      ros2_naming_(cfg.dds.ros2_naming) {}
 
 LoopEndpoints::~LoopEndpoints() = default;
 
 dds::fdds::Topic* LoopEndpoints::topic(Topic t) {
   if (topics_[t]) return topics_[t];
+  const auto make = [&](const char* base, dds::fdds::TopicDataType* type) {
+    return topics_[t] = participant_->topic(topic_name(ros2_naming_, base), named(ros2_naming_, type));
+  };
   switch (t) {
-    case kState:
-      return topics_[t] = participant_->topic(dds::kStateTopic, dds::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-    case kCommand:
-      return topics_[t] =
-                 participant_->topic(dds::kCommandTopic, dds::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    case kSafety:
-      return topics_[t] =
-                 participant_->topic(dds::kSafetyTopic, dds::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
-    case kSetpoint:
-      return topics_[t] =
-                 participant_->topic(dds::kSetpointTopic, dds::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
+    case kState: return make(dds::kStateTopic, new msg::PlantStatePubSubType());
+    case kCommand: return make(dds::kCommandTopic, new msg::VoltageCommandPubSubType());
+    case kSafety: return make(dds::kSafetyTopic, new msg::SafetyStatusPubSubType());
+    case kSetpoint: return make(dds::kSetpointTopic, new msg::DriveSetpointPubSubType());
     case kTopics: break;
   }
   throw std::logic_error("LoopEndpoints: no such topic");

@@ -34,6 +34,14 @@ namespace segway::service {
 /// empty: each process has its own identity in the PKI (make-pki.sh).
 dds::Network network_of(const config::DdsConfig& dds, std::string_view default_identity);
 
+/// A topic of the loop under the config's naming (dds.ros2_naming): `base` ("segway/state") as
+/// it is, or with ROS 2's "rt/" before it.
+std::string topic_name(bool ros2_naming, std::string_view base);
+/// A type's name under the config's naming: the IDL's scoped name ("segway::msg::PlantState"),
+/// or ROS 2's mapping of the interface package's message
+/// ("segway::msg::dds_::PlantState_", as fastddsgen -typeros2 and rosidl name it).
+std::string type_name(bool ros2_naming, std::string_view scoped);
+
 /// The loop's participant and its endpoints, made in one place from the
 /// config: each topic once with its type, each endpoint with its QoS profile
 /// ("<family>.<topic>.writer|reader" in deploy/qos/) and its deadline: the state and command
@@ -46,7 +54,9 @@ class LoopEndpoints {
   /// Security identity `identity` unless dds.security.identity names one: the config's QoS
   /// profiles loaded, the family's participant profile with network_of() applied, and
   /// data-sharing as configured.
-  LoopEndpoints(const config::SegwayConfig& cfg, std::string_view process, std::string_view identity);
+  /// `overrides`: changes to its QoS after the profiles' (the bridge's observer readers).
+  LoopEndpoints(const config::SegwayConfig& cfg, std::string_view process, std::string_view identity,
+                dds::QosOverrides overrides = {});
   ~LoopEndpoints();
   LoopEndpoints(const LoopEndpoints&) = delete;
   LoopEndpoints& operator=(const LoopEndpoints&) = delete;
@@ -71,6 +81,7 @@ class LoopEndpoints {
   std::unique_ptr<dds::Participant> participant_;
   dds::fdds::Topic* topics_[kTopics] = {};
   std::int64_t loop_deadline_ns_, safety_deadline_ns_, setpoint_deadline_ns_;
+  bool ros2_naming_;
 };
 
 /// One endpoint's counters in a summary: its topic, and whether its liveliness is reported

@@ -81,6 +81,9 @@ dds:
   # true: under SCHED_FIFO, Fast DDS's own threads at normal scheduling, only the loop's real-time
   # (faster loop at 5 kHz, slower discovery: docs/performance.md)
   housekeeping_normal: false
+  # true: ROS 2's names on the wire (rt/segway/state, segway::msg::dds_::PlantState_), so that
+  # `ros2 topic echo /segway/state` shows the loop; every process of the loop must agree.
+  ros2_naming: false
   # Across hosts (docs/deployment.md): dds.profile udp, this host's address here or with
   # --address, and every host's in peers (or --peer, repeatable). Empty: the profile's own
   # (udp: 127.0.0.1, one host).

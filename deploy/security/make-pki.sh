@@ -77,6 +77,15 @@ cat >governance.xml <<EOF
           <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
+        <topic_rule>
+          <topic_expression>rt/segway/*</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>true</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>
       </topic_access_rules>
     </domain_rule>
   </domain_access_rules>
@@ -84,7 +93,8 @@ cat >governance.xml <<EOF
 EOF
 sign governance.xml governance.p7s
 
-topics() { for t in "$@"; do echo "            <topic>segway/$t</topic>"; done; }
+# Each topic under the project's name and ROS 2's (dds.ros2_naming: rt/segway/...).
+topics() { for t in "$@"; do echo "            <topic>segway/$t</topic>"; echo "            <topic>rt/segway/$t</topic>"; done; }
 grant() {  # who publishes subscribes
   local who=$1 pub=$2 sub=$3 rules=""
   if [ -n "$pub" ]; then
