@@ -208,7 +208,7 @@ bool PlantNode::wait_for_peers() {
   return true;
 }
 
-void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags) {
+void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags, double rtt_us) {
   state_sample_.seq(seq);
   state_sample_.sim_time(m.t);
   for (int i = 0; i < 3; ++i) {
@@ -216,6 +216,7 @@ void PlantNode::publish(std::uint64_t seq, const Measurement& m, double u, std::
     state_sample_.omega()[i] = m.x[3 + i];
   }
   state_sample_.applied_voltage(u);
+  state_sample_.round_trip_ns(std::isnan(rtt_us) ? 0 : std::llround(rtt_us * 1e3));
   state_sample_.status_flags(flags);
   const std::int64_t stamp = m.stamp_ns;  // the backend's own stamp of the measurement
   state_sample_.stamp_ns(stamp);
@@ -497,7 +498,7 @@ int PlantNode::run_real_time() {
     wakeup_late_.record(std::abs(gap - period_ns_));  // the measurement stream's jitter
     if (gap > period_ns_ + period_ns_ / 2) overruns_ += static_cast<std::uint64_t>((gap + period_ns_ / 2) / period_ns_ - 1);
     prev_stamp = m.stamp_ns;
-    publish(++seq, m, u, flags);
+    publish(++seq, m, u, flags, rtt_us);
     record(m, u, rtt_us, flags);
   }
   if (err != BackendError::kNone) {
@@ -556,7 +557,7 @@ int PlantNode::run_lockstep() {
     if (err == BackendError::kNone) err = backend_.read(next);
     if (err != BackendError::kNone) break;
     m = next;
-    publish(++seq, m, u, flags);
+    publish(++seq, m, u, flags, rtt_us);
     record(m, u, rtt_us, flags);
   }
   if (err != BackendError::kNone) {

@@ -4,6 +4,7 @@
 /// SafetyStatus, and drives a PlantBackend. The loop thread never allocates, locks or logs:
 /// commands arrive through a seqlock, telemetry leaves through a lock-free ring.
 
+#include <cmath>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -91,7 +92,8 @@ class PlantNode {
   /// The outcome of a loop that ran to its end (the duration or a stop request): fell,
   /// safe_stop, stabilized or unsettled, from the end state and what happened on the way.
   service::RunResult loop_result() const;
-  void publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags);
+  /// `rtt_us`: the round trip of the command applied since the previous state (NaN: none new).
+  void publish(std::uint64_t seq, const Measurement& m, double u, std::uint32_t flags, double rtt_us = NAN);
   int run_real_time();
   int run_lockstep();
   void record(const Measurement& m, double u, double rtt_us, std::uint32_t flags);
