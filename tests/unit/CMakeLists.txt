@@ -6,8 +6,10 @@ target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tes
 
 add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_config_fuzz.cpp test_allocation.cpp test_maxdoa.cpp test_null_controllable.cpp
                                  test_integrators.cpp
-                                 test_rt.cpp test_rider.cpp test_drive.cpp test_robustness.cpp test_state_stream.cpp)
+                                 test_rt.cpp test_rider.cpp test_drive.cpp test_robustness.cpp test_state_stream.cpp
+                                 test_mcap.cpp)
 target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt segway::loop
+                      segway::mcap
                       yaml-cpp GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(segway_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
