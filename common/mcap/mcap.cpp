@@ -132,6 +132,25 @@ bool next_record(In& in, std::uint8_t& opcode, In& content) {
   return true;
 }
 
+// Map<uint16, uint64>: the Statistics' message counts, a Chunk Index's message index offsets.
+void put_map(Out& out, const std::map<std::uint16_t, std::uint64_t>& map) {
+  const auto m = out.begin_length();
+  for (const auto& [key, value] : map) {
+    out.u16(key);
+    out.u64(value);
+  }
+  out.end_length(m);
+}
+
+std::map<std::uint16_t, std::uint64_t> parse_map(In& in) {
+  std::map<std::uint16_t, std::uint64_t> map;
+  for (In m = in.sub(in.u32()); m.left() > 0;) {
+    const std::uint16_t key = m.u16();
+    map[key] = m.u64();
+  }
+  return map;
+}
+
 void put_schema(Out& out, const Schema& s) {
   const auto r = out.begin_record(kOpSchema);
   out.u16(s.id);
@@ -279,7 +298,8 @@ std::shared_ptr<const std::vector<std::uint8_t>> chunk_records(In content, const
   if (crc != 0) {
     const std::uint32_t actual = crc32_of(out->data(), out->size());
     if (actual != crc)
-      throw FormatError(where + ": CRC mismatch (the records' CRC32 is " + hex(actual) + ", the chunk says " + hex(crc) + ")");
+      throw FormatError(where + ": CRC mismatch (the records' CRC32 is " + hex(actual) + ", the chunk says " + hex(crc) +
+                        ")");
   }
   return out;
 }
@@ -498,12 +518,7 @@ void Writer::close() {
     out.u32(static_cast<std::uint32_t>(chunk_indexes_.size()));
     out.u64(start_time_);
     out.u64(end_time_);
-    const auto m = out.begin_length();
-    for (const auto& [id, n] : channel_counts_) {
-      out.u16(id);
-      out.u64(n);
-    }
-    out.end_length(m);
+    put_map(out, channel_counts_);
     out.end_record(r);
   });
   group(kOpChunkIndex, [&] {
@@ -513,12 +528,7 @@ void Writer::close() {
       out.u64(c.end_time);
       out.u64(c.offset);
       out.u64(c.length);
-      const auto m = out.begin_length();
-      for (const auto& [id, at] : c.message_index_offsets) {
-        out.u16(id);
-        out.u64(at);
-      }
-      out.end_length(m);
+      put_map(out, c.message_index_offsets);
       out.u64(c.message_index_length);
       out.str(options_.compress ? "zstd" : "");
       out.u64(c.compressed_size);
@@ -597,7 +607,8 @@ void Reader::load() {
   read_at(fd_, path_, footer_at, kFooterRecord, b);
   In footer(b.data(), b.size());
   if (footer.u8() != kOpFooter || footer.u64() != kFooterRecord - kRecordPrefix)
-    throw bad("truncated or corrupt: no Footer record before the trailing magic (at offset " + std::to_string(footer_at) + ")");
+    throw bad("truncated or corrupt: no Footer record before the trailing magic (at offset " + std::to_string(footer_at) +
+              ")");
   const std::uint64_t summary_start = footer.u64();
   footer.u64();  // summary_offset_start: the reader reads the whole summary, it does not seek in it
   const std::uint32_t summary_crc = footer.u32();
@@ -614,7 +625,8 @@ void Reader::load() {
   if (summary_crc != 0) {
     const std::uint32_t actual = crc32_of(b.data() + kDataEndRecord, b.size() - kDataEndRecord);
     if (actual != summary_crc)
-      throw bad("summary CRC mismatch (the summary's CRC32 is " + hex(actual) + ", the footer says " + hex(summary_crc) + ")");
+      throw bad("summary CRC mismatch (the summary's CRC32 is " + hex(actual) + ", the footer says " + hex(summary_crc) +
+                ")");
   }
 
   In summary(b.data() + kDataEndRecord, footer_at - summary_start);
@@ -637,22 +649,14 @@ void Reader::load() {
         s.chunk_count = content.u32();
         s.message_start_time = content.u64();
         s.message_end_time = content.u64();
-        In map = content.sub(content.u32());
-        while (map.left() > 0) {
-          const std::uint16_t id = map.u16();
-          s.channel_message_counts[id] = map.u64();
-        }
+        s.channel_message_counts = parse_map(content);
       } else if (opcode == kOpChunkIndex) {
         ChunkIndex c{};
         c.start_time = content.u64();
         c.end_time = content.u64();
         c.offset = content.u64();
         c.length = content.u64();
-        In map = content.sub(content.u32());
-        while (map.left() > 0) {
-          const std::uint16_t id = map.u16();
-          c.message_index_offsets[id] = map.u64();
-        }
+        c.message_index_offsets = parse_map(content);
         if (c.offset < header_end || c.length > summary_start - c.offset)
           throw bad("the chunk index at offset " + std::to_string(at) + " names a chunk (offset " +
                     std::to_string(c.offset) + ", " + std::to_string(c.length) + " bytes) outside the data section");
@@ -759,7 +763,8 @@ Recovered Reader::recover(const std::string& path, const std::function<void(cons
     in_summary = in_summary || opcode == kOpDataEnd;
     r.end_offset += kRecordPrefix + length;
     if (opcode == kOpFooter) {
-      r.complete = read_at(fd.fd, path, r.end_offset, kMagic.size(), b) && std::equal(kMagic.begin(), kMagic.end(), b.begin());
+      r.complete = read_at(fd.fd, path, r.end_offset, kMagic.size(), b) &&
+                   std::equal(kMagic.begin(), kMagic.end(), b.begin());
       break;
     }
   }

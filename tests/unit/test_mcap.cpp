@@ -200,7 +200,8 @@ TEST(McapWriter, RefusesUnknownChannelsAndSchemasNamingThem) {
   const std::string path = temp_path("refusals");
   Writer w(path);
   w.add_schema(kSchemas[0]);
-  EXPECT_EQ(refusal<std::invalid_argument>([&] { w.add_schema({0, "x", "", ""}); }), "mcap: schema 'x': id 0 is reserved (no schema)");
+  EXPECT_EQ(refusal<std::invalid_argument>([&] { w.add_schema({0, "x", "", ""}); }),
+            "mcap: schema 'x': id 0 is reserved (no schema)");
   EXPECT_EQ(refusal<std::invalid_argument>([&] { w.add_schema(kSchemas[0]); }),
             "mcap: schema id 1 ('segway::State') added twice");
   EXPECT_EQ(refusal<std::invalid_argument>([&] { w.add_channel({4, 9, "/t", "cdr", {}}); }),
