@@ -28,6 +28,25 @@ add_test(NAME ConfigDocsUpToDate
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/config.md.generated -P ${CMAKE_CURRENT_SOURCE_DIR}/check_config_docs.cmake)
 set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit-pure)
 
+# segway::mcap against the field's own reader, @mcap/core (tests/clients, `npm ci --prefix
+# tests/clients`): the sample files open in it with their topics and counts, and the check
+# fails on a flipped byte in a chunk, a truncated file and an expectation not met.
+add_executable(mcap_sample_writer mcap_sample_writer.cpp)
+target_link_libraries(mcap_sample_writer PRIVATE segway::mcap segway_warnings)
+find_program(NODE node)
+foreach(mode accept refuse)
+  if(mode STREQUAL "accept")
+    set(name McapFileOpensInTheFieldsReader)
+  else()
+    set(name McapFieldsReaderRefusesABrokenFile)
+  endif()
+  add_test(NAME ${name}
+           COMMAND ${CMAKE_COMMAND} -DNODE=${NODE} -DWRITER=$<TARGET_FILE:mcap_sample_writer>
+                   -DCHECK=${PROJECT_SOURCE_DIR}/tests/clients/mcap_check.mjs -DOUT=${CMAKE_CURRENT_BINARY_DIR}/mcap_${mode}
+                   -DMODE=${mode} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_mcap_fields_reader.cmake)
+  set_tests_properties(${name} PROPERTIES LABELS unit-pure)
+endforeach()
+
 if(SEGWAY_BUILD_DDS)
   # The services' pure parts (the gate, the latch, the monitor, the simulated backend, the
   # runtime's config search and outcomes), the DDS side of the control path, and the serial
