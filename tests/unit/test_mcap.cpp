@@ -21,6 +21,13 @@ using namespace segway::mcap;
 
 namespace {
 
+WriterOptions chunked(std::size_t chunk_size, bool compress = true) {
+  WriterOptions o;
+  o.chunk_size = chunk_size;
+  o.compress = compress;
+  return o;
+}
+
 std::string temp_path(const std::string& name) {
   return ::testing::TempDir() + "/segway_mcap_" + name + "_" + std::to_string(::getpid()) + ".mcap";
 }
@@ -121,9 +128,9 @@ TEST_P(McapRoundTrip, EveryMessageComesBackInLogTimeOrderWithTheSummary) {
   const std::string path = temp_path("round_trip");
   const auto written = samples(3000);
   std::uint64_t chunks = 0;
-  write_file(path, written, {.chunk_size = chunk_size, .compress = compress}, &chunks);
-  if (chunk_size == 1) EXPECT_EQ(chunks, written.size());
-  if (chunk_size == 1 << 20) EXPECT_EQ(chunks, 1u);
+  write_file(path, written, chunked(chunk_size, compress), &chunks);
+  if (chunk_size == 1) { EXPECT_EQ(chunks, written.size()); }
+  if (chunk_size == 1 << 20) { EXPECT_EQ(chunks, 1u); }
 
   const Reader r(path);
   EXPECT_EQ(r.library(), "segway-rt");
@@ -174,7 +181,7 @@ TEST(McapReader, EqualLogTimesComeInFileOrder) {
   std::vector<Sample> written;
   for (std::uint32_t i = 0; i < 500; ++i)
     written.push_back({static_cast<std::uint16_t>(1 + i % 3), i, 100 + i / 10, 0, std::to_string(i)});
-  write_file(path, written, {.chunk_size = 256});
+  write_file(path, written, chunked(256));
   EXPECT_TRUE(read_all(Reader(path)) == written);
   std::filesystem::remove(path);
 }
@@ -241,7 +248,7 @@ TEST(McapReader, RefusesATruncatedFileSayingWhatCanBeRecovered) {
   const std::string path = temp_path("whole");
   const std::string cut = temp_path("cut");
   const auto written = samples(2000);
-  write_file(path, written, {.chunk_size = 8192});
+  write_file(path, written, chunked(8192));
   const auto whole = bytes_of(path);
   const auto chunks = records_of(whole, 0x06);
   ASSERT_GE(chunks.size(), 5u);
@@ -265,7 +272,7 @@ TEST(McapReader, RefusesATruncatedFileSayingWhatCanBeRecovered) {
         std::count_if(chunks.begin(), chunks.end(), [&](const auto& c) { return c.first + c.second <= size; }));
     EXPECT_EQ(rec.chunks, complete_chunks);
     EXPECT_EQ(rec.messages, messages);
-    if (size >= summary_start) EXPECT_EQ(messages, written.size());
+    if (size >= summary_start) { EXPECT_EQ(messages, written.size()); }
   }
   std::filesystem::remove(path);
   std::filesystem::remove(cut);
@@ -277,7 +284,7 @@ TEST(McapReader, RecoversTheChunksOfAKilledWriter) {
   const auto written = samples(5000);
   EXPECT_EXIT(
       {
-        Writer w(path, {.chunk_size = 16384});
+        Writer w(path, chunked(16384));
         for (const auto& s : kSchemas) w.add_schema(s);
         for (const auto& c : kChannels) w.add_channel(c);
         for (const auto& m : written) w.write(m.channel, m.sequence, m.log_time, m.publish_time, m.data.data(), m.data.size());
@@ -300,7 +307,7 @@ TEST(McapReader, RefusesAFlippedByteInAChunkNamingTheChunk) {
   const std::string path = temp_path("flipped");
   for (const bool compress : {false, true}) {
     SCOPED_TRACE(compress ? "zstd" : "uncompressed");
-    write_file(path, samples(2000), {.chunk_size = 8192, .compress = compress});
+    write_file(path, samples(2000), chunked(8192, compress));
     auto b = bytes_of(path);
     const auto [offset, length] = records_of(b, 0x06).at(2);
     b[offset + length / 2] = static_cast<char>(b[offset + length / 2] ^ 0x10);
@@ -310,7 +317,7 @@ TEST(McapReader, RefusesAFlippedByteInAChunkNamingTheChunk) {
     const std::string what = refusal<FormatError>([&] { r.for_each([&](const Message&) { ++delivered; }); });
     const std::string chunk = "mcap: " + path + ": chunk at offset " + std::to_string(offset) + ": ";
     EXPECT_EQ(what.rfind(chunk, 0), 0u) << what;
-    if (!compress) EXPECT_NE(what.find("CRC mismatch"), std::string::npos) << what;
+    if (!compress) { EXPECT_NE(what.find("CRC mismatch"), std::string::npos) << what; }
     EXPECT_LT(delivered, 2000u);
   }
   std::filesystem::remove(path);
