@@ -15,6 +15,14 @@ inline std::int64_t monotonic_ns() {
   return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
+/// Wall-clock time (CLOCK_REALTIME) in nanoseconds since the Unix epoch: the time stamps of
+/// what the field's tools show (MCAP log times, Foxglove's receive times), never for periods.
+inline std::int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 /// Sleeps until an absolute CLOCK_MONOTONIC time (retries on EINTR only).
 inline void sleep_until_ns(std::int64_t t_ns) {
   timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};

@@ -18,8 +18,10 @@ function(segway_integration_test name)
     SEGWAY_CONTROLLER_BIN="$<TARGET_FILE:segway-controller>"
     SEGWAY_SUPERVISOR_BIN="$<TARGET_FILE:segway-supervisor>"
     SEGWAY_BOARD_SIM_BIN="$<TARGET_FILE:segway-board-sim>"
-    SEGWAY_DRIVE_BIN="$<TARGET_FILE:segway-drive>")
-  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim segway-drive)
+    SEGWAY_DRIVE_BIN="$<TARGET_FILE:segway-drive>"
+    SEGWAY_BRIDGE_BIN="$<TARGET_FILE:segway-bridge>"
+    SEGWAY_NODE_BIN="${SEGWAY_NODE}")
+  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim segway-drive segway-bridge)
 endfunction()
 
 segway_integration_test(segway_integration_tests test_bad_input.cpp)
@@ -87,3 +89,7 @@ add_test(NAME Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor
                  --bin ${CMAKE_BINARY_DIR} --out ${SEGWAY_TEST_OUT}/soak --log-level warn)
 set_tests_properties(Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor PROPERTIES
                      LABELS integration-rt-soak TIMEOUT 420 RUN_SERIAL TRUE)
+
+# The bridge with the real loop and real clients (Node: Foxglove's client, @mcap/core, a browser).
+segway_integration_test(segway_bridge_tests test_bridge.cpp test_ros2.cpp)
+gtest_discover_tests(segway_bridge_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)

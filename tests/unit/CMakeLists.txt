@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(nlohmann_json REQUIRED)
 include(GoogleTest)
 
 add_library(segway_alloc_counter STATIC ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
@@ -7,9 +8,9 @@ target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tes
 add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_config_fuzz.cpp test_allocation.cpp test_maxdoa.cpp test_null_controllable.cpp
                                  test_integrators.cpp
                                  test_rt.cpp test_rider.cpp test_drive.cpp test_robustness.cpp test_state_stream.cpp
-                                 test_mcap.cpp)
+                                 test_mcap.cpp test_observe.cpp)
 target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt segway::loop
-                      segway::mcap
+                      segway::mcap segway::observe nlohmann_json::nlohmann_json
                       yaml-cpp GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(segway_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
@@ -33,7 +34,6 @@ set_tests_properties(ConfigDocsUpToDate PROPERTIES LABELS unit-pure)
 # fails on a flipped byte in a chunk, a truncated file and an expectation not met.
 add_executable(mcap_sample_writer mcap_sample_writer.cpp)
 target_link_libraries(mcap_sample_writer PRIVATE segway::mcap segway_warnings)
-find_program(NODE node)
 foreach(mode accept refuse)
   if(mode STREQUAL "accept")
     set(name McapFileOpensInTheFieldsReader)
@@ -41,7 +41,7 @@ foreach(mode accept refuse)
     set(name McapFieldsReaderRefusesABrokenFile)
   endif()
   add_test(NAME ${name}
-           COMMAND ${CMAKE_COMMAND} -DNODE=${NODE} -DWRITER=$<TARGET_FILE:mcap_sample_writer>
+           COMMAND ${CMAKE_COMMAND} -DNODE=${SEGWAY_NODE} -DWRITER=$<TARGET_FILE:mcap_sample_writer>
                    -DCHECK=${PROJECT_SOURCE_DIR}/tests/clients/mcap_check.mjs -DOUT=${CMAKE_CURRENT_BINARY_DIR}/mcap_${mode}
                    -DMODE=${mode} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_mcap_fields_reader.cmake)
   set_tests_properties(${name} PROPERTIES LABELS unit-pure)
@@ -101,3 +101,10 @@ add_test(NAME AnalysisRefusesAPlantSetThatIsNoModelKey
          COMMAND sh -c "$<TARGET_FILE:segway-analysis> transient --saturate --plant-set plant.serial.device=/dev/null 2>&1; echo exit=$?")
 set_tests_properties(AnalysisRefusesAPlantSetThatIsNoModelKey PROPERTIES LABELS unit-pure
                      PASS_REGULAR_EXPRESSION "--plant-set plant.serial.device=/dev/null: only the model's plant[^\n]*\nexit=2")
+
+# The ROS 2 interface package (idl/ros2/segway) has the IDL's fields, in order, with the same
+# wire types and constants: the same type names and CDR layout on the wire (and a changed field
+# is caught: --self-test).
+add_test(NAME Ros2MessagesMatchTheIdl
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/check_ros2_msgs.py --root ${PROJECT_SOURCE_DIR} --self-test)
+set_tests_properties(Ros2MessagesMatchTheIdl PROPERTIES LABELS unit-pure)

@@ -5,7 +5,7 @@
 #   -DMODE=refuse: the check fails, saying why, on a flipped byte in a chunk, a truncated file
 #                  and an expectation the file does not meet
 if(NOT NODE)
-  message(FATAL_ERROR "node was not found when configuring (find_program(NODE node)): install Node.js >= 20 and re-run cmake")
+  message(FATAL_ERROR "node was not found when configuring (find_program(SEGWAY_NODE node)): install Node.js >= 20 and re-run cmake")
 endif()
 get_filename_component(clients ${CHECK} DIRECTORY)
 foreach(package @mcap/core fzstd)

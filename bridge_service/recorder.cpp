@@ -1,0 +1,92 @@
+#include "recorder.h"
+
+#include <spdlog/spdlog.h>
+
+#include "mcap/mcap.h"
+#include "observe/schema.h"
+
+namespace segway::bridge {
+
+namespace {
+/// About a minute of every topic at 5 kHz: a disk that stalls this long loses samples (counted).
+constexpr std::size_t kQueueLimit = 1 << 19;
+constexpr std::uint16_t kSchemaId = 1;
+}  // namespace
+
+Recorder::Recorder(const std::string& path, const std::vector<observe::ChannelInfo>& channels)
+    : path_(path), writer_(std::make_unique<mcap::Writer>(path)) {
+  // One schema per type: Foxglove and @mcap/core look a channel's type up by its schema's name.
+  std::uint16_t schema = kSchemaId;
+  for (const observe::ChannelInfo& c : channels) {
+    writer_->add_schema({schema, c.schema_name, "omgidl", c.schema});
+    writer_->add_channel({static_cast<std::uint16_t>(c.id), schema, c.topic, "cdr", {}});
+    ++schema;
+  }
+  thread_ = std::thread([this] { run(); });
+}
+
+Recorder::~Recorder() { close(); }
+
+void Recorder::on_sample(std::uint32_t channel, std::uint32_t sequence, std::uint64_t log_time_ns,
+                         std::uint64_t publish_time_ns, const std::uint8_t* data, std::size_t size) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (closing_) return;
+  if (queue_.size() >= kQueueLimit) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  queue_.push_back({channel, sequence, log_time_ns, publish_time_ns, {data, data + size}});
+  if (queue_.size() == 1) wake_.notify_one();
+}
+
+void Recorder::run() {
+  std::deque<Item> batch;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      wake_.wait(lock, [this] { return closing_ || !queue_.empty(); });
+      if (queue_.empty() && closing_) return;
+      batch.swap(queue_);
+    }
+    try {
+      for (const Item& i : batch) {
+        writer_->write(static_cast<std::uint16_t>(i.channel), i.sequence, i.log_time, i.publish_time, i.bytes.data(),
+                       i.bytes.size());
+        recorded_.fetch_add(1, std::memory_order_relaxed);
+      }
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      error_ = e.what();
+      closing_ = true;
+      spdlog::error("segway-bridge: recording stopped: {}", e.what());
+      return;
+    }
+    batch.clear();
+  }
+}
+
+void Recorder::close() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+  }
+  wake_.notify_one();
+  if (thread_.joinable()) thread_.join();
+  if (!writer_) return;
+  try {
+    writer_->close();
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (error_.empty()) error_ = e.what();
+    spdlog::error("segway-bridge: closing {}: {}", path_, e.what());
+  }
+}
+
+std::uint64_t Recorder::bytes() const { return writer_ ? writer_->bytes_written() : 0; }
+
+std::string Recorder::error() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return error_;
+}
+
+}  // namespace segway::bridge

@@ -1,0 +1,214 @@
+// segway-bridge with the real loop and real clients the project did not write: Foxglove's own
+// WebSocket client and CDR decoder (Node), @mcap/core's reader, and hostile clients.
+#include <cmath>
+#include <fstream>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "loop_fixture.h"
+#include "timed.h"
+
+namespace segway::test {
+namespace {
+
+const std::string kClients = SEGWAY_SOURCE_DIR "/tests/clients";
+
+/// The field's npm packages are installed (deploy/install-deps.sh runs npm ci there).
+void require_clients() {
+  ASSERT_TRUE(fs::exists(SEGWAY_NODE_BIN)) << "Node.js was not found when configuring: install it (deploy/install-deps.sh)";
+  ASSERT_TRUE(fs::exists(kClients + "/node_modules/@foxglove/ws-protocol"))
+      << "the client tests need the npm packages: npm ci --prefix tests/clients (deploy/install-deps.sh does it)";
+}
+
+std::vector<std::string> node(const std::string& script, std::vector<std::string> args) {
+  std::vector<std::string> a{SEGWAY_NODE_BIN, kClients + "/" + script};
+  a.insert(a.end(), args.begin(), args.end());
+  return a;
+}
+
+struct BridgeRun {
+  Loop loop;
+  int port;
+  std::unique_ptr<Process> bridge;
+  BridgeRun(const std::string& name, int domain, int port_) : loop(name, domain), port(port_) {}
+
+  void start_bridge(std::vector<std::string> extra = {}) {
+    std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
+    a.insert(a.end(), loop.common.begin(), loop.common.end());
+    a.insert(a.end(), {"--port", std::to_string(port), "--events", loop.path("bridge.jsonl"), "--summary",
+                       loop.path("bridge.json")});
+    a.insert(a.end(), extra.begin(), extra.end());
+    bridge = std::make_unique<Process>(a, loop.path("bridge.log"));
+  }
+  /// Waits until the bridge serves (its "serving" event), up to 10 s.
+  bool wait_serving() const {
+    for (int i = 0; i < 1000; ++i) {
+      if (read_file(loop.path("bridge.jsonl")).find("\"serving\"") != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+  std::string url() const { return "ws://127.0.0.1:" + std::to_string(port); }
+};
+
+/// Telemetry rows by plant time: the plant writes every period at full precision.
+std::map<double, std::vector<double>> telemetry_by_time(const std::string& path) {
+  std::map<double, std::vector<double>> rows;
+  for (auto& r : read_csv(path)) rows.emplace(r[0], r);
+  return rows;
+}
+
+}  // namespace
+
+TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRecordingHoldsEveryOne) {
+  require_clients();
+  BridgeRun run("bridge_clients", 206, 18206);
+  run.start_bridge({"--record", run.loop.path("run.mcap")});
+  ASSERT_TRUE(run.wait_serving()) << run.loop.log("bridge");
+  run.loop.start_loop("6");
+  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  Process v1(node("foxglove_client.mjs", {"--url", run.url(), "--subprotocol", "foxglove.websocket.v1", "--seconds",
+                                          "3", "--out", run.loop.path("v1.json"), "--expect-topic", "segway/state",
+                                          "--expect-topic", "segway/command", "--expect-topic", "segway/safety"}),
+             run.loop.path("v1.log"));
+  Process sdk(node("foxglove_client.mjs", {"--url", run.url(), "--subprotocol", "foxglove.sdk.v1", "--seconds", "3",
+                                           "--out", run.loop.path("sdk.json"), "--expect-topic", "segway/state"}),
+              run.loop.path("sdk.log"));
+  EXPECT_EQ(v1.wait(30), 0) << read_file(run.loop.path("v1.log"));
+  EXPECT_EQ(sdk.wait(30), 0) << read_file(run.loop.path("sdk.log"));
+  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
+  run.loop.controller->stop();
+  run.loop.supervisor->stop();
+  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+
+  // What the clients decoded is what the plant integrated, bit for bit, for the same plant time.
+  const auto rows = telemetry_by_time(run.loop.path("telemetry.csv"));
+  for (const char* who : {"v1.json", "sdk.json"}) {
+    const auto j = nlohmann::json::parse(read_file(run.loop.path(who)));
+    const auto& states = j["state"];
+    ASSERT_GT(states.size(), 100u) << who << ": the client decoded too few states";
+    std::size_t matched = 0;
+    for (const auto& s : states) {
+      const auto it = rows.find(s["sim_time"].get<double>());
+      if (it == rows.end()) continue;
+      ++matched;
+      for (int i = 0; i < 3; ++i) {
+        ASSERT_EQ(s["phi"][i].get<double>(), it->second[1 + i]) << who << " seq " << s["seq"];
+        ASSERT_EQ(s["omega"][i].get<double>(), it->second[4 + i]) << who << " seq " << s["seq"];
+      }
+    }
+    // Every state the plant published is a telemetry row, but the first one (seq 0, before the loop).
+    EXPECT_GE(matched + 1, states.size()) << who;
+    EXPECT_FALSE(j["command"].empty()) << who;
+    EXPECT_FALSE(j["safety"].empty()) << who;
+    EXPECT_EQ(j["metadata"]["naming"], "segway");
+  }
+
+  // The bridge's own account: every state of the plant's run, from the first it held to the
+  // last, and every one in the recording.
+  const auto b = run.loop.summary("bridge");
+  EXPECT_EQ(b["outcome"], "served");
+  ASSERT_EQ(b["plant_runs"].size(), 1u);
+  const auto& pr = b["plant_runs"][0];
+  const std::uint64_t published = run.loop.summary("plant")["states_published"].get<std::uint64_t>();
+  if (kTimed) {
+    EXPECT_EQ(pr["missing"], 0) << pr;
+    EXPECT_GE(pr["states"].get<std::uint64_t>() + 300, published) << "the bridge joined late or lost states";
+  }
+  EXPECT_GE(b["live"]["clients"].get<int>(), 2);
+  EXPECT_EQ(b["record"]["dropped"], 0);
+  EXPECT_EQ(b["record"]["error"], "");
+  Process check(node("mcap_check.mjs", {run.loop.path("run.mcap"), "--expect-topic",
+                                         "segway/state:" + std::to_string(pr["states"].get<std::uint64_t>())}),
+                run.loop.path("mcap_check.log"));
+  EXPECT_EQ(check.wait(60), 0) << read_file(run.loop.path("mcap_check.log"));
+}
+
+TEST(Bridge, TheLivePageInARealBrowserShowsThePlantsStateAndTheDrawingMoves) {
+  require_clients();
+  BridgeRun run("bridge_browser", 208, 18208);
+  run.start_bridge();
+  ASSERT_TRUE(run.wait_serving()) << run.loop.log("bridge");
+  run.loop.start_loop("7");
+  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  const std::string shot = run.loop.path("live_view.png");
+  Process browser(node("browser_view.mjs", {"--url", "http://127.0.0.1:" + std::to_string(run.port) + "/", "--seconds",
+                                            "3", "--out", run.loop.path("browser.json"), "--screenshot", shot}),
+                  run.loop.path("browser.log"));
+  EXPECT_EQ(browser.wait(60), 0) << read_file(run.loop.path("browser.log"));
+  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
+  run.loop.controller->stop();
+  run.loop.supervisor->stop();
+  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+  EXPECT_TRUE(fs::exists(shot) && fs::file_size(shot) > 10000) << "no screenshot";
+
+  // The φ1 the page shows is the plant's φ1 of the state it drew (to its two decimals).
+  const auto rows = telemetry_by_time(run.loop.path("telemetry.csv"));
+  const auto j = nlohmann::json::parse(read_file(run.loop.path("browser.json")));
+  std::size_t matched = 0;
+  for (const auto& s : j["samples"]) {
+    const auto it = rows.find(s["sim_time"].get<double>());
+    if (it == rows.end()) continue;
+    ++matched;
+    EXPECT_NEAR(s["shown_phi1_deg"].get<double>(), it->second[2] * 180 / M_PI, 0.0051) << "at t = " << s["sim_time"];
+  }
+  EXPECT_GE(matched, 5u) << "too few of the page's samples are states of the plant's telemetry";
+  EXPECT_GE(run.loop.summary("bridge")["live"]["pages_served"].get<int>(), 1);
+}
+
+namespace {
+long rss_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+}  // namespace
+
+TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoopHolds) {
+  require_clients();
+  BridgeRun run("bridge_hostile", 209, 18209);
+  run.start_bridge();
+  ASSERT_TRUE(run.wait_serving()) << run.loop.log("bridge");
+  run.loop.start_loop("12");
+  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const long rss_before = rss_kb(run.bridge->pid());
+  Process hostile(node("hostile.mjs", {"--url", run.url(), "--storm", "300", "--out", run.loop.path("hostile.json")}),
+                  run.loop.path("hostile.log"));
+  EXPECT_EQ(hostile.wait(90), 0) << read_file(run.loop.path("hostile.log"));
+  const long rss_after = rss_kb(run.bridge->pid());
+  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
+  run.loop.controller->stop();
+  run.loop.supervisor->stop();
+  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+
+  const auto b = run.loop.summary("bridge");
+  const auto& live = b["live"];
+  const auto& refused = live["refused"];
+  EXPECT_EQ(refused["malformed"], 6) << live;
+  EXPECT_EQ(refused["unknown_op"], 1) << live;
+  EXPECT_EQ(refused["unsupported_op"], 2) << live;
+  EXPECT_EQ(refused["unknown_channel"], 1) << live;
+  EXPECT_EQ(refused["binary"], 1) << live;
+  EXPECT_EQ(refused["oversized"], 1) << live;
+  EXPECT_EQ(live["http_refused"], 5) << live;
+  EXPECT_GE(live["bad_requests"].get<int>(), 1) << live;
+  // The storm comes 50 at a time: those over --max-clients (32) are answered 503, the rest served.
+  EXPECT_GE(live["clients"].get<int>() + live["clients_refused"].get<int>(), 300) << live;
+  EXPECT_GT(live["frames_dropped"].get<std::uint64_t>(), 0u) << "the client that stopped reading lost nothing?" << live;
+  // The stalled client's frames are dropped, not kept: the bridge's memory does not grow for it.
+  EXPECT_LT(rss_after - rss_before, 64 * 1024) << "RSS " << rss_before << " -> " << rss_after << " kB";
+  // Nothing a client sent reached the loop: the plant applied no command but the controller's.
+  const auto plant = run.loop.summary("plant");
+  EXPECT_EQ(plant["outcome"], "stabilized") << plant;
+  for (const char* kind : {"non_finite", "out_of_range", "unknown_controller", "config_mismatch", "unknown_state"})
+    EXPECT_EQ(plant["commands_rejected"][kind], 0) << kind << ": " << plant["commands_rejected"];
+}
+
+}  // namespace segway::test
