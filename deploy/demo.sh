@@ -6,7 +6,7 @@
 #   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
-#                  [--security [--pki DIR]] [--drive "t:v,t:v,..."]
+#                  [--security [--pki DIR]] [--drive "t:v,t:v,..."] [--view [--view-port P]] [--no-record]
 #
 # The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
 # --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
@@ -22,11 +22,15 @@
 # tracks it within its speed envelope; the run lasts the profile and 4 s more unless --duration
 # says otherwise. The summary adds the distance, the speed error in steady cruise, the peak
 # voltage and the least margin, and OUT/drive.png.
+# --view serves the loop live while it runs: open http://127.0.0.1:8765/ in a browser (the
+# segway drawn to scale, rolling plots, the supervisor's mode), or ws://127.0.0.1:8765 in
+# Foxglove or Lichtblick. Every run records OUT/run.mcap (all topics; --no-record skips it).
 # --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
 plant=simulated board_args="" hosts=local profile_given=0 security=0 pki="" drive="" duration_given=0
+observe=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration=$2; duration_given=1; shift 2 ;;
@@ -43,7 +47,10 @@ while [ $# -gt 0 ]; do
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
-    -h|--help) sed -n '2,25p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    --view) observe+=(--view); shift ;;
+    --view-port) observe+=(--view-port "$2"); shift 2 ;;
+    --no-record) observe+=(--no-record); shift ;;
+    -h|--help) sed -n '2,29p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -123,7 +130,7 @@ if [ "$security" = 1 ]; then
   sets+=(--security-pki "$(cd "$pki" && pwd)")
 fi
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  --plant "$plant" --board-args "$board_args" --hosts "$hosts" "${launch_drive[@]}" -- "${sets[@]}" || rc=$?
+  --plant "$plant" --board-args "$board_args" --hosts "$hosts" "${launch_drive[@]}" "${observe[@]}" -- "${sets[@]}" || rc=$?
 /usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$security" = 1 ]; then
   /usr/bin/python3 - "$out/plain/plant.json" "$out/plant.json" <<'PY'

@@ -19,7 +19,13 @@ packages=(
   cyclonedds-tools                          # ddsperf: the other DDS's round trip, a baseline of deploy/bench.sh
   iproute2                                  # deploy/hosts.sh: network-namespace hosts
   openssl libssl-dev                        # deploy/security/make-pki.sh; the PKI checks of common/dds
+  libboost-dev                              # Boost.Beast: segway-bridge's HTTP and WebSocket server
+  libzstd-dev zlib1g-dev pkg-config         # MCAP recordings: zstd chunks, CRC32
+  chromium                                  # the live page's test in a real browser (tests/clients)
 )
+# Node.js and npm run the field's own clients in the tests (tests/clients): Debian's, unless
+# the machine has a Node.js of its own already (node >= 18).
+command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -27,11 +33,24 @@ for p in "${packages[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "install-deps: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-echo "install-deps: installing ${missing[*]}"
-SUDO=""
-[ "$(id -u)" -eq 0 ] || SUDO="sudo"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+# The npm packages of the client tests, exactly as the committed lock file pins them; again
+# only when the lock changed since the last install.
+clients="$(cd "$(dirname "$0")/.." && pwd)/tests/clients"
+stamp="$clients/node_modules/.segway-lock.sha256"
+want=$(sha256sum "$clients/package-lock.json" | cut -d' ' -f1)
+if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+  echo "install-deps: npm packages of tests/clients present"
+else
+  echo "install-deps: npm ci in tests/clients"
+  (cd "$clients" && npm ci --no-audit --no-fund --loglevel=error)
+  echo "$want" > "$stamp"
+fi

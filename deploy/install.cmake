@@ -9,7 +9,7 @@
 #   /lib/systemd/system/      the units
 # Paths are relative to the install prefix; the package's prefix is /.
 if(SEGWAY_BUILD_DDS)
-  install(TARGETS segway-plant segway-controller segway-supervisor segway-drive segway-flood RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
+  install(TARGETS segway-plant segway-controller segway-supervisor segway-bridge segway-drive segway-flood RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
 endif()
 install(TARGETS segway-analysis RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
 
@@ -27,7 +27,8 @@ install(FILES ${CMAKE_BINARY_DIR}/package/segway.yaml DESTINATION etc/segway)
 install(FILES ${CMAKE_BINARY_DIR}/package/segway.default DESTINATION etc/default RENAME segway)
 install(FILES deploy/qos/segway_qos.xml deploy/qos/discovery_server.xml DESTINATION etc/segway/qos)
 install(FILES deploy/systemd/segway-plant.service deploy/systemd/segway-controller@.service
-              deploy/systemd/segway-supervisor.service DESTINATION lib/systemd/system)
+              deploy/systemd/segway-supervisor.service deploy/systemd/segway-bridge.service
+              DESTINATION lib/systemd/system)
 install(PROGRAMS deploy/hosts.sh DESTINATION opt/segway-rt/share)
 install(PROGRAMS deploy/security/make-pki.sh DESTINATION opt/segway-rt/share/security)
 install(FILES README.md DESTINATION opt/segway-rt)

@@ -31,6 +31,14 @@
 #                           subnet, its address and the peers given with --address/--peer
 #                           (the QoS family must be UDP only: default udp)
 #          --netns-prefix P --netns-subnet A.B.C   which namespaces (deploy/hosts.sh defaults)
+#          --view [--view-port P] [--view-bind A]  also serve the loop live (segway-bridge:
+#                           the live page and the Foxglove WebSocket protocol on
+#                           http://127.0.0.1:8765/ by default; another bind address is an
+#                           explicit choice)
+#          --no-record      do not record RUN_DIR/run.mcap (by default segway-bridge records every
+#                           topic into it, beside telemetry.csv: open it in Foxglove, Lichtblick,
+#                           PlotJuggler; docs/observability.md). The bridge writes
+#                           bridge.{pid,log,jsonl,json}
 #          --discovery-server PORT  discovery through a Fast DDS discovery server instead of
 #                           initial peers: starts fast-discovery-server (fastdds-tools) on PORT,
 #                           on 127.0.0.1 (or in the supervisor's namespace with --hosts netns),
@@ -46,7 +54,7 @@ run=${2:?run directory}
 shift 2
 
 stop_all() {
-  for n in drive plant controller controller-backup supervisor board-sim discovery-server; do
+  for n in drive plant bridge controller controller-backup supervisor board-sim discovery-server; do
     [ -f "$run/$n.pid" ] || continue
     local pid
     pid=$(cat "$run/$n.pid")
@@ -76,7 +84,7 @@ fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
 domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
-board_args="" plant_extra="" drive_profile="" ds_port="" hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
+board_args="" plant_extra="" drive_profile="" ds_port="" view=0 view_port=8765 view_bind=127.0.0.1 record=1 hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -95,6 +103,10 @@ while [ $# -gt 0 ]; do
     --netns-prefix) netns_prefix=$2; shift 2 ;;
     --netns-subnet) netns_subnet=$2; shift 2 ;;
     --discovery-server) ds_port=$2; shift 2 ;;
+    --view) view=1; shift ;;
+    --view-port) view_port=$2; shift 2 ;;
+    --view-bind) view_bind=$2; shift 2 ;;
+    --no-record) record=0; shift ;;
     --) shift; extra=("$@"); break ;;
     *) echo "launch.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -131,14 +143,14 @@ if [ "$rt" -gt 0 ]; then
   fi
 fi
 host_of() {  # service name -> its host in deploy/hosts.sh
-  case "$1" in supervisor) echo sup ;; controller* | drive) echo ctl ;; *) echo plant ;; esac
+  case "$1" in supervisor | bridge) echo sup ;; controller* | drive) echo ctl ;; *) echo plant ;; esac
 }
 start_one() {  # name executable args...
   local name=$1 exe=$2
   shift 2
   local l=("${launcher[@]}") net=() where=()
   [ "$name" = supervisor ] && l=("${sup_launcher[@]}")
-  [ "$name" = drive ] && l=()
+  [ "$name" = drive ] || [ "$name" = bridge ] && l=()
   if [ "$hosts" = netns ]; then
     local h
     h=$(host_of "$name")
@@ -189,6 +201,15 @@ if [ -n "$ds_port" ]; then
   sleep 0.3
 fi
 start_one supervisor "$bin/supervisor/segway-supervisor"
+# The bridge (off the real-time path: normal scheduling) before the plant, so that the
+# recording holds the run from its first state.
+bridge_args=()
+[ "$view" = 1 ] && bridge_args+=(--bind "$view_bind" --port "$view_port") || bridge_args+=(--no-live)
+[ "$record" = 1 ] && bridge_args+=(--record "$run/run.mcap")
+if [ "$view" = 1 ] || [ "$record" = 1 ]; then
+  start_one bridge "$bin/bridge_service/segway-bridge" "${bridge_args[@]}"
+  [ "$view" = 1 ] && echo "launch.sh: live view on http://$view_bind:$view_port/ (Foxglove / Lichtblick: ws://$view_bind:$view_port)"
+fi
 # The loop threads (the plant's; the controller's own thread, or the Fast DDS thread it adopts in
 # listener mode) one above the processes' other threads: another Fast DDS thread of the same
 # process never holds them off.
@@ -202,7 +223,7 @@ start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telem
 sleep 0.3
 # The driver (a throttle, an operator) is not on the real-time path: normal scheduling.
 [ -n "$drive_profile" ] && start_one drive "$bin/tools/segway_drive/segway-drive" --profile "$drive_profile"
-for n in discovery-server board-sim supervisor controller controller-backup plant drive; do
+for n in discovery-server board-sim supervisor bridge controller controller-backup plant drive; do
   [ -f "$run/$n.pid" ] || continue
   pid=$(cat "$run/$n.pid")
   if ! kill -0 "$pid" 2>/dev/null; then
