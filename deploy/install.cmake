@@ -9,7 +9,8 @@
 #   /lib/systemd/system/      the units
 # Paths are relative to the install prefix; the package's prefix is /.
 if(SEGWAY_BUILD_DDS)
-  install(TARGETS segway-plant segway-controller segway-supervisor segway-bridge segway-drive segway-flood RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
+  install(TARGETS segway-plant segway-controller segway-supervisor segway-bridge segway-replay segway-drive segway-flood
+          RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
 endif()
 install(TARGETS segway-analysis RUNTIME DESTINATION ${SEGWAY_INSTALL_BINDIR})
 

@@ -211,4 +211,78 @@ TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoop
     EXPECT_EQ(plant["commands_rejected"][kind], 0) << kind << ": " << plant["commands_rejected"];
 }
 
+TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLawsDifferencesAreShown) {
+  BridgeRun run("replay", 210, 18210);
+  run.start_bridge({"--no-live", "--record", run.loop.path("run.mcap")});
+  ASSERT_TRUE(read_file(run.loop.path("bridge.log")).find("config error") == std::string::npos);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  run.loop.start_loop("2");
+  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
+  run.loop.controller->stop();
+  run.loop.supervisor->stop();
+  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+
+  // The same law, a controller started afresh: every state answered, and with the very voltage
+  // recorded (the law is a function of the state).
+  const auto replay = [&](const std::string& name, std::vector<std::string> controller_sets) {
+    std::vector<std::string> ctl = run.loop.args(SEGWAY_CONTROLLER_BIN, "controller-" + name, {"--controller-id", "1"});
+    for (const auto& s : controller_sets) ctl.insert(ctl.end(), {"--set", s});
+    Process controller(ctl, run.loop.path("controller-" + name + ".log"));
+    std::vector<std::string> a{SEGWAY_REPLAY_BIN};
+    a.insert(a.end(), run.loop.common.begin(), run.loop.common.end());
+    a.insert(a.end(), {run.loop.path("run.mcap"), "--speed", "max", "--compare", run.loop.path(name + ".csv"),
+                       "--summary", run.loop.path("replay-" + name + ".json")});
+    Process r(a, run.loop.path("replay-" + name + ".log"));
+    EXPECT_EQ(r.wait(60), 0) << read_file(run.loop.path("replay-" + name + ".log"));
+    controller.stop();
+    return run.loop.summary("replay-" + name);
+  };
+  const auto same = replay("same", {});
+  EXPECT_EQ(same["outcome"], "served") << same;
+  EXPECT_EQ(same["states_answered"], same["states_in_run"]) << same;
+  // Every state the recorded controller answered is compared (the first state goes out before
+  // the loop runs, and the last one's answer may come after the plant stopped).
+  EXPECT_EQ(same["compared"], same["recorded_answers"]) << same;
+  EXPECT_GE(same["recorded_answers"].get<int>() + 3, same["states_in_run"].get<int>()) << same;
+  EXPECT_EQ(same["max_abs_difference_v"], 0.0) << same;
+  const auto other = replay("lqr", {"controller.law=lqr"});
+  EXPECT_EQ(other["states_answered"], other["states_in_run"]) << other;
+  EXPECT_GT(other["max_abs_difference_v"].get<double>(), 0.1) << "another law answered the recorded states the same?";
+  const auto rows = read_csv(run.loop.path("lqr.csv"));
+  EXPECT_EQ(rows.size(), other["states_in_run"].get<std::size_t>());
+
+  // Bad recordings are refused naming the file and the fault, exit 2.
+  const auto refused = [&](const std::string& file, std::vector<std::string> extra, const std::string& says) {
+    std::vector<std::string> a{SEGWAY_REPLAY_BIN};
+    a.insert(a.end(), run.loop.common.begin(), run.loop.common.end());
+    a.push_back(file);
+    a.insert(a.end(), extra.begin(), extra.end());
+    Process r(a, run.loop.path("refused.log"));
+    EXPECT_EQ(r.wait(30), 2) << file;
+    const std::string log = read_file(run.loop.path("refused.log"));
+    EXPECT_NE(log.find(says), std::string::npos) << log;
+    EXPECT_NE(log.find(file), std::string::npos) << log;
+  };
+  const std::string whole = read_file(run.loop.path("run.mcap"));
+  {
+    std::ofstream cut(run.loop.path("cut.mcap"), std::ios::binary);
+    cut << whole.substr(0, whole.size() / 2);
+  }
+  refused(run.loop.path("cut.mcap"), {}, "truncated");
+  {
+    std::string flipped = whole;
+    flipped[flipped.size() / 3] = static_cast<char>(flipped[flipped.size() / 3] ^ 0x5a);
+    std::ofstream f(run.loop.path("flipped.mcap"), std::ios::binary);
+    f << flipped;
+  }
+  refused(run.loop.path("flipped.mcap"), {}, "chunk");
+  {
+    std::ofstream f(run.loop.path("not.mcap"));
+    f << "t,phi0\n0,0\n";
+  }
+  refused(run.loop.path("not.mcap"), {}, "magic");
+  refused(run.loop.path("run.mcap"), {"--epoch", "1234"}, "no plant run of epoch 0000000000001234");
+}
+
 }  // namespace segway::test
