@@ -108,11 +108,33 @@ def cyclone_baseline(hz, seconds, rt, domain):
             "aggregation": "median of ddsperf's per-second statistics", "quantiles": []}
 
 
-def loop_run(hz, seconds, rt, profile, domain, run, sets):
+def observers(url, seconds, run, clients):
+    """One browser on the live page and `clients` Foxglove protocol clients, for `seconds`."""
+    node = shutil.which("node")
+    here = os.path.join(ROOT, "tests", "clients")
+    if not node or not os.path.isdir(os.path.join(here, "node_modules")):
+        log("bench_loop: the bridge variant needs node and npm ci --prefix tests/clients; none started")
+        return []
+    procs = [subprocess.Popen([node, os.path.join(here, "browser_view.mjs"), "--url", url.replace("ws://", "http://") + "/",
+                               "--seconds", str(seconds)], stdout=open(os.path.join(run, "browser.out"), "w"),
+                              stderr=subprocess.STDOUT)]
+    for i in range(clients):
+        procs.append(subprocess.Popen([node, os.path.join(here, "foxglove_client.mjs"), "--url", url, "--seconds",
+                                       str(seconds)], stdout=open(os.path.join(run, f"client{i}.out"), "w"),
+                                      stderr=subprocess.STDOUT))
+    return procs
+
+
+def loop_run(hz, seconds, rt, profile, domain, run, sets, observe=False):
     period_us = int(round(1e6 / hz))
     shutil.rmtree(run, ignore_errors=True)
+    port = 18000 + domain % 1000
+    # Without the bridge unless this is its variant: the loop's own cost, comparable to the
+    # runs before the bridge existed. With it: the live page in a browser, 20 protocol clients
+    # and the recording, all on this machine.
+    observing = ["--view", "--view-port", str(port)] if observe else ["--no-record"]
     args = [os.path.join(ROOT, "deploy", "launch.sh"), "run", run, "--domain", str(domain), "--duration", str(seconds),
-            "--rt-priority", str(rt), "--qos-profile", profile, "--",
+            "--rt-priority", str(rt), "--qos-profile", profile] + observing + ["--",
             "--set", f"loop.period_us={period_us}", "--set", f"loop.deadline_us={period_us + 2000}",
             "--set", f"loop.command_timeout_us={max(3000, 3 * period_us)}",
             # near upright: the loop's cost, not the Fig. 4 transient's
@@ -120,7 +142,23 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets):
             "--set", "simulation.initial_state.omega0=0"]
     for s in sets:
         args += ["--set", s]
-    rc = subprocess.run(args, capture_output=True, text=True, timeout=seconds + 120).returncode
+    launch = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    watchers = []
+    if observe:
+        time.sleep(1.5)  # the bridge serves before the plant's loop starts
+        os.makedirs(run, exist_ok=True)
+        watchers = observers(f"ws://127.0.0.1:{port}", max(1.0, seconds - 1), run, 20)
+    try:
+        launch.communicate(timeout=seconds + 120)
+    except subprocess.TimeoutExpired:
+        launch.kill()
+        launch.communicate()
+    rc = launch.returncode
+    for w in watchers:
+        try:
+            w.wait(30)
+        except subprocess.TimeoutExpired:
+            w.kill()
     try:
         p = json.load(open(os.path.join(run, "plant.json")))
         c = json.load(open(os.path.join(run, "controller.json")))
@@ -141,9 +179,25 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets):
     misses = {}
     for who, j in (("plant", p), ("controller", c), ("supervisor", s)):
         misses[who] = sum(j["deadline_misses"].values())
+    bridge = None
+    if observe:
+        try:
+            b = json.load(open(os.path.join(run, "bridge.json")))
+            live = b.get("live", {})
+            bridge = {"cpu_percent": 100.0 * b["cpu_seconds"] / b["seconds"] if b.get("seconds") else None,
+                      "clients": live.get("clients"), "frames_sent": live.get("frames_sent"),
+                      "frames_per_second": live.get("frames_sent", 0) / b["seconds"] if b.get("seconds") else None,
+                      "frames_dropped": live.get("frames_dropped"), "recorded": b.get("record", {}).get("messages"),
+                      "record_bytes": b.get("record", {}).get("bytes"), "plant_runs": b.get("plant_runs"),
+                      "clients_ok": sum(1 for i in range(20)
+                                        if '"failures": []' in open(os.path.join(run, f"client{i}.out")).read())
+                      if os.path.exists(os.path.join(run, "client0.out")) else 0}
+        except (OSError, ValueError, KeyError) as e:
+            log(f"  the bridge's summary: {e}")
     return {
         "hz": hz,
         "exit_code": rc,
+        "bridge": bridge,
         "outcome": p["outcome"],
         "reason": p["reason"],
         "stabilized": p["stabilized"],
@@ -294,9 +348,10 @@ def main():
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
-    ap.add_argument("--variants", default="listener,spin,rk4,pmqos,normal,nods,udp,stress",
-                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of listener, spin, rk4, pmqos, normal, nods (data-sharing off), udp, "
-                         "stress; '' for none")
+    ap.add_argument("--variants", default="bridge,listener,spin,rk4,pmqos,normal,nods,udp,stress",
+                    help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of bridge (segway-bridge with a browser on "
+                         "the live page, 20 Foxglove clients and the recording), listener, spin, rk4, pmqos, normal, "
+                         "nods (data-sharing off), udp, stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
     ap.add_argument("--parts", action="store_true",
                     help="take the bare Fast DDS round trip apart instead (each part on its own, beside raw UDP and "
@@ -314,8 +369,8 @@ def main():
         sys.exit("bench_loop: --rates must be within 10..20000 Hz")
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
-        if v not in ("listener", "spin", "rk4", "pmqos", "normal", "nods", "udp", "stress"):
-            sys.exit(f"bench_loop: unknown variant '{v}' (listener, spin, rk4, pmqos, normal, nods, udp, stress)")
+        if v not in ("bridge", "listener", "spin", "rk4", "pmqos", "normal", "nods", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (bridge, listener, spin, rk4, pmqos, normal, nods, udp, stress)")
     rt = a.rt_priority
     if not rt_permitted(rt):
         log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
@@ -333,7 +388,7 @@ def main():
     domain = a.domain
     t0 = time.time()
 
-    def one_rate(hz, prio, profile, sets=(), stress=False, name=None):
+    def one_rate(hz, prio, profile, sets=(), stress=False, name=None, observe=False):
         nonlocal domain
         domain += 1
         tag = name or "default"
@@ -348,7 +403,8 @@ def main():
             u = baseline("udp_pingpong", hz, a.seconds, prio, profile, domain)
             d = baseline("dds_pingpong", hz, a.seconds, prio, profile, domain - 100, sets)  # its own domain
             cy = cyclone_baseline(hz, a.seconds, prio, domain - 50)
-            lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets))
+            lp = loop_run(hz, a.seconds, prio, profile, domain, os.path.join(a.out, f"loop_{tag}_{hz}hz"), list(sets),
+                          observe)
         finally:
             if hog:
                 hog.terminate()
@@ -360,6 +416,11 @@ def main():
                 "fastdds_pingpong": (p50 / d["rtt_us"]["p50"]) if p50 is not None and d and d["rtt_us"]["p50"] else None,
                 "cyclone_ddsperf": (p50 / cy["rtt_us"]["p50"]) if p50 is not None and cy and cy["rtt_us"]["p50"] else None}
             lp["baselines"] = {"raw_udp": u, "fastdds_pingpong": d, "cyclone_ddsperf": cy, "timer_wakeup": wk}
+            if lp.get("bridge"):
+                br = lp["bridge"]
+                log(f"   bridge: {fmt(br['cpu_percent'])} % CPU, {fmt(br['frames_per_second'])} frames/s to "
+                    f"{br['clients']} clients ({br['clients_ok']} of 20 protocol clients without failure), "
+                    f"{br['frames_dropped']} dropped, {br['recorded']} recorded")
             log(f"   loop p50 {fmt(lp['rtt_us']['p50'])} p99 {fmt(lp['rtt_us']['p99'])} us, unanswered "
                 f"{pct(lp['unanswered_fraction'])} %, outcome {lp['outcome']}; bare DDS p50 {fmt(d and d['rtt_us']['p50'])}, "
                 f"UDP p50 {fmt(u and u['rtt_us']['p50'])}, Cyclone p50 {fmt(cy and cy['rtt_us']['p50'])}")
@@ -376,6 +437,8 @@ def main():
         if lp:
             result["rates"].append(lp)
     plan = []
+    if "bridge" in variants:  # the default run again, with the bridge, a browser, 20 clients and the recording
+        plan.append(("bridge_view_record", 1000, rt, a.qos_profile, [], False))
     if "listener" in variants:  # the default is the listener: the variant is the controller's own thread
         plan.append(("waitset", 1000, rt, a.qos_profile, ["controller.dispatch=waitset"], False))
     if "rk4" in variants:
@@ -398,7 +461,7 @@ def main():
         else:
             log("bench_loop: stress-ng not installed (deploy/install-deps.sh installs it); no stress variant")
     for name, hz, prio, profile, sets, stress in plan:
-        u, d, cy, lp = one_rate(hz, prio, profile, sets, stress, name)
+        u, d, cy, lp = one_rate(hz, prio, profile, sets, stress, name, observe=name == "bridge_view_record")
         if lp:
             lp["name"] = name
             lp["settings"] = {"rt_priority": prio, "qos_profile": profile, "sets": sets, "stress": stress}

@@ -232,7 +232,9 @@ class Soak:
                 "simulation.initial_state.omega0=0"]
         cmd = [os.path.join(here, "launch.sh"), "start", a.out, "--standby", "--domain", str(a.domain),
                "--bin", a.bin, "--rt-priority", str(a.rt_priority), "--duration", "0",
-               "--hosts", a.hosts, "--plant", a.plant]
+               "--hosts", a.hosts, "--plant", a.plant,
+               # the soak restarts and accounts for the loop's own processes: no bridge beside them
+               "--no-record"]
         if a.plant == "simulated":
             cmd += ["--plant-args", f"--scenario {PUSH_SCENARIO}"]
         cmd += ["--"]

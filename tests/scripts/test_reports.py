@@ -46,7 +46,18 @@ with tempfile.TemporaryDirectory() as tmp:
             json.dump(j, open(os.path.join(run, name + ".json"), "w"))
         return types.SimpleNamespace(returncode=1, stdout="", stderr="")
 
-    bench.subprocess = types.SimpleNamespace(run=fake_run)
+    class FakePopen:  # launch.sh run, as loop_run starts it
+        def __init__(self, args, **kw):
+            self.returncode = fake_run(args).returncode
+
+        def communicate(self, timeout=None):
+            return "", ""
+
+        def kill(self):
+            pass
+
+    bench.subprocess = types.SimpleNamespace(run=fake_run, Popen=FakePopen, PIPE=-1, STDOUT=-2,
+                                             TimeoutExpired=Exception)
     lp = bench.loop_run(1000, 1, 0, "default", 232, os.path.join(tmp, "loop"), [])
     check(lp is None, f"bench_loop made a row of a loop that did not run: {lp}")
     check(len(bench.FAILED) == 1 and bench.FAILED[0]["outcome"] == "no_peer" and "never started" in bench.FAILED[0]["reason"],
