@@ -21,8 +21,9 @@ function(segway_integration_test name)
     SEGWAY_DRIVE_BIN="$<TARGET_FILE:segway-drive>"
     SEGWAY_BRIDGE_BIN="$<TARGET_FILE:segway-bridge>"
     SEGWAY_REPLAY_BIN="$<TARGET_FILE:segway-replay>"
+    SEGWAY_ANALYSIS_BIN="$<TARGET_FILE:segway-analysis>"
     SEGWAY_NODE_BIN="${SEGWAY_NODE}")
-  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim segway-drive segway-bridge segway-replay)
+  add_dependencies(${name} segway-plant segway-controller segway-supervisor segway-board-sim segway-drive segway-bridge segway-replay segway-analysis)
 endfunction()
 
 segway_integration_test(segway_integration_tests test_bad_input.cpp)

@@ -252,6 +252,22 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
   const auto rows = read_csv(run.loop.path("lqr.csv"));
   EXPECT_EQ(rows.size(), other["states_in_run"].get<std::size_t>());
 
+  // The analysis reads the recording too: the model's prediction from its first state, beside it.
+  {
+    Process a({SEGWAY_ANALYSIS_BIN, "transient", "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--from",
+               run.loop.path("run.mcap"), "--csv", run.loop.path("transient.csv")},
+              run.loop.path("transient.log"));
+    EXPECT_EQ(a.wait(60), 0) << read_file(run.loop.path("transient.log"));
+    const auto rows = read_csv(run.loop.path("transient.csv"));
+    ASSERT_GT(rows.size(), 1000u);
+    ASSERT_EQ(rows[0].size(), 12u) << "no recorded columns beside the model's";
+    double worst = 0;
+    for (const auto& r : rows)
+      if (std::isfinite(r[9])) worst = std::max(worst, std::abs(r[2] - r[9]));
+    // The same model, sampled the same way: what differs is the loop's own round trip.
+    EXPECT_LT(worst, 1.0) << "the model's phi1 and the recorded one differ by " << worst << " deg";
+  }
+
   // Bad recordings are refused naming the file and the fault, exit 2.
   const auto refused = [&](const std::string& file, std::vector<std::string> extra, const std::string& says) {
     std::vector<std::string> a{SEGWAY_REPLAY_BIN};

@@ -29,6 +29,9 @@
 #include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
 #include "hardware/sensor_study.h"
+#ifdef SEGWAY_HAVE_RECORDING
+#include "recording.h"
+#endif
 
 #ifndef SEGWAY_PLOT_SCRIPT
 #define SEGWAY_PLOT_SCRIPT "plot_figures.py"
@@ -351,7 +354,40 @@ struct TransientOptions {
   double duration = 10, dt = NAN, output_dt = 0.01;
   bool saturate = false;
   std::string csv, png;
+  std::string from;   ///< a recording (run.mcap): start where it starts, overlay it
+  std::string epoch;  ///< its plant run (hex), when it holds several
 };
+
+/// A recorded run's states by plant time, from its first.
+struct Recorded {
+  std::vector<double> t;
+  std::vector<Vector6> x;
+  std::vector<double> u;
+};
+
+Recorded load_recorded(const TransientOptions& t) {
+#ifdef SEGWAY_HAVE_RECORDING
+  std::optional<std::uint64_t> epoch;
+  if (!t.epoch.empty()) epoch = std::stoull(t.epoch, nullptr, 16);
+  const auto run = segway::recording::load(t.from, epoch);
+  Recorded r;
+  const double t0 = run.states.front().sim_time();
+  for (const auto& s : run.states) {
+    Vector6 x;
+    for (int i = 0; i < 3; ++i) {
+      x[i] = s.phi()[i];
+      x[3 + i] = s.omega()[i];
+    }
+    r.t.push_back(s.sim_time() - t0);
+    r.x.push_back(x);
+    r.u.push_back(s.applied_voltage());
+  }
+  return r;
+#else
+  throw std::invalid_argument("transient --from " + t.from + ": this segway-analysis was built without DDS, "
+                              "and reads no recordings (SEGWAY_BUILD_DDS=ON)");
+#endif
+}
 
 /// Says on stderr which plant parameters differ from the controller's model (--plant-set).
 void note_mismatch(const char* what, const CommonOptions& c, const segway::SegwayParams& plant) {
@@ -361,8 +397,23 @@ void note_mismatch(const char* what, const CommonOptions& c, const segway::Segwa
   std::fprintf(stderr, "): m2 = %g kg, c0 = %g N*m/rad; the law is designed from the config\n", plant.m2, plant.c0);
 }
 
-int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
+int cmd_transient(const CommonOptions& c, const TransientOptions& topt) {
   auto cfg = c.load();
+  TransientOptions t = topt;
+  // --from: the model's prediction from the recorded run's first state, under the bound the
+  // loop had, for as long as the recording lasts, beside what was recorded.
+  Recorded rec;
+  if (!t.from.empty()) {
+    rec = load_recorded(t);
+    const Vector6& x = rec.x.front();
+    t.phi0 = x[0] * kDegPerRad, t.phi1 = x[1] * kDegPerRad, t.phi2 = x[2] * kDegPerRad;
+    t.omega0 = x[3], t.omega1 = x[4], t.omega2 = x[5];
+    t.duration = rec.t.back();
+    t.saturate = true;
+    if (std::isnan(t.dt)) t.output_dt = cfg.loop.period_us * 1e-6;
+    std::fprintf(stderr, "transient --from %s: %zu recorded states over %.3f s; the model starts from the first, "
+                 "with |u| <= u0 as the loop had it\n", t.from.c_str(), rec.t.size(), t.duration);
+  }
   const segway::SegwayModel model(cfg.plant);  // the controller's model: the law is designed from it
   const segway::SegwayModel plant(c.plant(cfg));  // the plant simulated (--plant-set: another one)
   cfg.controller.saturate = t.saturate;
@@ -377,19 +428,40 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
   sim.reset(0.0, x0);
   CsvOut sink(t.csv, t.png);
   std::ostream& out = sink.stream();
-  out << "t,phi0,phi1_deg,phi2_deg,omega0,omega1,omega2,u\n";
+  out << "t,phi0,phi1_deg,phi2_deg,omega0,omega1,omega2,u";
+  if (!rec.t.empty()) out << ",rec_phi0,rec_phi1_deg,rec_phi2_deg,rec_u";
+  out << "\n";
   const long every = std::max(1L, std::lround(t.output_dt / dt));
   long k = 0;
   double max_u = 0, max_phi1 = 0;
+  std::size_t r = 0;  // the recorded state nearest the sample's time
+  double max_dphi1 = 0, at_dphi1 = 0;
   // The plant's bound applies only with --saturate: Fig. 4 is "without the restrictions".
   const auto status = segway::run_sampled_loop(sim, law, dt, std::lround(t.duration / dt), t.saturate,
                                                [&](const segway::LoopSample& s) {
                                                  max_u = std::max(max_u, std::abs(s.u));
                                                  max_phi1 = std::max(max_phi1, std::abs(s.x[1]));
+                                                 bool have_rec = false;
+                                                 if (!rec.t.empty()) {
+                                                   while (r + 1 < rec.t.size() && rec.t[r + 1] <= s.t + 0.5 * dt) ++r;
+                                                   have_rec = std::abs(rec.t[r] - s.t) < 0.5 * dt;
+                                                   if (have_rec && std::abs(s.x[1] - rec.x[r][1]) > max_dphi1) {
+                                                     max_dphi1 = std::abs(s.x[1] - rec.x[r][1]);
+                                                     at_dphi1 = s.t;
+                                                   }
+                                                 }
                                                  if (k++ % every) return;
                                                  out << s.t << ',' << s.x[0] << ',' << s.x[1] * kDegPerRad << ','
                                                      << s.x[2] * kDegPerRad << ',' << s.x[3] << ',' << s.x[4] << ','
-                                                     << s.x[5] << ',' << s.u << '\n';
+                                                     << s.x[5] << ',' << s.u;
+                                                 if (!rec.t.empty()) {
+                                                   if (have_rec)
+                                                     out << ',' << rec.x[r][0] << ',' << rec.x[r][1] * kDegPerRad << ','
+                                                         << rec.x[r][2] * kDegPerRad << ',' << rec.u[r];
+                                                   else
+                                                     out << ",nan,nan,nan,nan";
+                                                 }
+                                                 out << '\n';
                                                });
   sink.close();
   const Vector6& xf = sim.state();
@@ -397,6 +469,9 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& t) {
             << max_phi1 * kDegPerRad << " deg, final phi1 = " << xf[1] * kDegPerRad << " deg, phi2 = " << xf[2] * kDegPerRad
             << " deg, u = " << law.voltage(xf) << " V, final |x| = " << xf.norm()
             << (status == segway::StepStatus::kOk ? "" : " (solver failure)") << "\n";
+  if (!rec.t.empty())
+    std::fprintf(stderr, "transient --from: the model against the recording: max |dphi1| = %.4f deg (at t = %.3f s)\n",
+                 max_dphi1 * kDegPerRad, at_dphi1);
   if (!t.png.empty()) run_plot("transient", sink.path(), t.png);
   return status == segway::StepStatus::kOk ? 0 : 1;
 }
@@ -1271,6 +1346,9 @@ int main(int argc, char** argv) {
   tr->add_option("--output-dt", topt.output_dt, "CSV row spacing [s]")->capture_default_str();
   tr->add_option("--csv", topt.csv, "CSV output (default stdout)");
   tr->add_option("--plot", topt.png, "PNG output");
+  tr->add_option("--from", topt.from, "a recording (run.mcap of segway-bridge): start from its first state, run as "
+                                      "long as it lasts with |u| <= u0, and overlay it (rec_* columns)");
+  tr->add_option("--epoch", topt.epoch, "--from: the plant run (hex) when the recording holds several");
 
   auto* doa = app.add_subcommand("doa", "Fig. 2: controllability strip and simulated basin of attraction");
   common.add_to(doa);

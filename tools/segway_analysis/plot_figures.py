@@ -102,6 +102,12 @@ def transient(rows, png, title):
         axes[2].plot(t, col(rows, name), label=lab)
     axes[2].set_ylabel("rate [rad/s]")
     axes[3].plot(t, col(rows, "u"), color="k", label="u")
+    if rows and "rec_phi1_deg" in rows[0]:  # transient --from: the recorded run beside the model
+        axes[0].plot(t, col(rows, "rec_phi1_deg"), "--", label="φ1 recorded")
+        axes[0].plot(t, col(rows, "rec_phi2_deg"), "--", label="φ2 recorded")
+        axes[1].plot(t, col(rows, "rec_phi0"), "--", label="φ0 recorded")
+        axes[3].plot(t, col(rows, "rec_u"), "--", color="tab:red", label="u recorded")
+        title = title or "the model's prediction (solid) against the recorded run (dashed)"
     axes[3].set_ylabel("voltage [V]")
     axes[3].set_xlabel("t [s]")
     for ax in axes:
