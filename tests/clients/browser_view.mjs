@@ -43,10 +43,11 @@ try {
   const requests = [];
   page.on("request", (r) => requests.push(r.url()));
   await page.goto(args.url, { waitUntil: "load", timeout: 15000 });
-  await page.waitForFunction(() => typeof shown !== "undefined" && shown !== null, { timeout: 15000 });
+  await page.waitForFunction(() => typeof shown !== "undefined" && shown !== null, { timeout: 30000 });
   const t0 = Date.now();
   let previous = null;
-  while (Date.now() - t0 < args.seconds * 1000) {
+  // At least --seconds and 8 samples (a loaded machine draws slowly), at most a minute.
+  while ((Date.now() - t0 < args.seconds * 1000 || result.samples.length < 8) && Date.now() - t0 < 60000) {
     // The page draws on animation frames: the header shows the state of the last frame drawn.
     const check = await page.evaluate(() => ({
       text: document.getElementById("phi1").textContent, sim_time: shown.sim_time, seq: shown.seq,
@@ -55,7 +56,13 @@ try {
     if (check.text !== check.phi1) failures.push(`the header shows φ1 ${check.text}, its frame's state ${check.phi1}`);
     result.samples.push({ sim_time: check.sim_time, shown_phi1_deg: Number(check.text), seq: check.seq,
                           mode: check.mode, link: check.link });
-    const img = await page.$eval("#machine", (c) => c.toDataURL());
+    // A checksum of the drawing's pixels, computed in the page (a PNG of it each time is slow).
+    const img = await page.$eval("#machine", (c) => {
+      const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+      let h = 0;
+      for (let i = 0; i < d.length; i += 16) h = (h * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) >>> 0;
+      return h;
+    });
     if (previous !== null && img !== previous) ++result.frames_differ;
     previous = img;
     await new Promise((r) => setTimeout(r, 150));

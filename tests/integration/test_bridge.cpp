@@ -1,6 +1,7 @@
 // segway-bridge with the real loop and real clients the project did not write: Foxglove's own
 // WebSocket client and CDR decoder (Node), @mcap/core's reader, and hostile clients.
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <filesystem>
 #include <map>
@@ -53,6 +54,20 @@ struct BridgeRun {
     return false;
   }
   std::string url() const { return "ws://127.0.0.1:" + std::to_string(port); }
+  /// The bridge (serving), then the loop for `duration` s of plant time, running.
+  void start_all(const std::string& duration, std::vector<std::string> bridge_extra = {}) {
+    start_bridge(std::move(bridge_extra));
+    ASSERT_TRUE(wait_serving()) << loop.log("bridge");
+    loop.start_loop(duration);
+    ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  }
+  /// Waits for the plant's end, then stops the others.
+  void finish() {
+    EXPECT_EQ(loop.plant->wait(30), 0) << loop.log("plant");
+    loop.controller->stop();
+    loop.supervisor->stop();
+    EXPECT_EQ(bridge->stop(), 0) << loop.log("bridge");
+  }
 };
 
 /// Telemetry rows by plant time: the plant writes every period at full precision.
@@ -67,10 +82,7 @@ std::map<double, std::vector<double>> telemetry_by_time(const std::string& path)
 TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRecordingHoldsEveryOne) {
   require_clients();
   BridgeRun run("bridge_clients", 206, 18206);
-  run.start_bridge({"--record", run.loop.path("run.mcap")});
-  ASSERT_TRUE(run.wait_serving()) << run.loop.log("bridge");
-  run.loop.start_loop("6");
-  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  ASSERT_NO_FATAL_FAILURE(run.start_all("6", {"--record", run.loop.path("run.mcap")}));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   Process v1(node("foxglove_client.mjs", {"--url", run.url(), "--subprotocol", "foxglove.websocket.v1", "--seconds",
                                           "3", "--out", run.loop.path("v1.json"), "--expect-topic", "segway/state",
@@ -81,10 +93,7 @@ TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRec
               run.loop.path("sdk.log"));
   EXPECT_EQ(v1.wait(30), 0) << read_file(run.loop.path("v1.log"));
   EXPECT_EQ(sdk.wait(30), 0) << read_file(run.loop.path("sdk.log"));
-  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
-  run.loop.controller->stop();
-  run.loop.supervisor->stop();
-  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+  run.finish();
 
   // What the clients decoded is what the plant integrated, bit for bit, for the same plant time.
   const auto rows = telemetry_by_time(run.loop.path("telemetry.csv"));
@@ -132,19 +141,19 @@ TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRec
 TEST(Bridge, TheLivePageInARealBrowserShowsThePlantsStateAndTheDrawingMoves) {
   require_clients();
   BridgeRun run("bridge_browser", 208, 18208);
-  run.start_bridge();
-  ASSERT_TRUE(run.wait_serving()) << run.loop.log("bridge");
-  run.loop.start_loop("7");
-  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  // The loop runs until the browser is done, so that a browser that starts slowly (a loaded
+  // machine, a sanitizer build) still sees it, and it drives at 0.5 m/s, so that there is
+  // motion to draw whenever the page looks (a segway at rest draws the same pixels).
+  ASSERT_NO_FATAL_FAILURE(run.start_all("0"));
+  Process drive(run.loop.args(SEGWAY_DRIVE_BIN, "drive", {"--speed", "0.5"}), run.loop.path("drive.log"));
   const std::string shot = run.loop.path("live_view.png");
   Process browser(node("browser_view.mjs", {"--url", "http://127.0.0.1:" + std::to_string(run.port) + "/", "--seconds",
                                             "3", "--out", run.loop.path("browser.json"), "--screenshot", shot}),
                   run.loop.path("browser.log"));
-  EXPECT_EQ(browser.wait(60), 0) << read_file(run.loop.path("browser.log"));
-  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
-  run.loop.controller->stop();
-  run.loop.supervisor->stop();
-  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+  EXPECT_EQ(browser.wait(90), 0) << read_file(run.loop.path("browser.log"));
+  drive.stop();
+  EXPECT_EQ(run.loop.plant->stop(), 0) << run.loop.log("plant");
+  run.finish();
   EXPECT_TRUE(fs::exists(shot) && fs::file_size(shot) > 10000) << "no screenshot";
 
   // The φ1 the page shows is the plant's φ1 of the state it drew (to its two decimals).
@@ -173,20 +182,14 @@ long rss_kb(pid_t pid) {
 TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoopHolds) {
   require_clients();
   BridgeRun run("bridge_hostile", 209, 18209);
-  run.start_bridge();
-  ASSERT_TRUE(run.wait_serving()) << run.loop.log("bridge");
-  run.loop.start_loop("12");
-  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  ASSERT_NO_FATAL_FAILURE(run.start_all("12"));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const long rss_before = rss_kb(run.bridge->pid());
   Process hostile(node("hostile.mjs", {"--url", run.url(), "--storm", "300", "--out", run.loop.path("hostile.json")}),
                   run.loop.path("hostile.log"));
   EXPECT_EQ(hostile.wait(90), 0) << read_file(run.loop.path("hostile.log"));
   const long rss_after = rss_kb(run.bridge->pid());
-  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
-  run.loop.controller->stop();
-  run.loop.supervisor->stop();
-  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+  run.finish();
 
   const auto b = run.loop.summary("bridge");
   const auto& live = b["live"];
@@ -203,7 +206,13 @@ TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoop
   EXPECT_GE(live["clients"].get<int>() + live["clients_refused"].get<int>(), 300) << live;
   EXPECT_GT(live["frames_dropped"].get<std::uint64_t>(), 0u) << "the client that stopped reading lost nothing?" << live;
   // The stalled client's frames are dropped, not kept: the bridge's memory does not grow for it.
+  // (Not under a sanitizer: AddressSanitizer keeps freed memory in quarantine, and both keep
+  // shadow memory, so there RSS grows by design.)
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
   EXPECT_LT(rss_after - rss_before, 64 * 1024) << "RSS " << rss_before << " -> " << rss_after << " kB";
+#else
+  std::printf("bridge RSS %ld -> %ld kB (not bounded under a sanitizer)\n", rss_before, rss_after);
+#endif
   // Nothing a client sent reached the loop: the plant applied no command but the controller's.
   const auto plant = run.loop.summary("plant");
   EXPECT_EQ(plant["outcome"], "stabilized") << plant;
@@ -218,10 +227,7 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   run.loop.start_loop("2");
   ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
-  EXPECT_EQ(run.loop.plant->wait(30), 0) << run.loop.log("plant");
-  run.loop.controller->stop();
-  run.loop.supervisor->stop();
-  EXPECT_EQ(run.bridge->stop(), 0) << run.loop.log("bridge");
+  run.finish();
 
   // The same law, a controller started afresh: every state answered, and with the very voltage
   // recorded (the law is a function of the state).

@@ -78,12 +78,15 @@ class Counter : public fdds::DataReaderListener {
     while (r->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK)
       if (info.valid_data) {
         ++states;
-        if (std::isfinite(s.phi[1]) && s.sim_time > 0) last_phi1.store(s.phi[1]);
+        if (s.sim_time > last_time.load()) {
+          last_time.store(s.sim_time);
+          last_phi1.store(s.phi[1]);
+        }
         max_seq.store(std::max(max_seq.load(), s.seq));
       }
   }
   std::atomic<std::uint64_t> states{0}, max_seq{0};
-  std::atomic<double> last_phi1{NAN};
+  std::atomic<double> last_phi1{NAN}, last_time{-1};
 };
 
 }  // namespace
@@ -124,8 +127,14 @@ TEST(Ros2, AParticipantThatKnowsOnlyTheRos2NamesReceivesTheLoopsStates) {
   EXPECT_FALSE(plant["fell"].get<bool>()) << plant;
   EXPECT_GT(counter.states.load(), 1000u) << "the ROS 2-named reader received too few of the plant's states";
   EXPECT_GT(counter.max_seq.load(), 1000u);
-  // The last state decoded is the plant's last (the ROS 2 field order is the IDL's).
-  EXPECT_NEAR(counter.last_phi1.load(), plant["final_state"]["phi1_deg"].get<double>() * M_PI / 180, 1e-12);
+  // The latest state decoded is the plant's own, bit for bit (the ROS 2 field order is the IDL's).
+  bool found = false;
+  for (const auto& r : read_csv(loop.path("telemetry.csv")))
+    if (r[0] == counter.last_time.load()) {
+      found = true;
+      EXPECT_EQ(counter.last_phi1.load(), r[2]) << "at t = " << r[0];
+    }
+  EXPECT_TRUE(found) << "no telemetry row at t = " << counter.last_time.load();
 }
 
 }  // namespace segway::test
