@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <type_traits>
 
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <nlohmann/json.hpp>
 
 #include "observe/schema.h"
@@ -19,8 +20,21 @@ namespace {
 /// samples of a topic without losing one; the loop's own readers keep 1.
 constexpr std::int32_t kObserverDepth = 1000;
 
+/// The receive buffer the bridge asks for on its UDP sockets: the kernel caps it at
+/// net.core.rmem_max (4 MiB here), which holds about half a second of the loop's datagrams at
+/// 5 kHz, so that a bridge the real-time loop keeps off the CPU for a while loses nothing.
+constexpr std::uint32_t kReceiveBuffer = 8u << 20;
+
 dds::QosOverrides observer_qos() {
   dds::QosOverrides o;
+  o.participant = [](dds::fdds::DomainParticipantQos& q) {
+    for (auto& t : q.transport().user_transports)
+      if (auto udp = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(t)) {
+        auto mine = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(*udp);  // not the profile's
+        mine->receiveBufferSize = kReceiveBuffer;
+        t = mine;
+      }
+  };
   o.reader = [](dds::fdds::DataReaderQos& q) {
     q.history().kind = dds::fdds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = kObserverDepth;

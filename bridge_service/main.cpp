@@ -165,6 +165,13 @@ int main(int argc, char** argv) {
                      recorder ? fmt::format("; {} recorded", recorder->recorded()) : std::string());
       }
     }
+    // What the loop sent before it stopped may still be on its way (in the socket's buffer, on
+    // a starved receive thread): take it while it keeps coming, for up to 3 s.
+    for (int i = 0; i < 30; ++i) {
+      const std::uint64_t before = node.received(bridge::kStateChannel) + node.received(bridge::kCommandChannel);
+      timing::sleep_until_ns(timing::monotonic_ns() + 100'000'000);
+      if (node.received(bridge::kStateChannel) + node.received(bridge::kCommandChannel) == before) break;
+    }
     node.stop();
     if (server) server->stop();
     if (recorder) recorder->close();

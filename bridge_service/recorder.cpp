@@ -1,5 +1,7 @@
 #include "recorder.h"
 
+#include <chrono>
+
 #include <spdlog/spdlog.h>
 
 #include "mcap/mcap.h"
@@ -11,6 +13,7 @@ namespace {
 /// About a minute of every topic at 5 kHz: a disk that stalls this long loses samples (counted).
 constexpr std::size_t kQueueLimit = 1 << 19;
 constexpr std::uint16_t kSchemaId = 1;
+constexpr auto kBatchPeriod = std::chrono::milliseconds(20);
 }  // namespace
 
 Recorder::Recorder(const std::string& path, const std::vector<observe::ChannelInfo>& channels)
@@ -36,7 +39,8 @@ void Recorder::on_sample(std::uint32_t channel, std::uint32_t sequence, std::uin
     return;
   }
   queue_.push_back({channel, sequence, log_time_ns, publish_time_ns, {data, data + size}});
-  if (queue_.size() == 1) wake_.notify_one();
+  // No wake-up per sample: the writer takes what came every kBatchPeriod (a futex wake and a
+  // thread switch for each of 10 000 samples a second cost the DDS thread more than the rest).
 }
 
 void Recorder::run() {
@@ -44,8 +48,9 @@ void Recorder::run() {
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      wake_.wait(lock, [this] { return closing_ || !queue_.empty(); });
+      wake_.wait_for(lock, kBatchPeriod, [this] { return closing_; });
       if (queue_.empty() && closing_) return;
+      if (queue_.empty()) continue;
       batch.swap(queue_);
     }
     try {

@@ -150,7 +150,10 @@ start_one() {  # name executable args...
   shift 2
   local l=("${launcher[@]}") net=() where=()
   [ "$name" = supervisor ] && l=("${sup_launcher[@]}")
-  [ "$name" = drive ] || [ "$name" = bridge ] && l=()
+  [ "$name" = drive ] && l=()
+  # The bridge is off the real-time path, but above ordinary processes (a browser, clients):
+  # a 5 kHz loop keeps it off the CPU often enough as it is (docs/observability.md).
+  [ "$name" = bridge ] && l=(nice -n -5)
   if [ "$hosts" = netns ]; then
     local h
     h=$(host_of "$name")
