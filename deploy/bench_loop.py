@@ -130,33 +130,47 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets, observe=False):
     shutil.rmtree(run, ignore_errors=True)
     port = 18000 + domain % 1000
     # Without the bridge unless this is its variant: the loop's own cost, comparable to the
-    # runs before the bridge existed. With it: the live page in a browser, 20 protocol clients
-    # and the recording, all on this machine.
-    observing = ["--view", "--view-port", str(port)] if observe else ["--no-record"]
+    # runs before the bridge existed. With it: segway-bridge recording and serving the live
+    # page to a browser and 20 protocol clients on this machine, all of them up and connected
+    # before the loop starts (a browser and 20 Node processes take seconds to start beside a
+    # real-time loop) and for the whole of its run.
+    sets_args = ["--set", f"loop.period_us={period_us}", "--set", f"loop.deadline_us={period_us + 2000}",
+                 "--set", f"loop.command_timeout_us={max(3000, 3 * period_us)}",
+                 # near upright: the loop's cost, not the Fig. 4 transient's
+                 "--set", "simulation.initial_state.phi1_deg=1", "--set", "simulation.initial_state.phi2_deg=0",
+                 "--set", "simulation.initial_state.omega0=0"]
+    for s_ in sets:
+        sets_args += ["--set", s_]
     args = [os.path.join(ROOT, "deploy", "launch.sh"), "run", run, "--domain", str(domain), "--duration", str(seconds),
-            "--rt-priority", str(rt), "--qos-profile", profile] + observing + ["--",
-            "--set", f"loop.period_us={period_us}", "--set", f"loop.deadline_us={period_us + 2000}",
-            "--set", f"loop.command_timeout_us={max(3000, 3 * period_us)}",
-            # near upright: the loop's cost, not the Fig. 4 transient's
-            "--set", "simulation.initial_state.phi1_deg=1", "--set", "simulation.initial_state.phi2_deg=0",
-            "--set", "simulation.initial_state.omega0=0"]
-    for s in sets:
-        args += ["--set", s]
-    launch = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    watchers = []
+            "--rt-priority", str(rt), "--qos-profile", profile, "--no-record", "--"] + sets_args
+    bridge_proc, watchers = None, []
     if observe:
-        time.sleep(1.5)  # the bridge serves before the plant's loop starts
         os.makedirs(run, exist_ok=True)
-        watchers = observers(f"ws://127.0.0.1:{port}", max(1.0, seconds - 1), run, 20)
+        bridge_proc = subprocess.Popen(["nice", "-n", "-5", os.path.join(ROOT, "build", "bridge_service", "segway-bridge"),
+                                   "--config", os.path.join(ROOT, "deploy", "config", "segway.yaml"), "--domain",
+                                   str(domain), "--qos-profile", profile, *sets_args, "--port", str(port), "--record",
+                                   os.path.join(run, "run.mcap"), "--events", os.path.join(run, "bridge.jsonl"),
+                                   "--summary", os.path.join(run, "bridge.json")],
+                                  stdout=open(os.path.join(run, "bridge.log"), "w"), stderr=subprocess.STDOUT)
+        time.sleep(1)
+        watchers = observers(f"ws://127.0.0.1:{port}", seconds + 25, run, 20)
+        time.sleep(10)  # every client up and connected
+    launch = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         launch.communicate(timeout=seconds + 120)
     except subprocess.TimeoutExpired:
         launch.kill()
         launch.communicate()
     rc = launch.returncode
+    if bridge_proc:
+        bridge_proc.send_signal(2)
+        try:
+            bridge_proc.wait(20)
+        except subprocess.TimeoutExpired:
+            bridge_proc.kill()
     for w in watchers:
         try:
-            w.wait(30)
+            w.wait(60)
         except subprocess.TimeoutExpired:
             w.kill()
     try:
@@ -184,9 +198,10 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets, observe=False):
         try:
             b = json.load(open(os.path.join(run, "bridge.json")))
             live = b.get("live", {})
-            bridge = {"cpu_percent": 100.0 * b["cpu_seconds"] / b["seconds"] if b.get("seconds") else None,
+            # over the loop's run: the bridge idles before and after it
+            bridge = {"cpu_percent": 100.0 * b["cpu_seconds"] / wall if wall > 0 else None,
                       "clients": live.get("clients"), "frames_sent": live.get("frames_sent"),
-                      "frames_per_second": live.get("frames_sent", 0) / b["seconds"] if b.get("seconds") else None,
+                      "frames_per_second": live.get("frames_sent", 0) / wall if wall > 0 else None,
                       "frames_dropped": live.get("frames_dropped"), "recorded": b.get("record", {}).get("messages"),
                       "record_bytes": b.get("record", {}).get("bytes"), "plant_runs": b.get("plant_runs"),
                       "clients_ok": sum(1 for i in range(20)

@@ -42,7 +42,16 @@ try {
   page.on("pageerror", (e) => result.console_errors.push(String(e)));
   const requests = [];
   page.on("request", (r) => requests.push(r.url()));
-  await page.goto(args.url, { waitUntil: "load", timeout: 15000 });
+  // A server still starting refuses the connection: try again for up to 15 s, as a person would.
+  for (let tries = 0; ; ++tries) {
+    try {
+      await page.goto(args.url, { waitUntil: "load", timeout: 15000 });
+      break;
+    } catch (e) {
+      if (tries >= 30 || !/ERR_CONNECTION_REFUSED/.test(e.message)) throw e;
+      await new Promise((r) => setTimeout(r, 500));
+    }
+  }
   await page.waitForFunction(() => typeof shown !== "undefined" && shown !== null, { timeout: 30000 });
   const t0 = Date.now();
   let previous = null;
