@@ -310,3 +310,33 @@ TEST(Security, ATamperedOrExpiredPermissionsDocumentStopsTheServiceAtStartWithEx
                 log.substr(log.find("config error:"), log.find('\n', log.find("config error:")) - log.find("config error:")).c_str());
   }
 }
+
+// The bridge on the read-only observer identity records the secured loop: it reads every topic
+// (the observer's permissions grant it), writes none, and the recording holds the plant's run.
+TEST(Security, TheBridgeOnTheObserverIdentityRecordsTheSecuredLoop) {
+  Loop loop("security_bridge", 168, secured_pace(kNearUpright));
+  secure(loop, make_pki(loop));
+  std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
+  a.insert(a.end(), loop.common.begin(), loop.common.end());
+  a.insert(a.end(), {"--no-live", "--record", loop.path("run.mcap"), "--events", loop.path("bridge.jsonl"), "--summary",
+                     loop.path("bridge.json")});
+  Process bridge(a, loop.path("bridge.log"));
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  loop.start_loop("4");
+  ASSERT_NO_FATAL_FAILURE(stop_all(loop));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(bridge.stop(), 0) << loop.log("bridge");
+  const auto b = loop.summary("bridge");
+  EXPECT_EQ(b["outcome"], "served") << b;
+  ASSERT_EQ(b["plant_runs"].size(), 1u) << b;
+  EXPECT_GT(b["plant_runs"][0]["states"].get<int>(), 100) << b;
+  EXPECT_GT(b["received"]["segway/command"].get<int>(), 100) << b;
+  EXPECT_GT(b["received"]["segway/safety"].get<int>(), 10) << b;
+  if (kTimed) EXPECT_EQ(b["plant_runs"][0]["missing"], 0) << b;
+  EXPECT_EQ(b["record"]["dropped"], 0) << b;
+  EXPECT_EQ(b["record"]["messages"].get<std::uint64_t>(),
+            b["received"]["segway/state"].get<std::uint64_t>() + b["received"]["segway/command"].get<std::uint64_t>() +
+                b["received"]["segway/safety"].get<std::uint64_t>() + b["received"]["segway/setpoint"].get<std::uint64_t>())
+      << b;
+  expect_upright(loop.summary("plant"));
+}
