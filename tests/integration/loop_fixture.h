@@ -104,6 +104,14 @@ struct Loop {
     return -1;
   }
 
+  /// The first `event` on `topic` that `who` reported at or after t0 (monotonic ns), or null.
+  nlohmann::json first_event(const std::string& who, const std::string& event, const std::string& topic,
+                             std::int64_t t0) const {
+    for (const auto& e : events(who))
+      if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0) return e;
+    return nullptr;
+  }
+
   /// Events of one process, parsed.
   std::vector<nlohmann::json> events(const std::string& who) const {
     std::vector<nlohmann::json> out;

@@ -196,13 +196,24 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
     return std::int64_t{-1};
   };
   for (const std::string who : {"plant", "supervisor"}) {
-    const std::int64_t missed = first_after(who, "deadline_missed", "segway/command", stopped_at);
-    ASSERT_GE(missed, 0) << who << " reported no missed command deadline";
+    const nlohmann::json miss = loop.first_event(who, "deadline_missed", "segway/command", stopped_at);
+    ASSERT_FALSE(miss.is_null()) << who << " reported no missed command deadline";
+    const std::int64_t missed = miss["mono_ns"].get<std::int64_t>();
     const double latency_ms = double(missed - stopped_at) * 1e-6;
     std::cout << who << ": command deadline miss reported " << latency_ms << " ms after SIGSTOP\n";
     RecordProperty(who + "_miss_report_ms", std::to_string(latency_ms));
-    if (kTimed) EXPECT_LE(missed - stopped_at, deadline_ns + 3 * period_ns) << who;
-    EXPECT_LT(missed, continued_at) << who << ": reported while the controller was stopped";
+    // Miss events are thinned per episode (the first 5, then 1 in 100; a new episode after
+    // 50 ms without a miss), and each names its place in it. When misses just before the stall
+    // (a loaded machine) ran an episode on into it, the first event after SIGSTOP may be a
+    // thinned later one, even after SIGCONT: when and whether it came inside the stall says
+    // nothing then (the same rule as Netns.ControllerLinkDown...).
+    if (miss.value("episode", 0U) <= 5) {
+      if (kTimed) EXPECT_LE(missed - stopped_at, deadline_ns + 3 * period_ns) << who << ": " << miss.dump();
+      EXPECT_LT(missed, continued_at) << who << ": reported while the controller was stopped";
+    } else {
+      std::printf("%s: the first miss event after SIGSTOP is number %u of an episode that began before it\n",
+                  who.c_str(), miss.value("episode", 0U));
+    }
     EXPECT_GE(first_after(who, "resumed", "segway/command", continued_at), 0) << who << ": the events show the resumption";
   }
   // The supervisor went DEGRADED and came back to RUN; the plant never latched SAFE_STOP.

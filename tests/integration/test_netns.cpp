@@ -110,18 +110,10 @@ struct NetLoop {
     if (!why.empty()) GTEST_SKIP() << "network namespaces: " << why; \
   } while (0)
 
-/// The first `event` on `topic` that `who` reported at or after t0 (monotonic ns), or null.
-nlohmann::json first_event_json(const Loop& loop, const std::string& who, const std::string& event,
-                                const std::string& topic, std::int64_t t0) {
-  for (const auto& e : loop.events(who))
-    if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0) return e;
-  return nullptr;
-}
-
-/// Its time, or -1.
+/// The time of Loop::first_event, or -1.
 std::int64_t first_event_after(const Loop& loop, const std::string& who, const std::string& event,
                                const std::string& topic, std::int64_t t0) {
-  const nlohmann::json e = first_event_json(loop, who, event, topic, t0);
+  const nlohmann::json e = loop.first_event(who, event, topic, t0);
   return e.is_null() ? -1 : e["mono_ns"].get<std::int64_t>();
 }
 
@@ -196,7 +188,7 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   double detect_ms[2] = {NAN, NAN};
   int i = 0;
   for (const std::string who : {"plant", "supervisor"}) {
-    const nlohmann::json miss = first_event_json(loop, who, "deadline_missed", "segway/command", down_cmd_at);
+    const nlohmann::json miss = loop.first_event(who, "deadline_missed", "segway/command", down_cmd_at);
     ASSERT_FALSE(miss.is_null()) << who << " reported no missed command deadline";
     const std::int64_t missed = miss["mono_ns"].get<std::int64_t>();
     detect_ms[i++] = double(missed - down_at) * 1e-6;
