@@ -204,7 +204,9 @@ TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoop
   EXPECT_GE(live["bad_requests"].get<int>(), 1) << live;
   // The storm comes 50 at a time: those over --max-clients (32) are answered 503, the rest served.
   EXPECT_GE(live["clients"].get<int>() + live["clients_refused"].get<int>(), 300) << live;
-  EXPECT_GT(live["frames_dropped"].get<std::uint64_t>(), 0u) << "the client that stopped reading lost nothing?" << live;
+  // How soon a stalled client's socket fills depends on how fast this build serves it.
+  if (kTimed)
+    EXPECT_GT(live["frames_dropped"].get<std::uint64_t>(), 0u) << "the client that stopped reading lost nothing?" << live;
   // The stalled client's frames are dropped, not kept: the bridge's memory does not grow for it.
   // (Not under a sanitizer: AddressSanitizer keeps freed memory in quarantine, and both keep
   // shadow memory, so there RSS grows by design.)
@@ -250,7 +252,7 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
   // Every state the recorded controller answered is compared (the first state goes out before
   // the loop runs, and the last one's answer may come after the plant stopped).
   EXPECT_EQ(same["compared"], same["recorded_answers"]) << same;
-  EXPECT_GE(same["recorded_answers"].get<int>() + 3, same["states_in_run"].get<int>()) << same;
+  if (kTimed) EXPECT_GE(same["recorded_answers"].get<int>() + 3, same["states_in_run"].get<int>()) << same;
   EXPECT_EQ(same["max_abs_difference_v"], 0.0) << same;
   const auto other = replay("lqr", {"controller.law=lqr"});
   EXPECT_EQ(other["states_answered"], other["states_in_run"]) << other;
@@ -271,7 +273,8 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
     for (const auto& r : rows)
       if (std::isfinite(r[9])) worst = std::max(worst, std::abs(r[2] - r[9]));
     // The same model, sampled the same way: what differs is the loop's own round trip.
-    EXPECT_LT(worst, 1.0) << "the model's phi1 and the recorded one differ by " << worst << " deg";
+    // (Under a sanitizer the loop's round trip is several times longer, and the model differs more.)
+    if (kTimed) EXPECT_LT(worst, 1.0) << "the model's phi1 and the recorded one differ by " << worst << " deg";
   }
 
   // Bad recordings are refused naming the file and the fault, exit 2.

@@ -437,7 +437,8 @@ void expect_plant_thread_allocates_nothing(bool command_thread, int domain) {
             << "): " << allocations
             << " allocations in 1 s of the 1 kHz loop\n";
   EXPECT_EQ(allocations, 0u);
-  EXPECT_GT(controller.counters().commands.load(), 1500u) << "the loop really ran";
+  // A rate: the release build's; under a sanitizer the loop only has to have run.
+  EXPECT_GT(controller.counters().commands.load(), segway::test::kTimed ? 1500u : 100u) << "the loop really ran";
 }
 }  // namespace
 
