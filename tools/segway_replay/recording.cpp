@@ -25,14 +25,24 @@ std::optional<std::uint16_t> find_channel(const mcap::Reader& r, const std::stri
   return std::nullopt;
 }
 
+/// One type's samples from their CDR payloads, through one type support and one buffer for
+/// every message (not a new pair for each).
 template <class T, class PubSub>
-bool decode(const mcap::Message& m, T& out) {
-  PubSub type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(m.data.size()));
-  std::copy(m.data.begin(), m.data.end(), reinterpret_cast<std::byte*>(payload.data));
-  payload.length = static_cast<std::uint32_t>(m.data.size());
-  return type.deserialize(&payload, &out);
-}
+class Decoder {
+ public:
+  bool operator()(const mcap::Message& m, T& out) {
+    const auto size = static_cast<std::uint32_t>(m.data.size());
+    if (payload_.max_size < size) payload_.reserve(size);
+    std::copy(m.data.begin(), m.data.end(), reinterpret_cast<std::byte*>(payload_.data));
+    payload_.length = size;
+    payload_.pos = 0;
+    return type_.deserialize(&payload_, &out);
+  }
+
+ private:
+  PubSub type_;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload_;
+};
 
 }  // namespace
 
@@ -58,10 +68,12 @@ RecordedRun load(const std::string& path, std::optional<std::uint64_t> epoch) {
     std::map<std::uint64_t, std::vector<msg::PlantState>> by_epoch;
     std::vector<msg::VoltageCommand> commands;
     std::uint64_t bad = 0;
+    Decoder<msg::PlantState, msg::PlantStatePubSubType> decode_state;
+    Decoder<msg::VoltageCommand, msg::VoltageCommandPubSubType> decode_command;
     reader.for_each([&](const mcap::Message& m) {
       if (m.channel_id == *state_channel) {
         msg::PlantState s;
-        if (!decode<msg::PlantState, msg::PlantStatePubSubType>(m, s)) {
+        if (!decode_state(m, s)) {
           ++bad;
           return;
         }
@@ -69,7 +81,7 @@ RecordedRun load(const std::string& path, std::optional<std::uint64_t> epoch) {
         by_epoch[s.plant_epoch()].push_back(s);
       } else if (command_channel && m.channel_id == *command_channel) {
         msg::VoltageCommand c;
-        if (decode<msg::VoltageCommand, msg::VoltageCommandPubSubType>(m, c)) commands.push_back(c);
+        if (decode_command(m, c)) commands.push_back(c);
       }
     });
     if (bad) throw std::invalid_argument(path + ": " + std::to_string(bad) + " states do not decode as segway::msg::PlantState");
