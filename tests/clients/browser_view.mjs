@@ -4,19 +4,22 @@
 // the C++ test to compare with the plant's telemetry, and a screenshot.
 //
 //   node browser_view.mjs --url http://127.0.0.1:PORT/ [--seconds 3] [--out FILE] [--screenshot PNG]
-//                         [--chromium /usr/bin/chromium]
+//                         [--max-seconds 60] [--chromium /usr/bin/chromium]
+// --max-seconds bounds the sampling (a loaded machine or a sanitizer build draws slowly). Progress
+// goes to stderr with the seconds since start, so a slow run says where its time went.
 // Exit 0: the page connected, decoded states, showed them and the drawing moved.
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import puppeteer from "puppeteer-core";
 
-const args = { url: "", seconds: 3, out: "", screenshot: "", chromium: "/usr/bin/chromium" };
+const args = { url: "", seconds: 3, maxSeconds: 60, out: "", screenshot: "", chromium: "/usr/bin/chromium" };
 for (let i = 2; i < process.argv.length; ++i) {
   const a = process.argv[i], v = process.argv[i + 1];
   if (a === "--url") { args.url = v; ++i; }
   else if (a === "--seconds") { args.seconds = Number(v); ++i; }
   else if (a === "--out") { args.out = v; ++i; }
+  else if (a === "--max-seconds") { args.maxSeconds = Number(v); ++i; }
   else if (a === "--screenshot") { args.screenshot = v; ++i; }
   else if (a === "--chromium") { args.chromium = v; ++i; }
   else { console.error(`browser_view: unknown argument ${a}`); process.exit(2); }
@@ -25,6 +28,8 @@ if (!fs.existsSync(args.chromium)) {
   console.error(`browser_view: no browser at ${args.chromium} (Debian's chromium: deploy/install-deps.sh installs it)`);
   process.exit(1);
 }
+const started = Date.now();
+const progress = (what) => console.error(`browser_view: ${((Date.now() - started) / 1000).toFixed(1)} s: ${what}`);
 const failures = [];
 const profile = fs.mkdtempSync(path.join(os.tmpdir(), "segway-chromium-"));
 const browser = await puppeteer.launch({
@@ -34,6 +39,7 @@ const browser = await puppeteer.launch({
   args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--window-size=1280,800"],
 });
+progress("chromium launched");
 const result = { samples: [], frames_differ: 0, console_errors: [] };
 try {
   const page = await browser.newPage();
@@ -52,11 +58,13 @@ try {
       await new Promise((r) => setTimeout(r, 500));
     }
   }
+  progress("page loaded");
   await page.waitForFunction(() => typeof shown !== "undefined" && shown !== null, { timeout: 30000 });
+  progress("first state drawn");
   const t0 = Date.now();
   let previous = null;
-  // At least --seconds and 8 samples (a loaded machine draws slowly), at most a minute.
-  while ((Date.now() - t0 < args.seconds * 1000 || result.samples.length < 8) && Date.now() - t0 < 60000) {
+  // At least --seconds and 8 samples (a loaded machine draws slowly), at most --max-seconds.
+  while ((Date.now() - t0 < args.seconds * 1000 || result.samples.length < 8) && Date.now() - t0 < args.maxSeconds * 1000) {
     // The page draws on animation frames: the header shows the state of the last frame drawn.
     const check = await page.evaluate(() => ({
       text: document.getElementById("phi1").textContent, sim_time: shown.sim_time, seq: shown.seq,
@@ -74,9 +82,11 @@ try {
     });
     if (previous !== null && img !== previous) ++result.frames_differ;
     previous = img;
+    progress(`sample ${result.samples.length}`);
     await new Promise((r) => setTimeout(r, 150));
   }
   if (args.screenshot) await page.screenshot({ path: args.screenshot });
+  progress("screenshot taken");
   const foreign = requests.filter((u) => !u.startsWith(new URL(args.url).origin) && !u.startsWith("data:"));
   if (foreign.length) failures.push(`the page asked for something elsewhere: ${foreign.join(", ")}`);
   result.requests = requests.length;

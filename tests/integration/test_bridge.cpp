@@ -147,10 +147,17 @@ TEST(Bridge, TheLivePageInARealBrowserShowsThePlantsStateAndTheDrawingMoves) {
   ASSERT_NO_FATAL_FAILURE(run.start_all("0"));
   Process drive(run.loop.args(SEGWAY_DRIVE_BIN, "drive", {"--speed", "0.5"}), run.loop.path("drive.log"));
   const std::string shot = run.loop.path("live_view.png");
+  // How long the browser may take is a figure of the machine and the build, not of the page: under
+  // a sanitizer the services take both cores and chromium draws a sample every few seconds (68 s
+  // for 8 samples here under TSan, over 90 s on a CI machine), so its budget is wider there.
+  const int sampling_s = kTimed ? 60 : 200;
   Process browser(node("browser_view.mjs", {"--url", "http://127.0.0.1:" + std::to_string(run.port) + "/", "--seconds",
-                                            "3", "--out", run.loop.path("browser.json"), "--screenshot", shot}),
+                                            "3", "--max-seconds", std::to_string(sampling_s), "--out",
+                                            run.loop.path("browser.json"), "--screenshot", shot}),
                   run.loop.path("browser.log"));
-  EXPECT_EQ(browser.wait(90), 0) << read_file(run.loop.path("browser.log"));
+  const int rc = browser.wait(sampling_s + 60);
+  if (rc == -1) browser.signal(SIGKILL);  // so that what follows reads a finished run, not a running one
+  ASSERT_EQ(rc, 0) << read_file(run.loop.path("browser.log"));
   drive.stop();
   EXPECT_EQ(run.loop.plant->stop(), 0) << run.loop.log("plant");
   run.finish();
