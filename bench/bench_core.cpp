@@ -3,7 +3,7 @@
 // machines are shared and noisy; ratios travel better than nanoseconds).
 #include <benchmark/benchmark.h>
 
-#include "analysis/basin.h"
+#include "studies/basin.h"
 #include "control/law_factory.h"
 #include "model/paper_scenarios.h"
 #include "sim/simulator.h"

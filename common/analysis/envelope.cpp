@@ -1,6 +1,6 @@
 #include "analysis/envelope.h"
 
-#include "analysis/robustness.h"
+#include "model/parameter_box.h"
 
 #include <cmath>
 #include <utility>

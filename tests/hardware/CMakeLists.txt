@@ -4,7 +4,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp test_sensed_loop.cpp test_sensor_study.cpp)
-target_link_libraries(segway_hardware_tests PRIVATE segway::hardware segway_warnings GTest::gtest_main)
+target_link_libraries(segway_hardware_tests PRIVATE segway::studies segway_warnings GTest::gtest_main)
 gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
 
 # Its own executable: the allocation counter interposes malloc for the whole program.

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "control/law_factory.h"
-#include "hardware/sensed_loop.h"
+#include "studies/sensed_loop.h"
 
 namespace segway::hw {
 namespace {

@@ -3,7 +3,7 @@
 
 #include "analysis/controllability.h"
 #include "control/law_factory.h"
-#include "hardware/sensor_study.h"
+#include "studies/sensor_study.h"
 
 namespace segway::hw {
 namespace {

@@ -8,7 +8,7 @@ file(MAKE_DIRECTORY ${SEGWAY_TEST_OUT})
 # Each case runs the real processes on its own DDS domain.
 function(segway_integration_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE segway::core segway::config segway::dds segway::idl
+  target_link_libraries(${name} PRIVATE segway::studies segway::config segway::dds segway::idl
                         nlohmann_json::nlohmann_json GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(${name} PRIVATE

@@ -9,7 +9,7 @@ add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.c
                                  test_integrators.cpp
                                  test_rt.cpp test_rider.cpp test_drive.cpp test_robustness.cpp test_state_stream.cpp
                                  test_mcap.cpp test_observe.cpp)
-target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::core segway::config segway::rt segway::loop
+target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::studies segway::config segway::rt segway::loop
                       segway::mcap segway::observe nlohmann_json::nlohmann_json
                       yaml-cpp GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -108,3 +108,9 @@ set_tests_properties(AnalysisRefusesAPlantSetThatIsNoModelKey PROPERTIES LABELS 
 add_test(NAME Ros2MessagesMatchTheIdl
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/check_ros2_msgs.py --root ${PROJECT_SOURCE_DIR} --self-test)
 set_tests_properties(Ros2MessagesMatchTheIdl PROPERTIES LABELS unit-pure)
+
+# The math's layers (common/CMakeLists.txt): no include cycle between control and analysis, no
+# DDS, config or logging inside them (and a forbidden include is caught: --self-test).
+add_test(NAME MathLayersIncludeOnlyTheLayersBelow
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/check_layers.py --root ${PROJECT_SOURCE_DIR} --self-test)
+set_tests_properties(MathLayersIncludeOnlyTheLayersBelow PROPERTIES LABELS unit-pure)

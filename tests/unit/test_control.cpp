@@ -1,7 +1,7 @@
 // Pole placement through the Frobenius form, the Fig. 4 transient, the basin map.
 #include <gtest/gtest.h>
 
-#include "analysis/basin.h"
+#include "studies/basin.h"
 #include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "model/paper_scenarios.h"

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "analysis/basin.h"
+#include "studies/basin.h"
 #include "analysis/controllability.h"
 #include "analysis/envelope.h"
 #include "control/drive.h"

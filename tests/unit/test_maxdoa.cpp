@@ -5,9 +5,9 @@
 #include <cmath>
 #include <random>
 
-#include "analysis/basin.h"
+#include "studies/basin.h"
 #include "analysis/envelope.h"
-#include "analysis/robustness.h"
+#include "studies/robustness.h"
 #include "config/config.h"
 #include "control/law_factory.h"
 #include "control/lqr.h"

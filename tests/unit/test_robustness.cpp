@@ -5,7 +5,7 @@
 
 #include <algorithm>
 
-#include "analysis/robustness.h"
+#include "studies/robustness.h"
 #include "control/law_factory.h"
 #include "timed.h"
 

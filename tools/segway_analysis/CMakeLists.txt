@@ -1,6 +1,6 @@
 find_package(nlohmann_json REQUIRED)
 add_executable(segway-analysis main.cpp)
-target_link_libraries(segway-analysis PRIVATE segway::core segway::hardware segway::config segway::service CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp
+target_link_libraries(segway-analysis PRIVATE segway::studies segway::config segway::service CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp
                       segway_warnings)
 target_compile_definitions(segway-analysis PRIVATE
   SEGWAY_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_figures.py")

@@ -18,8 +18,8 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
-#include "analysis/basin.h"
-#include "analysis/robustness.h"
+#include "studies/basin.h"
+#include "studies/robustness.h"
 #include "analysis/controllability.h"
 #include "analysis/frobenius.h"
 #include "config/config.h"
@@ -28,7 +28,10 @@
 #include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
-#include "hardware/sensor_study.h"
+#include "studies/domain_search.h"
+#include "studies/plant_study.h"
+#include "studies/sensor_study.h"
+#include "studies/tune.h"
 #ifdef SEGWAY_HAVE_RECORDING
 #include "recording.h"
 #endif
@@ -288,14 +291,13 @@ int cmd_linearize(const CommonOptions& c, double speed) {
   return 0;
 }
 
-segway::ControllabilityRegion region_of(const segway::SegwayModel& model);
 
 /// limit-angle --speed: the limit angle on each side of the steady motion, against its speed.
 int cmd_limit_angle_speed(const CommonOptions& c, const std::string& speed_spec, std::string csv, const std::string& png) {
   const auto speeds = parse_range(speed_spec, "--speed");
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto region = region_of(model);
+  const auto region = segway::region_or_throw(model);
   CsvOut sink(csv, png);
   std::ostream& out = sink.stream();
   out << "speed,bias_voltage,limit_positive_deg,limit_negative_deg,narrow_deg,wide_deg\n";
@@ -513,13 +515,6 @@ segway::ControllabilityStrip strip_of(const segway::SegwayModel& model) {
   return *ca.strip;
 }
 
-/// The null-controllable region (one or two unstable modes), or a refusal naming why.
-segway::ControllabilityRegion region_of(const segway::SegwayModel& model) {
-  const auto ca = segway::analyze_controllability(model);
-  if (!ca.region) throw std::runtime_error("no null-controllable region: " + ca.region_reason);
-  return *ca.region;
-}
-
 /// "the strip" or "the 2-mode region", for messages.
 std::string region_name(const segway::ControllabilityRegion& r) {
   return r.modes == 1 ? "the strip" : "the two-mode null-controllable region";
@@ -566,62 +561,14 @@ segway::Progress progress_line(std::string what, std::string unit = "points") {
   };
 }
 
-/// The finishing laws of the domain search: the shipped maxdoa, LQR and pole placement at −2.
-/// A law tracking a steady motion, owning the unsaturated law it wraps.
-class MovingLaw final : public segway::ControlLaw {
- public:
-  MovingLaw(std::unique_ptr<segway::ControlLaw> inner, const segway::SteadyMotion& m, double u0)
-      : inner_(std::move(inner)), law_(*inner_, m, u0) {}
-  double voltage(const Vector6& x) const noexcept override { return law_.voltage(x); }
-
- private:
-  std::unique_ptr<segway::ControlLaw> inner_;
-  segway::SteadyMotionLaw law_;
-};
-
-/// spec's law (saturated) at rest; at speed, the same law built unsaturated and tracking the
-/// steady motion on its deviations (control/drive.h), as the controller runs it.
-std::unique_ptr<segway::ControlLaw> tracking_law(const segway::SegwayModel& model, segway::ControllerSpec spec,
-                                                 const segway::SteadyMotion& motion) {
-  if (motion.speed == 0) return segway::make_control_law(model, spec);
-  const bool saturate = spec.saturate;
-  spec.saturate = false;
-  auto inner = segway::make_control_law(model, spec);
-  if (!saturate) return inner;
-  return std::make_unique<MovingLaw>(std::move(inner), motion, model.params().motor.u0);
+/// A finishing law of the domain search that cannot be designed for the plant, named on stderr.
+void left_out_note(const std::string& law, const std::string& why) {
+  std::fprintf(stderr, "domain: finishing law %s left out: %s\n", law.c_str(), why.c_str());
 }
 
-std::vector<std::unique_ptr<segway::ControlLaw>> domain_finishers(const segway::SegwayModel& model,
-                                                                  const segway::ControllerSpec& base,
-                                                                  const segway::SteadyMotion& motion = {}) {
-  std::vector<std::unique_ptr<segway::ControlLaw>> laws;
-  segway::ControllerSpec s = base;
-  s.saturate = true;
-  // A law that cannot be designed for this plant (maxdoa with two unstable modes) is left out
-  // and named on stderr.
-  auto add = [&](const segway::ControllerSpec& spec) {
-    try {
-      laws.push_back(tracking_law(model, spec, motion));
-    } catch (const std::domain_error& e) {
-      std::fprintf(stderr, "domain: finishing law %s left out: %s\n", spec.law.c_str(), e.what());
-    }
-  };
-  for (const char* law : {"maxdoa", "lqr"}) {
-    s.law = law;
-    add(s);
-  }
-  add(segway::pole_placement_spec(2.0));
-  if (laws.empty()) throw std::runtime_error("domain: no finishing law can be designed for this plant");
-  return laws;
-}
-
-segway::DomainMap compute_domain_for(const segway::SegwayModel& model, const segway::ControllerSpec& base,
-                                     const segway::ControllabilityRegion& region, const segway::BasinGrid& g,
-                                     const segway::Progress& progress, const segway::SteadyMotion& motion = {}) {
-  const auto laws = domain_finishers(model, base, motion);
-  std::vector<const segway::ControlLaw*> finishers;
-  for (const auto& l : laws) finishers.push_back(l.get());
-  return segway::compute_domain(model, finishers, region, g, {}, {.rtol = 1e-7, .atol = 1e-9}, progress);
+/// A study's grid on each plant: the options' size and ranges around that plant's region.
+segway::GridOf grid_of(const DoaOptions& d) {
+  return [d](const segway::ControllabilityRegion& region) { return make_grid(region, d); };
 }
 
 int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
@@ -631,12 +578,12 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   if (!c.plant_sets.empty() && d.speed != 0)
     throw CLI::ValidationError("--plant-set", "not with --speed: the steady motion is the plant's own");
   note_mismatch("doa", c, model.params());
-  const auto rest = region_of(model);
+  const auto rest = segway::region_or_throw(model);
   const segway::SteadyMotion motion = segway::steady_motion(cfg.plant, d.speed);
   // At speed: deviations from the steady motion, the region seen from it, the law tracking it.
   const auto region = d.speed != 0 ? rest.seen_from(motion) : rest;
   cfg.controller.saturate = true;
-  const auto law = tracking_law(design, cfg.controller, motion);
+  const auto law = segway::tracking_law(design, cfg.controller, motion);
   const segway::BasinGrid g = make_grid(rest, d);  // the window at rest holds the region at every speed
   const auto map = segway::compute_basin(model, *law, region, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
   CsvOut sink(d.csv, d.png);
@@ -669,7 +616,7 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
               int(map.points.size()), map.inside_and_success, map.inside_strip, region_name(region).c_str(),
               map.coverage());
   if (d.of_domain) {
-    const auto domain = compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion);
+    const auto domain = segway::compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion, left_out_note);
     std::printf("of domain: %d grid points recoverable (the nonlinear domain's inner estimate); the basin holds %.4f "
                 "of them\n",
                 domain.recoverable, segway::domain_coverage(map, domain));
@@ -687,11 +634,11 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
 int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto rest = region_of(model);
+  const auto rest = segway::region_or_throw(model);
   const segway::SteadyMotion motion = segway::steady_motion(cfg.plant, d.speed);
   const auto region = d.speed != 0 ? rest.seen_from(motion) : rest;
   const segway::BasinGrid g = make_grid(rest, d);
-  const auto map = compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion);
+  const auto map = segway::compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion, left_out_note);
   if (d.speed != 0)
     std::printf("about the steady motion at %.4g m/s (u* = %.4f V): deviations from it\n", motion.speed,
                 motion.bias_voltage);
@@ -728,47 +675,6 @@ struct TuneOptions {
   std::string write_config;
 };
 
-/// The candidates the tuner tries for one law: a grid over the law's own parameters.
-std::vector<segway::ControllerSpec> tuning_candidates(const segway::ControllerSpec& base) {
-  std::vector<segway::ControllerSpec> out;
-  segway::ControllerSpec s = base;
-  s.saturate = true;
-  if (s.law == "pole_placement") {
-    s.pole_placement.poles.clear();
-    for (double l = 0.5; l <= 4.0 + 1e-9; l += 0.25) {
-      s.pole_placement.lambda0 = l;
-      out.push_back(s);
-    }
-  } else if (s.law == "lqr") {
-    for (double angle : {1.0, 10.0, 100.0, 1000.0})
-      for (double rate : {0.1, 1.0, 10.0})
-        for (double r : {1e-4, 1e-3, 1e-2, 1e-1, 1.0}) {
-          s.lqr.q = {1.0, angle, angle, rate, rate, rate};
-          s.lqr.r = r;
-          out.push_back(s);
-        }
-  } else {
-    for (double a : {2.0, 3.0, 4.0, 6.0, 8.0, 12.0})
-      for (double e : {0.3, 0.6, 1.0})
-        for (double d : {0.1, 0.25, 0.4}) {
-          s.maxdoa = {.unstable_rate = a, .wheel_rate = e, .wheel_authority = d};
-          out.push_back(s);
-        }
-  }
-  return out;
-}
-
-/// A candidate's basin coverage of the strip, or −1 when it cannot be designed for this plant
-/// or has no certified neighbourhood (then it is no candidate).
-double candidate_coverage(const segway::SegwayModel& model, const segway::ControllerSpec& spec,
-                          const segway::ControllabilityRegion& region, const segway::BasinGrid& g) {
-  try {
-    return segway::compute_basin(model, *segway::make_control_law(model, spec), region, g).coverage();
-  } catch (const std::domain_error&) {
-    return -1;
-  }
-}
-
 /// Writes the config file with controller.law and the law's parameters set to spec's.
 void write_tuned_config(const std::string& source, const std::string& target, const segway::ControllerSpec& spec) {
   YAML::Node root = YAML::LoadFile(source);
@@ -799,32 +705,21 @@ void write_tuned_config(const std::string& source, const std::string& target, co
 int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto region = region_of(model);
+  const auto region = segway::region_or_throw(model);
   const segway::BasinGrid g = make_grid(region, t.grid);
-  auto candidates = tuning_candidates(cfg.controller);
-  // The configured parameters go first, so that a tie keeps them.
-  candidates.insert(candidates.begin(), cfg.controller);
-  candidates.front().saturate = true;
-  double best = -1;
-  segway::ControllerSpec best_spec = cfg.controller;
   const bool tty = isatty(STDERR_FILENO);
-  for (std::size_t i = 0; i < candidates.size(); ++i) {
-    const double coverage = candidate_coverage(model, candidates[i], region, g);
-    if (coverage > best) {
-      best = coverage;
-      best_spec = candidates[i];
-    }
-    std::fprintf(stderr, "%stune %s: %zu/%zu candidates, best coverage %.4f (%s)%s", tty ? "\r" : "",
-                 cfg.controller.law.c_str(), i + 1, candidates.size(), best, law_label(best_spec).c_str(),
-                 tty && i + 1 < candidates.size() ? "" : "\n");
-  }
-  if (best < 0)
+  const auto r = segway::tune_law(model, cfg.controller, region, g, [&](int done, int total, const segway::TuneResult& best) {
+    std::fprintf(stderr, "%stune %s: %d/%d candidates, best coverage %.4f (%s)%s", tty ? "\r" : "",
+                 cfg.controller.law.c_str(), done, total, best.coverage, law_label(best.best).c_str(),
+                 tty && done < total ? "" : "\n");
+  });
+  if (r.coverage < 0)
     throw std::runtime_error("no " + cfg.controller.law + " candidate could be designed for this plant (" +
                              std::to_string(region.modes) + " unstable mode" + (region.modes == 1 ? "" : "s") + ")");
   std::printf("tuned %s for c0 = %g, b0 = %g, u0 = %g V on a %dx%d grid: coverage of the strip %.4f\n",
-              cfg.controller.law.c_str(), cfg.plant.c0, cfg.plant.b0, cfg.plant.motor.u0, g.n_phi1, g.n_omega1, best);
-  std::printf("  %s\n", segway::describe_law(model, best_spec).c_str());
-  if (!t.write_config.empty()) write_tuned_config(c.config, t.write_config, best_spec);
+              cfg.controller.law.c_str(), cfg.plant.c0, cfg.plant.b0, cfg.plant.motor.u0, g.n_phi1, g.n_omega1, r.coverage);
+  std::printf("  %s\n", segway::describe_law(model, r.best).c_str());
+  if (!t.write_config.empty()) write_tuned_config(c.config, t.write_config, r.best);
   return 0;
 }
 struct StudyOptions {
@@ -832,50 +727,6 @@ struct StudyOptions {
   DoaOptions grid = grid_options("101x101");
   std::string csv, png;
 };
-
-/// One law's basin on a plant of a study, or its refusal (a law that cannot be designed for
-/// the plant, e.g. maxdoa with two unstable modes): never a number then.
-struct StudyRow {
-  std::string law;
-  bool refused = false;
-  std::string why;
-  int basin_points = 0;
-  double coverage_region = NAN, coverage_domain = NAN;
-};
-
-/// The region, the nonlinear domain and every law's basin on one plant's grid.
-struct PlantStudy {
-  segway::ControllabilityRegion region;
-  segway::BasinGrid grid;
-  segway::DomainMap domain;
-  double cell = 0;  ///< grid cell area [rad²/s]
-  std::vector<StudyRow> rows;
-};
-
-PlantStudy study_plant(const segway::SegwayModel& model, const segway::ControllerSpec& base, const DoaOptions& grid,
-                       const std::vector<std::pair<std::string, segway::ControllerSpec>>& laws) {
-  PlantStudy st{.region = region_of(model), .grid = {}, .domain = {}, .cell = 0, .rows = {}};
-  st.grid = make_grid(st.region, grid);
-  st.cell = (st.grid.phi1_max - st.grid.phi1_min) / (st.grid.n_phi1 - 1) * (st.grid.omega1_max - st.grid.omega1_min) /
-            (st.grid.n_omega1 - 1);
-  st.domain = compute_domain_for(model, base, st.region, st.grid, {});
-  for (const auto& [name, spec] : laws) {
-    StudyRow row;
-    row.law = name;
-    try {
-      const auto law = segway::make_control_law(model, spec);
-      const auto map = segway::compute_basin(model, *law, st.region, st.grid);
-      row.basin_points = map.success;
-      row.coverage_region = map.coverage();
-      row.coverage_domain = segway::domain_coverage(map, st.domain);
-    } catch (const std::domain_error& e) {
-      row.refused = true;
-      row.why = e.what();
-    }
-    st.rows.push_back(row);
-  }
-  return st;
-}
 
 /// The spring study: for each (c0, b0), the strip, the nonlinear domain and every law's basin.
 int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
@@ -896,7 +747,7 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
       p.c0 = c0;
       p.b0 = b0;
       const segway::SegwayModel model(p);
-      const auto region = region_of(model);
+      const auto region = segway::region_or_throw(model);
       // The laws compared: the paper's design at -2 and -3, pole placement tuned for this
       // plant, LQR and maxdoa with the shipped parameters.
       std::vector<std::pair<std::string, segway::ControllerSpec>> laws = {
@@ -905,8 +756,8 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         segway::ControllerSpec pole = segway::pole_placement_spec(2.0);
         double best = -1;
         segway::ControllerSpec best_spec = pole;
-        for (const auto& cand : tuning_candidates(pole)) {
-          const double cov = candidate_coverage(model, cand, region, make_grid(region, grid_options("41x41")));
+        for (const auto& cand : segway::tuning_candidates(pole)) {
+          const double cov = segway::candidate_coverage(model, cand, region, make_grid(region, grid_options("41x41")));
           if (cov > best) {
             best = cov;
             best_spec = cand;
@@ -922,8 +773,8 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         s.saturate = true;
         laws.emplace_back(law, s);
       }
-      const PlantStudy st = study_plant(model, cfg.controller, o.grid, laws);
-      for (const StudyRow& row : st.rows) {
+      const segway::PlantStudy st = segway::study_plant(model, cfg.controller, grid_of(o.grid), laws, left_out_note);
+      for (const segway::StudyRow& row : st.rows) {
         out << c0 << ',' << b0 << ',' << st.region.limit_angle * kDegPerRad << ',' << st.domain.inside_strip << ','
             << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ',' << row.basin_points << ','
             << row.coverage_region << ',' << row.coverage_domain << '\n';
@@ -990,7 +841,7 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
       s.saturate = true;
       laws.emplace_back(law, s);
     }
-    const PlantStudy st = study_plant(model, cfg.controller, o.grid, laws);
+    const segway::PlantStudy st = segway::study_plant(model, cfg.controller, grid_of(o.grid), laws, left_out_note);
     const auto& ev = st.region.unstable_eigenvalues;
     std::ostringstream evs;
     evs.precision(3);
@@ -999,7 +850,7 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
       if (ev[k].imag() != 0) evs << (ev[k].imag() > 0 ? "+" : "") << ev[k].imag() << "i";
     }
     const double region_grid_area = st.domain.inside_strip * st.cell;
-    for (const StudyRow& row : st.rows) {
+    for (const segway::StudyRow& row : st.rows) {
       out << m2 << ',' << st.region.modes << ',' << ev.back().real() << ',' << ev.back().imag() << ',';
       if (ev.size() == 2) out << ev.front().real() << ',' << ev.front().imag() << ',';
       else out << "nan,nan,";
@@ -1232,7 +1083,7 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
   ro.period = cfg.loop.period_us * 1e-6;
   ro.duration = o.duration;
   ro.basin = !o.no_basin;
-  const auto region = region_of(model);
+  const auto region = segway::region_or_throw(model);
   ro.grid = make_grid(region, o.grid);
   const auto& params = segway::default_box_parameters();
   std::fprintf(stderr, "robustness: %s on the %d corners of +-%g %% on", law_label(cfg.controller).c_str(),

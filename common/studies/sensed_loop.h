@@ -8,7 +8,7 @@
 
 #include <cstdint>
 
-#include "analysis/basin.h"
+#include "studies/basin.h"
 #include "hardware/board_model.h"
 #include "hardware/sensor_bridge.h"
 

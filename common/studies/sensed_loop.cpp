@@ -1,4 +1,4 @@
-#include "hardware/sensed_loop.h"
+#include "studies/sensed_loop.h"
 
 #include <cmath>
 #include <stdexcept>

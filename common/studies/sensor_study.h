@@ -9,8 +9,8 @@
 #include <functional>
 #include <vector>
 
-#include "analysis/basin.h"
-#include "hardware/sensed_loop.h"
+#include "studies/basin.h"
+#include "studies/sensed_loop.h"
 
 namespace segway::hw {
 

@@ -1,4 +1,4 @@
-#include "hardware/sensor_study.h"
+#include "studies/sensor_study.h"
 
 #include <atomic>
 #include <cmath>

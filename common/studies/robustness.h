@@ -9,26 +9,11 @@
 
 #include <vector>
 
-#include "analysis/basin.h"
+#include "model/parameter_box.h"
+#include "studies/basin.h"
 #include "control/control_law.h"
 
 namespace segway {
-
-/// A parameter of the box: its name as the docs print it and where it sits in SegwayParams.
-struct BoxParameter {
-  const char* name;
-  double SegwayParams::*field = nullptr;      ///< a top-level field, or
-  double MotorParams::*motor_field = nullptr;  ///< a field of the motor
-  double& of(SegwayParams& p) const { return field ? p.*field : p.motor.*motor_field; }
-};
-
-/// m2, c0, b0, c_u, c_v, m1 and the first link's length l: the seven.
-const std::vector<BoxParameter>& default_box_parameters();
-
-/// Corner `corner` of the box around `nominal`: parameter k at (1 + fraction) × its value when
-/// bit k of `corner` is set, else at (1 − fraction).
-SegwayParams box_corner(const SegwayParams& nominal, const std::vector<BoxParameter>& parameters, double fraction,
-                        int corner);
 
 struct RobustnessOptions {
   double fraction = 0.05;     ///< each parameter at (1 ± fraction) × its nominal value

@@ -1,4 +1,4 @@
-#include "analysis/basin.h"
+#include "studies/basin.h"
 
 #include <atomic>
 #include <cmath>
