@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "domains.h"
 #include "process.h"
 
 namespace segway::test {

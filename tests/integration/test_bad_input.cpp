@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dds/participant.h"
+#include "domains.h"
 #include "process.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
@@ -133,7 +134,7 @@ bool wait_for_log(const fs::path& log, const std::string& text) {
 TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
   const auto dir = work_dir("no_peer_plant");
   const std::string summary = (dir / "plant.json").string();
-  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", "226",
+  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domains::kNoPlantPeer),
                  "--duration", "5", "--match-timeout-ms", "800", "--summary", summary},
                 (dir / "plant.log").string());
   ASSERT_EQ(plant.wait(30), 1) << read_file((dir / "plant.log").string());
@@ -182,7 +183,7 @@ TEST(NoData, ARefusedConfigLeavesASummarySayingSoNotAnOldOne) {
 TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
   const auto dir = work_dir("stopped_plant");
   const std::string summary = (dir / "plant.json").string();
-  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", "226",
+  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domains::kNoPlantPeer),
                  "--duration", "5", "--summary", summary},
                 (dir / "plant.log").string());
   ASSERT_TRUE(wait_for_log(dir / "plant.log", "waiting for")) << read_file((dir / "plant.log").string());
@@ -198,10 +199,10 @@ TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
 TEST(NoData, AControllerAndASupervisorThatSawNoPlantSayNoPeer) {
   const auto dir = work_dir("no_peer_services");
   const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
-  Process controller({SEGWAY_CONTROLLER_BIN, "--config", cfg, "--domain", "227", "--summary",
+  Process controller({SEGWAY_CONTROLLER_BIN, "--config", cfg, "--domain", std::to_string(domains::kNoDataPeers), "--summary",
                       (dir / "controller.json").string()},
                      (dir / "controller.log").string());
-  Process supervisor({SEGWAY_SUPERVISOR_BIN, "--config", cfg, "--domain", "227", "--summary",
+  Process supervisor({SEGWAY_SUPERVISOR_BIN, "--config", cfg, "--domain", std::to_string(domains::kNoDataPeers), "--summary",
                       (dir / "supervisor.json").string()},
                      (dir / "supervisor.log").string());
   ASSERT_TRUE(wait_for_log(dir / "controller.log", "running on domain")) << read_file((dir / "controller.log").string());
@@ -223,7 +224,7 @@ TEST(NoData, AControllerAndASupervisorThatSawNoPlantSayNoPeer) {
 
 TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   const auto dir = work_dir("bad_commands");
-  const int domain = 61;
+  const int domain = domains::kBadCommands;
   const std::string summary = (dir / "plant.json").string();
   Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domain),
                  "--no-wait", "--duration", "2", "--summary", summary, "--events", (dir / "plant.jsonl").string(),
@@ -308,7 +309,7 @@ class LatestState : public segway::dds::CountingReaderListener {
 
 TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
   const auto dir = work_dir("stale_commands");
-  const int domain = 62;
+  const int domain = domains::kStaleCommands;
   const std::string summary = (dir / "plant.json").string();
   Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain",
                  std::to_string(domain), "--no-wait", "--duration", "3", "--summary", summary},
@@ -394,7 +395,7 @@ TEST(BadDrive, EveryRefusedSetpointArgumentIsNamedAndExitsTwo) {
     const std::string log = (dir / ("drive" + std::to_string(i++) + ".log")).string();
     const std::string summary = (dir / "drive.json").string();
     fs::remove(summary);
-    std::vector<std::string> argv{SEGWAY_DRIVE_BIN, "--config", cfg, "--domain", "229", "--summary", summary};
+    std::vector<std::string> argv{SEGWAY_DRIVE_BIN, "--config", cfg, "--domain", std::to_string(domains::kBadDrive), "--summary", summary};
     argv.insert(argv.end(), c.args.begin(), c.args.end());
     Process p(argv, log);
     EXPECT_EQ(p.wait(20), 2) << read_file(log);

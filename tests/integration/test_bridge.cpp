@@ -81,7 +81,7 @@ std::map<double, std::vector<double>> telemetry_by_time(const std::string& path)
 
 TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRecordingHoldsEveryOne) {
   require_clients();
-  BridgeRun run("bridge_clients", 206, 18206);
+  BridgeRun run("bridge_clients", domains::kBridgeClients, 18000 + domains::kBridgeClients);
   ASSERT_NO_FATAL_FAILURE(run.start_all("6", {"--record", run.loop.path("run.mcap")}));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   Process v1(node("foxglove_client.mjs", {"--url", run.url(), "--subprotocol", "foxglove.websocket.v1", "--seconds",
@@ -140,7 +140,7 @@ TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRec
 
 TEST(Bridge, TheLivePageInARealBrowserShowsThePlantsStateAndTheDrawingMoves) {
   require_clients();
-  BridgeRun run("bridge_browser", 208, 18208);
+  BridgeRun run("bridge_browser", domains::kBridgeBrowser, 18000 + domains::kBridgeBrowser);
   // The loop runs until the browser is done, so that a browser that starts slowly (a loaded
   // machine, a sanitizer build) still sees it, and it drives at 0.5 m/s, so that there is
   // motion to draw whenever the page looks (a segway at rest draws the same pixels).
@@ -188,7 +188,7 @@ long rss_kb(pid_t pid) {
 
 TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoopHolds) {
   require_clients();
-  BridgeRun run("bridge_hostile", 209, 18209);
+  BridgeRun run("bridge_hostile", domains::kBridgeHostile, 18000 + domains::kBridgeHostile);
   ASSERT_NO_FATAL_FAILURE(run.start_all("12"));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const long rss_before = rss_kb(run.bridge->pid());
@@ -230,7 +230,7 @@ TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoop
 }
 
 TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLawsDifferencesAreShown) {
-  BridgeRun run("replay", 210, 18210);
+  BridgeRun run("replay", domains::kReplay, 18000 + domains::kReplay);
   run.start_bridge({"--no-live", "--record", run.loop.path("run.mcap")});
   ASSERT_TRUE(read_file(run.loop.path("bridge.log")).find("config error") == std::string::npos);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));

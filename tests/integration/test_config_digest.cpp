@@ -18,7 +18,7 @@ using nlohmann::json;
 TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupervisor) {
   // A hot-standby pair whose primary (id 1) loaded c0 = 150 N·m/rad instead of 100: the
   // backup, on the shared model, keeps the loop.
-  Loop loop("config_digest", 142, kPair);
+  Loop loop("config_digest", domains::kConfigDigest, kPair);
   loop.start_supervisor();
   std::vector<std::string> odd = loop.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"});
   odd.insert(odd.end(), {"--set", "plant.spring.stiffness=150"});

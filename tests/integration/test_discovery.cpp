@@ -38,7 +38,7 @@ std::int64_t first_command_ns(const Loop& loop, const std::string& who) {
 
 TEST(DiscoveryServer, TheLoopRunsThroughAServerRestartAndAParticipantThatJoinedMeanwhileMatchesAfterIt) {
   ASSERT_TRUE(std::filesystem::exists(kServerBin)) << kServerBin << " (Debian package fastdds-tools)";
-  const int domain = 141, port = 11941;
+  const int domain = domains::kDiscoveryServer, port = 11800 + domains::kDiscoveryServer;
   std::vector<std::string> sets = kPair;
   Loop loop("discovery_server", domain, sets);
   loop.common.insert(loop.common.end(),

@@ -72,7 +72,7 @@ double position_of(const std::vector<double>& row) { return -kR * row[1]; }
 
 TEST(Drive, ACruiseAt1MsFromRestHoldsItsSpeedUprightAndStopsWhereTheProfilePutsIt) {
   // 0 → 1 m/s in 2 s, 6 s of cruise, 2 s to stop: 8 m. Then 4 s more to settle.
-  const DriveRun r = run_drive("drive_cruise", 171, {"--profile", "0:0,2:1.0,8:1.0,10:0", "--hold", "1"}, "16");
+  const DriveRun r = run_drive("drive_cruise", domains::kDriveCruise, {"--profile", "0:0,2:1.0,8:1.0,10:0", "--hold", "1"}, "16");
   ASSERT_TRUE(std::isfinite(r.drive_start_t)) << "the drive never started";
   ASSERT_FALSE(r.rows.empty());
   EXPECT_FALSE(r.plant["safe_stop"].get<bool>()) << r.plant.dump(2);
@@ -124,7 +124,7 @@ TEST(Drive, ACruiseAt1MsFromRestHoldsItsSpeedUprightAndStopsWhereTheProfilePutsI
 TEST(Drive, ASetpointBeyondTheEnvelopeIsClippedAndALostOneBringsAControlledStop) {
   // 3 m/s asked (beyond even the 2.4 m/s at which nothing can be held upright): the reference
   // stops at the envelope. After 5 s the drive is killed: no setpoint, a controlled stop.
-  const DriveRun r = run_drive("drive_clip_loss", 172, {"--speed", "3.0"}, "14", 5.0);
+  const DriveRun r = run_drive("drive_clip_loss", domains::kDriveClipLoss, {"--speed", "3.0"}, "14", 5.0);
   ASSERT_TRUE(std::isfinite(r.drive_start_t));
   const json& d = r.controller["drive"];
   const double limit = d["speed_limit"].get<double>(), accel = d["max_accel"].get<double>();
@@ -178,7 +178,7 @@ TEST(Drive, ASetpointBeyondTheEnvelopeIsClippedAndALostOneBringsAControlledStop)
 
 TEST(Drive, APositionSetpointIsReachedAndHeld) {
   // --position 2: the reference cruises toward it within the envelope, slows and stops on it.
-  const DriveRun r = run_drive("drive_position", 173, {"--position", "2.0", "--duration", "9"}, "12");
+  const DriveRun r = run_drive("drive_position", domains::kDrivePosition, {"--position", "2.0", "--duration", "9"}, "12");
   ASSERT_TRUE(std::isfinite(r.drive_start_t));
   const json& d = r.controller["drive"];
   double v_max = 0, x_max = 0;

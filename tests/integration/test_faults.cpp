@@ -101,7 +101,7 @@ void start_pair_and_run(Loop& loop, const std::string& duration, int run_ms) {
 }  // namespace
 
 TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
-  Loop loop("standby_kill", 81, kPair);
+  Loop loop("standby_kill", domains::kStandbyKill, kPair);
   ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "8", 4000));
   const std::int64_t killed_at = monotonic_ns();
   loop.controller->signal(SIGKILL);
@@ -145,7 +145,7 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
 }
 
 TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBackOnce) {
-  Loop loop("standby_stop", 82, kPair);
+  Loop loop("standby_stop", domains::kStandbyStop, kPair);
   ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "8", 3000));
   const std::int64_t stopped_at = monotonic_ns();
   loop.controller->signal(SIGSTOP);
@@ -205,7 +205,7 @@ std::pair<std::int64_t, double> first_command(const Loop& loop, const std::strin
 }  // namespace
 
 TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
-  Loop loop("restart_controller", 83, kPair);
+  Loop loop("restart_controller", domains::kRestartController, kPair);
   ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "6", 2500));
   const std::int64_t killed_at = monotonic_ns();
   loop.controller->signal(SIGKILL);
@@ -244,7 +244,7 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
   // suspicion is Fast DDS's shared-memory port of the killed process (deploy/sanitizers).
   GTEST_SKIP() << "known to hang in discovery under TSan (deploy/sanitizers/README.md)";
 #endif
-  Loop loop("restart_plant", 84, kNearUpright);
+  Loop loop("restart_plant", domains::kRestartPlant, kNearUpright);
   loop.start_loop("30");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(2000);
@@ -280,7 +280,7 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
   // Upright at rest (an equilibrium even at 0 V). First the loop runs on while the supervisor
   // is dead and back; then a command loss latches SAFE_STOP, the supervisor is killed and
   // restarted again, and the plant keeps the latch: a new supervisor epoch alone clears nothing.
-  Loop loop("restart_supervisor", 85, {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
+  Loop loop("restart_supervisor", domains::kRestartSupervisor, {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
                                        "simulation.initial_state.omega0=0"});
   loop.start_loop("7");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
@@ -354,9 +354,9 @@ RunStats run_udp_loop(const std::string& name, int domain, bool with_flood, std:
 }  // namespace
 
 TEST(Hostile, AGarbageFloodAt10kHzLeavesTheLoopAsItIs) {
-  const RunStats quiet = run_udp_loop("flood_baseline", 86, false);
+  const RunStats quiet = run_udp_loop("flood_baseline", domains::kFloodBaseline, false);
   std::uint64_t sent = 0;
-  const RunStats flooded = run_udp_loop("flood", 87, true, &sent);
+  const RunStats flooded = run_udp_loop("flood", domains::kFlood, true, &sent);
   std::cout << "without flood: unanswered " << quiet.unanswered_fraction << ", p99 " << quiet.p99_us
             << " us; with " << sent << " garbage commands (~" << sent / 8.0 << " /s): unanswered "
             << flooded.unanswered_fraction << ", p99 " << flooded.p99_us << " us; rejected " << flooded.rejected.dump()
@@ -379,7 +379,7 @@ TEST(Hostile, AGarbageFloodAt10kHzLeavesTheLoopAsItIs) {
 TEST(Hostile, NonFiniteAndBackwardsStatesAreRefusedAndCounted) {
   // A rogue plant: good states, then NaN ones, and a stream that jumps back in seq within one
   // plant epoch. The controller answers none of the bad ones; both count them by kind.
-  Loop loop("bad_states", 88, {});
+  Loop loop("bad_states", domains::kBadStates, {});
   loop.start_supervisor();
   loop.start_controller();
   namespace sd = segway::dds;
@@ -428,7 +428,7 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   // Without DDS Security anyone may write segway/command with a listed controller id and a
   // correct echo: the plant's rules cannot tell it from the controller, but the supervisor sees
   // each state answered twice with one controller configured, and says so (DEGRADED).
-  Loop loop("hostile_second_writer", 87, kNearUpright);
+  Loop loop("hostile_second_writer", domains::kHostileSecondWriter, kNearUpright);
   loop.start_loop("4");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(1000);

@@ -79,7 +79,7 @@ void expect_real_time_only_where_it_belongs(const Loop& loop, bool housekeeping_
 }  // namespace
 
 TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
-  Loop loop("lockstep", 71, kDemo);
+  Loop loop("lockstep", domains::kLockstep, kDemo);
   loop.start_controller();
   loop.start_plant({"--lockstep", "--duration", "3"});
   ASSERT_EQ(loop.plant->wait(120), 0) << loop.log("plant");
@@ -117,7 +117,7 @@ TEST(RealTime, WithHousekeepingNormalOnlyTheLoopsThreadsAreRealTimeAndTheLoopHol
   if (segway::test::rt_prefix().empty()) GTEST_SKIP() << "needs SCHED_FIFO (root or CAP_SYS_NICE)";
   std::vector<std::string> sets = segway::test::kNearUpright;
   sets.push_back("dds.housekeeping_normal=true");
-  Loop loop("real_time_housekeeping", 76, sets);
+  Loop loop("real_time_housekeeping", domains::kRealTimeHousekeeping, sets);
   loop.start_loop("4");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -133,7 +133,7 @@ TEST(RealTime, WithHousekeepingNormalOnlyTheLoopsThreadsAreRealTimeAndTheLoopHol
 }
 
 TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
-  Loop loop("real_time", 72, kDemo);
+  Loop loop("real_time", domains::kRealTime, kDemo);
   loop.start_loop("10");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -174,7 +174,7 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
 }
 
 TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
-  Loop loop("deadline", 73, kDemo);
+  Loop loop("deadline", domains::kDeadline, kDemo);
   loop.start_loop("10");
   // Let the loop run for 4 s, then stall the controller for 200 ms.
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
@@ -240,7 +240,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
 
 TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
-  Loop loop("safe_stop", 74, {"simulation.initial_state.phi1_deg=40",
+  Loop loop("safe_stop", domains::kSafeStop, {"simulation.initial_state.phi1_deg=40",
                               "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_loop("1.5");
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
@@ -273,7 +273,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   // Exactly upright (an equilibrium even at 0 V, so nothing falls while latched); the
   // controller stalls for 800 ms (> command_loss_safe_stop_ms = 500): SAFE_STOP latches and
   // stays latched after the controller is back, until SIGUSR1.
-  Loop loop("safe_stop_reset", 75, {"simulation.initial_state.phi1_deg=0",
+  Loop loop("safe_stop_reset", domains::kSafeStopReset, {"simulation.initial_state.phi1_deg=0",
                                     "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_loop("6");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");

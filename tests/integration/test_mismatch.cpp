@@ -56,7 +56,7 @@ TEST(Mismatch, APlantOfOtherParametersRunsTheLoopUnderTheConfigsDigest) {
                                    {"m2_80", {"plant.link2.mass=80"}},
                                    {"c0_80", {"plant.spring.stiffness=80"}},
                                    {"c0_130", {"plant.spring.stiffness=130"}}};
-  int domain = 101;
+  int domain = domains::kMismatchFirst;
   for (const auto& c : cases) {
     std::vector<std::string> extra;
     for (const auto& s : c.sets) extra.insert(extra.end(), {"--plant-set", s});
@@ -82,7 +82,7 @@ TEST(Mismatch, APlantOfOtherParametersRunsTheLoopUnderTheConfigsDigest) {
 TEST(RiderOnline, EveryRiderFrom40To120KgIsHeldByTheControllerConfiguredFor50) {
   // controller.rider.online: the controller estimates m2 from the states and the voltages the
   // plant reports applied, and schedules its law; the plant integrates the true rider.
-  int domain = 106;
+  int domain = domains::kRiderOnlineFirst;
   for (const double m2 : {40.0, 60.0, 80.0, 100.0, 120.0}) {
     char set[64];
     std::snprintf(set, sizeof set, "plant.link2.mass=%g", m2);
@@ -111,9 +111,9 @@ TEST(RiderOnline, EveryRiderFrom40To120KgIsHeldByTheControllerConfiguredFor50) {
 TEST(RiderOnline, ARiderSteppingOnMidRunIsCaughtWithoutSafeStop) {
   // 50 kg, then 80 kg from plant time 4 s (segway-plant --scenario), the controller
   // configured for 50 with the rider online; and, as the baseline, the same without it.
-  const json online = run_mismatched("rider_step_online", 111, {"--scenario", "rider:t=4,m2=80"},
+  const json online = run_mismatched("rider_step_online", domains::kRiderStepOnline, {"--scenario", "rider:t=4,m2=80"},
                                      {"controller.rider.online=true"}, "10");
-  const json fixed = run_mismatched("rider_step_fixed", 112, {"--scenario", "rider:t=4,m2=80"}, {}, "10");
+  const json fixed = run_mismatched("rider_step_fixed", domains::kRiderStepFixed, {"--scenario", "rider:t=4,m2=80"}, {}, "10");
   for (const auto& [name, r] : {std::pair{"online", online}, std::pair{"fixed", fixed}})
     std::printf("rider step 50 -> 80 kg at 4 s, %s: outcome %s, max |phi1| %.2f deg, final phi1 %.3f deg; step at %s\n",
                 name, r["plant"]["outcome"].get<std::string>().c_str(), r["plant"]["max_abs_phi1_deg"].get<double>(),
@@ -130,7 +130,7 @@ TEST(RiderOnline, ARiderSteppingOnMidRunIsCaughtWithoutSafeStop) {
 TEST(TwoModes, TheLoopConfiguredForAn80KgRiderHoldsItWithTheTwoModeLawAndTheRegionsSupervisor) {
   // Every service configured for 80 kg: the linearisation has two unstable modes, the controller
   // runs maxdoa's two-mode form and the supervisor judges the region's gauge (not a strip).
-  const json r = run_mismatched("two_modes_80", 113, {}, {"plant.link2.mass=80"});
+  const json r = run_mismatched("two_modes_80", domains::kTwoModes80, {}, {"plant.link2.mass=80"});
   const json& p = r["plant"];
   const json& s = r["supervisor"];
   std::printf("80 kg, configured: outcome %s, max |phi1| %.2f deg, final phi1 %.3f phi2 %.3f deg; supervisor region "

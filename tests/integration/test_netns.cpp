@@ -121,7 +121,7 @@ std::int64_t first_event_after(const Loop& loop, const std::string& who, const s
 
 TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
   SKIP_WITHOUT_NETNS();
-  NetLoop net("netns_loop", 130, 130, {});
+  NetLoop net("netns_loop", domains::kNetnsLoop, 130, {});
   ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
   Loop& loop = net.loop;
   net.start("8");
@@ -160,7 +160,7 @@ TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
 
 TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes) {
   SKIP_WITHOUT_NETNS();
-  NetLoop net("netns_link_down", 131, 131, kNearUpright);
+  NetLoop net("netns_link_down", domains::kNetnsLinkDown, 131, kNearUpright);
   ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
   Loop& loop = net.loop;
   net.start("6");
@@ -259,7 +259,7 @@ TEST(Netns, DiscoveryServerOnTheSupervisorsHostServesAllThree) {
   // one host by 127.0.0.1, so a service on dds.address listens on loopback too (it did not at
   // first: the supervisor then matched nothing).
   SKIP_WITHOUT_NETNS();
-  NetLoop net("netns_discovery_server", 132, 132, kNearUpright);
+  NetLoop net("netns_discovery_server", domains::kNetnsDiscoveryServer, 132, kNearUpright);
   ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
   Loop& loop = net.loop;
   const std::string server = net.hosts.addr(3) + ":11932";
@@ -291,7 +291,7 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
   SKIP_WITHOUT_NETNS();
   // Near upright: a delivery stall in the saturated Fig. 4 transient across the veth pairs
   // once let that state leave the strip (docs/deployment.md); this case is about who talks.
-  NetLoop net("netns_secure", 133, 133, secured_pace(kNearUpright), /*outsider=*/true);
+  NetLoop net("netns_secure", domains::kNetnsSecure, 133, secured_pace(kNearUpright), /*outsider=*/true);
   ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up --outsider failed";
   Loop& loop = net.loop;
   const std::string pki = make_pki(loop), rogue = make_pki(loop, "pki-rogue");

@@ -92,7 +92,7 @@ class Counter : public fdds::DataReaderListener {
 }  // namespace
 
 TEST(Ros2, AParticipantThatKnowsOnlyTheRos2NamesReceivesTheLoopsStates) {
-  const int domain = 207;
+  const int domain = domains::kRos2;
   Loop loop("ros2_names", domain, {"dds.ros2_naming=true"});
   // A participant of this host's transports (the QoS file's participant profile: UDP on
   // loopback), with nothing of the project's types: it names the topic and the type as ROS 2 does.

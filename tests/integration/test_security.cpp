@@ -74,13 +74,13 @@ std::pair<std::uint64_t, std::uint64_t> echo_attack(int domain, const sd::Networ
 }  // namespace
 
 TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) {
-  Loop plain("security_plain", 160, {});
+  Loop plain("security_plain", domains::kSecurityLoop, {});
   plain.common.insert(plain.common.end(), {"--qos-profile", "udp"});
   plain.start_loop("6");
   ASSERT_NO_FATAL_FAILURE(stop_all(plain));
   // Under a sanitizer it starts near upright, at the secured pace; the release build catches
   // Fig. 4 at 1 kHz.
-  Loop loop("security_loop", 160, secured_pace(kTimed ? std::vector<std::string>{} : kNearUpright));
+  Loop loop("security_loop", domains::kSecurityLoop, secured_pace(kTimed ? std::vector<std::string>{} : kNearUpright));
   secure(loop, make_pki(loop));
   loop.start_loop("6");
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));
@@ -140,7 +140,7 @@ void expect_outsider_changes_nothing(Loop& loop, const sd::Network& outsider, co
 }  // namespace
 
 TEST(Security, AnOutsiderWithoutACertificateSeesNothingAndNothingItWritesIsApplied) {
-  Loop loop("security_outsider", 161, secured_pace(kNearUpright));
+  Loop loop("security_outsider", domains::kSecurityOutsider, secured_pace(kNearUpright));
   expect_outsider_changes_nothing(loop, {}, "without a certificate");
 }
 
@@ -148,13 +148,13 @@ TEST(Security, AnOutsiderWithACertificateOfAnotherIdentityCaSeesNothingAndNothin
   // A complete PKI of its own (identity CA, permissions CA, governance and permissions for the
   // same domain and topics): valid on its side, so its participant is created, but its
   // certificate does not chain to the loop's identity CA, so every handshake fails.
-  Loop loop("security_other_ca", 164, secured_pace(kNearUpright));
+  Loop loop("security_other_ca", domains::kSecurityOtherCa, secured_pace(kNearUpright));
   const std::string rogue = make_pki(loop, "pki-rogue");
   expect_outsider_changes_nothing(loop, sd::Network{{}, {}, {}, rogue, "controller"}, "with another CA's certificate");
 }
 
 TEST(Security, AServiceWithAnExpiredOrForeignIdentityCertificateIsRefusedAtStartWithExit2) {
-  Loop loop("security_identity", 165, {});
+  Loop loop("security_identity", domains::kSecurityIdentity, {});
   const std::string pki = make_pki(loop), rogue = make_pki(loop, "pki-rogue");
   // Expired: re-issued by the PKI's own identity CA, same key and subject, valid in 2020 only.
   const fs::path expired = fs::path(loop.path("pki-expired-identity"));
@@ -168,7 +168,7 @@ TEST(Security, AServiceWithAnExpiredOrForeignIdentityCertificateIsRefusedAtStart
   for (const auto& [what, dir, reason] :
        {std::tuple{"expired", expired, "expired at Jan  2 00:00:00 2020 GMT"},
         std::tuple{"foreign", foreign, "is not signed by the identity CA"}}) {
-    Loop l(std::string("security_identity_") + what, 165, {});
+    Loop l(std::string("security_identity_") + what, domains::kSecurityIdentity, {});
     secure(l, dir.string());
     Process controller(l.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}), l.path("controller.log"));
     EXPECT_EQ(controller.wait(20), 2) << what << ": " << l.log("controller");
@@ -185,7 +185,7 @@ TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
   // Access control refuses a writer the permissions do not grant, locally, when it is created:
   // the controller may write segway/command only, the observer nothing at all. And what is
   // granted is created (the check is not refusing everything).
-  Loop loop("security_grants", 166, {});
+  Loop loop("security_grants", domains::kSecurityGrants, {});
   const std::string pki = make_pki(loop);
   sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
   auto can_write = [&](const std::string& identity, const std::string& topic_name) {
@@ -230,7 +230,7 @@ TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
 }
 
 TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
-  Loop loop("security_observer", 162, secured_pace(kNearUpright));
+  Loop loop("security_observer", domains::kSecurityObserver, secured_pace(kNearUpright));
   const std::string pki = make_pki(loop);
   secure(loop, pki);
   // Under a sanitizer the services (at SCHED_FIFO) run several times slower and leave this
@@ -273,7 +273,7 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
 }
 
 TEST(Security, ATamperedOrExpiredPermissionsDocumentStopsTheServiceAtStartWithExit2) {
-  Loop loop("security_permissions", 163, {});
+  Loop loop("security_permissions", domains::kSecurityPermissions, {});
   const std::string pki = make_pki(loop);
   // Tampered: one byte of the signed permissions changed (segway/state -> segway/statf).
   const fs::path tampered = fs::path(loop.path("pki-tampered"));
@@ -298,7 +298,7 @@ TEST(Security, ATamperedOrExpiredPermissionsDocumentStopsTheServiceAtStartWithEx
     ASSERT_EQ(std::system(cmd.c_str()), 0);
   }
   for (const auto& [what, dir] : {std::pair{"tampered", tampered}, std::pair{"expired", expired}}) {
-    Loop l(std::string("security_start_") + what, 163, {});
+    Loop l(std::string("security_start_") + what, domains::kSecurityPermissions, {});
     secure(l, dir.string());
     Process controller(l.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}), l.path("controller.log"));
     EXPECT_EQ(controller.wait(20), 2) << what << ": " << l.log("controller");
@@ -314,7 +314,7 @@ TEST(Security, ATamperedOrExpiredPermissionsDocumentStopsTheServiceAtStartWithEx
 // The bridge on the read-only observer identity records the secured loop: it reads every topic
 // (the observer's permissions grant it), writes none, and the recording holds the plant's run.
 TEST(Security, TheBridgeOnTheObserverIdentityRecordsTheSecuredLoop) {
-  Loop loop("security_bridge", 168, secured_pace(kNearUpright));
+  Loop loop("security_bridge", domains::kSecurityBridge, secured_pace(kNearUpright));
   secure(loop, make_pki(loop));
   std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
   a.insert(a.end(), loop.common.begin(), loop.common.end());

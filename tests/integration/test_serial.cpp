@@ -95,7 +95,7 @@ void stop_rest(SerialLoop& loop) {
 
 TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_fig4", 90);  // the shipped config: the Fig. 4 state, |u| <= 24 V
+  SerialLoop loop("serial_fig4", domains::kSerialFig4);  // the shipped config: the Fig. 4 state, |u| <= 24 V
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "8"));
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   stop_rest(loop);
@@ -129,7 +129,7 @@ TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
 
 TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_corrupt", 91);
+  SerialLoop loop("serial_corrupt", domains::kSerialCorrupt);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "6", {"--corrupt-rate", "0.01", "--seed", "7"}));
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   stop_rest(loop);
@@ -155,7 +155,7 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
 
 TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_board_killed", 92, kNearUpright);
+  SerialLoop loop("serial_board_killed", domains::kSerialBoardKilled, kNearUpright);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
   sleep_ms(2000);
   const std::int64_t killed_at = monotonic_ns();
@@ -193,7 +193,7 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
 // under the latch, the motor stayed off and the pendulum fell before the reset (the serial soak).
 TEST(Serial, ANewBoardUnderTheLatchedSafeStopStaysOnItsStandUntilTheOperatorResets) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_board_replaced", 89, kNearUpright);
+  SerialLoop loop("serial_board_replaced", domains::kSerialBoardReplaced, kNearUpright);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
   sleep_ms(1500);
   loop.board->signal(SIGKILL);
@@ -243,7 +243,7 @@ TEST(Serial, ANewBoardUnderTheLatchedSafeStopStaysOnItsStandUntilTheOperatorRese
 // see it and the loop falls, docs/controllers.md.)
 TEST(Serial, TheBoardsOwnPhysicsAndARiderSteppingOnAreHeld) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_rider_step", 114, {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
+  SerialLoop loop("serial_rider_step", domains::kSerialRiderStep, {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
                                              "simulation.initial_state.omega0=0"});
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "10", {"--plant-set", "plant.link1.mass=23", "--scenario", "rider:t=4,m2=55"}));
   const int rc = loop.plant->wait(60);
@@ -264,7 +264,7 @@ TEST(Serial, TheBoardsOwnPhysicsAndARiderSteppingOnAreHeld) {
 
 TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchronises) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_bridge_stalled", 93, kNearUpright);
+  SerialLoop loop("serial_bridge_stalled", domains::kSerialBridgeStalled, kNearUpright);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "12"));
   sleep_ms(2000);
   // 1. The bridge stalls 300 ms while balancing: the board's 20 ms watchdog turns the motor
@@ -326,7 +326,7 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
 }
 
 TEST(Serial, ABoardOfAnotherProtocolVersionIsRefusedAtTheHandshake) {
-  SerialLoop loop("serial_version", 94);
+  SerialLoop loop("serial_version", domains::kSerialVersion);
   ASSERT_TRUE(loop.start_board({"--protocol-version", "2"})) << loop.log("board-sim");
   loop.start_bridge({"--duration", "5", "--no-wait"});
   EXPECT_EQ(loop.plant->wait(20), kExitBackendFault) << loop.log("plant");
@@ -346,7 +346,7 @@ TEST(Serial, ABoardOfAnotherProtocolVersionIsRefusedAtTheHandshake) {
 }
 
 TEST(Serial, LockstepOrNoDeviceWithTheSerialBackendIsAConfigError) {
-  SerialLoop loop("serial_config", 95);
+  SerialLoop loop("serial_config", domains::kSerialConfig);
   loop.start_plant({"--lockstep", "--backend", "serial", "--device", "/dev/null"});
   EXPECT_EQ(loop.plant->wait(20), 2);
   EXPECT_NE(loop.log("plant").find("--lockstep needs plant.backend simulated"), std::string::npos) << loop.log("plant");

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "alloc_counter.h"
+#include "domains.h"
 #include "proc_tasks.h"
 #include "timed.h"
 #include "control/law_factory.h"
@@ -389,15 +390,15 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
 }
 }  // namespace
 
-TEST(ControlPath, ControllerWaitSetThreadRunsAtTheConfiguredPriorityAndCpu) { expect_law_thread_set_up("waitset", 97); }
+TEST(ControlPath, ControllerWaitSetThreadRunsAtTheConfiguredPriorityAndCpu) { expect_law_thread_set_up("waitset", domains::kLawThreadWaitSet); }
 
 TEST(ControlPath, ControllerListenerThreadIsAdoptedAtTheConfiguredPriorityAndCpu) {
-  expect_law_thread_set_up("listener", 98);
+  expect_law_thread_set_up("listener", domains::kLawThreadListener);
 }
 
-TEST(ControlPath, ControllerWaitSetThreadAllocatesNothing) { expect_control_thread_allocates_nothing("waitset", 93); }
+TEST(ControlPath, ControllerWaitSetThreadAllocatesNothing) { expect_control_thread_allocates_nothing("waitset", domains::kAllocWaitSet); }
 
-TEST(ControlPath, ControllerListenerThreadAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 96); }
+TEST(ControlPath, ControllerListenerThreadAllocatesNothing) { expect_control_thread_allocates_nothing("listener", domains::kAllocListener); }
 
 namespace {
 /// The real PlantNode (SUNDIALS backend) and ControllerNode in this process, over shared
@@ -442,16 +443,16 @@ void expect_plant_thread_allocates_nothing(bool command_thread, int domain) {
 }
 }  // namespace
 
-TEST(ControlPath, PlantLoopThreadAllocatesNothing) { expect_plant_thread_allocates_nothing(false, 94); }
+TEST(ControlPath, PlantLoopThreadAllocatesNothing) { expect_plant_thread_allocates_nothing(false, domains::kAllocPlantLoop); }
 
 // The commands reach the gate on the UDP receive thread (the command readers take no
 // data-sharing and the default family has no shared-memory transport, whose receive thread
 // allocated once per command: docs/faults.md): the command half of the control path.
-TEST(ControlPath, PlantCommandThreadAllocatesNothing) { expect_plant_thread_allocates_nothing(true, 175); }
+TEST(ControlPath, PlantCommandThreadAllocatesNothing) { expect_plant_thread_allocates_nothing(true, domains::kAllocPlantCommand); }
 
 // The rider online adds the fit and the scheduled law to every state: still nothing allocated.
-TEST(ControlPath, ControllerWithTheRiderOnlineAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 99, true); }
+TEST(ControlPath, ControllerWithTheRiderOnlineAllocatesNothing) { expect_control_thread_allocates_nothing("listener", domains::kAllocRiderOnline, true); }
 
 // Driving: setpoints arrive on the same participant (in listener dispatch possibly on the
 // thread that runs the law), and the reference moves on every state.
-TEST(ControlPath, ControllerDrivingAllocatesNothing) { expect_control_thread_allocates_nothing("listener", 174, false, true); }
+TEST(ControlPath, ControllerDrivingAllocatesNothing) { expect_control_thread_allocates_nothing("listener", domains::kAllocDriving, false, true); }

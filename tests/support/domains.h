@@ -1,0 +1,88 @@
+#pragma once
+/// @file
+/// Every DDS domain a test runs on, in one place. ctest runs cases in parallel, and two
+/// participants of one domain find each other whatever test started them: each case that
+/// starts a participant (or a loop of them) takes a domain here, and the static_assert below
+/// refuses two that overlap. The bridge cases serve on port 18000 + their domain, the
+/// discovery-server case on 11800 + its own.
+///
+/// Domains used outside C++ are reserved here too, so that a new case does not take them:
+/// deploy/package.sh's loop (the package test) 229, the soak in the suite 230
+/// (tests/integration/CMakeLists.txt), tests/scripts/test_reports.py 232 and its Cyclone
+/// baseline 182 (bench_loop.py: domain − 50). Its dds_pingpong baseline takes 132 (domain − 100),
+/// the netns discovery-server case's: that case's participants live in network namespaces of
+/// their own, where no other case's traffic reaches.
+
+#include <array>
+
+namespace segway::test::domains {
+
+// The real-time loop (test_loop.cpp).
+inline constexpr int kLockstep = 71, kRealTime = 72, kDeadline = 73, kSafeStop = 74, kSafeStopReset = 75,
+                     kRealTimeHousekeeping = 76;
+// Faults and hot standby (test_faults.cpp).
+inline constexpr int kStandbyKill = 81, kStandbyStop = 82, kRestartController = 83, kRestartPlant = 84,
+                     kRestartSupervisor = 85, kFloodBaseline = 86, kFlood = 87, kBadStates = 88,
+                     kHostileSecondWriter = 115;
+// The serial path (test_serial.cpp).
+inline constexpr int kSerialBoardReplaced = 89, kSerialFig4 = 90, kSerialCorrupt = 91, kSerialBoardKilled = 92,
+                     kSerialBridgeStalled = 93, kSerialVersion = 94, kSerialConfig = 95, kSerialRiderStep = 114;
+// The control path's threads (unit: test_control_path_dds.cpp).
+inline constexpr int kAllocListener = 96, kLawThreadWaitSet = 97, kLawThreadListener = 98, kAllocRiderOnline = 99,
+                     kAllocWaitSet = 116, kAllocPlantLoop = 117, kAllocDriving = 174, kAllocPlantCommand = 175;
+// A plant that is not the model, the rider (test_mismatch.cpp): each first of five in a row.
+inline constexpr int kMismatchFirst = 101, kRiderOnlineFirst = 106, kMismatchRuns = 5;
+inline constexpr int kRiderStepOnline = 111, kRiderStepFixed = 112, kTwoModes80 = 113;
+// Hosts in network namespaces (test_netns.cpp).
+inline constexpr int kNetnsLoop = 130, kNetnsLinkDown = 131, kNetnsDiscoveryServer = 132, kNetnsSecure = 133;
+inline constexpr int kDiscoveryServer = 141, kConfigDigest = 142;
+// DDS Security (test_security.cpp).
+inline constexpr int kSecurityLoop = 160, kSecurityOutsider = 161, kSecurityObserver = 162, kSecurityPermissions = 163,
+                     kSecurityOtherCa = 164, kSecurityIdentity = 165, kSecurityGrants = 166, kSecurityBridge = 168;
+// Driving (test_drive.cpp).
+inline constexpr int kDriveCruise = 171, kDriveClipLoss = 172, kDrivePosition = 173;
+// The bridge, replay, ROS 2 names (test_bridge.cpp, test_ros2.cpp).
+inline constexpr int kBridgeClients = 206, kRos2 = 207, kBridgeBrowser = 208, kBridgeHostile = 209, kReplay = 210;
+// Bad input (test_bad_input.cpp).
+inline constexpr int kBadCommands = 61, kStaleCommands = 62, kNoPlantPeer = 226, kNoDataPeers = 227, kBadDrive = 228;
+// Reserved: used outside C++ (see above).
+inline constexpr int kReservedPackage = 229, kReservedSoak = 230, kReservedReports = 232, kReservedReportsCyclone = 182;
+
+struct Range {
+  int first, count;
+};
+inline constexpr std::array kAll = {
+    Range{kLockstep, 1}, Range{kRealTime, 1}, Range{kDeadline, 1}, Range{kSafeStop, 1}, Range{kSafeStopReset, 1},
+    Range{kRealTimeHousekeeping, 1}, Range{kStandbyKill, 1}, Range{kStandbyStop, 1}, Range{kRestartController, 1},
+    Range{kRestartPlant, 1}, Range{kRestartSupervisor, 1}, Range{kFloodBaseline, 1}, Range{kFlood, 1},
+    Range{kBadStates, 1}, Range{kHostileSecondWriter, 1}, Range{kSerialBoardReplaced, 1}, Range{kSerialFig4, 1},
+    Range{kSerialCorrupt, 1}, Range{kSerialBoardKilled, 1}, Range{kSerialBridgeStalled, 1}, Range{kSerialVersion, 1},
+    Range{kSerialConfig, 1}, Range{kSerialRiderStep, 1}, Range{kAllocListener, 1}, Range{kLawThreadWaitSet, 1},
+    Range{kLawThreadListener, 1}, Range{kAllocRiderOnline, 1}, Range{kAllocWaitSet, 1}, Range{kAllocPlantLoop, 1},
+    Range{kAllocDriving, 1}, Range{kAllocPlantCommand, 1}, Range{kMismatchFirst, kMismatchRuns},
+    Range{kRiderOnlineFirst, kMismatchRuns}, Range{kRiderStepOnline, 1}, Range{kRiderStepFixed, 1},
+    Range{kTwoModes80, 1}, Range{kNetnsLoop, 1}, Range{kNetnsLinkDown, 1}, Range{kNetnsDiscoveryServer, 1},
+    Range{kNetnsSecure, 1}, Range{kDiscoveryServer, 1}, Range{kConfigDigest, 1}, Range{kSecurityLoop, 1},
+    Range{kSecurityOutsider, 1}, Range{kSecurityObserver, 1}, Range{kSecurityPermissions, 1},
+    Range{kSecurityOtherCa, 1}, Range{kSecurityIdentity, 1}, Range{kSecurityGrants, 1}, Range{kSecurityBridge, 1},
+    Range{kDriveCruise, 1}, Range{kDriveClipLoss, 1}, Range{kDrivePosition, 1}, Range{kBridgeClients, 1},
+    Range{kRos2, 1}, Range{kBridgeBrowser, 1}, Range{kBridgeHostile, 1}, Range{kReplay, 1}, Range{kBadCommands, 1},
+    Range{kStaleCommands, 1}, Range{kNoPlantPeer, 1}, Range{kNoDataPeers, 1}, Range{kBadDrive, 1},
+    Range{kReservedPackage, 1}, Range{kReservedSoak, 1}, Range{kReservedReports, 1}, Range{kReservedReportsCyclone, 1}};
+
+/// No two ranges overlap, and every domain is one Fast DDS can take (0-232 with the default
+/// port mapping).
+consteval bool all_distinct() {
+  for (std::size_t i = 0; i < kAll.size(); ++i) {
+    if (kAll[i].first < 0 || kAll[i].first + kAll[i].count - 1 > 232) return false;
+    for (std::size_t j = i + 1; j < kAll.size(); ++j)
+      if (kAll[i].first < kAll[j].first + kAll[j].count && kAll[j].first < kAll[i].first + kAll[i].count) return false;
+  }
+  return true;
+}
+static_assert(all_distinct(), "two test cases share a DDS domain: give one of them a free domain in domains.h");
+
+}  // namespace segway::test::domains
+
+/// The cases say domains::kX wherever their namespace is.
+namespace domains = segway::test::domains;
