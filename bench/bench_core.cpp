@@ -1,4 +1,4 @@
-// Benchmarks of the math on the control path and of the basin map. Run by deploy/bench.sh,
+// Benchmarks of the math on the control path and of the basin map. Run by tools/dev/bench.sh,
 // which reports every result as a ratio to BM_Baseline measured in the same run (the
 // machines are shared and noisy; ratios travel better than nanoseconds).
 #include <benchmark/benchmark.h>

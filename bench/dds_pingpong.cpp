@@ -3,8 +3,8 @@
 // publishes a PlantState at a fixed rate (as the plant does), the "pong" answers each with a
 // VoltageCommand echoing seq and stamp (as a controller does, from the listener), and the
 // ping measures the round trip on arrival (as the plant's command listener does).
-// deploy/bench.sh --loop runs it beside the real loop at the same rate and priority;
-// deploy/bench.sh --parts runs it once for each part of the round trip taken away or changed
+// tools/dev/bench.sh --loop runs it beside the real loop at the same rate and priority;
+// tools/dev/bench.sh --parts runs it once for each part of the round trip taken away or changed
 // (--no-deadline, --no-liveliness, --no-data-sharing, --shm-transport, --waitset, --housekeeping), and it
 // reports how often each process's threads were switched per round trip (from /proc): the
 // wake-ups a round trip costs.

@@ -1,5 +1,5 @@
 // Baseline for the loop's round trip: a raw UDP ping-pong between two processes on
-// loopback at a fixed rate, with a payload the size of a PlantState. deploy/bench.sh --loop
+// loopback at a fixed rate, with a payload the size of a PlantState. tools/dev/bench.sh --loop
 // runs it in the same session as the three-process DDS loop and reports the ratio.
 #include <arpa/inet.h>
 #include <netinet/in.h>

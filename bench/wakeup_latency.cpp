@@ -1,7 +1,7 @@
 // What the machine gives a periodic sleeper, as cyclictest measures it: the lateness of each
 // wake-up from clock_nanosleep(TIMER_ABSTIME) on CLOCK_MONOTONIC at a fixed rate. It is the
 // floor under every loop here: no process can react sooner than it is woken.
-// deploy/bench.sh --loop runs it at each rate and priority beside the loop.
+// tools/dev/bench.sh --loop runs it at each rate and priority beside the loop.
 #include <algorithm>
 #include <cstdio>
 

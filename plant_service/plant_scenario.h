@@ -13,7 +13,7 @@
 ///   push:torque=40,ms=100[,link=2]
 ///                     the same push each time the plant receives SIGUSR1 (from the period
 ///                     after it; a signal during a push starts it again): for an orchestrator
-///                     that injects faults at moments of its own (deploy/soak.sh).
+///                     that injects faults at moments of its own (tools/dev/soak.sh).
 ///
 /// Several items are joined with ';' ("rider:t=4,m2=80;push:t=6,torque=-30,ms=50"); at most one
 /// rider step and one signalled push.

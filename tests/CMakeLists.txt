@@ -1,5 +1,5 @@
 # Node.js runs the field's own clients in the tests (tests/clients: @mcap/core, Foxglove's
-# WebSocket client and CDR decoder, a browser through puppeteer-core): deploy/install-deps.sh
+# WebSocket client and CDR decoder, a browser through puppeteer-core): tools/dev/install-deps.sh
 # installs it and the npm packages. A test that needs it fails saying so when it is missing.
 find_program(SEGWAY_NODE node)
 add_subdirectory(unit)

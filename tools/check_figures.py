@@ -340,8 +340,8 @@ def check_sensors(where, rows, args, ctx):
 
 
 def check_bench(where, rows, args, ctx):
-    """Tables that deploy/bench_loop.py --markdown prints from a committed bench JSON: each row verbatim."""
-    spec = importlib.util.spec_from_file_location("bench_loop", os.path.join(ctx["root"], "deploy/bench_loop.py"))
+    """Tables that tools/dev/bench_loop.py --markdown prints from a committed bench JSON: each row verbatim."""
+    spec = importlib.util.spec_from_file_location("bench_loop", os.path.join(ctx["root"], "tools/dev/bench_loop.py"))
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     generated = set(bench.markdown(json.load(open(os.path.join(ctx["root"], args[0])))).splitlines())
@@ -382,7 +382,7 @@ def check_transient(where, rows, args, ctx):
 
 
 def check_faults(where, rows, args, ctx):
-    """The fault table against a committed faults.json (deploy/faults.sh): per fault, survived,
+    """The fault table against a committed faults.json (tools/dev/faults.sh): per fault, survived,
     recovery [ms], extra tilt [°], unanswered states ('—' where the run has null). Every row of
     the file is in the table and every row of the table is in the file."""
     path = os.path.join(ctx["root"], args[0])

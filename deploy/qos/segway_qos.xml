@@ -136,7 +136,7 @@
         <!-- No data-sharing into the command readers (the plant's, the supervisor's): in Fast
              DDS 2.9.1 a writer that laps its data-sharing pool while the reader's listener reads
              it crashes the reading process (SIGSEGV in DataSharingListener::process_new_data;
-             found by deploy/soak.sh: a 10 kHz burst flood from a second host process killed the
+             found by tools/dev/soak.sh: a 10 kHz burst flood from a second host process killed the
              plant at its 2nd flood of 2, 2 floods of 3 in the soak; with this off, 12 of 12
              survived). Commands come by UDP on loopback instead (docs/faults.md has the cost).
              The segway/command writers keep it on: a reader that does not take it is served

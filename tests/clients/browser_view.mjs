@@ -25,7 +25,7 @@ for (let i = 2; i < process.argv.length; ++i) {
   else { console.error(`browser_view: unknown argument ${a}`); process.exit(2); }
 }
 if (!fs.existsSync(args.chromium)) {
-  console.error(`browser_view: no browser at ${args.chromium} (Debian's chromium: deploy/install-deps.sh installs it)`);
+  console.error(`browser_view: no browser at ${args.chromium} (Debian's chromium: tools/dev/install-deps.sh installs it)`);
   process.exit(1);
 }
 const started = Date.now();

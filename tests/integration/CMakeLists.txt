@@ -35,7 +35,7 @@ segway_integration_test(segway_loop_tests test_loop.cpp)
 gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
 
 # A plant that differs from the controller's model (--plant-set, a rider step): real time, serial.
-# Label integration-rt-model: selected by -L integration and -L rt; deploy/test.sh leaves it out
+# Label integration-rt-model: selected by -L integration and -L rt; tools/dev/test.sh leaves it out
 # under TSan (the rider's cross-thread state is TSan-tested in ControlPath.*; these 12 runs of
 # 6-10 s are the model's, and take TSan minutes).
 segway_integration_test(segway_mismatch_tests test_mismatch.cpp test_drive.cpp)
@@ -44,7 +44,7 @@ gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt-mode
 
 # Faults with the real processes (hot standby, restarts, hostile traffic): real-time too, so
 # serial. One label, integration-rt-faults, so that -L integration, -L rt and -L faults all
-# select them (deploy/faults.sh runs -L faults and collects the fault table).
+# select them (tools/dev/faults.sh runs -L faults and collects the fault table).
 segway_integration_test(segway_fault_tests test_faults.cpp test_config_digest.cpp)
 target_link_libraries(segway_fault_tests PRIVATE segway_garbage_flood)
 gtest_discover_tests(segway_fault_tests PROPERTIES LABELS integration-rt-faults TIMEOUT 180 RUN_SERIAL TRUE
@@ -81,13 +81,13 @@ add_test(NAME Package.TheDebianPackageInstallsIntoAScratchRootAndRuns
          WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(Package.TheDebianPackageInstallsIntoAScratchRootAndRuns PROPERTIES LABELS integration-package TIMEOUT 300)
 
-# The soak (deploy/soak.sh, issue 17's short form): three minutes of the loop with hot standby
+# The soak (tools/dev/soak.sh, issue 17's short form): three minutes of the loop with hot standby
 # and a fault every ~10 s, every kind at least once; the test is its verdict (no fall, no
 # unexpected SAFE_STOP, every period accounted for, every process's RSS and fds flat). Real
-# time, so serial; label integration-rt-soak. deploy/test.sh leaves it out under the
+# time, so serial; label integration-rt-soak. tools/dev/test.sh leaves it out under the
 # sanitizers: their allocators' quarantine grows RSS by design, and the per-fault cases run there.
 add_test(NAME Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor
-         COMMAND ${PROJECT_SOURCE_DIR}/deploy/soak.sh --minutes 3 --mean-interval 10 --seed 1 --domain 230
+         COMMAND ${PROJECT_SOURCE_DIR}/tools/dev/soak.sh --minutes 3 --mean-interval 10 --seed 1 --domain 230
                  --bin ${CMAKE_BINARY_DIR} --out ${SEGWAY_TEST_OUT}/soak --log-level warn)
 set_tests_properties(Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor PROPERTIES
                      LABELS integration-rt-soak TIMEOUT 420 RUN_SERIAL TRUE)

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// What the fault tests share: the timing switch for sanitizer builds, the upright check and
-/// the fault-table row (deploy/faults.sh collects the rows into faults.json).
+/// the fault-table row (tools/dev/faults.sh collects the rows into faults.json).
 #include <gtest/gtest.h>
 
 #include <chrono>

@@ -152,8 +152,8 @@ TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
   EXPECT_EQ(j["rtt_us"]["count"], 0);
   EXPECT_TRUE(j["rtt_us"]["p50"].is_null());
 
-  // The run's summary (deploy/summarize.py, as demo.sh and launch.sh use it) says the same.
-  Process summarize({"/usr/bin/python3", SEGWAY_SOURCE_DIR "/deploy/summarize.py", dir.string()},
+  // The run's summary (tools/dev/summarize.py, as demo.sh and launch.sh use it) says the same.
+  Process summarize({"/usr/bin/python3", SEGWAY_SOURCE_DIR "/tools/dev/summarize.py", dir.string()},
                     (dir / "summarize.log").string());
   EXPECT_EQ(summarize.wait(30), 1) << "nothing to summarize is a failure: " << read_file((dir / "summarize.log").string());
   EXPECT_NE(read_file((dir / "summarize.log").string()).find("outcome: no_peer"), std::string::npos)

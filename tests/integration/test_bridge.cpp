@@ -18,11 +18,11 @@ namespace {
 
 const std::string kClients = SEGWAY_SOURCE_DIR "/tests/clients";
 
-/// The field's npm packages are installed (deploy/install-deps.sh runs npm ci there).
+/// The field's npm packages are installed (tools/dev/install-deps.sh runs npm ci there).
 void require_clients() {
-  ASSERT_TRUE(fs::exists(SEGWAY_NODE_BIN)) << "Node.js was not found when configuring: install it (deploy/install-deps.sh)";
+  ASSERT_TRUE(fs::exists(SEGWAY_NODE_BIN)) << "Node.js was not found when configuring: install it (tools/dev/install-deps.sh)";
   ASSERT_TRUE(fs::exists(kClients + "/node_modules/@foxglove/ws-protocol"))
-      << "the client tests need the npm packages: npm ci --prefix tests/clients (deploy/install-deps.sh does it)";
+      << "the client tests need the npm packages: npm ci --prefix tests/clients (tools/dev/install-deps.sh does it)";
 }
 
 std::vector<std::string> node(const std::string& script, std::vector<std::string> args) {

@@ -1,7 +1,7 @@
 // Faults a deployment meets, with the real processes: a hot-standby pair losing its primary
 // (SIGKILL, SIGSTOP), restarts of each process, and a flood of garbage commands. Each case
 // prints one fault-table row and, when SEGWAY_FAULTS_OUT names a folder, appends it to
-// faults.jsonl there (deploy/faults.sh collects them into faults.json).
+// faults.jsonl there (tools/dev/faults.sh collects them into faults.json).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -241,8 +241,8 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
 #if defined(__SANITIZE_THREAD__)
   // Under ThreadSanitizer a plant restarted right after a SIGKILL sometimes finds no peer
   // within 30 s (the release and ASan builds: ~265 ms, every run). Not understood yet; the
-  // suspicion is Fast DDS's shared-memory port of the killed process (deploy/sanitizers).
-  GTEST_SKIP() << "known to hang in discovery under TSan (deploy/sanitizers/README.md)";
+  // suspicion is Fast DDS's shared-memory port of the killed process (tools/dev/sanitizers).
+  GTEST_SKIP() << "known to hang in discovery under TSan (tools/dev/sanitizers/README.md)";
 #endif
   Loop loop("restart_plant", domains::kRestartPlant, kNearUpright);
   loop.start_loop("30");

@@ -17,9 +17,9 @@ using nlohmann::json;
 // then end a service with a report from inside Debian's uninstrumented Fast DDS 2.9.1 that the
 // suppressions do not catch (exit 66): seen in 2 of 3 runs of a case, never in the ASan or
 // release builds. They run there; the board/bridge code itself is TSan-tested in
-// SerialBackend.* and BoardSim.* (deploy/sanitizers/README.md).
+// SerialBackend.* and BoardSim.* (tools/dev/sanitizers/README.md).
 #if defined(__SANITIZE_THREAD__)
-#define SKIP_UNDER_TSAN() GTEST_SKIP() << "Fast DDS-internal TSan reports with three services and the emulator (deploy/sanitizers/README.md)"
+#define SKIP_UNDER_TSAN() GTEST_SKIP() << "Fast DDS-internal TSan reports with three services and the emulator (tools/dev/sanitizers/README.md)"
 #else
 #define SKIP_UNDER_TSAN() (void)0
 #endif

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The run reports (deploy/bench_loop.py, deploy/summarize.py) claim nothing of a loop that did
+"""The run reports (tools/dev/bench_loop.py, tools/dev/summarize.py) claim nothing of a loop that did
 not run: a bench run whose plant never started gets no row and is listed in failed_runs; a
 figure that was not measured prints as '-', not 0; a summary of a failed service is read
 without a crash. The services' summaries here are what segway-plant writes for such a run
@@ -22,7 +22,7 @@ def check(cond, what):
         print(f"FAIL: {what}")
 
 
-spec = importlib.util.spec_from_file_location("bench_loop", os.path.join(ROOT, "deploy/bench_loop.py"))
+spec = importlib.util.spec_from_file_location("bench_loop", os.path.join(ROOT, "tools/dev/bench_loop.py"))
 bench = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(bench)
 
@@ -78,7 +78,7 @@ with tempfile.TemporaryDirectory() as tmp:
     os.makedirs(run)
     for name, j in (("plant", no_peer_plant), ("controller", no_peer_ctl), ("supervisor", no_peer_sup)):
         json.dump(j, open(os.path.join(run, name + ".json"), "w"))
-    out = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "deploy/summarize.py"), run], capture_output=True, text=True)
+    out = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tools/dev/summarize.py"), run], capture_output=True, text=True)
     check(out.returncode == 1, f"summarize.py exited {out.returncode} for a loop that did not run: {out.stdout}{out.stderr}")
     check("outcome: no_peer" in out.stdout, f"summarize.py did not say the outcome: {out.stdout}")
     s = json.load(open(os.path.join(run, "summary.json")))
@@ -94,7 +94,7 @@ with tempfile.TemporaryDirectory() as tmp:
     json.dump(ran, open(os.path.join(run, "plant.json"), "w"))
     json.dump(dict(common, process="controller", outcome="error", exit_code=1, reason="DDS entities refused"),
               open(os.path.join(run, "controller.json"), "w"))
-    out = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "deploy/summarize.py"), run], capture_output=True, text=True)
+    out = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tools/dev/summarize.py"), run], capture_output=True, text=True)
     check(out.returncode == 0, f"summarize.py failed on a failed controller's summary: {out.stderr}")
     check("outcome: fell" in out.stdout and "stabilized: NO" in out.stdout and "controller: error" in out.stdout,
           f"summarize.py hid how the run ended: {out.stdout}")

@@ -86,7 +86,7 @@ add_test(NAME DocsFiguresCheckRefusesAWrongFigure
 set_tests_properties(DocsFiguresCheckRefusesAWrongFigure PROPERTIES LABELS unit-pure
                      PASS_REGULAR_EXPRESSION "docs/faults.md:[0-9]+: a table of numbers with no marker[^\n]*\nREADME.md:[0-9]+: [^\n]*docs say 0.970, the source says 0.9568")
 
-# The run reports (deploy/bench_loop.py, deploy/summarize.py) claim nothing of a loop that did
+# The run reports (tools/dev/bench_loop.py, tools/dev/summarize.py) claim nothing of a loop that did
 # not run, and print '-' for a figure nobody measured.
 add_test(NAME ReportsClaimNothingOfARunThatDidNotRun
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/test_reports.py ${PROJECT_SOURCE_DIR})

@@ -1,4 +1,4 @@
-// segway-flood: a hostile participant for fault runs (deploy/soak.sh). Writes garbage to
+// segway-flood: a hostile participant for fault runs (tools/dev/soak.sh). Writes garbage to
 // segway/command at a given rate for a given time: NaN, 1e9 V, wrong echoes and an unlisted
 // controller id. The plant must reject every one of them and the loop go on as it was.
 #include <cmath>

@@ -5,9 +5,9 @@
 # a CPU hog. Writes OUT/soak.json (every fault, per-minute resources of every process, the
 # totals of every period) and OUT/soak.png, prints the table and a verdict; exit 0 when it held.
 #
-#   deploy/soak.sh --minutes M [--faults random|none] [--seed N] [--rate HZ] [--out DIR]
+#   tools/dev/soak.sh --minutes M [--faults random|none] [--seed N] [--rate HZ] [--out DIR]
 #                  [--mean-interval S] [--kinds a,b,...] [--domain N] [--bin BUILD_DIR]
 #
-# Needs a built tree (deploy/build.sh). --help lists every option and the fault kinds.
+# Needs a built tree (tools/dev/build.sh). --help lists every option and the fault kinds.
 set -euo pipefail
 exec /usr/bin/python3 "$(dirname "$0")/soak.py" "$@"

@@ -4,7 +4,7 @@ the same rate, priority and payload: a raw UDP ping-pong (bench/udp_pingpong) an
 DDS ping-pong with the loop's types and QoS (bench/dds_pingpong). Writes DIR/bench.json
 (schema in docs/performance.md), DIR/bench_loop.png, and prints a table.
 
-Called by deploy/bench.sh --loop; see --help."""
+Called by tools/dev/bench.sh --loop; see --help."""
 import argparse
 import json
 import os
@@ -15,7 +15,7 @@ import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BUILD = os.path.join(ROOT, "build")
 PLANT_STATE_BYTES = 120  # the serialized PlantState (CDR), the UDP baseline's payload
 
@@ -81,7 +81,7 @@ def cyclone_baseline(hz, seconds, rt, domain):
     includes matching, left out), max the largest; p99.9 is not printed by ddsperf."""
     exe = shutil.which("ddsperf")
     if not exe:
-        log("  ddsperf not installed (deploy/install-deps.sh installs cyclonedds-tools): no Cyclone baseline")
+        log("  ddsperf not installed (tools/dev/install-deps.sh installs cyclonedds-tools): no Cyclone baseline")
         return None
     env = dict(os.environ, CYCLONEDDS_URI="<General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
                                           "</General>")
@@ -235,7 +235,7 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets, observe=False):
     }
 
 
-# The parts of the bare round trip, each run on its own (deploy/bench.sh --parts): name, QoS
+# The parts of the bare round trip, each run on its own (tools/dev/bench.sh --parts): name, QoS
 # family, dds_pingpong's flags.
 PARTS = [
     ("loop QoS (default family)", "default", []),
@@ -474,7 +474,7 @@ def main():
         if shutil.which("stress-ng"):
             plan.append(("stress_other_core", 1000, rt, a.qos_profile, [], True))
         else:
-            log("bench_loop: stress-ng not installed (deploy/install-deps.sh installs it); no stress variant")
+            log("bench_loop: stress-ng not installed (tools/dev/install-deps.sh installs it); no stress variant")
     for name, hz, prio, profile, sets, stress in plan:
         u, d, cy, lp = one_rate(hz, prio, profile, sets, stress, name, observe=name == "bridge_view_record")
         if lp:

@@ -3,7 +3,7 @@
 # job: the plant, the controller and the supervisor as three processes over Fast DDS on a
 # private domain, from the paper's Fig. 4 state with the voltage bound |u| <= u0 in force.
 #
-#   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
+#   tools/dev/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
 #                  [--security [--pki DIR]] [--drive "t:v,t:v,..."] [--view [--view-port P]] [--no-record]
@@ -25,9 +25,9 @@
 # --view serves the loop live while it runs: open http://127.0.0.1:8765/ in a browser (the
 # segway drawn to scale, rolling plots, the supervisor's mode), or ws://127.0.0.1:8765 in
 # Foxglove or Lichtblick. Every run records OUT/run.mcap (all topics; --no-record skips it).
-# --figures also regenerates the paper's figures into docs/figures (deploy/figures.sh).
+# --figures also regenerates the paper's figures into docs/figures (tools/dev/figures.sh).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+. "$(dirname "$0")/lib.sh"
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
 plant=simulated board_args="" hosts=local profile_given=0 security=0 pki="" drive="" duration_given=0
 observe=()
@@ -58,7 +58,7 @@ case "$hosts" in
   local) ;;
   netns)
     [ "$profile_given" = 1 ] || profile=udp
-    if [ "$(id -u)" != 0 ]; then echo "demo.sh: --hosts netns needs root (network namespaces)" >&2; exit 1; fi
+    segway_need_netns demo.sh
     ;;
   *) echo "demo.sh: unknown --hosts '$hosts' (local, netns)" >&2; exit 2 ;;
 esac
@@ -66,8 +66,7 @@ if [ "$security" = 1 ]; then
   [ "$profile_given" = 1 ] || profile=udp
   [ "$profile" = default ] && { echo "demo.sh: --security needs a UDP-only family (udp): shared memory is not protected" >&2; exit 2; }
 fi
-deploy/install-deps.sh
-deploy/build.sh
+segway_prepare
 A=build/tools/segway_analysis/segway-analysis
 
 echo "== the linear analysis at the paper's values"
@@ -85,20 +84,12 @@ if [ -n "$drive" ]; then
   sets+=(--set simulation.initial_state.phi1_deg=0 --set simulation.initial_state.phi2_deg=0
          --set simulation.initial_state.omega0=0)
   last=${drive##*,}
-  [ "$duration_given" = 1 ] || duration=$(/usr/bin/python3 -c "print(float('${last%%:*}') + 4)")
+  [ "$duration_given" = 1 ] || duration=$(awk -v t="${last%%:*}" 'BEGIN { print t + 4 }')
   launch_drive=(--drive "$drive")
 fi
 lin=$(mktemp)
 $A linearize --json "${sets[@]}" >"$lin"
-note=$(/usr/bin/python3 - "$lin" <<'PY'
-import json, sys
-j = json.load(open(sys.argv[1]))
-print(f"  one unstable eigenvalue lambda1 = {j['lambda1']:.4f} 1/s; controllability strip |e.q| < {j['strip_bound']:.4f};"
-      f" limit angle phi1_0 = {j['limit_angle_deg']:.2f} deg (c0 -> inf: {j['stiff_limit']['limit_angle_deg']:.2f} deg)",
-      file=sys.stderr)
-print("controller: " + j["controller"]["description"] + ".")
-PY
-)
+note=$(/usr/bin/python3 tools/dev/report.py demo-note "$lin")
 rm -f "$lin"
 case "$plant" in
   simulated)
@@ -116,7 +107,7 @@ if [ -n "$drive" ]; then
 else
   echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
 fi
-fastdds shm clean >/dev/null 2>&1 || true
+segway_shm_clean
 rc=0
 if [ "$security" = 1 ]; then
   mkdir -p "$out"
@@ -131,14 +122,9 @@ if [ "$security" = 1 ]; then
 fi
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
   --plant "$plant" --board-args "$board_args" --hosts "$hosts" "${launch_drive[@]}" "${observe[@]}" -- "${sets[@]}" || rc=$?
-/usr/bin/python3 deploy/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
+/usr/bin/python3 tools/dev/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
 if [ "$security" = 1 ]; then
-  /usr/bin/python3 - "$out/plain/plant.json" "$out/plant.json" <<'PY'
-import json, sys
-p, s = (json.load(open(f))["rtt_us"] for f in sys.argv[1:3])
-print(f"  round trip, the same run: plain UDP p50 {p['p50']:.0f} us, p99 {p['p99']:.0f} us;"
-      f" DDS Security (AES-GCM, signed and encrypted) p50 {s['p50']:.0f} us, p99 {s['p99']:.0f} us")
-PY
+  /usr/bin/python3 tools/dev/report.py security-rtt "$out/plain/plant.json" "$out/plant.json"
 fi
-if [ "$figures" = 1 ]; then deploy/figures.sh docs/figures; fi
+if [ "$figures" = 1 ]; then tools/dev/figures.sh docs/figures; fi
 exit "$rc"

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Configures (once) and builds. Used by demo.sh and test.sh.
-#   deploy/build.sh          Release into build/
-#   deploy/build.sh asan     AddressSanitizer + UndefinedBehaviorSanitizer into build-asan/
-#   deploy/build.sh tsan     ThreadSanitizer into build-tsan/
+#   tools/dev/build.sh          Release into build/
+#   tools/dev/build.sh asan     AddressSanitizer + UndefinedBehaviorSanitizer into build-asan/
+#   tools/dev/build.sh tsan     ThreadSanitizer into build-tsan/
 # The sanitizer builds are -O1 (fast enough for the 1 kHz loop, quick to compile) and skip
 # the benchmarks.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 kind=${1:-release}
 # A compiler cache when there is one; paths relative to the source tree, so a fresh clone
 # elsewhere on the same machine hits the cache too.

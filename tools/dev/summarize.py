@@ -10,7 +10,7 @@ import subprocess
 import sys
 
 here = os.path.dirname(os.path.abspath(__file__))
-plot = os.path.join(here, "..", "tools", "segway_analysis", "plot_figures.py")
+plot = os.path.join(here, "..", "segway_analysis", "plot_figures.py")
 
 
 def load(path):

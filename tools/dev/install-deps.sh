@@ -15,8 +15,8 @@ packages=(
   libgtest-dev libgmock-dev                 # tests
   libbenchmark-dev                          # benchmarks
   python3-matplotlib                        # PNG figures
-  stress-ng                                 # the loaded-machine case of deploy/bench.sh --loop
-  cyclonedds-tools                          # ddsperf: the other DDS's round trip, a baseline of deploy/bench.sh
+  stress-ng                                 # the loaded-machine case of tools/dev/bench.sh --loop
+  cyclonedds-tools                          # ddsperf: the other DDS's round trip, a baseline of tools/dev/bench.sh
   iproute2                                  # deploy/hosts.sh: network-namespace hosts
   openssl libssl-dev                        # deploy/security/make-pki.sh; the PKI checks of common/dds
   libboost-dev                              # Boost.Beast: segway-bridge's HTTP and WebSocket server
@@ -44,7 +44,7 @@ fi
 
 # The npm packages of the client tests, exactly as the committed lock file pins them; again
 # only when the lock changed since the last install.
-clients="$(cd "$(dirname "$0")/.." && pwd)/tests/clients"
+clients="$(cd "$(dirname "$0")/../.." && pwd)/tests/clients"
 stamp="$clients/node_modules/.segway-lock.sha256"
 want=$(sha256sum "$clients/package-lock.json" | cut -d' ' -f1)
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then

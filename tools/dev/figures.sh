@@ -2,28 +2,19 @@
 # Reproduces the paper's figures with segway-analysis: Fig. 2 (strip and basin), Fig. 3
 # (limit angle against c0), Fig. 4 (transient), the nonlinear domain, the spring study and
 # the basin through the board's sensors, into OUT (default docs/figures), and prints the key numbers.
-#   deploy/figures.sh [OUT] [--quick]   (--quick: skip the spring study and run the sensor
+#   tools/dev/figures.sh [OUT] [--quick]   (--quick: skip the spring study and run the sensor
 #                                        sweep CI-sized into sensors_basin_quick.*, ~25 min on 2 cores)
 set -euo pipefail
-cd "$(dirname "$0")/.."
+. "$(dirname "$0")/lib.sh"
 out=docs/figures quick=0
 for a in "$@"; do case "$a" in --quick) quick=1 ;; *) out=$a ;; esac; done
 mkdir -p "$out"
-deploy/build.sh >/dev/null
+tools/dev/build.sh >/dev/null
 A=build/tools/segway_analysis/segway-analysis
 
 echo "== linear analysis at the paper's values (c0 = 100, b0 = 5, c_v = 4, u0 = 24 V)"
 $A linearize --json > "$out/linearize.json"
-/usr/bin/python3 - "$out/linearize.json" <<'PY'
-import json, sys
-j = json.load(open(sys.argv[1]))
-ev = ", ".join(f"{e['re']:.4g}{'+' if e['im'] >= 0 else '-'}{abs(e['im']):.3g}i" if e['im'] else f"{e['re']:.4g}" for e in j["eigenvalues"])
-print(f"eigenvalues of A6: {ev}")
-print(f"unstable: {j['unstable_count']}, lambda1 = {j['lambda1']:.4f} 1/s, beta = {j['beta']:.5f}")
-print(f"strip |e.q| < {j['strip_bound']:.4f}; limit angle phi1_0 = {j['limit_angle_deg']:.3f} deg, omega1_0 = {j['limit_rate']:.4f} rad/s")
-print(f"c0 -> inf asymptote: {j['stiff_limit']['limit_angle_deg']:.3f} deg; rigid pendulum tilt limit {j['rigid_pendulum']['tilt_limit_deg']:.3f} deg")
-print("shipped law:", j["controller"]["description"])
-PY
+/usr/bin/python3 tools/dev/report.py linearize "$out/linearize.json"
 
 echo "== Fig. 3: limit angle against c0 (100..500) for b0 = 5, 15, 25"
 $A limit-angle --c0 100:500:10 --b0 5,15,25 --csv "$out/fig3_limit_angle.csv" --plot "$out/fig3_limit_angle.png"

@@ -1,19 +1,19 @@
 #!/usr/bin/env bash
 # Runs the benchmarks and reports each as a ratio to BM_Baseline of the same run.
-#   deploy/bench.sh [OUT_DIR]
-#   deploy/bench.sh --loop [--rates 100,1000,2000,5000,10000] [--seconds N] [--rt-priority P]
+#   tools/dev/bench.sh [OUT_DIR]
+#   tools/dev/bench.sh --loop [--rates 100,1000,2000,5000,10000] [--seconds N] [--rt-priority P]
 #                   [--qos-profile default|udp] [--variants LIST] [--out DIR]
-#   deploy/bench.sh --parts [--rates 1000] [--seconds N] [--rounds R] [--rt-priority P] [--out DIR]
+#   tools/dev/bench.sh --parts [--rates 1000] [--seconds N] [--rounds R] [--rt-priority P] [--out DIR]
 # --loop also runs the real plant, controller and supervisor at each rate, and in the same
 # run at the same rate, priority and payload three baselines: a raw UDP ping-pong, a bare
 # Fast DDS ping-pong with the loop's types and QoS, and Cyclone DDS's ddsperf ping-pong
-# (deploy/bench_loop.py; docs/performance.md).
+# (tools/dev/bench_loop.py; docs/performance.md).
 # --parts takes the bare Fast DDS round trip apart instead: each part (deadline, liveliness,
 # data-sharing, transport, WaitSet) left out or changed on its own, R rounds, beside raw UDP and
 # Cyclone; OUT/parts.json and a table.
 # Google Benchmark's output: OUT/gbench.json; the loop's: OUT/bench.json and OUT/bench_loop.png.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+. "$(dirname "$0")/lib.sh"
 loop=0 parts=0 out="" loop_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -31,28 +31,13 @@ done
 [ "$loop" = 0 ] || [ "$parts" = 0 ] || { echo "bench.sh: --loop and --parts are two runs: one at a time" >&2; exit 2; }
 out=${out:-runs/bench-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
-deploy/install-deps.sh >/dev/null
-deploy/build.sh >/dev/null
+segway_prepare --quiet
 if [ "$parts" = 1 ]; then
-  exec /usr/bin/python3 deploy/bench_loop.py --out "$out" "${loop_args[@]}"
+  exec /usr/bin/python3 tools/dev/bench_loop.py --out "$out" "${loop_args[@]}"
 fi
 build/bench/segway_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true \
   --benchmark_format=json --benchmark_out="$out/gbench.json" --benchmark_out_format=json >/dev/null
-/usr/bin/python3 - "$out/gbench.json" <<'PY'
-import json, sys
-j = json.load(open(sys.argv[1]))
-rows = {b["run_name"]: b for b in j["benchmarks"] if b.get("aggregate_name") == "median"}
-unit = {"ns": 1, "us": 1e3, "ms": 1e6}
-ns = {k: b["real_time"] * unit[b["time_unit"]] for k, b in rows.items()}
-base = ns["BM_Baseline"]
-def human(v):
-    return f"{v:.1f} ns" if v < 1e4 else (f"{v / 1e3:.1f} us" if v < 1e7 else f"{v / 1e6:.1f} ms")
-print(f"{'benchmark':44s} {'median':>12s} {'x baseline':>14s}")
-for k, v in ns.items():
-    print(f"{k:44s} {human(v):>12s} {v / base:14.1f}")
-print(f"(baseline: 6x6 matrix-vector product, {base:.1f} ns on this machine now; host: {j['context']['host_name']},"
-      f" {j['context']['num_cpus']} cpus)")
-PY
+/usr/bin/python3 tools/dev/report.py gbench "$out/gbench.json"
 if [ "$loop" = 1 ]; then
-  /usr/bin/python3 deploy/bench_loop.py --out "$out" "${loop_args[@]}"
+  /usr/bin/python3 tools/dev/bench_loop.py --out "$out" "${loop_args[@]}"
 fi

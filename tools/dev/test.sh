@@ -2,19 +2,18 @@
 # README command 2: install what is missing, build, run every test (unit, integration, the
 # real-time loop and the fault cases).
 #
-#   deploy/test.sh [--sanitizers] [ctest arguments ...]
+#   tools/dev/test.sh [--sanitizers] [ctest arguments ...]
 #
 # --sanitizers (what CI runs) then builds build-asan/ (AddressSanitizer + UndefinedBehavior-
 # Sanitizer) and build-tsan/ (ThreadSanitizer) and runs the unit and integration tests in
-# each; suppressions and the reasons for them: deploy/sanitizers/ and docs/faults.md.
+# each; suppressions and the reasons for them: tools/dev/sanitizers/ and docs/faults.md.
 # The default run takes ~5 minutes on 2 cores from a warm build; with --sanitizers the first
 # run on a machine compiles twice more (~30-40 minutes, a compiler cache makes later ones fast).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+. "$(dirname "$0")/lib.sh"
 sanitizers=0
 if [ "${1:-}" = "--sanitizers" ]; then sanitizers=1; shift; fi
-deploy/install-deps.sh
-deploy/build.sh
+segway_prepare
 
 # Runs ctest in build dir $1 with the rest as its arguments. The real-time cases (labels
 # integration-rt*, integration-netns) measure this machine as well as the code, and a shared
@@ -30,35 +29,35 @@ run_ctest() {
   timed=$(cd "$dir" && ctest -N -L 'integration-rt|integration-netns' | sed -n 's/^ *Test *#[0-9]*: //p')
   while IFS=: read -r _ name; do
     if ! grep -qxF "$name" <<<"$timed"; then
-      echo "deploy/test.sh: $name failed and is not a timing case: no retry" >&2
+      echo "tools/dev/test.sh: $name failed and is not a timing case: no retry" >&2
       return 1
     fi
   done <"$failed"
-  echo "deploy/test.sh: RETRY (timing cases, once, on their own):" >&2
+  echo "tools/dev/test.sh: RETRY (timing cases, once, on their own):" >&2
   sed 's/^[0-9]*:/  /' "$failed" >&2
-  fastdds shm clean >/dev/null 2>&1 || true
+  segway_shm_clean
   (cd "$dir" && ctest --output-on-failure --rerun-failed)
 }
 
 # Stale Fast DDS shared-memory segments from killed processes would confuse discovery.
-fastdds shm clean >/dev/null 2>&1 || true
+segway_shm_clean
 run_ctest build "$@"
 [ "$sanitizers" = 1 ] || exit 0
 
-san=$(pwd)/deploy/sanitizers
+san=$(pwd)/tools/dev/sanitizers
 for kind in asan tsan; do
   echo "== the tests under ${kind}"
-  deploy/build.sh "$kind"
-  fastdds shm clean >/dev/null 2>&1 || true
+  tools/dev/build.sh "$kind"
+  segway_shm_clean
   (
-    # new_delete_type_mismatch=0: Fast DDS 2.9.1 itself (see deploy/sanitizers/README.md).
+    # new_delete_type_mismatch=0: Fast DDS 2.9.1 itself (see tools/dev/sanitizers/README.md).
     export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:new_delete_type_mismatch=0:suppressions=$san/asan.supp"
     export LSAN_OPTIONS="suppressions=$san/lsan.supp:print_suppressions=0"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$san/ubsan.supp"
     export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$san/tsan.supp"
     # Both leave out the soak (its RSS target is the release build's: a sanitizer's quarantine
     # grows the heap by design); TSan the model cases too (label integration-rt-model,
-    # deploy/sanitizers/README.md).
+    # tools/dev/sanitizers/README.md).
     exclude=(-LE integration-rt-soak)
     [ "$kind" = tsan ] && exclude=(-LE 'integration-rt-model|integration-rt-soak')
     run_ctest "build-$kind" -L "unit|integration" "${exclude[@]}" "$@"

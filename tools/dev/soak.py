@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """The soak: the loop with hot standby for M minutes, random faults on top of it, every
-service's resources sampled, every period accounted for. Run it as deploy/soak.sh (--help)."""
+service's resources sampled, every period accounted for. Run it as tools/dev/soak.sh (--help)."""
 import argparse
 import csv
 import json
@@ -13,7 +13,7 @@ import sys
 import time
 
 here = os.path.dirname(os.path.abspath(__file__))
-root = os.path.dirname(here)
+root = os.path.dirname(os.path.dirname(here))
 sys.path.insert(0, here)
 from summarize import load  # noqa: E402  (a summary file, or None when absent or not JSON)
 
@@ -138,14 +138,14 @@ class Service:
 
 def parse():
     ap = argparse.ArgumentParser(
-        prog="deploy/soak.sh",
+        prog="tools/dev/soak.sh",
         description="The soak: the three services with hot standby (two controllers) for M minutes and, with "
         "--faults random, a fault at random intervals (seeded) from the fault table. Writes OUT/soak.json "
         "(every fault with its time, recovery and extra tilt; per minute each service's RSS, fds, threads and "
         "CPU; the totals of every period), OUT/soak.png and prints a verdict; exit 0 when it holds.",
         epilog="Fault kinds: " + "; ".join(f"{k}: {v[0]}" for k, v in KINDS.items()) +
         ". Targets: no fall and no unexpected SAFE_STOP; every period accounted for; after the first minute each "
-        "process's RSS and fd count grow <= 2% with no monotone trend. Needs a built tree (deploy/build.sh).")
+        "process's RSS and fd count grow <= 2% with no monotone trend. Needs a built tree (tools/dev/build.sh).")
     ap.add_argument("--minutes", type=float, required=True, help="how long [min]")
     ap.add_argument("--faults", choices=["random", "none"], default="random")
     ap.add_argument("--seed", type=int, default=1, help="seed of the fault schedule")
@@ -184,7 +184,7 @@ def parse():
     for exe in ("plant_service/segway-plant", "controller_service/segway-controller", "supervisor/segway-supervisor",
                 "tools/segway_flood/segway-flood") + (("tools/segway_board_sim/segway-board-sim",) if a.plant == "serial" else ()):
         if not os.access(os.path.join(a.bin, exe), os.X_OK):
-            ap.error(f"{os.path.join(a.bin, exe)} is missing: build first (deploy/build.sh) or give --bin")
+            ap.error(f"{os.path.join(a.bin, exe)} is missing: build first (tools/dev/build.sh) or give --bin")
     if a.rt_priority is None:
         a.rt_priority = 10 if os.geteuid() == 0 else 0
     a.out = os.path.abspath(a.out or os.path.join(root, "runs", time.strftime("soak-%Y%m%d-%H%M%S")))
@@ -230,7 +230,7 @@ class Soak:
                 f"loop.command_timeout_us={max(3000, 3 * period_us)}",
                 "simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
                 "simulation.initial_state.omega0=0"]
-        cmd = [os.path.join(here, "launch.sh"), "start", a.out, "--standby", "--domain", str(a.domain),
+        cmd = [os.path.join(root, "deploy", "launch.sh"), "start", a.out, "--standby", "--domain", str(a.domain),
                "--bin", a.bin, "--rt-priority", str(a.rt_priority), "--duration", "0",
                "--hosts", a.hosts, "--plant", a.plant,
                # the soak restarts and accounts for the loop's own processes: no bridge beside them
@@ -303,7 +303,7 @@ class Soak:
             rec["summary"] = os.path.basename(f + ".json")
             self.later(p["flood_s"] + 1.0, lambda: self.end(rec))
         elif kind == "link_down":
-            net = subprocess.run([os.path.join(here, "hosts.sh"), "ns", "ctl"], capture_output=True, text=True)
+            net = subprocess.run([os.path.join(root, "deploy", "hosts.sh"), "ns", "ctl"], capture_output=True, text=True)
             bridge = net.stdout.strip().rsplit("-", 1)[0] + "-net"
             subprocess.run(["ip", "-n", bridge, "link", "set", "ctl", "down"], check=True)
             rec["duration_s"] = 0.2
