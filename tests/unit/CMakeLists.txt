@@ -14,8 +14,9 @@ target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::stu
                       yaml-cpp GTest::gtest_main)
 target_compile_definitions(segway_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(segway_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
-# Labels say what a test needs (README.md, "Tests"): unit-pure (the CPU only), unit-dds (Fast
-# DDS inside the test process), unit-pty (a pseudo-terminal); unit-pure-slow the pure studies
+# Folders and labels say what a test needs (README.md, "Tests"): here unit-pure (the CPU only);
+# tests/dds unit-dds (Fast DDS inside the test process), tests/pty unit-pty and integration-pty
+# (a pseudo-terminal), tests/integration the real executables; unit-pure-slow the pure studies
 # that take tens of seconds. `ctest -L pure -LE slow` runs in seconds anywhere; `-L unit` is all.
 # (One label each: gtest_discover_tests cannot pass a list of labels through in CMake 3.25.)
 gtest_discover_tests(segway_unit_tests TEST_FILTER "-Robustness.*:Envelope.*"
@@ -49,20 +50,14 @@ endforeach()
 
 if(SEGWAY_BUILD_DDS)
   # The services' pure parts (the gate, the latch, the monitor, the simulated backend, the
-  # runtime's config search and outcomes), the DDS side of the control path, and the serial
-  # backend over a pty: one executable each, with the same allocation counter.
+  # runtime's config search and outcomes), with the same allocation counter. Their DDS side is
+  # in tests/dds, the serial backend over a pty in tests/pty.
   add_executable(segway_service_unit_tests test_safety_monitor.cpp test_command_gate.cpp test_safe_stop_latch.cpp
                                            test_simulated_plant.cpp test_service.cpp)
-  add_executable(segway_control_path_tests test_control_path_dds.cpp)
-  add_executable(segway_serial_backend_tests test_serial_backend.cpp)
-  foreach(t segway_service_unit_tests segway_control_path_tests segway_serial_backend_tests)
-    target_link_libraries(${t} PRIVATE segway_alloc_counter segway_controller_node segway_supervisor_node
-                          segway_plant_node util GTest::gtest_main)
-    target_compile_definitions(${t} PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  endforeach()
+  target_link_libraries(segway_service_unit_tests PRIVATE segway_alloc_counter segway_controller_node
+                        segway_supervisor_node segway_plant_node util GTest::gtest_main)
+  target_compile_definitions(segway_service_unit_tests PRIVATE SEGWAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(segway_service_unit_tests PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(segway_control_path_tests PROPERTIES LABELS unit-dds DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(segway_serial_backend_tests PROPERTIES LABELS unit-pty DISCOVERY_TIMEOUT 60)
 endif()
 
 # The systemd units hold on several hosts (deploy/systemd/README.md).
