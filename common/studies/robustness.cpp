@@ -17,7 +17,6 @@ namespace segway {
 
 CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw& law, const RobustnessOptions& o,
                                    const ControllabilityRegion& grid_region) {
-  constexpr double kDeg = 180.0 / std::numbers::pi;
   CornerResult r;
   r.plant = params;
   const SegwayModel plant(params);
@@ -40,9 +39,9 @@ CornerResult study_plant_under_law(const SegwayParams& params, const ControlLaw&
   const Vector6& xf = sim.state();
   r.solver_failure = st != StepStatus::kOk;
   r.fell = fell;
-  r.final_phi1_deg = xf[kPhi1] * kDeg;
-  r.final_phi2_deg = xf[kPhi2] * kDeg;
-  r.max_abs_phi1_deg = max_phi1 * kDeg;
+  r.final_phi1_deg = xf[kPhi1] * kDegPerRad;
+  r.final_phi2_deg = xf[kPhi2] * kDegPerRad;
+  r.max_abs_phi1_deg = max_phi1 * kDegPerRad;
   r.upright = !fell && !r.solver_failure && std::abs(r.final_phi1_deg) < o.upright_deg &&
               std::abs(r.final_phi2_deg) < o.upright_deg;
 

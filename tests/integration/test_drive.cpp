@@ -11,14 +11,15 @@
 #include "fault_support.h"
 #include "timed.h"
 #include "loop_fixture.h"
+#include "model/segway_model.h"
 
 using namespace segway::test;
 using nlohmann::json;
+using segway::kDegPerRad;
 
 namespace {
 
 constexpr double kR = 0.2;  // the paper's wheel radius [m]: x_O = −R·φ0, v = −R·ω0
-constexpr double kDegPerRad = 180.0 / M_PI;
 const std::vector<std::string> kUpright = {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
                                            "simulation.initial_state.omega0=0"};
 

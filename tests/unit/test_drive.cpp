@@ -14,7 +14,6 @@
 using namespace segway;
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
 }
 
 TEST(SteadyMotion, TheVoltageCancelsTheBackEmfAndTheMotionIsAnExactSolution) {
@@ -68,13 +67,13 @@ TEST(SteadyMotion, TheStripSeenFromAMovingSegwayIsAsymmetricAsTheBoundsMinusTheB
     dev[kPhi1] = 0.1;
     EXPECT_DOUBLE_EQ(ca.region->seen_from(s).margin(dev), strip.margin(s.state() + dev));
   }
-  EXPECT_NEAR(sided_limit_angles(ca.region->seen_from(steady_motion(p, 1.0))).narrow() / kDeg, 16.41, 0.01);
-  EXPECT_NEAR(sided_limit_angles(ca.region->seen_from(steady_motion(p, 2.0))).narrow() / kDeg, 4.69, 0.01);
+  EXPECT_NEAR(sided_limit_angles(ca.region->seen_from(steady_motion(p, 1.0))).narrow() / kRadPerDeg, 16.41, 0.01);
+  EXPECT_NEAR(sided_limit_angles(ca.region->seen_from(steady_motion(p, 2.0))).narrow() / kRadPerDeg, 4.69, 0.01);
   // At and beyond 2.4 m/s the steady motion itself is outside: nothing is held.
   EXPECT_EQ(sided_limit_angles(ca.region->seen_from(steady_motion(p, 2.5))).narrow(), 0.0);
   // The envelope: 0.8 × the speed where the narrow side is 10°: 0.8 · 2.4 · (1 − 10/28.13).
   const double limit = drive_speed_limit(*ca.region, p, DriveSpec{});
-  EXPECT_NEAR(limit, 0.8 * 2.4 * (1 - 10 * kDeg / strip.limit_angle), 1e-6);
+  EXPECT_NEAR(limit, 0.8 * 2.4 * (1 - 10 * kRadPerDeg / strip.limit_angle), 1e-6);
 }
 
 TEST(SteadyMotion, TwoUnstableModesNarrowWithSpeedToo) {
@@ -110,9 +109,9 @@ TEST(SteadyMotion, TheSupervisorsEnvelopeJudgesTheMovingStateNotItsDeviation) {
   const SidedLimitAngles sides = sided_limit_angles(analyze_controllability(m).region->seen_from(s));
   const double wide_sign = sides.positive > sides.negative ? 1.0 : -1.0;
   Vector6 wide = s.state();
-  wide[kPhi1] = wide_sign * 35 * kDeg;
+  wide[kPhi1] = wide_sign * 35 * kRadPerDeg;
   Vector6 narrow = s.state();
-  narrow[kPhi1] = -wide_sign * 20 * kDeg;
+  narrow[kPhi1] = -wide_sign * 20 * kRadPerDeg;
   EXPECT_LT(strip.margin(wide), 1.0);
   EXPECT_GT(strip.margin(Vector6(wide - s.state())), 1.0) << "the deviation alone would read beyond the strip";
   EXPECT_GT(strip.margin(narrow), 1.0);

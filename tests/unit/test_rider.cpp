@@ -18,7 +18,6 @@
 using namespace segway;
 
 namespace {
-constexpr double kDeg = 3.14159265358979323846 / 180.0;  // degrees to radians
 constexpr double kPeriod = 1e-3;
 
 SegwayParams rider(double m2) {
@@ -49,7 +48,7 @@ LoopRun run_loop(double truth, bool online, double seconds = 10.0, double step_t
   Simulator sim(plant, {}), sim_after(plant_after, {});
   Simulator* s = &sim;
   Vector6 x0 = Vector6::Zero();
-  x0[kPhi1] = 5.0 * kDeg;
+  x0[kPhi1] = 5.0 * kRadPerDeg;
   sim.reset(0.0, x0);
   LoopRun r;
   const long steps = std::lround(seconds / kPeriod);
@@ -75,7 +74,7 @@ LoopRun run_loop(double truth, bool online, double seconds = 10.0, double step_t
       est.update(x, x1, u, kPeriod);
       scheduled.set_rider(est.estimate());
     }
-    r.max_phi1_deg = std::max(r.max_phi1_deg, std::abs(x1[kPhi1]) / kDeg);
+    r.max_phi1_deg = std::max(r.max_phi1_deg, std::abs(x1[kPhi1]) / kRadPerDeg);
     if (std::abs(x1[kPhi1]) > 1.4 || std::abs(x1[kPhi2]) > 1.4) {
       r.fell = true;
       return r;
@@ -85,8 +84,8 @@ LoopRun run_loop(double truth, bool online, double seconds = 10.0, double step_t
     if (!within) r.first_within_5pct_s = NAN;
     if (std::abs(t - (since + 5.0)) < 0.5 * kPeriod) r.estimate_at_5s = est.estimate();
   }
-  r.final_phi1_deg = s->state()[kPhi1] / kDeg;
-  r.final_phi2_deg = s->state()[kPhi2] / kDeg;
+  r.final_phi1_deg = s->state()[kPhi1] / kRadPerDeg;
+  r.final_phi2_deg = s->state()[kPhi2] / kRadPerDeg;
   r.final_estimate = est.estimate();
   return r;
 }
