@@ -561,6 +561,17 @@ segway::Progress progress_line(std::string what, std::string unit = "points") {
   };
 }
 
+/// A basin or domain map as CSV, one row per grid point: phi1_deg, omega1, inside_strip, and
+/// whether the point succeeds (under the heading `outcome`); closes the sink.
+void write_grid_csv(CsvOut& sink, const std::vector<segway::BasinPoint>& points, const char* outcome) {
+  std::ostream& out = sink.stream();
+  out << "phi1_deg,omega1,inside_strip," << outcome << "\n";
+  for (const auto& p : points)
+    out << p.phi1 * kDegPerRad << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
+        << int(p.result == segway::BasinResult::kSuccess) << '\n';
+  sink.close();
+}
+
 /// A finishing law of the domain search that cannot be designed for the plant, named on stderr.
 void left_out_note(const std::string& law, const std::string& why) {
   std::fprintf(stderr, "domain: finishing law %s left out: %s\n", law.c_str(), why.c_str());
@@ -587,12 +598,7 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   const segway::BasinGrid g = make_grid(rest, d);  // the window at rest holds the region at every speed
   const auto map = segway::compute_basin(model, *law, region, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
   CsvOut sink(d.csv, d.png);
-  std::ostream& out = sink.stream();
-  out << "phi1_deg,omega1,inside_strip,success\n";
-  for (const auto& p : map.points)
-    out << p.phi1 * kDegPerRad << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
-        << int(p.result == segway::BasinResult::kSuccess) << '\n';
-  sink.close();
+  write_grid_csv(sink, map.points, "success");
   std::printf("law: %s\n", segway::describe_law(design, cfg.controller).c_str());
   if (region.modes == 1)
     std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n",
@@ -643,12 +649,7 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
     std::printf("about the steady motion at %.4g m/s (u* = %.4f V): deviations from it\n", motion.speed,
                 motion.bias_voltage);
   CsvOut sink(d.csv, d.png);
-  std::ostream& out = sink.stream();
-  out << "phi1_deg,omega1,inside_strip,recoverable\n";
-  for (const auto& p : map.points)
-    out << p.phi1 * kDegPerRad << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
-        << int(p.result == segway::BasinResult::kSuccess) << '\n';
-  sink.close();
+  write_grid_csv(sink, map.points, "recoverable");
   const double cell = (g.phi1_max - g.phi1_min) / (g.n_phi1 - 1) * (g.omega1_max - g.omega1_min) / (g.n_omega1 - 1);
   std::printf("%s (%d unstable mode%s): phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f "
               "rad^2/s on the grid)\n",
