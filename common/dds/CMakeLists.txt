@@ -1,5 +1,5 @@
 # segway_dds: RAII owner of Fast DDS entities, QoS from XML profiles, counting listeners.
-add_library(segway_dds participant.cpp)
+add_library(segway_dds participant.cpp network.cpp)
 add_library(segway::dds ALIAS segway_dds)
 target_include_directories(segway_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 # OpenSSL: the PKI is checked before Fast DDS sees it, so that a bad document is refused with
