@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 add_executable(segway_bench bench_core.cpp)
-target_link_libraries(segway_bench PRIVATE segway::studies benchmark::benchmark)
+target_link_libraries(segway_bench PRIVATE segway::studies segway::mcap benchmark::benchmark)
 
 add_executable(udp_pingpong udp_pingpong.cpp)
 target_link_libraries(udp_pingpong PRIVATE segway::rt segway::timing CLI11::CLI11)

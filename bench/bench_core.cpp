@@ -3,8 +3,17 @@
 // machines are shared and noisy; ratios travel better than nanoseconds).
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
 #include "studies/basin.h"
 #include "control/law_factory.h"
+#include "mcap/mcap.h"
 #include "model/paper_scenarios.h"
 #include "sim/simulator.h"
 
@@ -117,3 +126,47 @@ static void BM_BasinMap101x101(benchmark::State& state) {
 BENCHMARK(BM_BasinMap101x101)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
 
 BENCHMARK_MAIN();
+
+// The recorder's writer (common/mcap, as segway-bridge --record runs it): one PlantState-sized
+// message (164 B: the 4-byte CDR header and the fields of idl/segway.idl's PlantState, a
+// counter and a slowly moving state) into a zstd-chunked, indexed file in /tmp; the chunk
+// compression and the file writes amortised over the messages. Its file size per message is
+// reported as bytes_per_message.
+static void BM_McapWriteState(benchmark::State& state) {
+  const std::string path = "/tmp/segway_bench_" + std::to_string(::getpid()) + ".mcap";
+  std::uint64_t messages = 0, bytes = 0;
+  {
+    mcap::Writer w(path);
+    w.add_schema({1, "segway::msg::PlantState", "omgidl", "module segway { module msg { struct PlantState { double sim_time; }; }; };"});
+    w.add_channel({1, 1, "segway/state", "cdr", {}});
+    std::array<std::uint8_t, 164> cdr{0, 1, 0, 0};
+    auto put = [&](std::size_t at, auto v) { std::memcpy(cdr.data() + at, &v, sizeof v); };
+    put(4, std::uint64_t{0x1234abcd5678ef01ull});  // plant_epoch
+    put(156, std::uint64_t{0x0badc0ffee0ddf00ull});  // config_digest
+    std::uint64_t seq = 0;
+    for (auto _ : state) {
+      ++seq;
+      const double t = double(seq) * 1e-3;
+      put(12, seq);
+      put(20, std::int64_t(1'000'000'000'000 + seq * 1'000'000));
+      put(28, t);
+      for (int i = 0; i < 3; ++i) {
+        put(36 + 8 * std::size_t(i), 0.1 * std::sin(t + i));
+        put(84 + 8 * std::size_t(i), 0.1 * std::cos(t + i));
+      }
+      put(132, 2.0 * std::sin(3 * t));
+      put(140, std::int64_t(120'000 + (seq * 7919) % 40'000));  // round_trip_ns
+      put(148, std::uint32_t{0});
+      put(152, std::uint32_t{1});
+      const std::uint64_t stamp = 1'000'000'000'000 + seq * 1'000'000;
+      w.write(1, std::uint32_t(seq), stamp + 150'000, stamp, cdr.data(), cdr.size());
+    }
+    w.close();
+    messages = w.messages();
+    bytes = w.bytes_written();
+  }
+  std::remove(path.c_str());
+  state.SetItemsProcessed(state.iterations());
+  state.counters["bytes_per_message"] = messages ? double(bytes) / double(messages) : 0;
+}
+BENCHMARK(BM_McapWriteState)->MinTime(1.0);

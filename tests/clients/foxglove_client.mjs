@@ -5,7 +5,9 @@
 // with the plant's own telemetry.
 //
 //   node foxglove_client.mjs --url ws://127.0.0.1:8765 [--subprotocol foxglove.sdk.v1]
-//        [--seconds 3] [--out FILE] [--expect-topic segway/state ...]
+//        [--seconds 3] [--out FILE] [--expect-topic segway/state ...] [--unsubscribe-after S]
+// --unsubscribe-after S unsubscribes from every channel but the state's at S seconds: from
+// 0.5 s later nothing may arrive on those subscriptions, and the states must go on.
 // Exit 0: every check held; 1: a check failed (printed); 2: bad arguments.
 import fs from "node:fs";
 import WebSocket from "ws";
@@ -15,7 +17,8 @@ import { MessageReader } from "@foxglove/omgidl-serialization";
 
 const { FoxgloveClient } = wsProtocol;
 
-const args = { url: "", subprotocol: FoxgloveClient.SUPPORTED_SUBPROTOCOL, seconds: 3, out: "", expect: [] };
+const args = { url: "", subprotocol: FoxgloveClient.SUPPORTED_SUBPROTOCOL, seconds: 3, out: "", expect: [],
+               unsubscribeAfter: 0 };
 for (let i = 2; i < process.argv.length; ++i) {
   const a = process.argv[i], v = process.argv[i + 1];
   if (a === "--url") { args.url = v; ++i; }
@@ -23,6 +26,7 @@ for (let i = 2; i < process.argv.length; ++i) {
   else if (a === "--seconds") { args.seconds = Number(v); ++i; }
   else if (a === "--out") { args.out = v; ++i; }
   else if (a === "--expect-topic") { args.expect.push(v); ++i; }
+  else if (a === "--unsubscribe-after") { args.unsubscribeAfter = Number(v); ++i; }
   else { console.error(`foxglove_client: unknown argument ${a}`); process.exit(2); }
 }
 if (!args.url) { console.error("foxglove_client: --url is required"); process.exit(2); }
@@ -38,6 +42,9 @@ const channels = new Map();  // channel id -> {topic, schemaName, reader, count}
 const subscriptions = new Map();  // subscription id -> channel id
 const decoded = { state: [], command: [], safety: [] };
 let timeFrames = 0, lastTime = 0n, timeWentBack = false, opened = false;
+// Unsubscribed: subscription id -> {topic, at (ms), late (messages from 0.5 s after)}.
+const unsubscribed = new Map();
+let statesAfterUnsubscribe = 0;
 
 client.on("open", () => { opened = true; });
 client.on("error", (e) => failures.push(`client error: ${e?.message ?? e}`));
@@ -64,6 +71,11 @@ client.on("advertise", (list) => {
   }
 });
 client.on("message", ({ subscriptionId, timestamp, data }) => {
+  const gone = unsubscribed.get(subscriptionId);
+  if (gone) {
+    if (Date.now() - gone.at > 500) ++gone.late;
+    return;
+  }
   const id = subscriptions.get(subscriptionId);
   const ch = channels.get(id);
   if (!ch) { failures.push(`a message for subscription ${subscriptionId}, which this client never made`); return; }
@@ -76,6 +88,7 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
     return;
   }
   const t = Number(timestamp);
+  if (unsubscribed.size && /segway\/state$/.test(ch.topic)) ++statesAfterUnsubscribe;
   if (/segway\/state$/.test(ch.topic))
     decoded.state.push({ receive_ns: t, seq: Number(m.seq), sim_time: m.sim_time, phi: Array.from(m.phi),
                          omega: Array.from(m.omega), applied_voltage: m.applied_voltage, status_flags: m.status_flags,
@@ -87,8 +100,22 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
                           reason: Buffer.from(Array.from(m.reason)).toString("latin1").replace(/\0.*$/s, "") });
 });
 
+if (args.unsubscribeAfter > 0)
+  setTimeout(() => {
+    for (const [sub, id] of subscriptions) {
+      const topic = channels.get(id).topic;
+      if (/segway\/state$/.test(topic)) continue;
+      client.unsubscribe(sub);
+      unsubscribed.set(sub, { topic, at: Date.now(), late: 0 });
+    }
+    check(unsubscribed.size > 0, "nothing to unsubscribe from");
+  }, args.unsubscribeAfter * 1000);
+
 setTimeout(() => {
   check(opened, "the connection never opened");
+  for (const u of unsubscribed.values())
+    check(u.late === 0, `${u.late} messages on ${u.topic} more than 0.5 s after unsubscribing from it`);
+  if (args.unsubscribeAfter > 0) check(statesAfterUnsubscribe > 0, "no state after the other channels' unsubscribe");
   check(ws.protocol === args.subprotocol, `the server answered subprotocol "${ws.protocol}", not "${args.subprotocol}"`);
   check(serverInfo !== null, "no serverInfo");
   if (serverInfo) check(serverInfo.capabilities.includes("time"), "serverInfo has no time capability");
@@ -102,6 +129,8 @@ setTimeout(() => {
   const summary = {
     subprotocol: ws.protocol, server: serverInfo?.name, metadata: serverInfo?.metadata,
     capabilities: serverInfo?.capabilities, time_frames: timeFrames,
+    unsubscribed: [...unsubscribed.values()].map((u) => ({ topic: u.topic, late: u.late })),
+    states_after_unsubscribe: statesAfterUnsubscribe,
     channels: [...channels.entries()].map(([id, c]) => ({ id, topic: c.topic, schemaName: c.schemaName, messages: c.count })),
     failures,
   };

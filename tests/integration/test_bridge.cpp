@@ -89,7 +89,8 @@ TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRec
                                           "--expect-topic", "segway/command", "--expect-topic", "segway/safety"}),
              run.loop.path("v1.log"));
   Process sdk(node("foxglove_client.mjs", {"--url", run.url(), "--subprotocol", "foxglove.sdk.v1", "--seconds", "3",
-                                           "--out", run.loop.path("sdk.json"), "--expect-topic", "segway/state"}),
+                                           "--out", run.loop.path("sdk.json"), "--expect-topic", "segway/state",
+                                           "--unsubscribe-after", "1.5"}),
               run.loop.path("sdk.log"));
   EXPECT_EQ(v1.wait(30), 0) << read_file(run.loop.path("v1.log"));
   EXPECT_EQ(sdk.wait(30), 0) << read_file(run.loop.path("sdk.log"));
@@ -130,6 +131,14 @@ TEST(Bridge, FoxgloveClientsOfEitherSubprotocolDecodeThePlantsOwnStatesAndTheRec
     EXPECT_GE(pr["states"].get<std::uint64_t>() + 300, published) << "the bridge joined late or lost states";
   }
   EXPECT_GE(b["live"]["clients"].get<int>(), 2);
+  // The sdk client unsubscribed from the command, safety and setpoint channels after 1.5 s: the
+  // bridge counted the three, and nothing came on them afterwards (the client checks that, and
+  // that the states went on).
+  EXPECT_EQ(b["live"]["unsubscriptions"].get<int>(), 3) << b["live"];
+  const auto sdk_out = nlohmann::json::parse(read_file(run.loop.path("sdk.json")));
+  ASSERT_EQ(sdk_out["unsubscribed"].size(), 3u) << sdk_out["unsubscribed"];
+  for (const auto& u : sdk_out["unsubscribed"]) EXPECT_EQ(u["late"], 0) << u;
+  EXPECT_GT(sdk_out["states_after_unsubscribe"].get<int>(), kTimed ? 100 : 0);
   EXPECT_EQ(b["record"]["dropped"], 0);
   EXPECT_EQ(b["record"]["error"], "");
   Process check(node("mcap_check.mjs", {run.loop.path("run.mcap"), "--expect-topic",

@@ -339,3 +339,54 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
               published, s["commands_applied"].get<int>(), s["rtt_us"]["p50"].get<double>(), out_rx, out_tx,
               spy_s["states_seen"].get<int>(), rogue_s["commands_sent"].get<int>());
 }
+
+TEST(Netns, ABrowserOnAnotherHostUsesTheLivePageOfABridgeBoundToThatHostsAddress) {
+  SKIP_WITHOUT_NETNS();
+  ASSERT_TRUE(fs::exists(SEGWAY_NODE_BIN)) << "Node.js was not found when configuring (tools/dev/install-deps.sh)";
+  const std::string clients = SEGWAY_SOURCE_DIR "/tests/clients";
+  ASSERT_TRUE(fs::exists(clients + "/node_modules/puppeteer-core")) << "npm ci --prefix tests/clients first";
+  // The viewer's machine is a fourth host (out, .4): the bridge runs on the supervisor's host
+  // and binds that host's address, as an operator who wants the page seen elsewhere must.
+  NetLoop net("netns_bridge", domains::kNetnsBridge, 134, kNearUpright, /*outsider=*/true);
+  ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up --outsider failed";
+  Loop& loop = net.loop;
+  const int port = 18000 + domains::kNetnsBridge;
+  const std::string page = "http://" + net.hosts.addr(3) + ":" + std::to_string(port) + "/";
+  std::vector<std::string> b{SEGWAY_BRIDGE_BIN};
+  b.insert(b.end(), loop.common.begin(), loop.common.end());
+  b.insert(b.end(), {"--bind", net.hosts.addr(3), "--port", std::to_string(port), "--events", loop.path("bridge.jsonl"),
+                     "--summary", loop.path("bridge.json")});
+  Process bridge(net.in("sup", 3, b), loop.path("bridge.log"));
+  bool serving = false;
+  for (int i = 0; i < 1000 && !serving; ++i) {
+    serving = read_file(loop.path("bridge.jsonl")).find("\"serving\"") != std::string::npos;
+    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(serving) << loop.log("bridge");
+  net.start("0");
+  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  // Driving, so that the drawing moves whenever the page looks.
+  Process drive(net.in("ctl", 2, loop.args(SEGWAY_DRIVE_BIN, "drive", {"--speed", "0.5"})), loop.path("drive.log"));
+  const int sampling_s = kTimed ? 60 : 200;
+  Process browser({"/usr/sbin/ip", "netns", "exec", net.hosts.ns("out"), SEGWAY_NODE_BIN, clients + "/browser_view.mjs",
+                   "--url", page, "--seconds", "3", "--max-seconds", std::to_string(sampling_s), "--out",
+                   loop.path("browser.json")},
+                  loop.path("browser.log"));
+  const int rc = browser.wait(sampling_s + 60);
+  if (rc == -1) browser.signal(SIGKILL);
+  EXPECT_EQ(rc, 0) << read_file(loop.path("browser.log"));
+  drive.stop();
+  EXPECT_EQ(loop.plant->stop(), 0) << loop.log("plant");
+  loop.controller->stop();
+  loop.supervisor->stop();
+  EXPECT_EQ(bridge.stop(), 0) << loop.log("bridge");
+  const auto j = loop.summary("bridge");
+  EXPECT_EQ(j["live"]["address"], net.hosts.addr(3)) << j["live"];
+  EXPECT_GE(j["live"]["pages_served"].get<int>(), 1) << j["live"];
+  EXPECT_GE(j["live"]["clients"].get<int>(), 1) << j["live"];
+  // The page's traffic crossed the wire to the viewer's host: its port on the bridge sent it
+  // the page and the states (a WebSocket at ~3 kHz of frames for seconds, not a few bytes).
+  const long long to_viewer = net.hosts.tx_bytes("out");
+  std::cout << "bridge port out: " << to_viewer << " bytes sent to the viewer's host\n";
+  EXPECT_GT(to_viewer, 200000);
+}

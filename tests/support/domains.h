@@ -3,7 +3,8 @@
 /// Every DDS domain a test runs on, in one place. ctest runs cases in parallel, and two
 /// participants of one domain find each other whatever test started them: each case that
 /// starts a participant (or a loop of them) takes a domain here, and the static_assert below
-/// refuses two that overlap. The bridge cases serve on port 18000 + their domain, the
+/// refuses two that overlap. The bridge cases serve on port 18000 + their domain (the netns one
+/// too), the
 /// discovery-server case on 11800 + its own.
 ///
 /// Domains used outside C++ are reserved here too, so that a new case does not take them:
@@ -34,7 +35,8 @@ inline constexpr int kAllocListener = 96, kLawThreadWaitSet = 97, kLawThreadList
 inline constexpr int kMismatchFirst = 101, kRiderOnlineFirst = 106, kMismatchRuns = 5;
 inline constexpr int kRiderStepOnline = 111, kRiderStepFixed = 112, kTwoModes80 = 113;
 // Hosts in network namespaces (test_netns.cpp).
-inline constexpr int kNetnsLoop = 130, kNetnsLinkDown = 131, kNetnsDiscoveryServer = 132, kNetnsSecure = 133;
+inline constexpr int kNetnsLoop = 130, kNetnsLinkDown = 131, kNetnsDiscoveryServer = 132, kNetnsSecure = 133,
+                     kNetnsBridge = 134;
 inline constexpr int kDiscoveryServer = 141, kConfigDigest = 142;
 // DDS Security (test_security.cpp).
 inline constexpr int kSecurityLoop = 160, kSecurityOutsider = 161, kSecurityObserver = 162, kSecurityPermissions = 163,
@@ -62,7 +64,7 @@ inline constexpr std::array kAll = {
     Range{kAllocDriving, 1}, Range{kAllocPlantCommand, 1}, Range{kMismatchFirst, kMismatchRuns},
     Range{kRiderOnlineFirst, kMismatchRuns}, Range{kRiderStepOnline, 1}, Range{kRiderStepFixed, 1},
     Range{kTwoModes80, 1}, Range{kNetnsLoop, 1}, Range{kNetnsLinkDown, 1}, Range{kNetnsDiscoveryServer, 1},
-    Range{kNetnsSecure, 1}, Range{kDiscoveryServer, 1}, Range{kConfigDigest, 1}, Range{kSecurityLoop, 1},
+    Range{kNetnsSecure, 1}, Range{kNetnsBridge, 1}, Range{kDiscoveryServer, 1}, Range{kConfigDigest, 1}, Range{kSecurityLoop, 1},
     Range{kSecurityOutsider, 1}, Range{kSecurityObserver, 1}, Range{kSecurityPermissions, 1},
     Range{kSecurityOtherCa, 1}, Range{kSecurityIdentity, 1}, Range{kSecurityGrants, 1}, Range{kSecurityBridge, 1},
     Range{kDriveCruise, 1}, Range{kDriveClipLoss, 1}, Range{kDrivePosition, 1}, Range{kBridgeClients, 1},
