@@ -38,7 +38,6 @@ struct BoardOptions {
   int protocol_version = kProtocolVersion;
   std::uint64_t seed = 1;
   bool free_run = false;  ///< integrate from start-up, not from the first enabled command
-  double duration = 0;
   std::optional<plant::RiderStep> rider;  ///< --scenario rider:t=,m2= (t: the board's physics time)
 };
 

@@ -65,9 +65,10 @@ CLI::Validator non_negative() {
       "NUMBER >= 0");
 }
 
-/// The board's options and where its slave's symlink goes.
+/// The board's options, where its slave's symlink goes and how long it runs.
 struct SimOptions : BoardOptions {
   std::string link;
+  double duration = 0;  ///< [s]; 0: until SIGINT/SIGTERM
 };
 
 /// The pseudo-terminal: master side owned here, the slave's path for the host.
