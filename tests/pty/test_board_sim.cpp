@@ -228,7 +228,9 @@ TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   EXPECT_EQ(std::get<Fault>(fault->msg).code, static_cast<std::uint8_t>(FaultCode::kWatchdog));
   const double after_ms = double(t_fault - t_hello) * 1e-6;
   EXPECT_GE(after_ms, 50.0) << "not before the watchdog's 50 ms";
-  if (segway::test::kTimed) EXPECT_LE(after_ms, 150.0);
+  if (segway::test::kTimed) {
+    EXPECT_LE(after_ms, 150.0);
+  }
   auto sensor = h.wait_for(MsgType::kSensor, 1.0);
   ASSERT_TRUE(sensor);
   EXPECT_TRUE(std::get<SensorFrame>(sensor->msg).status & kStatusWatchdogTripped);
