@@ -4,8 +4,7 @@
 /// participants of one domain find each other whatever test started them: each case that
 /// starts a participant (or a loop of them) takes a domain here, and the static_assert below
 /// refuses two that overlap. The bridge cases serve on port 18000 + their domain (the netns one
-/// too), the
-/// discovery-server case on 11800 + its own.
+/// too), the discovery-server case on 11800 + its own.
 ///
 /// Domains used outside C++ are reserved here too, so that a new case does not take them:
 /// deploy/package.sh's loop (the package test) 229, the soak in the suite 230
