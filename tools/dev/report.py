@@ -44,6 +44,12 @@ def linearize(path):
 
 def demo_note(path):
     j = json.load(open(path))
+    if j.get("lambda1") is None:  # two unstable modes: the null-controllable region, no strip
+        ev = ", ".join(f"{e['re']:.4f}" for e in j["eigenvalues"] if e["re"] > 1e-9)
+        print(f"  {j['unstable_count']} unstable eigenvalues ({ev} 1/s): the two-mode null-controllable region; "
+              f"limit angle phi1_0 = {j['limit_angle_deg']:.2f} deg", file=sys.stderr)
+        print("controller: " + j["controller"]["description"] + ".")
+        return
     print(f"  one unstable eigenvalue lambda1 = {j['lambda1']:.4f} 1/s; controllability strip |e.q| < {j['strip_bound']:.4f};"
           f" limit angle phi1_0 = {j['limit_angle_deg']:.2f} deg (c0 -> inf: {j['stiff_limit']['limit_angle_deg']:.2f} deg)",
           file=sys.stderr)
