@@ -165,6 +165,9 @@ def parse():
     ap.add_argument("--rt-priority", type=int, default=None,
                     help="SCHED_FIFO priority of plant and controllers (default 10 as root, else 0)")
     ap.add_argument("--log-level", default="info", help="the services' log level")
+    ap.add_argument("--no-record", action="store_true",
+                    help="no segway-bridge recording OUT/run.mcap beside the loop (by default it records, and its "
+                         "process is sampled with the others)")
     a = ap.parse_args()
     if a.minutes <= 0:
         ap.error("--minutes must be > 0")
@@ -232,9 +235,7 @@ class Soak:
                 "simulation.initial_state.omega0=0"]
         cmd = [os.path.join(root, "deploy", "launch.sh"), "start", a.out, "--standby", "--domain", str(a.domain),
                "--bin", a.bin, "--rt-priority", str(a.rt_priority), "--duration", "0",
-               "--hosts", a.hosts, "--plant", a.plant,
-               # the soak restarts and accounts for the loop's own processes: no bridge beside them
-               "--no-record"]
+               "--hosts", a.hosts, "--plant", a.plant] + (["--no-record"] if a.no_record else [])
         if a.plant == "simulated":
             cmd += ["--plant-args", f"--scenario {PUSH_SCENARIO}"]
         cmd += ["--"]
@@ -244,6 +245,8 @@ class Soak:
         log(f"starting the loop in {a.out} (rate {a.rate:g} Hz, hot standby, domain {a.domain})")
         subprocess.run(cmd, check=True)
         names = ["supervisor", "controller", "controller-backup", "plant"] + (["board-sim"] if a.plant == "serial" else [])
+        if not a.no_record:
+            names.append("bridge")  # the recorder: sampled like the others, never a fault's target
         self.svc = {n: Service(a.out, n) for n in names}
         self.t0 = mono()
 
@@ -401,7 +404,8 @@ class Soak:
                 h.kill()
         # The board emulator too, last: a restarted one (board_disconnect) is no longer in
         # launch.sh's pid file, and was left running at SCHED_FIFO after the soak.
-        for n in ("plant", "controller", "controller-backup", "supervisor", "board-sim"):
+        # The bridge after the plant, so that its recording holds the last plant run to its end.
+        for n in ("plant", "controller", "controller-backup", "supervisor", "board-sim", "bridge"):
             if n in self.svc:
                 self.svc[n].stop()
         for n in self.svc:
@@ -643,10 +647,22 @@ def main():
     totals["safe_stops_expected"] = sum(1 for x in safe_stops if x["expected"])
     totals["safe_stops_unexpected"] = sum(1 for x in safe_stops if not x["expected"])
     bad = verdict(soak, runs, resources, safe_stops)
+    # The recording: per plant run it saw, the states it holds and how many are missing between
+    # its first and last (reported; a flood or a CPU hog may cost the bridge, which runs below
+    # the loop by design, some states: that is the recording's account, not the loop's).
+    recording = None
+    if not a.no_record:
+        b = load(os.path.join(a.out, "bridge.json")) or {}
+        recording = {"file": os.path.join(a.out, "run.mcap"), "outcome": b.get("outcome"),
+                     "record": b.get("record"), "plant_runs": b.get("plant_runs", [])}
+        if not b:
+            bad.append("the bridge wrote no summary: the recording's account is missing")
+        elif (b.get("record") or {}).get("error"):
+            bad.append(f"the recording failed: {b['record']['error']}")
     injected = [f for f in soak.faults if not f.get("skipped")]
     result = {"minutes": a.minutes, "rate_hz": a.rate, "seed": a.seed, "mean_interval_s": a.mean_interval,
               "faults_mode": a.faults, "kinds": a.kinds, "faults": soak.faults, "plant_runs": runs,
-              "resources": resources, "safe_stops": safe_stops, "totals": totals,
+              "resources": resources, "safe_stops": safe_stops, "totals": totals, "recording": recording,
               "verdict": {"held": not bad, "problems": bad}}
     with open(os.path.join(a.out, "soak.json"), "w") as f:
         json.dump(result, f, indent=2)
@@ -672,6 +688,12 @@ def main():
                 m0, m1 = v["per_minute"][0], v["per_minute"][-1]
                 print(f"{name:<18} gen {v['gen']:>2}: RSS {m0['rss_kb'] / 1024:.1f} -> {m1['rss_kb'] / 1024:.1f} MiB, fds "
                       f"{m0['fds']} -> {m1['fds']}, threads {m1['threads']}, CPU {m1['cpu_s']:.1f} s")
+    if recording:
+        held = sum(r.get("states", 0) for r in recording["plant_runs"])
+        missing = sum(r.get("missing", 0) for r in recording["plant_runs"])
+        print(f"recording: {recording['file']}: {held} states of {len(recording['plant_runs'])} plant run(s), "
+              f"{missing} missing between each run's first and last; {(recording['record'] or {}).get('messages', 0)} "
+              f"messages, {(recording['record'] or {}).get('bytes', 0) / 1e6:.1f} MB")
     print(f"wrote {os.path.join(a.out, 'soak.json')} and soak.png")
     if bad:
         print("VERDICT: NOT HELD")

@@ -6,7 +6,8 @@
 # totals of every period) and OUT/soak.png, prints the table and a verdict; exit 0 when it held.
 #
 #   tools/dev/soak.sh --minutes M [--faults random|none] [--seed N] [--rate HZ] [--out DIR]
-#                  [--mean-interval S] [--kinds a,b,...] [--domain N] [--bin BUILD_DIR]
+#                  [--mean-interval S] [--kinds a,b,...] [--domain N] [--bin BUILD_DIR] [--no-record]
+# By default segway-bridge records OUT/run.mcap beside the loop, as launch.sh ships it.
 #
 # Needs a built tree (tools/dev/build.sh). --help lists every option and the fault kinds.
 set -euo pipefail
