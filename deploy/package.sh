@@ -60,7 +60,7 @@ near=(--set simulation.initial_state.phi1_deg=1 --set simulation.initial_state.p
   [ "$crc" = 0 ] || { cat ctl.log >&2; fail "segway-controller from the package exited $crc"; }
   [ "$src" = 0 ] || { cat sup.log >&2; fail "segway-supervisor from the package exited $src"; }
   grep -q "config: $root/etc/segway/segway.yaml" sup.log || { cat sup.log >&2; fail "the supervisor did not load /etc/segway/segway.yaml of the package"; }
-  # A sanitizer build (tools/dev/test.sh --sanitizers packages it too) runs 2-10x slower: there the
+  # A sanitizer build (deploy/test.sh --sanitizers packages it too) runs 2-10x slower: there the
   # loop must run its 5 s and not fall; a release build must settle.
   timed=1
   if ldd "$bin/segway-plant" | grep -q 'libasan\|libtsan'; then timed=0; fi

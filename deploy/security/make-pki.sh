@@ -17,7 +17,7 @@
 #     operator   publishes segway/setpoint (segway-drive), subscribes segway/safety: the only
 #                identity that may drive
 #
-# --domain N: the domain the permissions grant (default 0; tools/dev/demo.sh --security makes a
+# --domain N: the domain the permissions grant (default 0; deploy/demo.sh --security makes a
 # PKI for the domain it runs on). --days D: validity of certificates and permissions (365).
 # Keys are EC prime256v1. The CA keys stay in DIR: keep them off the hosts in production.
 set -euo pipefail

@@ -35,7 +35,7 @@ segway_integration_test(segway_loop_tests test_loop.cpp)
 gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
 
 # A plant that differs from the controller's model (--plant-set, a rider step): real time, serial.
-# Label integration-rt-model: selected by -L integration and -L rt; tools/dev/test.sh leaves it out
+# Label integration-rt-model: selected by -L integration and -L rt; deploy/test.sh leaves it out
 # under TSan (the rider's cross-thread state is TSan-tested in ControlPath.*; these 12 runs of
 # 6-10 s are the model's, and take TSan minutes).
 segway_integration_test(segway_mismatch_tests test_mismatch.cpp test_drive.cpp)
@@ -84,7 +84,7 @@ set_tests_properties(Package.TheDebianPackageInstallsIntoAScratchRootAndRuns PRO
 # The soak (tools/dev/soak.sh, issue 17's short form): three minutes of the loop with hot standby
 # and a fault every ~10 s, every kind at least once; the test is its verdict (no fall, no
 # unexpected SAFE_STOP, every period accounted for, every process's RSS and fds flat). Real
-# time, so serial; label integration-rt-soak. tools/dev/test.sh leaves it out under the
+# time, so serial; label integration-rt-soak. deploy/test.sh leaves it out under the
 # sanitizers: their allocators' quarantine grows RSS by design, and the per-fault cases run there.
 add_test(NAME Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor
          COMMAND ${PROJECT_SOURCE_DIR}/tools/dev/soak.sh --minutes 3 --mean-interval 10 --seed 1 --domain 230

@@ -21,7 +21,7 @@ namespace segway::test {
 
 namespace fs = std::filesystem;
 
-/// The services run at SCHED_FIFO 20 where the machine permits it, as tools/dev/demo.sh and the
+/// The services run at SCHED_FIFO 20 where the machine permits it, as deploy/demo.sh and the
 /// systemd units run them; elsewhere at normal priority.
 inline const std::vector<std::string>& rt_prefix() {
   static const std::vector<std::string> prefix = [] {

@@ -1,5 +1,6 @@
-# What the developer scripts share (demo, bench, faults, figures, test, soak). Source it first:
-#   . "$(dirname "$0")/lib.sh"
+# What the developer scripts share (bench, faults, figures here; deploy/demo.sh and deploy/test.sh,
+# the README's two commands). Source it first:
+#   . "$(dirname "$0")/lib.sh"   (from deploy/: . "$(dirname "$0")/../tools/dev/lib.sh")
 # It moves to the checkout's root, where every path in these scripts starts.
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 

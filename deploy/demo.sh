@@ -3,7 +3,7 @@
 # job: the plant, the controller and the supervisor as three processes over Fast DDS on a
 # private domain, from the paper's Fig. 4 state with the voltage bound |u| <= u0 in force.
 #
-#   tools/dev/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
+#   deploy/demo.sh [--duration S] [--out DIR] [--domain N] [--controller maxdoa|lqr|pole] [--lambda0 L]
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
 #                  [--security [--pki DIR]] [--drive "t:v,t:v,..."] [--view [--view-port P]] [--no-record]
@@ -27,7 +27,7 @@
 # Foxglove or Lichtblick. Every run records OUT/run.mcap (all topics; --no-record skips it).
 # --figures also regenerates the paper's figures into docs/figures (tools/dev/figures.sh).
 set -euo pipefail
-. "$(dirname "$0")/lib.sh"
+. "$(dirname "$0")/../tools/dev/lib.sh"
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
 plant=simulated board_args="" hosts=local profile_given=0 security=0 pki="" drive="" duration_given=0
 observe=()

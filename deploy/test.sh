@@ -2,7 +2,7 @@
 # README command 2: install what is missing, build, run every test (unit, integration, the
 # real-time loop and the fault cases).
 #
-#   tools/dev/test.sh [--sanitizers] [ctest arguments ...]
+#   deploy/test.sh [--sanitizers] [ctest arguments ...]
 #
 # --sanitizers (what CI runs) then builds build-asan/ (AddressSanitizer + UndefinedBehavior-
 # Sanitizer) and build-tsan/ (ThreadSanitizer) and runs the unit and integration tests in
@@ -10,7 +10,7 @@
 # The default run takes ~5 minutes on 2 cores from a warm build; with --sanitizers the first
 # run on a machine compiles twice more (~30-40 minutes, a compiler cache makes later ones fast).
 set -euo pipefail
-. "$(dirname "$0")/lib.sh"
+. "$(dirname "$0")/../tools/dev/lib.sh"
 sanitizers=0
 if [ "${1:-}" = "--sanitizers" ]; then sanitizers=1; shift; fi
 segway_prepare
@@ -29,11 +29,11 @@ run_ctest() {
   timed=$(cd "$dir" && ctest -N -L 'integration-rt|integration-netns' | sed -n 's/^ *Test *#[0-9]*: //p')
   while IFS=: read -r _ name; do
     if ! grep -qxF "$name" <<<"$timed"; then
-      echo "tools/dev/test.sh: $name failed and is not a timing case: no retry" >&2
+      echo "deploy/test.sh: $name failed and is not a timing case: no retry" >&2
       return 1
     fi
   done <"$failed"
-  echo "tools/dev/test.sh: RETRY (timing cases, once, on their own):" >&2
+  echo "deploy/test.sh: RETRY (timing cases, once, on their own):" >&2
   sed 's/^[0-9]*:/  /' "$failed" >&2
   segway_shm_clean
   (cd "$dir" && ctest --output-on-failure --rerun-failed)
