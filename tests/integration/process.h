@@ -99,4 +99,14 @@ inline std::string read_file(const std::string& path) {
   return s.str();
 }
 
+/// Waits until the file holds `text` (a log line, an event), up to timeout_s.
+inline bool wait_for_text(const std::string& path, const std::string& text, double timeout_s = 10) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    if (read_file(path).find(text) != std::string::npos) return true;
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
 }  // namespace segway::test

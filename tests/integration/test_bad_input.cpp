@@ -122,13 +122,7 @@ TEST(BadConfig, HelpExitsZero) {
 namespace {
 /// Waits (up to 30 s: a sanitizer build starts slowly) until the log holds text: the process
 /// is then past its start-up and handles SIGINT.
-bool wait_for_log(const fs::path& log, const std::string& text) {
-  for (int i = 0; i < 3000; ++i) {
-    if (read_file(log.string()).find(text) != std::string::npos) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
-}
+bool wait_for_log(const fs::path& log, const std::string& text) { return segway::test::wait_for_text(log.string(), text, 30); }
 }  // namespace
 
 TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {

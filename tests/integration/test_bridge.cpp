@@ -10,26 +10,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "clients.h"
 #include "loop_fixture.h"
 #include "timed.h"
 
 namespace segway::test {
 namespace {
-
-const std::string kClients = SEGWAY_SOURCE_DIR "/tests/clients";
-
-/// The field's npm packages are installed (tools/dev/install-deps.sh runs npm ci there).
-void require_clients() {
-  ASSERT_TRUE(fs::exists(SEGWAY_NODE_BIN)) << "Node.js was not found when configuring: install it (tools/dev/install-deps.sh)";
-  ASSERT_TRUE(fs::exists(kClients + "/node_modules/@foxglove/ws-protocol"))
-      << "the client tests need the npm packages: npm ci --prefix tests/clients (tools/dev/install-deps.sh does it)";
-}
-
-std::vector<std::string> node(const std::string& script, std::vector<std::string> args) {
-  std::vector<std::string> a{SEGWAY_NODE_BIN, kClients + "/" + script};
-  a.insert(a.end(), args.begin(), args.end());
-  return a;
-}
 
 struct BridgeRun {
   Loop loop;
@@ -46,13 +32,7 @@ struct BridgeRun {
     bridge = std::make_unique<Process>(a, loop.path("bridge.log"));
   }
   /// Waits until the bridge serves (its "serving" event), up to 10 s.
-  bool wait_serving() const {
-    for (int i = 0; i < 1000; ++i) {
-      if (read_file(loop.path("bridge.jsonl")).find("\"serving\"") != std::string::npos) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return false;
-  }
+  bool wait_serving() const { return wait_for_text(loop.path("bridge.jsonl"), "\"serving\""); }
   std::string url() const { return "ws://127.0.0.1:" + std::to_string(port); }
   /// The bridge (serving), then the loop for `duration` s of plant time, running.
   void start_all(const std::string& duration, std::vector<std::string> bridge_extra = {}) {
@@ -156,16 +136,8 @@ TEST(Bridge, TheLivePageInARealBrowserShowsThePlantsStateAndTheDrawingMoves) {
   ASSERT_NO_FATAL_FAILURE(run.start_all("0"));
   Process drive(run.loop.args(SEGWAY_DRIVE_BIN, "drive", {"--speed", "0.5"}), run.loop.path("drive.log"));
   const std::string shot = run.loop.path("live_view.png");
-  // How long the browser may take is a figure of the machine and the build, not of the page: under
-  // a sanitizer the services take both cores and chromium draws a sample every few seconds (68 s
-  // for 8 samples here under TSan, over 90 s on a CI machine), so its budget is wider there.
-  const int sampling_s = kTimed ? 60 : 200;
-  Process browser(node("browser_view.mjs", {"--url", "http://127.0.0.1:" + std::to_string(run.port) + "/", "--seconds",
-                                            "3", "--max-seconds", std::to_string(sampling_s), "--out",
-                                            run.loop.path("browser.json"), "--screenshot", shot}),
-                  run.loop.path("browser.log"));
-  const int rc = browser.wait(sampling_s + 60);
-  if (rc == -1) browser.signal(SIGKILL);  // so that what follows reads a finished run, not a running one
+  const int rc = run_browser({}, "http://127.0.0.1:" + std::to_string(run.port) + "/", run.loop.path("browser.json"),
+                             shot, run.loop.path("browser.log"));
   ASSERT_EQ(rc, 0) << read_file(run.loop.path("browser.log"));
   drive.stop();
   EXPECT_EQ(run.loop.plant->stop(), 0) << run.loop.log("plant");

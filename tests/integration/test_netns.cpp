@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 
+#include "clients.h"
 #include "fault_support.h"
 #include "loop_fixture.h"
 #include "pki.h"
@@ -342,9 +343,7 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
 
 TEST(Netns, ABrowserOnAnotherHostUsesTheLivePageOfABridgeBoundToThatHostsAddress) {
   SKIP_WITHOUT_NETNS();
-  ASSERT_TRUE(fs::exists(SEGWAY_NODE_BIN)) << "Node.js was not found when configuring (tools/dev/install-deps.sh)";
-  const std::string clients = SEGWAY_SOURCE_DIR "/tests/clients";
-  ASSERT_TRUE(fs::exists(clients + "/node_modules/puppeteer-core")) << "npm ci --prefix tests/clients first";
+  ASSERT_NO_FATAL_FAILURE(require_clients());
   // The viewer's machine is a fourth host (out, .4): the bridge runs on the supervisor's host
   // and binds that host's address, as an operator who wants the page seen elsewhere must.
   NetLoop net("netns_bridge", domains::kNetnsBridge, 134, kNearUpright, /*outsider=*/true);
@@ -357,23 +356,13 @@ TEST(Netns, ABrowserOnAnotherHostUsesTheLivePageOfABridgeBoundToThatHostsAddress
   b.insert(b.end(), {"--bind", net.hosts.addr(3), "--port", std::to_string(port), "--events", loop.path("bridge.jsonl"),
                      "--summary", loop.path("bridge.json")});
   Process bridge(net.in("sup", 3, b), loop.path("bridge.log"));
-  bool serving = false;
-  for (int i = 0; i < 1000 && !serving; ++i) {
-    serving = read_file(loop.path("bridge.jsonl")).find("\"serving\"") != std::string::npos;
-    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_TRUE(serving) << loop.log("bridge");
+  ASSERT_TRUE(wait_for_text(loop.path("bridge.jsonl"), "\"serving\"")) << loop.log("bridge");
   net.start("0");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   // Driving, so that the drawing moves whenever the page looks.
   Process drive(net.in("ctl", 2, loop.args(SEGWAY_DRIVE_BIN, "drive", {"--speed", "0.5"})), loop.path("drive.log"));
-  const int sampling_s = kTimed ? 60 : 200;
-  Process browser({"/usr/sbin/ip", "netns", "exec", net.hosts.ns("out"), SEGWAY_NODE_BIN, clients + "/browser_view.mjs",
-                   "--url", page, "--seconds", "3", "--max-seconds", std::to_string(sampling_s), "--out",
-                   loop.path("browser.json")},
-                  loop.path("browser.log"));
-  const int rc = browser.wait(sampling_s + 60);
-  if (rc == -1) browser.signal(SIGKILL);
+  const int rc = run_browser({"/usr/sbin/ip", "netns", "exec", net.hosts.ns("out")}, page, loop.path("browser.json"), "",
+                             loop.path("browser.log"));
   EXPECT_EQ(rc, 0) << read_file(loop.path("browser.log"));
   drive.stop();
   EXPECT_EQ(loop.plant->stop(), 0) << loop.log("plant");
