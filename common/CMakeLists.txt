@@ -45,6 +45,11 @@ segway_math_library(segway_studies studies/basin.cpp studies/domain_search.cpp s
                     studies/plant_study.cpp studies/robustness.cpp studies/sensed_loop.cpp studies/sensor_study.cpp)
 target_link_libraries(segway_studies PUBLIC segway::sim segway::hardware PRIVATE Threads::Threads)
 
+# Identification: the plant's parameters from a recorded run; Ceres for its output-error stage.
+find_package(Ceres REQUIRED)
+segway_math_library(segway_identify identify/identify.cpp)
+target_link_libraries(segway_identify PUBLIC segway::model PRIVATE Ceres::ceres)
+
 add_subdirectory(config)
 add_subdirectory(logging)
 add_subdirectory(timing)

@@ -4,6 +4,7 @@ it, and none of them reaches DDS, the config, logging or the services.
 
     model -> analysis -> control -> sim -> studies
     model -> hardware -> studies
+    model -> identify
 
     check_layers.py --root DIR [--self-test]
 
@@ -23,6 +24,7 @@ ALLOWED = {
     "sim": {"model", "analysis", "control", "sim"},
     "hardware": {"model", "hardware"},
     "studies": {"model", "analysis", "control", "sim", "hardware", "studies"},
+    "identify": {"model", "identify"},
 }
 # Folders of common/ that hold I/O, DDS or the services: none of the math may include them.
 OUTSIDE = re.compile(r'#include\s*[<"](dds|config|logging|service|observe|mcap|rt|loop|fastdds|fastrtps|spdlog|yaml-cpp)/')

@@ -24,6 +24,12 @@ gtest_discover_tests(segway_unit_tests TEST_FILTER "-Robustness.*:Envelope.*"
 gtest_discover_tests(segway_unit_tests TEST_FILTER "Robustness.*:Envelope.*" TEST_LIST segway_unit_tests_slow
                      PROPERTIES LABELS unit-pure-slow DISCOVERY_TIMEOUT 60)
 
+# Identification (common/identify and segway-analysis identify's run readers): closed-loop runs
+# of the CVODE plant fitted in both stages; tens of seconds, so with the slow studies.
+add_executable(segway_identify_tests test_identify.cpp)
+target_link_libraries(segway_identify_tests PRIVATE segway_run_file segway::studies GTest::gtest_main)
+gtest_discover_tests(segway_identify_tests PROPERTIES LABELS unit-pure-slow DISCOVERY_TIMEOUT 60)
+
 # docs/config.md is generated from the key declarations: fail when it drifts from them.
 add_test(NAME ConfigDocsUpToDate
          COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:segway-config> -DDOC=${PROJECT_SOURCE_DIR}/docs/config.md

@@ -21,6 +21,7 @@ packages=(
   openssl libssl-dev                        # deploy/security/make-pki.sh; the PKI checks of common/dds
   libboost-dev                              # Boost.Beast: segway-bridge's HTTP and WebSocket server
   libzstd-dev zlib1g-dev pkg-config         # MCAP recordings: zstd chunks, CRC32
+  libceres-dev                              # segway-analysis identify: the output-error fit (Ceres Solver)
   chromium                                  # the live page's test in a real browser (tests/clients)
 )
 # Node.js and npm run the field's own clients in the tests (tests/clients): Debian's, unless

@@ -32,6 +32,7 @@
 #include "studies/plant_study.h"
 #include "studies/sensor_study.h"
 #include "studies/tune.h"
+#include "identify_cmd.h"
 #ifdef SEGWAY_HAVE_RECORDING
 #include "recording.h"
 #endif
@@ -1267,6 +1268,20 @@ int main(int argc, char** argv) {
   sens->add_option("--csv", sensopt.csv, "write the table as CSV to FILE");
   sens->add_option("--out,--plot", sensopt.png, "PNG output (heat maps of the ratio to the ideal board and of phi1 max)");
 
+  auto* ident = app.add_subcommand("identify", "the plant's parameters from a recorded run (telemetry.csv or run.mcap): "
+                                                "the rider, the joint and the motor, with standard errors");
+  common.add_to(ident, false);
+  segway::identify::CommandOptions idopt;
+  ident->add_option("--run", idopt.run, "a run directory (telemetry.csv, else run.mcap), or either file")->required();
+  ident->add_option("--holdout", idopt.holdout, "another run: the identified model's free-run prediction of it");
+  ident->add_option("--predict-seconds", idopt.predict_seconds, "--holdout: how long the free run is [s]")->capture_default_str();
+  ident->add_option("--write-config", idopt.write_config, "write the config with the identified plant.* to FILE");
+  ident->add_option("--json", idopt.json_file, "write the fit as JSON to FILE");
+  ident->add_flag("--no-refine", idopt.no_refine, "stage 1 only (linear least squares): no output-error refinement");
+  ident->add_option("--cutoff", idopt.cutoff_hz, "stage 1's zero-phase low-pass [Hz] (0: none)")->capture_default_str();
+  ident->add_option("--min-seconds", idopt.min_seconds, "a shorter run is refused [s]")->capture_default_str();
+  ident->add_option("--segment", idopt.segment_seconds, "stage 2's segment length [s]")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -1286,6 +1301,10 @@ int main(int argc, char** argv) {
     if (*rider) return cmd_rider_study(common, rideropt);
     if (*sens) return cmd_sensors(common, sensopt);
     if (*rob) return cmd_robustness(common, robopt);
+    if (*ident) {
+      const auto cfg = common.load();
+      return segway::identify::cmd_identify(cfg, common.config, idopt);
+    }
   } catch (const segway::config::ConfigError& e) {
     std::cerr << "segway-analysis: config error: " << e.what() << "\n";
     return 2;

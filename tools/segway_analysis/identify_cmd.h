@@ -1,0 +1,27 @@
+#pragma once
+/// @file
+/// segway-analysis identify: the plant's parameters from a recorded run (common/identify).
+
+#include <string>
+
+#include "config/config.h"
+
+namespace segway::identify {
+
+struct CommandOptions {
+  std::string run;           ///< a run directory, a telemetry.csv or a run.mcap
+  std::string holdout;       ///< another run: the identified model's free-run prediction of it
+  double predict_seconds = 2.0;
+  std::string write_config;  ///< the config with the identified plant.* written to this file
+  std::string json_file;
+  bool no_refine = false;
+  double cutoff_hz = 20.0;
+  double min_seconds = 5.0;
+  double segment_seconds = 0.3;
+};
+
+/// Prints the fit (and writes what the options ask). `config_path`: the file cfg came from,
+/// which --write-config copies with the identified values in.
+int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path, const CommandOptions& o);
+
+}  // namespace segway::identify
