@@ -23,6 +23,8 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
     x[3 + i] = state.omega()[i];
   }
   if (!x.allFinite()) return false;
+  // An identification run's known excitation, on top of whatever the law says (0 without).
+  const double ex = excite_ ? excite_->voltage(state.sim_time(), x) : 0.0;
   if (drive_) {
     // The law answers the deviation from the reference motion, the bias u* holds its speed.
     const bool new_run = !have_prev_ || state.plant_epoch() != epoch_ || state.sim_time() < t_prev_;
@@ -32,7 +34,7 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
     t_prev_ = state.sim_time();
     const DriveStep d = drive_->step(x, dt, new_run, timing::monotonic_ns());
     const Vector6 deviation = x - d.reference;
-    double u = d.bias;
+    double u = d.bias + ex;
     if (rider_) {
       u += rider_->voltage(x, deviation, state.sim_time(), state.seq(), state.applied_voltage());
       command.rider_estimate_kg(rider_->estimate_kg());
@@ -43,10 +45,10 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
     command.reference_speed(drive_->reference().speed());
     command.reference_position(drive_->reference().position());
   } else if (rider_) {
-    command.voltage(rider_->voltage(x, state.sim_time(), state.seq(), state.applied_voltage()));
+    command.voltage(rider_->voltage(x, state.sim_time(), state.seq(), state.applied_voltage()) + ex);
     command.rider_estimate_kg(rider_->estimate_kg());
   } else {
-    command.voltage(law_.voltage(x));
+    command.voltage(law_.voltage(x) + ex);
   }
   command.state_seq(state.seq());
   command.state_stamp_ns(state.stamp_ns());
@@ -87,7 +89,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
   StateListener(ControllerNode& node, const ControlLaw& law, std::uint32_t id, std::uint64_t digest,
                 std::int64_t start_ns, dds::EventSink sink, const ControllerOptions& o)
       : CountingReaderListener(dds::kStateTopic, sink), node_(node),
-        step_(law, id, digest, o.rider, o.drive, o.u0, o.saturate), digest_(digest), start_ns_(start_ns) {}
+        step_(law, id, digest, o.rider, o.drive, o.u0, o.saturate, o.excite), digest_(digest), start_ns_(start_ns) {}
 
   void on_data_available(dds::fdds::DataReader* reader) override { process(reader); }
 
@@ -175,7 +177,7 @@ class ControllerNode::StateListener final : public dds::CountingReaderListener {
 
 ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw& law,
                                const ControllerOptions& options, logging::EventLog& events)
-    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider), drive_(options.drive),
+    : events_(events), digest_(config::model_digest(cfg)), rider_(options.rider), excite_(options.excite), drive_(options.drive),
       dispatch_(options.dispatch) {
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
@@ -298,6 +300,16 @@ std::string ControllerNode::summary_json() const {
                   {"range_kg", {rider_->law().grid().front(), rider_->law().grid().back()}}};
   } else {
     j["rider"] = {{"online", false}};
+  }
+  if (excite_) {
+    j["excitation"] = {{"kind", excitation_kind_name(excite_->spec().kind)},
+                       {"amplitude_v", excite_->spec().amplitude},
+                       {"margin", excite_->spec().margin},
+                       {"excited_states", excite_->excited()},
+                       {"held_off_states", excite_->held_off()},
+                       {"max_margin", excite_->max_margin()}};
+  } else {
+    j["excitation"] = nullptr;
   }
   if (drive_) {
     j["drive"] = {{"speed_limit", drive_->speed_limit()},

@@ -17,6 +17,7 @@
 
 #include "config/config.h"
 #include "control/control_law.h"
+#include "control/excitation.h"
 #include "control/rider.h"
 #include "dds/participant.h"
 #include "drive_input.h"
@@ -63,6 +64,9 @@ struct ControllerOptions {
   DriveInput* drive = nullptr;
   double u0 = 24.0;       ///< with drive: the bound
   bool saturate = true;   ///< with drive: controller.saturate
+  /// --excite: a known voltage added to the law's for identification (control/excitation.h).
+  /// Owned by the caller; nullptr: none.
+  Excitation* excite = nullptr;
 };
 
 /// The part of a control step that is not DDS: validate the state, compute, fill the command.
@@ -72,10 +76,12 @@ class ControlStep {
   /// config_digest: config::model_digest of this controller's config, announced in every
   /// command (0: not announced).
   /// drive: see ControllerOptions::drive (law then unsaturated; u0 and saturate apply).
+  /// excite: see ControllerOptions::excite (added before the bound).
   ControlStep(const ControlLaw& law, std::uint32_t controller_id, std::uint64_t config_digest = 0,
-              RiderOnline* rider = nullptr, DriveInput* drive = nullptr, double u0 = 24.0, bool saturate = true)
+              RiderOnline* rider = nullptr, DriveInput* drive = nullptr, double u0 = 24.0, bool saturate = true,
+              Excitation* excite = nullptr)
       : law_(law), controller_id_(controller_id), config_digest_(config_digest), rider_(rider), drive_(drive), u0_(u0),
-        saturate_(saturate) {}
+        saturate_(saturate), excite_(excite) {}
   /// False (and nothing written) when the state is not usable (non-finite).
   bool operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept;
 
@@ -87,6 +93,7 @@ class ControlStep {
   DriveInput* const drive_;
   const double u0_;
   const bool saturate_;
+  Excitation* const excite_;
   std::uint64_t command_seq_ = 0;
   std::uint64_t epoch_ = 0;  ///< drive: the run of the previous state, and its plant time
   double t_prev_ = 0;
@@ -130,6 +137,7 @@ class ControllerNode {
   logging::EventLog& events_;
   std::uint64_t digest_ = 0;  ///< config::model_digest of this controller's config
   const RiderOnline* rider_ = nullptr;  ///< read for the summary only (its atomics)
+  const Excitation* excite_ = nullptr;  ///< likewise
   const DriveInput* drive_ = nullptr;   ///< read for the summary only (its atomics)
   class SetpointListener;
   std::unique_ptr<SetpointListener> setpoint_listener_;

@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "analysis/controllability.h"
+#include "control/excitation.h"
 #include "control/law_factory.h"
 #include "controller_node.h"
 #include "service/runtime.h"
@@ -32,6 +33,25 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99))->capture_default_str();
   app.add_option("--cpu", o.cpu, "pin the thread that runs the law to this CPU (either dispatch)")
       ->check(CLI::Range(0, 1023));
+  // An identification run (segway-analysis identify): a known voltage on top of the law's.
+  std::string excite_kind = "none";
+  ExcitationSpec excite_spec;
+  app.add_option("--excite", excite_kind,
+                 "add a known excitation to the law's voltage for an identification run: chirp (f0 to f1 over "
+                 "--excite-sweep, repeated) or prbs; held off while the state is beyond --excite-margin of the "
+                 "controllability region")
+      ->check(CLI::IsMember({"none", "chirp", "prbs"}))->capture_default_str();
+  app.add_option("--excite-amplitude", excite_spec.amplitude, "the excitation's amplitude [V], in (0, u0]");
+  app.add_option("--excite-f0", excite_spec.f0, "chirp: first frequency [Hz]")->capture_default_str();
+  app.add_option("--excite-f1", excite_spec.f1, "chirp: last frequency [Hz]")->capture_default_str();
+  app.add_option("--excite-sweep", excite_spec.sweep_s, "chirp: one sweep from f0 to f1 [s]")->capture_default_str();
+  app.add_option("--excite-hold", excite_spec.prbs_hold_s, "prbs: each level held [s]")->capture_default_str();
+  app.add_option("--excite-seed", excite_spec.seed, "prbs: its sequence")->capture_default_str();
+  app.add_option("--excite-duration", excite_spec.duration_s,
+                 "excite this long from the first state [s], then stop (0: throughout)")->capture_default_str();
+  app.add_option("--excite-margin", excite_spec.margin,
+                 "the excitation is off while the state's margin of the controllability region (1: its edge) is at "
+                 "or above this, and back on below 0.8 of it")->capture_default_str();
   return runtime.run(argc, argv, [&](const config::SegwayConfig& cfg, logging::EventLog& events) {
     const SegwayModel model(cfg.plant);
     // Driving: the law built unsaturated answers the deviation from the reference motion; the
@@ -53,6 +73,23 @@ int main(int argc, char** argv) {
                  drive.speed_limit(), max_steady_speed(cfg.plant), cfg.controller.drive.max_accel,
                  cfg.controller.drive.setpoint_timeout_ms);
     o.drive = &drive;
+    excite_spec.kind = parse_excitation_kind(excite_kind);
+    std::unique_ptr<Excitation> excite;
+    if (excite_spec.kind != ExcitationSpec::Kind::kNone) {
+      try {
+        excite = std::make_unique<Excitation>(excite_spec, cfg.plant.motor.u0, region);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(std::string("--excite: ") + e.what());
+      }
+      spdlog::info("excitation: {} of {} V{}, off beyond margin {} of the controllability region",
+                   excitation_kind_name(excite_spec.kind), excite_spec.amplitude,
+                   excite_spec.kind == ExcitationSpec::Kind::kChirp
+                       ? fmt::format(" from {} to {} Hz every {} s", excite_spec.f0, excite_spec.f1, excite_spec.sweep_s)
+                       : fmt::format(" held {} s", excite_spec.prbs_hold_s),
+                   excite_spec.margin);
+      if (excite_spec.duration_s > 0) spdlog::info("excitation: for the first {} s of plant time", excite_spec.duration_s);
+      o.excite = excite.get();
+    }
     o.u0 = cfg.plant.motor.u0;
     o.saturate = cfg.controller.saturate;
     // The rider online: built here, off the control path (every law of the schedule).

@@ -22,6 +22,8 @@
 #                           emulator (the machine) runs at SCHED_FIFO P+2, above the loop threads
 #          --board-args "ARGS"  extra options for segway-board-sim (imperfections, faults)
 #          --plant-args "ARGS"  extra options for segway-plant only (e.g. --scenario, --plant-set)
+#          --controller-args "ARGS"  extra options for the controller (id 1) only (e.g. --excite
+#                           chirp --excite-amplitude 3, an identification run: docs/hardware.md)
 #          --drive PROFILE  also start segway-drive --profile PROFILE ("t:v,..." [s:m/s]) once the
 #                           loop runs: the controller drives at the commanded speed (it writes
 #                           drive.{pid,log,jsonl,json}; on the controller's host with --hosts netns)
@@ -84,7 +86,7 @@ fi
 [ "$cmd" = run ] || [ "$cmd" = start ] || { echo "launch.sh: unknown command $cmd" >&2; exit 2; }
 
 domain=0 config="$here/config/segway.yaml" duration=0 bin="$here/../build" profile="" rt=0 standby=0 plant=simulated
-board_args="" plant_extra="" drive_profile="" ds_port="" view=0 view_port=8765 view_bind=127.0.0.1 record=1 hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
+board_args="" plant_extra="" controller_extra="" drive_profile="" ds_port="" view=0 view_port=8765 view_bind=127.0.0.1 record=1 hosts=local netns_prefix=${SEGWAY_NETNS_PREFIX:-segway} netns_subnet=${SEGWAY_NETNS_SUBNET:-10.77.0}
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -98,6 +100,7 @@ while [ $# -gt 0 ]; do
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --plant-args) plant_extra=$2; shift 2 ;;
+    --controller-args) controller_extra=$2; shift 2 ;;
     --drive) drive_profile=$2; shift 2 ;;
     --hosts) hosts=$2; shift 2 ;;
     --netns-prefix) netns_prefix=$2; shift 2 ;;
@@ -218,7 +221,7 @@ fi
 # process never holds them off.
 loop_rt=()
 [ ${#launcher[@]} -gt 0 ] && loop_rt=(--rt-priority $((rt + 1)))
-start_one controller "$bin/controller_service/segway-controller" --controller-id 1 "${loop_rt[@]}"
+start_one controller "$bin/controller_service/segway-controller" --controller-id 1 "${loop_rt[@]}" $controller_extra
 [ "$standby" = 1 ] && start_one controller-backup "$bin/controller_service/segway-controller" --controller-id 2 "${loop_rt[@]}"
 # shellcheck disable=SC2086  # plant_extra is a list of options
 start_one plant "$bin/plant_service/segway-plant" --duration "$duration" --telemetry "$run/telemetry.csv" \

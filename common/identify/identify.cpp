@@ -208,6 +208,7 @@ Parameter make_parameter(const std::string& name, const std::string& key, double
 const std::vector<std::string>& fitted_names() { return kNames; }
 
 void check(const Run& run, const Options& o) {
+  constexpr double kMaxStepPeriods = 50.5;
   const std::string& src = run.source;
   const std::size_t n = run.t.size();
   if (run.x.size() != n || run.u.size() != n || run.delay_s.size() != n)
@@ -230,9 +231,12 @@ void check(const Run& run, const Options& o) {
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
   const double period = sorted[sorted.size() / 2];
   if (!(period > 0)) throw std::invalid_argument(src + ": time does not increase (median step " + fmt("%g", period) + " s)");
+  // A real-time loop that overran measured once for several periods: such a step is kept out
+  // of the fit (identify()), since when its voltages changed is not known. A step no loop
+  // that stayed up could take is a gap: lost rows.
   for (std::size_t k = 1; k < n; ++k) {
     const double d = dt[k - 1];
-    if (!(d > 0.5 * period) || d > 1.5 * period)
+    if (!(d > 0.5 * period) || d > kMaxStepPeriods * period)
       throw std::invalid_argument(src + ": a gap in the samples at t = " + fmt("%.6g", run.t[k - 1]) + " s (sample " +
                                   std::to_string(k - 1) + "): the next comes " + fmt("%.4g", d / period) +
                                   " periods later; identify needs every period (a run without gaps)");
@@ -260,8 +264,24 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
   const std::size_t n = run.t.size();
   res.samples = n;
   res.seconds = run.t.back() - run.t.front();
-  res.period = res.seconds / static_cast<double>(n - 1);
+  std::vector<double> steps(n - 1);
+  for (std::size_t k = 1; k < n; ++k) steps[k - 1] = run.t[k] - run.t[k - 1];
+  std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
+  res.period = steps[steps.size() / 2];
   const double fs = 1.0 / res.period;
+  // Intervals the loop overran (measured more than 1.5 periods after the one before): the
+  // voltage's history inside them is not known, so neither stage uses them.
+  std::vector<bool> overrun(n, false);  // overrun[k]: the interval ending at sample k
+  std::size_t overruns = 0;
+  for (std::size_t k = 1; k < n; ++k)
+    if (run.t[k] - run.t[k - 1] > 1.5 * res.period) {
+      overrun[k] = true;
+      ++overruns;
+    }
+  if (overruns > 0)
+    res.notes.push_back(std::to_string(overruns) + " interval" + (overruns == 1 ? "" : "s") +
+                        " where the loop overran (a state measured more than 1.5 periods after the one before) "
+                        "left out of both stages");
 
   // ---- Stage 1: the midpoint equations, linear in π ----
   const double M = prior.M, R = prior.R, rho = prior.rho, m1 = prior.m1, rho1 = prior.rho1, r1 = prior.r1,
@@ -301,9 +321,26 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
   if (o.cutoff_hz > 0)
     for (auto& c : cols)
       for (auto& col : c) filtfilt(col, o.cutoff_hz, fs);
-  // The filter's edges and the run's first moments aside: 0.1 s at each end.
+  // The filter's edges and the run's first moments aside (0.1 s at each end), and the
+  // overruns with as long either side (the filter smears them that far).
   const std::size_t edge = std::min<std::size_t>(m / 4, static_cast<std::size_t>(0.1 * fs));
-  const std::size_t used = m - 2 * edge;
+  std::vector<std::size_t> rows;  // the intervals used (interval i ends at sample i + 1)
+  {
+    std::vector<bool> keep(m, true);
+    for (std::size_t i = 0; i < m; ++i)
+      if (i < edge || i + edge >= m) keep[i] = false;
+    for (std::size_t k = 1; k < n; ++k)
+      if (overrun[k]) {
+        const std::size_t i = k - 1;
+        for (std::size_t j = i >= edge ? i - edge : 0; j < std::min(m, i + edge + 1); ++j) keep[j] = false;
+      }
+    for (std::size_t i = 0; i < m; ++i)
+      if (keep[i]) rows.push_back(i);
+  }
+  if (rows.size() < static_cast<std::size_t>(o.min_seconds * fs / 2))
+    throw std::invalid_argument(run.source + ": too few periods without an overrun: " + std::to_string(rows.size()) +
+                                " of " + std::to_string(m) + " (the loop overran " + std::to_string(overruns) + " times)");
+  const std::size_t used = rows.size();
   const std::size_t cluster_len = std::max<std::size_t>(1, static_cast<std::size_t>(o.segment_seconds * fs));
   Eigen::MatrixXd A(3 * used, kP);
   Eigen::VectorXd b(3 * used);
@@ -314,9 +351,9 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
     for (std::size_t i = 0; i < used; ++i)
       for (int row = 0; row < 3; ++row) {
         const std::size_t r = 3 * i + static_cast<std::size_t>(row);
-        for (int j = 0; j < kP; ++j) A(static_cast<Eigen::Index>(r), j) = weight[row] * cols[row][j][edge + i];
-        b[static_cast<Eigen::Index>(r)] = weight[row] * cols[row][kP][edge + i];
-        cluster[r] = static_cast<int>(i / cluster_len);
+        for (int j = 0; j < kP; ++j) A(static_cast<Eigen::Index>(r), j) = weight[row] * cols[row][j][rows[i]];
+        b[static_cast<Eigen::Index>(r)] = weight[row] * cols[row][kP][rows[i]];
+        cluster[r] = static_cast<int>(rows[i] / cluster_len);
       }
     ls = solve_clustered(A, b, cluster);
     if (!std::isfinite(ls.rms)) break;
@@ -416,7 +453,15 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
     std::vector<ceres::CostFunction*> functions;  // the problem's: for the covariance below
     std::vector<std::array<double, 6>> offsets;   // each segment's initial-state offset
     offsets.reserve(n / seg + 1);
-    for (std::size_t s = 0; s + seg < n; s += seg) {
+    for (std::size_t s = 0; s + seg < n;) {
+      // A segment does not cross an overrun: the next starts at the state measured after it.
+      std::size_t cut = 0;
+      for (std::size_t k = s + 1; k <= s + seg; ++k)
+        if (overrun[k]) cut = k;
+      if (cut) {
+        s = cut;
+        continue;
+      }
       auto* segment = new SegmentCost(run, s, s + seg + 1, stride, prior, p0, sigma);
       const int residuals = segment->residuals();
       auto* f = new ceres::DynamicNumericDiffCostFunction<SegmentCost, ceres::CENTRAL>(segment);  // owns it
@@ -426,6 +471,7 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
       offsets.push_back({0, 0, 0, 0, 0, 0});
       problem.AddResidualBlock(f, nullptr, delta, offsets.back().data());
       functions.push_back(f);
+      s += seg;
     }
     for (int j = 0; j < kP; ++j) problem.SetParameterLowerBound(delta, j, -0.95);
     ceres::Solver::Options so;

@@ -55,7 +55,8 @@ struct Options {
 
 /// Refuses a run that cannot be identified, saying what is wrong: fewer samples than
 /// options.min_seconds, unequal lengths, a non-finite value (its sample and column), time
-/// not increasing or a gap of more than half a period (where, how long), a voltage that does
+/// not increasing or a gap (a step of more than 5 periods: lost rows; one of 2-5 is a loop that
+/// overran and held its voltage throughout, a sample like any other), a voltage that does
 /// not vary (no excitation).
 /// @throws std::invalid_argument
 void check(const Run& run, const Options& options);

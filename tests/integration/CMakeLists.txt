@@ -38,7 +38,8 @@ gtest_discover_tests(segway_loop_tests PROPERTIES LABELS integration-rt TIMEOUT 
 # Label integration-rt-model: selected by -L integration and -L rt; deploy/test.sh leaves it out
 # under TSan (the rider's cross-thread state is TSan-tested in ControlPath.*; these 12 runs of
 # 6-10 s are the model's, and take TSan minutes).
-segway_integration_test(segway_mismatch_tests test_mismatch.cpp test_drive.cpp)
+segway_integration_test(segway_mismatch_tests test_mismatch.cpp test_drive.cpp test_identify_loop.cpp)
+target_link_libraries(segway_mismatch_tests PRIVATE yaml-cpp)
 gtest_discover_tests(segway_mismatch_tests PROPERTIES LABELS integration-rt-model TIMEOUT 240 RUN_SERIAL TRUE
                      DISCOVERY_TIMEOUT 60)
 

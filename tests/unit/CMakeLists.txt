@@ -8,7 +8,7 @@ target_include_directories(segway_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/tes
 add_executable(segway_unit_tests test_model.cpp test_analysis.cpp test_control.cpp test_config.cpp test_config_fuzz.cpp test_allocation.cpp test_maxdoa.cpp test_null_controllable.cpp
                                  test_integrators.cpp
                                  test_rt.cpp test_rider.cpp test_drive.cpp test_robustness.cpp test_state_stream.cpp
-                                 test_mcap.cpp test_observe.cpp)
+                                 test_mcap.cpp test_observe.cpp test_excitation.cpp)
 target_link_libraries(segway_unit_tests PRIVATE segway_alloc_counter segway::studies segway::config segway::rt segway::loop
                       segway::mcap segway::observe nlohmann_json::nlohmann_json
                       yaml-cpp GTest::gtest_main)

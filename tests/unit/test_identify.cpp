@@ -132,6 +132,20 @@ TEST(Identify, TheLinearStageIsExactOnNoiseFreeData) {
   expect_within(r, t, 0.005);
   EXPECT_LT(rel(param(r, "r2").value, t.r2), 0.005);
   EXPECT_LT(rel(param(r, "rho2").value, t.rho2), 0.01);
+  // A loop that overran: 20 states measured two periods late. Those intervals are left out
+  // (when their voltage changed is not known) and said so; the rest fits as well.
+  auto late = run;
+  for (int i = 0; i < 20; ++i) {
+    const auto k = static_cast<std::ptrdiff_t>(1000 + 400 * i);
+    late.t.erase(late.t.begin() + k);
+    late.x.erase(late.x.begin() + k);
+    late.u.erase(late.u.begin() + k);
+    late.delay_s.erase(late.delay_s.begin() + k);
+  }
+  const auto rl = identify::identify(late, SegwayParams{}, {.cutoff_hz = 0, .refine = false});
+  expect_within(rl, t, 0.005);
+  ASSERT_FALSE(rl.notes.empty());
+  EXPECT_NE(rl.notes.front().find("20 intervals where the loop overran"), std::string::npos) << rl.notes.front();
 }
 
 TEST(Identify, TwentySecondsOfChirpGiveTheParametersWithinThreePercent) {
@@ -202,16 +216,16 @@ TEST(Identify, ANonFiniteValueOrAGapIsRefusedNamingWhere) {
     EXPECT_NE(std::string(e.what()).find("sample 1234 (t = 1.234 s): omega2 is not finite"), std::string::npos) << e.what();
   }
   auto gap = run;
-  gap.t.erase(gap.t.begin() + 3000, gap.t.begin() + 3005);
-  gap.x.erase(gap.x.begin() + 3000, gap.x.begin() + 3005);
-  gap.u.erase(gap.u.begin() + 3000, gap.u.begin() + 3005);
-  gap.delay_s.erase(gap.delay_s.begin() + 3000, gap.delay_s.begin() + 3005);
+  gap.t.erase(gap.t.begin() + 3000, gap.t.begin() + 3100);
+  gap.x.erase(gap.x.begin() + 3000, gap.x.begin() + 3100);
+  gap.u.erase(gap.u.begin() + 3000, gap.u.begin() + 3100);
+  gap.delay_s.erase(gap.delay_s.begin() + 3000, gap.delay_s.begin() + 3100);
   try {
     identify::check(gap, {});
     FAIL() << "accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("a gap in the samples at t = 2.999 s"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("6 periods later"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("101 periods later"), std::string::npos) << e.what();
   }
 }
 

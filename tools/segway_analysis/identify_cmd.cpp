@@ -39,16 +39,17 @@ std::string cell(const Parameter& p) {
 }
 
 void write_identified_config(const std::string& source, const std::string& target, const Result& r,
-                             const std::string& run) {
+                             const std::string& run, const config::SegwayConfig& cfg) {
   YAML::Node root = YAML::LoadFile(source);
+  anchor_paths(root, cfg);
   for (const auto& p : r.physical) {
     if (!p.identified || !(p.value > 0)) continue;
     // plant.link2.mass -> root["plant"]["link2"]["mass"]
     std::vector<std::string> parts;
     std::stringstream ss(p.key);
     for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
-    YAML::Node node = root;
-    for (std::size_t i = 0; i + 1 < parts.size(); ++i) node = node[parts[i]];
+    YAML::Node node = root;  // reset(), not =: assigning a Node writes through it
+    for (std::size_t i = 0; i + 1 < parts.size(); ++i) node.reset(node[parts[i]]);
     node[parts.back()] = p.value;
   }
   if (root["plant"]["motor"]["nameplate"]) {
@@ -67,6 +68,11 @@ void write_identified_config(const std::string& source, const std::string& targe
 }
 
 }  // namespace
+
+void anchor_paths(YAML::Node& root, const config::SegwayConfig& cfg) {
+  root["dds"]["qos_file"] = cfg.dds.qos_file;
+  if (!cfg.dds.security_pki.empty()) root["dds"]["security_pki"] = cfg.dds.security_pki;
+}
 
 int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path, const CommandOptions& o) {
   const Run run = read_run(o.run);
@@ -143,7 +149,7 @@ int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path
     f << j.dump(2) << "\n";
     if (!f) throw std::runtime_error("cannot write " + o.json_file);
   }
-  if (!o.write_config.empty()) write_identified_config(config_path, o.write_config, r, run.source);
+  if (!o.write_config.empty()) write_identified_config(config_path, o.write_config, r, run.source, cfg);
   return 0;
 }
 

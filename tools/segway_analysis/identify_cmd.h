@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include <yaml-cpp/yaml.h>
+
 #include "config/config.h"
 
 namespace segway::identify {
@@ -19,6 +21,11 @@ struct CommandOptions {
   double min_seconds = 5.0;
   double segment_seconds = 0.3;
 };
+
+/// A config written elsewhere than its source keeps its files: dds.qos_file and
+/// dds.security_pki as cfg resolved them (absolute), since a relative path in a config is
+/// relative to its own folder.
+void anchor_paths(YAML::Node& root, const config::SegwayConfig& cfg);
 
 /// Prints the fit (and writes what the options ask). `config_path`: the file cfg came from,
 /// which --write-config copies with the identified values in.

@@ -678,8 +678,10 @@ struct TuneOptions {
 };
 
 /// Writes the config file with controller.law and the law's parameters set to spec's.
-void write_tuned_config(const std::string& source, const std::string& target, const segway::ControllerSpec& spec) {
+void write_tuned_config(const std::string& source, const std::string& target, const segway::ControllerSpec& spec,
+                        const segway::config::SegwayConfig& cfg) {
   YAML::Node root = YAML::LoadFile(source);
+  segway::identify::anchor_paths(root, cfg);
   YAML::Node c = root["controller"];
   c["law"] = spec.law;
   if (spec.law == "pole_placement") {
@@ -696,7 +698,6 @@ void write_tuned_config(const std::string& source, const std::string& target, co
     c["maxdoa"]["wheel_rate"] = spec.maxdoa.wheel_rate;
     c["maxdoa"]["wheel_authority"] = spec.maxdoa.wheel_authority;
   }
-  // Relative paths inside the file (dds.qos_file) keep meaning only beside the source file.
   std::ofstream out(target);
   if (!out) throw std::runtime_error("cannot write " + target);
   out << "# written by segway-analysis tune from " << source << "\n" << root << "\n";
@@ -721,7 +722,7 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
   std::printf("tuned %s for c0 = %g, b0 = %g, u0 = %g V on a %dx%d grid: coverage of the strip %.4f\n",
               cfg.controller.law.c_str(), cfg.plant.c0, cfg.plant.b0, cfg.plant.motor.u0, g.n_phi1, g.n_omega1, r.coverage);
   std::printf("  %s\n", segway::describe_law(model, r.best).c_str());
-  if (!t.write_config.empty()) write_tuned_config(c.config, t.write_config, r.best);
+  if (!t.write_config.empty()) write_tuned_config(c.config, t.write_config, r.best, cfg);
   return 0;
 }
 struct StudyOptions {

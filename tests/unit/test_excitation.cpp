@@ -1,0 +1,122 @@
+// The identification run's excitation (control/excitation.h): what it adds, when it holds
+// off, that it is deterministic and allocation-free, and what it refuses.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "alloc_counter.h"
+#include "analysis/controllability.h"
+#include "control/excitation.h"
+
+using namespace segway;
+
+namespace {
+ExcitationSpec chirp(double amplitude = 3) {
+  ExcitationSpec s;
+  s.kind = ExcitationSpec::Kind::kChirp;
+  s.amplitude = amplitude;
+  return s;
+}
+}  // namespace
+
+TEST(Excitation, AChirpSweepsFromF0ToF1WithinItsAmplitudeFromTheFirstState) {
+  Excitation e(chirp(), 24, std::nullopt);
+  const Vector6 x = Vector6::Zero();
+  EXPECT_DOUBLE_EQ(e.voltage(7.0, x), 0.0);  // the first state's time is its t = 0: sin(0)
+  double peak = 0;
+  int crossings = 0;
+  double prev = 0;
+  for (int k = 1; k <= 20000; ++k) {  // one sweep, 20 s at 1 kHz
+    const double v = e.voltage(7.0 + k * 1e-3, x);
+    peak = std::max(peak, std::abs(v));
+    if (prev < 0 && v >= 0) ++crossings;
+    prev = v;
+  }
+  EXPECT_NEAR(peak, 3.0, 1e-3);
+  // The phase f0 t + (f1 - f0) t²/(2T) reaches 0.2·20 + 5.8·10 = 62 cycles over the sweep.
+  EXPECT_NEAR(crossings, 62, 1);
+  EXPECT_EQ(e.excited(), 20001u);
+}
+
+TEST(Excitation, APrbsIsTwoLevelsHeldAndTheSameForTheSameSeed) {
+  ExcitationSpec s;
+  s.kind = ExcitationSpec::Kind::kPrbs;
+  s.amplitude = 2;
+  Excitation a(s, 24, std::nullopt), b(s, 24, std::nullopt);
+  s.seed = 2;
+  Excitation c(s, 24, std::nullopt);
+  int changes = 0, differ = 0;
+  double prev = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const double t = k * 1e-3, va = a.voltage(t, Vector6::Zero());
+    EXPECT_EQ(std::abs(va), 2.0);
+    EXPECT_EQ(va, b.voltage(t, Vector6::Zero()));
+    if (va != c.voltage(t, Vector6::Zero())) ++differ;
+    if (k % 40 != 0) EXPECT_EQ(va, prev) << "a level changed inside its 40 ms hold at k = " << k;
+    if (k > 0 && va != prev) ++changes;
+    prev = va;
+  }
+  EXPECT_GT(changes, 25);  // ~50 of 100 holds change level
+  EXPECT_GT(differ, 1000);
+}
+
+TEST(Excitation, ItHoldsOffBeyondTheMarginAndAfterItsDuration) {
+  const SegwayModel model{SegwayParams{}};
+  const auto region = analyze_controllability(model).region;
+  ASSERT_TRUE(region);
+  auto spec = chirp();
+  spec.duration_s = 1.0;
+  Excitation e(spec, 24, region);
+  Vector6 far = Vector6::Zero();
+  far[kPhi1] = 0.6 * region->limit_angle;  // margin 0.6 ≥ 0.5
+  Vector6 near = Vector6::Zero();
+  near[kPhi1] = 0.45 * region->limit_angle;  // under 0.5, above 0.8 · 0.5
+  e.voltage(0, Vector6::Zero());
+  EXPECT_NE(e.voltage(0.01, near), 0.0);
+  EXPECT_EQ(e.voltage(0.02, far), 0.0);
+  EXPECT_EQ(e.voltage(0.03, near), 0.0) << "back on before the margin fell below 0.8 of its bound";
+  Vector6 home = Vector6::Zero();
+  home[kPhi1] = 0.1 * region->limit_angle;
+  EXPECT_NE(e.voltage(0.04, home), 0.0);
+  EXPECT_EQ(e.held_off(), 2u);
+  EXPECT_NEAR(e.max_margin(), 0.6, 1e-9);
+  EXPECT_EQ(e.voltage(1.5, home), 0.0) << "past its duration";
+}
+
+TEST(Excitation, ItAllocatesNothing) {
+  const SegwayModel model{SegwayParams{}};
+  Excitation e(chirp(), 24, analyze_controllability(model).region);
+  ExcitationSpec s = chirp();
+  s.kind = ExcitationSpec::Kind::kPrbs;
+  Excitation p(s, 24, std::nullopt);
+  e.voltage(0, Vector6::Zero());
+  test::AllocationCounter count;
+  double sum = 0;
+  for (int k = 0; k < 1000; ++k) sum += e.voltage(k * 1e-3, Vector6::Constant(1e-3)) + p.voltage(k * 1e-3, Vector6::Zero());
+  EXPECT_EQ(count.count(), 0u);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+TEST(Excitation, BadSpecsAreRefusedNamingWhat) {
+  auto refused = [](ExcitationSpec s, const char* says) {
+    try {
+      Excitation e(s, 24, std::nullopt);
+      ADD_FAILURE() << "accepted: " << says;
+    } catch (const std::invalid_argument& ex) {
+      EXPECT_NE(std::string(ex.what()).find(says), std::string::npos) << ex.what();
+    }
+  };
+  refused(chirp(0), "the amplitude must be in (0, u0");
+  refused(chirp(30), "the amplitude must be in (0, u0");
+  auto s = chirp();
+  s.f1 = 0.1;
+  refused(s, "0 < f0 < f1");
+  s = chirp();
+  s.margin = 1.5;
+  refused(s, "the margin must be in (0, 1]");
+  s = chirp();
+  s.duration_s = -1;
+  refused(s, "the duration must be >= 0");
+  EXPECT_THROW(parse_excitation_kind("sine"), std::invalid_argument);
+  EXPECT_EQ(parse_excitation_kind("prbs"), ExcitationSpec::Kind::kPrbs);
+}
