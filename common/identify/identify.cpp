@@ -433,11 +433,6 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
 
   // ---- Stage 2: output error on the nonlinear model ----
   if (o.refine) {
-    VectorP p0;
-    for (int j = 0; j < kP; ++j) {
-      const bool usable = std::isfinite(lin[j]) && lin[j] > 0 && lin[j] < 10 * std::max(prior_phys[j], 1e-3);
-      p0[j] = usable ? lin[j] : std::max(prior_phys[j], 1e-3);
-    }
     Vector6 sigma;
     for (int c = 0; c < 6; ++c) {
       double mean = 0, ss = 0;
@@ -448,13 +443,9 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
     }
     const std::size_t seg = std::max<std::size_t>(10, static_cast<std::size_t>(o.segment_seconds * fs));
     const std::size_t stride = std::max<std::size_t>(1, seg / 60);
-    double delta[kP] = {0, 0, 0, 0, 0, 0, 0};
-    ceres::Problem problem;
-    std::vector<ceres::CostFunction*> functions;  // the problem's: for the covariance below
-    std::vector<std::array<double, 6>> offsets;   // each segment's initial-state offset
-    offsets.reserve(n / seg + 1);
+    // The segments: none crosses an overrun (the next starts at the state measured after it).
+    std::vector<std::size_t> starts;
     for (std::size_t s = 0; s + seg < n;) {
-      // A segment does not cross an overrun: the next starts at the state measured after it.
       std::size_t cut = 0;
       for (std::size_t k = s + 1; k <= s + seg; ++k)
         if (overrun[k]) cut = k;
@@ -462,6 +453,38 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
         s = cut;
         continue;
       }
+      starts.push_back(s);
+      s += seg;
+    }
+    // Where stage 2 starts: stage 1's values, or the prior's where they are not physical, or
+    // the prior's altogether when its output error is the smaller (noisy states bias stage 1,
+    // through its regressor, and may bias it far).
+    VectorP from_linear;
+    for (int j = 0; j < kP; ++j) {
+      const bool usable = std::isfinite(lin[j]) && lin[j] > 0 && lin[j] < 10 * std::max(prior_phys[j], 1e-3);
+      from_linear[j] = usable ? lin[j] : std::max(prior_phys[j], 1e-3);
+    }
+    auto output_error = [&](const VectorP& p) {
+      const double zero[kP] = {0, 0, 0, 0, 0, 0, 0}, no_offset[6] = {0, 0, 0, 0, 0, 0};
+      const double* params[2] = {zero, no_offset};
+      double total = 0;
+      for (std::size_t s : starts) {
+        const SegmentCost c(run, s, s + seg + 1, stride, prior, p, sigma);
+        std::vector<double> r(static_cast<std::size_t>(c.residuals()));
+        if (!c(params, r.data())) return static_cast<double>(INFINITY);
+        for (double e : r) total += e * e;
+      }
+      return total;
+    };
+    const bool from_prior = output_error(prior_phys) < output_error(from_linear);
+    const VectorP p0 = from_prior ? prior_phys : from_linear;
+    if (from_prior) res.notes.push_back("stage 2 started from the prior: its output error was below stage 1's");
+    double delta[kP] = {0, 0, 0, 0, 0, 0, 0};
+    ceres::Problem problem;
+    std::vector<ceres::CostFunction*> functions;  // the problem's: for the covariance below
+    std::vector<std::array<double, 6>> offsets;   // each segment's initial-state offset
+    offsets.reserve(n / seg + 1);
+    for (std::size_t s : starts) {
       auto* segment = new SegmentCost(run, s, s + seg + 1, stride, prior, p0, sigma);
       const int residuals = segment->residuals();
       auto* f = new ceres::DynamicNumericDiffCostFunction<SegmentCost, ceres::CENTRAL>(segment);  // owns it
@@ -471,7 +494,6 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
       offsets.push_back({0, 0, 0, 0, 0, 0});
       problem.AddResidualBlock(f, nullptr, delta, offsets.back().data());
       functions.push_back(f);
-      s += seg;
     }
     for (int j = 0; j < kP; ++j) problem.SetParameterLowerBound(delta, j, -0.95);
     ceres::Solver::Options so;
