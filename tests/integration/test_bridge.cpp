@@ -265,6 +265,25 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
     if (kTimed) EXPECT_LT(worst, 1.0) << "the model's phi1 and the recorded one differ by " << worst << " deg";
   }
 
+  // identify reads the recording as it reads the telemetry: the same run, the same fit.
+  {
+    const auto identify = [&](const std::string& from, const std::string& out) {
+      Process a({SEGWAY_ANALYSIS_BIN, "identify", "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--run",
+                 from, "--min-seconds", "1", "--no-refine", "--json", run.loop.path(out)},
+                run.loop.path(out + ".log"));
+      EXPECT_EQ(a.wait(60), 0) << read_file(run.loop.path(out + ".log"));
+      return nlohmann::json::parse(read_file(run.loop.path(out)));
+    };
+    const nlohmann::json m = identify(run.loop.path("run.mcap"), "identify-mcap.json");
+    const nlohmann::json t = identify(run.loop.path("telemetry.csv"), "identify-csv.json");
+    EXPECT_EQ(m["samples"], t["samples"]) << "the recording holds every state the telemetry does";
+    for (std::size_t i = 0; i < t["linear"].size(); ++i) {
+      const double a = m["linear"][i]["value"].get<double>(), b = t["linear"][i]["value"].get<double>();
+      EXPECT_NEAR(a, b, 1e-3 * std::abs(b)) << t["linear"][i]["name"];  // the round trip: ns there, 0.1 us here
+    }
+    EXPECT_NEAR(t["linear"][0]["value"].get<double>(), 50.0, 2.5) << "m2 of the Fig. 4 run, 2 s, stage 1 alone";
+  }
+
   // Bad recordings are refused naming the file and the fault, exit 2.
   const auto refused = [&](const std::string& file, std::vector<std::string> extra, const std::string& says) {
     std::vector<std::string> a{SEGWAY_REPLAY_BIN};
