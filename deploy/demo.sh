@@ -7,6 +7,7 @@
 #                  [--qos-profile NAME] [--rt-priority P (default 20; 0: normal scheduling)] [--figures]
 #                  [--plant simulated|serial] [--board-args "ARGS"] [--hosts local|netns]
 #                  [--security [--pki DIR]] [--drive "t:v,t:v,..."] [--view [--view-port P]] [--no-record]
+#                  [--identify [--truth "key=value,..."]]
 #
 # The controller is the config's (maxdoa, docs/controllers.md) unless --controller says otherwise;
 # --controller pole --lambda0 3 runs the paper's design (which lets this state fall under 24 V).
@@ -25,11 +26,17 @@
 # --view serves the loop live while it runs: open http://127.0.0.1:8765/ in a browser (the
 # segway drawn to scale, rolling plots, the supervisor's mode), or ws://127.0.0.1:8765 in
 # Foxglove or Lichtblick. Every run records OUT/run.mcap (all topics; --no-record skips it).
+# --identify runs the bring-up of docs/hardware.md on a machine that is not its config: the
+# simulated plant (or, with --plant serial, the board emulator, with IMU noise) has its own
+# parameters (--truth, default m2 55 kg, c0 110, b0 3.5, c_u 2.4, c_v 3: 10-30 % off), the
+# controller excites it for 20 s (--excite chirp, 3 V) from phi1 = 3 deg, then segway-analysis
+# identify fits the run and writes OUT/identified.yaml; the true and identified values side by side.
 # --figures also regenerates the paper's figures into docs/figures (tools/dev/figures.sh).
 set -euo pipefail
 . "$(dirname "$0")/../tools/dev/lib.sh"
 duration=10 out="runs/$(date +%Y%m%d-%H%M%S)" domain=$((100 + RANDOM % 100)) lambda0='' controller='' profile=default figures=0 rt=20
-plant=simulated board_args="" hosts=local profile_given=0 security=0 pki="" drive="" duration_given=0
+plant=simulated board_args="" hosts=local profile_given=0 security=0 pki="" drive="" duration_given=0 identify=0
+truth="plant.link2.mass=55,plant.spring.stiffness=110,plant.spring.damping=3.5,plant.motor.c_u=2.4,plant.motor.c_v=3"
 observe=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -44,13 +51,15 @@ while [ $# -gt 0 ]; do
     --security) security=1; shift ;;
     --pki) pki=$2; shift 2 ;;
     --figures) figures=1; shift ;;
+    --identify) identify=1; shift ;;
+    --truth) truth=$2; shift 2 ;;
     --plant) plant=$2; shift 2 ;;
     --board-args) board_args=$2; shift 2 ;;
     --rt-priority) rt=$2; shift 2 ;;
     --view) observe+=(--view); shift ;;
     --view-port) observe+=(--view-port "$2"); shift 2 ;;
     --no-record) observe+=(--no-record); shift ;;
-    -h|--help) sed -n '2,29p' "$0" | sed -E 's/^# ?//'; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) echo "demo.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -87,6 +96,22 @@ if [ -n "$drive" ]; then
   [ "$duration_given" = 1 ] || duration=$(awk -v t="${last%%:*}" 'BEGIN { print t + 4 }')
   launch_drive=(--drive "$drive")
 fi
+launch_identify=()
+if [ "$identify" = 1 ]; then
+  [ -z "$drive" ] || { echo "demo.sh: --identify runs at rest: not with --drive" >&2; exit 2; }
+  sets+=(--set simulation.initial_state.phi1_deg=3 --set simulation.initial_state.phi2_deg=0
+         --set simulation.initial_state.omega0=0)
+  [ "$duration_given" = 1 ] || duration=24
+  plant_sets=""
+  IFS=, read -ra kvs <<<"$truth"
+  for kv in "${kvs[@]}"; do plant_sets+=" --plant-set $kv"; done
+  if [ "$plant" = serial ]; then
+    board_args+=" --imu-noise 0.002 --imu-rate-noise 0.01$plant_sets"
+  else
+    launch_identify+=(--plant-args "$plant_sets")
+  fi
+  launch_identify+=(--controller-args "--excite chirp --excite-amplitude 3 --excite-duration 20")
+fi
 lin=$(mktemp)
 $A linearize --json "${sets[@]}" >"$lin"
 note=$(/usr/bin/python3 tools/dev/report.py demo-note "$lin")
@@ -104,6 +129,8 @@ case "$plant" in
 esac
 if [ -n "$drive" ]; then
   echo "   from upright at rest, driving the speed profile $drive [s:m/s]"
+elif [ "$identify" = 1 ]; then
+  echo "   identification: the plant is not its config ($truth); from phi1 = 3 deg, a 3 V chirp for 20 s"
 else
   echo "   initial state: phi1 = 12.7 deg, phi2 = -13.5 deg, omega0 = 6 1/s (Fig. 4)"
 fi
@@ -121,8 +148,16 @@ if [ "$security" = 1 ]; then
   sets+=(--security-pki "$(cd "$pki" && pwd)")
 fi
 deploy/launch.sh run "$out" --domain "$domain" --duration "$duration" --qos-profile "$profile" --rt-priority "$rt" \
-  --plant "$plant" --board-args "$board_args" --hosts "$hosts" "${launch_drive[@]}" "${observe[@]}" -- "${sets[@]}" || rc=$?
+  --plant "$plant" --board-args "$board_args" --hosts "$hosts" "${launch_drive[@]}" "${launch_identify[@]}" \
+  "${observe[@]}" -- "${sets[@]}" || rc=$?
 /usr/bin/python3 tools/dev/summarize.py "$out" --note "$note" || { [ "$rc" -ne 0 ] || rc=1; }
+if [ "$identify" = 1 ]; then
+  echo "== segway-analysis identify --run $out (stage 1 linear, stage 2 output error with Ceres)"
+  $A identify --run "$out" --json "$out/identify.json" --write-config "$out/identified.yaml" "${sets[@]}" \
+    >"$out/identify.txt" || rc=$?
+  [ -f "$out/identify.json" ] && /usr/bin/python3 tools/dev/report.py identify "$out/identify.json" "$truth"
+  echo "   the whole fit: $out/identify.txt; the config with the identified plant: $out/identified.yaml"
+fi
 if [ "$security" = 1 ]; then
   /usr/bin/python3 tools/dev/report.py security-rtt "$out/plain/plant.json" "$out/plant.json"
 fi

@@ -6,6 +6,8 @@
     report.py demo-note LINEARIZE.json        the demo's line on the law, and the strip on stderr (demo.sh)
     report.py security-rtt PLAIN.json SECURED.json   the round trip plain and secured (demo.sh --security)
     report.py faults OUT                      faults.jsonl -> faults.json and its table (faults.sh)
+    report.py identify IDENTIFY.json TRUTH    the true (simulated) and identified values side by side
+                                              (demo.sh --identify; TRUTH: "key=value,key=value")
 """
 import json
 import os
@@ -80,7 +82,27 @@ def faults(out):
         sys.exit(f"faults.sh: no fault case reported a result (see {os.path.join(out, 'ctest.log')})")
 
 
-COMMANDS = {"gbench": (gbench, 1), "linearize": (linearize, 1), "demo-note": (demo_note, 1),
+def identify(path, truth):
+    j = json.load(open(path))
+    want = dict(kv.split("=", 1) for kv in truth.split(",") if kv)
+    print(f"{'parameter':<32} {'config':>9} {'true':>9} {'identified':>22} {'error':>8}")
+    worst = 0.0
+    for p in j["physical"]:
+        true = float(want[p["key"]]) if p["key"] in want else p["prior"]
+        got = p["value"]
+        err = None if got is None else 100 * abs(got - true) / abs(true)
+        if err is not None and p["key"] in want:
+            worst = max(worst, err)
+        ident = "-" if got is None else f"{got:.5g} +- {p['se']:.2g}"
+        print(f"{p['key']:<32} {p['prior']:>9.4g} {true:>9.4g} {ident:>22} {('-' if err is None else f'{err:.2f} %'):>8}"
+              f"{'' if p['identified'] else '  (not identified)'}")
+    print(f"largest error of the parameters set away from the config: {worst:.2f} % "
+          f"({j['samples']} samples over {j['seconds']:.1f} s, fitted in {j['fit_seconds']:.1f} s)")
+    for n in j["notes"]:
+        print(f"note: {n}")
+
+
+COMMANDS = {"identify": (identify, 2), "gbench": (gbench, 1), "linearize": (linearize, 1), "demo-note": (demo_note, 1),
             "security-rtt": (security_rtt, 2), "faults": (faults, 1)}
 
 if __name__ == "__main__":
