@@ -107,6 +107,9 @@ if [ "$identify" = 1 ]; then
   for kv in "${kvs[@]}"; do plant_sets+=" --plant-set $kv"; done
   if [ "$plant" = serial ]; then
     board_args+=" --imu-noise 0.002 --imu-rate-noise 0.01$plant_sets"
+    # The emulator on this shared VM skips a few ms of frames now and then (docs/faults.md);
+    # an identification run rides through them, as the serial tests do.
+    sets+=(--set plant.serial.frame_timeout_periods=50)
   else
     launch_identify+=(--plant-args "$plant_sets")
   fi
