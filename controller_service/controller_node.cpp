@@ -16,6 +16,10 @@
 
 namespace segway::controller {
 
+static_assert(static_cast<int>(RiderOnline::Status::kConverging) == msg::RIDER_CONVERGING &&
+              static_cast<int>(RiderOnline::Status::kConverged) == msg::RIDER_CONVERGED &&
+              static_cast<int>(RiderOnline::Status::kOutOfRange) == msg::RIDER_OUT_OF_RANGE);
+
 bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept {
   Vector6 x;
   for (int i = 0; i < 3; ++i) {
@@ -38,6 +42,7 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
     if (rider_) {
       u += rider_->voltage(x, deviation, state.sim_time(), state.seq(), state.applied_voltage());
       command.rider_estimate_kg(rider_->estimate_kg());
+      command.rider_status(static_cast<std::uint8_t>(rider_->status()));
     } else {
       u += law_.voltage(deviation);
     }
@@ -47,6 +52,7 @@ bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& 
   } else if (rider_) {
     command.voltage(rider_->voltage(x, state.sim_time(), state.seq(), state.applied_voltage()) + ex);
     command.rider_estimate_kg(rider_->estimate_kg());
+    command.rider_status(static_cast<std::uint8_t>(rider_->status()));
   } else {
     command.voltage(law_.voltage(x) + ex);
   }

@@ -75,6 +75,17 @@ Mode SafetyMonitor::update(const Observation& o) {
                   o.controllers_alive, o.controllers_configured);
     return set(Mode::kDegraded, buf);
   }
+  // A law for a rider the controller is still estimating, or for the end of its range while
+  // the rider is beyond it, is not the law for the machine it drives.
+  if (o.rider_status == kRiderConverging) {
+    std::snprintf(buf, sizeof buf, "the rider estimate has not converged (%.1f kg)", o.rider_kg);
+    return set(Mode::kDegraded, buf);
+  }
+  if (o.rider_status == kRiderOutOfRange) {
+    std::snprintf(buf, sizeof buf, "the rider is outside the range the laws were designed for (the law's %.1f kg)",
+                  o.rider_kg);
+    return set(Mode::kDegraded, buf);
+  }
   if (std::isfinite(o.margin) && o.margin >= cfg_.margin_degraded) {
     std::snprintf(buf, sizeof buf, "near the edge of the strip (margin %.3f)", o.margin);
     return set(Mode::kDegraded, buf);

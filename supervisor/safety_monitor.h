@@ -13,6 +13,9 @@ namespace segway::supervisor {
 enum class Mode : std::uint8_t { kRun = 0, kDegraded = 1, kSafeStop = 2 };
 const char* mode_name(Mode m);
 
+/// VoltageCommand.rider_status values the decision reads (RIDER_* of idl/segway.idl).
+inline constexpr std::uint8_t kRiderConverging = 1, kRiderOutOfRange = 3;
+
 /// What the listeners saw, sampled by the status loop.
 struct Observation {
   std::int64_t now_ns = 0;
@@ -43,6 +46,10 @@ struct Observation {
   std::uint32_t controller_digest_differs = 0;
   /// The plant flagged a state STATE_BACKEND_FAULT: it can no longer measure or drive.
   bool plant_backend_fault = false;
+  /// The controller in command's rider estimate (VoltageCommand.rider_status, RIDER_*; 0: not
+  /// estimated) and its value [kg].
+  std::uint8_t rider_status = 0;
+  double rider_kg = 0;
 };
 
 class SafetyMonitor {

@@ -59,6 +59,8 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
   StateView v_{};                   // listener thread only: the copy it hands over
 };
 
+static_assert(kRiderConverging == msg::RIDER_CONVERGING && kRiderOutOfRange == msg::RIDER_OUT_OF_RANGE);
+
 namespace {
 /// A reason without its numbers: "near the edge of the strip (margin .)" is one kind.
 std::string reason_kind(const std::string& reason) {
@@ -94,6 +96,8 @@ class SupervisorNode::CommandListener final : public dds::CountingReaderListener
       count_answer();
       v_.controller_last_ns[static_cast<std::size_t>(slot)] = now;
       v_.controller_digest[static_cast<std::size_t>(slot)] = c_.config_digest();
+      v_.rider_status[static_cast<std::size_t>(slot)] = c_.rider_status();
+      v_.rider_kg[static_cast<std::size_t>(slot)] = c_.rider_estimate_kg();
       v_.last_ns = now;
       v_.any = true;
       node_.command_view_.store(v_);
@@ -206,6 +210,11 @@ Observation SupervisorNode::observe(const StateView& sv, const CommandView& cv) 
     const std::int64_t t = cv.controller_last_ns[i];
     if (d != 0 && d != digest_ && t > 0 && o.now_ns - t <= alive_ns)  // only while it answers
       o.controller_digest_differs = cfg_.loop.controllers[i];
+  }
+  // The rider the controller in command answers for (the plant names it in its states).
+  if (const int slot = controller_slot(sv.in_command); slot >= 0 && cv.controller_last_ns[static_cast<std::size_t>(slot)] > 0) {
+    o.rider_status = cv.rider_status[static_cast<std::size_t>(slot)];
+    o.rider_kg = cv.rider_kg[static_cast<std::size_t>(slot)];
   }
   o.unlisted_commands = cv.unlisted;
   o.unlisted_controller = cv.unlisted_id;

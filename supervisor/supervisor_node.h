@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "analysis/controllability.h"
 #include "analysis/envelope.h"
@@ -84,6 +85,8 @@ class SupervisorNode {
     int excess_count = 0;
     std::array<std::int64_t, kMaxControllers> controller_last_ns{};  ///< by loop.controllers slot
     std::array<std::uint64_t, kMaxControllers> controller_digest{};  ///< newest command's, by slot
+    std::array<std::uint8_t, kMaxControllers> rider_status{};        ///< newest command's RIDER_*, by slot
+    std::array<double, kMaxControllers> rider_kg{};                  ///< and its rider_estimate_kg
   };
   rt::SeqLock<StateView> state_view_;
   rt::SeqLock<CommandView> command_view_;

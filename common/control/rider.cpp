@@ -122,6 +122,10 @@ double RiderOnline::voltage(const Vector6& x, const Vector6& law_state, double p
   estimate_.store(est_.estimate(), std::memory_order_relaxed);
   fit_.store(est_.fit(), std::memory_order_relaxed);
   converged_.store(est_.converged(), std::memory_order_relaxed);
+  const double fit = est_.fit();
+  const bool inside = fit >= est_.spec().m2_min && fit <= est_.spec().m2_max;
+  status_.store(!est_.converged() ? Status::kConverging : (inside ? Status::kConverged : Status::kOutOfRange),
+                std::memory_order_relaxed);
   updates_.store(est_.updates(), std::memory_order_relaxed);
   return law_.voltage(law_state);
 }

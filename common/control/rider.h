@@ -107,11 +107,16 @@ class RiderOnline {
   double estimate_kg() const noexcept { return estimate_.load(std::memory_order_relaxed); }
   double fit_kg() const noexcept { return fit_.load(std::memory_order_relaxed); }
   bool converged() const noexcept { return converged_.load(std::memory_order_relaxed); }
+  /// What the supervisor is told (VoltageCommand.rider_status): converging, converged inside
+  /// [m2_min, m2_max], or converged outside it.
+  enum class Status : std::uint8_t { kConverging = 1, kConverged = 2, kOutOfRange = 3 };
+  Status status() const noexcept { return status_.load(std::memory_order_relaxed); }
   std::uint64_t updates() const noexcept { return updates_.load(std::memory_order_relaxed); }
 
  private:
   std::atomic<double> estimate_{0}, fit_{NAN};
   std::atomic<bool> converged_{false};
+  std::atomic<Status> status_{Status::kConverging};
   std::atomic<std::uint64_t> updates_{0};
   RiderEstimator est_;
   ScheduledLaw law_;

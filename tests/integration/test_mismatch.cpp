@@ -38,6 +38,7 @@ json run_mismatched(const std::string& name, int domain, const std::vector<std::
   const auto rows = read_csv(loop.path("telemetry.csv"));
   out["rows"] = rows.size();
   out["controller_log"] = loop.log("controller");
+  out["supervisor_events"] = read_file(loop.path("supervisor.jsonl"));
   out["exit"] = rc;
   // The plant's exit code is its outcome's (a fall is 4): every run here ends on its own.
   EXPECT_EQ(rc, p_exit(out["plant"])) << loop.log("plant");
@@ -125,6 +126,24 @@ TEST(RiderOnline, ARiderSteppingOnMidRunIsCaughtWithoutSafeStop) {
   expect_upright(p);
   EXPECT_NEAR(online["controller"]["rider"]["estimate_kg"].get<double>(), 80.0, 4.0);
   EXPECT_FALSE(fixed["plant"]["outcome"] == "stabilized") << "without the estimate the nominal law does not hold 80 kg";
+}
+
+TEST(RiderOnline, ARiderBeyondTheScheduledRangeKeepsTheSupervisorDegraded) {
+  // The laws scheduled over 45-125 kg, a rider of 40: the estimate converges outside the range,
+  // the law answers for its nearest end (which holds this rider), and the supervisor says so:
+  // DEGRADED, not SAFE_STOP.
+  const json r = run_mismatched("rider_out_of_range", domains::kRiderOutOfRange, {"--plant-set", "plant.link2.mass=40"},
+                                {"controller.rider.online=true", "controller.rider.min_kg=45"});
+  const json& s = r["supervisor"];
+  std::printf("rider 40 kg, range 45-125: outcome %s, estimate %.2f kg, supervisor %s\n",
+              r["plant"]["outcome"].get<std::string>().c_str(), r["controller"]["rider"]["estimate_kg"].get<double>(),
+              s["mode_seconds"].dump().c_str());
+  EXPECT_NEAR(r["controller"]["rider"]["estimate_kg"].get<double>(), 45.0, 0.01) << "the law's rider: the range's end";
+  const std::string events = r["supervisor_events"];
+  EXPECT_NE(events.find("the rider is outside the range the laws were designed for"), std::string::npos) << events;
+  EXPECT_GT(s["mode_seconds"]["DEGRADED"].get<double>(), 3.0) << s["mode_seconds"];
+  EXPECT_EQ(s["mode_seconds"]["SAFE_STOP"].get<double>(), 0.0) << s["mode_seconds"];
+  expect_upright(r["plant"]);
 }
 
 TEST(TwoModes, TheLoopConfiguredForAn80KgRiderHoldsItWithTheTwoModeLawAndTheRegionsSupervisor) {

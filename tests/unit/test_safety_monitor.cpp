@@ -130,3 +130,27 @@ TEST(SafetyMonitor, AStateAnsweredMoreOftenThanControllersConfiguredIsDegraded) 
   o.last_state_ns = o.last_command_ns = o.now_ns - kMs / 2;
   EXPECT_EQ(m.update(o), Mode::kRun);
 }
+
+TEST(SafetyMonitor, DegradedWhileTheRiderEstimateIsUnconvergedOrOutOfItsRange) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(100 * kMs);
+  o.rider_status = 1;  // RIDER_CONVERGING
+  o.rider_kg = 52.4;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "the rider estimate has not converged (52.4 kg)");
+  o = healthy(110 * kMs);
+  o.rider_status = 2;  // RIDER_CONVERGED
+  o.rider_kg = 80;
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  o = healthy(120 * kMs);
+  o.rider_status = 3;  // RIDER_OUT_OF_RANGE
+  o.rider_kg = 125;
+  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.reason(), "the rider is outside the range the laws were designed for (the law's 125.0 kg)");
+  o = healthy(130 * kMs);  // RIDER_OFF: a fixed law, the configured rider
+  EXPECT_EQ(m.update(o), Mode::kRun);
+  // Never SAFE_STOP for it: the law answering for the nearest rider it knows still holds.
+  o = healthy(140 * kMs);
+  o.rider_status = 3;
+  EXPECT_NE(m.update(o), Mode::kSafeStop);
+}
