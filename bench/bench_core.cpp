@@ -13,6 +13,7 @@
 
 #include "studies/basin.h"
 #include "control/law_factory.h"
+#include "control/rider.h"
 #include "mcap/mcap.h"
 #include "model/paper_scenarios.h"
 #include "sim/simulator.h"
@@ -54,6 +55,50 @@ static void BM_ControllerStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ControllerStep);
+
+// The shipped law (maxdoa) for one state: what the rider online's cost is compared with.
+static void BM_MaxdoaStep(benchmark::State& state) {
+  const SegwayModel m{SegwayParams{}};
+  const auto law = make_control_law(m, ControllerSpec{});
+  Vector6 x = fig4_initial_state();
+  for (auto _ : state) {
+    double u = law->voltage(x);
+    benchmark::DoNotOptimize(u);
+    x[kOmega2] += 1e-12;
+  }
+}
+BENCHMARK(BM_MaxdoaStep);
+
+// The rider's fit alone, one period (issue 16): the model's residual at m2 = 1 and 2.
+static void BM_RiderEstimatorUpdate(benchmark::State& state) {
+  RiderEstimator e(SegwayParams{}, RiderSpec{});
+  Vector6 a = fig4_initial_state(), b = a;
+  b[kOmega1] += 1e-3;
+  for (auto _ : state) {
+    e.update(a, b, 3.0, 1e-3);
+    benchmark::DoNotOptimize(e.fit());
+    b[kOmega2] += 1e-12;
+  }
+}
+BENCHMARK(BM_RiderEstimatorUpdate);
+
+// What the controller runs per state with controller.rider.online: the fit, the schedule's
+// blend of two laws of the grid (35-125 kg), the voltage.
+static void BM_RiderOnlineStep(benchmark::State& state) {
+  ControllerSpec spec;
+  spec.rider.online = true;
+  RiderOnline rider(SegwayParams{}, spec);
+  Vector6 x = fig4_initial_state();
+  double t = 0;
+  std::uint64_t seq = 0;
+  for (auto _ : state) {
+    t += 1e-3;
+    x[kOmega1] += 1e-6;
+    double u = rider.voltage(x, t, ++seq, 3.0);
+    benchmark::DoNotOptimize(u);
+  }
+}
+BENCHMARK(BM_RiderOnlineStep);
 
 // One 1 ms plant step of the closed loop: the voltage changes every step, so CVODE is
 // re-initialised every step, as in the plant service.
