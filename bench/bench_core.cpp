@@ -100,6 +100,25 @@ static void BM_RiderOnlineStep(benchmark::State& state) {
 }
 BENCHMARK(BM_RiderOnlineStep);
 
+// The same with controller.rider.estimator ekf: eight RK4 steps of the model a period (the
+// prediction and its Jacobian), a 7-state covariance update.
+static void BM_RiderEkfStep(benchmark::State& state) {
+  ControllerSpec spec;
+  spec.rider.online = true;
+  spec.rider.estimator = "ekf";
+  RiderOnline rider(SegwayParams{}, spec);
+  Vector6 x = fig4_initial_state();
+  double t = 0;
+  std::uint64_t seq = 0;
+  for (auto _ : state) {
+    t += 1e-3;
+    x[kOmega1] += 1e-6;
+    double u = rider.voltage(x, t, ++seq, 3.0);
+    benchmark::DoNotOptimize(u);
+  }
+}
+BENCHMARK(BM_RiderEkfStep);
+
 // One 1 ms plant step of the closed loop: the voltage changes every step, so CVODE is
 // re-initialised every step, as in the plant service.
 static void BM_PlantStep1ms(benchmark::State& state) {

@@ -43,6 +43,15 @@ struct RiderSpec {
   double max_rate_kg_s = 1000.0;  ///< the fastest the law's rider may change [kg/s]
   double min_information = 2.0;  ///< Σ|g|² (forgotten) from which the fit counts as converged
   double information_floor = 1e-5;  ///< below it the data says nothing (at rest upright): the fit holds
+  /// "fit": the least-squares fit of (R1) on the rates' differences (exact states); "ekf": an
+  /// extended Kalman filter on (x, m2) that reads only what a board measures (φ0, φ1, φ2, ω1),
+  /// for states that come through sensors (docs/controllers.md, "The rider online").
+  std::string estimator = "fit";
+  double ekf_walk_kg = 0.5;          ///< ekf: m2's random walk [kg/√s]
+  double ekf_angle_noise = 3e-4;     ///< ekf: the encoders' angles' noise (φ0, φ2) [rad]
+  double ekf_imu_noise = 2e-3;       ///< ekf: the IMU angle's (φ1) [rad]
+  double ekf_gyro_noise = 1e-2;      ///< ekf: the gyro's (ω1) [rad/s]
+  double ekf_converged_kg = 1.5;     ///< ekf: converged once m2's standard deviation is below this [kg]
 };
 
 /// Driving at a commanded speed (control/drive.h): the envelope the reference motion keeps to,

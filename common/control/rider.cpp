@@ -24,6 +24,10 @@ void check(const RiderSpec& s) {
   if (!(s.max_rate_kg_s > 0)) bad("max_rate_kg_s must be > 0");
   if (!(s.min_information >= 0)) bad("min_information must be >= 0");
   if (!(s.information_floor > 0)) bad("information_floor must be > 0");
+  if (s.estimator != "fit" && s.estimator != "ekf") bad("estimator must be fit or ekf (got " + s.estimator + ")");
+  if (!(s.ekf_walk_kg > 0) || !(s.ekf_angle_noise > 0) || !(s.ekf_imu_noise > 0) || !(s.ekf_gyro_noise > 0) ||
+      !(s.ekf_converged_kg > 0))
+    bad("the ekf's walk, noises and converged_kg must be > 0");
 }
 
 /// The model's residual r = A ω' + Bω² + ∂Π/∂φ + ∂Φ/∂ω − Q at state x with acceleration dw.
@@ -70,6 +74,85 @@ bool RiderEstimator::converged() const noexcept {
   return std::isfinite(fit_) && informed_ && std::abs(std::clamp(fit_, spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
 }
 
+RiderEkf::RiderEkf(const SegwayParams& nominal, const RiderSpec& spec)
+    : nominal_(nominal), spec_((check(spec), spec)), estimate_(std::clamp(nominal.m2, spec.m2_min, spec.m2_max)) {
+  z_.setZero();
+  z_[6] = nominal.m2;
+  P_.setZero();
+  // What is known of m2 at start: the configured rider, give or take half the range.
+  P_(6, 6) = std::pow(0.5 * (spec.m2_max - spec.m2_min), 2);
+  r_ << spec.ekf_angle_noise * spec.ekf_angle_noise, spec.ekf_imu_noise * spec.ekf_imu_noise,
+      spec.ekf_angle_noise * spec.ekf_angle_noise, spec.ekf_gyro_noise * spec.ekf_gyro_noise;
+}
+
+Vector6 RiderEkf::predict(const Vector6& x, double m2, double u, double h) const noexcept {
+  SegwayParams p = nominal_;
+  p.m2 = std::clamp(m2, 0.2 * spec_.m2_min, 2.0 * spec_.m2_max);  // a model the constructor accepts
+  const SegwayModel m(p);
+  const Vector6 k1 = m.derivative(x, u), k2 = m.derivative(x + 0.5 * h * k1, u),
+                k3 = m.derivative(x + 0.5 * h * k2, u), k4 = m.derivative(x + h * k3, u);
+  return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+}
+
+void RiderEkf::restart(const Vector6& x) noexcept {
+  if (!x.allFinite()) return;
+  z_.head<6>() = x;
+  const double m2_var = P_(6, 6);
+  P_.setZero();
+  P_.diagonal().head<6>() << r_[0], r_[1], r_[2], r_[0], r_[3], r_[0];
+  P_(6, 6) = m2_var;
+  started_ = true;
+}
+
+void RiderEkf::update(const Vector6& x, double u, double dt) noexcept {
+  if (!started_) return restart(x);
+  if (!(dt > 0) || !std::isfinite(dt) || !std::isfinite(u) || !x.allFinite()) return;
+  // Predict: the model over the period, its Jacobian by finite differences.
+  Vector7 zp;
+  zp.head<6>() = predict(z_.head<6>(), z_[6], u, dt);
+  zp[6] = z_[6];
+  Matrix7 F = Matrix7::Identity();
+  for (int j = 0; j < 7; ++j) {
+    Vector7 d = z_;
+    const double e = j < 6 ? 1e-6 : 1e-3;
+    d[j] += e;
+    F.block<6, 1>(0, j) = (predict(d.head<6>(), d[6], u, dt) - zp.head<6>()) / e;
+  }
+  Matrix7 Q = Matrix7::Zero();
+  // The state's own process noise: what the model leaves out over a period (the other
+  // parameters, the voltage's timing), as a small share of the measurements' noise.
+  Q.diagonal().head<6>() << 1e-3 * r_[0], 1e-3 * r_[1], 1e-3 * r_[2], 1e-2 * r_[3], 1e-2 * r_[3], 1e-2 * r_[3];
+  Q(6, 6) = spec_.ekf_walk_kg * spec_.ekf_walk_kg * dt;
+  const Matrix7 Pp = F * P_ * F.transpose() + Q;
+  // Update from φ0, φ1, φ2, ω1.
+  constexpr int kMeasured[4] = {kPhi0, kPhi1, kPhi2, kOmega1};
+  Eigen::Matrix<double, 4, 7> H = Eigen::Matrix<double, 4, 7>::Zero();
+  Eigen::Vector4d y;
+  for (int i = 0; i < 4; ++i) {
+    H(i, kMeasured[i]) = 1.0;
+    y[i] = x[kMeasured[i]] - zp[kMeasured[i]];
+  }
+  Eigen::Matrix4d S = H * Pp * H.transpose();
+  S.diagonal() += r_;
+  const Eigen::Matrix<double, 7, 4> K = Pp * H.transpose() * S.llt().solve(Eigen::Matrix4d::Identity());
+  z_ = zp + K * y;
+  const Matrix7 IKH = Matrix7::Identity() - K * H;
+  Eigen::Matrix4d R = Eigen::Matrix4d::Zero();
+  R.diagonal() = r_;
+  P_ = IKH * Pp * IKH.transpose() + K * R * K.transpose();  // Joseph form: stays symmetric positive
+  ++updates_;
+  if (std::isfinite(z_[6])) {
+    const double target = std::clamp(z_[6], spec_.m2_min, spec_.m2_max);
+    const double step = spec_.max_rate_kg_s * dt;
+    estimate_ += std::clamp(target - estimate_, -step, step);
+  }
+}
+
+bool RiderEkf::converged() const noexcept {
+  return std::isfinite(z_[6]) && sigma_kg() < spec_.ekf_converged_kg &&
+         std::abs(std::clamp(z_[6], spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
+}
+
 ScheduledLaw::ScheduledLaw(const SegwayParams& nominal, const ControllerSpec& spec, const RiderSpec& rider) {
   check(rider);
   const int n = static_cast<int>(std::ceil((rider.m2_max - rider.m2_min) / rider.grid_kg - 1e-9));
@@ -106,6 +189,7 @@ double ScheduledLaw::voltage(const Vector6& x) const noexcept {
 
 RiderOnline::RiderOnline(const SegwayParams& nominal, const ControllerSpec& spec)
     : est_(nominal, spec.rider), law_(nominal, spec, spec.rider) {
+  if (spec.rider.estimator == "ekf") ekf_.emplace(nominal, spec.rider);
   estimate_.store(est_.estimate());
 }
 
@@ -113,20 +197,32 @@ double RiderOnline::voltage(const Vector6& x, const Vector6& law_state, double p
                             double applied_voltage) noexcept {
   // Only consecutive states of one run make a period to fit (a lost state, a restart or a
   // reordered sample makes none); the plant time gives its exact length.
-  if (have_prev_ && seq == seq_prev_ + 1) est_.update(x_prev_, x, applied_voltage, plant_time - t_prev_);
+  const bool consecutive = have_prev_ && seq == seq_prev_ + 1;
+  if (ekf_) {
+    if (consecutive) ekf_->update(x, applied_voltage, plant_time - t_prev_);
+    else ekf_->restart(x);
+  } else if (consecutive) {
+    est_.update(x_prev_, x, applied_voltage, plant_time - t_prev_);
+  }
   x_prev_ = x;
   t_prev_ = plant_time;
   seq_prev_ = seq;
   have_prev_ = true;
-  law_.set_rider(est_.estimate());
-  estimate_.store(est_.estimate(), std::memory_order_relaxed);
-  fit_.store(est_.fit(), std::memory_order_relaxed);
-  converged_.store(est_.converged(), std::memory_order_relaxed);
-  const double fit = est_.fit();
+  const double estimate = ekf_ ? ekf_->estimate() : est_.estimate();
+  const double fit = ekf_ ? ekf_->fit() : est_.fit();
+  const bool converged = ekf_ ? ekf_->converged() : est_.converged();
+  const std::uint64_t updates = ekf_ ? ekf_->updates() : est_.updates();
+  law_.set_rider(estimate);
+  estimate_.store(estimate, std::memory_order_relaxed);
+  fit_.store(fit, std::memory_order_relaxed);
+  converged_.store(converged, std::memory_order_relaxed);
   const bool inside = fit >= est_.spec().m2_min && fit <= est_.spec().m2_max;
-  status_.store(!est_.converged() ? Status::kConverging : (inside ? Status::kConverged : Status::kOutOfRange),
+  status_.store(!converged ? Status::kConverging : (inside ? Status::kConverged : Status::kOutOfRange),
                 std::memory_order_relaxed);
-  updates_.store(est_.updates(), std::memory_order_relaxed);
+  updates_.store(updates, std::memory_order_relaxed);
+  // With the filter the law answers its state (the measured one with the model's rates in
+  // place of the trackers' lagging ones), in the frame it was asked for.
+  if (ekf_) return law_.voltage(law_state + (ekf_->state() - x));
   return law_.voltage(law_state);
 }
 

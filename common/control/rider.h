@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,42 @@ class RiderEstimator {
   bool informed_ = false;
   double fit_;
   double estimate_;
+  std::uint64_t updates_ = 0;
+};
+
+/// The rider as a Kalman filter would follow it (controller.rider.estimator: ekf): an extended
+/// Kalman filter on z = (x, m2), the model (7) integrated over each period (RK4, the voltage
+/// held) with m2 a random walk, updated from the channels a board measures: φ0 and φ2 (the
+/// encoders), φ1 and ω1 (the IMU's angle and gyro). The estimated rates a tracking loop
+/// makes of the encoders (ω0, ω2), which lag, are not read. The Jacobian is by finite
+/// differences (8 RK4 steps a period). Fixed-size: allocation-free. One thread.
+class RiderEkf {
+ public:
+  /// @throws std::invalid_argument on a spec out of range.
+  RiderEkf(const SegwayParams& nominal, const RiderSpec& spec);
+  /// A new run, or a lost state: the state restarts at x, what is known of m2 is kept.
+  void restart(const Vector6& x) noexcept;
+  /// One period of dt, the voltage u_held over it, ending at the measured state x.
+  void update(const Vector6& x, double u_held, double dt) noexcept;
+  double estimate() const noexcept { return estimate_; }
+  double fit() const noexcept { return z_[6]; }
+  double sigma_kg() const noexcept { return std::sqrt(P_(6, 6)); }
+  /// The filtered state (after the last update): every rate from the model, none lagging.
+  Vector6 state() const noexcept { return z_.head<6>(); }
+  bool converged() const noexcept;
+  std::uint64_t updates() const noexcept { return updates_; }
+
+ private:
+  using Vector7 = Eigen::Matrix<double, 7, 1>;
+  using Matrix7 = Eigen::Matrix<double, 7, 7>;
+  Vector6 predict(const Vector6& x, double m2, double u, double h) const noexcept;
+  SegwayParams nominal_;
+  RiderSpec spec_;
+  Vector7 z_;
+  Matrix7 P_;
+  Eigen::Vector4d r_;  ///< the measurements' variances
+  double estimate_;
+  bool started_ = false;
   std::uint64_t updates_ = 0;
 };
 
@@ -119,6 +156,7 @@ class RiderOnline {
   std::atomic<Status> status_{Status::kConverging};
   std::atomic<std::uint64_t> updates_{0};
   RiderEstimator est_;
+  std::optional<RiderEkf> ekf_;  ///< estimator "ekf": it estimates, est_ is not fed
   ScheduledLaw law_;
   Vector6 x_prev_ = Vector6::Zero();
   double t_prev_ = 0;

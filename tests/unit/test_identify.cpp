@@ -271,3 +271,4 @@ TEST(Identify, TheTelemetryReaderNamesMissingColumnsAndBadFields) {
     EXPECT_NE(std::string(e.what()).find("no such file or directory"), std::string::npos) << e.what();
   }
 }
+

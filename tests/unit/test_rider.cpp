@@ -13,6 +13,8 @@
 #include "control/rider.h"
 #include "control/two_mode_law.h"
 #include "analysis/linearization.h"
+#include "hardware/board_model.h"
+#include "hardware/sensor_bridge.h"
 #include "sim/simulator.h"
 
 using namespace segway;
@@ -172,6 +174,27 @@ TEST(Rider, TheEstimateAndTheScheduledLawAllocateNothing) {
   EXPECT_TRUE(std::isfinite(sum));
 }
 
+TEST(Rider, TheKalmanFilterAndItsLawAllocateNothing) {
+  ControllerSpec spec;
+  spec.rider.online = true;
+  spec.rider.estimator = "ekf";
+  RiderOnline online(SegwayParams{}, spec);
+  Vector6 x = Vector6::Zero();
+  x[kPhi1] = 0.03;
+  online.voltage(x, 0.0, 0, 0.0);  // the first state starts the filter
+  test::AllocationCounter guard;
+  double sum = 0;
+  for (int k = 1; k <= 1000; ++k) {
+    x[kPhi1] += 1e-5;
+    x[kOmega1] = 0.01;
+    sum += online.voltage(x, k * kPeriod, static_cast<std::uint64_t>(k), 3.0);
+  }
+  online.voltage(x, 2.0, 5000, 3.0);  // a lost state: the filter restarts at it
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_TRUE(std::isfinite(sum));
+  EXPECT_TRUE(std::isfinite(online.estimate_kg()));
+}
+
 TEST(Rider, WithoutTheEstimateTheNominalLawCannotHoldAHeavierRider) {
   // The finding, as the baseline the online law is measured against.
   const LoopRun r = run_loop(60.0, false);
@@ -227,4 +250,76 @@ TEST(TwoModeLaw, MovesOnlyTheTwoUnstableEigenvaluesAndTheWheelsZero) {
   }
   EXPECT_THROW(TwoModeLaw(linearize(SegwayModel(SegwayParams{})), 24.0, MaxDoaSpec{}, true), std::domain_error)
       << "the paper's plant has one unstable mode";
+}
+
+namespace {
+struct SensedRun {
+  double final_phi1_deg = NAN, final_phi2_deg = NAN, estimate_at_5s = NAN, final_estimate = NAN;
+  bool fell = false;
+};
+
+/// The controller's whole rider online (RiderOnline: estimator and scheduled law) in the 1 kHz
+/// loop through the board's sensors: 8192/16384 counts per revolution, IMU noise of 0.5 mrad
+/// and 2.5 mrad/s, the host's rate trackers; configured for 50 kg, the plant's rider `truth`,
+/// from phi1 = 5 deg. The law and the estimator see what the bridge measures.
+SensedRun sensed_rider_run(double truth, const std::string& estimator, double seconds = 8.0, double phi1_deg = 5.0) {
+  ControllerSpec spec;
+  spec.rider.online = true;
+  spec.rider.estimator = estimator;
+  RiderOnline online(SegwayParams{}, spec);
+  const SegwayModel plant(rider(truth));
+  Simulator sim(plant, {});
+  Vector6 x0 = Vector6::Zero();
+  x0[kPhi1] = phi1_deg * kRadPerDeg;
+  sim.reset(0.0, x0);
+  hw::BoardImperfections imp;
+  imp.imu_angle_noise_rad = 5e-4;
+  imp.imu_rate_noise_rad_s = 2.5e-3;
+  hw::BoardModel board(imp, 3);
+  hw::SensorBridge bridge(hw::BoardInfo{.protocol_version = hw::kProtocolVersion,
+                                        .period_us = 1000,
+                                        .wheel_counts_per_rev = imp.wheel_counts_per_rev,
+                                        .joint_counts_per_rev = imp.joint_counts_per_rev,
+                                        .max_voltage_mv = board.supply_mv()},
+                          hw::BridgeConfig{});
+  SensedRun r;
+  double u = 0;
+  const long steps = std::lround(seconds / kPeriod);
+  for (long k = 0; k < steps; ++k) {
+    const double t = k * kPeriod;
+    const Vector6 seen = bridge.update(board.sense(sim.state(), static_cast<std::uint32_t>(k * 1000)));
+    u = saturate(online.voltage(seen, t, static_cast<std::uint64_t>(k), u), 24.0);
+    if (sim.step(u, kPeriod) != StepStatus::kOk || fallen(sim.state())) {
+      r.fell = true;
+      return r;
+    }
+    if (k == 5000) r.estimate_at_5s = online.estimate_kg();
+  }
+  r.final_phi1_deg = sim.state()[kPhi1] / kRadPerDeg;
+  r.final_phi2_deg = sim.state()[kPhi2] / kRadPerDeg;
+  r.final_estimate = online.estimate_kg();
+  return r;
+}
+}  // namespace
+
+TEST(Rider, TheKalmanFilterFollowsTheRiderThroughTheBoardsSensors) {
+  // Configured for 50 kg. The least-squares fit takes the difference of two sampled rates, which
+  // the trackers' lag and the encoders' steps corrupt: through sensors it ends on its range's
+  // floor. The filter reads the measured channels only, and the law answers its state.
+  for (const double truth : {40.0, 60.0, 80.0}) {
+    const SensedRun e = sensed_rider_run(truth, "ekf");
+    const SensedRun f = sensed_rider_run(truth, "fit");
+    std::printf("rider %5.1f kg through sensors: ekf estimate at 5 s %.2f kg, final %.2f kg, final phi1 %.3f phi2 %.3f "
+                "deg%s; fit: %s estimate %.2f kg\n",
+                truth, e.estimate_at_5s, e.final_estimate, e.final_phi1_deg, e.final_phi2_deg, e.fell ? " FELL" : "",
+                f.fell ? "fell," : "held,", f.final_estimate);
+    ASSERT_FALSE(e.fell) << truth;
+    EXPECT_NEAR(e.estimate_at_5s, truth, 0.05 * truth) << truth;
+    EXPECT_NEAR(e.final_estimate, truth, 0.05 * truth) << truth;
+    if (truth < 70) {  // at 80 kg it holds, still swinging a few degrees after 8 s (docs/controllers.md)
+      EXPECT_LT(std::abs(e.final_phi1_deg), 0.5) << truth;
+      EXPECT_LT(std::abs(e.final_phi2_deg), 0.5) << truth;
+      EXPECT_FALSE(std::abs(f.final_estimate - truth) < 0.1 * truth) << "the fit through sensors now works: say so";
+    }
+  }
 }
