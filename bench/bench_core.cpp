@@ -82,11 +82,13 @@ static void BM_RiderEstimatorUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_RiderEstimatorUpdate);
 
-// What the controller runs per state with controller.rider.online: the fit, the schedule's
+// What the controller runs per state with controller.rider.online: the estimator (`fit`, or
+// `ekf`: eight RK4 steps of the model a period and a 7-state covariance update), the schedule's
 // blend of two laws of the grid (35-125 kg), the voltage.
-static void BM_RiderOnlineStep(benchmark::State& state) {
+static void rider_online_step(benchmark::State& state, const char* estimator) {
   ControllerSpec spec;
   spec.rider.online = true;
+  spec.rider.estimator = estimator;
   RiderOnline rider(SegwayParams{}, spec);
   Vector6 x = fig4_initial_state();
   double t = 0;
@@ -98,25 +100,9 @@ static void BM_RiderOnlineStep(benchmark::State& state) {
     benchmark::DoNotOptimize(u);
   }
 }
+static void BM_RiderOnlineStep(benchmark::State& state) { rider_online_step(state, "fit"); }
 BENCHMARK(BM_RiderOnlineStep);
-
-// The same with controller.rider.estimator ekf: eight RK4 steps of the model a period (the
-// prediction and its Jacobian), a 7-state covariance update.
-static void BM_RiderEkfStep(benchmark::State& state) {
-  ControllerSpec spec;
-  spec.rider.online = true;
-  spec.rider.estimator = "ekf";
-  RiderOnline rider(SegwayParams{}, spec);
-  Vector6 x = fig4_initial_state();
-  double t = 0;
-  std::uint64_t seq = 0;
-  for (auto _ : state) {
-    t += 1e-3;
-    x[kOmega1] += 1e-6;
-    double u = rider.voltage(x, t, ++seq, 3.0);
-    benchmark::DoNotOptimize(u);
-  }
-}
+static void BM_RiderEkfStep(benchmark::State& state) { rider_online_step(state, "ekf"); }
 BENCHMARK(BM_RiderEkfStep);
 
 // One 1 ms plant step of the closed loop: the voltage changes every step, so CVODE is

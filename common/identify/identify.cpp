@@ -236,7 +236,7 @@ void check(const Run& run, const Options& o) {
   // that stayed up could take is a gap: lost rows.
   for (std::size_t k = 1; k < n; ++k) {
     const double d = dt[k - 1];
-    if (!(d > 0.5 * period) || d > kMaxStepPeriods * period)
+    if (!(d > 0.5 * period) || (!run.complete && d > kMaxStepPeriods * period))
       throw std::invalid_argument(src + ": a gap in the samples at t = " + fmt("%.6g", run.t[k - 1]) + " s (sample " +
                                   std::to_string(k - 1) + "): the next comes " + fmt("%.4g", d / period) +
                                   " periods later; identify needs every period (a run without gaps)");

@@ -42,6 +42,9 @@ struct Run {
   std::vector<Vector6> x;
   std::vector<double> u;
   std::vector<double> delay_s;
+  /// Every state of the run is here (a recording's seqs without a gap, or a telemetry whose
+  /// plant dropped no row): a long step is then the loop's overrun, never lost samples.
+  bool complete = false;
 };
 
 struct Options {
@@ -55,8 +58,9 @@ struct Options {
 
 /// Refuses a run that cannot be identified, saying what is wrong: fewer samples than
 /// options.min_seconds, unequal lengths, a non-finite value (its sample and column), time
-/// not increasing or a gap (a step of more than 5 periods: lost rows; one of 2-5 is a loop that
-/// overran and held its voltage throughout, a sample like any other), a voltage that does
+/// not increasing or a gap (unless run.complete, a step of more than 50 periods: lost rows; a
+/// shorter one, or any in a complete run, is a loop that overran: identify() leaves it out), a
+/// voltage that does
 /// not vary (no excitation).
 /// @throws std::invalid_argument
 void check(const Run& run, const Options& options);

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "fault_support.h"
+#include "identify_support.h"
 #include "loop_fixture.h"
 
 using namespace segway::test;
@@ -366,36 +367,14 @@ TEST(Serial, AnExcitedRunThroughTheBoardsSensorsIdentifiesThePlantWithinTenPerce
   SerialLoop loop("serial_identify", domains::kSerialIdentify,
                   {"simulation.initial_state.phi1_deg=3", "simulation.initial_state.phi2_deg=0",
                    "simulation.initial_state.omega0=0"});
-  const std::vector<std::pair<std::string, double>> truth = {{"plant.link2.mass", 55},
-                                                             {"plant.spring.stiffness", 110},
-                                                             {"plant.spring.damping", 3.5},
-                                                             {"plant.motor.c_u", 2.4},
-                                                             {"plant.motor.c_v", 3.0}};
   std::vector<std::string> board = {"--imu-noise", "0.002", "--imu-rate-noise", "0.01"};
-  for (const auto& [key, value] : truth) board.insert(board.end(), {"--plant-set", key + "=" + std::to_string(value)});
+  for (const auto& a : identify_truth_args()) board.push_back(a);
   ASSERT_TRUE(loop.start_board(board)) << loop.log("board-sim");
   loop.start_supervisor();
-  loop.controller = std::make_unique<Process>(
-      loop.args(SEGWAY_CONTROLLER_BIN, "controller",
-                {"--controller-id", "1", "--excite", "chirp", "--excite-amplitude", "3", "--excite-duration", "20"}),
-      loop.path("controller.log"));
+  start_excited_controller(loop);
   loop.start_bridge({"--duration", "24", "--wait-for-supervisor"});
   ASSERT_EQ(loop.plant->wait(kTimed ? 90 : 300), 0) << loop.log("plant");
   stop_rest(loop);
   EXPECT_GT(loop.summary("controller")["excitation"]["excited_states"].get<std::uint64_t>(), 15000u);
-  Process a({SEGWAY_ANALYSIS_BIN, "identify", "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--run",
-             loop.dir.string(), "--json", loop.path("identify.json")},
-            loop.path("identify.log"));
-  ASSERT_EQ(a.wait(kTimed ? 120 : 900), 0) << read_file(loop.path("identify.log"));
-  const json id = json::parse(read_file(loop.path("identify.json")));
-  for (const auto& [key, value] : truth) {
-    json found;
-    for (const auto& q : id["physical"])
-      if (q["key"] == key) found = q;
-    ASSERT_FALSE(found.is_null()) << key;
-    const double got = found["value"].get<double>();
-    std::printf("%-26s truth %7.4g identified %8.5g ± %.2g (%.2f %%)\n", key.c_str(), value, got,
-                found["se"].get<double>(), 100 * std::abs(got - value) / value);
-    EXPECT_LT(std::abs(got - value), 0.10 * value) << key;
-  }
+  expect_identified(run_identify(loop), 0.10);
 }

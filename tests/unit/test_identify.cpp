@@ -227,6 +227,8 @@ TEST(Identify, ANonFiniteValueOrAGapIsRefusedNamingWhere) {
     EXPECT_NE(std::string(e.what()).find("a gap in the samples at t = 2.999 s"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("101 periods later"), std::string::npos) << e.what();
   }
+  gap.complete = true;  // every state known present: the step is the loop's overrun, left out
+  EXPECT_NO_THROW(identify::check(gap, {}));
 }
 
 TEST(Identify, TheTelemetryReaderNamesMissingColumnsAndBadFields) {
@@ -258,14 +260,31 @@ TEST(Identify, TheTelemetryReaderNamesMissingColumnsAndBadFields) {
     std::ofstream f(csv);
     f << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,1,0,2,120.5,0\n";
   }
-  const auto run = identify::read_run(dir.string());
+  auto run = identify::read_run(dir.string());
+  EXPECT_FALSE(run.complete) << "no plant summary beside it: whether rows were lost is not known";
+  {
+    std::ofstream f((dir / "plant.json").string());
+    f << R"({"telemetry_rows_dropped": 0})";
+  }
+  EXPECT_TRUE(identify::read_run(dir.string()).complete);
+  {
+    std::ofstream f((dir / "plant.json").string());
+    f << R"({"telemetry_rows_dropped": 3})";
+  }
+  try {
+    identify::read_run(dir.string());
+    FAIL() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("the plant's telemetry writer dropped 3 rows"), std::string::npos) << e.what();
+  }
+  run = identify::read_telemetry(csv);
   ASSERT_EQ(run.t.size(), 2u);
   EXPECT_DOUBLE_EQ(run.u[1], 2.0);
   EXPECT_DOUBLE_EQ(run.delay_s[1], 120.5e-6);  // the round trip: when the new voltage took over
   EXPECT_DOUBLE_EQ(run.delay_s[0], 0.0);       // no command applied that period
   std::filesystem::remove_all(dir);
   try {
-    identify::read_run(dir.string());
+    identify::read_run(dir.string());  // gone
     FAIL() << "accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("no such file or directory"), std::string::npos) << e.what();

@@ -2,7 +2,7 @@ find_package(nlohmann_json REQUIRED)
 # A recorded run read for identification (telemetry.csv, or an MCAP recording where built).
 add_library(segway_run_file run_file.cpp)
 target_include_directories(segway_run_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(segway_run_file PUBLIC segway::identify PRIVATE segway_warnings)
+target_link_libraries(segway_run_file PUBLIC segway::identify PRIVATE nlohmann_json::nlohmann_json segway_warnings)
 if(TARGET segway_recording)
   target_link_libraries(segway_run_file PRIVATE segway_recording)
   target_compile_definitions(segway_run_file PRIVATE SEGWAY_HAVE_RECORDING=1)

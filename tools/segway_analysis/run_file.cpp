@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #ifdef SEGWAY_HAVE_RECORDING
 #include "recording.h"
 #include "segway.h"
@@ -53,6 +55,7 @@ Run read_mcap(const std::string& path) {
     const bool lockstep = (s[k].status_flags() & kLockstepFlag) != 0;
     r.delay_s.push_back(lockstep ? 0.0 : static_cast<double>(s[k].round_trip_ns()) * 1e-9);
   }
+  r.complete = true;  // every seq from the first to the last
   return r;
 }
 #endif
@@ -130,7 +133,21 @@ Run read_run(const std::string& path) {
     throw std::invalid_argument(file + ": this segway-analysis was built without DDS and reads no recordings");
 #endif
   }
-  return read_telemetry(file);
+  Run r = read_telemetry(file);
+  // The plant's summary beside it says whether its telemetry writer dropped rows.
+  const fs::path summary = fs::path(file).parent_path() / "plant.json";
+  if (fs::exists(summary)) {
+    std::ifstream in(summary);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (!j.is_discarded() && j.contains("telemetry_rows_dropped") && j["telemetry_rows_dropped"].is_number()) {
+      const auto dropped = j["telemetry_rows_dropped"].get<long long>();
+      if (dropped > 0)
+        throw std::invalid_argument(file + ": the plant's telemetry writer dropped " + std::to_string(dropped) +
+                                    " rows (" + summary.string() + "): the run has gaps; identify needs every period");
+      r.complete = true;
+    }
+  }
+  return r;
 }
 
 }  // namespace segway::identify
