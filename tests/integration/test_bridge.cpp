@@ -276,7 +276,9 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
     };
     const nlohmann::json m = identify(run.loop.path("run.mcap"), "identify-mcap.json");
     const nlohmann::json t = identify(run.loop.path("telemetry.csv"), "identify-csv.json");
-    EXPECT_EQ(m["samples"], t["samples"]) << "the recording holds every state the telemetry does";
+    // The same run: the recording (best effort, like the loop's state topic) may miss a state at
+    // its start or end on a loaded machine; one missing inside would be refused as a gap in seq.
+    EXPECT_NEAR(m["samples"].get<double>(), t["samples"].get<double>(), 3) << "the recording is the telemetry's run";
     for (std::size_t i = 0; i < t["linear"].size(); ++i) {
       const double a = m["linear"][i]["value"].get<double>(), b = t["linear"][i]["value"].get<double>();
       EXPECT_NEAR(a, b, 1e-3 * std::abs(b)) << t["linear"][i]["name"];  // the round trip: ns there, 0.1 us here
