@@ -41,6 +41,12 @@ controller:
     grid_kg: 5.0            # one law every grid_kg, blended between the two nearest
     memory_s: 0.5           # forgetting time constant of the fit [s]
     max_rate_kg_s: 1000.0   # the fastest the law's rider may change [kg/s]
+    estimator: fit          # fit (least squares: exact states) | ekf (a Kalman filter: states through sensors)
+    ekf_walk_kg: 0.5        # ekf: m2's random walk [kg/sqrt(s)]
+    ekf_angle_noise_rad: 0.0003   # ekf: the encoders' angles' noise (phi0, phi2)
+    ekf_imu_noise_rad: 0.002      # ekf: the IMU angle's (phi1)
+    ekf_gyro_noise_rad_s: 0.01    # ekf: the gyro's (omega1)
+    ekf_converged_kg: 1.5   # ekf: converged once m2's standard deviation is below this
   drive:                    # driving at a commanded speed (segway-drive; docs/controllers.md, "Steady motions")
     min_limit_angle_deg: 10.0  # the envelope keeps the narrow side's limit angle at least this [deg]
     envelope_fraction: 0.8  # speed limit = this × the speed where the narrow side is min_limit_angle_deg
