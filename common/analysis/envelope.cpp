@@ -19,12 +19,7 @@ bool recovers_with(const SegwayModel& model, const Vector6& x0, const RecoveryTe
   for (int k = 0; k <= steps; ++k) {
     if (margin(x) < test.target) return true;
     if (std::abs(x[kPhi1]) > test.fall_angle || std::abs(x[kPhi2]) > test.fall_angle || !x.allFinite()) return false;
-    const double u = voltage(x);
-    const Vector6 k1 = model.derivative(x, u);
-    const Vector6 k2 = model.derivative(x + 0.5 * h * k1, u);
-    const Vector6 k3 = model.derivative(x + 0.5 * h * k2, u);
-    const Vector6 k4 = model.derivative(x + h * k3, u);
-    x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    x = rk4_step(model, x, voltage(x), h);
   }
   return false;
 }

@@ -30,6 +30,18 @@ void check(const RiderSpec& s) {
     bad("the ekf's walk, noises and converged_kg must be > 0");
 }
 
+/// The rider the law answers for moves toward the fit (within the range) at most max_rate_kg_s.
+void slew_towards(double& estimate, double fit, const RiderSpec& s, double dt) noexcept {
+  if (!std::isfinite(fit)) return;
+  const double step = s.max_rate_kg_s * dt;
+  estimate += std::clamp(std::clamp(fit, s.m2_min, s.m2_max) - estimate, -step, step);
+}
+
+/// The law's rider has reached the fit (within 1 kg, the fit taken within the range).
+bool reached(double estimate, double fit, const RiderSpec& s) noexcept {
+  return std::isfinite(fit) && std::abs(std::clamp(fit, s.m2_min, s.m2_max) - estimate) < 1.0;
+}
+
 /// The model's residual r = A ω' + Bω² + ∂Π/∂φ + ∂Φ/∂ω − Q at state x with acceleration dw.
 Vector3 residual(const SegwayModel& m, const Vector6& x, const Vector3& dw, double u) noexcept {
   const Vector3 phi = x.head<3>(), omega = x.tail<3>();
@@ -63,16 +75,10 @@ void RiderEstimator::update(const Vector6& x_start, const Vector6& x_end, double
   // where every m2 fits) does it hold.
   if (s_gg_ > spec_.information_floor) fit_ = -s_gh_ / s_gg_;
   informed_ = informed_ || s_gg_ > spec_.min_information;
-  if (std::isfinite(fit_)) {
-    const double target = std::clamp(fit_, spec_.m2_min, spec_.m2_max);
-    const double step = spec_.max_rate_kg_s * dt;
-    estimate_ += std::clamp(target - estimate_, -step, step);
-  }
+  slew_towards(estimate_, fit_, spec_, dt);
 }
 
-bool RiderEstimator::converged() const noexcept {
-  return std::isfinite(fit_) && informed_ && std::abs(std::clamp(fit_, spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
-}
+bool RiderEstimator::converged() const noexcept { return informed_ && reached(estimate_, fit_, spec_); }
 
 RiderEkf::RiderEkf(const SegwayParams& nominal, const RiderSpec& spec)
     : nominal_(nominal), spec_((check(spec), spec)), estimate_(std::clamp(nominal.m2, spec.m2_min, spec.m2_max)) {
@@ -85,13 +91,10 @@ RiderEkf::RiderEkf(const SegwayParams& nominal, const RiderSpec& spec)
       spec.ekf_angle_noise * spec.ekf_angle_noise, spec.ekf_gyro_noise * spec.ekf_gyro_noise;
 }
 
-Vector6 RiderEkf::predict(const Vector6& x, double m2, double u, double h) const noexcept {
+SegwayModel RiderEkf::model_at(double m2) const noexcept {
   SegwayParams p = nominal_;
   p.m2 = std::clamp(m2, 0.2 * spec_.m2_min, 2.0 * spec_.m2_max);  // a model the constructor accepts
-  const SegwayModel m(p);
-  const Vector6 k1 = m.derivative(x, u), k2 = m.derivative(x + 0.5 * h * k1, u),
-                k3 = m.derivative(x + 0.5 * h * k2, u), k4 = m.derivative(x + h * k3, u);
-  return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+  return SegwayModel(p);
 }
 
 void RiderEkf::restart(const Vector6& x) noexcept {
@@ -108,16 +111,19 @@ void RiderEkf::update(const Vector6& x, double u, double dt) noexcept {
   if (!started_) return restart(x);
   if (!(dt > 0) || !std::isfinite(dt) || !std::isfinite(u) || !x.allFinite()) return;
   // Predict: the model over the period, its Jacobian by finite differences.
+  // Two models: the rider estimated, and 1 g heavier for m2's column.
+  constexpr double kStateStep = 1e-6, kMassStep = 1e-3;
+  const SegwayModel now = model_at(z_[6]), heavier = model_at(z_[6] + kMassStep);
   Vector7 zp;
-  zp.head<6>() = predict(z_.head<6>(), z_[6], u, dt);
+  zp.head<6>() = rk4_step(now, z_.head<6>(), u, dt);
   zp[6] = z_[6];
   Matrix7 F = Matrix7::Identity();
-  for (int j = 0; j < 7; ++j) {
-    Vector7 d = z_;
-    const double e = j < 6 ? 1e-6 : 1e-3;
-    d[j] += e;
-    F.block<6, 1>(0, j) = (predict(d.head<6>(), d[6], u, dt) - zp.head<6>()) / e;
+  for (int j = 0; j < 6; ++j) {
+    Vector6 d = z_.head<6>();
+    d[j] += kStateStep;
+    F.block<6, 1>(0, j) = (rk4_step(now, d, u, dt) - zp.head<6>()) / kStateStep;
   }
+  F.block<6, 1>(0, 6) = (rk4_step(heavier, z_.head<6>(), u, dt) - zp.head<6>()) / kMassStep;
   Matrix7 Q = Matrix7::Zero();
   // The state's own process noise: what the model leaves out over a period (the other
   // parameters, the voltage's timing), as a small share of the measurements' noise.
@@ -137,20 +143,13 @@ void RiderEkf::update(const Vector6& x, double u, double dt) noexcept {
   const Eigen::Matrix<double, 7, 4> K = Pp * H.transpose() * S.llt().solve(Eigen::Matrix4d::Identity());
   z_ = zp + K * y;
   const Matrix7 IKH = Matrix7::Identity() - K * H;
-  Eigen::Matrix4d R = Eigen::Matrix4d::Zero();
-  R.diagonal() = r_;
-  P_ = IKH * Pp * IKH.transpose() + K * R * K.transpose();  // Joseph form: stays symmetric positive
+  P_ = IKH * Pp * IKH.transpose() + K * r_.asDiagonal() * K.transpose();  // Joseph form: stays symmetric positive
   ++updates_;
-  if (std::isfinite(z_[6])) {
-    const double target = std::clamp(z_[6], spec_.m2_min, spec_.m2_max);
-    const double step = spec_.max_rate_kg_s * dt;
-    estimate_ += std::clamp(target - estimate_, -step, step);
-  }
+  slew_towards(estimate_, z_[6], spec_, dt);
 }
 
 bool RiderEkf::converged() const noexcept {
-  return std::isfinite(z_[6]) && sigma_kg() < spec_.ekf_converged_kg &&
-         std::abs(std::clamp(z_[6], spec_.m2_min, spec_.m2_max) - estimate_) < 1.0;
+  return sigma_kg() < spec_.ekf_converged_kg && reached(estimate_, z_[6], spec_);
 }
 
 ScheduledLaw::ScheduledLaw(const SegwayParams& nominal, const ControllerSpec& spec, const RiderSpec& rider) {

@@ -86,7 +86,7 @@ class RiderEkf {
  private:
   using Vector7 = Eigen::Matrix<double, 7, 1>;
   using Matrix7 = Eigen::Matrix<double, 7, 7>;
-  Vector6 predict(const Vector6& x, double m2, double u, double h) const noexcept;
+  SegwayModel model_at(double m2) const noexcept;
   SegwayParams nominal_;
   RiderSpec spec_;
   Vector7 z_;

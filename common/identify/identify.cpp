@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <numeric>
 #include <stdexcept>
 
 #include <ceres/ceres.h>
@@ -46,6 +45,24 @@ SegwayParams with_physical(SegwayParams p, const VectorP& v) {
   return p;
 }
 
+/// The median step between samples: the run's period (overruns aside).
+double median_step(const Run& r) {
+  std::vector<double> steps(r.t.size() - 1);
+  for (std::size_t k = 1; k < r.t.size(); ++k) steps[k - 1] = r.t[k] - r.t[k - 1];
+  std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
+  return steps[steps.size() / 2];
+}
+
+/// The standard deviation of value(k) over k < n.
+template <class Value>
+double spread(std::size_t n, Value&& value) {
+  double mean = 0, ss = 0;
+  for (std::size_t k = 0; k < n; ++k) mean += value(k);
+  mean /= static_cast<double>(n);
+  for (std::size_t k = 0; k < n; ++k) ss += (value(k) - mean) * (value(k) - mean);
+  return std::sqrt(ss / static_cast<double>(n));
+}
+
 /// The voltage held over interval k (from t[k-1] to t[k]), averaged over it: the previous one
 /// until the delay, then the new one.
 double held_average(const Run& r, std::size_t k) {
@@ -54,20 +71,12 @@ double held_average(const Run& r, std::size_t k) {
   return (r.u[k - 1] * d + r.u[k] * (h - d)) / h;
 }
 
-Vector6 rk4(const SegwayModel& m, const Vector6& x, double u, double h) {
-  const Vector6 k1 = m.derivative(x, u);
-  const Vector6 k2 = m.derivative(x + 0.5 * h * k1, u);
-  const Vector6 k3 = m.derivative(x + 0.5 * h * k2, u);
-  const Vector6 k4 = m.derivative(x + h * k3, u);
-  return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
-}
-
 /// One interval of the plant: the voltage before the delay, then the new one.
 Vector6 step_interval(const SegwayModel& m, const Vector6& x, double u_before, double u_after, double h, double delay) {
   const double d = std::clamp(delay, 0.0, h);
   Vector6 y = x;
-  if (d > 1e-9) y = rk4(m, y, u_before, d);
-  if (h - d > 1e-9) y = rk4(m, y, u_after, h - d);
+  if (d > 1e-9) y = rk4_step(m, y, u_before, d);
+  if (h - d > 1e-9) y = rk4_step(m, y, u_after, h - d);
   return y;
 }
 
@@ -205,8 +214,6 @@ Parameter make_parameter(const std::string& name, const std::string& key, double
 
 }  // namespace
 
-const std::vector<std::string>& fitted_names() { return kNames; }
-
 void check(const Run& run, const Options& o) {
   constexpr double kMaxStepPeriods = 50.5;
   const std::string& src = run.source;
@@ -225,17 +232,13 @@ void check(const Run& run, const Options& o) {
       throw std::invalid_argument(src + ": sample " + std::to_string(k) + " (t = " + fmt("%.6g", run.t[k]) +
                                   " s): u is not finite");
   }
-  std::vector<double> dt(n - 1);
-  for (std::size_t k = 1; k < n; ++k) dt[k - 1] = run.t[k] - run.t[k - 1];
-  std::vector<double> sorted = dt;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-  const double period = sorted[sorted.size() / 2];
+  const double period = median_step(run);
   if (!(period > 0)) throw std::invalid_argument(src + ": time does not increase (median step " + fmt("%g", period) + " s)");
   // A real-time loop that overran measured once for several periods: such a step is kept out
   // of the fit (identify()), since when its voltages changed is not known. A step no loop
   // that stayed up could take is a gap: lost rows.
   for (std::size_t k = 1; k < n; ++k) {
-    const double d = dt[k - 1];
+    const double d = run.t[k] - run.t[k - 1];
     if (!(d > 0.5 * period) || (!run.complete && d > kMaxStepPeriods * period))
       throw std::invalid_argument(src + ": a gap in the samples at t = " + fmt("%.6g", run.t[k - 1]) + " s (sample " +
                                   std::to_string(k - 1) + "): the next comes " + fmt("%.4g", d / period) +
@@ -245,10 +248,7 @@ void check(const Run& run, const Options& o) {
   if (seconds < o.min_seconds)
     throw std::invalid_argument(src + ": too short: " + fmt("%.3g", seconds) + " s of samples, identify needs at least " +
                                 fmt("%.3g", o.min_seconds) + " s");
-  const double mean = std::accumulate(run.u.begin(), run.u.end(), 0.0) / static_cast<double>(n);
-  double var = 0;
-  for (double u : run.u) var += (u - mean) * (u - mean);
-  const double sd = std::sqrt(var / static_cast<double>(n));
+  const double sd = spread(n, [&](std::size_t k) { return run.u[k]; });
   if (sd < o.min_voltage_std)
     throw std::invalid_argument(src + ": no excitation: the voltage varies by " + fmt("%.3g", sd) +
                                 " V (standard deviation) over the run, identify needs at least " +
@@ -264,10 +264,7 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
   const std::size_t n = run.t.size();
   res.samples = n;
   res.seconds = run.t.back() - run.t.front();
-  std::vector<double> steps(n - 1);
-  for (std::size_t k = 1; k < n; ++k) steps[k - 1] = run.t[k] - run.t[k - 1];
-  std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
-  res.period = steps[steps.size() / 2];
+  res.period = median_step(run);
   const double fs = 1.0 / res.period;
   // Intervals the loop overran (measured more than 1.5 periods after the one before): the
   // voltage's history inside them is not known, so neither stage uses them.
@@ -284,9 +281,12 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
                         "left out of both stages");
 
   // ---- Stage 1: the midpoint equations, linear in π ----
-  const double M = prior.M, R = prior.R, rho = prior.rho, m1 = prior.m1, rho1 = prior.rho1, r1 = prior.r1,
-               l = prior.l, g = prior.g;
-  const double a00k = M * (R * R + rho * rho) + m1 * R * R, a01k = m1 * r1 * R, a11k = m1 * (rho1 * rho1 + r1 * r1);
+  // The known part of each coefficient: eq. 14 without the second link.
+  const double R = prior.R, l = prior.l, g = prior.g;
+  SegwayParams no_rider = prior;
+  no_rider.m2 = 0;
+  const InertiaCoefficients known = inertia_coefficients(no_rider);
+  const double a00k = known.a00, a01k = known.a01, a11k = known.a11;
   const std::size_t m = n - 1;  // intervals
   // cols[row][j]: column j (7 of π, then the right side) of equation row `row`, over the intervals.
   std::vector<std::vector<double>> cols[3];
@@ -434,13 +434,7 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
   // ---- Stage 2: output error on the nonlinear model ----
   if (o.refine) {
     Vector6 sigma;
-    for (int c = 0; c < 6; ++c) {
-      double mean = 0, ss = 0;
-      for (const auto& x : run.x) mean += x[c];
-      mean /= static_cast<double>(n);
-      for (const auto& x : run.x) ss += (x[c] - mean) * (x[c] - mean);
-      sigma[c] = std::max(std::sqrt(ss / static_cast<double>(n)), 1e-4);
-    }
+    for (int c = 0; c < 6; ++c) sigma[c] = std::max(spread(n, [&](std::size_t k) { return run.x[k][c]; }), 1e-4);
     const std::size_t seg = std::max<std::size_t>(10, static_cast<std::size_t>(o.segment_seconds * fs));
     const std::size_t stride = std::max<std::size_t>(1, seg / 60);
     // The segments: none crosses an overrun (the next starts at the state measured after it).
@@ -514,8 +508,8 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
       // the seven's block of it is theirs with the initial states unknown.
       const Eigen::Index dim = kP + 6 * static_cast<Eigen::Index>(functions.size());
       Eigen::MatrixXd bread = Eigen::MatrixXd::Zero(dim, dim), meat = Eigen::MatrixXd::Zero(dim, dim);
-      double ss = 0, ss_phi1 = 0;
-      std::size_t count = 0, count_phi1 = 0;
+      double ss_phi1 = 0;
+      std::size_t count_phi1 = 0;
       for (std::size_t s = 0; s < functions.size(); ++s) {
         auto* f = functions[s];
         const int nr = f->num_residuals();
@@ -532,14 +526,11 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
         bread += Js.transpose() * Js;
         const Eigen::VectorXd gs = Js.transpose() * rv;
         meat += gs * gs.transpose();
-        ss += rv.squaredNorm();
-        count += static_cast<std::size_t>(nr);
         for (int i = 1; i < nr; i += kNumChannels) {  // φ1 is the second channel
           ss_phi1 += r[static_cast<std::size_t>(i)] * r[static_cast<std::size_t>(i)] * sigma[1] * sigma[1];
           ++count_phi1;
         }
       }
-      res.output_rms = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(count, 1)));
       res.phi1_rms_deg = std::sqrt(ss_phi1 / static_cast<double>(std::max<std::size_t>(count_phi1, 1))) * kDegPerRad;
       const Eigen::MatrixXd binv = bread.completeOrthogonalDecomposition().pseudoInverse();
       const Eigen::MatrixXd cov = binv * meat * binv;

@@ -85,7 +85,6 @@ struct Result {
   double equation_rms = 0;          ///< stage 1's residual [N·m], weighted rows
   bool refined = false;
   int iterations = 0;
-  double output_rms = 0;            ///< stage 2: rms of the states' errors over the segments, normalised
   double phi1_rms_deg = 0;          ///< stage 2: rms of φ1's error over the segments [deg]
   std::string solver_report;        ///< Ceres's brief report
   std::vector<std::string> notes;   ///< what is not identifiable from this run, and why
@@ -96,9 +95,6 @@ struct Result {
 /// @throws std::invalid_argument from check(), or when the fit is singular (naming the
 /// parameters the run does not excite).
 Result identify(const Run& run, const SegwayParams& prior, const Options& options = {});
-
-/// The parameters identify() fits, in the order of Result::physical.
-const std::vector<std::string>& fitted_names();
 
 /// A law for prediction: the voltage at a state (before the bound).
 using Law = std::function<double(const Vector6&)>;

@@ -69,6 +69,14 @@ Vector6 SegwayModel::derivative(const Vector6& x, double u, const Vector3& exter
   return dx;
 }
 
+Vector6 rk4_step(const SegwayModel& model, const Vector6& x, double u, double h, const Vector3& external) noexcept {
+  const Vector6 k1 = model.derivative(x, u, external);
+  const Vector6 k2 = model.derivative(x + 0.5 * h * k1, u, external);
+  const Vector6 k3 = model.derivative(x + 0.5 * h * k2, u, external);
+  const Vector6 k4 = model.derivative(x + h * k3, u, external);
+  return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
 double SegwayModel::kinetic_energy(const Vector6& x) const {
   const Vector3 omega = x.tail<3>();
   return 0.5 * omega.dot(mass_matrix(x.head<3>()) * omega);

@@ -34,6 +34,8 @@ inline bool fallen(const Vector6& x) { return std::abs(x[kPhi1]) > kFallAngle ||
 
 inline double saturate(double u, double u0) { return u > u0 ? u0 : (u < -u0 ? -u0 : u); }
 
+class SegwayModel;
+
 /// The plant. Immutable after construction; every member function is const, reads only
 /// its arguments and allocates nothing, so it may run on the control path.
 class SegwayModel {
@@ -77,5 +79,11 @@ class SegwayModel {
   SegwayParams p_;
   InertiaCoefficients a_;
 };
+
+/// One classic RK4 step of (7) over h, the voltage u and an external generalised force held:
+/// the one fixed-step integrator of the project (the simulator's rk4, the supervisor's
+/// envelope, identification's output error, the rider's Kalman filter). Allocation-free.
+Vector6 rk4_step(const SegwayModel& model, const Vector6& x, double u, double h,
+                 const Vector3& external = Vector3::Zero()) noexcept;
 
 }  // namespace segway

@@ -147,13 +147,7 @@ StepStatus Simulator::step_rk4(double u, double dt) noexcept {
   const long steps = n < 1 ? 1 : n;
   const double h = dt / static_cast<double>(steps);
   Vector6 x = x_;
-  for (long i = 0; i < steps; ++i) {
-    const Vector6 k1 = model_.derivative(x, u, disturbance_);
-    const Vector6 k2 = model_.derivative(x + 0.5 * h * k1, u, disturbance_);
-    const Vector6 k3 = model_.derivative(x + 0.5 * h * k2, u, disturbance_);
-    const Vector6 k4 = model_.derivative(x + h * k3, u, disturbance_);
-    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  }
+  for (long i = 0; i < steps; ++i) x = rk4_step(model_, x, u, h, disturbance_);
   if (!x.allFinite()) return StepStatus::kSolverFailure;  // state stays at the last good value
   x_ = x;
   t_ += dt;
