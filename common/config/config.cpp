@@ -786,6 +786,8 @@ SegwayConfig read_all(const YAML::Node& root) {
   return d.cfg;
 }
 
+}  // namespace
+
 /// "a.b.c=value": sets node[a][b][c] = value, parsed as YAML (so 1e3, true, [1, 2] work).
 void apply_override(YAML::Node& root, const std::string& assignment) {
   const auto eq = assignment.find('=');
@@ -815,8 +817,6 @@ void apply_override(YAML::Node& root, const std::string& assignment) {
     throw ConfigError(walked.empty() ? path : walked, "is not a map, so '" + path + "' cannot be set");
   chain.back()[parts.back()] = value;
 }
-
-}  // namespace
 
 std::vector<KeyInfo> declared_keys() {
   const Draft defaults;

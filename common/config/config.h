@@ -14,6 +14,10 @@
 #include "model/segway_model.h"
 #include "sim/simulator.h"
 
+namespace YAML {
+class Node;
+}
+
 namespace segway::config {
 
 /// A configuration problem; what() names the key (dotted path) and the rule.
@@ -162,6 +166,10 @@ std::uint64_t model_digest(const SegwayConfig& c);
 
 /// As 16 lowercase hex digits.
 std::string digest_hex(std::uint64_t d);
+
+/// "a.b.c=value" on a YAML tree: sets root[a][b][c] to the value parsed as YAML (1e3, true,
+/// [1, 2]), making the maps on the way. @throws ConfigError when a key on the path is no map.
+void apply_override(YAML::Node& root, const std::string& assignment);
 
 /// Loads the file, applies "dotted.key=value" overrides (applied on the YAML tree before
 /// validation, so they obey the same rules), validates everything. A relative dds.qos_file

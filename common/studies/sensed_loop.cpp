@@ -8,13 +8,7 @@ namespace segway::hw {
 SensedLoopResult run_sensed_loop(Simulator& sim, const ControlLaw& law, const SuccessSet& success, BoardModel& board,
                                  const Vector6& x0, const SensedLoopOptions& o) {
   if (o.period_us == 0) throw std::invalid_argument("period_us: must be > 0");
-  const BoardImperfections& imp = board.imperfections();
-  SensorBridge bridge(BoardInfo{.protocol_version = kProtocolVersion,
-                                .period_us = o.period_us,
-                                .wheel_counts_per_rev = imp.wheel_counts_per_rev,
-                                .joint_counts_per_rev = imp.joint_counts_per_rev,
-                                .max_voltage_mv = board.supply_mv()},
-                      o.bridge);
+  SensorBridge bridge(board.info(o.period_us), o.bridge);
   const double u0 = sim.model().params().motor.u0;
   const double dt = o.period_us * 1e-6;
   const long steps = static_cast<long>(std::ceil(o.horizon / dt));

@@ -64,12 +64,7 @@ identify::Run closed_loop_run(const SegwayParams& plant, double seconds, const E
   std::unique_ptr<hw::SensorBridge> bridge;
   if (sensors) {
     board = std::make_unique<hw::BoardModel>(*sensors, 7);
-    bridge = std::make_unique<hw::SensorBridge>(hw::BoardInfo{.protocol_version = hw::kProtocolVersion,
-                                                              .period_us = 1000,
-                                                              .wheel_counts_per_rev = sensors->wheel_counts_per_rev,
-                                                              .joint_counts_per_rev = sensors->joint_counts_per_rev,
-                                                              .max_voltage_mv = board->supply_mv()},
-                                                hw::BridgeConfig{});
+    bridge = std::make_unique<hw::SensorBridge>(board->info(1000), hw::BridgeConfig{});
   }
   std::mt19937_64 rng(e.seed);
   double prbs = e.amplitude;

@@ -276,12 +276,7 @@ SensedRun sensed_rider_run(double truth, const std::string& estimator, double se
   imp.imu_angle_noise_rad = 5e-4;
   imp.imu_rate_noise_rad_s = 2.5e-3;
   hw::BoardModel board(imp, 3);
-  hw::SensorBridge bridge(hw::BoardInfo{.protocol_version = hw::kProtocolVersion,
-                                        .period_us = 1000,
-                                        .wheel_counts_per_rev = imp.wheel_counts_per_rev,
-                                        .joint_counts_per_rev = imp.joint_counts_per_rev,
-                                        .max_voltage_mv = board.supply_mv()},
-                          hw::BridgeConfig{});
+  hw::SensorBridge bridge(board.info(1000), hw::BridgeConfig{});
   SensedRun r;
   double u = 0;
   const long steps = std::lround(seconds / kPeriod);

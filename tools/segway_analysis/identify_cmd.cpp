@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
@@ -40,38 +39,38 @@ std::string cell(const Parameter& p) {
 
 void write_identified_config(const std::string& source, const std::string& target, const Result& r,
                              const std::string& run, const config::SegwayConfig& cfg) {
-  YAML::Node root = YAML::LoadFile(source);
-  anchor_paths(root, cfg);
-  for (const auto& p : r.physical) {
-    if (!p.identified || !(p.value > 0)) continue;
-    // plant.link2.mass -> root["plant"]["link2"]["mass"]
-    std::vector<std::string> parts;
-    std::stringstream ss(p.key);
-    for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
-    YAML::Node node = root;  // reset(), not =: assigning a Node writes through it
-    for (std::size_t i = 0; i + 1 < parts.size(); ++i) node.reset(node[parts[i]]);
-    node[parts.back()] = p.value;
-  }
-  if (root["plant"]["motor"]["nameplate"]) {
-    // The identified c_u and c_v stand in for the nameplate's (the config takes one or the other).
-    const double u0 = root["plant"]["motor"]["nameplate"]["nominal_voltage"].as<double>(r.params.motor.u0);
-    root["plant"]["motor"].remove("nameplate");
-    root["plant"]["motor"]["u0"] = u0;
-    if (!root["plant"]["motor"]["c_u"]) root["plant"]["motor"]["c_u"] = r.params.motor.c_u;
-    if (!root["plant"]["motor"]["c_v"]) root["plant"]["motor"]["c_v"] = r.params.motor.c_v;
-  }
-  std::ofstream out(target);
-  if (!out) throw std::runtime_error("cannot write " + target);
-  out << "# written by segway-analysis identify from " << source << " and the run " << run << "\n" << root << "\n";
-  if (!out) throw std::runtime_error("cannot write " + target);
-  std::cerr << "wrote " << target << "\n";
+  write_config_from(source, target, cfg, "segway-analysis identify from " + source + " and the run " + run,
+                    [&](YAML::Node& root) {
+                      char value[64];
+                      for (const auto& p : r.physical) {
+                        if (!p.identified || !(p.value > 0)) continue;
+                        std::snprintf(value, sizeof value, "%.17g", p.value);
+                        config::apply_override(root, p.key + "=" + value);
+                      }
+                      if (root["plant"]["motor"]["nameplate"]) {
+                        // The identified c_u and c_v stand in for the nameplate's (the config takes one or the other).
+                        const double u0 = root["plant"]["motor"]["nameplate"]["nominal_voltage"].as<double>(r.params.motor.u0);
+                        root["plant"]["motor"].remove("nameplate");
+                        root["plant"]["motor"]["u0"] = u0;
+                        if (!root["plant"]["motor"]["c_u"]) root["plant"]["motor"]["c_u"] = r.params.motor.c_u;
+                        if (!root["plant"]["motor"]["c_v"]) root["plant"]["motor"]["c_v"] = r.params.motor.c_v;
+                      }
+                    });
 }
 
 }  // namespace
 
-void anchor_paths(YAML::Node& root, const config::SegwayConfig& cfg) {
+void write_config_from(const std::string& source, const std::string& target, const config::SegwayConfig& cfg,
+                       const std::string& written_by, const std::function<void(YAML::Node&)>& edit) {
+  YAML::Node root = YAML::LoadFile(source);
   root["dds"]["qos_file"] = cfg.dds.qos_file;
   if (!cfg.dds.security_pki.empty()) root["dds"]["security_pki"] = cfg.dds.security_pki;
+  edit(root);
+  std::ofstream out(target);
+  if (!out) throw std::runtime_error("cannot write " + target);
+  out << "# written by " << written_by << "\n" << root << "\n";
+  if (!out) throw std::runtime_error("cannot write " + target);
+  std::cerr << "wrote " << target << "\n";
 }
 
 int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path, const CommandOptions& o) {

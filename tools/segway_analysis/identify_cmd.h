@@ -2,6 +2,7 @@
 /// @file
 /// segway-analysis identify: the plant's parameters from a recorded run (common/identify).
 
+#include <functional>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
@@ -22,10 +23,12 @@ struct CommandOptions {
   double segment_seconds = 0.3;
 };
 
-/// A config written elsewhere than its source keeps its files: dds.qos_file and
-/// dds.security_pki as cfg resolved them (absolute), since a relative path in a config is
-/// relative to its own folder.
-void anchor_paths(YAML::Node& root, const config::SegwayConfig& cfg);
+/// Writes the config file `source` to `target` with `edit` applied and a first line saying who
+/// wrote it from what. Its files stay found: dds.qos_file and dds.security_pki as cfg resolved
+/// them (absolute), since a relative path in a config is relative to its own folder.
+/// @throws std::runtime_error when target cannot be written.
+void write_config_from(const std::string& source, const std::string& target, const config::SegwayConfig& cfg,
+                       const std::string& written_by, const std::function<void(YAML::Node&)>& edit);
 
 /// Prints the fit (and writes what the options ask). `config_path`: the file cfg came from,
 /// which --write-config copies with the identified values in.

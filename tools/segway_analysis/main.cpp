@@ -680,29 +680,24 @@ struct TuneOptions {
 /// Writes the config file with controller.law and the law's parameters set to spec's.
 void write_tuned_config(const std::string& source, const std::string& target, const segway::ControllerSpec& spec,
                         const segway::config::SegwayConfig& cfg) {
-  YAML::Node root = YAML::LoadFile(source);
-  segway::identify::anchor_paths(root, cfg);
-  YAML::Node c = root["controller"];
-  c["law"] = spec.law;
-  if (spec.law == "pole_placement") {
-    c["pole_placement"]["lambda0"] = spec.pole_placement.lambda0;
-    c["pole_placement"]["poles"] = YAML::Node(YAML::NodeType::Sequence);
-  } else if (spec.law == "lqr") {
-    YAML::Node q(YAML::NodeType::Sequence);
-    for (double v : spec.lqr.q) q.push_back(v);
-    q.SetStyle(YAML::EmitterStyle::Flow);
-    c["lqr"]["q"] = q;
-    c["lqr"]["r"] = spec.lqr.r;
-  } else {
-    c["maxdoa"]["unstable_rate"] = spec.maxdoa.unstable_rate;
-    c["maxdoa"]["wheel_rate"] = spec.maxdoa.wheel_rate;
-    c["maxdoa"]["wheel_authority"] = spec.maxdoa.wheel_authority;
-  }
-  std::ofstream out(target);
-  if (!out) throw std::runtime_error("cannot write " + target);
-  out << "# written by segway-analysis tune from " << source << "\n" << root << "\n";
-  if (!out) throw std::runtime_error("cannot write " + target);
-  std::cerr << "wrote " << target << "\n";
+  segway::identify::write_config_from(source, target, cfg, "segway-analysis tune from " + source, [&](YAML::Node& root) {
+    YAML::Node c = root["controller"];
+    c["law"] = spec.law;
+    if (spec.law == "pole_placement") {
+      c["pole_placement"]["lambda0"] = spec.pole_placement.lambda0;
+      c["pole_placement"]["poles"] = YAML::Node(YAML::NodeType::Sequence);
+    } else if (spec.law == "lqr") {
+      YAML::Node q(YAML::NodeType::Sequence);
+      for (double v : spec.lqr.q) q.push_back(v);
+      q.SetStyle(YAML::EmitterStyle::Flow);
+      c["lqr"]["q"] = q;
+      c["lqr"]["r"] = spec.lqr.r;
+    } else {
+      c["maxdoa"]["unstable_rate"] = spec.maxdoa.unstable_rate;
+      c["maxdoa"]["wheel_rate"] = spec.maxdoa.wheel_rate;
+      c["maxdoa"]["wheel_authority"] = spec.maxdoa.wheel_authority;
+    }
+  });
 }
 
 int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
