@@ -481,7 +481,7 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
     for (std::size_t s : starts) {
       auto* segment = new SegmentCost(run, s, s + seg + 1, stride, prior, p0, sigma);
       const int residuals = segment->residuals();
-      auto* f = new ceres::DynamicNumericDiffCostFunction<SegmentCost, ceres::CENTRAL>(segment);  // owns it
+      auto* f = new ceres::DynamicNumericDiffCostFunction<SegmentCost, ceres::FORWARD>(segment);  // owns it
       f->AddParameterBlock(kP);
       f->AddParameterBlock(6);
       f->SetNumResiduals(residuals);
