@@ -24,7 +24,7 @@ target_link_libraries(segway_analysis PUBLIC segway::model)
 
 # The laws.
 segway_math_library(segway_control control/pole_placement.cpp control/lqr.cpp control/maxdoa.cpp
-                    control/law_factory.cpp control/control_law.cpp control/rider.cpp control/two_mode_law.cpp
+                    control/law_factory.cpp control/control_law.cpp control/rider.cpp control/rider_envelope.cpp control/two_mode_law.cpp
                     control/drive.cpp control/excitation.cpp)
 target_link_libraries(segway_control PUBLIC segway::analysis)
 

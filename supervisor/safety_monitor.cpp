@@ -18,7 +18,7 @@ const char* mode_name(Mode m) {
 
 Mode SafetyMonitor::update(const Observation& o) {
   if (latched_) return mode_;
-  char buf[96];
+  char buf[128];
   auto set = [&](Mode m, const std::string& why) {
     mode_ = m;
     reason_ = why;
@@ -31,7 +31,13 @@ Mode SafetyMonitor::update(const Observation& o) {
   if (o.any_state) {
     if (o.abs_phi_max > kFallAngle) return set(Mode::kSafeStop, "fallen: a link is past horizontal");
     if (std::isfinite(o.margin) && o.margin >= cfg_.margin_safe_stop && !o.recovering) {
-      std::snprintf(buf, sizeof buf, "outside the controllability strip and not recoverable (margin %.3f)", o.margin);
+      if (o.margin_rider_kg > 0)
+        std::snprintf(buf, sizeof buf,
+                      "outside the controllability strip and not recoverable (margin %.3f of the estimated %.0f kg "
+                      "rider's region)",
+                      o.margin, o.margin_rider_kg);
+      else
+        std::snprintf(buf, sizeof buf, "outside the controllability strip and not recoverable (margin %.3f)", o.margin);
       return set(Mode::kSafeStop, buf);
     }
     const bool states_flowing = o.now_ns - o.last_state_ns < command_loss_ns;

@@ -14,7 +14,7 @@ enum class Mode : std::uint8_t { kRun = 0, kDegraded = 1, kSafeStop = 2 };
 const char* mode_name(Mode m);
 
 /// VoltageCommand.rider_status values the decision reads (RIDER_* of idl/segway.idl).
-inline constexpr std::uint8_t kRiderConverging = 1, kRiderOutOfRange = 3;
+inline constexpr std::uint8_t kRiderConverging = 1, kRiderConverged = 2, kRiderOutOfRange = 3;
 
 /// What the listeners saw, sampled by the status loop.
 struct Observation {
@@ -22,6 +22,9 @@ struct Observation {
   bool any_state = false;
   std::int64_t last_state_ns = 0;
   double margin = 0;          ///< controllability margin of the last state (NaN: no strip)
+  /// The rider whose region that margin is of (the estimated rider's grid point); 0: the
+  /// configured model's.
+  double margin_rider_kg = 0;
   /// Beyond the strip: whether full voltage brings that state back on the nonlinear model
   /// (recovers_under_full_voltage). Ignored inside the strip.
   bool recovering = false;

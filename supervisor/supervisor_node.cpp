@@ -140,6 +140,10 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
   if (region_)
     envelope_.emplace(model_, *region_, RecoveryTest{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3},
                       cfg_.supervisor.model_uncertainty);
+  if (cfg_.controller.rider.online)
+    rider_envelope_.emplace(cfg_.plant, cfg_.controller.rider,
+                            RecoveryTest{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3},
+                            cfg_.supervisor.model_uncertainty);
   const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, sink);
@@ -187,14 +191,6 @@ Observation SupervisorNode::observe(const StateView& sv, const CommandView& cv) 
   o.any_state = sv.any;
   o.last_state_ns = sv.last_ns;
   o.first_state_ns = sv.first_ns;
-  o.margin = sv.margin;
-  if (region_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
-      cfg_.supervisor.recovery_horizon_ms > 0) {
-    const Vector6 x = Eigen::Map<const Vector6>(sv.x.data());  // the state of that margin
-    o.recovering = envelope_->recovers(x);
-    ++recovery_checks_;
-    recovered_beyond_strip_ += o.recovering;
-  }
   o.abs_phi_max = sv.abs_phi_max;
   o.plant_backend_fault = sv.backend_fault;
   o.controllers_configured = static_cast<int>(cfg_.loop.controllers.size());
@@ -215,6 +211,26 @@ Observation SupervisorNode::observe(const StateView& sv, const CommandView& cv) 
   if (const int slot = controller_slot(sv.in_command); slot >= 0 && cv.controller_last_ns[static_cast<std::size_t>(slot)] > 0) {
     o.rider_status = cv.rider_status[static_cast<std::size_t>(slot)];
     o.rider_kg = cv.rider_kg[static_cast<std::size_t>(slot)];
+  }
+  // The margin and, beyond margin_safe_stop, whether the state comes back: against the
+  // estimated rider once the controller in command's estimate has converged (inside the range
+  // or at its end), against the configured one otherwise.
+  o.margin = sv.margin;
+  const Vector6 x = Eigen::Map<const Vector6>(sv.x.data());  // the state of that margin
+  const bool for_rider = rider_envelope_ && o.any_state && std::isfinite(o.rider_kg) && o.rider_kg > 0 &&
+                         (o.rider_status == kRiderConverged || o.rider_status == kRiderOutOfRange);
+  if (for_rider) {
+    o.margin = rider_envelope_->margin(x, o.rider_kg);
+    o.margin_rider_kg = rider_envelope_->grid()[rider_envelope_->nearest(o.rider_kg)];
+    ++rider_judged_;
+    if (std::isfinite(o.margin)) rider_max_margin_ = std::max(rider_max_margin_, o.margin);
+  }
+  if (region_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
+      cfg_.supervisor.recovery_horizon_ms > 0) {
+    o.recovering = for_rider ? rider_envelope_->recovers(x, o.rider_kg) : envelope_->recovers(x);
+    rider_recovery_checks_ += for_rider;
+    ++recovery_checks_;
+    recovered_beyond_strip_ += o.recovering;
   }
   o.unlisted_commands = cv.unlisted;
   o.unlisted_controller = cv.unlisted_id;
@@ -342,6 +358,14 @@ std::string SupervisorNode::summary_json() const {
   j["recovery_checks"] = recovery_checks_;
   j["recovery_models"] = envelope_ ? nlohmann::json(envelope_->models()) : nlohmann::json(nullptr);
   j["recovering_beyond_strip"] = recovered_beyond_strip_;
+  // The estimated rider's envelope: how often the margin was the rider's, its largest, and how
+  // often a state beyond it was judged.
+  j["rider_envelope"] = rider_envelope_ ? nlohmann::json{{"grid_kg", rider_envelope_->grid()},
+                                                         {"judged", rider_judged_},
+                                                         {"max_margin", rider_judged_ ? nlohmann::json(rider_max_margin_)
+                                                                                       : nlohmann::json(nullptr)},
+                                                         {"recovery_checks", rider_recovery_checks_}}
+                                        : nlohmann::json(nullptr);
   service::write_endpoint_counts(j, {{dds::kStateTopic, &state_listener_->counters, true},
                                      {dds::kCommandTopic, &command_listener_->counters, true},
                                      {dds::kSafetyTopic, &safety_listener_->counters, false}});

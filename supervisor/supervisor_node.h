@@ -15,6 +15,7 @@
 #include "analysis/controllability.h"
 #include "analysis/envelope.h"
 #include "config/config.h"
+#include "control/rider_envelope.h"
 #include "dds/participant.h"
 #include "logging/logging.h"
 #include "rt/seqlock.h"
@@ -96,6 +97,11 @@ class SupervisorNode {
   // The nonlinear envelope beyond the strip (analysis/envelope.h), run by the status loop.
   std::optional<RecoveryEnvelope> envelope_;  ///< the model and its uncertainty corners (with a region)
   std::uint64_t recovery_checks_ = 0, recovered_beyond_strip_ = 0;
+  /// With controller.rider.online: the envelope of the rider the controller in command
+  /// estimates (control/rider_envelope.h), used once its estimate has converged.
+  std::optional<RiderEnvelope> rider_envelope_;
+  std::uint64_t rider_judged_ = 0, rider_recovery_checks_ = 0;
+  double rider_max_margin_ = 0;
   bool pair_full_ = false;          ///< status loop: every configured controller answering
   bool plant_digest_reported_ = false;         ///< status loop: a config_mismatch event is out
   std::uint32_t controller_digest_reported_ = 0;

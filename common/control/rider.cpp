@@ -152,11 +152,16 @@ bool RiderEkf::converged() const noexcept {
   return sigma_kg() < spec_.ekf_converged_kg && reached(estimate_, z_[6], spec_);
 }
 
+std::vector<double> rider_grid(const RiderSpec& spec) {
+  check(spec);
+  std::vector<double> grid;
+  const int n = static_cast<int>(std::ceil((spec.m2_max - spec.m2_min) / spec.grid_kg - 1e-9));
+  for (int i = 0; i <= n; ++i) grid.push_back(std::min(spec.m2_min + i * spec.grid_kg, spec.m2_max));
+  return grid;
+}
+
 ScheduledLaw::ScheduledLaw(const SegwayParams& nominal, const ControllerSpec& spec, const RiderSpec& rider) {
-  check(rider);
-  const int n = static_cast<int>(std::ceil((rider.m2_max - rider.m2_min) / rider.grid_kg - 1e-9));
-  for (int i = 0; i <= n; ++i) {
-    const double m2 = std::min(rider.m2_min + i * rider.grid_kg, rider.m2_max);
+  for (const double m2 : rider_grid(rider)) {
     const SegwayModel model(with_m2(nominal, m2));
     const ControllabilityAnalysis a = analyze_controllability(model);
     if (!a.strip && canonical_law_name(spec.law) == "maxdoa" && a.unstable_count == 2) {

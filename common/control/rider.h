@@ -97,6 +97,10 @@ class RiderEkf {
   std::uint64_t updates_ = 0;
 };
 
+/// The riders the schedule is built for: m2_min, every grid_kg, and m2_max.
+/// @throws std::invalid_argument on a spec out of range.
+std::vector<double> rider_grid(const RiderSpec& spec);
+
 /// The configured law at each m2 of a grid over the rider range, blended linearly between the
 /// two nearest: where the linearisation has one unstable mode the configured law (maxdoa's
 /// strip needs exactly one), where it has two LQR (controller.lqr), which stabilises either.

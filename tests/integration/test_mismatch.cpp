@@ -101,6 +101,11 @@ TEST(RiderOnline, EveryRiderFrom40To120KgIsHeldByTheControllerConfiguredFor50) {
     EXPECT_EQ(r["exit"], 0) << m2;
     EXPECT_NEAR(est["estimate_kg"].get<double>(), m2, 0.05 * m2) << m2 << ": the estimate within 5 %";
     EXPECT_FALSE(p["safe_stop"].get<bool>()) << m2;
+    // The supervisor judged the estimated rider's region (control/rider_envelope.h) once the
+    // estimate converged, and let the held rider through.
+    const json& env = r["supervisor"]["rider_envelope"];
+    std::printf("  supervisor: %s\n", env.dump().c_str());
+    EXPECT_GT(env["judged"].get<std::uint64_t>(), 100u) << m2;
     expect_upright(p);
     if (kTimed) {
       EXPECT_LT(std::abs(p["final_state"]["phi1_deg"].get<double>()), 0.5) << m2;
@@ -126,6 +131,25 @@ TEST(RiderOnline, ARiderSteppingOnMidRunIsCaughtWithoutSafeStop) {
   expect_upright(p);
   EXPECT_NEAR(online["controller"]["rider"]["estimate_kg"].get<double>(), 80.0, 4.0);
   EXPECT_FALSE(fixed["plant"]["outcome"] == "stabilized") << "without the estimate the nominal law does not hold 80 kg";
+}
+
+TEST(RiderOnline, AHeavyRiderTheLawCannotHoldIsStoppedOnThatRidersRegionBeforeTheFall) {
+  // 120 kg from φ1 = 12°: beyond that rider's limit angle (10.3°), well inside the configured
+  // 50 kg rider's strip. The supervisor judges the estimated rider's region once the estimate has
+  // converged and latches SAFE_STOP before a link passes horizontal.
+  const json r = run_mismatched("rider_beyond_hold", domains::kRiderBeyondHold, {"--plant-set", "plant.link2.mass=120"},
+                                {"controller.rider.online=true", "simulation.initial_state.phi1_deg=12"});
+  const json& s = r["supervisor"];
+  std::printf("rider 120 kg from 12 deg: outcome %s, supervisor %s (%s), rider envelope %s\n",
+              r["plant"]["outcome"].get<std::string>().c_str(), s["final_mode"].get<std::string>().c_str(),
+              s["safe_stop_reason"].get<std::string>().c_str(), s["rider_envelope"].dump().c_str());
+  EXPECT_EQ(s["final_mode"], "SAFE_STOP") << s.dump(1);
+  EXPECT_NE(s["safe_stop_reason"].get<std::string>().find("of the estimated 120 kg rider's region"), std::string::npos)
+      << s["safe_stop_reason"];
+  EXPECT_GT(s["rider_envelope"]["recovery_checks"].get<std::uint64_t>(), 0u) << s["rider_envelope"];
+  EXPECT_TRUE(r["plant"]["safe_stop"].get<bool>()) << r["plant"].dump(1);
+  // "safe_stop", not "fell": the latch reached the plant before a link passed horizontal.
+  EXPECT_EQ(r["plant"]["outcome"], "safe_stop") << r["plant"].dump(1);
 }
 
 TEST(RiderOnline, ARiderBeyondTheScheduledRangeKeepsTheSupervisorDegraded) {

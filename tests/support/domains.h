@@ -35,7 +35,7 @@ inline constexpr int kAllocListener = 96, kLawThreadWaitSet = 97, kLawThreadList
 inline constexpr int kMismatchFirst = 101, kRiderOnlineFirst = 106, kMismatchRuns = 5;
 inline constexpr int kRiderStepOnline = 111, kRiderStepFixed = 112, kTwoModes80 = 113;
 // Identification from an excited run (test_identify_loop.cpp).
-inline constexpr int kIdentifyLoop = 118, kRiderOutOfRange = 120;
+inline constexpr int kIdentifyLoop = 118, kRiderOutOfRange = 120, kRiderBeyondHold = 121;
 // Hosts in network namespaces (test_netns.cpp).
 inline constexpr int kNetnsLoop = 130, kNetnsLinkDown = 131, kNetnsDiscoveryServer = 132, kNetnsSecure = 133,
                      kNetnsBridge = 134;
@@ -65,7 +65,7 @@ inline constexpr std::array kAll = {
     Range{kLawThreadListener, 1}, Range{kAllocRiderOnline, 1}, Range{kAllocWaitSet, 1}, Range{kAllocPlantLoop, 1},
     Range{kAllocDriving, 1}, Range{kAllocPlantCommand, 1}, Range{kMismatchFirst, kMismatchRuns},
     Range{kRiderOnlineFirst, kMismatchRuns}, Range{kRiderStepOnline, 1}, Range{kRiderStepFixed, 1},
-    Range{kTwoModes80, 1}, Range{kIdentifyLoop, 1}, Range{kRiderOutOfRange, 1}, Range{kNetnsLoop, 1}, Range{kNetnsLinkDown, 1}, Range{kNetnsDiscoveryServer, 1},
+    Range{kTwoModes80, 1}, Range{kIdentifyLoop, 1}, Range{kRiderOutOfRange, 1}, Range{kRiderBeyondHold, 1}, Range{kNetnsLoop, 1}, Range{kNetnsLinkDown, 1}, Range{kNetnsDiscoveryServer, 1},
     Range{kNetnsSecure, 1}, Range{kNetnsBridge, 1}, Range{kDiscoveryServer, 1}, Range{kConfigDigest, 1}, Range{kSecurityLoop, 1},
     Range{kSecurityOutsider, 1}, Range{kSecurityObserver, 1}, Range{kSecurityPermissions, 1},
     Range{kSecurityOtherCa, 1}, Range{kSecurityIdentity, 1}, Range{kSecurityGrants, 1}, Range{kSecurityBridge, 1},

@@ -8,6 +8,7 @@
 
 #include "alloc_counter.h"
 #include "analysis/envelope.h"
+#include "control/rider_envelope.h"
 #include "control/law_factory.h"
 #include "sim/simulator.h"
 
@@ -69,6 +70,23 @@ TEST(Allocation, TheSupervisorsEnvelopeAllocatesNothingWithOneOrTwoModesAndItsUn
     test::AllocationCounter c;
     const bool a = envelope.recovers(lost);
     const bool b = envelope.recovers(edge);
+    EXPECT_EQ(c.count(), 0u) << "m2 = " << m2;
+    EXPECT_FALSE(a);
+    EXPECT_TRUE(b) << "m2 = " << m2;
+  }
+}
+
+TEST(Allocation, TheEstimatedRidersEnvelopeAllocatesNothing) {
+  // With controller.rider.online the status loop judges the estimated rider's region: full
+  // voltage on that rider's 17 models, to a fall or the horizon.
+  const RiderEnvelope envelope(SegwayParams{}, RiderSpec{}, {}, 0.05);
+  Vector6 lost = Vector6::Zero(), edge = Vector6::Zero();
+  lost[kPhi1] = 40 * M_PI / 180;
+  for (const double m2 : {42.0, 100.0, 120.0}) {
+    edge[kPhi1] = 0.99 * envelope.envelope(envelope.nearest(m2)).region().limit_angle;
+    test::AllocationCounter c;
+    const bool a = envelope.recovers(lost, m2);
+    const bool b = envelope.recovers(edge, m2);
     EXPECT_EQ(c.count(), 0u) << "m2 = " << m2;
     EXPECT_FALSE(a);
     EXPECT_TRUE(b) << "m2 = " << m2;

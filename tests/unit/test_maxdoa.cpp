@@ -7,6 +7,8 @@
 
 #include "studies/basin.h"
 #include "analysis/envelope.h"
+#include "control/rider.h"
+#include "control/rider_envelope.h"
 #include "studies/robustness.h"
 #include "config/config.h"
 #include "control/law_factory.h"
@@ -277,11 +279,11 @@ struct EnvelopeCount {
   int falls = 0, caught_before_fall = 0;         ///< falling trajectories
   double worst = 0, least_lead_s = INFINITY;    ///< largest margin on a recovery; least time from SAFE_STOP to a fall
 };
-EnvelopeCount judge(const SegwayModel& model, const SegwayModel& plant, const ControlLaw& law, int n, double uncertainty,
-                    int max_falls = 40) {
+/// The same with the supervisor's judgement `recovers(x)` and the region its margin is of.
+template <class Recovers>
+EnvelopeCount judge_with(const ControllabilityRegion& region, const SegwayModel& plant, const ControlLaw& law, int n,
+                         Recovers&& recovers_fn, int max_falls = 40) {
   const auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
-  const ControllabilityRegion region = *analyze_controllability(model).region;
-  const RecoveryEnvelope envelope(model, region, {.horizon = cfg.supervisor.recovery_horizon_ms * 1e-3}, uncertainty);
   const BasinMap map = compute_basin(plant, law, region, BasinGrid::around(region, n, n));
   int all_falls = 0;
   for (const auto& p : map.points) all_falls += p.result == BasinResult::kFell;
@@ -314,7 +316,7 @@ EnvelopeCount judge(const SegwayModel& model, const SegwayModel& plant, const Co
         if (recovers) c.worst = std::max(c.worst, margin);
         if (margin >= cfg.supervisor.margin_safe_stop) {
           if (recovers) ++c.beyond;
-          if (!envelope.recovers(x)) {
+          if (!recovers_fn(x)) {
             if (recovers) ++c.stopped;
             else stopped_at = sim.time();
           }
@@ -324,6 +326,14 @@ EnvelopeCount judge(const SegwayModel& model, const SegwayModel& plant, const Co
     }
   }
   return c;
+}
+
+EnvelopeCount judge(const SegwayModel& model, const SegwayModel& plant, const ControlLaw& law, int n, double uncertainty,
+                    int max_falls = 40) {
+  const auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  const ControllabilityRegion region = *analyze_controllability(model).region;
+  const RecoveryEnvelope envelope(model, region, {.horizon = cfg.supervisor.recovery_horizon_ms * 1e-3}, uncertainty);
+  return judge_with(region, plant, law, n, [&](const Vector6& x) { return envelope.recovers(x); }, max_falls);
 }
 
 void report(const char* what, const EnvelopeCount& c) {
@@ -383,4 +393,43 @@ TEST(Envelope, UnderMismatchTheSupervisorLetsThePlantsRecoveriesThroughAndStopsE
   }
   // Without the uncertainty, the model alone stops recoveries of the plant: the case for it.
   EXPECT_GT(judge(model, SegwayModel(box_corner(SegwayParams{}, box, 0.05, 0)), *law, 25, 0.0, 1).stopped, 0);
+}
+
+TEST(Envelope, ForTheEstimatedRiderTheSupervisorLetsThatRidersRecoveriesThroughAndStopsEveryFallBeforeIt) {
+  // controller.rider.online with the config's 50 kg: the supervisor's envelope for the rider the
+  // controller estimates (control/rider_envelope.h). Each plant is the estimated rider, driven
+  // by the scheduled law for it; the supervisor looks every 10 ms with that rider's region and
+  // recovery models. (At 100 and 120 kg the law's basin reaches the region's edge at few grid
+  // points: issue 13's coverage.)
+  const auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml");
+  ControllerSpec spec = cfg.controller;
+  spec.rider.online = true;
+  const RecoveryTest test{.horizon = cfg.supervisor.recovery_horizon_ms * 1e-3};
+  const RiderEnvelope envelope(cfg.plant, spec.rider, test, cfg.supervisor.model_uncertainty);
+  int near_edge = 0;
+  for (const double m2 : {60.0, 100.0, 120.0}) {
+    SegwayParams p = cfg.plant;
+    p.m2 = m2;
+    const SegwayModel plant(p);
+    ScheduledLaw law(cfg.plant, spec, spec.rider);
+    law.set_rider(m2);
+    const ControllabilityRegion& region = envelope.envelope(envelope.nearest(m2)).region();
+    const EnvelopeCount c = judge_with(region, plant, law, 25, [&](const Vector6& x) { return envelope.recovers(x, m2); });
+    report(("rider " + std::to_string(int(m2)) + " kg").c_str(), c);
+    near_edge += c.near_edge;
+    EXPECT_EQ(c.stopped, 0) << m2 << " kg: recovering samples the supervisor would have stopped";
+    EXPECT_GT(c.falls, 20) << m2;
+    EXPECT_EQ(c.caught_before_fall, c.falls) << m2 << " kg: falls not stopped before a link passed horizontal";
+  }
+  EXPECT_GT(near_edge, 5);
+  // A 15° lean at rest is well inside the configured rider's strip, and lost with 120 kg on board.
+  Vector6 x = Vector6::Zero();
+  x[kPhi1] = 15 * kRadPerDeg;
+  const auto configured = analyze_controllability(SegwayModel(cfg.plant));
+  EXPECT_LT(configured.region->margin(x), 0.7);
+  EXPECT_GT(envelope.margin(x, 120), 1.0);
+  EXPECT_FALSE(envelope.recovers(x, 120));
+  EXPECT_EQ(envelope.grid().front(), spec.rider.m2_min);
+  EXPECT_EQ(envelope.grid().back(), spec.rider.m2_max);
+  EXPECT_EQ(envelope.grid()[envelope.nearest(1e6)], spec.rider.m2_max) << "beyond the range: its end";
 }

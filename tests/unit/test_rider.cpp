@@ -10,7 +10,9 @@
 
 #include "alloc_counter.h"
 #include "control/law_factory.h"
+#include "config/config.h"
 #include "control/rider.h"
+#include "control/rider_envelope.h"
 #include "control/two_mode_law.h"
 #include "analysis/linearization.h"
 #include "hardware/board_model.h"
@@ -227,6 +229,96 @@ TEST(Rider, ARiderSteppingOnMidRunIsCaught) {
   EXPECT_LT(std::abs(r.final_phi1_deg), 0.5);
   EXPECT_NEAR(r.final_estimate, 80.0, 4.0);
   EXPECT_LE(r.first_within_5pct_s, 5.0);
+}
+
+namespace {
+/// The supervisor beside the sampled loop of RiderOnline (the controller configured for 50 kg,
+/// the plant `truth`, from φ1 = `phi1_deg`): every 10 ms, once the estimate has converged, the
+/// margin against the estimated rider's region and, beyond margin_safe_stop, its envelope's
+/// judgement; beside it, the configured rider's margin and envelope.
+struct Supervised {
+  int judged = 0, beyond = 0, stopped = 0;
+  double max_margin = 0, configured_max_margin = 0;
+  double stopped_at = NAN, fell_at = NAN;  ///< the first SAFE_STOP; a link past horizontal
+  double configured_stopped_at = NAN;      ///< the configured rider's envelope's first SAFE_STOP
+};
+Supervised supervise(double truth, double phi1_deg, double seconds) {
+  const SegwayParams nominal;
+  ControllerSpec spec;
+  spec.rider.online = true;
+  const config::SupervisorConfig sup;
+  const RecoveryTest test{.horizon = sup.recovery_horizon_ms * 1e-3};
+  RiderOnline online(nominal, spec);
+  const RiderEnvelope envelope(nominal, spec.rider, test, sup.model_uncertainty);
+  const SegwayModel model(nominal);
+  const ControllabilityRegion configured = *analyze_controllability(model).region;
+  const RecoveryEnvelope configured_envelope(model, configured, test, sup.model_uncertainty);
+  const SegwayModel plant(rider(truth));  // the simulator keeps a reference
+  Simulator sim(plant, {});
+  Vector6 x0 = Vector6::Zero();
+  x0[kPhi1] = phi1_deg * kRadPerDeg;
+  sim.reset(0.0, x0);
+  Supervised r;
+  double applied = 0;
+  for (long k = 0; k < std::lround(seconds / kPeriod); ++k) {
+    const Vector6 x = sim.state();
+    if (std::abs(x[kPhi1]) > M_PI / 2 || std::abs(x[kPhi2]) > M_PI / 2) {
+      r.fell_at = sim.time();
+      break;
+    }
+    const double u = saturate(online.voltage(x, sim.time(), static_cast<std::uint64_t>(k), applied), nominal.motor.u0);
+    if (k % 10 == 0) {
+      const double cm = configured.margin(x);
+      r.configured_max_margin = std::max(r.configured_max_margin, cm);
+      if (cm >= sup.margin_safe_stop && std::isnan(r.configured_stopped_at) && !configured_envelope.recovers(x))
+        r.configured_stopped_at = sim.time();
+      if (online.status() != RiderOnline::Status::kConverging) {
+        const double m2 = online.estimate_kg();
+        const double margin = envelope.margin(x, m2);
+        ++r.judged;
+        r.max_margin = std::max(r.max_margin, margin);
+        if (margin >= sup.margin_safe_stop) {
+          ++r.beyond;
+          if (!envelope.recovers(x, m2)) {
+            ++r.stopped;
+            if (std::isnan(r.stopped_at)) r.stopped_at = sim.time();
+          }
+        }
+      }
+    }
+    if (sim.step(u, kPeriod) != StepStatus::kOk) break;
+    applied = u;
+  }
+  return r;
+}
+}  // namespace
+
+TEST(Rider, TheSupervisorJudgesTheEstimatedRidersRegionAndLetsEveryHeldRiderThrough) {
+  // What the supervisor does with controller.rider.online (control/rider_envelope.h): once the
+  // estimate has converged, the margin is the estimated rider's region's, and beyond it the
+  // state is recoverable when full voltage brings it back on that rider's models. The riders
+  // the loop holds (5° starts) must never be stopped on the way.
+  for (const double truth : {40.0, 60.0, 80.0, 100.0, 120.0}) {
+    const Supervised r = supervise(truth, 5.0, 6.0);
+    std::printf("rider %.0f kg from 5 deg: %d judged, max margin %.3f (the configured rider's %.3f), %d beyond, %d "
+                "stopped\n",
+                truth, r.judged, r.max_margin, r.configured_max_margin, r.beyond, r.stopped);
+    EXPECT_TRUE(std::isnan(r.fell_at)) << truth;
+    EXPECT_GT(r.judged, 100) << truth << ": the estimate converged and the rider's region was used";
+    EXPECT_EQ(r.stopped, 0) << truth << " kg: states of a held rider the supervisor would have stopped";
+  }
+}
+
+TEST(Rider, TheSupervisorStopsAHeavyRiderItsLawCannotHoldLongBeforeTheConfiguredRidersEnvelopeWould) {
+  // 120 kg from φ1 = 12°: beyond that rider's limit angle (10.3°), well inside the 50 kg strip.
+  const Supervised r = supervise(120.0, 12.0, 6.0);
+  std::printf("rider 120 kg from 12 deg: fell at %.3f s; SAFE_STOP at %.3f s with the estimated rider's envelope, at "
+              "%.3f s with the configured rider's; max margin %.3f (the configured rider's %.3f)\n",
+              r.fell_at, r.stopped_at, r.configured_stopped_at, r.max_margin, r.configured_max_margin);
+  ASSERT_FALSE(std::isnan(r.fell_at)) << "the scheduled law does not hold it";
+  ASSERT_FALSE(std::isnan(r.stopped_at)) << "the supervisor never stopped it";
+  EXPECT_LT(r.stopped_at, r.fell_at - 0.5) << "SAFE_STOP at least 0.5 s before a link passed horizontal";
+  EXPECT_LT(r.stopped_at, r.configured_stopped_at - 0.3) << "the configured rider's envelope stops it later";
 }
 
 TEST(TwoModeLaw, MovesOnlyTheTwoUnstableEigenvaluesAndTheWheelsZero) {

@@ -75,6 +75,16 @@ TEST(SafetyMonitor, OutsideTheStripLatchesUntilReset) {
   EXPECT_EQ(m.update(healthy(30 * kMs)), Mode::kRun);
 }
 
+TEST(SafetyMonitor, BeyondTheEstimatedRidersRegionTheReasonNamesThatRider) {
+  SafetyMonitor m(cfg(), kMs);
+  auto o = healthy(10 * kMs);
+  o.margin = 1.3;
+  o.margin_rider_kg = 120;
+  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+  EXPECT_EQ(m.reason(), "outside the controllability strip and not recoverable (margin 1.300 of the estimated 120 kg "
+                        "rider's region)");
+}
+
 TEST(SafetyMonitor, FallenIsSafeStopAndNoStripMeansNoMarginCheck) {
   SafetyMonitor m(cfg(), kMs);
   auto o = healthy(10 * kMs);
