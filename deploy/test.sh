@@ -56,10 +56,11 @@ for kind in asan tsan; do
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$san/ubsan.supp"
     export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$san/tsan.supp"
     # Both leave out the soak (its RSS target is the release build's: a sanitizer's quarantine
-    # grows the heap by design); TSan the model cases too (label integration-rt-model,
+    # grows the heap by design) and the package (it packs the tree's binaries, and what ships is
+    # the release build; 48 s under ASan); TSan the model cases too (label integration-rt-model,
     # tools/dev/sanitizers/README.md).
-    exclude=(-LE integration-rt-soak)
-    [ "$kind" = tsan ] && exclude=(-LE 'integration-rt-model|integration-rt-soak')
+    exclude=(-LE 'integration-rt-soak|integration-package')
+    [ "$kind" = tsan ] && exclude=(-LE 'integration-rt-model|integration-rt-soak|integration-package')
     run_ctest "build-$kind" -L "unit|integration" "${exclude[@]}" "$@"
   )
 done
