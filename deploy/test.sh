@@ -59,8 +59,12 @@ for kind in asan tsan; do
     # grows the heap by design) and the package (it packs the tree's binaries, and what ships is
     # the release build; 48 s under ASan); TSan the model cases too (label integration-rt-model,
     # tools/dev/sanitizers/README.md).
+    # TSan also leaves out what has no thread of its own to watch: identification's cases (one
+    # thread; Ceres runs on it) and the two that drive a browser against the bridge (the page's
+    # script; the bridge's threads are the WebSocket cases', which stay). 2.5 min of the run.
     exclude=(-LE 'integration-rt-soak|integration-package')
-    [ "$kind" = tsan ] && exclude=(-LE 'integration-rt-model|integration-rt-soak|integration-package')
+    [ "$kind" = tsan ] && exclude=(-LE 'integration-rt-model|integration-rt-soak|integration-package'
+                                   -E '^Identify\.|Browser')
     run_ctest "build-$kind" -L "unit|integration" "${exclude[@]}" "$@"
   )
 done

@@ -41,7 +41,11 @@ TEST(Identify, AnExcitedRunOfTheLoopGivesThePlantWithinThreePercentAndItsConfig)
   EXPECT_EQ(s["mode_seconds"]["SAFE_STOP"].get<double>(), 0.0) << s.dump(1);
 
   const std::string written = loop.path("identified.yaml");
-  const json id = run_identify(loop, {"--write-config", written});
+  // Under a sanitizer the linear stage alone (on lockstep's exact states it is exact too): the
+  // output-error stage is Identify.*'s under the sanitizers, and takes 45 s of ASan here.
+  std::vector<std::string> identify_args = {"--write-config", written};
+  if (!kTimed) identify_args.push_back("--no-refine");
+  const json id = run_identify(loop, identify_args);
   const auto got = expect_identified(id, 0.03);
   // --write-config put each where its key says.
   const YAML::Node cfg = YAML::LoadFile(written);
