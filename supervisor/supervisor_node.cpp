@@ -137,13 +137,10 @@ SupervisorNode::SupervisorNode(const config::SegwayConfig& cfg, std::optional<Co
       model_(cfg.plant),
       epoch_(service::random_epoch()),
       digest_(config::model_digest(cfg)) {
-  if (region_)
-    envelope_.emplace(model_, *region_, RecoveryTest{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3},
-                      cfg_.supervisor.model_uncertainty);
+  const RecoveryTest test{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3};
+  if (region_) envelope_.emplace(model_, *region_, test, cfg_.supervisor.model_uncertainty);
   if (cfg_.controller.rider.online)
-    rider_envelope_.emplace(cfg_.plant, cfg_.controller.rider,
-                            RecoveryTest{.horizon = cfg_.supervisor.recovery_horizon_ms * 1e-3},
-                            cfg_.supervisor.model_uncertainty);
+    rider_envelope_.emplace(cfg_.plant, cfg_.controller.rider, test, cfg_.supervisor.model_uncertainty);
   const dds::EventSink sink = &events_;
   safety_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kSafetyTopic, sink);
   state_listener_ = std::make_unique<StateListener>(*this, sink);
@@ -215,19 +212,23 @@ Observation SupervisorNode::observe(const StateView& sv, const CommandView& cv) 
   // The margin and, beyond margin_safe_stop, whether the state comes back: against the
   // estimated rider once the controller in command's estimate has converged (inside the range
   // or at its end), against the configured one otherwise.
+  // Which envelope judges is the one choice; the rest is the same for both.
   o.margin = sv.margin;
   const Vector6 x = Eigen::Map<const Vector6>(sv.x.data());  // the state of that margin
   const bool for_rider = rider_envelope_ && o.any_state && std::isfinite(o.rider_kg) && o.rider_kg > 0 &&
                          (o.rider_status == kRiderConverged || o.rider_status == kRiderOutOfRange);
+  const RecoveryEnvelope* envelope = envelope_ ? &*envelope_ : nullptr;
   if (for_rider) {
-    o.margin = rider_envelope_->margin(x, o.rider_kg);
-    o.margin_rider_kg = rider_envelope_->grid()[rider_envelope_->nearest(o.rider_kg)];
+    const std::size_t i = rider_envelope_->nearest(o.rider_kg);
+    envelope = &rider_envelope_->envelope(i);
+    o.margin = envelope->region().margin(x);
+    o.margin_rider_kg = rider_envelope_->grid()[i];
     ++rider_judged_;
     if (std::isfinite(o.margin)) rider_max_margin_ = std::max(rider_max_margin_, o.margin);
   }
-  if (region_ && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
+  if (envelope && std::isfinite(o.margin) && o.margin >= cfg_.supervisor.margin_safe_stop &&
       cfg_.supervisor.recovery_horizon_ms > 0) {
-    o.recovering = for_rider ? rider_envelope_->recovers(x, o.rider_kg) : envelope_->recovers(x);
+    o.recovering = envelope->recovers(x);
     rider_recovery_checks_ += for_rider;
     ++recovery_checks_;
     recovered_beyond_strip_ += o.recovering;

@@ -34,8 +34,6 @@ inline bool fallen(const Vector6& x) { return std::abs(x[kPhi1]) > kFallAngle ||
 
 inline double saturate(double u, double u0) { return u > u0 ? u0 : (u < -u0 ? -u0 : u); }
 
-class SegwayModel;
-
 /// The plant. Immutable after construction; every member function is const, reads only
 /// its arguments and allocates nothing, so it may run on the control path.
 class SegwayModel {
