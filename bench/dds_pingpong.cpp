@@ -5,7 +5,7 @@
 // ping measures the round trip on arrival (as the plant's command listener does).
 // tools/dev/bench.sh --loop runs it beside the real loop at the same rate and priority;
 // tools/dev/bench.sh --parts runs it once for each part of the round trip taken away or changed
-// (--no-deadline, --no-liveliness, --no-data-sharing, --shm-transport, --waitset, --housekeeping), and it
+// (--no-deadline, --no-liveliness, --data-sharing, --shm-transport, --waitset, --housekeeping), and it
 // reports how often each process's threads were switched per round trip (from /proc): the
 // wake-ups a round trip costs.
 #include <dirent.h>
@@ -252,9 +252,9 @@ int main(int argc, char** argv) {
   app.add_option("--qos-file", qos_file, "QoS XML")->capture_default_str();
   app.add_option("--qos-profile", family, "profile family")->capture_default_str();
   Parts parts;
-  bool no_data_sharing = false, no_deadline = false, no_liveliness = false, automatic = false, shm = false;
+  bool data_sharing = false, no_deadline = false, no_liveliness = false, automatic = false, shm = false;
   std::string waitset = "none";
-  app.add_flag("--no-data-sharing", no_data_sharing, "data-sharing off (as dds.data_sharing: false)");
+  app.add_flag("--data-sharing", data_sharing, "data-sharing on where the family's QoS allow (as dds.data_sharing: true; the loop's default is off)");
   app.add_flag("--no-deadline", no_deadline, "no deadline QoS on either side (the loop's: period + 2 ms)");
   app.add_flag("--no-liveliness", no_liveliness, "liveliness AUTOMATIC with an infinite lease (the loop's: MANUAL_BY_TOPIC, 100 ms)");
   app.add_flag("--housekeeping", parts.housekeeping,
@@ -265,7 +265,7 @@ int main(int argc, char** argv) {
       ->excludes("--no-liveliness");
   app.add_flag("--shm-transport", shm,
                "user data over Fast DDS's shared-memory transport instead of the profile's (discovery stays on UDP); "
-               "with data-sharing on, the states still go by data-sharing");
+               "with --data-sharing, the states still go by data-sharing");
   app.add_option("--waitset", waitset, "which side reads from a WaitSet thread instead of the listener")
       ->check(CLI::IsMember({"none", "ping", "pong", "both"}))
       ->capture_default_str();
@@ -273,7 +273,7 @@ int main(int argc, char** argv) {
   parts.deadline = !no_deadline;
   parts.liveliness = !no_liveliness;
   parts.automatic_liveliness = automatic;
-  parts.data_sharing = !no_data_sharing;
+  parts.data_sharing = data_sharing;
   parts.shm_transport = shm;
   parts.waitset_ping = waitset == "ping" || waitset == "both";
   parts.waitset_pong = waitset == "pong" || waitset == "both";

@@ -613,8 +613,9 @@ const std::vector<Key>& keys() {
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
       text("dds.profile", cfg(&C::dds, &D::profile), "QoS/transport profile family in qos_file"),
       boolean("dds.data_sharing", cfg(&C::dds, &D::data_sharing),
-              "false: data-sharing off on every endpoint, so data takes the family's transport (UDP: on "
-              "loopback for default, as configured for udp); docs/performance.md compares them"),
+              "true: data-sharing where the family's QoS allow; false (default): every endpoint on the family's "
+              "transport (UDP: on loopback for default, as configured for udp). Fast DDS 2.9.1 lets a killed "
+              "data-sharing peer take the writer's process down (docs/faults.md); docs/performance.md compares them"),
       boolean("dds.housekeeping_normal", cfg(&C::dds, &D::housekeeping_normal),
               "true: a plant or controller started under SCHED_FIFO runs Fast DDS's own threads (timed events, "
               "discovery, receive) at normal scheduling, and only those that deliver the loop's samples real-time: "

@@ -72,7 +72,10 @@ struct DdsConfig {
   int domain = 0;
   std::string qos_file = "../qos/segway_qos.xml";  ///< relative: to the config file's folder
   std::string profile = "default";  ///< QoS/transport profile family in qos_file
-  bool data_sharing = true;         ///< false: data-sharing off on every endpoint (the family's transport only)
+  /// true: data-sharing where the family's QoS allow. Off by default: in Fast DDS 2.9.1 a
+  /// process killed while its data-sharing reader holds its notification lock makes Fast DDS
+  /// throw in the writer's process, which ends it (docs/faults.md, "A killed reader")
+  bool data_sharing = false;
   /// true: under SCHED_FIFO, Fast DDS's own threads at normal scheduling and only those that
   /// deliver the loop's samples real-time (rt::HousekeepingScope; plant and controller)
   bool housekeeping_normal = false;

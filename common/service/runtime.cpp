@@ -24,6 +24,9 @@ std::unique_ptr<dds::Participant> make_participant(const config::SegwayConfig& c
   auto p = std::make_unique<dds::Participant>(cfg.dds.domain, cfg.dds.profile, "segway-" + std::string(process),
                                               network_of(cfg.dds, identity), std::move(overrides));
   p->set_data_sharing(cfg.dds.data_sharing);
+  if (cfg.dds.data_sharing)
+    spdlog::warn("dds.data_sharing is on: in Fast DDS 2.9.1 a data-sharing peer killed while it holds its "
+                 "notification lock makes Fast DDS throw in this process, which ends it (docs/faults.md, \"A killed reader\")");
   return p;
 }
 

@@ -83,7 +83,9 @@ dds:
   domain: 0
   qos_file: ../qos/segway_qos.xml   # relative to this file's folder
   profile: default
-  data_sharing: true        # false: data over the family's transport only (shared memory / UDP)
+  # true: data-sharing where the family's QoS allow. Off: in Fast DDS 2.9.1 a peer killed at the
+  # wrong moment takes the process that writes to it down (docs/faults.md, "A killed reader")
+  data_sharing: false
   # true: under SCHED_FIFO, Fast DDS's own threads at normal scheduling, only the loop's real-time
   # (faster loop at 5 kHz, slower discovery: docs/performance.md)
   housekeeping_normal: false

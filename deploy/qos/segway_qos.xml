@@ -36,13 +36,16 @@
       </transport_descriptor>
     </transport_descriptors>
 
-    <!-- ===== family 'default': one host: data-sharing, UDP on loopback ===== -->
+    <!-- ===== family 'default': one host: UDP on loopback (data-sharing with dds.data_sharing) ===== -->
     <participant profile_name="default.participant">
       <rtps>
         <name>segway</name>
-        <!-- One host. Data goes by data-sharing where QoS allow (the states, the safety
-             status, the setpoint), else by UDP on loopback (the commands: their readers
-             take no data-sharing, see default.command.reader). No shared-memory transport:
+        <!-- One host. Data goes by UDP on loopback. The endpoint profiles below allow
+             data-sharing (the states, the safety status, the setpoint; the commands' readers
+             take none, see default.command.reader), but the services turn it off unless
+             dds.data_sharing is true: in Fast DDS 2.9.1 a data-sharing reader's process killed
+             while it holds its notification lock makes the writer's process throw and end
+             (docs/faults.md, "A killed reader"). No shared-memory transport:
              in Fast DDS 2.9.1 its receive thread allocates once per sample (measured: ~1000
              a second on the plant's command thread whenever the commands came that way,
              0 over UDP), and the commands are the control path.

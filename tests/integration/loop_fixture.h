@@ -36,6 +36,7 @@ struct Loop {
   int domain;
   std::vector<std::string> common;  // config and overrides for every service
   std::unique_ptr<Process> supervisor, controller, plant;
+  bool normal_priority = false;  ///< every process at normal priority, as without real-time rights
 
   Loop(const std::string& name, int domain_id, std::vector<std::string> sets = {})
       : dir(fs::path(SEGWAY_TEST_OUT) / name), domain(domain_id) {
@@ -50,7 +51,7 @@ struct Loop {
   std::string path(const std::string& file) const { return (dir / file).string(); }
 
   std::vector<std::string> args(const std::string& bin, const std::string& who, std::vector<std::string> extra = {}) const {
-    std::vector<std::string> a = rt_prefix();
+    std::vector<std::string> a = normal_priority ? std::vector<std::string>{} : rt_prefix();
     // The supervisor watches the loop from outside the real-time class (nice -10, as the
     // units and launch.sh run it): reading a flood of commands costs it half a core on this
     // VM, and as a real-time task that pushed the machine into RT throttling, which stalled

@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <memory>
+#include <random>
 #include <thread>
 
 #include "dds/participant.h"
@@ -310,6 +312,50 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
   report({"supervisor SIGKILL + restart (loop running, then with SAFE_STOP latched)",
           !latched_before && s["safe_stop"].get<bool>() && !s["fell"].get<bool>(), NAN, NAN, std::nullopt,
           {{"note", "the loop needs no supervisor to run; a latched SAFE_STOP survives its restart"}}});
+}
+
+TEST(Restart, PeersKilledAgainAndAgainAtAnyInstantNeverTakeThePlantDown) {
+  // A peer may die at any instant, and the plant must outlive it. The supervisor and the
+  // standby controller (both read the states the plant writes; both write to it) are killed
+  // and restarted, in turn, every 60-200 ms for 20 s. Every process runs at normal priority,
+  // as on a machine without real-time rights: the scheduler then preempts a peer anywhere, so
+  // a kill finds it in the middle of something most often. With data-sharing on
+  // (dds.data_sharing), Fast DDS 2.9.1 ended the plant so after 50 and 68 supervisor kills: a
+  // reader killed while its listener held its notification lock left the lock held, and the
+  // plant threw "Interprocess mutex timeout when locking" (docs/faults.md, "A killed reader").
+  // Over UDP, nothing of a peer's is locked in the plant.
+  Loop loop("peers_killed", domains::kReadersKilled, kPair);
+  loop.normal_priority = true;
+  ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "26", 1000));
+  std::mt19937 rng(20261223);
+  std::uniform_int_distribution<int> pause_ms(60, 200);
+  int kills = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (std::chrono::steady_clock::now() < until && loop.plant->wait(0) == -1) {
+    sleep_ms(pause_ms(rng));
+    const bool supervisor = kills % 2 == 0;
+    std::unique_ptr<Process>& victim = supervisor ? loop.supervisor : loop.backup;
+    victim->signal(SIGKILL);
+    victim->wait(5);
+    ++kills;
+    const std::string who = (supervisor ? "supervisor-" : "controller-backup-") + std::to_string(kills);
+    victim = std::make_unique<Process>(
+        loop.args(supervisor ? SEGWAY_SUPERVISOR_BIN : SEGWAY_CONTROLLER_BIN, who,
+                  supervisor ? std::vector<std::string>{} : std::vector<std::string>{"--controller-id", "2"}),
+        loop.path(who + ".log"));
+  }
+  ASSERT_EQ(loop.plant->wait(60), 0) << "the plant ended after " << kills << " kills: " << loop.log("plant");
+  EXPECT_EQ(loop.controller->stop(), 0);
+  EXPECT_EQ(loop.backup->stop(), 0);
+  EXPECT_EQ(loop.supervisor->stop(), 0);
+  EXPECT_GE(kills, 60) << "20 s of kills every 60-200 ms";
+  const auto s = loop.summary("plant");
+  expect_upright(s);
+  EXPECT_FALSE(s["safe_stop"].get<bool>()) << "the primary answered throughout";
+  report({"supervisor and standby controller SIGKILLed and restarted, in turn, every 60-200 ms for 20 s "
+          "(every process at normal priority)",
+          s["stabilized"].get<bool>() && !s["fell"].get<bool>(), NAN, NAN, std::nullopt,
+          {{"kills", kills}, {"note", "no peer's death, at any instant, ends the plant"}}});
 }
 
 namespace {

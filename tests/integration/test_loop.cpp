@@ -40,10 +40,11 @@ void expect_real_time_only_where_it_belongs(const Loop& loop, bool housekeeping_
   for (const std::string who : {"plant", "controller"}) {
     const pid_t pid = who == "plant" ? loop.plant->pid() : loop.controller->pid();
     std::set<std::string> writers;
-    std::string fifo;
+    std::string fifo, all;
     int fifo_threads = 0, threads = 0;
     for (const auto& t : tasks_of(pid)) {
       ++threads;
+      all += " " + t.name + (t.policy == 1 ? "(FIFO)" : "");
       if (t.policy == 1) {
         ++fifo_threads;
         fifo += " " + std::to_string(t.tid) + " (" + t.name + ")";
@@ -64,7 +65,11 @@ void expect_real_time_only_where_it_belongs(const Loop& loop, bool housekeeping_
 #endif
       EXPECT_LE(fifo_threads, (who == "plant" ? 3 : 2) + sanitizer)
           << who << ": SCHED_FIFO only for the loop's threads, not Fast DDS's own; FIFO:" << fifo << " of " << threads;
-      EXPECT_GE(threads - fifo_threads, 6) << who << ": Fast DDS's own threads and the writers at SCHED_OTHER";
+      // At SCHED_OTHER: the writers (events, log; the plant's telemetry) and at least three
+      // of Fast DDS's own: its timed-event thread and the two discovery receive threads (a
+      // data-sharing reader, with dds.data_sharing on, adds a listener thread of its own).
+      EXPECT_GE(threads - fifo_threads, (who == "plant" ? 3 : 2) + 3)
+          << who << ": Fast DDS's own threads and the writers at SCHED_OTHER;" << all;
     } else {
       EXPECT_GE(fifo_threads, 4) << who << ": by default Fast DDS's threads keep the process's class;" << fifo;
     }

@@ -23,7 +23,7 @@ inline constexpr int kLockstep = 71, kRealTime = 72, kDeadline = 73, kSafeStop =
 // Faults and hot standby (test_faults.cpp).
 inline constexpr int kStandbyKill = 81, kStandbyStop = 82, kRestartController = 83, kRestartPlant = 84,
                      kRestartSupervisor = 85, kFloodBaseline = 86, kFlood = 87, kBadStates = 88,
-                     kHostileSecondWriter = 115;
+                     kHostileSecondWriter = 115, kReadersKilled = 123;
 // The serial path (test_serial.cpp).
 inline constexpr int kSerialBoardReplaced = 89, kSerialFig4 = 90, kSerialCorrupt = 91, kSerialBoardKilled = 92,
                      kSerialBridgeStalled = 93, kSerialVersion = 94, kSerialConfig = 95, kSerialRiderStep = 114,
@@ -58,7 +58,7 @@ struct Range {
 inline constexpr std::array kAll = {
     Range{kLockstep, 1}, Range{kRealTime, 1}, Range{kDeadline, 1}, Range{kSafeStop, 1}, Range{kSafeStopReset, 1},
     Range{kRealTimeHousekeeping, 1}, Range{kStandbyKill, 1}, Range{kStandbyStop, 1}, Range{kRestartController, 1},
-    Range{kRestartPlant, 1}, Range{kRestartSupervisor, 1}, Range{kFloodBaseline, 1}, Range{kFlood, 1},
+    Range{kRestartPlant, 1}, Range{kRestartSupervisor, 1}, Range{kReadersKilled, 1}, Range{kFloodBaseline, 1}, Range{kFlood, 1},
     Range{kBadStates, 1}, Range{kHostileSecondWriter, 1}, Range{kSerialBoardReplaced, 1}, Range{kSerialFig4, 1},
     Range{kSerialCorrupt, 1}, Range{kSerialBoardKilled, 1}, Range{kSerialBridgeStalled, 1}, Range{kSerialVersion, 1},
     Range{kSerialConfig, 1}, Range{kSerialRiderStep, 1}, Range{kSerialIdentify, 1}, Range{kAllocListener, 1}, Range{kLawThreadWaitSet, 1},

@@ -49,8 +49,8 @@ def baseline(kind, hz, seconds, rt, profile, domain, sets=(), extra=()):
     else:
         cmd = [exe, "--rate", str(hz), "--duration", str(seconds), "--domain", str(domain), "--qos-profile", profile,
                "--qos-file", os.path.join(ROOT, "deploy", "qos", "segway_qos.xml")]
-        if "dds.data_sharing=false" in sets:
-            cmd.append("--no-data-sharing")
+        if "dds.data_sharing=true" in sets:
+            cmd.append("--data-sharing")
         cmd += list(extra)
     if kind == "wakeup_latency":
         cmd = [exe, "--rate", str(hz), "--duration", str(seconds)]
@@ -238,18 +238,18 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets, observe=False):
 # The parts of the bare round trip, each run on its own (tools/dev/bench.sh --parts): name, QoS
 # family, dds_pingpong's flags.
 PARTS = [
-    ("loop QoS (default family)", "default", []),
+    ("loop QoS (default family: all UDP loopback)", "default", []),
     ("no deadline", "default", ["--no-deadline"]),
     ("no liveliness", "default", ["--no-liveliness"]),
     ("no deadline, no liveliness", "default", ["--no-deadline", "--no-liveliness"]),
     ("liveliness AUTOMATIC (same lease)", "default", ["--automatic-liveliness"]),
     ("Fast DDS's threads at normal priority, the delivering ones adopted", "default", ["--housekeeping"]),
-    ("no data-sharing (all UDP loopback)", "default", ["--no-data-sharing"]),
-    ("shared-memory transport, no data-sharing", "default", ["--no-data-sharing", "--shm-transport"]),
+    ("data-sharing on (dds.data_sharing: true)", "default", ["--data-sharing"]),
+    ("shared-memory transport", "default", ["--shm-transport"]),
     ("WaitSet on the pong", "default", ["--waitset", "pong"]),
     ("WaitSet on the ping", "default", ["--waitset", "ping"]),
     ("WaitSet on both", "default", ["--waitset", "both"]),
-    ("no deadline, liveliness, data-sharing", "default", ["--no-deadline", "--no-liveliness", "--no-data-sharing"]),
+    ("no deadline, no liveliness, data-sharing on", "default", ["--no-deadline", "--no-liveliness", "--data-sharing"]),
     ("udp family: loop QoS", "udp", []),
     ("udp family: no deadline, no liveliness", "udp", ["--no-deadline", "--no-liveliness"]),
 ]
@@ -363,10 +363,10 @@ def main():
     ap.add_argument("--seconds", type=float, default=10, help="seconds per run (the targets are stated for 60)")
     ap.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: normal scheduling)")
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
-    ap.add_argument("--variants", default="bridge,listener,spin,rk4,pmqos,normal,nods,udp,stress",
+    ap.add_argument("--variants", default="bridge,listener,spin,rk4,pmqos,normal,ds,udp,stress",
                     help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of bridge (segway-bridge with a browser on "
                          "the live page, 20 Foxglove clients and the recording), listener, spin, rk4, pmqos, normal, "
-                         "nods (data-sharing off), udp, stress; '' for none")
+                         "ds (data-sharing on), udp, stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
     ap.add_argument("--parts", action="store_true",
                     help="take the bare Fast DDS round trip apart instead (each part on its own, beside raw UDP and "
@@ -384,8 +384,8 @@ def main():
         sys.exit("bench_loop: --rates must be within 10..20000 Hz")
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
-        if v not in ("bridge", "listener", "spin", "rk4", "pmqos", "normal", "nods", "udp", "stress"):
-            sys.exit(f"bench_loop: unknown variant '{v}' (bridge, listener, spin, rk4, pmqos, normal, nods, udp, stress)")
+        if v not in ("bridge", "listener", "spin", "rk4", "pmqos", "normal", "ds", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (bridge, listener, spin, rk4, pmqos, normal, ds, udp, stress)")
     rt = a.rt_priority
     if not rt_permitted(rt):
         log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
@@ -466,8 +466,8 @@ def main():
         plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
     if "normal" in variants and rt > 0:
         plan.append(("normal_priority", 1000, 0, a.qos_profile, [], False))
-    if "nods" in variants:
-        plan.append(("no_data_sharing", 1000, rt, a.qos_profile, ["dds.data_sharing=false"], False))
+    if "ds" in variants:
+        plan.append(("data_sharing", 1000, rt, a.qos_profile, ["dds.data_sharing=true"], False))
     if "udp" in variants and a.qos_profile != "udp":
         plan.append(("udp_transport", 1000, rt, "udp", [], False))
     if "stress" in variants:
