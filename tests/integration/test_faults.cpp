@@ -320,9 +320,10 @@ TEST(Restart, PeersKilledAgainAndAgainAtAnyInstantNeverTakeThePlantDown) {
   // and restarted, in turn, every 60-200 ms for 20 s. Every process runs at normal priority,
   // as on a machine without real-time rights: the scheduler then preempts a peer anywhere, so
   // a kill finds it in the middle of something most often. With data-sharing on
-  // (dds.data_sharing), Fast DDS 2.9.1 ended the plant so after 50 and 68 supervisor kills: a
-  // reader killed while its listener held its notification lock left the lock held, and the
-  // plant threw "Interprocess mutex timeout when locking" (docs/faults.md, "A killed reader").
+  // (dds.data_sharing), Fast DDS 2.9.1 ended the plant in 2 runs of 3 of this case (after 144
+  // and 92 kills): a reader killed while its listener held its notification lock left the lock
+  // held, and the plant threw "Interprocess mutex timeout when locking" (docs/faults.md, "A
+  // killed reader").
   // Over UDP, nothing of a peer's is locked in the plant.
   Loop loop("peers_killed", domains::kReadersKilled, kPair);
   loop.normal_priority = true;
