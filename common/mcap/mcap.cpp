@@ -400,7 +400,7 @@ void Writer::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64
   if (!channels_.contains(channel_id))
     throw std::invalid_argument("mcap: " + path_ + ": a message on channel id " + std::to_string(channel_id) +
                                 ", which was not added");
-  if (chunk_message_index_.empty()) {
+  if (chunk_.empty()) {
     chunk_start_time_ = chunk_end_time_ = log_time;
   } else {
     chunk_start_time_ = std::min(chunk_start_time_, log_time);
@@ -426,7 +426,7 @@ void Writer::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64
 // Writes the open chunk and its message indexes, and hands them to the kernel at once, so that a
 // crash loses only the chunk after it.
 void Writer::flush_chunk() {
-  if (chunk_message_index_.empty()) return;
+  if (chunk_.empty()) return;
   const std::uint32_t crc = crc32_of(chunk_.data(), chunk_.size());
   const std::uint8_t* records = chunk_.data();
   std::size_t records_size = chunk_.size();
@@ -439,9 +439,9 @@ void Writer::flush_chunk() {
     records = compressed_.data();
     records_size = n;
   }
-  ChunkIndex index{chunk_start_time_, chunk_end_time_, offset_, 0, {}, 0, records_size, chunk_.size()};
-  std::vector<std::uint8_t> b;
-  Out out(b);
+  const std::uint64_t chunk_offset = offset_;
+  scratch_.clear();
+  Out out(scratch_);
   out.u8(kOpChunk);
   out.u64(8 + 8 + 8 + 4 + 4 + compression.size() + 8 + records_size);
   out.u64(chunk_start_time_);
@@ -450,13 +450,13 @@ void Writer::flush_chunk() {
   out.u32(crc);
   out.str(compression);
   out.u64(records_size);
-  write_out(b);
+  write_out(scratch_);
   write_out(records, records_size);
-  index.length = offset_ - index.offset;
+  const std::uint64_t chunk_length = offset_ - chunk_offset;
 
-  b.clear();
+  scratch_.clear();
   for (const auto& [channel, entries] : chunk_message_index_) {
-    index.message_index_offsets[channel] = offset_ + b.size();
+    if (entries.empty()) continue;
     const auto r = out.begin_record(kOpMessageIndex);
     out.u16(channel);
     const auto a = out.begin_length();
@@ -467,15 +467,42 @@ void Writer::flush_chunk() {
     out.end_length(a);
     out.end_record(r);
   }
-  write_out(b);
-  index.message_index_length = b.size();
-  chunk_indexes_.push_back(std::move(index));
+  const std::uint64_t message_index_offset = offset_;
+  write_out(scratch_);
+  put_chunk_index(chunk_offset, chunk_length, message_index_offset, records_size);
   chunk_.clear();
-  chunk_message_index_.clear();
+  for (auto& [channel, entries] : chunk_message_index_) entries.clear();  // keeps their capacity
   if (std::fflush(file_.get()) != 0) {
     failed_ = true;
     fail("write failed: " + system_error());
   }
+}
+
+// Appends the Chunk Index record of the chunk just written (its message indexes start at
+// message_index_offset, one per channel in it, in channel order, as flush_chunk wrote them).
+void Writer::put_chunk_index(std::uint64_t offset, std::uint64_t length, std::uint64_t message_index_offset,
+                             std::uint64_t compressed_size) {
+  Out out(chunk_indexes_);
+  const auto r = out.begin_record(kOpChunkIndex);
+  out.u64(chunk_start_time_);
+  out.u64(chunk_end_time_);
+  out.u64(offset);
+  out.u64(length);
+  const auto map = out.begin_length();
+  std::uint64_t at = message_index_offset;
+  for (const auto& [channel, entries] : chunk_message_index_) {
+    if (entries.empty()) continue;
+    out.u16(channel);
+    out.u64(at);
+    at += 1 + 8 + 2 + 4 + 16 * entries.size();  // the Message Index record flush_chunk wrote
+  }
+  out.end_length(map);
+  out.u64(at - message_index_offset);
+  out.str(options_.compress ? "zstd" : "");
+  out.u64(compressed_size);
+  out.u64(chunk_.size());
+  out.end_record(r);
+  ++chunk_count_;
 }
 
 void Writer::close() {
@@ -515,27 +542,13 @@ void Writer::close() {
     out.u32(static_cast<std::uint32_t>(channels_.size()));
     out.u32(0);  // attachments
     out.u32(0);  // metadata
-    out.u32(static_cast<std::uint32_t>(chunk_indexes_.size()));
+    out.u32(static_cast<std::uint32_t>(chunk_count_));
     out.u64(start_time_);
     out.u64(end_time_);
     put_map(out, channel_counts_);
     out.end_record(r);
   });
-  group(kOpChunkIndex, [&] {
-    for (const ChunkIndex& c : chunk_indexes_) {
-      const auto r = out.begin_record(kOpChunkIndex);
-      out.u64(c.start_time);
-      out.u64(c.end_time);
-      out.u64(c.offset);
-      out.u64(c.length);
-      put_map(out, c.message_index_offsets);
-      out.u64(c.message_index_length);
-      out.str(options_.compress ? "zstd" : "");
-      out.u64(c.compressed_size);
-      out.u64(c.uncompressed_size);
-      out.end_record(r);
-    }
-  });
+  group(kOpChunkIndex, [&] { out.bytes(chunk_indexes_.data(), chunk_indexes_.size()); });
   const std::uint64_t summary_offset_start = summary_start + b.size();
   for (const Group& g : groups) {
     const auto r = out.begin_record(kOpSummaryOffset);

@@ -92,15 +92,10 @@ class Writer {
   void close();
 
   std::uint64_t messages() const { return message_count_; }
-  std::uint64_t chunks() const { return chunk_indexes_.size(); }
+  std::uint64_t chunks() const { return chunk_count_; }
   std::uint64_t bytes_written() const { return offset_; }  ///< handed to the file so far
 
  private:
-  struct ChunkIndex {
-    std::uint64_t start_time, end_time, offset, length;
-    std::map<std::uint16_t, std::uint64_t> message_index_offsets;
-    std::uint64_t message_index_length, compressed_size, uncompressed_size;
-  };
   struct FileCloser {
     void operator()(std::FILE* f) const { std::fclose(f); }
   };
@@ -110,6 +105,8 @@ class Writer {
 
   void write_out(const void* data, std::size_t size);
   void write_out(const std::vector<std::uint8_t>& bytes) { write_out(bytes.data(), bytes.size()); }
+  void put_chunk_index(std::uint64_t offset, std::uint64_t length, std::uint64_t message_index_offset,
+                       std::uint64_t compressed_size);
   void check_open(const char* what) const;
   void flush_chunk();
   [[noreturn]] void fail(const std::string& what) const;
@@ -125,11 +122,18 @@ class Writer {
   std::map<std::uint16_t, Schema> schemas_;
   std::map<std::uint16_t, Channel> channels_;
   // The open chunk: its records, their log time span, and each channel's (log_time, offset).
+  // Every buffer here is cleared, never freed, between chunks: after the first few chunks a
+  // recording of any length allocates nothing more but chunk_indexes_'s growth.
   std::vector<std::uint8_t> chunk_;
   std::vector<std::uint8_t> compressed_;
+  std::vector<std::uint8_t> scratch_;  // a chunk's header, then its message indexes
   std::uint64_t chunk_start_time_ = 0, chunk_end_time_ = 0;
-  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_message_index_;
-  std::vector<ChunkIndex> chunk_indexes_;
+  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_message_index_;  // empty: not in it
+  // The summary's Chunk Index records, serialized as each chunk is written: about 80 + 10 bytes
+  // per channel per chunk (~100 KB for an hour of the loop), in one buffer rather than a
+  // structure and a map per chunk (1.3 KB per chunk on the heap, with its fragmentation).
+  std::vector<std::uint8_t> chunk_indexes_;
+  std::uint64_t chunk_count_ = 0;
   // Statistics.
   std::uint64_t message_count_ = 0;
   std::uint64_t start_time_ = 0, end_time_ = 0;

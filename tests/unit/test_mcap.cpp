@@ -15,6 +15,7 @@
 #include <tuple>
 #include <vector>
 
+#include "alloc_counter.h"
 #include "mcap/mcap.h"
 
 using namespace segway::mcap;
@@ -194,6 +195,45 @@ TEST(McapWriter, AFileWithoutMessagesHasItsSummary) {
   EXPECT_EQ(r.chunk_count(), 0u);
   EXPECT_EQ(r.channels().size(), 3u);
   EXPECT_TRUE(read_all(r).empty());
+  std::filesystem::remove(path);
+}
+
+// A recorder runs for hours: past its first chunks the writer must not allocate per chunk (a
+// structure and a map per chunk once grew the bridge's RSS 3.1 % over the soak's hour, in
+// steps). What it may still allocate is the summary's Chunk Index bytes, in one buffer that
+// doubles: a handful of times for a thousand chunks. The file stays whole.
+TEST(McapWriter, PastItsFirstChunksItAllocatesOnlyWhenTheSummaryBufferDoubles) {
+  const std::string path = temp_path("flat");
+  constexpr std::size_t kChunk = 16 * 1024, kWarmChunks = 8, kChunks = 1000;
+  Writer w(path, chunked(kChunk));
+  for (const Schema& s : kSchemas) w.add_schema(s);
+  for (const Channel& c : kChannels) w.add_channel(c);
+  std::string payload(100, 'x');
+  std::uint64_t t = 1'000'000;
+  std::uint32_t seq = 0;
+  const auto write_one = [&] {
+    payload[seq % payload.size()] = static_cast<char>(seq);
+    w.write(static_cast<std::uint16_t>(1 + seq % 3), seq, t, t, payload.data(), payload.size());
+    ++seq;
+    t += 1000;
+  };
+  while (w.chunks() < kWarmChunks) write_one();
+  std::size_t allocations = 0;
+  {
+    segway::test::AllocationCounter counter;
+    while (w.chunks() < kWarmChunks + kChunks) write_one();
+    allocations = counter.count();
+  }
+  // ~100 bytes of index per chunk: 100 kB for 1000 chunks is 7 doublings from 1 kB. Before the
+  // fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
+  EXPECT_LE(allocations, 10u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
+  w.close();
+  const Reader r(path);
+  EXPECT_EQ(r.message_count(), seq);
+  EXPECT_EQ(r.chunk_count(), kWarmChunks + kChunks);
+  std::uint32_t read = 0;
+  r.for_each([&](const Message& m) { EXPECT_EQ(m.sequence, read++); });
+  EXPECT_EQ(read, seq);
   std::filesystem::remove(path);
 }
 
