@@ -6,10 +6,14 @@
 // The board itself (protocol, watchdog, physics, imperfections) is BoardEmulator, a library the
 // tests share; this file is its pseudo-terminal and its options.
 //
-// Threading: one thread. Between two sensor ticks it waits on the pty (ppoll) and hands what
-// arrives to the board (time-stamped on arrival); at each tick the board integrates the past
-// period with the voltage history that the commands made, and sends the SENSOR frame of the
-// state at the tick. Nothing on that path allocates.
+// Threading: two threads, as a board has its UART apart from its control loop. The receiver
+// waits on the pty and hands what arrives, time-stamped on arrival, through a ring to the tick
+// thread; at each tick that thread gives the board what came, integrates the past period with
+// the voltage history that the commands made, and sends the SENSOR frame of the state at the
+// tick. The tick thread never reads the pty: a read or poll that finds no input waits for the
+// kernel's pending flip-buffer work (n_tty's tty_buffer_flush_work, an ordinary-priority
+// kworker), and a service starting up at SCHED_FIFO on that CPU once held that work, and with
+// it the board's frames, off for 5-20 ms. Nothing on the tick path allocates.
 #include <fcntl.h>
 #include <poll.h>
 #include <termios.h>
@@ -28,6 +32,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,6 +45,7 @@
 #include "config/config.h"
 #include "plant_scenario.h"
 #include "sim/simulator.h"
+#include "rt/spsc_ring.h"
 #include "timing/periodic.h"
 
 namespace {
@@ -143,20 +149,23 @@ class Link {
   std::string path_;
 };
 
-/// The board on its pseudo-terminal: between two ticks it waits on the pty (ppoll) and hands
-/// what arrives to the emulator, time-stamped on arrival.
+/// The board on its pseudo-terminal: a receiver thread reads the pty (see the file comment) and
+/// the tick thread (run()) hands what it read to the emulator before each tick.
 class PtyBoard {
  public:
-  PtyBoard(BoardEmulator& board, const Pty& pty, logging::EventLog& events) : board_(board), fd_(pty.fd()), events_(events) {}
+  PtyBoard(BoardEmulator& board, const Pty& pty, logging::EventLog& events)
+      : board_(board), fd_(pty.fd()), events_(events), rx_(kRxSlots) {}
 
   int run(double duration_s) {
     const std::int64_t start = timing::monotonic_ns();
     board_.start(start);
     const std::int64_t end_ns = duration_s > 0 ? start + static_cast<std::int64_t>(duration_s * 1e9) : INT64_MAX;
     std::uint32_t bursts_seen = 0;
+    std::thread receiver([this] { receive_loop(); });
     while (!service::stop_requested()) {
-      serve_until(board_.next_tick_ns());
+      timing::sleep_until_ns(board_.next_tick_ns());
       if (service::stop_requested()) break;
+      take_received();
       const std::uint32_t bursts = g_bursts_requested.load(std::memory_order_relaxed);
       if (bursts != bursts_seen) {  // a SIGUSR1: the next corrupt_burst SENSOR frames
         bursts_seen = bursts;
@@ -164,6 +173,10 @@ class PtyBoard {
       }
       if (board_.tick(timing::monotonic_ns()) >= end_ns) break;
     }
+    stop_.store(true, std::memory_order_relaxed);
+    receiver.join();
+    if (rx_.dropped() > 0)
+      spdlog::warn("the receiver's ring was full {} times: those reads from the host were lost", rx_.dropped());
     return service::kExitOk;
   }
 
@@ -174,53 +187,82 @@ class PtyBoard {
   }
 
  private:
-  /// Handles the pty until the deadline. While no host holds the slave open the master
-  /// reports POLLHUP at once: then it only looks once per tick (no busy wait).
-  void serve_until(std::int64_t deadline_ns) {
-    for (;;) {
-      const std::int64_t now = timing::monotonic_ns();
-      if (now >= deadline_ns || service::stop_requested()) return;
-      pollfd p{fd_, POLLIN, 0};
-      const std::int64_t wait_ns = connected_ ? deadline_ns - now : 0;
-      timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000), static_cast<long>(wait_ns % 1'000'000'000)};
-      const int r = ::ppoll(&p, 1, &ts, nullptr);
-      if (r < 0) continue;  // EINTR: a signal; the loop looks at the stop flag
-      if (p.revents & POLLIN) read_available();
-      if (p.revents & (POLLHUP | POLLERR)) {
-        if (connected_) disconnected();
-        timing::sleep_until_ns(deadline_ns);
-        return;
-      }
-      if (!connected_) {
-        connected_ = true;
-        events_.post("host_connected");
-      }
-    }
-  }
+  /// What the receiver saw: bytes (time-stamped on arrival), or the host opening or closing
+  /// the slave.
+  struct Rx {
+    enum Kind : std::uint8_t { kBytes, kConnected, kDisconnected } kind = kBytes;
+    std::uint16_t size = 0;
+    std::int64_t arrival_ns = 0;
+    std::uint8_t bytes[512];
+  };
+  static constexpr std::size_t kRxSlots = 256;  // a quarter of a second of commands at 1 kHz, one read each
 
-  void read_available() {
-    std::uint8_t buf[512];
-    for (;;) {
-      const ssize_t n = ::read(fd_, buf, sizeof buf);
-      if (n > 0) {
-        board_.receive(buf, static_cast<std::size_t>(n), timing::monotonic_ns());
+  /// The receiver thread: waits on the pty and reads what comes. While no host holds the slave
+  /// open the master reports POLLHUP at once: then it looks once a millisecond (no busy wait).
+  void receive_loop() {
+    bool connected = false;
+    Rx rx;
+    while (!stop_.load(std::memory_order_relaxed) && !service::stop_requested()) {
+      pollfd p{fd_, POLLIN, 0};
+      timespec ts{0, connected ? 100'000'000L : 0L};
+      if (::ppoll(&p, 1, &ts, nullptr) < 0) continue;  // EINTR: a signal; the loop looks at the flags
+      if (p.revents & POLLIN) {
+        for (;;) {
+          const ssize_t n = ::read(fd_, rx.bytes, sizeof rx.bytes);
+          if (n > 0) {
+            rx.kind = Rx::kBytes;
+            rx.size = static_cast<std::uint16_t>(n);
+            rx.arrival_ns = timing::monotonic_ns();
+            rx_.push(rx);
+            continue;
+          }
+          if (n < 0 && errno == EINTR) continue;
+          if (n < 0 && errno == EIO && connected) {
+            connected = false;
+            push(Rx::kDisconnected);
+          }
+          break;  // EAGAIN, EIO or 0
+        }
+      }
+      if (p.revents & (POLLHUP | POLLERR)) {
+        if (connected) {
+          connected = false;
+          push(Rx::kDisconnected);
+        }
+        timing::sleep_until_ns(timing::monotonic_ns() + 1'000'000);
         continue;
       }
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0 && errno == EIO && connected_) disconnected();
-      return;  // EAGAIN, EIO or 0
+      if (!connected) {
+        connected = true;
+        push(Rx::kConnected);
+      }
     }
   }
 
-  void disconnected() {
-    connected_ = false;
-    board_.host_disconnected();
+  void push(Rx::Kind kind) {
+    Rx rx;
+    rx.kind = kind;
+    rx.arrival_ns = timing::monotonic_ns();
+    rx_.push(rx);
+  }
+
+  /// The tick thread: what the receiver read since the last tick, in order.
+  void take_received() {
+    while (rx_.pop(taken_)) {
+      switch (taken_.kind) {
+        case Rx::kBytes: board_.receive(taken_.bytes, taken_.size, taken_.arrival_ns); break;
+        case Rx::kConnected: events_.post("host_connected"); break;
+        case Rx::kDisconnected: board_.host_disconnected(); break;
+      }
+    }
   }
 
   BoardEmulator& board_;
   int fd_;
   logging::EventLog& events_;
-  bool connected_ = false;
+  rt::SpscRing<Rx> rx_;
+  Rx taken_;
+  std::atomic<bool> stop_{false};
 };
 
 }  // namespace
