@@ -53,7 +53,7 @@ def log(msg):
 
 class Service:
     """One of the loop's processes: started by launch.sh, restarted here with the argv, the
-    scheduling and the namespace it had, its files numbered by generation (name.N.*)."""
+    scheduling, the CPUs and the namespace it had, its files numbered by generation (name.N.*)."""
 
     def __init__(self, out, name):
         self.out, self.name, self.gen = out, name, 0
@@ -66,6 +66,9 @@ class Service:
         ns = subprocess.run(["ip", "netns", "identify", str(self.pid)], capture_output=True, text=True).stdout.strip()
         if ns:  # --hosts netns: restarted in the same namespace
             self.wrap = ["ip", "netns", "exec", ns]
+        cpus = os.sched_getaffinity(self.pid)
+        if cpus != os.sched_getaffinity(0):  # pinned (taskset, launch.sh): restarted on the same CPUs
+            self.wrap += ["taskset", "-c", ",".join(str(c) for c in sorted(cpus))]
         if policy == os.SCHED_FIFO:
             self.wrap += ["chrt", "-f", str(os.sched_getparam(self.pid).sched_priority)]
         elif os.getpriority(os.PRIO_PROCESS, self.pid) < 0:
