@@ -1,6 +1,7 @@
 #include "recorder.h"
 
 #include <chrono>
+#include <cstring>
 
 #include <spdlog/spdlog.h>
 
@@ -10,8 +11,9 @@
 namespace segway::bridge {
 
 namespace {
-/// About a minute of every topic at 5 kHz: a disk that stalls this long loses samples (counted).
-constexpr std::size_t kQueueLimit = 1 << 19;
+/// Queued bytes, headers included: some 30 s of every topic at 5 kHz (~3 MB/s). A disk that
+/// stalls longer loses samples (counted).
+constexpr std::size_t kQueueBytes = std::size_t{96} << 20;
 constexpr std::uint16_t kSchemaId = 1;
 constexpr auto kBatchPeriod = std::chrono::milliseconds(20);
 }  // namespace
@@ -32,19 +34,22 @@ Recorder::~Recorder() { close(); }
 
 void Recorder::on_sample(std::uint32_t channel, std::uint32_t sequence, std::uint64_t log_time_ns,
                          std::uint64_t publish_time_ns, const std::uint8_t* data, std::size_t size) {
+  const Header h{channel, sequence, log_time_ns, publish_time_ns, size};
   std::lock_guard<std::mutex> lock(mutex_);
   if (closing_) return;
-  if (queue_.size() >= kQueueLimit) {
+  if (queue_.size() + sizeof h + size > kQueueBytes) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  queue_.push_back({channel, sequence, log_time_ns, publish_time_ns, {data, data + size}});
+  const auto* head = reinterpret_cast<const std::uint8_t*>(&h);
+  queue_.insert(queue_.end(), head, head + sizeof h);
+  queue_.insert(queue_.end(), data, data + size);
   // No wake-up per sample: the writer takes what came every kBatchPeriod (a futex wake and a
   // thread switch for each of 10 000 samples a second cost the DDS thread more than the rest).
 }
 
 void Recorder::run() {
-  std::deque<Item> batch;
+  std::vector<std::uint8_t> batch;
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -54,9 +59,13 @@ void Recorder::run() {
       batch.swap(queue_);
     }
     try {
-      for (const Item& i : batch) {
-        writer_->write(static_cast<std::uint16_t>(i.channel), i.sequence, i.log_time, i.publish_time, i.bytes.data(),
-                       i.bytes.size());
+      for (std::size_t at = 0; at < batch.size();) {
+        Header h;
+        std::memcpy(&h, batch.data() + at, sizeof h);
+        at += sizeof h;
+        writer_->write(static_cast<std::uint16_t>(h.channel), h.sequence, h.log_time, h.publish_time, batch.data() + at,
+                       h.size);
+        at += h.size;
         recorded_.fetch_add(1, std::memory_order_relaxed);
       }
     } catch (const std::exception& e) {

@@ -9,7 +9,6 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -46,10 +45,11 @@ class Recorder : public SampleSink {
   std::string error() const;
 
  private:
-  struct Item {
+  /// A queued sample in the byte queue: this header, then `size` bytes.
+  struct Header {
     std::uint32_t channel, sequence;
     std::uint64_t log_time, publish_time;
-    std::vector<std::uint8_t> bytes;
+    std::uint64_t size;
   };
   void run();
 
@@ -57,7 +57,11 @@ class Recorder : public SampleSink {
   std::unique_ptr<mcap::Writer> writer_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<Item> queue_;
+  // The samples since the writer last took them, header and bytes one after the other. The
+  // writer swaps this with its own (emptied) buffer, so after the first batches neither side
+  // allocates: one vector per sample, made on the DDS thread and freed on the writer's, left
+  // the recorder's RSS rising in steps over an hour (docs/faults.md, the soak).
+  std::vector<std::uint8_t> queue_;
   bool closing_ = false;
   std::string error_;
   std::atomic<std::uint64_t> recorded_{0}, dropped_{0};

@@ -200,9 +200,9 @@ TEST(McapWriter, AFileWithoutMessagesHasItsSummary) {
 
 // A recorder runs for hours: past its first chunks the writer must not allocate per chunk (a
 // structure and a map per chunk once grew the bridge's RSS 3.1 % over the soak's hour, in
-// steps). What it may still allocate is the summary's Chunk Index bytes, in one buffer that
-// doubles: a handful of times for a thousand chunks. The file stays whole.
-TEST(McapWriter, PastItsFirstChunksItAllocatesOnlyWhenTheSummaryBufferDoubles) {
+// steps). The summary's Chunk Index bytes go into one buffer reserved for ~10 000 chunks (a
+// doubling one allocated 7 times here). The file stays whole.
+TEST(McapWriter, PastItsFirstChunksItAllocatesNothingPerChunk) {
   const std::string path = temp_path("flat");
   constexpr std::size_t kChunk = 16 * 1024, kWarmChunks = 8, kChunks = 1000;
   Writer w(path, chunked(kChunk));
@@ -224,9 +224,9 @@ TEST(McapWriter, PastItsFirstChunksItAllocatesOnlyWhenTheSummaryBufferDoubles) {
     while (w.chunks() < kWarmChunks + kChunks) write_one();
     allocations = counter.count();
   }
-  // ~100 bytes of index per chunk: 100 kB for 1000 chunks is 7 doublings from 1 kB. Before the
-  // fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
-  EXPECT_LE(allocations, 10u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
+  // 0 here; the slack is for one channel's message index outgrowing its warm capacity. Before
+  // the fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
+  EXPECT_LE(allocations, 2u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
   w.close();
   const Reader r(path);
   EXPECT_EQ(r.message_count(), seq);
