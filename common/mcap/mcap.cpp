@@ -458,9 +458,21 @@ void Writer::flush_chunk() {
   write_out(records, records_size);
   const std::uint64_t chunk_length = offset_ - chunk_offset;
 
+  // The message indexes (into scratch_) and, as each is placed, the chunk's Chunk Index record
+  // for the summary (into chunk_indexes_), which points at them.
+  const std::uint64_t message_index_offset = offset_;
   scratch_.clear();
+  Out index(chunk_indexes_);
+  const auto record = index.begin_record(kOpChunkIndex);
+  index.u64(chunk_start_time_);
+  index.u64(chunk_end_time_);
+  index.u64(chunk_offset);
+  index.u64(chunk_length);
+  const auto map = index.begin_length();
   for (const auto& [channel, entries] : chunk_message_index_) {
     if (entries.empty()) continue;
+    index.u16(channel);
+    index.u64(message_index_offset + scratch_.size());
     const auto r = out.begin_record(kOpMessageIndex);
     out.u16(channel);
     const auto a = out.begin_length();
@@ -471,42 +483,20 @@ void Writer::flush_chunk() {
     out.end_length(a);
     out.end_record(r);
   }
-  const std::uint64_t message_index_offset = offset_;
+  index.end_length(map);
+  index.u64(scratch_.size());
+  index.str(compression);
+  index.u64(records_size);
+  index.u64(chunk_.size());
+  index.end_record(record);
+  ++chunk_count_;
   write_out(scratch_);
-  put_chunk_index(chunk_offset, chunk_length, message_index_offset, records_size);
   chunk_.clear();
   for (auto& [channel, entries] : chunk_message_index_) entries.clear();  // keeps their capacity
   if (std::fflush(file_.get()) != 0) {
     failed_ = true;
     fail("write failed: " + system_error());
   }
-}
-
-// Appends the Chunk Index record of the chunk just written (its message indexes start at
-// message_index_offset, one per channel in it, in channel order, as flush_chunk wrote them).
-void Writer::put_chunk_index(std::uint64_t offset, std::uint64_t length, std::uint64_t message_index_offset,
-                             std::uint64_t compressed_size) {
-  Out out(chunk_indexes_);
-  const auto r = out.begin_record(kOpChunkIndex);
-  out.u64(chunk_start_time_);
-  out.u64(chunk_end_time_);
-  out.u64(offset);
-  out.u64(length);
-  const auto map = out.begin_length();
-  std::uint64_t at = message_index_offset;
-  for (const auto& [channel, entries] : chunk_message_index_) {
-    if (entries.empty()) continue;
-    out.u16(channel);
-    out.u64(at);
-    at += 1 + 8 + 2 + 4 + 16 * entries.size();  // the Message Index record flush_chunk wrote
-  }
-  out.end_length(map);
-  out.u64(at - message_index_offset);
-  out.str(options_.compress ? "zstd" : "");
-  out.u64(compressed_size);
-  out.u64(chunk_.size());
-  out.end_record(r);
-  ++chunk_count_;
 }
 
 void Writer::close() {

@@ -105,8 +105,6 @@ class Writer {
 
   void write_out(const void* data, std::size_t size);
   void write_out(const std::vector<std::uint8_t>& bytes) { write_out(bytes.data(), bytes.size()); }
-  void put_chunk_index(std::uint64_t offset, std::uint64_t length, std::uint64_t message_index_offset,
-                       std::uint64_t compressed_size);
   void check_open(const char* what) const;
   void flush_chunk();
   [[noreturn]] void fail(const std::string& what) const;
