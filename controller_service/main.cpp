@@ -104,6 +104,7 @@ int main(int argc, char** argv) {
     o.spin_ns = cfg.controller_service.spin_us * 1000LL;
     o.period_ns = cfg.loop.period_us * 1000LL;
     const service::CpuLatencyHold pm_qos(cfg.loop.cpu_dma_latency_us);
+    runtime.ready();
     controller::ControllerNode node(cfg, law, o, events);
     const std::string setup_failures = node.thread_setup_failures();
     if (!setup_failures.empty()) spdlog::warn("control thread: {}", setup_failures);

@@ -112,6 +112,7 @@ int main(int argc, char** argv) {
       }
       backend = std::move(simulated);
     }
+    runtime.ready();
     plant::PlantNode node(cfg, *backend, o, events);
     const int rc = node.run();
     if (scenario.signal_push) std::signal(SIGUSR1, SIG_IGN);  // the backend goes before the handler would

@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
                            "segway-supervisor: safety monitor of the segway loop (SIGUSR1 resets a latched SAFE_STOP)");
   runtime.footer("Exit codes: 0 when asked to stop (SIGINT/SIGTERM), whatever it saw: the summary's outcome says what "
                  "(served, safe_stop, no_peer); 1 error; 2 config_error.");
-  return runtime.run(argc, argv, [](const config::SegwayConfig& cfg, logging::EventLog& events) {
+  return runtime.run(argc, argv, [&runtime](const config::SegwayConfig& cfg, logging::EventLog& events) {
     const auto analysis = analyze_controllability(SegwayModel(cfg.plant));
     if (analysis.strip)
       spdlog::info("controllability strip: lambda1 = {:.4f} 1/s, bound {:.4f}, limit angle {:.3f} deg",
@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
                    analysis.region->limit_angle * kDegPerRad);
     else
       spdlog::warn("no null-controllable region ({}): the margin is not monitored", analysis.region_reason);
+    runtime.ready();
     supervisor::SupervisorNode node(cfg, analysis.region, events);
     node.run();
     return service::Ran{service::kExitOk, node.summary_json()};

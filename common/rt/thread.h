@@ -5,6 +5,7 @@
 /// cyclictest uses it). Each step fails softly: the caller gets what did not work, to warn
 /// once, and the loop runs on without it.
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
@@ -16,6 +17,7 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 namespace segway::rt {
@@ -85,10 +87,7 @@ inline ThreadSched this_thread_sched() noexcept {
 /// threads of a process started under chrt (log, event and telemetry writers): inheriting
 /// SCHED_FIFO, a writer formatting a batch of rows held off the Fast DDS threads of the same
 /// priority that receive the commands. Lowering needs no privilege.
-inline void leave_real_time() noexcept {
-  sched_param sp{};
-  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
-}
+inline void leave_real_time() noexcept;
 
 /// May this process put a thread back into SCHED_FIFO `priority` after leaving it? Root,
 /// CAP_SYS_NICE in the effective set, or RLIMIT_RTPRIO at least `priority`.
@@ -105,6 +104,123 @@ inline bool may_regain_fifo(int priority) noexcept {
   while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "CapEff: %llx", &eff) == 1;
   std::fclose(f);
   return found && (eff >> 23 & 1ULL);  // CAP_SYS_NICE is capability 23
+}
+
+/// The nice value of a start-up at normal priority (DeferredRealtime): the highest, so that
+/// the start-up takes its CPU from every ordinary task but not from the kernel's workers, which
+/// a waking sleeper's credit lets preempt it at once. It also marks the threads to return.
+inline constexpr int kStartUpNice = -20;
+
+/// A service started under SCHED_FIFO or SCHED_RR (launch.sh, the systemd units and the tests
+/// start it with chrt) computes its start-up at normal priority: the config, the law's design,
+/// the region, the rider's schedule, the backend. A real-time task that computes for tens of
+/// ms holds every SCHED_OTHER task of its CPU off, the kernel's workers among them, and those
+/// carry a serial line's bytes (a pty's or a USB adapter's: flush_to_ldisc, on events_unbound):
+/// a controller restarting at SCHED_FIFO held the motor board's frames off for 5 ms and more,
+/// a dead board by the bridge's rule (the serial soak, docs/faults.md). At nice -20 the
+/// start-up takes its CPU from every ordinary task, and a kernel worker, woken with a
+/// sleeper's credit, preempts it at once.
+///
+/// The constructor (the main thread, before any other thread) drops to SCHED_OTHER at
+/// kStartUpNice; the threads made meanwhile inherit that. resume() gives every thread of the
+/// process still at SCHED_OTHER and kStartUpNice the policy and priority the process started
+/// with, and its nice back; a thread that set its own class (a loop thread at --rt-priority)
+/// or left the real-time class for good (leave_real_time: the log and event writers) keeps
+/// what it has. A service resumes before it makes its DDS participant (service::Runtime::
+/// ready): a participant made at normal priority and then resumed found its peers' endpoints
+/// ~75 ms late in 2 of 3 restarts (the restarted controller's first state 110-147 ms after its
+/// main() began, 25 at FIFO; not understood), and making it takes ~7 ms. Nothing is deferred
+/// when the thread is not real-time, when the process could not return to its class
+/// (may_regain_fifo), or when it cannot take nice -20: the start-up runs in its class then.
+class DeferredRealtime {
+ public:
+  DeferredRealtime() noexcept {
+    sched_param sp{};
+    const int policy = sched_getscheduler(0);
+    if ((policy != SCHED_FIFO && policy != SCHED_RR) || sched_getparam(0, &sp) != 0) return;
+    if (!may_regain_fifo(sp.sched_priority)) return;
+    const pid_t tid = ::gettid();
+    errno = 0;
+    const int nice_before = ::getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
+    if (errno != 0) return;
+    sched_param other{};
+    if (sched_setscheduler(0, SCHED_OTHER, &other) != 0) return;
+    if (::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), kStartUpNice) != 0) {
+      sched_setscheduler(0, policy, &sp);  // no nice -20 here: the start-up stays in its class
+      return;
+    }
+    state().nice_before = nice_before;
+    state().policy = policy;
+    state().priority.store(sp.sched_priority);
+  }
+  ~DeferredRealtime() { resume(); }
+  DeferredRealtime(const DeferredRealtime&) = delete;
+  DeferredRealtime& operator=(const DeferredRealtime&) = delete;
+
+  /// The priority the start-up is deferring (0: none in effect), process-wide.
+  static int active_priority() noexcept { return state().priority.load(); }
+  /// The nice value the process had before (when one is in effect).
+  static int nice_before() noexcept { return state().nice_before; }
+  /// Is the calling thread at the start-up's normal priority (SCHED_OTHER, kStartUpNice)?
+  static bool this_thread_deferred() noexcept {
+    if (active_priority() == 0 || sched_getscheduler(0) != SCHED_OTHER) return false;
+    errno = 0;
+    const int nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
+    return errno == 0 && nice == kStartUpNice;
+  }
+
+  /// Every thread at the start-up's normal priority back to the start's policy and priority.
+  /// Returns how many threads it could not set (0: all, or nothing was deferred).
+  /// The deferral stays in effect while it scans (a writer leaving the class meanwhile sees it),
+  /// and it scans again while a pass found a thread to set: one made during the pass by a
+  /// thread not yet set.
+  int resume() noexcept {
+    const int priority = state().priority.load();
+    if (priority == 0) return 0;
+    int failed = 0;
+    for (int pass = 0, set = 1; set > 0 && pass < 4; ++pass) {
+      set = 0;
+      DIR* d = opendir("/proc/self/task");
+      if (!d) break;
+      while (const dirent* e = readdir(d)) {
+        const pid_t tid = static_cast<pid_t>(std::atol(e->d_name));
+        if (tid <= 0 || sched_getscheduler(tid) != SCHED_OTHER) continue;
+        errno = 0;
+        if (::getpriority(PRIO_PROCESS, static_cast<id_t>(tid)) != kStartUpNice || errno != 0) continue;
+        sched_param sp{};
+        sp.sched_priority = priority;
+        ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), state().nice_before);
+        const bool ok = sched_setscheduler(tid, state().policy, &sp) == 0;
+        failed += !ok;
+        set += ok;
+      }
+      closedir(d);
+    }
+    state().priority.store(0);
+    return failed;
+  }
+
+ private:
+  struct State {
+    std::atomic<int> priority{0};
+    int policy = SCHED_OTHER;
+    int nice_before = 0;
+  };
+  static State& state() noexcept {
+    static State s;
+    return s;
+  }
+};
+
+/// Takes the calling thread out of the real-time class (SCHED_OTHER, and during a deferred
+/// start-up the process's nice from before it, so that DeferredRealtime::resume passes it by).
+/// The nice first: a resume() running meanwhile either passes the thread by or has put it in
+/// the class already, and the second step takes it out.
+inline void leave_real_time() noexcept {
+  if (DeferredRealtime::this_thread_deferred())
+    ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), DeferredRealtime::nice_before());
+  sched_param sp{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
 }
 
 /// The real-time class only where the loop's data goes (dds.housekeeping_normal). A service

@@ -120,7 +120,17 @@ Runtime::Runtime(std::string process, std::string description, std::string ident
   add_standard_options(app_, options_);
 }
 
+void Runtime::ready() {
+  if (!start_up_ || start_up_->active_priority() == 0) return;
+  const int priority = start_up_->active_priority();
+  if (start_up_->resume() != 0)
+    spdlog::warn("cannot return every thread of the start-up to the real-time class (priority {})", priority);
+  else
+    spdlog::debug("start-up done at normal priority: its threads back at real-time priority {}", priority);
+}
+
 int Runtime::run(int argc, char** argv, const Body& body) {
+  start_up_.emplace();  // at normal priority until ready() (rt::DeferredRealtime)
   parse_or_exit(app_, argc, argv);
   const std::string exe = "segway-" + process_;
   std::vector<std::pair<std::string, std::string>> outputs;

@@ -14,6 +14,7 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -143,7 +144,15 @@ class Runtime {
   /// failure summary naming it. Logging is shut down before it returns.
   int run(int argc, char** argv, const Body& body);
 
+  /// The body calls this when its computing is done, before it makes its DDS participant: a
+  /// process started in the real-time class (chrt) did everything until here at normal
+  /// priority, nice -20 (rt::DeferredRealtime: a start-up computing at SCHED_FIFO held the
+  /// kernel's workers off, and a serial line's bytes with them), and every thread made
+  /// meanwhile now takes the class back. A body that never calls it runs at normal priority.
+  void ready();
+
  private:
+  std::optional<rt::DeferredRealtime> start_up_;
   std::string process_, identity_;
   CLI::App app_;
   StandardOptions options_;

@@ -1,6 +1,12 @@
 // Lock-free primitives of the control path, and the real-time class of its threads.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <thread>
 
 #include "alloc_counter.h"
@@ -170,4 +176,90 @@ TEST(FifoAdoption, TheDeliveringThreadTakesTheClassOnItsFirstSampleWithoutAlloca
   EXPECT_EQ(first.priority, 4);
   EXPECT_EQ(later.priority, 4);
   EXPECT_EQ(allocations, 0u);
+}
+
+namespace {
+int nice_of(pid_t tid) {
+  errno = 0;
+  const int n = ::getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
+  return errno == 0 ? n : 999;
+}
+int priority_of(pid_t tid) {
+  sched_param sp{};
+  return sched_getparam(tid, &sp) == 0 ? sp.sched_priority : -1;
+}
+}  // namespace
+
+TEST(DeferredRealtime, StartUpAtNiceMinus20ThenEveryThreadOfItBackButThoseThatChoseTheirOwn) {
+  // In a child process: resume() sets every thread of the process, and the deferral is the
+  // process's.
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::setpriority(PRIO_PROCESS, 0, 2);  // a nice of its own before, to be given back
+    sched_param sp{};
+    sp.sched_priority = 7;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) _exit(77);  // not permitted here
+    const pid_t main_tid = ::gettid();
+    DeferredRealtime start_up;
+    if (DeferredRealtime::active_priority() != 7) _exit(10);
+    if (sched_getscheduler(0) != SCHED_OTHER || nice_of(main_tid) != kStartUpNice) _exit(11);
+    std::atomic<pid_t> made{0}, own{0}, writer{0};
+    std::atomic<bool> done{false};
+    auto wait_done = [&] { while (!done) std::this_thread::sleep_for(std::chrono::milliseconds(1)); };
+    std::thread t_made([&] { made = ::gettid(); wait_done(); });  // a DDS receive thread
+    std::thread t_own([&] {  // a loop thread that sets its own priority
+      sched_param p9{};
+      p9.sched_priority = 9;
+      pthread_setschedparam(pthread_self(), SCHED_FIFO, &p9);
+      own = ::gettid();
+      wait_done();
+    });
+    std::thread t_writer([&] {  // a file writer (logging's)
+      leave_real_time();
+      writer = ::gettid();
+      wait_done();
+    });
+    while (!made || !own || !writer) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    int code = 0;
+    if (sched_getscheduler(made) != SCHED_OTHER || nice_of(made) != kStartUpNice) code = 12;
+    else if (sched_getscheduler(writer) != SCHED_OTHER || nice_of(writer) != 2) code = 13;
+    else if (start_up.resume() != 0) code = 14;
+    else if (sched_getscheduler(main_tid) != SCHED_FIFO || priority_of(main_tid) != 7 || nice_of(main_tid) != 2) code = 15;
+    else if (sched_getscheduler(made) != SCHED_FIFO || priority_of(made) != 7 || nice_of(made) != 2) code = 16;
+    else if (sched_getscheduler(own) != SCHED_FIFO || priority_of(own) != 9) code = 17;
+    else if (sched_getscheduler(writer) != SCHED_OTHER || nice_of(writer) != 2) code = 18;
+    else if (DeferredRealtime::active_priority() != 0 || start_up.resume() != 0) code = 19;
+    done = true;
+    t_made.join();
+    t_own.join();
+    t_writer.join();
+    _exit(code);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "SCHED_FIFO not permitted here";
+  EXPECT_EQ(WEXITSTATUS(status), 0)
+      << "10 no deferral, 11 the start-up not at SCHED_OTHER nice -20, 12 a thread made meanwhile not so, 13 a writer "
+         "that left the class not at the nice from before, 14 resume failed, 15 the main thread, 16 the thread made "
+         "meanwhile not back at FIFO 7 nice 2, 17 the thread with its own priority changed, 18 the writer put back "
+         "into the class, 19 a second resume did something";
+}
+
+TEST(DeferredRealtime, OnANormalThreadNothingIsDeferred) {
+  const ThreadSched before = this_thread_sched();
+  const int nice_before = nice_of(::gettid());
+  int active = -1;
+  ThreadSched inside;
+  int nice_inside = 0;
+  std::thread([&] {
+    DeferredRealtime start_up;
+    active = DeferredRealtime::active_priority();
+    inside = this_thread_sched();
+    nice_inside = nice_of(::gettid());
+  }).join();
+  EXPECT_EQ(active, 0);
+  EXPECT_EQ(inside.policy, before.policy);
+  EXPECT_EQ(nice_inside, nice_before);
 }
