@@ -7,6 +7,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdarg>
@@ -131,6 +132,7 @@ BackendError SerialBackend::activate() {
   have_board_time_ = false;
   board_us_ = 0;
   last_frame_ns_ = timing::monotonic_ns();
+  have_frame_ = false;
   active_ = true;
   // 0 V with the driver off: the first write() arms it (and from then the board's watchdog
   // expects a command every period). A loop that starts under a latched SAFE_STOP never
@@ -181,11 +183,14 @@ BackendError SerialBackend::drain_input() noexcept {
 
 BackendError SerialBackend::read(Measurement& m) noexcept {
   // A frame every period; frame_timeout_periods without one is the board's fault. When this
-  // thread itself comes late (it was stalled or preempted), the board gets that long from now.
+  // thread itself comes late (it was stalled or preempted), the board gets that long from now;
+  // and so when its wait below returns more than a period after it asked: a host that stopped
+  // running this CPU (traced on this VM: both vCPUs idle for 15 ms) also held the line's bytes
+  // in the kernel's flip buffer, which the worker delivers only once it runs again.
   const std::int64_t entry = timing::monotonic_ns();
   const std::int64_t timeout = cfg_.frame_timeout_periods * setup_.period_ns;
   const bool late_self = last_return_ns_ != 0 && entry - last_return_ns_ > setup_.period_ns;
-  const std::int64_t deadline = (late_self ? entry : last_frame_ns_) + timeout;
+  std::int64_t deadline = (late_self ? entry : last_frame_ns_) + timeout;
   for (;;) {
     got_sensor_ = false;
     if (const BackendError e = drain_input(); e != BackendError::kNone) return e;
@@ -196,12 +201,24 @@ BackendError SerialBackend::read(Measurement& m) noexcept {
                   cfg_.device.c_str(), static_cast<long long>((now - (deadline - timeout)) / 1000),
                   cfg_.frame_timeout_periods);
     pollfd p{fd_, POLLIN, 0};
-    timespec ts{0, static_cast<long>(std::min<std::int64_t>(deadline - now, 999999999))};
+    const std::int64_t wait_ns = std::min<std::int64_t>(deadline - now, 999999999);
+    timespec ts{0, static_cast<long>(wait_ns)};
     const int r = ::ppoll(&p, 1, &ts, nullptr);
+    if (const std::int64_t woke = timing::monotonic_ns(); woke - now > wait_ns + setup_.period_ns) {
+      ++own_stalls_;  // this thread overslept: not the board's time
+      deadline = woke + timeout;
+    }
     if (r < 0 && errno != EINTR) return fail(BackendError::kIo, "poll %s: %s", cfg_.device.c_str(), std::strerror(errno));
     if (r > 0 && (p.revents & (POLLHUP | POLLERR)) && !(p.revents & POLLIN))
       return fail(BackendError::kDisconnected, "%s: the board's end closed (hang-up)", cfg_.device.c_str());
   }
+  if (have_frame_) {
+    const std::int64_t gap = sensor_rx_ns_ - last_frame_ns_;
+    max_frame_gap_ns_ = std::max(max_frame_gap_ns_, gap);
+    gaps_over_2_periods_ += gap > 2 * setup_.period_ns;
+    gaps_over_5_periods_ += gap > 5 * setup_.period_ns;
+  }
+  have_frame_ = true;
   last_frame_ns_ = sensor_rx_ns_;
   if (!have_board_time_) {
     have_board_time_ = true;
@@ -289,6 +306,11 @@ nlohmann::json SerialBackend::summary() const {
             {"commands_sent", commands_sent_},
             {"tx_short_writes", tx_short_},
             {"unexpected", unexpected_}}},
+          {"frame_gaps",
+           {{"max_us", static_cast<double>(max_frame_gap_ns_) * 1e-3},
+            {"over_2_periods", gaps_over_2_periods_},
+            {"over_5_periods", gaps_over_5_periods_},
+            {"own_stalls", own_stalls_}}},
           {"stale_frames", stale_frames_},
           {"board_faults", board_faults_},
           {"watchdog_trips", watchdog_trips_},

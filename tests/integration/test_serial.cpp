@@ -109,6 +109,11 @@ TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
   EXPECT_GE(be["frames"]["sensor"].get<long>(), s["states_published"].get<long>());
   EXPECT_EQ(be["frames"]["crc_errors"], 0);
   EXPECT_EQ(be["frames"]["framing_errors"], 0);
+  // The longest interval between the board's frames, as the bridge took them: a period or more.
+  const json& gaps = be["frame_gaps"];
+  std::cout << "frame gaps: " << gaps.dump() << "\n";
+  EXPECT_GE(gaps["max_us"].get<double>(), 900.0) << gaps.dump();
+  EXPECT_GE(gaps["over_2_periods"].get<int>(), gaps["over_5_periods"].get<int>());
   // The bridge writes one command per sensor frame, so the board's watchdog (20 ms) can only
   // trip where the loop's stream itself stopped for about as long: this VM now and then
   // freezes a SCHED_FIFO process for 20 ms or more (docs/performance.md), and a sanitizer
@@ -304,6 +309,11 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
   EXPECT_GE(loop.count_events("board-sim", "watchdog_clear"), 1) << "cleared by the resumed bridge's commands";
   EXPECT_GE(s["backend"]["watchdog_trips"].get<int>(), 1) << "the bridge saw the board's status";
   EXPECT_GE(s["backend"]["bridge_resyncs"].get<int>(), 3) << "the first frame and after each stall";
+  // The intervals between fresh frames as the bridge took them: each stall is one of 300 ms.
+  const json& gaps = s["backend"]["frame_gaps"];
+  EXPECT_GE(gaps["max_us"].get<double>(), 290e3) << gaps.dump();
+  EXPECT_GE(gaps["over_5_periods"].get<int>(), 2) << gaps.dump();
+  EXPECT_GE(gaps["over_2_periods"].get<int>(), gaps["over_5_periods"].get<int>());
   // Phase 1 held: upright in the 2 s after the first stall.
   const double t1 = double(stall1 - loop.loop_start_ns()) * 1e-9;
   const auto rows = read_csv(loop.path("telemetry.csv"));
@@ -324,6 +334,43 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
           NAN, max_after_deg, std::nullopt,
           {{"board_watchdog_trips", b["watchdog_trips"]}, {"stale_frames_dropped", s["backend"]["stale_frames"]},
            {"latched_after_resync", s["safe_stop"]}}});
+}
+
+TEST(Serial, TheBridgeAndTheBoardStoppedTogetherAsByTheirHostIsNobodysFaultAndTheLoopGoesOn) {
+  // A host that stops running its CPUs (traced on this VM: both vCPUs idle for 15 ms) stops
+  // the bridge and, with it, the kernel's delivery of the line's bytes (and here the emulated
+  // board too). The bridge's wait for a frame then returns past its deadline with nothing read:
+  // its own stall, not the board's silence. 12 such stops of 15 ms (over the 5-period frame
+  // timeout, under the board's 20 ms watchdog), the bridge resumed first. The board stops
+  // 1.5 ms before the bridge, so that the bridge is in that wait when it stops (a stop
+  // elsewhere in its period is its own lateness at the next read, a rule of long standing).
+  SKIP_UNDER_TSAN();
+  // The shipped frame timeout, 5 periods (the other cases here allow 50); under a sanitizer
+  // its slack, and only that the loop held.
+  SerialLoop loop("serial_host_stall", domains::kSerialHostStall, kNearUpright);
+  if (kTimed) loop.common.back() = "plant.serial.frame_timeout_periods=5";
+  ASSERT_NO_FATAL_FAILURE(start_all(loop, "8"));
+  sleep_ms(1500);
+  for (int k = 0; k < 12; ++k) {
+    loop.board->signal(SIGSTOP);
+    for (const std::int64_t until = monotonic_ns() + 1'500'000; monotonic_ns() < until;) {
+    }
+    loop.plant->signal(SIGSTOP);
+    sleep_ms(15);
+    loop.plant->signal(SIGCONT);
+    loop.board->signal(SIGCONT);
+    sleep_ms(300 + 37 * k % 200);
+  }
+  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
+  stop_rest(loop);
+  const json s = loop.summary("plant");
+  EXPECT_TRUE(s["backend_fault"].is_null()) << s["backend_fault"].dump();
+  expect_upright(s);
+  const json& gaps = s["backend"]["frame_gaps"];
+  std::cout << "frame gaps: " << gaps.dump() << "\n";
+  EXPECT_GE(gaps["over_5_periods"].get<int>(), 6) << "most of the stops are in the frames' intervals: " << gaps.dump();
+  if (kTimed)
+    EXPECT_GE(gaps["own_stalls"].get<int>(), 6) << "most stops came during the wait for a frame: " << gaps.dump();
 }
 
 TEST(Serial, ABoardOfAnotherProtocolVersionIsRefusedAtTheHandshake) {

@@ -27,7 +27,7 @@ inline constexpr int kStandbyKill = 81, kStandbyStop = 82, kRestartController = 
 // The serial path (test_serial.cpp).
 inline constexpr int kSerialBoardReplaced = 89, kSerialFig4 = 90, kSerialCorrupt = 91, kSerialBoardKilled = 92,
                      kSerialBridgeStalled = 93, kSerialVersion = 94, kSerialConfig = 95, kSerialRiderStep = 114,
-                     kSerialIdentify = 119;
+                     kSerialIdentify = 119, kSerialHostStall = 122;
 // The control path's threads (unit: test_control_path_dds.cpp).
 inline constexpr int kAllocListener = 96, kLawThreadWaitSet = 97, kLawThreadListener = 98, kAllocRiderOnline = 99,
                      kAllocWaitSet = 116, kAllocPlantLoop = 117, kAllocDriving = 174, kAllocPlantCommand = 175;
@@ -61,7 +61,7 @@ inline constexpr std::array kAll = {
     Range{kRestartPlant, 1}, Range{kRestartSupervisor, 1}, Range{kReadersKilled, 1}, Range{kFloodBaseline, 1}, Range{kFlood, 1},
     Range{kBadStates, 1}, Range{kHostileSecondWriter, 1}, Range{kSerialBoardReplaced, 1}, Range{kSerialFig4, 1},
     Range{kSerialCorrupt, 1}, Range{kSerialBoardKilled, 1}, Range{kSerialBridgeStalled, 1}, Range{kSerialVersion, 1},
-    Range{kSerialConfig, 1}, Range{kSerialRiderStep, 1}, Range{kSerialIdentify, 1}, Range{kAllocListener, 1}, Range{kLawThreadWaitSet, 1},
+    Range{kSerialConfig, 1}, Range{kSerialRiderStep, 1}, Range{kSerialIdentify, 1}, Range{kSerialHostStall, 1}, Range{kAllocListener, 1}, Range{kLawThreadWaitSet, 1},
     Range{kLawThreadListener, 1}, Range{kAllocRiderOnline, 1}, Range{kAllocWaitSet, 1}, Range{kAllocPlantLoop, 1},
     Range{kAllocDriving, 1}, Range{kAllocPlantCommand, 1}, Range{kMismatchFirst, kMismatchRuns},
     Range{kRiderOnlineFirst, kMismatchRuns}, Range{kRiderStepOnline, 1}, Range{kRiderStepFixed, 1},
