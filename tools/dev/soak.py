@@ -168,10 +168,16 @@ def parse():
     ap.add_argument("--rt-priority", type=int, default=None,
                     help="SCHED_FIFO priority of plant and controllers (default 10 as root, else 0)")
     ap.add_argument("--log-level", default="info", help="the services' log level")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config override for every service, after the soak's own (repeatable; recorded in "
+                         "soak.json), e.g. plant.serial.frame_timeout_periods=15")
     ap.add_argument("--no-record", action="store_true",
                     help="no segway-bridge recording OUT/run.mcap beside the loop (by default it records, and its "
                          "process is sampled with the others)")
     a = ap.parse_args()
+    for s in a.sets:
+        if "=" not in s or not s.split("=", 1)[0].strip():
+            ap.error(f"--set {s!r}: expected KEY=VALUE")
     if a.minutes <= 0:
         ap.error("--minutes must be > 0")
     if not 10 <= a.rate <= 10000:
@@ -242,7 +248,7 @@ class Soak:
         if a.plant == "simulated":
             cmd += ["--plant-args", f"--scenario {PUSH_SCENARIO}"]
         cmd += ["--"]
-        for s in sets:
+        for s in sets + a.sets:
             cmd += ["--set", s]
         cmd += ["--log-level", a.log_level]
         log(f"starting the loop in {a.out} (rate {a.rate:g} Hz, hot standby, domain {a.domain})")
@@ -664,7 +670,8 @@ def main():
             bad.append(f"the recording failed: {b['record']['error']}")
     injected = [f for f in soak.faults if not f.get("skipped")]
     result = {"minutes": a.minutes, "rate_hz": a.rate, "seed": a.seed, "mean_interval_s": a.mean_interval,
-              "faults_mode": a.faults, "kinds": a.kinds, "faults": soak.faults, "plant_runs": runs,
+              "faults_mode": a.faults, "kinds": a.kinds, "plant": a.plant, "hosts": a.hosts, "sets": a.sets,
+              "faults": soak.faults, "plant_runs": runs,
               "resources": resources, "safe_stops": safe_stops, "totals": totals, "recording": recording,
               "verdict": {"held": not bad, "problems": bad}}
     with open(os.path.join(a.out, "soak.json"), "w") as f:

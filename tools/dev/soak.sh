@@ -7,6 +7,7 @@
 #
 #   tools/dev/soak.sh --minutes M [--faults random|none] [--seed N] [--rate HZ] [--out DIR]
 #                  [--mean-interval S] [--kinds a,b,...] [--domain N] [--bin BUILD_DIR] [--no-record]
+#                  [--set KEY=VALUE ...]
 # By default segway-bridge records OUT/run.mcap beside the loop, as launch.sh ships it.
 #
 # Needs a built tree (tools/dev/build.sh). --help lists every option and the fault kinds.
