@@ -132,7 +132,6 @@ BackendError SerialBackend::activate() {
   have_board_time_ = false;
   board_us_ = 0;
   last_frame_ns_ = timing::monotonic_ns();
-  have_frame_ = false;
   active_ = true;
   // 0 V with the driver off: the first write() arms it (and from then the board's watchdog
   // expects a command every period). A loop that starts under a latched SAFE_STOP never
@@ -212,13 +211,12 @@ BackendError SerialBackend::read(Measurement& m) noexcept {
     if (r > 0 && (p.revents & (POLLHUP | POLLERR)) && !(p.revents & POLLIN))
       return fail(BackendError::kDisconnected, "%s: the board's end closed (hang-up)", cfg_.device.c_str());
   }
-  if (have_frame_) {
+  if (have_board_time_) {  // not the run's first frame
     const std::int64_t gap = sensor_rx_ns_ - last_frame_ns_;
     max_frame_gap_ns_ = std::max(max_frame_gap_ns_, gap);
     gaps_over_2_periods_ += gap > 2 * setup_.period_ns;
     gaps_over_5_periods_ += gap > 5 * setup_.period_ns;
   }
-  have_frame_ = true;
   last_frame_ns_ = sensor_rx_ns_;
   if (!have_board_time_) {
     have_board_time_ = true;

@@ -81,7 +81,6 @@ class SerialBackend final : public PlantBackend {
   bool watchdog_tripped_ = false;
   // The intervals between fresh SENSOR frames as they arrived (from the second of a run): how
   // near the line came to frame_timeout_periods.
-  bool have_frame_ = false;
   std::int64_t max_frame_gap_ns_ = 0;
   std::uint64_t gaps_over_2_periods_ = 0, gaps_over_5_periods_ = 0;
   std::uint64_t own_stalls_ = 0;  ///< waits for a frame that returned over a period late

@@ -153,7 +153,6 @@ class DeferredRealtime {
     state().policy = policy;
     state().priority.store(sp.sched_priority);
   }
-  ~DeferredRealtime() { resume(); }
   DeferredRealtime(const DeferredRealtime&) = delete;
   DeferredRealtime& operator=(const DeferredRealtime&) = delete;
 

@@ -121,8 +121,8 @@ Runtime::Runtime(std::string process, std::string description, std::string ident
 }
 
 void Runtime::ready() {
-  if (!start_up_ || start_up_->active_priority() == 0) return;
-  const int priority = start_up_->active_priority();
+  const int priority = rt::DeferredRealtime::active_priority();
+  if (priority == 0) return;
   if (start_up_->resume() != 0)
     spdlog::warn("cannot return every thread of the start-up to the real-time class (priority {})", priority);
   else
