@@ -125,8 +125,14 @@ class TopicListener : public BridgeNode::Listener {
 
 void BridgeNode::saw_state(std::uint64_t epoch, std::uint64_t seq) {
   std::lock_guard<std::mutex> lock(epochs_mutex_);
-  if (epochs_.empty() || epochs_.back().epoch != epoch) epochs_.push_back({epoch, seq, seq, 0});
+  if (epochs_.empty() || epochs_.back().epoch != epoch) epochs_.push_back({epoch, seq, seq, 0, 0});
   EpochSeen& e = epochs_.back();
+  // A backend fault's flagged last state is written again a few periods apart (the readers'
+  // only word of why the stream ends): one state, however often it comes.
+  if (e.states > 0 && seq == e.last_seq) {
+    ++e.repeated;
+    return;
+  }
   e.first_seq = std::min(e.first_seq, seq);
   e.last_seq = std::max(e.last_seq, seq);
   ++e.states;
@@ -182,6 +188,7 @@ void BridgeNode::write_summary(nlohmann::json& j) const {
                     {"first_seq", e.first_seq},
                     {"last_seq", e.last_seq},
                     {"states", e.states},
+                    {"repeated", e.repeated},
                     {"missing", std::int64_t(e.last_seq - e.first_seq + 1) - std::int64_t(e.states)}});
   }
   j["plant_runs"] = runs;

@@ -45,7 +45,8 @@ class SampleSink {
 struct EpochSeen {
   std::uint64_t epoch = 0;
   std::uint64_t first_seq = 0, last_seq = 0;
-  std::uint64_t states = 0;  ///< states of this epoch received
+  std::uint64_t states = 0;    ///< distinct states of this epoch received
+  std::uint64_t repeated = 0;  ///< samples that repeated the newest seq (the plant says a flagged last state again)
 };
 
 class BridgeNode {
@@ -63,7 +64,7 @@ class BridgeNode {
   std::uint64_t received(std::uint32_t channel) const;
   /// The plant runs seen, the current one last.
   std::vector<EpochSeen> epochs() const;
-  /// {"received": {topic: n}, "states": [{epoch, first_seq, last_seq, states, missing}]}.
+  /// {"received": {topic: n}, "plant_runs": [{epoch, first_seq, last_seq, states, repeated, missing}]}.
   void write_summary(nlohmann::json& j) const;
 
   class Listener;

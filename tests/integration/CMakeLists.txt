@@ -92,6 +92,20 @@ add_test(NAME Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor
                  --bin ${CMAKE_BINARY_DIR} --out ${SEGWAY_TEST_OUT}/soak --log-level warn)
 set_tests_properties(Soak.ThreeMinutesOfRandomFaultsHoldWithEveryPeriodAccountedFor PROPERTIES
                      LABELS integration-rt-soak TIMEOUT 420 RUN_SERIAL TRUE)
+# The same on the serial path: the bridge and the board emulator on a pty, with the serial kinds
+# (a corrupt-frame burst, a board disconnect: an expected SAFE_STOP, a new board and the
+# operator's reset). The emulated board shares this VM's two vCPUs, which the host now and then
+# does not run for 5-15 ms, and a 50 ms hole in the pty's delivery has been seen (docs/faults.md,
+# the serial soak, items 4-5): the bridge waits 200 periods for a frame here, as the serial cases
+# do under a sanitizer, not the 5 a board with its own MCU gets. What this soak is for is the
+# serial kinds among the others, the counters and the resources; how soon a silent board is
+# noticed is SerialBackend.*'s to test.
+add_test(NAME Soak.ThreeMinutesOfRandomFaultsOnTheSerialPathHold
+         COMMAND ${PROJECT_SOURCE_DIR}/tools/dev/soak.sh --minutes 3 --mean-interval 10 --seed 1 --domain 231
+                 --plant serial --set plant.serial.frame_timeout_periods=200
+                 --bin ${CMAKE_BINARY_DIR} --out ${SEGWAY_TEST_OUT}/soak-serial --log-level warn)
+set_tests_properties(Soak.ThreeMinutesOfRandomFaultsOnTheSerialPathHold PROPERTIES
+                     LABELS integration-rt-soak TIMEOUT 420 RUN_SERIAL TRUE)
 
 # The bridge with the real loop and real clients (Node: Foxglove's client, @mcap/core, a browser).
 segway_integration_test(segway_bridge_tests test_bridge.cpp test_ros2.cpp)

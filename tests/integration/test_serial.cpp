@@ -162,6 +162,13 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
 TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   SKIP_UNDER_TSAN();
   SerialLoop loop("serial_board_killed", domains::kSerialBoardKilled, kNearUpright);
+  // The recorder beside it: the run's account must hold the flagged last state once.
+  std::vector<std::string> ba{SEGWAY_BRIDGE_BIN};
+  ba.insert(ba.end(), loop.common.begin(), loop.common.end());
+  ba.insert(ba.end(), {"--no-live", "--record", loop.path("run.mcap"), "--events", loop.path("bridge.jsonl"),
+                       "--summary", loop.path("bridge.json")});
+  Process bridge(ba, loop.path("bridge.log"));
+  ASSERT_TRUE(wait_for_text(loop.path("bridge.log"), "recording into")) << loop.log("bridge");
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
   sleep_ms(2000);
   const std::int64_t killed_at = monotonic_ns();
@@ -188,6 +195,19 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   EXPECT_EQ(s["outcome"], "backend_fault") << s["reason"];
   const json sup = loop.summary("supervisor");
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("backend fault"), std::string::npos) << sup.dump(2);
+  // The plant says its flagged last state again a few periods apart; the recorder holds every
+  // sample, but counts the state once: no state of the run more than its seq span (the serial
+  // soak's recordings showed -3 missing for each run that ended so).
+  EXPECT_EQ(bridge.stop(), 0) << loop.log("bridge");
+  const json br = loop.summary("bridge");
+  ASSERT_EQ(br["plant_runs"].size(), 1u) << br.dump(2);
+  const json& pr = br["plant_runs"][0];
+  EXPECT_GE(pr["missing"].get<std::int64_t>(), 0) << pr;
+  EXPECT_LE(pr["repeated"].get<int>(), 3) << pr;
+  if (kTimed) {
+    EXPECT_EQ(pr["missing"], 0) << pr;
+    EXPECT_GE(pr["repeated"].get<int>(), 1) << "the flagged last state's repeats reached the recorder" << pr;
+  }
   report({"board emulator SIGKILL (pty closed)", true, after_ms, NAN, std::nullopt,
           {{"plant_exit", kExitBackendFault}, {"supervisor", sup["safe_stop_reason"]}}});
 }

@@ -7,7 +7,7 @@
 /// too), the discovery-server case on 11800 + its own.
 ///
 /// Domains used outside C++ are reserved here too, so that a new case does not take them:
-/// deploy/package.sh's loop (the package test) 229, the soak in the suite 230
+/// deploy/package.sh's loop (the package test) 229, the soaks in the suite 230 and 231 (serial)
 /// (tests/integration/CMakeLists.txt), tests/scripts/test_reports.py 232 and its Cyclone
 /// baseline 182 (bench_loop.py: domain − 50). Its dds_pingpong baseline takes 132 (domain − 100),
 /// the netns discovery-server case's: that case's participants live in network namespaces of
@@ -50,7 +50,8 @@ inline constexpr int kBridgeClients = 206, kRos2 = 207, kBridgeBrowser = 208, kB
 // Bad input (test_bad_input.cpp).
 inline constexpr int kBadCommands = 61, kStaleCommands = 62, kNoPlantPeer = 226, kNoDataPeers = 227, kBadDrive = 228;
 // Reserved: used outside C++ (see above).
-inline constexpr int kReservedPackage = 229, kReservedSoak = 230, kReservedReports = 232, kReservedReportsCyclone = 182;
+inline constexpr int kReservedPackage = 229, kReservedSoak = 230, kReservedSoakSerial = 231,
+                     kReservedReports = 232, kReservedReportsCyclone = 182;
 
 struct Range {
   int first, count;
@@ -72,7 +73,7 @@ inline constexpr std::array kAll = {
     Range{kDriveCruise, 1}, Range{kDriveClipLoss, 1}, Range{kDrivePosition, 1}, Range{kBridgeClients, 1},
     Range{kRos2, 1}, Range{kBridgeBrowser, 1}, Range{kBridgeHostile, 1}, Range{kReplay, 1}, Range{kBadCommands, 1},
     Range{kStaleCommands, 1}, Range{kNoPlantPeer, 1}, Range{kNoDataPeers, 1}, Range{kBadDrive, 1},
-    Range{kReservedPackage, 1}, Range{kReservedSoak, 1}, Range{kReservedReports, 1}, Range{kReservedReportsCyclone, 1}};
+    Range{kReservedPackage, 1}, Range{kReservedSoak, 1}, Range{kReservedSoakSerial, 1}, Range{kReservedReports, 1}, Range{kReservedReportsCyclone, 1}};
 
 /// No two ranges overlap, and every domain is one Fast DDS can take (0-232 with the default
 /// port mapping).

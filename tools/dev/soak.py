@@ -128,15 +128,19 @@ class Service:
         """RSS [kB], open fds, threads and CPU seconds of the live process."""
         try:
             status = open(f"/proc/{self.pid}/status").read()
-            rss = int(next(l for l in status.splitlines() if l.startswith("VmRSS:")).split()[1])
-            threads = int(next(l for l in status.splitlines() if l.startswith("Threads:")).split()[1])
+            field = {l.split(":")[0]: l.split()[1] for l in status.splitlines() if l.split()[1:2]}
+            rss = int(field["VmRSS"])
+            # RSS in its parts: the heap and stacks, mapped files (libraries), shared memory (Fast
+            # DDS's transport segments): a step in one says where it comes from.
+            parts = {k.lower()[3:] + "_kb": int(field[k]) for k in ("RssAnon", "RssFile", "RssShmem") if k in field}
+            threads = int(field["Threads"])
             fds = len(os.listdir(f"/proc/{self.pid}/fd"))
             stat = open(f"/proc/{self.pid}/stat").read().split(") ")[1].split()
             cpu = (int(stat[11]) + int(stat[12])) / os.sysconf("SC_CLK_TCK")
-        except (OSError, StopIteration, ValueError, IndexError):
+        except (OSError, KeyError, ValueError, IndexError):
             return
-        self.lives[-1]["samples"].append({"t_s": round(t_s, 1), "rss_kb": rss, "fds": fds, "threads": threads,
-                                          "cpu_s": cpu})
+        self.lives[-1]["samples"].append({"t_s": round(t_s, 1), "rss_kb": rss, **parts, "fds": fds,
+                                          "threads": threads, "cpu_s": cpu})
 
 
 def parse():
@@ -518,6 +522,9 @@ def analyse(soak):
                     monotone = len(vals) >= 5 and all(b > c for b, c in zip(vals[1:], vals))
                     v[key + "_growth"] = round(growth, 4)
                     v[key + "_monotone"] = monotone
+                # Where RSS grew: kB after the first minute, by part (reported, not judged).
+                v["rss_growth_kb_by_part"] = {k: flat[-1][k] - flat[0][k] for k in ("anon_kb", "file_kb", "shmem_kb")
+                                              if k in flat[0] and k in flat[-1]}
             resources[name].append(v)
     # SAFE_STOPs: from the supervisors' summaries, every generation.
     # SAFE_STOPs: every supervisor's mode changes to SAFE_STOP, on the soak's clock; one is
@@ -668,6 +675,10 @@ def main():
             bad.append("the bridge wrote no summary: the recording's account is missing")
         elif (b.get("record") or {}).get("error"):
             bad.append(f"the recording failed: {b['record']['error']}")
+        for r in recording["plant_runs"]:
+            if r.get("missing", 0) < 0:  # more states than the run's seq span: the account counts one twice
+                bad.append(f"the recording's account of plant run {r.get('plant_epoch')} holds {-r['missing']} "
+                           f"states more than its seq span")
     injected = [f for f in soak.faults if not f.get("skipped")]
     result = {"minutes": a.minutes, "rate_hz": a.rate, "seed": a.seed, "mean_interval_s": a.mean_interval,
               "faults_mode": a.faults, "kinds": a.kinds, "plant": a.plant, "hosts": a.hosts, "sets": a.sets,
@@ -696,13 +707,17 @@ def main():
         for v in lives:
             if v["per_minute"]:
                 m0, m1 = v["per_minute"][0], v["per_minute"][-1]
-                print(f"{name:<18} gen {v['gen']:>2}: RSS {m0['rss_kb'] / 1024:.1f} -> {m1['rss_kb'] / 1024:.1f} MiB, fds "
+                parts = ", ".join(f"{k[:-3]} {d:+d} kB" for k, d in v.get("rss_growth_kb_by_part", {}).items())
+                print(f"{name:<18} gen {v['gen']:>2}: RSS {m0['rss_kb'] / 1024:.1f} -> {m1['rss_kb'] / 1024:.1f} MiB"
+                      f"{' (after minute 1: ' + parts + ')' if parts else ''}, fds "
                       f"{m0['fds']} -> {m1['fds']}, threads {m1['threads']}, CPU {m1['cpu_s']:.1f} s")
     if recording:
         held = sum(r.get("states", 0) for r in recording["plant_runs"])
         missing = sum(r.get("missing", 0) for r in recording["plant_runs"])
         print(f"recording: {recording['file']}: {held} states of {len(recording['plant_runs'])} plant run(s), "
-              f"{missing} missing between each run's first and last; {(recording['record'] or {}).get('messages', 0)} "
+              f"{missing} missing between each run's first and last, "
+              f"{sum(r.get('repeated', 0) for r in recording['plant_runs'])} repeats of a run's flagged last state; "
+              f"{(recording['record'] or {}).get('messages', 0)} "
               f"messages, {(recording['record'] or {}).get('bytes', 0) / 1e6:.1f} MB")
     print(f"wrote {os.path.join(a.out, 'soak.json')} and soak.png")
     if bad:
