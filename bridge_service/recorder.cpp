@@ -16,6 +16,18 @@ namespace {
 constexpr std::size_t kQueueBytes = std::size_t{96} << 20;
 constexpr std::uint16_t kSchemaId = 1;
 constexpr auto kBatchPeriod = std::chrono::milliseconds(20);
+/// Each of the two buffers the DDS threads and the writer swap is made and touched at this size
+/// at the start: ~10 s of the loop's topics at 1 kHz (~190 KB/s recorded), ~1.5 s of them
+/// under a garbage flood. Left to grow, they grew to the largest backlog a stalled writer had
+/// seen (a CPU hog, a flood): the recorder's RSS rose in steps over the soak's hour (+544 KB
+/// at minute 7, +188 KB at minute 30, all of it anonymous). A backlog beyond this is given
+/// back once written.
+constexpr std::size_t kWorkingBytes = std::size_t{2} << 20;
+
+void make_resident(std::vector<std::uint8_t>& buffer) {
+  buffer.assign(kWorkingBytes, 0);
+  buffer.clear();
+}
 }  // namespace
 
 Recorder::Recorder(const std::string& path, const std::vector<observe::ChannelInfo>& channels)
@@ -27,6 +39,7 @@ Recorder::Recorder(const std::string& path, const std::vector<observe::ChannelIn
     writer_->add_channel({static_cast<std::uint16_t>(c.id), schema, c.topic, "cdr", {}});
     ++schema;
   }
+  make_resident(queue_);
   thread_ = std::thread([this] { run(); });
 }
 
@@ -50,6 +63,7 @@ void Recorder::on_sample(std::uint32_t channel, std::uint32_t sequence, std::uin
 
 void Recorder::run() {
   std::vector<std::uint8_t> batch;
+  make_resident(batch);
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -76,6 +90,10 @@ void Recorder::run() {
       return;
     }
     batch.clear();
+    if (batch.capacity() > kWorkingBytes) {  // a backlog: give it back, keep the working size
+      std::vector<std::uint8_t>().swap(batch);
+      make_resident(batch);
+    }
   }
 }
 

@@ -60,7 +60,8 @@ class Recorder : public SampleSink {
   // The samples since the writer last took them, header and bytes one after the other. The
   // writer swaps this with its own (emptied) buffer, so after the first batches neither side
   // allocates: one vector per sample, made on the DDS thread and freed on the writer's, left
-  // the recorder's RSS rising in steps over an hour (docs/faults.md, the soak).
+  // the recorder's RSS rising in steps over an hour (docs/faults.md, the soak). Both are made
+  // resident at their working size at the start (recorder.cpp, kWorkingBytes).
   std::vector<std::uint8_t> queue_;
   bool closing_ = false;
   std::string error_;

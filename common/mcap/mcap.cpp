@@ -331,10 +331,12 @@ void Writer::ZstdFree::operator()(void* cctx) const { ZSTD_freeCCtx(static_cast<
 Writer::Writer(const std::string& path, WriterOptions options)
     : path_(path), options_(std::move(options)), file_(std::fopen(path.c_str(), "wb")) {
   if (!file_) throw std::runtime_error("mcap: cannot create " + path + ": " + system_error());
-  // Address space for ~10 000 chunks' index records (hours of the loop) at once: the kernel
-  // gives it pages as they are written, ~4 KB every few minutes, where a doubling buffer
-  // stepped the heap up by hundreds of KB at each doubling.
-  chunk_indexes_.reserve(std::size_t{1} << 20);
+  // Room for ~10 000 chunks' index records (hours of the loop), made and touched at once: a
+  // doubling buffer stepped the heap up by hundreds of KB at each doubling, and untouched room
+  // became resident a page at a time as the index grew (the soak's hour: 1 482 chunks, 159 KB).
+  // The whole MiB is resident from the start, and the writer's memory stays flat until then.
+  chunk_indexes_.assign(std::size_t{1} << 20, 0);
+  chunk_indexes_.clear();
   if (options_.compress) {
     zstd_.reset(ZSTD_createCCtx());
     if (!zstd_) fail("zstd: cannot create a compression context");

@@ -128,7 +128,7 @@ class Writer {
   std::uint64_t chunk_start_time_ = 0, chunk_end_time_ = 0;
   std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_message_index_;  // empty: not in it
   // The summary's Chunk Index records, serialized as each chunk is written: about 80 + 10 bytes
-  // per channel per chunk (~70 KB for an hour of the loop), in one buffer (reserved at 1 MiB)
+  // per channel per chunk (159 KB for the soak's hour of the loop), in one buffer (1 MiB, touched at once)
   // rather than a structure and a map per chunk (1.3 KB per chunk on the heap, fragmented).
   std::vector<std::uint8_t> chunk_indexes_;
   std::uint64_t chunk_count_ = 0;

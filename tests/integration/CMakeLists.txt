@@ -109,4 +109,5 @@ set_tests_properties(Soak.ThreeMinutesOfRandomFaultsOnTheSerialPathHold PROPERTI
 
 # The bridge with the real loop and real clients (Node: Foxglove's client, @mcap/core, a browser).
 segway_integration_test(segway_bridge_tests test_bridge.cpp test_ros2.cpp)
+target_link_libraries(segway_bridge_tests PRIVATE segway_bridge_node)  # Recorder.*, in the test's process
 gtest_discover_tests(segway_bridge_tests PROPERTIES LABELS integration-rt TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)

@@ -7,11 +7,15 @@
 #include <map>
 #include <thread>
 
+#include <sys/resource.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "clients.h"
 #include "loop_fixture.h"
+#include "mcap/mcap.h"
+#include "recorder.h"
 #include "timed.h"
 
 namespace segway::test {
@@ -317,6 +321,57 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
   }
   refused(run.loop.path("not.mcap"), {}, "magic");
   refused(run.loop.path("run.mcap"), {"--epoch", "1234"}, "no plant run of epoch 0000000000001234");
+}
+
+// The recorder's queue in the bridge process, on its own: a writer held off (a CPU hog, a flood)
+// leaves a backlog, and the buffers the DDS thread fills and the writer empties grew to the
+// largest one seen: the soak's hour showed the bridge's RSS rising in steps (+544 KB at minute
+// 7, +188 KB at minute 30, all anonymous), 3.5 % in all. Now both are made resident at their
+// working size (2 MiB) when the recorder starts; a backlog within it touches no new page.
+TEST(Recorder, ABacklogWithinItsWorkingSizeTouchesNoNewPage) {
+  const std::string path = std::string(SEGWAY_TEST_OUT) + "/recorder_backlog.mcap";
+  std::filesystem::create_directories(SEGWAY_TEST_OUT);
+  const std::vector<observe::ChannelInfo> channels = {{1, "segway/state", "segway::msg::PlantState", "struct PlantState { double t; };"}};
+  bridge::Recorder rec(path, channels);
+  std::vector<std::uint8_t> payload(100, 0x5a);
+  std::uint32_t seq = 0;
+  const auto feed = [&](int n) {
+    for (int i = 0; i < n; ++i, ++seq) {
+      payload[seq % payload.size()] = static_cast<std::uint8_t>(seq);
+      rec.on_sample(1, seq, 1'000'000ull + seq * 1000ull, 1'000'000ull + seq * 1000ull, payload.data(), payload.size());
+    }
+  };
+  const auto minor_faults = [] {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);  // the writer's thread too
+    return u.ru_minflt;
+  };
+  const auto wait_recorded = [&] {
+    for (int i = 0; i < 500 && rec.recorded() < seq; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_EQ(rec.recorded(), seq) << "the writer took every sample";
+  };
+  // Warm: the writer's chunk, its compression and its index, with 4 MiB of samples in 1000-sample steps.
+  for (int k = 0; k < 30; ++k) {
+    feed(1000);
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  ASSERT_NO_FATAL_FAILURE(wait_recorded());
+  const long before = minor_faults();
+  // Backlogs of ~1.5 MiB each (10 000 samples at once, faster than the writer's 20 ms batches take them).
+  for (int k = 0; k < 5; ++k) {
+    feed(10'000);
+    ASSERT_NO_FATAL_FAILURE(wait_recorded());
+  }
+  const long faults = minor_faults() - before;
+  RecordProperty("minor_faults", static_cast<int>(faults));
+  std::cout << "minor page faults over 5 backlogs of ~1.5 MiB: " << faults << "\n";
+  // 1 here, 1 477 before the buffers were made resident at the start (each backlog grew them anew).
+  if (kTimed) EXPECT_LE(faults, 16) << "a backlog within the working size made new pages resident";
+  rec.close();
+  EXPECT_EQ(rec.dropped(), 0u);
+  EXPECT_EQ(rec.error(), "");
+  EXPECT_EQ(mcap::Reader(path).message_count(), seq);
+  std::filesystem::remove(path);
 }
 
 }  // namespace segway::test

@@ -2,6 +2,7 @@
 // chunking; and every fault the Reader refuses is named with the file.
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 
 #include "alloc_counter.h"
 #include "mcap/mcap.h"
+#include "timed.h"
 
 using namespace segway::mcap;
 
@@ -234,6 +236,42 @@ TEST(McapWriter, PastItsFirstChunksItAllocatesNothingPerChunk) {
   std::uint32_t read = 0;
   r.for_each([&](const Message& m) { EXPECT_EQ(m.sequence, read++); });
   EXPECT_EQ(read, seq);
+  std::filesystem::remove(path);
+}
+
+// Allocating nothing is not yet flat memory: room reserved but never touched becomes resident
+// a page at a time. The summary's index grew so over the soak's hour (1 482 chunks, 159 KB), a
+// page every minute or two. Now it is touched when the writer is made.
+TEST(McapWriter, PastItsFirstChunksItTouchesNoNewPage) {
+  const std::string path = temp_path("resident");
+  constexpr std::size_t kChunk = 16 * 1024, kWarmChunks = 8, kChunks = 1000;
+  Writer w(path, chunked(kChunk));
+  for (const Schema& s : kSchemas) w.add_schema(s);
+  for (const Channel& c : kChannels) w.add_channel(c);
+  std::string payload(100, 'x');
+  std::uint64_t t = 1'000'000;
+  std::uint32_t seq = 0;
+  const auto write_one = [&] {
+    payload[seq % payload.size()] = static_cast<char>(seq);
+    w.write(static_cast<std::uint16_t>(1 + seq % 3), seq, t, t, payload.data(), payload.size());
+    ++seq;
+    t += 1000;
+  };
+  while (w.chunks() < kWarmChunks) write_one();
+  const auto minor_faults = [] {
+    rusage u{};
+    getrusage(RUSAGE_THREAD, &u);
+    return u.ru_minflt;
+  };
+  const long before = minor_faults();
+  while (w.chunks() < kWarmChunks + kChunks) write_one();
+  const long faults = minor_faults() - before;
+  RecordProperty("minor_faults", static_cast<int>(faults));
+  // 1 000 chunks' index records are ~110 KB: ~27 new pages if the room were untouched (26 so,
+  // measured before the fix). A sanitizer's shadow memory has faults of its own.
+  if (segway::test::kTimed) EXPECT_LE(faults, 4) << "minor page faults over " << kChunks << " chunks";
+  w.close();
+  EXPECT_EQ(Reader(path).chunk_count(), kWarmChunks + kChunks);
   std::filesystem::remove(path);
 }
 
