@@ -204,46 +204,11 @@ TEST(McapWriter, AFileWithoutMessagesHasItsSummary) {
 // structure and a map per chunk once grew the bridge's RSS 3.1 % over the soak's hour, in
 // steps). The summary's Chunk Index bytes go into one buffer reserved for ~10 000 chunks (a
 // doubling one allocated 7 times here). The file stays whole.
-TEST(McapWriter, PastItsFirstChunksItAllocatesNothingPerChunk) {
-  const std::string path = temp_path("flat");
-  constexpr std::size_t kChunk = 16 * 1024, kWarmChunks = 8, kChunks = 1000;
-  Writer w(path, chunked(kChunk));
-  for (const Schema& s : kSchemas) w.add_schema(s);
-  for (const Channel& c : kChannels) w.add_channel(c);
-  std::string payload(100, 'x');
-  std::uint64_t t = 1'000'000;
-  std::uint32_t seq = 0;
-  const auto write_one = [&] {
-    payload[seq % payload.size()] = static_cast<char>(seq);
-    w.write(static_cast<std::uint16_t>(1 + seq % 3), seq, t, t, payload.data(), payload.size());
-    ++seq;
-    t += 1000;
-  };
-  while (w.chunks() < kWarmChunks) write_one();
-  std::size_t allocations = 0;
-  {
-    segway::test::AllocationCounter counter;
-    while (w.chunks() < kWarmChunks + kChunks) write_one();
-    allocations = counter.count();
-  }
-  // 0 here; the slack is for one channel's message index outgrowing its warm capacity. Before
-  // the fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
-  EXPECT_LE(allocations, 2u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
-  w.close();
-  const Reader r(path);
-  EXPECT_EQ(r.message_count(), seq);
-  EXPECT_EQ(r.chunk_count(), kWarmChunks + kChunks);
-  std::uint32_t read = 0;
-  r.for_each([&](const Message& m) { EXPECT_EQ(m.sequence, read++); });
-  EXPECT_EQ(read, seq);
-  std::filesystem::remove(path);
-}
-
 // Allocating nothing is not yet flat memory: room reserved but never touched becomes resident
-// a page at a time. The summary's index grew so over the soak's hour (1 482 chunks, 159 KB), a
+// a page at a time, as the summary's index did over the soak's hour (1 482 chunks, 159 KB), a
 // page every minute or two. Now it is touched when the writer is made.
-TEST(McapWriter, PastItsFirstChunksItTouchesNoNewPage) {
-  const std::string path = temp_path("resident");
+TEST(McapWriter, PastItsFirstChunksItAllocatesNothingAndTouchesNoNewPage) {
+  const std::string path = temp_path("flat");
   constexpr std::size_t kChunk = 16 * 1024, kWarmChunks = 8, kChunks = 1000;
   Writer w(path, chunked(kChunk));
   for (const Schema& s : kSchemas) w.add_schema(s);
@@ -263,15 +228,28 @@ TEST(McapWriter, PastItsFirstChunksItTouchesNoNewPage) {
     getrusage(RUSAGE_THREAD, &u);
     return u.ru_minflt;
   };
-  const long before = minor_faults();
-  while (w.chunks() < kWarmChunks + kChunks) write_one();
-  const long faults = minor_faults() - before;
+  std::size_t allocations = 0;
+  const long faults_before = minor_faults();
+  {
+    segway::test::AllocationCounter counter;
+    while (w.chunks() < kWarmChunks + kChunks) write_one();
+    allocations = counter.count();
+  }
+  const long faults = minor_faults() - faults_before;
   RecordProperty("minor_faults", static_cast<int>(faults));
-  // 1 000 chunks' index records are ~110 KB: ~27 new pages if the room were untouched (26 so,
-  // measured before the fix). A sanitizer's shadow memory has faults of its own.
+  // 0 here; the slack is for one channel's message index outgrowing its warm capacity. Before
+  // the fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
+  EXPECT_LE(allocations, 2u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
+  // 0 here: 1 000 chunks' index records are ~110 KB, 26 new pages when the room was left
+  // untouched. A sanitizer's shadow memory has faults of its own.
   if (segway::test::kTimed) EXPECT_LE(faults, 4) << "minor page faults over " << kChunks << " chunks";
   w.close();
-  EXPECT_EQ(Reader(path).chunk_count(), kWarmChunks + kChunks);
+  const Reader r(path);
+  EXPECT_EQ(r.message_count(), seq);
+  EXPECT_EQ(r.chunk_count(), kWarmChunks + kChunks);
+  std::uint32_t read = 0;
+  r.for_each([&](const Message& m) { EXPECT_EQ(m.sequence, read++); });
+  EXPECT_EQ(read, seq);
   std::filesystem::remove(path);
 }
 
