@@ -63,6 +63,15 @@ struct Loop {
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   }
+  /// segway-bridge's argv on this loop: no real-time prefix (it runs below the loop by design, as
+  /// launch.sh starts it), its events and summary beside the others'.
+  std::vector<std::string> bridge_args(const std::vector<std::string>& extra) const {
+    std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
+    a.insert(a.end(), common.begin(), common.end());
+    a.insert(a.end(), {"--events", path("bridge.jsonl"), "--summary", path("bridge.json")});
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
   void start_supervisor() { supervisor = std::make_unique<Process>(args(SEGWAY_SUPERVISOR_BIN, "supervisor"), path("supervisor.log")); }
   std::unique_ptr<Process> backup;  // the hot-standby controller, id 2
   void start_controller() {

@@ -28,12 +28,8 @@ struct BridgeRun {
   BridgeRun(const std::string& name, int domain, int port_) : loop(name, domain), port(port_) {}
 
   void start_bridge(std::vector<std::string> extra = {}) {
-    std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
-    a.insert(a.end(), loop.common.begin(), loop.common.end());
-    a.insert(a.end(), {"--port", std::to_string(port), "--events", loop.path("bridge.jsonl"), "--summary",
-                       loop.path("bridge.json")});
-    a.insert(a.end(), extra.begin(), extra.end());
-    bridge = std::make_unique<Process>(a, loop.path("bridge.log"));
+    extra.insert(extra.begin(), {"--port", std::to_string(port)});
+    bridge = std::make_unique<Process>(loop.bridge_args(extra), loop.path("bridge.log"));
   }
   /// Waits until the bridge serves (its "serving" event), up to 10 s.
   bool wait_serving() const { return wait_for_text(loop.path("bridge.jsonl"), "\"serving\""); }

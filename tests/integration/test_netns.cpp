@@ -351,11 +351,8 @@ TEST(Netns, ABrowserOnAnotherHostUsesTheLivePageOfABridgeBoundToThatHostsAddress
   Loop& loop = net.loop;
   const int port = 18000 + domains::kNetnsBridge;
   const std::string page = "http://" + net.hosts.addr(3) + ":" + std::to_string(port) + "/";
-  std::vector<std::string> b{SEGWAY_BRIDGE_BIN};
-  b.insert(b.end(), loop.common.begin(), loop.common.end());
-  b.insert(b.end(), {"--bind", net.hosts.addr(3), "--port", std::to_string(port), "--events", loop.path("bridge.jsonl"),
-                     "--summary", loop.path("bridge.json")});
-  Process bridge(net.in("sup", 3, b), loop.path("bridge.log"));
+  Process bridge(net.in("sup", 3, loop.bridge_args({"--bind", net.hosts.addr(3), "--port", std::to_string(port)})),
+                 loop.path("bridge.log"));
   ASSERT_TRUE(wait_for_text(loop.path("bridge.jsonl"), "\"serving\"")) << loop.log("bridge");
   net.start("0");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");

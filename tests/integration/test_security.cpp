@@ -316,11 +316,7 @@ TEST(Security, ATamperedOrExpiredPermissionsDocumentStopsTheServiceAtStartWithEx
 TEST(Security, TheBridgeOnTheObserverIdentityRecordsTheSecuredLoop) {
   Loop loop("security_bridge", domains::kSecurityBridge, secured_pace(kNearUpright));
   secure(loop, make_pki(loop));
-  std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
-  a.insert(a.end(), loop.common.begin(), loop.common.end());
-  a.insert(a.end(), {"--no-live", "--record", loop.path("run.mcap"), "--events", loop.path("bridge.jsonl"), "--summary",
-                     loop.path("bridge.json")});
-  Process bridge(a, loop.path("bridge.log"));
+  Process bridge(loop.bridge_args({"--no-live", "--record", loop.path("run.mcap")}), loop.path("bridge.log"));
   std::this_thread::sleep_for(std::chrono::seconds(1));
   loop.start_loop("4");
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));

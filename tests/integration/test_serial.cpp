@@ -163,11 +163,7 @@ TEST(Serial, TheBoardGoneIsABackendFaultWithinTwoPeriodsAndTheSupervisorStops) {
   SKIP_UNDER_TSAN();
   SerialLoop loop("serial_board_killed", domains::kSerialBoardKilled, kNearUpright);
   // The recorder beside it: the run's account must hold the flagged last state once.
-  std::vector<std::string> ba{SEGWAY_BRIDGE_BIN};
-  ba.insert(ba.end(), loop.common.begin(), loop.common.end());
-  ba.insert(ba.end(), {"--no-live", "--record", loop.path("run.mcap"), "--events", loop.path("bridge.jsonl"),
-                       "--summary", loop.path("bridge.json")});
-  Process bridge(ba, loop.path("bridge.log"));
+  Process bridge(loop.bridge_args({"--no-live", "--record", loop.path("run.mcap")}), loop.path("bridge.log"));
   ASSERT_TRUE(wait_for_text(loop.path("bridge.log"), "recording into")) << loop.log("bridge");
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "30"));
   sleep_ms(2000);
