@@ -495,6 +495,10 @@ const std::vector<Key>& keys() {
              "1/s", "maxdoa: ε, the rate given to the wheel's zero mode"),
       number("controller.maxdoa.wheel_authority", cfg(&C::controller, &Ctl::maxdoa, &MaxDoaSpec::wheel_authority),
              open_interval(0, 1), "", "maxdoa: δ, the share of u0 the inner (wheel) loop may use"),
+      number("controller.maxdoa.catch_rate", cfg(&C::controller, &Ctl::maxdoa, &MaxDoaSpec::catch_rate), greater(0),
+             "1/s",
+             "maxdoa, two unstable modes: σ, the slower eigenvalue −σ of the high-gain law that catches a state far "
+             "from upright (its gain grows as σ falls; docs/controllers.md)"),
 
       boolean("controller.rider.online", cfg(&C::controller, &Ctl::rider, &RiderSpec::online),
               "estimate the rider (the upper link's mass m2) from the states and the applied voltages while "

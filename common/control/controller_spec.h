@@ -30,6 +30,7 @@ struct MaxDoaSpec {
   double unstable_rate = 6.0;     ///< α [1/s]: z' = −α z while the outer loop is unsaturated
   double wheel_rate = 1.5;        ///< ε [1/s]: the rate given to the wheel's zero mode
   double wheel_authority = 0.4;   ///< δ ∈ (0, 1): the share of u0 the inner (wheel) loop may use
+  double catch_rate = 0.3;        ///< σ [1/s], two unstable modes only: the slower rate of the catching law
 };
 
 /// The rider followed online (control/rider.h): the fit of the upper link's mass and the

@@ -97,10 +97,11 @@ std::string describe_law(const SegwayModel& model, const ControllerSpec& spec) {
   } else {
     if (analyze_controllability(model).unstable_count == 2)
       std::snprintf(buf, sizeof buf,
-                    "maxdoa (bounded-voltage modal law, two unstable modes): unstable modes to -%g and -%g 1/s, wheel "
+                    "maxdoa (bounded-voltage modal law, two unstable modes): unstable modes to -%g and -%g 1/s near "
+                    "upright, caught far from it by the minimum-energy gain with its slower rate at -%g 1/s, wheel "
                     "mode to -%g 1/s with %g of u0, %s",
-                    spec.maxdoa.unstable_rate, 0.5 * spec.maxdoa.unstable_rate, spec.maxdoa.wheel_rate,
-                    spec.maxdoa.wheel_authority, sat);
+                    spec.maxdoa.unstable_rate, 0.5 * spec.maxdoa.unstable_rate, spec.maxdoa.catch_rate,
+                    spec.maxdoa.wheel_rate, spec.maxdoa.wheel_authority, sat);
     else
       std::snprintf(buf, sizeof buf,
                     "maxdoa (bounded-voltage modal law): unstable mode to -%g 1/s, wheel mode to -%g 1/s with %g of u0, %s",

@@ -12,6 +12,8 @@ void check_maxdoa_spec(const MaxDoaSpec& spec, double u0) {
     throw std::invalid_argument("maxdoa: wheel_rate must be > 0");
   if (!(spec.wheel_authority > 0 && spec.wheel_authority < 1))
     throw std::invalid_argument("maxdoa: wheel_authority must be in (0, 1)");
+  if (!(std::isfinite(spec.catch_rate) && spec.catch_rate > 0))
+    throw std::invalid_argument("maxdoa: catch_rate must be > 0");
   if (!(std::isfinite(u0) && u0 > 0)) throw std::invalid_argument("maxdoa: u0 must be > 0");
 }
 

@@ -1,7 +1,9 @@
 #include "control/two_mode_law.h"
 
+#include "analysis/lyapunov.h"
 #include "control/maxdoa.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -41,6 +43,25 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
   const Eigen::Matrix2d p = Lambda * Lambda + (a1 + a2) * Lambda + a1 * a2 * Eigen::Matrix2d::Identity();
   const Eigen::RowVector2d k = Eigen::RowVector2d(0.0, 1.0) * C.inverse() * p;
   outer_ = (k * E).transpose();
+  // Near upright the placed loop, unsaturated: its Lyapunov ellipse zᵀP_p z ≤ c_p inside
+  // |k z| ≤ (1 − δ)u0, the room the wheel loop leaves.
+  const Eigen::Matrix2d placed = Lambda - beta * k;
+  near_P_ = solve_lyapunov(placed, Eigen::Matrix2d::Identity());
+  near_level_ = std::pow((1.0 - spec.wheel_authority) * u0, 2) / (k * near_P_.inverse() * k.transpose())(0, 0);
+  E_ = E;
+  // Far from it the minimum-energy gain F0 = βᵀX⁻¹, ΛX + XΛᵀ = ββᵀ (X > 0 as −Λ is Hurwitz), times
+  // κ: the closed loop's characteristic polynomial is s² + (2κ − 1)·tr Λ·s + det Λ (κ = 1 mirrors
+  // Λ's eigenvalues), so κ_c puts its slower root at −σ; its basin grows toward the region as κ
+  // does. With P = X⁻¹, V = zᵀPz has V' = (βᵀPz)² − 2(βᵀPz)·sat(κβᵀPz) < 0 wherever
+  // |βᵀPz| < 2u0, for any κ > 1/2: on that level κ may fall to 1 (faster) without losing V.
+  const Eigen::Matrix2d X = solve_lyapunov(-Lambda.transpose(), beta * beta.transpose());
+  const double sigma = spec.catch_rate;
+  // At least 1: a σ faster than Λ's own rates would ask for less than the mirror.
+  catch_gain_ = std::max(1.0, 0.5 * ((sigma * sigma + Lambda.determinant()) / (Lambda.trace() * sigma) + 1.0));
+  const Eigen::Matrix2d P = X.inverse();
+  far_ = (beta.transpose() * P * E).transpose();  // F0; κ(z) scales it
+  far_P_ = P;
+  far_level_ = 4.0 * std::pow((1.0 - spec.wheel_authority) * u0, 2) / beta.dot(P * beta);
   // The wheel's zero mode on A1 = A − B K_z, as in maxdoa.
   const WheelLoop wl = wheel_loop(lin, outer_, spec, u0);
   w_ = wl.w;

@@ -11,8 +11,17 @@
 /// k (1×2, Ackermann) places Λ − β k at {−α, −α/2}; K_z = k E moves only those two
 /// eigenvalues (every right eigenvector of the others is annihilated by E). The wheel's zero
 /// mode then gets what is left through the inner saturation, exactly as in maxdoa.
+///
+/// That placed gain holds near upright only (inside its Lyapunov ellipse in z). Far from it
+/// the law catches with κ·βᵀX⁻¹·z, X the reverse-time controllability Gramian of (Λ, β): the
+/// gain of Hu, Lin & Qiu (IEEE TAC 2001) whose saturated basin tends to the whole
+/// null-controllable region as κ grows; κ_c is set by the slower closed-loop rate σ
+/// (catch_rate), and scheduled down to 1 nearer upright on V = zᵀX⁻¹z, which falls for any
+/// κ > 1/2 on its level 4u0²(1 − δ)²/βᵀX⁻¹β. Between one and two times the placed ellipse's
+/// level the placed and the catching gains are blended.
 
 #include <Eigen/Dense>
+#include <algorithm>
 
 #include "analysis/linearization.h"
 #include "control/control_law.h"
@@ -29,19 +38,36 @@ class TwoModeLaw final : public ControlLaw {
 
   double voltage(const Vector6& x) const noexcept override {
     const double inner = saturate(k_w_ * w_.dot(x), inner_limit_);
-    const double u = -outer_.dot(x) - inner;
+    // The placed gain inside its ellipse, the catching gain κ(z)·F0 beyond twice its level,
+    // and in between a blend, so that the law is continuous. κ(z) rises from 1 to κ_c with
+    // V = zᵀPz (P = X⁻¹): fast near upright, the whole catch far from it.
+    const Eigen::Vector2d z = E_ * x;
+    const double s = std::clamp(z.dot(near_P_ * z) / near_level_ - 1.0, 0.0, 1.0);
+    const double r = std::clamp((z.dot(far_P_ * z) / far_level_ - kR0) / (1.0 - kR0), 0.0, 1.0);
+    const double kappa = 1.0 + (catch_gain_ - 1.0) * r;
+    const double u = -((1.0 - s) * outer_.dot(x) + s * kappa * far_.dot(x)) - inner;
     return saturate_ ? segway::saturate(u, u0_) : u;
   }
 
-  /// The unsaturated law as u = −K q.
+  /// The unsaturated law near upright as u = −K q.
   Eigen::Matrix<double, 1, 6> linear_gain() const { return outer_.transpose() + k_w_ * w_.transpose(); }
   /// The unstable eigenvalues (real parts first if a complex pair).
   const Eigen::Vector2cd& unstable_eigenvalues() const { return unstable_; }
+  /// The catching law's gain far from upright, −far_gain()·q, and its multiple κ_c of the
+  /// minimum-energy gain F0.
+  Eigen::Matrix<double, 1, 6> far_gain() const { return catch_gain_ * far_.transpose(); }
+  double catch_gain() const { return catch_gain_; }
 
  private:
-  Vector6 outer_, w_;
+  Vector6 outer_, far_, w_;
+  Eigen::Matrix<double, 2, 6> E_;
+  Eigen::Matrix2d near_P_, far_P_;
+  double far_level_ = 1;
+  /// κ is 1 (Λ's eigenvalues mirrored) below a quarter of the level on which V falls for any
+  /// κ > 1/2, and κ_c from that level on.
+  static constexpr double kR0 = 0.25;
   Eigen::Vector2cd unstable_;
-  double k_w_ = 0, inner_limit_ = 0, u0_ = 0;
+  double near_level_ = 1, catch_gain_ = 1, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
   bool saturate_ = true;
 };
 

@@ -18,7 +18,7 @@ namespace {
 
 int p_exit(const json& plant) { return plant["exit_code"].get<int>(); }
 
-/// 6 s from φ1 = 5° (other states zero) with the plant's own parameters on top of the config.
+/// 6 s (or `duration`) from φ1 = 5° (other states zero) with the plant's own parameters on top of the config.
 json run_mismatched(const std::string& name, int domain, const std::vector<std::string>& plant_extra,
                     const std::vector<std::string>& sets = {}, const std::string& duration = "6") {
   std::vector<std::string> all = {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
@@ -87,8 +87,10 @@ TEST(RiderOnline, EveryRiderFrom40To120KgIsHeldByTheControllerConfiguredFor50) {
   for (const double m2 : {40.0, 60.0, 80.0, 100.0, 120.0}) {
     char set[64];
     std::snprintf(set, sizeof set, "plant.link2.mass=%g", m2);
+    // 9 s: the two-mode law catches from further out than it did and settles slower for it
+    // (docs/controllers.md, "maxdoa for two unstable modes": 80 kg from 5°, 0.5° after 7 s).
     const json r = run_mismatched("rider_online_" + std::to_string(int(m2)), domain++, {"--plant-set", set},
-                                  {"controller.rider.online=true"});
+                                  {"controller.rider.online=true"}, "9");
     const json& p = r["plant"];
     const json& est = r["controller"]["rider"];
     std::printf("rider %g kg, online: outcome %s, final phi1 %.3f deg phi2 %.3f deg, max |phi1| %.2f deg; estimate "
@@ -173,7 +175,7 @@ TEST(RiderOnline, ARiderBeyondTheScheduledRangeKeepsTheSupervisorDegraded) {
 TEST(TwoModes, TheLoopConfiguredForAn80KgRiderHoldsItWithTheTwoModeLawAndTheRegionsSupervisor) {
   // Every service configured for 80 kg: the linearisation has two unstable modes, the controller
   // runs maxdoa's two-mode form and the supervisor judges the region's gauge (not a strip).
-  const json r = run_mismatched("two_modes_80", domains::kTwoModes80, {}, {"plant.link2.mass=80"});
+  const json r = run_mismatched("two_modes_80", domains::kTwoModes80, {}, {"plant.link2.mass=80"}, "9");
   const json& p = r["plant"];
   const json& s = r["supervisor"];
   std::printf("80 kg, configured: outcome %s, max |phi1| %.2f deg, final phi1 %.3f phi2 %.3f deg; supervisor region "

@@ -196,6 +196,7 @@ INSTANTIATE_TEST_SUITE_P(
                       BadOverride{"controller.maxdoa.wheel_authority=1.5", "controller.maxdoa.wheel_authority"},
                       BadOverride{"controller.maxdoa.wheel_authority=0", "controller.maxdoa.wheel_authority"},
                       BadOverride{"controller.maxdoa.wheel_authority=1", "controller.maxdoa.wheel_authority"},
+                      BadOverride{"controller.maxdoa.catch_rate=0", "controller.maxdoa.catch_rate"},
                       BadOverride{"controller.lqr.s=1", "controller.lqr.s"},
                       // Cross-key rules name the key they constrain.
                       BadOverride{"plant.motor.nameplate.rated_torque=50", "plant.motor.nameplate.rated_torque"},

@@ -94,7 +94,7 @@ TEST(MaxDoa, NeverCommandsBeyondTheBound) {
 TEST(MaxDoa, RefusesImpossibleParameters) {
   const SegwayModel m{SegwayParams{}};
   for (auto bad : {MaxDoaSpec{.unstable_rate = 0}, MaxDoaSpec{.wheel_rate = -1}, MaxDoaSpec{.wheel_authority = 1.0},
-                   MaxDoaSpec{.wheel_authority = 0.0}}) {
+                   MaxDoaSpec{.wheel_authority = 0.0}, MaxDoaSpec{.catch_rate = 0.0}, MaxDoaSpec{.catch_rate = NAN}}) {
     ControllerSpec s = spec_of("maxdoa");
     s.maxdoa = bad;
     EXPECT_THROW(make_control_law(m, s), std::invalid_argument);

@@ -14,6 +14,7 @@
 #include "control/rider.h"
 #include "control/rider_envelope.h"
 #include "control/two_mode_law.h"
+#include "analysis/controllability.h"
 #include "analysis/linearization.h"
 #include "hardware/board_model.h"
 #include "hardware/sensor_bridge.h"
@@ -342,6 +343,49 @@ TEST(TwoModeLaw, MovesOnlyTheTwoUnstableEigenvaluesAndTheWheelsZero) {
   }
   EXPECT_THROW(TwoModeLaw(linearize(SegwayModel(SegwayParams{})), 24.0, MaxDoaSpec{}, true), std::domain_error)
       << "the paper's plant has one unstable mode";
+}
+
+// Far from upright the two-mode law catches with κ·βᵀX⁻¹ (Hu, Lin & Qiu): its slower closed-loop
+// eigenvalue is at −catch_rate, and in the linear model it brings back states at 0.8 of the
+// null-controllable region in every direction, where the placed gain alone (saturated) brings
+// back 18 to 24 of the 48 (measured when this case was written).
+TEST(TwoModeLaw, FarFromUprightItCatchesTheLinearModelFromFourFifthsOfTheRegion) {
+  for (const double m2 : {80.0, 100.0, 120.0}) {
+    const SegwayModel model(rider(m2));
+    const LinearModel lin = linearize(model);
+    const MaxDoaSpec spec;
+    const TwoModeLaw law(lin, 24.0, spec, true);
+    const ControllabilityRegion region = *analyze_controllability(model).region;
+    Eigen::Matrix<double, 2, 6> E;
+    E << region.e1.transpose(), region.e2.transpose();
+    // The catching gain's own 2×2 loop: z' = (Λ − β·κβᵀX⁻¹) z, its slower eigenvalue at −σ.
+    const Eigen::Matrix2d Lambda = region.plane->Lambda();
+    const Eigen::Vector2d beta = region.plane->b();
+    const Eigen::Matrix2d far = Lambda - beta * (law.far_gain() * E.transpose() * (E * E.transpose()).inverse());
+    const Eigen::Vector2cd ev = far.eigenvalues();
+    const double slower = std::max(ev[0].real(), ev[1].real());
+    EXPECT_NEAR(slower, -spec.catch_rate, 1e-6) << m2;
+    EXPECT_GT(law.catch_gain(), 0.5) << m2;
+
+    const auto& boundary = region.plane->boundary();
+    const int directions = 48;
+    int back = 0;
+    for (int d = 0; d < directions; ++d) {
+      const Eigen::Vector2d z = 0.8 * boundary[boundary.size() * std::size_t(d) / directions];
+      Vector6 x = E.transpose() * (E * E.transpose()).ldlt().solve(z);  // E x = z, the least x
+      for (int k = 0; k < 40000 && x.norm() > 1e-3 && x.norm() < 1e3; ++k) {
+        const double u = law.voltage(x);  // held for the period, RK4 in four steps
+        for (int s = 0; s < 4; ++s) {
+          const double h = kPeriod / 4;
+          const auto f = [&](const Vector6& y) -> Vector6 { return lin.A * y + lin.B * u; };
+          const Vector6 k1 = f(x), k2 = f(x + h / 2 * k1), k3 = f(x + h / 2 * k2), k4 = f(x + h * k3);
+          x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+        }
+      }
+      back += x.norm() <= 1e-3;
+    }
+    EXPECT_EQ(back, directions) << m2 << " kg: from 0.8 of the region's boundary in 40 s";
+  }
 }
 
 namespace {

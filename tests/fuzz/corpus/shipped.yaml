@@ -24,6 +24,7 @@ controller:
     unstable_rate: 6.0      # α [1/s]: z' = −α z while the outer loop is unsaturated
     wheel_rate: 1.5         # ε [1/s]: the wheel's zero mode decays as e^(−εt)
     wheel_authority: 0.4    # δ: the share of u0 the wheel loop may take from the unstable mode
+    catch_rate: 0.3         # σ [1/s], two unstable modes: the slower rate of the law that catches far from upright
 
 simulation:
   rtol: 1.0e-10
