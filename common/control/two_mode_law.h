@@ -17,8 +17,9 @@
 /// gain of Hu, Lin & Qiu (IEEE TAC 2001) whose saturated basin tends to the whole
 /// null-controllable region as κ grows; κ_c is set by the slower closed-loop rate σ
 /// (catch_rate), and scheduled down to 1 nearer upright on V = zᵀX⁻¹z, which falls for any
-/// κ > 1/2 on its level 4u0²(1 − δ)²/βᵀX⁻¹β. Between one and two times the placed ellipse's
-/// level the placed and the catching gains are blended.
+/// κ > 1/2 on its level 4u0²(1 − δ)²/βᵀX⁻¹β, and up beyond it as V^0.3 toward the region's
+/// edge. Between one and two times the placed ellipse's level the placed and the catching
+/// gains are blended.
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -40,11 +41,12 @@ class TwoModeLaw final : public ControlLaw {
     const double inner = saturate(k_w_ * w_.dot(x), inner_limit_);
     // The placed gain inside its ellipse, the catching gain κ(z)·F0 beyond twice its level,
     // and in between a blend, so that the law is continuous. κ(z) rises from 1 to κ_c with
-    // V = zᵀPz (P = X⁻¹): fast near upright, the whole catch far from it.
+    // V = zᵀPz (P = X⁻¹), and beyond as V^0.3: fast near upright, the whole catch far from it.
     const Eigen::Vector2d z = E_ * x;
     const double s = std::clamp(z.dot(near_P_ * z) / near_level_ - 1.0, 0.0, 1.0);
-    const double r = std::clamp((z.dot(far_P_ * z) / far_level_ - kR0) / (1.0 - kR0), 0.0, 1.0);
-    const double kappa = 1.0 + (catch_gain_ - 1.0) * r;
+    const double v = z.dot(far_P_ * z) / far_level_;
+    const double r = std::clamp((v - kR0) / (1.0 - kR0), 0.0, 1.0);
+    const double kappa = (1.0 + (catch_gain_ - 1.0) * r) * (v > 1.0 ? std::pow(v, kEdgeGrowth) : 1.0);
     const double u = -((1.0 - s) * outer_.dot(x) + s * kappa * far_.dot(x)) - inner;
     return saturate_ ? segway::saturate(u, u0_) : u;
   }
@@ -66,6 +68,9 @@ class TwoModeLaw final : public ControlLaw {
   /// κ is 1 (Λ's eigenvalues mirrored) below a quarter of the level on which V falls for any
   /// κ > 1/2, and κ_c from that level on.
   static constexpr double kR0 = 0.25;
+  /// Beyond that level κ grows further, as V^0.3, toward the region's edge, where a higher
+  /// gain catches more (0, 0.3, 0.5 and 1 tried: docs/controllers.md).
+  static constexpr double kEdgeGrowth = 0.3;
   Eigen::Vector2cd unstable_;
   double near_level_ = 1, catch_gain_ = 1, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
   bool saturate_ = true;

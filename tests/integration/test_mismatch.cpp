@@ -88,7 +88,7 @@ TEST(RiderOnline, EveryRiderFrom40To120KgIsHeldByTheControllerConfiguredFor50) {
     char set[64];
     std::snprintf(set, sizeof set, "plant.link2.mass=%g", m2);
     // 9 s: the two-mode law catches from further out than it did and settles slower for it
-    // (docs/controllers.md, "maxdoa for two unstable modes": 80 kg from 5°, 0.5° after 7 s).
+    // (docs/controllers.md, "maxdoa for two unstable modes": 80 kg from 5°, 0.5° after 7.2 s).
     const json r = run_mismatched("rider_online_" + std::to_string(int(m2)), domain++, {"--plant-set", set},
                                   {"controller.rider.online=true"}, "9");
     const json& p = r["plant"];
