@@ -7,6 +7,7 @@ import json
 import math
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -168,7 +169,11 @@ def parse():
                     "namespace over UDP (deploy/hosts.sh, root), which adds link_down")
     ap.add_argument("--out", default=None, help="run directory (default runs/soak-<time>)")
     ap.add_argument("--domain", type=int, default=42)
-    ap.add_argument("--bin", default=os.path.join(root, "build"), help="build tree")
+    ap.add_argument("--bin", default=os.path.join(root, "build"),
+                    help="build tree (its executables are copied into DIR/bin and run from there)")
+    ap.add_argument("--config", default=os.path.join(root, "deploy", "config", "segway.yaml"),
+                    help="the services' config (copied, with its folder's sibling qos/, into DIR/deploy; --set overrides "
+                         "on top)")
     ap.add_argument("--rt-priority", type=int, default=None,
                     help="SCHED_FIFO priority of plant and controllers (default 10 as root, else 0)")
     ap.add_argument("--log-level", default="info", help="the services' log level")
@@ -201,6 +206,8 @@ def parse():
                 "tools/segway_flood/segway-flood") + (("tools/segway_board_sim/segway-board-sim",) if a.plant == "serial" else ()):
         if not os.access(os.path.join(a.bin, exe), os.X_OK):
             ap.error(f"{os.path.join(a.bin, exe)} is missing: build first (tools/dev/build.sh) or give --bin")
+    if not os.path.isfile(a.config):
+        ap.error(f"--config {a.config}: no such file")
     if a.rt_priority is None:
         a.rt_priority = 10 if os.geteuid() == 0 else 0
     a.out = os.path.abspath(a.out or os.path.join(root, "runs", time.strftime("soak-%Y%m%d-%H%M%S")))
@@ -226,6 +233,12 @@ def schedule(a):
     return out
 
 
+# What the loop, its restarts and the faults run (those that exist in the build are copied).
+SNAPSHOT_EXES = ("plant_service/segway-plant", "controller_service/segway-controller", "supervisor/segway-supervisor",
+                 "bridge_service/segway-bridge", "tools/segway_flood/segway-flood",
+                 "tools/segway_board_sim/segway-board-sim", "tools/segway_drive/segway-drive")
+
+
 class Soak:
     def __init__(self, a):
         self.a = a
@@ -237,9 +250,33 @@ class Soak:
     def t(self):
         return (mono() - self.t0) * 1e-9
 
+    def snapshot(self):
+        """Copies the executables and the config the soak starts with into DIR, and runs those:
+        a restart an hour in (from its argv) then runs what the soak started, whatever the
+        checkout has become meanwhile. An edited deploy/config/segway.yaml once ended a plant
+        run of an hour's soak in config_error, the older binary refusing the newer key."""
+        a = self.a
+        snap = os.path.join(a.out, "bin")
+        for exe in SNAPSHOT_EXES:
+            src = os.path.join(a.bin, exe)
+            if os.access(src, os.X_OK):
+                os.makedirs(os.path.dirname(os.path.join(snap, exe)), exist_ok=True)
+                shutil.copy2(src, os.path.join(snap, exe))
+        # The config keeps its place beside the QoS profiles its dds.qos_file names relatively
+        # (../qos/segway_qos.xml): DIR/deploy/config/<file> and DIR/deploy/qos/.
+        here = os.path.dirname(os.path.abspath(a.config))
+        self.config = os.path.join(a.out, "deploy", "config", os.path.basename(a.config))
+        os.makedirs(os.path.dirname(self.config), exist_ok=True)
+        shutil.copy2(a.config, self.config)
+        qos = os.path.join(os.path.dirname(here), "qos")
+        if os.path.isdir(qos):
+            shutil.copytree(qos, os.path.join(a.out, "deploy", "qos"), dirs_exist_ok=True)
+        a.bin = snap
+
     def start(self):
         a = self.a
         os.makedirs(a.out, exist_ok=True)
+        self.snapshot()
         subprocess.run(["fastdds", "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         period_us = int(round(1e6 / a.rate))
         sets = [f"loop.period_us={period_us}", f"loop.deadline_us={period_us + 2000}",
@@ -247,7 +284,7 @@ class Soak:
                 "simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
                 "simulation.initial_state.omega0=0"]
         cmd = [os.path.join(root, "deploy", "launch.sh"), "start", a.out, "--standby", "--domain", str(a.domain),
-               "--bin", a.bin, "--rt-priority", str(a.rt_priority), "--duration", "0",
+               "--config", self.config, "--bin", a.bin, "--rt-priority", str(a.rt_priority), "--duration", "0",
                "--hosts", a.hosts, "--plant", a.plant] + (["--no-record"] if a.no_record else [])
         if a.plant == "simulated":
             cmd += ["--plant-args", f"--scenario {PUSH_SCENARIO}"]
