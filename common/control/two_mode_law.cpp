@@ -44,10 +44,10 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
   const Eigen::RowVector2d k = Eigen::RowVector2d(0.0, 1.0) * C.inverse() * p;
   outer_ = (k * E).transpose();
   // Near upright the placed loop, unsaturated: its Lyapunov ellipse zᵀP_p z ≤ c_p inside
-  // |k z| ≤ (1 − δ)u0, the room the wheel loop leaves.
+  // |k z| ≤ (1 − δ)u0, the room the wheel loop leaves; near_P_ = P_p/c_p, so the ellipse is ≤ 1.
   const Eigen::Matrix2d placed = Lambda - beta * k;
-  near_P_ = solve_lyapunov(placed, Eigen::Matrix2d::Identity());
-  near_level_ = std::pow((1.0 - spec.wheel_authority) * u0, 2) / (k * near_P_.inverse() * k.transpose())(0, 0);
+  const Eigen::Matrix2d Pp = solve_lyapunov(placed, Eigen::Matrix2d::Identity());
+  near_P_ = Pp * ((k * Pp.inverse() * k.transpose())(0, 0) / std::pow((1.0 - spec.wheel_authority) * u0, 2));
   E_ = E;
   // Far from it the minimum-energy gain F0 = βᵀX⁻¹, ΛX + XΛᵀ = ββᵀ (X > 0 as −Λ is Hurwitz), times
   // κ: the closed loop's characteristic polynomial is s² + (2κ − 1)·tr Λ·s + det Λ (κ = 1 mirrors
@@ -60,8 +60,8 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
   catch_gain_ = std::max(1.0, 0.5 * ((sigma * sigma + Lambda.determinant()) / (Lambda.trace() * sigma) + 1.0));
   const Eigen::Matrix2d P = X.inverse();
   far_ = (beta.transpose() * P * E).transpose();  // F0; κ(z) scales it
-  far_P_ = P;
-  far_level_ = 4.0 * std::pow((1.0 - spec.wheel_authority) * u0, 2) / beta.dot(P * beta);
+  // P/c*, c* = 4((1 − δ)u0)²/βᵀPβ: the level on which V falls for any κ > 1/2 is 1.
+  far_P_ = P * (beta.dot(P * beta) / (4.0 * std::pow((1.0 - spec.wheel_authority) * u0, 2)));
   // The wheel's zero mode on A1 = A − B K_z, as in maxdoa.
   const WheelLoop wl = wheel_loop(lin, outer_, spec, u0);
   w_ = wl.w;

@@ -43,8 +43,8 @@ class TwoModeLaw final : public ControlLaw {
     // and in between a blend, so that the law is continuous. κ(z) rises from 1 to κ_c with
     // V = zᵀPz (P = X⁻¹), and beyond as V^0.3: fast near upright, the whole catch far from it.
     const Eigen::Vector2d z = E_ * x;
-    const double s = std::clamp(z.dot(near_P_ * z) / near_level_ - 1.0, 0.0, 1.0);
-    const double v = z.dot(far_P_ * z) / far_level_;
+    const double s = std::clamp(z.dot(near_P_ * z) - 1.0, 0.0, 1.0);
+    const double v = z.dot(far_P_ * z);
     const double r = std::clamp((v - kR0) / (1.0 - kR0), 0.0, 1.0);
     const double kappa = (1.0 + (catch_gain_ - 1.0) * r) * (v > 1.0 ? std::pow(v, kEdgeGrowth) : 1.0);
     const double u = -((1.0 - s) * outer_.dot(x) + s * kappa * far_.dot(x)) - inner;
@@ -63,8 +63,7 @@ class TwoModeLaw final : public ControlLaw {
  private:
   Vector6 outer_, far_, w_;
   Eigen::Matrix<double, 2, 6> E_;
-  Eigen::Matrix2d near_P_, far_P_;
-  double far_level_ = 1;
+  Eigen::Matrix2d near_P_, far_P_;  ///< each scaled so that its level of interest is 1
   /// κ is 1 (Λ's eigenvalues mirrored) below a quarter of the level on which V falls for any
   /// κ > 1/2, and κ_c from that level on.
   static constexpr double kR0 = 0.25;
@@ -72,7 +71,7 @@ class TwoModeLaw final : public ControlLaw {
   /// gain catches more (0, 0.3, 0.5 and 1 tried: docs/controllers.md).
   static constexpr double kEdgeGrowth = 0.3;
   Eigen::Vector2cd unstable_;
-  double near_level_ = 1, catch_gain_ = 1, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
+  double catch_gain_ = 1, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
   bool saturate_ = true;
 };
 
