@@ -231,7 +231,7 @@ def check_spring_study(where, rows, args, ctx):
 
 
 def load_rider_study(root):
-    """{m2: {"unstable": [..], "phi1_0", "region", "on_grid", "domain", "laws": {law: (of_region, of_domain)}}}
+    """{m2: {"unstable": [..], "phi1_0", "region", "on_grid", "domain", "laws": {law: (of_region, of_domain, slowest)}}}
     from docs/figures/rider_study.txt (segway-analysis rider-study)."""
     study = {}
     for line in open(os.path.join(root, "docs/figures/rider_study.txt")):
@@ -246,16 +246,17 @@ def load_rider_study(root):
                                   "region": float(m.group(4)), "on_grid": float(m.group(5)),
                                   "domain": float(m.group(6)), "laws": {}})
         parts = right.split()
-        if parts[-1] == "refused" or len(parts) < 3:
-            e["laws"][" ".join(parts[:-1])] = None
+        if "refused:" in parts or len(parts) < 4:
+            e["laws"][" ".join(parts[:parts.index("refused:")] if "refused:" in parts else parts)] = None
             continue
-        e["laws"][" ".join(parts[:-2])] = (float(parts[-2]), float(parts[-1]))
+        # of region, of domain, the slowest catch [s]
+        e["laws"][" ".join(parts[:-3])] = (float(parts[-3]), float(parts[-2]), float(parts[-1]))
     return study
 
 
 def check_rider_study(where, rows, args, ctx):
     """| m2 | unstable | φ1⁰ | region area, slice | region on grid | domain on grid | pole −2 | pole −3 | LQR | maxdoa |
-    against docs/figures/rider_study.txt, every cell."""
+    maxdoa's slowest catch | against docs/figures/rider_study.txt, every cell."""
     study = ctx.setdefault("rider", load_rider_study(ctx["root"]))
     for r in rows:
         c = cells(r)
@@ -286,6 +287,11 @@ def check_rider_study(where, rows, args, ctx):
                 continue
             expect(where, m.group(1), got[0], f"m2 = {m2}: {law} of the region")
             expect(where, m.group(2), got[1], f"m2 = {m2}: {law} of the domain")
+        maxdoa = e["laws"].get("maxdoa")
+        if len(c) < 11:
+            errors.append(f"{where}: m2 = {m2}: no column for maxdoa's slowest catch")
+        elif maxdoa is not None:
+            expect(where, c[10], maxdoa[2], f"m2 = {m2}: maxdoa's slowest catch")
 
 
 def check_linearize_m2(where, rows, args, ctx):

@@ -1,5 +1,6 @@
 #include "studies/plant_study.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "control/law_factory.h"
@@ -23,6 +24,9 @@ PlantStudy study_plant(const SegwayModel& model, const ControllerSpec& base, con
       row.basin_points = map.success;
       row.coverage_region = map.coverage();
       row.coverage_domain = domain_coverage(map, st.domain);
+      for (const BasinPoint& pt : map.points)
+        if (pt.result == BasinResult::kSuccess && (std::isnan(row.slowest_catch) || pt.time > row.slowest_catch))
+          row.slowest_catch = pt.time;
     } catch (const std::domain_error& e) {
       row.refused = true;
       row.why = e.what();

@@ -23,6 +23,9 @@ struct StudyRow {
   std::string why;
   int basin_points = 0;
   double coverage_region = NAN, coverage_domain = NAN;
+  /// The latest time at which a point of the basin entered the success set [s]: what the
+  /// horizon has to cover (NAN with no basin).
+  double slowest_catch = NAN;
 };
 
 /// The region, the nonlinear domain and every law's basin on one plant's grid.

@@ -19,9 +19,9 @@ target_include_directories(segway_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests
 # (a pseudo-terminal), tests/integration the real executables; unit-pure-slow the pure studies
 # that take tens of seconds. `ctest -L pure -LE slow` runs in seconds anywhere; `-L unit` is all.
 # (One label each: gtest_discover_tests cannot pass a list of labels through in CMake 3.25.)
-gtest_discover_tests(segway_unit_tests TEST_FILTER "-Robustness.*:Envelope.*"
+gtest_discover_tests(segway_unit_tests TEST_FILTER "-Robustness.*:Envelope.*:RiderStudy.*"
                      PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
-gtest_discover_tests(segway_unit_tests TEST_FILTER "Robustness.*:Envelope.*" TEST_LIST segway_unit_tests_slow
+gtest_discover_tests(segway_unit_tests TEST_FILTER "Robustness.*:Envelope.*:RiderStudy.*" TEST_LIST segway_unit_tests_slow
                      PROPERTIES LABELS unit-pure-slow DISCOVERY_TIMEOUT 60)
 
 # Identification (common/identify and segway-analysis identify's run readers): closed-loop runs

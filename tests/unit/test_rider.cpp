@@ -19,6 +19,7 @@
 #include "hardware/board_model.h"
 #include "hardware/sensor_bridge.h"
 #include "sim/simulator.h"
+#include "studies/plant_study.h"
 
 using namespace segway;
 
@@ -453,4 +454,30 @@ TEST(Rider, TheKalmanFilterFollowsTheRiderThroughTheBoardsSensors) {
       EXPECT_FALSE(std::abs(f.final_estimate - truth) < 0.1 * truth) << "the fit through sensors now works: say so";
     }
   }
+}
+
+// Issue 13's target at 60 kg, where the second mode is barely unstable (0.58 1/s): maxdoa's
+// basin holds at least 0.95 of the nonlinear domain's estimate, on the rider study's grid and
+// horizon (25×25, 40 s; docs/paper-reproduction.md, "The horizon"), and the slowest catch is
+// inside the horizon. (1.000 of it today; 0.851 at the former 20 s, which undercounted the
+// domain as well.) Slow: with the studies (unit-pure-slow).
+TEST(RiderStudy, At60KgMaxdoasBasinHoldsNineteenTwentiethsOfTheDomainWithinTheStudysHorizon) {
+  const SegwayModel model{rider(60.0)};
+  ControllerSpec spec;  // the shipped design: maxdoa, saturated
+  spec.law = "maxdoa";
+  spec.saturate = true;
+  const auto grid_of = [](const ControllabilityRegion& region) {
+    BasinGrid g = BasinGrid::around(region, 25, 25);
+    g.horizon = 40.0;
+    return g;
+  };
+  const PlantStudy st = study_plant(model, spec, grid_of, {{"maxdoa", spec}});
+  ASSERT_EQ(st.region.modes, 2);
+  ASSERT_EQ(st.rows.size(), 1u);
+  const StudyRow& row = st.rows.front();
+  ASSERT_FALSE(row.refused) << row.why;
+  EXPECT_GT(st.domain.recoverable, 300);  // 325 at 40 s; 281 at 20 s
+  EXPECT_GE(row.coverage_domain, 0.95);
+  EXPECT_GT(row.slowest_catch, 20.0);  // what 20 s missed
+  EXPECT_LT(row.slowest_catch, 40.0);
 }

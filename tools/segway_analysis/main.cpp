@@ -796,7 +796,14 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
 
 struct RiderOptions {
   std::string m2 = "30:120:10";
-  DoaOptions grid = grid_options("25x25");  // 10 masses in < 3 min on 2 cores
+  /// 10 masses in < 3 min on 2 cores. 40 s rather than 20: a second mode near its onset is slow
+  /// (0.58 1/s at 60 kg), and at 20 s the domain's estimate itself was still growing there
+  /// (docs/paper-reproduction.md); at 60 s every cell is the same as at 40.
+  DoaOptions grid = [] {
+    DoaOptions d = grid_options("25x25");
+    d.horizon = 40;
+    return d;
+  }();
   std::string csv, png;
 };
 
@@ -813,10 +820,11 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
   std::ostream& out = sink.stream();
   out << "m2,unstable_count,lambda_a_re,lambda_a_im,lambda_b_re,lambda_b_im,limit_angle_deg,limit_rate,region_area,"
          "grid_phi1_deg,grid_omega1,region_points,region_grid_area,domain_points,domain_area,law,basin_points,"
-         "coverage_region,coverage_domain,basin_area,note\n";
-  std::printf("%5s %-22s %8s %9s %10s %9s | %-18s %9s %9s\n", "m2", "unstable [1/s]", "phi1_0", "region", "region",
-              "domain", "law", "of region", "of domain");
-  std::printf("%5s %-22s %8s %9s %10s %9s |\n", "[kg]", "", "[deg]", "exact", "on grid", "on grid");
+         "coverage_region,coverage_domain,basin_area,slowest_catch_s,note\n";
+  std::printf("%5s %-22s %8s %9s %10s %9s | %-18s %9s %9s %8s\n", "m2", "unstable [1/s]", "phi1_0", "region", "region",
+              "domain", "law", "of region", "of domain", "slowest");
+  std::printf("%5s %-22s %8s %9s %10s %9s | %-18s %9s %9s %8s\n", "[kg]", "", "[deg]", "exact", "on grid", "on grid",
+              "", "", "", "catch [s]");
   const bool tty = isatty(STDERR_FILENO);
   int done = 0;
   for (double m2 : m2s) {
@@ -826,7 +834,7 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
     const auto ca = segway::analyze_controllability(model);
     if (!ca.region) {
       // Refused (three or more modes, an uncontrollable one): say so, with no numbers.
-      out << m2 << ',' << ca.unstable_count << ",nan,nan,nan,nan,nan,nan,nan,nan,nan,0,nan,0,nan,,0,nan,nan,nan,"
+      out << m2 << ',' << ca.unstable_count << ",nan,nan,nan,nan,nan,nan,nan,nan,nan,0,nan,0,nan,,0,nan,nan,nan,nan,"
           << '"' << ca.region_reason << "\"\n";
       std::printf("%5g refused: %s\n", m2, ca.region_reason.c_str());
       continue;
@@ -856,7 +864,8 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
           << st.grid.phi1_max * kDegPerRad << ',' << st.grid.omega1_max << ',' << st.domain.inside_strip << ','
           << region_grid_area << ',' << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ','
           << row.basin_points << ',' << row.coverage_region << ',' << row.coverage_domain << ','
-          << (row.refused ? NAN : row.basin_points * st.cell) << ",\"" << (row.refused ? "refused: " + row.why : "")
+          << (row.refused ? NAN : row.basin_points * st.cell) << ',' << row.slowest_catch << ",\""
+          << (row.refused ? "refused: " + row.why : "")
           << "\"\n";
       if (row.refused)
         std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s refused: %s\n", m2, evs.str().c_str(),
@@ -865,9 +874,9 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
                     row.why.find("exactly one unstable mode") != std::string::npos ? "a one-mode law, 2 unstable modes"
                                                                                    : row.why.c_str());
       else
-        std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s %9.4f %9.4f\n", m2, evs.str().c_str(),
+        std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s %9.4f %9.4f %8.2f\n", m2, evs.str().c_str(),
                     st.region.limit_angle * kDegPerRad, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
-                    row.law.c_str(), row.coverage_region, row.coverage_domain);
+                    row.law.c_str(), row.coverage_region, row.coverage_domain, row.slowest_catch);
     }
     std::fflush(stdout);
     ++done;
