@@ -5,7 +5,7 @@
 // ping measures the round trip on arrival (as the plant's command listener does).
 // tools/dev/bench.sh --loop runs it beside the real loop at the same rate and priority;
 // tools/dev/bench.sh --parts runs it once for each part of the round trip taken away or changed
-// (--no-deadline, --no-liveliness, --data-sharing, --shm-transport, --waitset, --housekeeping), and it
+// (--no-deadline, --liveliness, --data-sharing, --shm-transport, --waitset, --housekeeping), and it
 // reports how often each process's threads were switched per round trip (from /proc): the
 // wake-ups a round trip costs.
 #include <dirent.h>
@@ -105,33 +105,33 @@ class WaitLoop {
 
 /// The parts of the round trip a run leaves out or changes.
 struct Parts {
-  bool deadline = true, liveliness = true, automatic_liveliness = false, data_sharing = true, shm_transport = false;
+  bool deadline = true, data_sharing = true, shm_transport = false;
+  /// profile: the family's (since 2026-12-24 none on the state and command topics); none:
+  /// AUTOMATIC, infinite lease; manual: MANUAL_BY_TOPIC, 100 ms (the loop's until then);
+  /// automatic: AUTOMATIC, 100 ms.
+  std::string liveliness = "profile";
   bool housekeeping = false;
   bool waitset_ping = false, waitset_pong = false;
 };
 
 sd::QosOverrides overrides(const Parts& parts) {
   sd::QosOverrides o;
-  if (!parts.liveliness) {
-    // The DDS default: automatic, infinite lease: nothing is asserted or checked.
-    o.writer = [](sd::fdds::DataWriterQos& q) {
-      q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS;
-      q.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
-      q.liveliness().announcement_period = eprosima::fastrtps::c_TimeInfinite;
+  if (parts.liveliness != "profile") {
+    const bool automatic = parts.liveliness != "manual";
+    const auto lease = parts.liveliness == "none" ? eprosima::fastrtps::c_TimeInfinite : sd::duration_ns(100'000'000);
+    // Manual: every write asserts it. Automatic: Fast DDS asserts it from a timer (it wants the
+    // announcement period under the lease). Either way a finite lease re-arms the reader's timer
+    // on every sample received.
+    o.writer = [automatic, lease](sd::fdds::DataWriterQos& q) {
+      q.liveliness().kind = automatic ? sd::fdds::AUTOMATIC_LIVELINESS_QOS : sd::fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
+      q.liveliness().lease_duration = lease;
+      q.liveliness().announcement_period =
+          lease == eprosima::fastrtps::c_TimeInfinite ? lease : sd::duration_ns(lease.to_ns() / 4);
     };
-    o.reader = [](sd::fdds::DataReaderQos& q) {
-      q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS;
-      q.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
+    o.reader = [automatic, lease](sd::fdds::DataReaderQos& q) {
+      q.liveliness().kind = automatic ? sd::fdds::AUTOMATIC_LIVELINESS_QOS : sd::fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
+      q.liveliness().lease_duration = lease;
     };
-  }
-  if (parts.liveliness && parts.automatic_liveliness) {
-    // The profile's lease, kind AUTOMATIC: Fast DDS asserts it from a timer, not on each write.
-    // (an automatic writer announces itself: Fast DDS wants that period under the lease)
-    o.writer = [](sd::fdds::DataWriterQos& q) {
-      q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS;
-      q.liveliness().announcement_period = sd::duration_ns(q.liveliness().lease_duration.to_ns() / 4);
-    };
-    o.reader = [](sd::fdds::DataReaderQos& q) { q.liveliness().kind = sd::fdds::AUTOMATIC_LIVELINESS_QOS; };
   }
   if (parts.shm_transport) {
     // User data over Fast DDS's shared-memory transport; discovery stays on loopback UDP.
@@ -252,17 +252,20 @@ int main(int argc, char** argv) {
   app.add_option("--qos-file", qos_file, "QoS XML")->capture_default_str();
   app.add_option("--qos-profile", family, "profile family")->capture_default_str();
   Parts parts;
-  bool data_sharing = false, no_deadline = false, no_liveliness = false, automatic = false, shm = false;
+  bool data_sharing = false, no_deadline = false, shm = false;
   std::string waitset = "none";
   app.add_flag("--data-sharing", data_sharing, "data-sharing on where the family's QoS allow (as dds.data_sharing: true; the loop's default is off)");
   app.add_flag("--no-deadline", no_deadline, "no deadline QoS on either side (the loop's: period + 2 ms)");
-  app.add_flag("--no-liveliness", no_liveliness, "liveliness AUTOMATIC with an infinite lease (the loop's: MANUAL_BY_TOPIC, 100 ms)");
+  app.add_option("--liveliness", parts.liveliness,
+                 "the state and command topics' liveliness: profile (the family's: none since 2026-12-24), none "
+                 "(AUTOMATIC, infinite lease), manual (MANUAL_BY_TOPIC, 100 ms lease: the loop's until then), "
+                 "automatic (AUTOMATIC, 100 ms lease)")
+      ->check(CLI::IsMember({"profile", "none", "manual", "automatic"}))
+      ->capture_default_str();
   app.add_flag("--housekeeping", parts.housekeeping,
                "under SCHED_FIFO, as dds.housekeeping_normal: create the participant and endpoints at normal "
                "scheduling, so that Fast DDS's threads inherit it, and give the real-time class back only to the "
                "threads that deliver samples, on their first one (rt::HousekeepingScope)");
-  app.add_flag("--automatic-liveliness", automatic, "liveliness AUTOMATIC with the profile's lease")
-      ->excludes("--no-liveliness");
   app.add_flag("--shm-transport", shm,
                "user data over Fast DDS's shared-memory transport instead of the profile's (discovery stays on UDP); "
                "with --data-sharing, the states still go by data-sharing");
@@ -271,8 +274,6 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   parts.deadline = !no_deadline;
-  parts.liveliness = !no_liveliness;
-  parts.automatic_liveliness = automatic;
   parts.data_sharing = data_sharing;
   parts.shm_transport = shm;
   parts.waitset_ping = waitset == "ping" || waitset == "both";
@@ -337,7 +338,7 @@ int main(int argc, char** argv) {
     std::printf("], \"parts\": {\"deadline\": %s, \"liveliness\": \"%s\", \"data_sharing\": %s, \"shm_transport\": %s, "
                 "\"waitset\": \"%s\", \"housekeeping\": %s}, \"switches\": {\"ping\": %s, \"pong\": %s}}\n",
                 parts.deadline ? "true" : "false",
-                !parts.liveliness ? "none" : parts.automatic_liveliness ? "automatic" : "profile", parts.data_sharing ? "true" : "false",
+                parts.liveliness.c_str(), parts.data_sharing ? "true" : "false",
                 parts.shm_transport ? "true" : "false", waitset.c_str(), parts.housekeeping ? "true" : "false",
                 switches_json(ping_before, ping_after, rts, static_cast<int>(gettid())).c_str(),
                 switches_json(pong_before, pong_after, rts, -1).c_str());

@@ -13,8 +13,14 @@
   gate (loop.controllers, docs/faults.md), not by EXCLUSIVE ownership. The command *reader*
   keeps 16 samples: the topic is unkeyed, so every writer shares one instance, and with a
   depth of 1 a second controller's answer (or a flood of garbage) would overwrite a valid
-  command before the listener reads it. Liveliness is MANUAL_BY_TOPIC because in Fast DDS 2.9
-  AUTOMATIC/MANUAL_BY_PARTICIPANT are asserted for every writer of the process.
+  command before the listener reads it.
+  Liveliness: none on the state and command topics (the DDS default, AUTOMATIC with an
+  infinite lease). Their deadline already says when a writer stops, within a period or two,
+  where a 100 ms lease said it 33 periods later; and Fast DDS 2.9.1 asserts a finite lease
+  on every sample, one more wake-up of the participant's timed-event thread per sample in each
+  process (docs/performance.md, "The liveliness lease dropped": 0.75x the bare round trip,
+  a sixth less CPU at 5 kHz). The setpoint and safety topics keep MANUAL_BY_TOPIC, because in
+  Fast DDS 2.9 AUTOMATIC/MANUAL_BY_PARTICIPANT are asserted for every writer of the process.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -85,10 +91,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -100,10 +102,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -115,10 +113,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
@@ -131,10 +125,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <ownership><kind>SHARED</kind></ownership>
         <!-- No data-sharing into the command readers (the plant's, the supervisor's): in Fast
              DDS 2.9.1 a writer that laps its data-sharing pool while the reader's listener reads
@@ -254,10 +244,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -269,10 +255,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -284,10 +266,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
@@ -300,10 +278,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <liveliness>
-          <kind>MANUAL_BY_TOPIC</kind>
-          <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
-        </liveliness>
         <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>

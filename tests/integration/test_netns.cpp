@@ -183,8 +183,8 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   EXPECT_EQ(loop.supervisor->stop(), 0);
   const double down_cmd_ms = double(down_at - down_cmd_at) * 1e-6, up_cmd_ms = double(up_at - up_cmd_at) * 1e-6;
 
-  // Detected: the plant's and the supervisor's command deadline, and the command writer's
-  // liveliness (lease 100 ms < the 200 ms outage).
+  // Detected: the plant's and the supervisor's command deadline (the command topic carries no
+  // liveliness lease since 2026-12-24: segway_qos.xml).
   const std::int64_t deadline_ns = 3000000, period_ns = 1000000;
   double detect_ms[2] = {NAN, NAN};
   int i = 0;
@@ -209,11 +209,7 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
     // may resume, and be reported, before it returns.
     EXPECT_GE(first_event_after(loop, who, "resumed", "segway/command", up_cmd_at), 0) << who << ": resumption reported";
   }
-  const std::int64_t lost = first_event_after(loop, "plant", "liveliness_changed", "segway/command", down_cmd_at);
-  ASSERT_GE(lost, 0) << "the plant saw the controller's liveliness change";
-  const double liveliness_ms = double(lost - down_at) * 1e-6;
   EXPECT_FALSE(loop.summary("plant")["safe_stop"].get<bool>()) << "a 200 ms outage is under command_loss_safe_stop_ms";
-  if (kTimed) EXPECT_LT(lost, up_at + 50 * period_ns) << "liveliness lost within the outage (lease 100 ms)";
   EXPECT_GE(first_event_after(loop, "controller", "deadline_missed", "segway/state", down_cmd_at), 0)
       << "the controller's host missed the states too";
 
@@ -246,13 +242,13 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   expect_upright(s);
   std::printf(
       "netns link down 200 ms (ip link set: %.1f ms down, %.1f ms up): after the link was down, plant command "
-      "deadline miss after %.1f ms, supervisor after %.1f ms, liveliness change after %.1f ms; 0 V "
+      "deadline miss after %.1f ms, supervisor after %.1f ms; 0 V "
       "(STATE_COMMAND_STALE) from %.1f ms, %ld stale periods, commands applied again %.1f ms after the link came "
       "back; max |phi1| after %.2f deg; supervisor final mode %s\n",
-      down_cmd_ms, up_cmd_ms, detect_ms[0], detect_ms[1], liveliness_ms, stale_after_ms - down_cmd_ms, stale, resume_ms,
+      down_cmd_ms, up_cmd_ms, detect_ms[0], detect_ms[1], stale_after_ms - down_cmd_ms, stale, resume_ms,
       max_tilt, loop.summary("supervisor")["final_mode"].get<std::string>().c_str());
   report({"controller's veth link down 200 ms (netns)", s["stabilized"].get<bool>(), resume_ms, max_tilt, stale,
-          {{"plant_detect_ms", detect_ms[0]}, {"supervisor_detect_ms", detect_ms[1]}, {"liveliness_ms", liveliness_ms}}});
+          {{"plant_detect_ms", detect_ms[0]}, {"supervisor_detect_ms", detect_ms[1]}}});
 }
 
 TEST(Netns, DiscoveryServerOnTheSupervisorsHostServesAllThree) {

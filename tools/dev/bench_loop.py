@@ -238,20 +238,19 @@ def loop_run(hz, seconds, rt, profile, domain, run, sets, observe=False):
 # The parts of the bare round trip, each run on its own (tools/dev/bench.sh --parts): name, QoS
 # family, dds_pingpong's flags.
 PARTS = [
-    ("loop QoS (default family: all UDP loopback)", "default", []),
+    ("loop QoS (default family: all UDP loopback; no liveliness lease)", "default", []),
     ("no deadline", "default", ["--no-deadline"]),
-    ("no liveliness", "default", ["--no-liveliness"]),
-    ("no deadline, no liveliness", "default", ["--no-deadline", "--no-liveliness"]),
-    ("liveliness AUTOMATIC (same lease)", "default", ["--automatic-liveliness"]),
+    ("liveliness MANUAL_BY_TOPIC, 100 ms lease (the loop's until 2026-12-24)", "default", ["--liveliness", "manual"]),
+    ("liveliness AUTOMATIC, 100 ms lease", "default", ["--liveliness", "automatic"]),
     ("Fast DDS's threads at normal priority, the delivering ones adopted", "default", ["--housekeeping"]),
     ("data-sharing on (dds.data_sharing: true)", "default", ["--data-sharing"]),
     ("shared-memory transport", "default", ["--shm-transport"]),
     ("WaitSet on the pong", "default", ["--waitset", "pong"]),
     ("WaitSet on the ping", "default", ["--waitset", "ping"]),
     ("WaitSet on both", "default", ["--waitset", "both"]),
-    ("no deadline, no liveliness, data-sharing on", "default", ["--no-deadline", "--no-liveliness", "--data-sharing"]),
+    ("no deadline, data-sharing on", "default", ["--no-deadline", "--data-sharing"]),
     ("udp family: loop QoS", "udp", []),
-    ("udp family: no deadline, no liveliness", "udp", ["--no-deadline", "--no-liveliness"]),
+    ("udp family: no deadline", "udp", ["--no-deadline"]),
 ]
 
 
