@@ -364,8 +364,9 @@ def main():
     ap.add_argument("--qos-profile", default="default", help="QoS/transport family (default, udp)")
     ap.add_argument("--variants", default="bridge,listener,spin,rk4,pmqos,normal,ds,udp,stress",
                     help="extra runs at 1 kHz (rk4 at 5 and 10 kHz): any of bridge (segway-bridge with a browser on "
-                         "the live page, 20 Foxglove clients and the recording), listener, spin, rk4, pmqos, normal, "
-                         "ds (data-sharing on), udp, stress; '' for none")
+                         "the live page, 20 Foxglove clients and the recording), listener, spin, rk4, pmqos, "
+                         "housekeeping (dds.housekeeping_normal at 5 kHz, and with rk4 at 10 kHz; not in the "
+                         "default list), normal, ds (data-sharing on), udp, stress; '' for none")
     ap.add_argument("--domain", type=int, default=180)
     ap.add_argument("--parts", action="store_true",
                     help="take the bare Fast DDS round trip apart instead (each part on its own, beside raw UDP and "
@@ -383,8 +384,9 @@ def main():
         sys.exit("bench_loop: --rates must be within 10..20000 Hz")
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
-        if v not in ("bridge", "listener", "spin", "rk4", "pmqos", "normal", "ds", "udp", "stress"):
-            sys.exit(f"bench_loop: unknown variant '{v}' (bridge, listener, spin, rk4, pmqos, normal, ds, udp, stress)")
+        if v not in ("bridge", "listener", "spin", "rk4", "pmqos", "housekeeping", "normal", "ds", "udp", "stress"):
+            sys.exit(f"bench_loop: unknown variant '{v}' (bridge, listener, spin, rk4, pmqos, housekeeping, normal, ds, "
+                     "udp, stress)")
     rt = a.rt_priority
     if not rt_permitted(rt):
         log(f"bench_loop: SCHED_FIFO {rt} not permitted here; running at normal priority")
@@ -463,6 +465,10 @@ def main():
                      False))
     if "pmqos" in variants:
         plan.append(("pmqos", 1000, rt, a.qos_profile, ["loop.cpu_dma_latency_us=0"], False))
+    if "housekeeping" in variants and rt > 0:  # Fast DDS's own threads at normal priority (docs/performance.md)
+        plan += [("housekeeping_normal", 5000, rt, a.qos_profile, ["dds.housekeeping_normal=true"], False),
+                 ("housekeeping_normal_rk4", 10000, rt, a.qos_profile,
+                  ["dds.housekeeping_normal=true", "simulation.integrator=rk4"], False)]
     if "normal" in variants and rt > 0:
         plan.append(("normal_priority", 1000, 0, a.qos_profile, [], False))
     if "ds" in variants:
