@@ -246,8 +246,8 @@ def load_rider_study(root):
                                   "region": float(m.group(4)), "on_grid": float(m.group(5)),
                                   "domain": float(m.group(6)), "laws": {}})
         parts = right.split()
-        if "refused:" in parts or len(parts) < 4:
-            e["laws"][" ".join(parts[:parts.index("refused:")] if "refused:" in parts else parts)] = None
+        if "refused:" in parts:
+            e["laws"][" ".join(parts[:parts.index("refused:")])] = None
             continue
         # of region, of domain, the slowest catch [s]
         e["laws"][" ".join(parts[:-3])] = (float(parts[-3]), float(parts[-2]), float(parts[-1]))

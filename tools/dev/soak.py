@@ -144,6 +144,14 @@ class Service:
                                           "threads": threads, "cpu_s": cpu})
 
 
+# What the loop, its restarts and the faults run: every soak needs these, the serial path the
+# board emulator; the snapshot copies whichever of all of them the build has.
+REQUIRED_EXES = ("plant_service/segway-plant", "controller_service/segway-controller", "supervisor/segway-supervisor",
+                 "tools/segway_flood/segway-flood")
+BOARD_SIM = "tools/segway_board_sim/segway-board-sim"
+SNAPSHOT_EXES = REQUIRED_EXES + (BOARD_SIM, "bridge_service/segway-bridge", "tools/segway_drive/segway-drive")
+
+
 def parse():
     ap = argparse.ArgumentParser(
         prog="tools/dev/soak.sh",
@@ -202,8 +210,7 @@ def parse():
         ap.error(f"--kinds: unknown or not with --hosts {a.hosts} --plant {a.plant}: {','.join(bad) or '(none)'}; "
                  f"known: {','.join(applicable)}")
     a.kinds = kinds
-    for exe in ("plant_service/segway-plant", "controller_service/segway-controller", "supervisor/segway-supervisor",
-                "tools/segway_flood/segway-flood") + (("tools/segway_board_sim/segway-board-sim",) if a.plant == "serial" else ()):
+    for exe in REQUIRED_EXES + ((BOARD_SIM,) if a.plant == "serial" else ()):
         if not os.access(os.path.join(a.bin, exe), os.X_OK):
             ap.error(f"{os.path.join(a.bin, exe)} is missing: build first (tools/dev/build.sh) or give --bin")
     if not os.path.isfile(a.config):
@@ -231,12 +238,6 @@ def schedule(a):
              "flood_s": rng.uniform(2, 5), "hog_s": rng.uniform(3, 8)}
         out.append((t, kind, p))
     return out
-
-
-# What the loop, its restarts and the faults run (those that exist in the build are copied).
-SNAPSHOT_EXES = ("plant_service/segway-plant", "controller_service/segway-controller", "supervisor/segway-supervisor",
-                 "bridge_service/segway-bridge", "tools/segway_flood/segway-flood",
-                 "tools/segway_board_sim/segway-board-sim", "tools/segway_drive/segway-drive")
 
 
 class Soak:
