@@ -1,12 +1,9 @@
 #include "plant_node.h"
 
-#include <unistd.h>
-
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <random>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -19,7 +16,6 @@
 namespace segway::plant {
 
 namespace {
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 /// Upright and at rest, the definition of `stabilized` at the end of a run: both links
 /// within this many degrees of upright, and turning slower than this [1/s].
 constexpr double kSettledDeg = 1.0;
@@ -336,13 +332,13 @@ service::RunResult PlantNode::loop_result() const {
   // in the safe stop (the summary's fell says the rest). A fall under the controller is a fall.
   if (fell_ && !fell_under_safe_stop_) {
     std::snprintf(why, sizeof why, "a link passed horizontal (max |phi1| %.1f deg, max |phi2| %.1f deg)",
-                  max_abs_phi1_ * kRadToDeg, max_abs_phi2_ * kRadToDeg);
+                  max_abs_phi1_ * kDegPerRad, max_abs_phi2_ * kDegPerRad);
     return {Outcome::kFell, why};
   }
   if (fell_)
     return {Outcome::kSafeStop, "the supervisor's SAFE_STOP was latched: 0 V applied, and then a link passed horizontal"};
   if (latch_.latched()) return {Outcome::kSafeStop, "the supervisor's SAFE_STOP was latched at the end: 0 V applied"};
-  const double p1 = std::abs(last_.x[kPhi1]) * kRadToDeg, p2 = std::abs(last_.x[kPhi2]) * kRadToDeg;
+  const double p1 = std::abs(last_.x[kPhi1]) * kDegPerRad, p2 = std::abs(last_.x[kPhi2]) * kDegPerRad;
   const double w1 = std::abs(last_.x[kOmega1]), w2 = std::abs(last_.x[kOmega2]);
   if (p1 < kSettledDeg && p2 < kSettledDeg && w1 < kSettledRate && w2 < kSettledRate) return {Outcome::kStabilized, ""};
   std::snprintf(why, sizeof why,
@@ -585,13 +581,13 @@ std::string PlantNode::summary_json() const {
   j["backend_fault"] = fault_ == BackendError::kNone ? nlohmann::json(nullptr)
                                                       : nlohmann::json{{"error", backend_error_name(fault_)},
                                                                        {"detail", fault_detail_}};
-  j["max_abs_phi1_deg"] = measured(max_abs_phi1_ * kRadToDeg);
-  j["max_abs_phi2_deg"] = measured(max_abs_phi2_ * kRadToDeg);
+  j["max_abs_phi1_deg"] = measured(max_abs_phi1_ * kDegPerRad);
+  j["max_abs_phi2_deg"] = measured(max_abs_phi2_ * kDegPerRad);
   j["final_state"] = !loop_ran_ ? json(nullptr)
                                 : json{{"t", last_.t},
                                        {"phi0", last_.x[0]},
-                                       {"phi1_deg", last_.x[1] * kRadToDeg},
-                                       {"phi2_deg", last_.x[2] * kRadToDeg},
+                                       {"phi1_deg", last_.x[1] * kDegPerRad},
+                                       {"phi2_deg", last_.x[2] * kDegPerRad},
                                        {"omega0", last_.x[3]},
                                        {"omega1", last_.x[4]},
                                        {"omega2", last_.x[5]}};

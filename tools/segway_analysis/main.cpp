@@ -578,6 +578,30 @@ void left_out_note(const std::string& law, const std::string& why) {
   std::fprintf(stderr, "domain: finishing law %s left out: %s\n", law.c_str(), why.c_str());
 }
 
+using LawList = std::vector<std::pair<std::string, segway::ControllerSpec>>;
+
+/// The laws the studies compare: the paper's design at -2 and -3, `more` (a law tuned for the
+/// plant), then LQR and maxdoa with the config's parameters, saturated.
+LawList compared_laws(const segway::ControllerSpec& configured, LawList more = {}) {
+  LawList laws = {{"pole_placement -2", segway::pole_placement_spec(2.0)},
+                  {"pole_placement -3", segway::pole_placement_spec(3.0)}};
+  laws.insert(laws.end(), more.begin(), more.end());
+  for (const char* law : {"lqr", "maxdoa"}) {
+    segway::ControllerSpec s = configured;
+    s.law = law;
+    s.saturate = true;
+    laws.emplace_back(law, s);
+  }
+  return laws;
+}
+
+/// A JSON document written to a file, or refused naming it.
+void write_json(const std::string& path, const json& j) {
+  std::ofstream f(path);
+  f << j.dump(2) << "\n";
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
 /// A study's grid on each plant: the options' size and ranges around that plant's region.
 segway::GridOf grid_of(const DoaOptions& d) {
   return [d](const segway::ControllabilityRegion& region) { return make_grid(region, d); };
@@ -746,32 +770,17 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
       p.b0 = b0;
       const segway::SegwayModel model(p);
       const auto region = segway::region_or_throw(model);
-      // The laws compared: the paper's design at -2 and -3, pole placement tuned for this
-      // plant, LQR and maxdoa with the shipped parameters.
-      std::vector<std::pair<std::string, segway::ControllerSpec>> laws = {
-          {"pole_placement -2", segway::pole_placement_spec(2.0)}, {"pole_placement -3", segway::pole_placement_spec(3.0)}};
-      {
-        segway::ControllerSpec pole = segway::pole_placement_spec(2.0);
-        double best = -1;
-        segway::ControllerSpec best_spec = pole;
-        for (const auto& cand : segway::tuning_candidates(pole)) {
-          const double cov = segway::candidate_coverage(model, cand, region, make_grid(region, grid_options("41x41")));
-          if (cov > best) {
-            best = cov;
-            best_spec = cand;
-          }
-        }
-        std::ostringstream name;
-        name << "pole_placement tuned -" << best_spec.pole_placement.lambda0;
-        laws.emplace_back(name.str(), best_spec);
+      // Beside the compared laws: pole placement tuned for this plant.
+      segway::ControllerSpec best_spec = segway::pole_placement_spec(2.0);
+      double best = -1;
+      for (const auto& cand : segway::tuning_candidates(best_spec)) {
+        const double cov = segway::candidate_coverage(model, cand, region, make_grid(region, grid_options("41x41")));
+        if (cov > best) best = cov, best_spec = cand;
       }
-      for (const char* law : {"lqr", "maxdoa"}) {
-        segway::ControllerSpec s = cfg.controller;
-        s.law = law;
-        s.saturate = true;
-        laws.emplace_back(law, s);
-      }
-      const segway::PlantStudy st = segway::study_plant(model, cfg.controller, grid_of(o.grid), laws, left_out_note);
+      std::ostringstream name;
+      name << "pole_placement tuned -" << best_spec.pole_placement.lambda0;
+      const segway::PlantStudy st = segway::study_plant(model, cfg.controller, grid_of(o.grid),
+                                                        compared_laws(cfg.controller, {{name.str(), best_spec}}), left_out_note);
       for (const segway::StudyRow& row : st.rows) {
         out << c0 << ',' << b0 << ',' << st.region.limit_angle * kDegPerRad << ',' << st.domain.inside_strip << ','
             << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ',' << row.basin_points << ','
@@ -839,15 +848,8 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
       std::printf("%5g refused: %s\n", m2, ca.region_reason.c_str());
       continue;
     }
-    std::vector<std::pair<std::string, segway::ControllerSpec>> laws = {
-        {"pole_placement -2", segway::pole_placement_spec(2.0)}, {"pole_placement -3", segway::pole_placement_spec(3.0)}};
-    for (const char* law : {"lqr", "maxdoa"}) {
-      segway::ControllerSpec s = cfg.controller;
-      s.law = law;
-      s.saturate = true;
-      laws.emplace_back(law, s);
-    }
-    const segway::PlantStudy st = segway::study_plant(model, cfg.controller, grid_of(o.grid), laws, left_out_note);
+    const segway::PlantStudy st =
+        segway::study_plant(model, cfg.controller, grid_of(o.grid), compared_laws(cfg.controller), left_out_note);
     const auto& ev = st.region.unstable_eigenvalues;
     std::ostringstream evs;
     evs.precision(3);
@@ -1038,16 +1040,12 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
     j["baseline"] = cell_json(sweep.baseline);
     j["cells"] = json::array();
     for (const auto& cell : sweep.cells) j["cells"].push_back(cell_json(cell));
-    std::ofstream f(so.json);
-    f << j.dump(2) << "\n";
-    if (!f) throw std::runtime_error("cannot write " + so.json);
+    write_json(so.json, j);
     std::cerr << "wrote " << so.json << "\n";
   }
   if (!so.csv.empty() || !so.png.empty()) {
-    const std::string path = temp_csv_if_empty(so.csv, so.png);
-    std::ofstream f(path);
-    if (!f) throw std::runtime_error("cannot write " + path);
-    f.precision(10);
+    CsvOut sink(so.csv, so.png);
+    std::ostream& f = sink.stream();
     f << "ideal,wheel_cpr,joint_cpr,imu_noise_rad,imu_rate_noise_rad_s,caught,held,points,fraction,ratio,phi1_max_deg\n";
     auto line = [&](const SensorCell& cell) {
       f << int(cell.ideal) << ',' << cell.wheel_counts_per_rev << ',' << cell.joint_counts_per_rev << ','
@@ -1057,14 +1055,14 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
     };
     line(sweep.baseline);
     for (const auto& cell : sweep.cells) line(cell);
-    f.close();
+    sink.close();
     if (!so.png.empty()) {
       std::ostringstream extra;
       extra << "--title '" << law_label(cfg.controller) << ", " << o.grid.n_phi1 << "x" << o.grid.n_omega1
             << " grid, seed " << o.seed << ": ideal board catches " << sweep.baseline.caught << " of "
             << sweep.grid_points << ", phi1 max " << std::fixed << std::setprecision(2)
             << sweep.baseline.phi1_max() * kDegPerRad << " deg'";
-      run_plot("sensors", path, so.png, extra.str());
+      run_plot("sensors", sink.path(), so.png, extra.str());
     }
   }
   return 0;
@@ -1154,9 +1152,7 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
     j["worst_final_tilt_deg"] = std::isfinite(worst_tilt) ? json(worst_tilt) : json(nullptr);
     j["nominal_basin_points"] = ro.basin ? json(st.nominal.basin_points) : json(nullptr);
     j["worst_basin_ratio"] = ro.basin ? json(wb.basin_ratio) : json(nullptr);
-    std::ofstream f(o.json_file);
-    f << j.dump(2) << "\n";
-    if (!f) throw std::runtime_error("cannot write " + o.json_file);
+    write_json(o.json_file, j);
   }
   return 0;
 }

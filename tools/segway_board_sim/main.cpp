@@ -28,12 +28,8 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
-#include <numbers>
-#include <random>
-#include <sstream>
 #include <stdexcept>
 #include <thread>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,7 +40,6 @@
 #include "service/service.h"
 #include "config/config.h"
 #include "plant_scenario.h"
-#include "sim/simulator.h"
 #include "rt/spsc_ring.h"
 #include "timing/periodic.h"
 

@@ -4,7 +4,6 @@
 // process stops (or its setpoints stop arriving), the controller brings the segway to a
 // controlled stop.
 #include <cmath>
-#include <random>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -12,7 +11,6 @@
 #include "drive_profile.h"
 #include "logging/logging.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 #include "service/runtime.h"
 #include "timing/periodic.h"
 

@@ -9,7 +9,6 @@
 #include "dds/participant.h"
 #include "garbage_flood.h"
 #include "logging/logging.h"
-#include "segwayPubSubTypes.h"
 #include "service/runtime.h"
 #include "timing/periodic.h"
 

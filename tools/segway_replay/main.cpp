@@ -13,7 +13,6 @@
 
 #include "dds/participant.h"
 #include "recording.h"
-#include "segwayPubSubTypes.h"
 #include "service/runtime.h"
 #include "timing/periodic.h"
 
@@ -32,8 +31,6 @@ class AnswerListener : public dds::CountingReaderListener {
       note_sample();
       std::lock_guard<std::mutex> lock(mutex_);
       answers_.emplace(c.state_seq(), c);
-      last_ = c.state_seq();
-      ++received_;
     }
   }
   bool answered(std::uint64_t seq) {
@@ -48,7 +45,6 @@ class AnswerListener : public dds::CountingReaderListener {
  private:
   std::mutex mutex_;
   std::map<std::uint64_t, msg::VoltageCommand> answers_;
-  std::uint64_t last_ = 0, received_ = 0;
 };
 
 }  // namespace
