@@ -46,10 +46,9 @@ static void BM_ControllerStep(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
   const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
   const ControlLaw& law = *law_ptr;
-  const ControlLaw& l = law;
   Vector6 x = fig4_initial_state();
   for (auto _ : state) {
-    double u = l.voltage(x);
+    double u = law.voltage(x);
     benchmark::DoNotOptimize(u);
     x[kOmega2] += 1e-12;
   }
@@ -107,11 +106,13 @@ BENCHMARK(BM_RiderEkfStep);
 
 // One 1 ms plant step of the closed loop: the voltage changes every step, so CVODE is
 // re-initialised every step, as in the plant service.
-static void BM_PlantStep1ms(benchmark::State& state) {
+static void plant_step_1ms(benchmark::State& state, Integrator integrator) {
   const SegwayModel m{SegwayParams{}};
   const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
   const ControlLaw& law = *law_ptr;
-  Simulator sim(m);
+  SimulatorOptions o;
+  o.integrator = integrator;
+  Simulator sim(m, o);
   sim.reset(0.0, fig4_initial_state());
   long k = 0;
   for (auto _ : state) {
@@ -119,24 +120,11 @@ static void BM_PlantStep1ms(benchmark::State& state) {
     benchmark::DoNotOptimize(sim.step(law.voltage(sim.state()), 1e-3));
   }
 }
+static void BM_PlantStep1ms(benchmark::State& state) { plant_step_1ms(state, Integrator::kCvode); }
 BENCHMARK(BM_PlantStep1ms);
-
 // The same 1 ms step by the fixed-step RK4 path (20 sub-steps of 50 µs), the cheap
 // integrator for a real-time plant at high rates (simulation.integrator: rk4).
-static void BM_PlantStep1msRk4(benchmark::State& state) {
-  const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
-  SimulatorOptions o;
-  o.integrator = Integrator::kRk4;
-  Simulator sim(m, o);
-  sim.reset(0.0, fig4_initial_state());
-  long k = 0;
-  for (auto _ : state) {
-    if (++k % 10000 == 0) sim.reset(0.0, fig4_initial_state());
-    benchmark::DoNotOptimize(sim.step(law.voltage(sim.state()), 1e-3));
-  }
-}
+static void BM_PlantStep1msRk4(benchmark::State& state) { plant_step_1ms(state, Integrator::kRk4); }
 BENCHMARK(BM_PlantStep1msRk4);
 
 // At 5 kHz the simulated plant integrates twice a period (to the command's arrival, then to
@@ -166,9 +154,7 @@ static void BM_BasinMap101x101(benchmark::State& state) {
   const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
   const ControlLaw& law = *law_ptr;
   const auto strip = *analyze_controllability(m).strip;
-  BasinGrid g{.phi1_min = -1.5 * strip.limit_angle, .phi1_max = 1.5 * strip.limit_angle,
-              .omega1_min = -1.5 * strip.limit_rate, .omega1_max = 1.5 * strip.limit_rate,
-              .n_phi1 = 101, .n_omega1 = 101, .horizon = 20.0, .threads = 2};
+  const BasinGrid g = BasinGrid::around(strip, 101, 101);  // 2 threads, 20 s: the defaults
   double coverage = 0;
   for (auto _ : state) coverage = compute_basin(m, law, strip, g).coverage();
   state.counters["coverage"] = coverage;

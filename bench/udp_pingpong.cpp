@@ -19,27 +19,24 @@
 
 namespace {
 
-int udp_socket(std::uint16_t port, long timeout_us = 200000) {
-  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(port);
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (fd < 0 || bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    std::perror("udp_pingpong: bind");
-    std::exit(1);
-  }
-  timeval tv{timeout_us / 1000000, timeout_us % 1000000};  // a lost datagram does not hang the run
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  return fd;
-}
-
 sockaddr_in loopback(std::uint16_t port) {
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(port);
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   return a;
+}
+
+int udp_socket(std::uint16_t port, long timeout_us = 200000) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  const sockaddr_in a = loopback(port);
+  if (fd < 0 || bind(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0) {
+    std::perror("udp_pingpong: bind");
+    std::exit(1);
+  }
+  timeval tv{timeout_us / 1000000, timeout_us % 1000000};  // a lost datagram does not hang the run
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  return fd;
 }
 
 }  // namespace
