@@ -364,7 +364,8 @@ int PlantNode::refuse_backend(const char* stage, BackendError err) {
   return service::exit_code(result_.outcome);
 }
 
-void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept {
+int PlantNode::end_loop(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept {
+  if (err == BackendError::kNone) return service::kExitOk;
   backend_.safe_state();
   ++backend_faults_;
   fault_ = err;
@@ -380,6 +381,7 @@ void PlantNode::backend_fault(BackendError err, std::uint64_t seq, const Measure
                 backend_.name(), backend_error_name(err), logging::json_escape_to(escaped, sizeof escaped, fault_detail_),
                 static_cast<unsigned long long>(seq + 1));
   events_.post("backend_fault", fields);
+  return service::kExitBackendFault;
 }
 
 void PlantNode::write_command(const AcceptedCommand& c, double& u, std::uint32_t& flags, double& rtt_us,
@@ -406,10 +408,7 @@ int PlantNode::run_real_time() {
   const std::int64_t guard_ns = std::min<std::int64_t>(period_ns_ / 5, 200000);
   Measurement m, next;
   BackendError err = backend_.read(m);
-  if (err != BackendError::kNone) {
-    backend_fault(err, 0, m, 0);
-    return service::kExitBackendFault;
-  }
+  if (err != BackendError::kNone) return end_loop(err, 0, m, 0);
   std::uint64_t seq = 0;
   double u = 0.0;                 // voltage being applied
   AcceptedCommand cmd{};          // newest valid command
@@ -497,11 +496,7 @@ int PlantNode::run_real_time() {
     publish(++seq, m, u, flags, rtt_us);
     record(m, u, rtt_us, flags);
   }
-  if (err != BackendError::kNone) {
-    backend_fault(err, seq, m, flags);
-    return service::kExitBackendFault;
-  }
-  return service::kExitOk;
+  return end_loop(err, seq, m, flags);
 }
 
 int PlantNode::run_lockstep() {
@@ -556,11 +551,7 @@ int PlantNode::run_lockstep() {
     publish(++seq, m, u, flags, rtt_us);
     record(m, u, rtt_us, flags);
   }
-  if (err != BackendError::kNone) {
-    backend_fault(err, seq, m, flags);
-    return service::kExitBackendFault;
-  }
-  return service::kExitOk;
+  return end_loop(err, seq, m, flags);
 }
 
 std::string PlantNode::summary_json() const {

@@ -102,10 +102,10 @@ class PlantNode {
   /// Applies an accepted command: the bound, the backend write, the round trip for telemetry.
   void write_command(const AcceptedCommand& c, double& u, std::uint32_t& flags, double& rtt_us,
                      BackendError& err) noexcept;
-  /// A backend error on the loop: the safe state, one last state flagged
-  /// STATE_BACKEND_FAULT, a `backend_fault` event (lock-free); run() repeats that state,
-  /// reports and exits.
-  void backend_fault(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept;
+  /// The loop's exit code: kExitOk; or after a backend error the safe state, one last state
+  /// flagged STATE_BACKEND_FAULT, a `backend_fault` event (lock-free) and kExitBackendFault
+  /// (run() repeats that state, reports and exits).
+  int end_loop(BackendError err, std::uint64_t seq, const Measurement& m, std::uint32_t flags) noexcept;
   /// A backend that cannot configure or activate: event, message, exit code.
   int refuse_backend(const char* stage, BackendError err);
   void telemetry_writer();
