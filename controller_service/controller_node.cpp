@@ -21,11 +21,7 @@ static_assert(static_cast<int>(RiderOnline::Status::kConverging) == msg::RIDER_C
               static_cast<int>(RiderOnline::Status::kOutOfRange) == msg::RIDER_OUT_OF_RANGE);
 
 bool ControlStep::operator()(const msg::PlantState& state, msg::VoltageCommand& command) noexcept {
-  Vector6 x;
-  for (int i = 0; i < 3; ++i) {
-    x[i] = state.phi()[i];
-    x[3 + i] = state.omega()[i];
-  }
+  const Vector6 x = loop::state_vector(state);
   if (!x.allFinite()) return false;
   // An identification run's known excitation, on top of whatever the law says (0 without).
   const double ex = excite_ ? excite_->voltage(state.sim_time(), x) : 0.0;

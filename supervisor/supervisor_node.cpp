@@ -21,11 +21,7 @@ class SupervisorNode::StateListener final : public dds::CountingReaderListener {
       if (!info.valid_data) continue;
       note_sample();
       const std::int64_t now = timing::monotonic_ns();
-      Vector6 x;
-      for (int i = 0; i < 3; ++i) {
-        x[i] = s_.phi()[i];
-        x[3 + i] = s_.omega()[i];
-      }
+      const Vector6 x = loop::state_vector(s_);
       // Epoch, order, finiteness and the plant's fault flag (loop/state_stream.h).
       const loop::StreamStep seen = stream_.check(loop::state_header(s_));
       if (seen.restart) ++v_.restarts;

@@ -34,6 +34,7 @@
 #include "studies/tune.h"
 #include "identify_cmd.h"
 #ifdef SEGWAY_HAVE_RECORDING
+#include "loop/plant_state.h"
 #include "recording.h"
 #endif
 
@@ -376,11 +377,7 @@ Recorded load_recorded(const TransientOptions& t) {
   Recorded r;
   const double t0 = run.states.front().sim_time();
   for (const auto& s : run.states) {
-    Vector6 x;
-    for (int i = 0; i < 3; ++i) {
-      x[i] = s.phi()[i];
-      x[3 + i] = s.omega()[i];
-    }
+    const Vector6 x = segway::loop::state_vector(s);
     r.t.push_back(s.sim_time() - t0);
     r.x.push_back(x);
     r.u.push_back(s.applied_voltage());

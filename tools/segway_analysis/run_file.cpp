@@ -12,8 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #ifdef SEGWAY_HAVE_RECORDING
+#include "loop/plant_state.h"
 #include "recording.h"
-#include "segway.h"
 #endif
 
 namespace segway::identify {
@@ -44,11 +44,7 @@ Run read_mcap(const std::string& path) {
       throw std::invalid_argument(path + ": a gap in seq: state " + std::to_string(s[k - 1].seq()) + " is followed by " +
                                   std::to_string(s[k].seq()) + " (t = " + std::to_string(s[k - 1].sim_time()) +
                                   " s); identify needs every period");
-    Vector6 x;
-    for (int i = 0; i < 3; ++i) {
-      x[i] = s[k].phi()[i];
-      x[3 + i] = s[k].omega()[i];
-    }
+    const Vector6 x = loop::state_vector(s[k]);
     r.t.push_back(s[k].sim_time());
     r.x.push_back(x);
     r.u.push_back(s[k].applied_voltage());
