@@ -78,24 +78,18 @@ class Pty {
   Pty() {
     fd_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (fd_ < 0) throw std::runtime_error(std::string("posix_openpt: ") + std::strerror(errno));
-    if (::grantpt(fd_) != 0 || ::unlockpt(fd_) != 0) {
-      const int e = errno;
+    auto fail = [this](const std::string& why) {  // why is made (errno read) before the close
       ::close(fd_);
-      throw std::runtime_error(std::string("grantpt/unlockpt: ") + std::strerror(e));
-    }
+      throw std::runtime_error(why);
+    };
+    if (::grantpt(fd_) != 0 || ::unlockpt(fd_) != 0) fail(std::string("grantpt/unlockpt: ") + std::strerror(errno));
     const char* name = ::ptsname(fd_);
-    if (!name) {
-      ::close(fd_);
-      throw std::runtime_error("ptsname failed");
-    }
+    if (!name) fail("ptsname failed");
     slave_ = name;
     // Raw mode on the slave's settings (no echo, no line discipline, 8 bit): they belong to
     // the pty pair and stay while the master is open, whoever opens the slave later.
     const int s = ::open(slave_.c_str(), O_RDWR | O_NOCTTY);
-    if (s < 0) {
-      ::close(fd_);
-      throw std::runtime_error("cannot open " + slave_ + ": " + std::strerror(errno));
-    }
+    if (s < 0) fail("cannot open " + slave_ + ": " + std::strerror(errno));
     termios t{};
     ::tcgetattr(s, &t);
     ::cfmakeraw(&t);
@@ -103,10 +97,7 @@ class Pty {
     ::cfsetospeed(&t, B921600);
     const int rc = ::tcsetattr(s, TCSANOW, &t);
     ::close(s);
-    if (rc != 0) {
-      ::close(fd_);
-      throw std::runtime_error("tcsetattr on " + slave_ + " failed");
-    }
+    if (rc != 0) fail("tcsetattr on " + slave_ + " failed");
   }
   ~Pty() { ::close(fd_); }
   Pty(const Pty&) = delete;
