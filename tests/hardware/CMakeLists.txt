@@ -5,6 +5,7 @@ include(GoogleTest)
 
 add_executable(segway_hardware_tests test_protocol.cpp test_bridge.cpp test_sensed_loop.cpp test_sensor_study.cpp)
 target_link_libraries(segway_hardware_tests PRIVATE segway::studies segway_warnings GTest::gtest_main)
+target_include_directories(segway_hardware_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 gtest_discover_tests(segway_hardware_tests PROPERTIES LABELS unit-pure DISCOVERY_TIMEOUT 60)
 
 # The board emulator's board (tools/segway_board_sim/board_emulator.h) without its pty, on the

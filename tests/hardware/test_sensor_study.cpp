@@ -3,6 +3,7 @@
 
 #include "analysis/controllability.h"
 #include "control/law_factory.h"
+#include "refusal.h"
 #include "studies/sensor_study.h"
 
 namespace segway::hw {
@@ -78,12 +79,8 @@ TEST(HwSensorStudy, RefusesBadOptionsNamingTheField) {
   auto refused = [&](auto edit, const char* field) {
     SensorSweepOptions o = f.options();
     edit(o);
-    try {
-      run_sensor_sweep(f.model, *f.law, f.strip, o);
-      ADD_FAILURE() << field << " accepted";
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-    }
+    const std::string what = test::refusal([&] { run_sensor_sweep(f.model, *f.law, f.strip, o); });
+    EXPECT_NE(what.find(field), std::string::npos) << field << ": " << what;
   };
   refused([](SensorSweepOptions& o) { o.wheel_counts_per_rev = {}; }, "wheel_counts_per_rev");
   refused([](SensorSweepOptions& o) { o.wheel_counts_per_rev = {0}; }, "wheel_counts_per_rev");

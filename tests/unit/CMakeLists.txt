@@ -28,6 +28,7 @@ gtest_discover_tests(segway_unit_tests TEST_FILTER "Robustness.*:Envelope.*:Ride
 # of the CVODE plant fitted in both stages; tens of seconds, so with the slow studies.
 add_executable(segway_identify_tests test_identify.cpp)
 target_link_libraries(segway_identify_tests PRIVATE segway_run_file segway::studies GTest::gtest_main)
+target_include_directories(segway_identify_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 gtest_discover_tests(segway_identify_tests PROPERTIES LABELS unit-pure-slow DISCOVERY_TIMEOUT 60)
 
 # docs/config.md is generated from the key declarations: fail when it drifts from them.

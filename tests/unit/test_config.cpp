@@ -9,6 +9,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "config/config.h"
+#include "refusal.h"
 
 using namespace segway;
 using segway::config::ConfigError;
@@ -16,12 +17,7 @@ using segway::config::parse_config;
 
 namespace {
 std::string refusal(const std::string& yaml, const std::vector<std::string>& overrides = {}) {
-  try {
-    parse_config(yaml, overrides);
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
+  return test::refusal<ConfigError>([&] { parse_config(yaml, overrides); });
 }
 }  // namespace
 

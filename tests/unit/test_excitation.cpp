@@ -7,6 +7,7 @@
 #include "alloc_counter.h"
 #include "analysis/controllability.h"
 #include "control/excitation.h"
+#include "refusal.h"
 
 using namespace segway;
 
@@ -99,12 +100,8 @@ TEST(Excitation, ItAllocatesNothing) {
 
 TEST(Excitation, BadSpecsAreRefusedNamingWhat) {
   auto refused = [](ExcitationSpec s, const char* says) {
-    try {
-      Excitation e(s, 24, std::nullopt);
-      ADD_FAILURE() << "accepted: " << says;
-    } catch (const std::invalid_argument& ex) {
-      EXPECT_NE(std::string(ex.what()).find(says), std::string::npos) << ex.what();
-    }
+    const std::string what = test::refusal([&] { Excitation e(s, 24, std::nullopt); });
+    EXPECT_NE(what.find(says), std::string::npos) << what;
   };
   refused(chirp(0), "the amplitude must be in (0, u0");
   refused(chirp(30), "the amplitude must be in (0, u0");

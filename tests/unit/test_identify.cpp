@@ -15,6 +15,7 @@
 #include "hardware/board_model.h"
 #include "hardware/sensor_bridge.h"
 #include "identify/identify.h"
+#include "refusal.h"
 #include "run_file.h"
 #include "sim/simulator.h"
 
@@ -181,47 +182,31 @@ TEST(Identify, ThroughTheBoardsSensorsTheParametersAreWithinTenPercent) {
 TEST(Identify, ARunWithoutExcitationIsRefused) {
   // A machine balancing at rest: no voltage to speak of.
   const auto run = closed_loop_run(SegwayParams{}, 10, {.kind = Excitation::kNone}, nullptr, 0.0);
-  try {
-    identify::identify(run, SegwayParams{}, {});
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("no excitation"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("--excite"), std::string::npos) << e.what();
-  }
+  const std::string what = test::refusal([&] { identify::identify(run, SegwayParams{}, {}); });
+  EXPECT_NE(what.find("no excitation"), std::string::npos) << what;
+  EXPECT_NE(what.find("--excite"), std::string::npos) << what;
 }
 
 TEST(Identify, ATooShortRunIsRefused) {
   const auto run = closed_loop_run(SegwayParams{}, 2, {});
-  try {
-    identify::identify(run, SegwayParams{}, {});
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("too short: 2 s"), std::string::npos) << e.what();
-  }
+  const std::string what = test::refusal([&] { identify::identify(run, SegwayParams{}, {}); });
+  EXPECT_NE(what.find("too short: 2 s"), std::string::npos) << what;
 }
 
 TEST(Identify, ANonFiniteValueOrAGapIsRefusedNamingWhere) {
   auto run = closed_loop_run(SegwayParams{}, 6, {});
   auto bad = run;
   bad.x[1234][kOmega2] = NAN;
-  try {
-    identify::check(bad, {});
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("sample 1234 (t = 1.234 s): omega2 is not finite"), std::string::npos) << e.what();
-  }
+  const std::string what = test::refusal([&] { identify::check(bad, {}); });
+  EXPECT_NE(what.find("sample 1234 (t = 1.234 s): omega2 is not finite"), std::string::npos) << what;
   auto gap = run;
   gap.t.erase(gap.t.begin() + 3000, gap.t.begin() + 3100);
   gap.x.erase(gap.x.begin() + 3000, gap.x.begin() + 3100);
   gap.u.erase(gap.u.begin() + 3000, gap.u.begin() + 3100);
   gap.delay_s.erase(gap.delay_s.begin() + 3000, gap.delay_s.begin() + 3100);
-  try {
-    identify::check(gap, {});
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("a gap in the samples at t = 2.999 s"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("101 periods later"), std::string::npos) << e.what();
-  }
+  const std::string gapped = test::refusal([&] { identify::check(gap, {}); });
+  EXPECT_NE(gapped.find("a gap in the samples at t = 2.999 s"), std::string::npos) << gapped;
+  EXPECT_NE(gapped.find("101 periods later"), std::string::npos) << gapped;
   gap.complete = true;  // every state known present: the step is the loop's overrun, left out
   EXPECT_NO_THROW(identify::check(gap, {}));
 }
@@ -234,23 +219,14 @@ TEST(Identify, TheTelemetryReaderNamesMissingColumnsAndBadFields) {
     std::ofstream f(csv);
     f << "t,phi0,phi1,omega0,omega1,omega2,rtt_us,flags\n0,0,0,0,0,0,0,0\n";
   }
-  try {
-    identify::read_run(dir.string());
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("missing columns phi2, u"), std::string::npos) << e.what();
-  }
+  std::string what = test::refusal([&] { identify::read_run(dir.string()); });
+  EXPECT_NE(what.find("missing columns phi2, u"), std::string::npos) << what;
   {
     std::ofstream f(csv);
     f << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,x1,0,0,120.5,0\n";
   }
-  try {
-    identify::read_run(csv);
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("telemetry.csv:3: column omega1 is not a number ('x1')"), std::string::npos)
-        << e.what();
-  }
+  what = test::refusal([&] { identify::read_run(csv); });
+  EXPECT_NE(what.find("telemetry.csv:3: column omega1 is not a number ('x1')"), std::string::npos) << what;
   {
     std::ofstream f(csv);
     f << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,1,0,2,120.5,0\n";
@@ -266,23 +242,15 @@ TEST(Identify, TheTelemetryReaderNamesMissingColumnsAndBadFields) {
     std::ofstream f((dir / "plant.json").string());
     f << R"({"telemetry_rows_dropped": 3})";
   }
-  try {
-    identify::read_run(dir.string());
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("the plant's telemetry writer dropped 3 rows"), std::string::npos) << e.what();
-  }
+  what = test::refusal([&] { identify::read_run(dir.string()); });
+  EXPECT_NE(what.find("the plant's telemetry writer dropped 3 rows"), std::string::npos) << what;
   run = identify::read_telemetry(csv);
   ASSERT_EQ(run.t.size(), 2u);
   EXPECT_DOUBLE_EQ(run.u[1], 2.0);
   EXPECT_DOUBLE_EQ(run.delay_s[1], 120.5e-6);  // the round trip: when the new voltage took over
   EXPECT_DOUBLE_EQ(run.delay_s[0], 0.0);       // no command applied that period
   std::filesystem::remove_all(dir);
-  try {
-    identify::read_run(dir.string());  // gone
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("no such file or directory"), std::string::npos) << e.what();
-  }
+  what = test::refusal([&] { identify::read_run(dir.string()); });  // gone
+  EXPECT_NE(what.find("no such file or directory"), std::string::npos) << what;
 }
 

@@ -16,6 +16,7 @@
 #include "control/maxdoa.h"
 #include "control/pole_placement.h"
 #include "model/paper_scenarios.h"
+#include "refusal.h"
 #include "sim/sampled_loop.h"
 
 using namespace segway;
@@ -117,14 +118,8 @@ TEST(Factory, BuildsEveryLawAndRefusesAnUnknownOneNamingTheKnown) {
     EXPECT_FALSE(describe_law(m, spec_of(std::string(name).c_str())).empty());
   }
   EXPECT_EQ(canonical_law_name("pole"), "pole_placement");
-  try {
-    make_control_law(m, spec_of("bang_bang"));
-    FAIL() << "an unknown law was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("unknown law 'bang_bang' (known: pole_placement, lqr, maxdoa)"),
-              std::string::npos)
-        << e.what();
-  }
+  const std::string what = test::refusal([&] { make_control_law(m, spec_of("bang_bang")); });
+  EXPECT_NE(what.find("unknown law 'bang_bang' (known: pole_placement, lqr, maxdoa)"), std::string::npos) << what;
   // The factory's pole placement is the Frobenius design.
   const auto pole = make_control_law(m, pole_placement_spec(3.0));
   EXPECT_LT((linear_gain(*pole) - place_poles_at(linearize(m), 3.0)).norm(), 1e-5 * place_poles_at(linearize(m), 3.0).norm());

@@ -18,17 +18,16 @@
 
 #include "alloc_counter.h"
 #include "mcap/mcap.h"
+#include "refusal.h"
 #include "timed.h"
 
 using namespace segway::mcap;
+using segway::test::refusal;
 
 namespace {
 
 WriterOptions chunked(std::size_t chunk_size, bool compress = true) {
-  WriterOptions o;
-  o.chunk_size = chunk_size;
-  o.compress = compress;
-  return o;
+  return {.chunk_size = chunk_size, .compress = compress};
 }
 
 std::string temp_path(const std::string& name) {
@@ -109,17 +108,6 @@ std::vector<std::pair<std::size_t, std::size_t>> records_of(const std::vector<ch
     at += length;
   }
   return v;
-}
-
-// The message of the exception f throws as E ("" if none).
-template <class E, class F>
-std::string refusal(F&& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include "analysis/linearization.h"
 #include "model/paper_scenarios.h"
 #include "model/segway_model.h"
+#include "refusal.h"
 #include "sim/simulator.h"
 
 using namespace segway;
@@ -164,12 +165,7 @@ TEST(Model, RefusesNonPhysicalParameters) {
   EXPECT_THROW(SegwayModel{p}, std::invalid_argument);
   p = {};
   p.motor.u0 = 0;
-  try {
-    SegwayModel{p};
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("u0"), std::string::npos);
-  }
+  EXPECT_NE(test::refusal([&] { SegwayModel{p}; }).find("u0"), std::string::npos);
 }
 
 TEST(Model, NameplateGivesCuAndCv) {

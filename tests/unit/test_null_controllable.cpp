@@ -11,6 +11,7 @@
 
 #include "analysis/controllability.h"
 #include "analysis/null_controllable.h"
+#include "refusal.h"
 
 using namespace segway;
 
@@ -208,12 +209,8 @@ TEST(NullControllableRegion, RefusesAStableOrUncontrollableSystemSayingWhich) {
   L << 1.0, 0.0, 0.0, -2.0;
   EXPECT_THROW(NullControllableRegion2(L, Eigen::Vector2d(1, 1), 24.0), std::invalid_argument);
   L << 1.0, 0.0, 0.0, 2.0;
-  try {
-    NullControllableRegion2(L, Eigen::Vector2d(1, 0), 24.0);
-    FAIL() << "an uncontrollable pair was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("not controllable"), std::string::npos) << e.what();
-  }
+  const std::string what = test::refusal([&] { NullControllableRegion2(L, Eigen::Vector2d(1, 0), 24.0); });
+  EXPECT_NE(what.find("not controllable"), std::string::npos) << what;
   EXPECT_THROW(NullControllableRegion2(L, Eigen::Vector2d(1, 1), 0.0), std::invalid_argument);
 }
 

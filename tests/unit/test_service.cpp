@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "refusal.h"
 #include "service/outcome.h"
 #include "service/service.h"
 
@@ -70,13 +71,9 @@ void in_empty_folder(const char* env, F f) {
 TEST(FindConfig, TheOptionComesFirstThenTheEnvironment) {
   in_empty_folder("/nonexistent/env.yaml", [](const fs::path&) {
     EXPECT_EQ(segway::service::find_config("given.yaml"), "given.yaml");
-    try {
-      segway::service::find_config("");
-      ADD_FAILURE() << "a $SEGWAY_CONFIG naming no file was accepted";
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find("$SEGWAY_CONFIG"), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find("/nonexistent/env.yaml"), std::string::npos) << e.what();
-    }
+    const std::string what = segway::test::refusal([] { segway::service::find_config(""); });
+    EXPECT_NE(what.find("$SEGWAY_CONFIG"), std::string::npos) << what;
+    EXPECT_NE(what.find("/nonexistent/env.yaml"), std::string::npos) << what;
   });
   const std::string shipped = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
   in_empty_folder(shipped.c_str(), [&](const fs::path&) { EXPECT_EQ(segway::service::find_config(""), shipped); });

@@ -4,6 +4,7 @@
 
 #include "alloc_counter.h"
 #include "model/paper_scenarios.h"
+#include "refusal.h"
 #include "simulated_plant.h"
 #include "timing/periodic.h"
 
@@ -173,12 +174,8 @@ TEST(SimulatedPlant, TheRiderStepOnTheLoopPathDoesNotAllocate) {
 
 TEST(PlantScenario, BadScenariosAreRefusedNamingWhatIsWrong) {
   auto refused = [](const std::string& text, const std::string& what) {
-    try {
-      parse_scenario(text);
-      ADD_FAILURE() << text << " was accepted";
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << text << ": " << e.what();
-    }
+    const std::string said = test::refusal([&] { parse_scenario(text); });
+    EXPECT_NE(said.find(what), std::string::npos) << text << ": " << said;
   };
   refused("kick:t=1", "unknown kind 'kick'");
   refused("push:t=1", "push needs torque= and ms=");
