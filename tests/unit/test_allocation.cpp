@@ -11,6 +11,7 @@
 #include "control/rider_envelope.h"
 #include "control/law_factory.h"
 #include "sim/simulator.h"
+#include "states.h"
 
 using namespace segway;
 
@@ -24,9 +25,7 @@ TEST(Allocation, CounterSeesAllocations) {  // the guard itself works
 TEST(Allocation, ControllerStepAllocatesNothingForEveryLaw) {
   const SegwayModel m{SegwayParams{}};
   for (const auto name : known_laws()) {
-    ControllerSpec spec;
-    spec.law = std::string(name);
-    const auto law_ptr = make_control_law(m, spec);
+    const auto law_ptr = make_control_law(m, {.law = std::string(name)});
     const ControlLaw& l = *law_ptr;
     Vector6 x;
     x << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2;
@@ -59,14 +58,11 @@ TEST(Allocation, TheSupervisorsEnvelopeAllocatesNothingWithOneOrTwoModesAndItsUn
   // The supervisor's status loop runs it beyond margin_safe_stop: every model of the envelope
   // (the model and its 16 uncertainty corners), to a fall, a recovery or the horizon.
   for (const double m2 : {50.0, 80.0}) {
-    SegwayParams p;
-    p.m2 = m2;
-    const SegwayModel m(p);
+    const SegwayModel m({.m2 = m2});
     const RecoveryEnvelope envelope(m, *analyze_controllability(m).region, {}, 0.05);
     ASSERT_EQ(envelope.models(), 17u);
-    Vector6 lost = Vector6::Zero(), edge = Vector6::Zero();
-    lost[kPhi1] = 40 * M_PI / 180;  // no model recovers it: all 17 run
-    edge[kPhi1] = 0.99 * envelope.region().limit_angle;
+    const Vector6 lost = test::lean(40 * M_PI / 180);  // no model recovers it: all 17 run
+    const Vector6 edge = test::lean(0.99 * envelope.region().limit_angle);
     test::AllocationCounter c;
     const bool a = envelope.recovers(lost);
     const bool b = envelope.recovers(edge);
@@ -80,10 +76,9 @@ TEST(Allocation, TheEstimatedRidersEnvelopeAllocatesNothing) {
   // With controller.rider.online the status loop judges the estimated rider's region: full
   // voltage on that rider's 17 models, to a fall or the horizon.
   const RiderEnvelope envelope(SegwayParams{}, RiderSpec{}, {}, 0.05);
-  Vector6 lost = Vector6::Zero(), edge = Vector6::Zero();
-  lost[kPhi1] = 40 * M_PI / 180;
+  const Vector6 lost = test::lean(40 * M_PI / 180);
   for (const double m2 : {42.0, 100.0, 120.0}) {
-    edge[kPhi1] = 0.99 * envelope.envelope(envelope.nearest(m2)).region().limit_angle;
+    const Vector6 edge = test::lean(0.99 * envelope.envelope(envelope.nearest(m2)).region().limit_angle);
     test::AllocationCounter c;
     const bool a = envelope.recovers(lost, m2);
     const bool b = envelope.recovers(edge, m2);

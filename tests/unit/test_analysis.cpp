@@ -4,15 +4,13 @@
 #include "analysis/controllability.h"
 #include "analysis/frobenius.h"
 #include "analysis/linearization.h"
+#include "states.h"
 
 using namespace segway;
 
 namespace {
 double limit_angle(double c0, double b0) {
-  SegwayParams p;
-  p.c0 = c0;
-  p.b0 = b0;
-  const auto a = analyze_controllability(SegwayModel(p));
+  const auto a = analyze_controllability(SegwayModel({.c0 = c0, .b0 = b0}));
   EXPECT_TRUE(a.strip.has_value()) << "c0 = " << c0 << ", b0 = " << b0 << ": " << a.reason;
   return a.strip ? a.strip->limit_angle : NAN;
 }
@@ -21,10 +19,7 @@ double limit_angle(double c0, double b0) {
 TEST(Controllability, ExactlyOneUnstableEigenvalueOverThePapersRange) {
   for (double b0 : {5.0, 15.0, 25.0})
     for (double c0 = 100; c0 <= 500; c0 += 10) {
-      SegwayParams p;
-      p.c0 = c0;
-      p.b0 = b0;
-      const auto a = analyze_controllability(SegwayModel(p));
+      const auto a = analyze_controllability(SegwayModel({.c0 = c0, .b0 = b0}));
       EXPECT_EQ(a.unstable_count, 1) << "c0 = " << c0 << ", b0 = " << b0;
       ASSERT_TRUE(a.strip);
       EXPECT_GT(a.strip->lambda1, 0);
@@ -32,9 +27,7 @@ TEST(Controllability, ExactlyOneUnstableEigenvalueOverThePapersRange) {
 }
 
 TEST(Controllability, RefusesWhenTwoModesAreUnstable) {
-  SegwayParams p;
-  p.c0 = 30;  // a soft joint: both links fall on their own
-  const auto a = analyze_controllability(SegwayModel(p));
+  const auto a = analyze_controllability(SegwayModel({.c0 = 30}));  // a soft joint: both links fall on their own
   EXPECT_EQ(a.unstable_count, 2);
   EXPECT_FALSE(a.strip.has_value());
   EXPECT_NE(a.reason.find("2 unstable"), std::string::npos);
@@ -50,12 +43,8 @@ TEST(Controllability, StripIsTheSetAVoltageCanRecover) {
   EXPECT_LT((s.e.transpose() * lin.A - s.lambda1 * s.e.transpose()).norm(), 1e-9);
   EXPECT_NEAR(s.bound, m.params().motor.u0 * s.beta / s.lambda1, 1e-12);
   // On the φ1 axis the margin is 1 exactly at φ1⁰.
-  Vector6 q = Vector6::Zero();
-  q[kPhi1] = s.limit_angle;
-  EXPECT_NEAR(s.margin(q), 1.0, 1e-12);
-  q = Vector6::Zero();
-  q[kOmega1] = s.limit_rate;
-  EXPECT_NEAR(s.margin(q), 1.0, 1e-12);
+  EXPECT_NEAR(s.margin(test::lean(s.limit_angle)), 1.0, 1e-12);
+  EXPECT_NEAR(s.margin(test::lean(0, s.limit_rate)), 1.0, 1e-12);
 }
 
 TEST(Fig3, LimitAngleGrowsWithStiffness) {
@@ -78,8 +67,7 @@ TEST(Fig3, LimitAngleFallsWithDamping) {
 
 TEST(Fig3, LimitAngleApproachesTheStiffLimit) {
   for (double b0 : {5.0, 15.0, 25.0}) {
-    SegwayParams p;
-    p.b0 = b0;
+    SegwayParams p{.b0 = b0};
     const auto stiff = analyze_stiff_limit(p);
     ASSERT_TRUE(stiff.strip);
     const double asymptote = stiff.strip->limit_angle;

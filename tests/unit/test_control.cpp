@@ -6,26 +6,27 @@
 #include "control/pole_placement.h"
 #include "model/paper_scenarios.h"
 #include "sim/sampled_loop.h"
+#include "states.h"
 
 using namespace segway;
 
+namespace {
+const SegwayModel m{SegwayParams{}};  // the paper's plant, every case's
+}  // namespace
+
 TEST(PolePlacement, DistinctPolesLandWhereAsked) {
-  const LinearModel lin = linearize(SegwayModel(SegwayParams{}));
+  const LinearModel lin = linearize(m);
   Eigen::VectorXcd poles(6);
   poles << -1.0, -2.0, -3.0, -4.0, std::complex<double>(-2.5, 1.5), std::complex<double>(-2.5, -1.5);
   const auto K = place_poles(lin, poles);
   Eigen::VectorXcd got = closed_loop_eigenvalues(lin, K);
-  for (Eigen::Index i = 0; i < poles.size(); ++i) {
-    double best = INFINITY;
-    for (Eigen::Index j = 0; j < got.size(); ++j) best = std::min(best, std::abs(got[j] - poles[i]));
-    EXPECT_LT(best, 1e-6) << "pole " << poles[i];
-  }
+  for (Eigen::Index i = 0; i < poles.size(); ++i) EXPECT_LT(test::nearest(got, poles[i]), 1e-6) << "pole " << poles[i];
 }
 
 TEST(PolePlacement, SixfoldPoleGivesTheDesiredCharacteristicPolynomial) {
   // A 6-fold eigenvalue is defective: rounding ε moves it by ~ε^(1/6), so it is checked
   // through the characteristic polynomial, which is well conditioned, not eigen by eigen.
-  const LinearModel lin = linearize(SegwayModel(SegwayParams{}));
+  const LinearModel lin = linearize(m);
   for (double lambda0 : {2.0, 3.0}) {
     const auto K = place_poles_at(lin, lambda0);
     const Eigen::VectorXd got = characteristic_polynomial(lin.A - lin.B * K);
@@ -37,7 +38,7 @@ TEST(PolePlacement, SixfoldPoleGivesTheDesiredCharacteristicPolynomial) {
 }
 
 TEST(PolePlacement, RefusesBadPoles) {
-  const LinearModel lin = linearize(SegwayModel(SegwayParams{}));
+  const LinearModel lin = linearize(m);
   EXPECT_THROW(place_poles(lin, Eigen::VectorXcd::Constant(5, -1.0)), std::invalid_argument);
   Eigen::VectorXcd unpaired = Eigen::VectorXcd::Constant(6, -1.0);
   unpaired[0] = std::complex<double>(-1, 1);
@@ -50,7 +51,6 @@ TEST(PolePlacement, RefusesBadPoles) {
 }
 
 TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
-  const SegwayModel m{SegwayParams{}};
   const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, false));
   const ControlLaw& law = *law_ptr;
   Simulator sim(m);
@@ -64,10 +64,9 @@ TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
 
 TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
   // Documents the demo's choice: the paper's λ0 = 3 needs ~57 V from this state.
-  const SegwayModel m{SegwayParams{}};
   for (const auto& [lambda0, should_catch] : {std::pair{3.0, false}, std::pair{2.0, true}}) {
     const auto law_ptr = make_control_law(m, pole_placement_spec(lambda0, true));
-  const ControlLaw& law = *law_ptr;
+    const ControlLaw& law = *law_ptr;
     Simulator sim(m);
     sim.reset(0.0, fig4_initial_state());
     double max_phi = 0;
@@ -77,7 +76,6 @@ TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
 }
 
 TEST(Basin, SuccessSetIsCertifiedOnTheNonlinearModel) {
-  const SegwayModel m{SegwayParams{}};
   const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
   const ControlLaw& law = *law_ptr;
   const SuccessSet set = make_success_set(m, law);
@@ -91,7 +89,6 @@ TEST(Basin, SuccessSetIsCertifiedOnTheNonlinearModel) {
 }
 
 TEST(Basin, MapIsInsideTheStripAndNotEmpty) {
-  const SegwayModel m{SegwayParams{}};
   const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
   const ControlLaw& law = *law_ptr;
   const auto strip = *analyze_controllability(m).strip;
@@ -101,20 +98,12 @@ TEST(Basin, MapIsInsideTheStripAndNotEmpty) {
   const BasinMap map = compute_basin(m, law, strip, g);
   EXPECT_GT(map.coverage(), 0.5);
   // Deep inside the strip everything is caught.
-  for (const auto& p : map.points) {
-    Vector6 q = Vector6::Zero();
-    q[kPhi1] = p.phi1;
-    q[kOmega1] = p.omega1;
-    if (strip.margin(q) < 0.25) EXPECT_EQ(p.result, BasinResult::kSuccess) << p.phi1 << ", " << p.omega1;
-  }
+  for (const auto& p : map.points)
+    if (strip.margin(start_state(p)) < 0.25) EXPECT_EQ(p.result, BasinResult::kSuccess) << p.phi1 << ", " << p.omega1;
   // Far outside the strip nothing can be caught.
   int far_success = 0;
-  for (const auto& p : map.points) {
-    Vector6 q = Vector6::Zero();
-    q[kPhi1] = p.phi1;
-    q[kOmega1] = p.omega1;
-    if (strip.margin(q) > 1.2 && p.result == BasinResult::kSuccess) ++far_success;
-  }
+  for (const auto& p : map.points)
+    if (strip.margin(start_state(p)) > 1.2 && p.result == BasinResult::kSuccess) ++far_success;
   EXPECT_EQ(far_success, 0);
   // The origin succeeds.
   const auto& centre = map.points[10 * 21 + 10];

@@ -10,11 +10,9 @@
 #include "control/drive.h"
 #include "control/law_factory.h"
 #include "model/steady_motion.h"
+#include "states.h"
 
 using namespace segway;
-
-namespace {
-}
 
 TEST(SteadyMotion, TheVoltageCancelsTheBackEmfAndTheMotionIsAnExactSolution) {
   const SegwayParams p{};
@@ -63,8 +61,7 @@ TEST(SteadyMotion, TheStripSeenFromAMovingSegwayIsAsymmetricAsTheBoundsMinusTheB
     EXPECT_NEAR(sides.narrow(), narrow, 1e-9) << v;
     EXPECT_NEAR(sides.wide(), wide, 1e-9) << v;
     // The margin of the deviation is the absolute state's.
-    Vector6 dev = Vector6::Zero();
-    dev[kPhi1] = 0.1;
+    const Vector6 dev = test::lean(0.1);
     EXPECT_DOUBLE_EQ(ca.region->seen_from(s).margin(dev), strip.margin(s.state() + dev));
   }
   EXPECT_NEAR(sided_limit_angles(ca.region->seen_from(steady_motion(p, 1.0))).narrow() / kRadPerDeg, 16.41, 0.01);
@@ -77,8 +74,7 @@ TEST(SteadyMotion, TheStripSeenFromAMovingSegwayIsAsymmetricAsTheBoundsMinusTheB
 }
 
 TEST(SteadyMotion, TwoUnstableModesNarrowWithSpeedToo) {
-  SegwayParams p{};
-  p.m2 = 70;  // the joint no longer holds the rider up: two unstable modes
+  const SegwayParams p{.m2 = 70};  // the joint no longer holds the rider up: two unstable modes
   const SegwayModel m(p);
   const auto ca = analyze_controllability(m);
   ASSERT_TRUE(ca.region);
@@ -168,10 +164,8 @@ TEST(MotionReference, GoesToAPositionAndStopsThere) {
 
 TEST(SteadyMotionLaw, AtRestItIsTheSaturatedLawBitForBit) {
   const SegwayModel m{SegwayParams{}};
-  ControllerSpec spec;
-  const auto saturated = make_control_law(m, spec);
-  spec.saturate = false;
-  const auto unsaturated = make_control_law(m, spec);
+  const auto saturated = make_control_law(m, {});
+  const auto unsaturated = make_control_law(m, {.saturate = false});
   const SteadyMotionLaw at_rest(*unsaturated, steady_motion(m.params(), 0.0), m.params().motor.u0);
   for (int i = 0; i < 200; ++i) {
     Vector6 x;
@@ -188,11 +182,8 @@ TEST(SteadyMotionLaw, TheBasinAt1MsFillsTheNonlinearDomainAtThatSpeed) {
   const SteadyMotion s = steady_motion(m.params(), 1.0);
   const auto rest = *analyze_controllability(m).region;
   const ControllabilityRegion region = rest.seen_from(s);
-  ControllerSpec spec;
-  spec.saturate = false;
-  const auto maxdoa = make_control_law(m, spec);
-  spec.law = "lqr";
-  const auto lqr = make_control_law(m, spec);
+  const auto maxdoa = make_control_law(m, {.saturate = false});
+  const auto lqr = make_control_law(m, {.law = "lqr", .saturate = false});
   const SteadyMotionLaw law(*maxdoa, s, m.params().motor.u0), lqr_moving(*lqr, s, m.params().motor.u0);
   const BasinGrid g = BasinGrid::around(rest, 21, 21);
   const BasinMap basin = compute_basin(m, law, region, g);

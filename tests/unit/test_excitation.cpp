@@ -8,16 +8,14 @@
 #include "analysis/controllability.h"
 #include "control/excitation.h"
 #include "refusal.h"
+#include "states.h"
 
 using namespace segway;
 
 namespace {
-ExcitationSpec chirp(double amplitude = 3) {
-  ExcitationSpec s;
-  s.kind = ExcitationSpec::Kind::kChirp;
-  s.amplitude = amplitude;
-  return s;
-}
+const SegwayModel model{SegwayParams{}};
+
+ExcitationSpec chirp(double amplitude = 3) { return {.kind = ExcitationSpec::Kind::kChirp, .amplitude = amplitude}; }
 }  // namespace
 
 TEST(Excitation, AChirpSweepsFromF0ToF1WithinItsAmplitudeFromTheFirstState) {
@@ -40,9 +38,7 @@ TEST(Excitation, AChirpSweepsFromF0ToF1WithinItsAmplitudeFromTheFirstState) {
 }
 
 TEST(Excitation, APrbsIsTwoLevelsHeldAndTheSameForTheSameSeed) {
-  ExcitationSpec s;
-  s.kind = ExcitationSpec::Kind::kPrbs;
-  s.amplitude = 2;
+  ExcitationSpec s{.kind = ExcitationSpec::Kind::kPrbs, .amplitude = 2};
   Excitation a(s, 24, std::nullopt), b(s, 24, std::nullopt);
   s.seed = 2;
   Excitation c(s, 24, std::nullopt);
@@ -62,22 +58,18 @@ TEST(Excitation, APrbsIsTwoLevelsHeldAndTheSameForTheSameSeed) {
 }
 
 TEST(Excitation, ItHoldsOffBeyondTheMarginAndAfterItsDuration) {
-  const SegwayModel model{SegwayParams{}};
   const auto region = analyze_controllability(model).region;
   ASSERT_TRUE(region);
   auto spec = chirp();
   spec.duration_s = 1.0;
   Excitation e(spec, 24, region);
-  Vector6 far = Vector6::Zero();
-  far[kPhi1] = 0.6 * region->limit_angle;  // margin 0.6 ≥ 0.5
-  Vector6 near = Vector6::Zero();
-  near[kPhi1] = 0.45 * region->limit_angle;  // under 0.5, above 0.8 · 0.5
+  const Vector6 far = test::lean(0.6 * region->limit_angle);    // margin 0.6 ≥ 0.5
+  const Vector6 near = test::lean(0.45 * region->limit_angle);  // under 0.5, above 0.8 · 0.5
   e.voltage(0, Vector6::Zero());
   EXPECT_NE(e.voltage(0.01, near), 0.0);
   EXPECT_EQ(e.voltage(0.02, far), 0.0);
   EXPECT_EQ(e.voltage(0.03, near), 0.0) << "back on before the margin fell below 0.8 of its bound";
-  Vector6 home = Vector6::Zero();
-  home[kPhi1] = 0.1 * region->limit_angle;
+  const Vector6 home = test::lean(0.1 * region->limit_angle);
   EXPECT_NE(e.voltage(0.04, home), 0.0);
   EXPECT_EQ(e.held_off(), 2u);
   EXPECT_NEAR(e.max_margin(), 0.6, 1e-9);
@@ -85,11 +77,8 @@ TEST(Excitation, ItHoldsOffBeyondTheMarginAndAfterItsDuration) {
 }
 
 TEST(Excitation, ItAllocatesNothing) {
-  const SegwayModel model{SegwayParams{}};
   Excitation e(chirp(), 24, analyze_controllability(model).region);
-  ExcitationSpec s = chirp();
-  s.kind = ExcitationSpec::Kind::kPrbs;
-  Excitation p(s, 24, std::nullopt);
+  Excitation p({.kind = ExcitationSpec::Kind::kPrbs, .amplitude = 3}, 24, std::nullopt);  // chirp()'s amplitude
   e.voltage(0, Vector6::Zero());
   test::AllocationCounter count;
   double sum = 0;

@@ -16,6 +16,7 @@
 #include "hardware/sensor_bridge.h"
 #include "identify/identify.h"
 #include "refusal.h"
+#include "states.h"
 #include "run_file.h"
 #include "sim/simulator.h"
 
@@ -35,15 +36,8 @@ struct Excitation {
 
 /// The plant the test identifies: every fitted parameter away from the config's (the prior).
 SegwayParams truth() {
-  SegwayParams p;
-  p.m2 = 50 * 1.25;  // a rider 12.5 kg heavier: two unstable modes
-  p.r2 = 0.25 * 1.1;
-  p.rho2 = 0.3 * 0.85;
-  p.c0 = 100 * 0.75;
-  p.b0 = 5 * 1.3;
-  p.motor.c_u = 2 * 0.8;
-  p.motor.c_v = 4 * 1.2;
-  return p;
+  return {.m2 = 50 * 1.25,  // a rider 12.5 kg heavier: two unstable modes
+          .rho2 = 0.3 * 0.85, .r2 = 0.25 * 1.1, .c0 = 100 * 0.75, .b0 = 5 * 1.3, .motor = {.c_u = 2 * 0.8, .c_v = 4 * 1.2}};
 }
 
 /// A closed-loop run at 1 kHz: LQR designed for the true plant (what law holds it does not
@@ -54,13 +48,9 @@ SegwayParams truth() {
 identify::Run closed_loop_run(const SegwayParams& plant, double seconds, const Excitation& e,
                               const hw::BoardImperfections* sensors = nullptr, double phi1_deg = 3.0) {
   const SegwayModel model(plant);
-  ControllerSpec spec;
-  spec.law = "lqr";
-  const auto law = make_control_law(model, spec);
+  const auto law = make_control_law(model, {.law = "lqr"});
   Simulator sim(model, {.rtol = 1e-10, .atol = 1e-12});
-  Vector6 x0 = Vector6::Zero();
-  x0[kPhi1] = phi1_deg * kRadPerDeg;
-  sim.reset(0, x0);
+  sim.reset(0, test::lean(phi1_deg * kRadPerDeg));
   std::unique_ptr<hw::BoardModel> board;
   std::unique_ptr<hw::SensorBridge> bridge;
   if (sensors) {
@@ -154,9 +144,7 @@ TEST(Identify, TwentySecondsOfChirpGiveTheParametersWithinThreePercent) {
   ASSERT_TRUE(r.refined) << r.solver_report;
   expect_within(r, t, 0.03);
   const auto held = closed_loop_run(t, 4, {.kind = Excitation::kPrbs, .amplitude = 2.0, .seed = 9}, nullptr, -2.0);
-  ControllerSpec spec;
-  spec.law = "lqr";
-  const auto law = make_control_law(SegwayModel(t), spec);
+  const auto law = make_control_law(SegwayModel(t), {.law = "lqr"});
   const identify::Law closed = [&](const Vector6& x) { return law->voltage(x); };
   const double err = identify::prediction_error(r.params, held, 200, 2.0, closed) * kDegPerRad;
   const double prior_err = identify::prediction_error(SegwayParams{}, held, 200, 2.0, closed) * kDegPerRad;
@@ -170,9 +158,7 @@ TEST(Identify, ThroughTheBoardsSensorsTheParametersAreWithinTenPercent) {
   // 2 mrad and 10 mrad/s, the host's rate trackers. Stage 1 is biased by the noise in its
   // regressor; stage 2 is not.
   const SegwayParams t = truth();
-  hw::BoardImperfections sensors;
-  sensors.imu_angle_noise_rad = 0.002;
-  sensors.imu_rate_noise_rad_s = 0.01;
+  const hw::BoardImperfections sensors{.imu_angle_noise_rad = 0.002, .imu_rate_noise_rad_s = 0.01};
   const auto run = closed_loop_run(t, 20, {}, &sensors);
   const auto r = identify::identify(run, SegwayParams{}, {});
   ASSERT_TRUE(r.refined) << r.solver_report;

@@ -18,26 +18,14 @@
 #include "model/paper_scenarios.h"
 #include "refusal.h"
 #include "sim/sampled_loop.h"
+#include "states.h"
 
 using namespace segway;
 
 namespace {
-ControllerSpec spec_of(const char* law) {
-  ControllerSpec s;
-  s.law = law;
-  return s;
-}
-SegwayModel plant(double c0, double b0) {
-  SegwayParams p;
-  p.c0 = c0;
-  p.b0 = b0;
-  return SegwayModel(p);
-}
-double nearest(const Eigen::VectorXcd& v, std::complex<double> x) {
-  double best = INFINITY;
-  for (Eigen::Index i = 0; i < v.size(); ++i) best = std::min(best, std::abs(v[i] - x));
-  return best;
-}
+ControllerSpec spec_of(const char* law) { return {.law = law}; }
+SegwayModel plant(double c0, double b0) { return SegwayModel({.c0 = c0, .b0 = b0}); }
+using test::nearest;
 }  // namespace
 
 TEST(Lqr, SolvesTheRiccatiEquationAndStabilises) {
@@ -96,9 +84,7 @@ TEST(MaxDoa, RefusesImpossibleParameters) {
   const SegwayModel m{SegwayParams{}};
   for (auto bad : {MaxDoaSpec{.unstable_rate = 0}, MaxDoaSpec{.wheel_rate = -1}, MaxDoaSpec{.wheel_authority = 1.0},
                    MaxDoaSpec{.wheel_authority = 0.0}, MaxDoaSpec{.catch_rate = 0.0}, MaxDoaSpec{.catch_rate = NAN}}) {
-    ControllerSpec s = spec_of("maxdoa");
-    s.maxdoa = bad;
-    EXPECT_THROW(make_control_law(m, s), std::invalid_argument);
+    EXPECT_THROW(make_control_law(m, {.maxdoa = bad}), std::invalid_argument);
   }
   // A plant with two unstable modes (a soft joint) has no strip: maxdoa designs its two-mode
   // form (TwoModeLaw), and the linear closed loop is stable.
@@ -259,9 +245,7 @@ TEST(Envelope, StatesThatFallAreStillStopped) {
   }
   EXPECT_GT(outside_lost, 100);
   EXPECT_EQ(let_through, 0);
-  Vector6 falling = Vector6::Zero();
-  falling[kPhi1] = 40 * M_PI / 180;  // the integration test's SAFE_STOP state
-  EXPECT_FALSE(recovers_under_full_voltage(m, strip, falling));
+  EXPECT_FALSE(recovers_under_full_voltage(m, strip, test::lean(40 * M_PI / 180)));  // the integration test's SAFE_STOP state
 }
 
 namespace {
@@ -345,9 +329,8 @@ TEST(Envelope, TheRegionsOverloadIsTheStripsWithOneMode) {
   int judged = 0;
   for (int i = 0; i < g.n_phi1; ++i)
     for (int j = 0; j < g.n_omega1; ++j) {
-      Vector6 x = Vector6::Zero();
-      x[kPhi1] = g.phi1_min + (g.phi1_max - g.phi1_min) * i / (g.n_phi1 - 1);
-      x[kOmega1] = g.omega1_min + (g.omega1_max - g.omega1_min) * j / (g.n_omega1 - 1);
+      const Vector6 x = test::lean(g.phi1_min + (g.phi1_max - g.phi1_min) * i / (g.n_phi1 - 1),
+                                   g.omega1_min + (g.omega1_max - g.omega1_min) * j / (g.n_omega1 - 1));
       ASSERT_EQ(recovers_under_full_voltage(m, *ca.region, x), recovers_under_full_voltage(m, *ca.strip, x)) << x.transpose();
       ++judged;
     }
@@ -356,9 +339,7 @@ TEST(Envelope, TheRegionsOverloadIsTheStripsWithOneMode) {
 
 TEST(Envelope, WithTwoUnstableModesTheSupervisorLetsRecoveriesThroughAndStopsEveryFallBeforeIt) {
   // A rider of 80 kg: two unstable modes, the region (not a strip), maxdoa's two-mode form.
-  SegwayParams p;
-  p.m2 = 80;
-  const SegwayModel m(p);
+  const SegwayModel m({.m2 = 80});
   ASSERT_EQ(analyze_controllability(m).unstable_count, 2);
   const auto law = make_control_law(m, spec_of("maxdoa"));
   const EnvelopeCount c = judge(m, m, *law, 31, 0.0);
@@ -418,8 +399,7 @@ TEST(Envelope, ForTheEstimatedRiderTheSupervisorLetsThatRidersRecoveriesThroughA
   }
   EXPECT_GT(near_edge, 5);
   // A 15° lean at rest is well inside the configured rider's strip, and lost with 120 kg on board.
-  Vector6 x = Vector6::Zero();
-  x[kPhi1] = 15 * kRadPerDeg;
+  const Vector6 x = test::lean(15 * kRadPerDeg);
   const auto configured = analyze_controllability(SegwayModel(cfg.plant));
   EXPECT_LT(configured.region->margin(x), 0.7);
   EXPECT_GT(envelope.margin(x, 120), 1.0);

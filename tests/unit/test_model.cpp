@@ -11,12 +11,7 @@ using namespace segway;
 
 namespace {
 
-SegwayParams conservative() {
-  SegwayParams p;
-  p.b0 = 0;
-  p.motor.c_v = 0;
-  return p;
-}
+SegwayParams conservative() { return {.b0 = 0, .motor = {.c_v = 0}}; }
 
 }  // namespace
 
@@ -138,9 +133,7 @@ TEST(Model, AnExternalTorqueOnALinkDoesTheWorkOfATorqueOnThatLink) {
 
 TEST(Model, LinearizationEqualsCentralDifferenceJacobian) {
   for (double c0 : {100.0, 300.0, 500.0}) {
-    SegwayParams p;
-    p.c0 = c0;
-    const SegwayModel m(p);
+    const SegwayModel m({.c0 = c0});
     const LinearModel lin = linearize(m);
     Matrix6 J;
     Vector6 Bj;
@@ -157,15 +150,9 @@ TEST(Model, LinearizationEqualsCentralDifferenceJacobian) {
 }
 
 TEST(Model, RefusesNonPhysicalParameters) {
-  SegwayParams p;
-  p.m1 = -1;
-  EXPECT_THROW(SegwayModel{p}, std::invalid_argument);
-  p = {};
-  p.c0 = std::nan("");
-  EXPECT_THROW(SegwayModel{p}, std::invalid_argument);
-  p = {};
-  p.motor.u0 = 0;
-  EXPECT_NE(test::refusal([&] { SegwayModel{p}; }).find("u0"), std::string::npos);
+  EXPECT_THROW(SegwayModel({.m1 = -1}), std::invalid_argument);
+  EXPECT_THROW(SegwayModel({.c0 = std::nan("")}), std::invalid_argument);
+  EXPECT_NE(test::refusal([] { SegwayModel({.motor = {.u0 = 0}}); }).find("u0"), std::string::npos);
 }
 
 TEST(Model, NameplateGivesCuAndCv) {

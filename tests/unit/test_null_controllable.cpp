@@ -12,6 +12,7 @@
 #include "analysis/controllability.h"
 #include "analysis/null_controllable.h"
 #include "refusal.h"
+#include "states.h"
 
 using namespace segway;
 
@@ -35,9 +36,7 @@ std::vector<Case> cases() {
   L << 0.3, -4.0, 1.0, 0.6;  // slow, lightly damped pair
   out.push_back({"complex, many switches", L, Eigen::Vector2d(-0.2, 0.5), 2.0});
   // The segway with a 60 kg rider, its two unstable modes as analyze_controllability has them.
-  SegwayParams p;
-  p.m2 = 60;
-  const auto a = analyze_controllability(SegwayModel(p));
+  const auto a = analyze_controllability(SegwayModel({.m2 = 60}));
   if (a.region && a.region->plane) out.push_back({"segway m2 = 60", a.region->plane->Lambda(), a.region->plane->b(), 24.0});
   return out;
 }
@@ -257,9 +256,7 @@ TEST(ControllabilityRegion, TwoModesAboveTheRiderThresholdWithTheIssuesFigures) 
     double m2, lambda2, limit_deg;
   };
   for (const Expect x : {Expect{60, 0.58, 25}, Expect{70, 1.8, NAN}, Expect{100, 3.2, 10}}) {
-    SegwayParams p;
-    p.m2 = x.m2;
-    const SegwayModel m(p);
+    const SegwayModel m({.m2 = x.m2});
     const auto a = analyze_controllability(m);
     EXPECT_EQ(a.unstable_count, 2) << x.m2;
     ASSERT_TRUE(a.region) << a.region_reason;
@@ -275,9 +272,7 @@ TEST(ControllabilityRegion, TwoModesAboveTheRiderThresholdWithTheIssuesFigures) 
     E.row(1) = a.region->e2.transpose();
     EXPECT_LT((E * lin.A - a.region->plane->Lambda() * E).norm(), 1e-8 * lin.A.norm());
     EXPECT_LT((E * E.transpose() - Eigen::Matrix2d::Identity()).norm(), 1e-12);
-    Vector6 q = Vector6::Zero();
-    q[kPhi1] = a.region->limit_angle;
-    EXPECT_NEAR(a.region->margin(q), 1.0, 1e-12);
+    EXPECT_NEAR(a.region->margin(test::lean(a.region->limit_angle)), 1.0, 1e-12);
     EXPECT_GT(a.region->area_phi1_omega1, 0.0);
     EXPECT_TRUE(std::isfinite(a.region->area_phi1_omega1));
     std::printf("m2 = %g: unstable %.4f and %.4f 1/s, limit angle %.2f deg, limit rate %.3f rad/s, area %.3f rad^2/s\n",
@@ -291,14 +286,11 @@ TEST(ControllabilityRegion, JoinsTheStripContinuouslyAtTheThreshold) {
   // the region becomes the strip of the fast mode: the limit angle is continuous there.
   double lo = 55, hi = 60;  // one unstable mode at lo, two at hi
   for (int i = 0; i < 50; ++i) {
-    SegwayParams p;
-    p.m2 = 0.5 * (lo + hi);
-    (analyze_controllability(SegwayModel(p)).unstable_count == 1 ? lo : hi) = p.m2;
+    const double m2 = 0.5 * (lo + hi);
+    (analyze_controllability(SegwayModel({.m2 = m2})).unstable_count == 1 ? lo : hi) = m2;
   }
-  SegwayParams below, above;
-  below.m2 = lo - 1e-3;
-  above.m2 = hi + 1e-3;
-  const auto a = analyze_controllability(SegwayModel(below)), b = analyze_controllability(SegwayModel(above));
+  const auto a = analyze_controllability(SegwayModel({.m2 = lo - 1e-3})),
+             b = analyze_controllability(SegwayModel({.m2 = hi + 1e-3}));
   ASSERT_TRUE(a.region && b.region) << b.region_reason;
   EXPECT_EQ(a.region->modes, 1);
   EXPECT_EQ(b.region->modes, 2);

@@ -19,6 +19,7 @@
 #include "hardware/board_model.h"
 #include "hardware/sensor_bridge.h"
 #include "sim/simulator.h"
+#include "states.h"
 #include "studies/plant_study.h"
 
 using namespace segway;
@@ -26,11 +27,7 @@ using namespace segway;
 namespace {
 constexpr double kPeriod = 1e-3;
 
-SegwayParams rider(double m2) {
-  SegwayParams p;
-  p.m2 = m2;
-  return p;
-}
+SegwayParams rider(double m2) { return {.m2 = m2}; }
 
 struct LoopRun {
   double final_phi1_deg = NAN, final_phi2_deg = NAN, max_phi1_deg = 0;
@@ -53,9 +50,7 @@ LoopRun run_loop(double truth, bool online, double seconds = 10.0, double step_t
   const SegwayModel plant_after(rider(std::isfinite(truth_after) ? truth_after : truth));
   Simulator sim(plant, {}), sim_after(plant_after, {});
   Simulator* s = &sim;
-  Vector6 x0 = Vector6::Zero();
-  x0[kPhi1] = 5.0 * kRadPerDeg;
-  sim.reset(0.0, x0);
+  sim.reset(0.0, test::lean(5.0 * kRadPerDeg));
   LoopRun r;
   const long steps = std::lround(seconds / kPeriod);
   double target = truth;
@@ -102,9 +97,7 @@ TEST(Rider, TheFitRecoversTheRiderFromAnExcitedTrajectoryExactly) {
   for (const double truth : {40.0, 50.0, 80.0, 120.0}) {
     const SegwayModel plant(rider(truth));
     Simulator sim(plant, {});
-    Vector6 x0 = Vector6::Zero();
-    x0[kPhi1] = 0.05;
-    sim.reset(0.0, x0);
+    sim.reset(0.0, test::lean(0.05));
     RiderEstimator est(SegwayParams{}, RiderSpec{});
     for (int k = 0; k < 300; ++k) {
       const double u = 5.0 * std::sin(0.05 * k);
@@ -124,9 +117,7 @@ TEST(Rider, AtRestTheDataSaysNothingAndTheEstimateStays) {
   EXPECT_EQ(est.estimate(), 50.0);
   EXPECT_TRUE(std::isnan(est.fit()));
   EXPECT_FALSE(est.converged());
-  Vector6 bad = Vector6::Zero();
-  bad[kPhi1] = NAN;
-  est.update(upright, bad, 0.0, kPeriod);
+  est.update(upright, test::lean(NAN), 0.0, kPeriod);
   est.update(upright, upright, 0.0, -1.0);
   EXPECT_EQ(est.updates(), 2000u) << "a non-finite state or dt <= 0 is skipped";
 }
@@ -163,10 +154,7 @@ TEST(Rider, TheScheduleUsesMaxdoaForOneUnstableModeAndItsTwoModeFormForTwo) {
 TEST(Rider, TheEstimateAndTheScheduledLawAllocateNothing) {
   ScheduledLaw law(SegwayParams{}, ControllerSpec{}, RiderSpec{});
   RiderEstimator est(SegwayParams{}, RiderSpec{});
-  Vector6 a = Vector6::Zero(), b = Vector6::Zero();
-  a[kPhi1] = 0.03;
-  b[kPhi1] = 0.031;
-  b[kOmega1] = 0.5;
+  const Vector6 a = test::lean(0.03), b = test::lean(0.031, 0.5);
   test::AllocationCounter guard;
   double sum = 0;
   for (int k = 0; k < 1000; ++k) {
@@ -179,12 +167,8 @@ TEST(Rider, TheEstimateAndTheScheduledLawAllocateNothing) {
 }
 
 TEST(Rider, TheKalmanFilterAndItsLawAllocateNothing) {
-  ControllerSpec spec;
-  spec.rider.online = true;
-  spec.rider.estimator = "ekf";
-  RiderOnline online(SegwayParams{}, spec);
-  Vector6 x = Vector6::Zero();
-  x[kPhi1] = 0.03;
+  RiderOnline online(SegwayParams{}, {.rider = {.online = true, .estimator = "ekf"}});
+  Vector6 x = test::lean(0.03);
   online.voltage(x, 0.0, 0, 0.0);  // the first state starts the filter
   test::AllocationCounter guard;
   double sum = 0;
@@ -246,8 +230,7 @@ struct Supervised {
 };
 Supervised supervise(double truth, double phi1_deg, double seconds) {
   const SegwayParams nominal;
-  ControllerSpec spec;
-  spec.rider.online = true;
+  const ControllerSpec spec{.rider = {.online = true}};
   const config::SupervisorConfig sup;
   const RecoveryTest test{.horizon = sup.recovery_horizon_ms * 1e-3};
   RiderOnline online(nominal, spec);
@@ -257,9 +240,7 @@ Supervised supervise(double truth, double phi1_deg, double seconds) {
   const RecoveryEnvelope configured_envelope(model, configured, test, sup.model_uncertainty);
   const SegwayModel plant(rider(truth));  // the simulator keeps a reference
   Simulator sim(plant, {});
-  Vector6 x0 = Vector6::Zero();
-  x0[kPhi1] = phi1_deg * kRadPerDeg;
-  sim.reset(0.0, x0);
+  sim.reset(0.0, test::lean(phi1_deg * kRadPerDeg));
   Supervised r;
   double applied = 0;
   for (long k = 0; k < std::lround(seconds / kPeriod); ++k) {
@@ -336,11 +317,7 @@ TEST(TwoModeLaw, MovesOnlyTheTwoUnstableEigenvaluesAndTheWheelsZero) {
       if (l.real() < -1e-9) want.push_back(l);  // the four stable ones stay
     want.insert(want.end(), {-spec.unstable_rate, -0.5 * spec.unstable_rate, -spec.wheel_rate});
     ASSERT_EQ(want.size(), 6u) << m2 << ": two unstable, one zero, three stable";
-    for (const auto& w : want) {
-      double nearest = INFINITY;
-      for (const auto& c : closed) nearest = std::min(nearest, std::abs(c - w));
-      EXPECT_LT(nearest, 1e-6 * (1 + std::abs(w))) << m2 << ": " << w;
-    }
+    for (const auto& w : want) EXPECT_LT(test::nearest(closed, w), 1e-6 * (1 + std::abs(w))) << m2 << ": " << w;
   }
   EXPECT_THROW(TwoModeLaw(linearize(SegwayModel(SegwayParams{})), 24.0, MaxDoaSpec{}, true), std::domain_error)
       << "the paper's plant has one unstable mode";
@@ -400,19 +377,11 @@ struct SensedRun {
 /// and 2.5 mrad/s, the host's rate trackers; configured for 50 kg, the plant's rider `truth`,
 /// from phi1 = 5 deg. The law and the estimator see what the bridge measures.
 SensedRun sensed_rider_run(double truth, const std::string& estimator, double seconds = 8.0, double phi1_deg = 5.0) {
-  ControllerSpec spec;
-  spec.rider.online = true;
-  spec.rider.estimator = estimator;
-  RiderOnline online(SegwayParams{}, spec);
+  RiderOnline online(SegwayParams{}, {.rider = {.online = true, .estimator = estimator}});
   const SegwayModel plant(rider(truth));
   Simulator sim(plant, {});
-  Vector6 x0 = Vector6::Zero();
-  x0[kPhi1] = phi1_deg * kRadPerDeg;
-  sim.reset(0.0, x0);
-  hw::BoardImperfections imp;
-  imp.imu_angle_noise_rad = 5e-4;
-  imp.imu_rate_noise_rad_s = 2.5e-3;
-  hw::BoardModel board(imp, 3);
+  sim.reset(0.0, test::lean(phi1_deg * kRadPerDeg));
+  hw::BoardModel board({.imu_angle_noise_rad = 5e-4, .imu_rate_noise_rad_s = 2.5e-3}, 3);
   hw::SensorBridge bridge(board.info(1000), hw::BridgeConfig{});
   SensedRun r;
   double u = 0;
@@ -463,9 +432,7 @@ TEST(Rider, TheKalmanFilterFollowsTheRiderThroughTheBoardsSensors) {
 // domain as well.) Slow: with the studies (unit-pure-slow).
 TEST(RiderStudy, At60KgMaxdoasBasinHoldsNineteenTwentiethsOfTheDomainWithinTheStudysHorizon) {
   const SegwayModel model{rider(60.0)};
-  ControllerSpec spec;  // the shipped design: maxdoa, saturated
-  spec.law = "maxdoa";
-  spec.saturate = true;
+  const ControllerSpec spec{.law = "maxdoa", .saturate = true};  // the shipped design
   const auto grid_of = [](const ControllabilityRegion& region) {
     BasinGrid g = BasinGrid::around(region, 25, 25);
     g.horizon = 40.0;

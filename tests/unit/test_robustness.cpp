@@ -12,12 +12,7 @@
 using namespace segway;
 
 namespace {
-ControllerSpec shipped() {
-  ControllerSpec s;  // the defaults are the shipped config's law: maxdoa, saturated
-  s.law = "maxdoa";
-  s.saturate = true;
-  return s;
-}
+ControllerSpec shipped() { return {.law = "maxdoa", .saturate = true}; }  // the shipped config's law (the defaults)
 
 /// Under a sanitizer the box is three parameters (8 corners), in release all seven (128):
 /// the same checks, a sixteenth of the simulated time.

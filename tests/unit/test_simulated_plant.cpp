@@ -14,18 +14,15 @@ using namespace segway::plant;
 namespace {
 constexpr std::int64_t kPeriod = 1000000;
 
+const SegwayModel model(SegwayParams{});  // every case's plant
+
 BackendSetup setup(bool lockstep) {
-  BackendSetup s;
-  s.x0 << 0.0, 0.05, 0.04, 0.0, 0.0, 0.0;
-  s.period_ns = kPeriod;
-  s.u0 = 24.0;
-  s.lockstep = lockstep;
-  return s;
+  return {.x0 = (Vector6() << 0.0, 0.05, 0.04, 0.0, 0.0, 0.0).finished(), .period_ns = kPeriod, .u0 = 24.0,
+          .lockstep = lockstep};
 }
 }  // namespace
 
 TEST(SimulatedPlant, LockstepReadIsOneOfflinePeriodWithTheVoltageWritten) {
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {});
   ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
   ASSERT_EQ(p.activate(), BackendError::kNone);
@@ -46,7 +43,6 @@ TEST(SimulatedPlant, LockstepReadIsOneOfflinePeriodWithTheVoltageWritten) {
 }
 
 TEST(SimulatedPlant, RealTimeHoldsEachVoltageFromTheInstantItIsWritten) {
-  const SegwayModel model(SegwayParams{});
   // The premise is a write some way into the second period and a read at its end. A thread
   // that the machine holds off past a tick (a sanitizer build beside other tests) reads a
   // later tick: then the attempt says nothing, and a fresh one is made (at most 10).
@@ -87,7 +83,6 @@ TEST(SimulatedPlant, RealTimeHoldsEachVoltageFromTheInstantItIsWritten) {
 }
 
 TEST(SimulatedPlant, TheLoopPathDoesNotAllocate) {
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {});
   ASSERT_EQ(p.configure(setup(false)), BackendError::kNone);
   ASSERT_EQ(p.activate(), BackendError::kNone);
@@ -105,7 +100,6 @@ TEST(SimulatedPlant, TheLoopPathDoesNotAllocate) {
 }
 
 TEST(SimulatedPlant, ActivateBeforeConfigureIsAConfigError) {
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {});
   EXPECT_EQ(p.activate(), BackendError::kConfig);
   EXPECT_NE(std::string(p.error_detail()).find("configure"), std::string::npos);
@@ -115,13 +109,10 @@ TEST(SimulatedPlant, ActivateBeforeConfigureIsAConfigError) {
 TEST(SimulatedPlant, ARiderStepSwitchesToTheHeavierModelAtItsInstantWithTheStateCarriedOver) {
   // Lockstep, 1 ms periods, the rider 50 -> 80 kg at t = 20.5 ms: inside period 21, so the
   // step splits that period. Offline: the same voltages, model A up to 20.5 ms, model B on.
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {}, parse_scenario("rider:t=0.0205,m2=80"));
   ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
   ASSERT_EQ(p.activate(), BackendError::kNone);
-  SegwayParams heavy;
-  heavy.m2 = 80.0;
-  const SegwayModel model_b(heavy);
+  const SegwayModel model_b({.m2 = 80.0});
   Simulator a(model, {}), b(model_b, {});
   a.reset(0.0, setup(true).x0);
   Measurement m;
@@ -155,7 +146,6 @@ TEST(SimulatedPlant, ARiderStepSwitchesToTheHeavierModelAtItsInstantWithTheState
 }
 
 TEST(SimulatedPlant, TheRiderStepOnTheLoopPathDoesNotAllocate) {
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {}, parse_scenario("rider:t=0.05,m2=80"));
   ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
   ASSERT_EQ(p.activate(), BackendError::kNone);
@@ -212,7 +202,6 @@ TEST(PlantScenario, BadScenariosAreRefusedNamingWhatIsWrong) {
 TEST(SimulatedPlant, AScheduledPushIsItsTorqueOnTheLinkOverItsIntervalAndNothingElse) {
   // Lockstep, 1 ms periods; a push of 40 N*m on the upper link from 10.5 ms for 5 ms: it splits
   // periods 10 and 15. Offline: the same voltages, the disturbance (0, 0, 40) over the interval.
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {}, parse_scenario("push:t=0.0105,torque=40,ms=5"));
   ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
   ASSERT_EQ(p.activate(), BackendError::kNone);
@@ -247,7 +236,6 @@ TEST(SimulatedPlant, AScheduledPushIsItsTorqueOnTheLinkOverItsIntervalAndNothing
 }
 
 TEST(SimulatedPlant, ASignalledPushStartsAtTheNextIntegrationAndAllocatesNothing) {
-  const SegwayModel model(SegwayParams{});
   SimulatedPlant p(model, {}, parse_scenario("push:torque=-30,ms=20,link=1"));
   SimulatedPlant quiet(model, {});
   for (SimulatedPlant* q : {&p, &quiet}) {
@@ -282,7 +270,6 @@ TEST(SimulatedPlant, ARiderStepOnAPeriodsBoundaryIsMadeWhereverRoundingPutsIt) {
   // t = 20 ms after 20 periods of 1 ms: the plant time lands a few ulps either side of the
   // step, and a split that close is no step CVODE can make (it failed the loop in CI: "CVODE
   // could not advance the model at t = 4.000000 s"). Every step time near a boundary works.
-  const SegwayModel model(SegwayParams{});
   for (const double t_step : {0.02, 0.02 + 1e-16, 0.02 - 1e-16, 0.02 + 5e-10, 0.02 - 5e-10, 0.0, 0.001}) {
     char text[64];
     std::snprintf(text, sizeof text, "rider:t=%.17g,m2=80", t_step);
