@@ -58,17 +58,24 @@ TEST(Config, NameplateMotor) {
             std::string::npos);
 }
 
+/// A YAML text or an override, and the key its refusal must name.
 struct Bad {
-  const char* yaml;
+  const char* text;
   const char* key;
 };
-void PrintTo(const Bad& b, std::ostream* os) { *os << b.yaml; }
+void PrintTo(const Bad& b, std::ostream* os) { *os << b.text; }
+std::string param_name(const ::testing::TestParamInfo<Bad>& info) {
+  std::string name = std::to_string(info.index) + "_" + info.param.key;
+  for (char& ch : name)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return name;
+}
 
 class ConfigRefuses : public ::testing::TestWithParam<Bad> {};
 
 TEST_P(ConfigRefuses, NamingTheKey) {
-  const std::string msg = refusal(GetParam().yaml);
-  ASSERT_FALSE(msg.empty()) << "accepted: " << GetParam().yaml;
+  const std::string msg = refusal(GetParam().text);
+  ASSERT_FALSE(msg.empty()) << "accepted: " << GetParam().text;
   EXPECT_NE(msg.find(GetParam().key), std::string::npos) << msg;
 }
 
@@ -105,12 +112,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Bad{"simulation: {initial_state: {phi3_deg: 1}}", "simulation.initial_state.phi3_deg"},
                       Bad{"supervisor: {margin_degraded: 2}", "supervisor.margin_degraded"},
                       Bad{"dds: {domain: 300}", "dds.domain"}),
-    [](const ::testing::TestParamInfo<Bad>& info) {
-      std::string name = std::to_string(info.index) + "_" + info.param.key;
-      for (char& ch : name)
-        if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-      return name;
-    });
+    param_name);
 
 TEST(Config, ControllerSpecIsRead) {
   const auto c = parse_config(
@@ -156,18 +158,12 @@ TEST(Config, RefusalNamesTheKeyAndTheRule) {
   EXPECT_EQ(refusal("", {"loop.command_timeout_us=500"}), "loop.command_timeout_us: must be >= period_us (got 500)");
 }
 
-struct BadOverride {
-  const char* set;
-  const char* key;
-};
-void PrintTo(const BadOverride& b, std::ostream* os) { *os << b.set; }
-
-class ConfigRefusesOverride : public ::testing::TestWithParam<BadOverride> {};
+class ConfigRefusesOverride : public ::testing::TestWithParam<Bad> {};
 
 TEST_P(ConfigRefusesOverride, NamingExactlyTheKey) {
   try {
-    parse_config("", {GetParam().set});
-    FAIL() << "accepted: " << GetParam().set;
+    parse_config("", {GetParam().text});
+    FAIL() << "accepted: " << GetParam().text;
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.key(), GetParam().key) << e.what();
     EXPECT_EQ(std::string(e.what()).rfind(std::string(GetParam().key) + ": ", 0), 0u) << e.what();
@@ -176,39 +172,33 @@ TEST_P(ConfigRefusesOverride, NamingExactlyTheKey) {
 
 INSTANTIATE_TEST_SUITE_P(
     NewControllerKeys, ConfigRefusesOverride,
-    ::testing::Values(BadOverride{"controller.law=foo", "controller.law"},
-                      BadOverride{"controller.saturate=3", "controller.saturate"},
-                      BadOverride{"controller.pole_placement.lambda0=-3", "controller.pole_placement.lambda0"},
-                      BadOverride{"controller.pole_placement.poles=[-1,-2,-3,-4,-5,[1,1]]",
-                                  "controller.pole_placement.poles[5]"},
-                      BadOverride{"controller.pole_placement.poles=[-1,-2,-3]", "controller.pole_placement.poles"},
-                      BadOverride{"controller.lqr.q=[1,2,3]", "controller.lqr.q"},
-                      BadOverride{"controller.lqr.q=7", "controller.lqr.q"},
-                      BadOverride{"controller.lqr.q=[1,2,3,4,5,-6]", "controller.lqr.q[5]"},
-                      BadOverride{"controller.lqr.q=[1,2,x,4,5,6]", "controller.lqr.q[2]"},
-                      BadOverride{"controller.lqr.r=0", "controller.lqr.r"},
-                      BadOverride{"controller.maxdoa.unstable_rate=0", "controller.maxdoa.unstable_rate"},
-                      BadOverride{"controller.maxdoa.wheel_rate=-0.6", "controller.maxdoa.wheel_rate"},
-                      BadOverride{"controller.maxdoa.wheel_authority=1.5", "controller.maxdoa.wheel_authority"},
-                      BadOverride{"controller.maxdoa.wheel_authority=0", "controller.maxdoa.wheel_authority"},
-                      BadOverride{"controller.maxdoa.wheel_authority=1", "controller.maxdoa.wheel_authority"},
-                      BadOverride{"controller.maxdoa.catch_rate=0", "controller.maxdoa.catch_rate"},
-                      BadOverride{"controller.lqr.s=1", "controller.lqr.s"},
+    ::testing::Values(Bad{"controller.law=foo", "controller.law"},
+                      Bad{"controller.saturate=3", "controller.saturate"},
+                      Bad{"controller.pole_placement.lambda0=-3", "controller.pole_placement.lambda0"},
+                      Bad{"controller.pole_placement.poles=[-1,-2,-3,-4,-5,[1,1]]", "controller.pole_placement.poles[5]"},
+                      Bad{"controller.pole_placement.poles=[-1,-2,-3]", "controller.pole_placement.poles"},
+                      Bad{"controller.lqr.q=[1,2,3]", "controller.lqr.q"},
+                      Bad{"controller.lqr.q=7", "controller.lqr.q"},
+                      Bad{"controller.lqr.q=[1,2,3,4,5,-6]", "controller.lqr.q[5]"},
+                      Bad{"controller.lqr.q=[1,2,x,4,5,6]", "controller.lqr.q[2]"},
+                      Bad{"controller.lqr.r=0", "controller.lqr.r"},
+                      Bad{"controller.maxdoa.unstable_rate=0", "controller.maxdoa.unstable_rate"},
+                      Bad{"controller.maxdoa.wheel_rate=-0.6", "controller.maxdoa.wheel_rate"},
+                      Bad{"controller.maxdoa.wheel_authority=1.5", "controller.maxdoa.wheel_authority"},
+                      Bad{"controller.maxdoa.wheel_authority=0", "controller.maxdoa.wheel_authority"},
+                      Bad{"controller.maxdoa.wheel_authority=1", "controller.maxdoa.wheel_authority"},
+                      Bad{"controller.maxdoa.catch_rate=0", "controller.maxdoa.catch_rate"},
+                      Bad{"controller.lqr.s=1", "controller.lqr.s"},
                       // Cross-key rules name the key they constrain.
-                      BadOverride{"plant.motor.nameplate.rated_torque=50", "plant.motor.nameplate.rated_torque"},
-                      BadOverride{"plant.motor.nameplate.stall_torque=0", "plant.motor.nameplate.stall_torque"},
-                      BadOverride{"plant.motor.nameplate.rated_torque=-1", "plant.motor.nameplate.rated_torque"},
-                      BadOverride{"plant.motor.nameplate.nominal_voltage=0", "plant.motor.nameplate.nominal_voltage"},
-                      BadOverride{"loop.command_timeout_us=999", "loop.command_timeout_us"},
-                      BadOverride{"loop.period_us=5000", "loop.command_timeout_us"},
-                      BadOverride{"supervisor.margin_safe_stop=0.5", "supervisor.margin_degraded"},
-                      BadOverride{"simulation.initial_state.phi2_deg=-90", "simulation.initial_state.phi2_deg"}),
-    [](const ::testing::TestParamInfo<BadOverride>& info) {
-      std::string name = std::to_string(info.index) + "_" + info.param.key;
-      for (char& ch : name)
-        if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-      return name;
-    });
+                      Bad{"plant.motor.nameplate.rated_torque=50", "plant.motor.nameplate.rated_torque"},
+                      Bad{"plant.motor.nameplate.stall_torque=0", "plant.motor.nameplate.stall_torque"},
+                      Bad{"plant.motor.nameplate.rated_torque=-1", "plant.motor.nameplate.rated_torque"},
+                      Bad{"plant.motor.nameplate.nominal_voltage=0", "plant.motor.nameplate.nominal_voltage"},
+                      Bad{"loop.command_timeout_us=999", "loop.command_timeout_us"},
+                      Bad{"loop.period_us=5000", "loop.command_timeout_us"},
+                      Bad{"supervisor.margin_safe_stop=0.5", "supervisor.margin_degraded"},
+                      Bad{"simulation.initial_state.phi2_deg=-90", "simulation.initial_state.phi2_deg"}),
+    param_name);
 
 TEST(Config, DeadlineDefaultFollowsThePeriod) {
   const auto c = parse_config("", {"loop.period_us=5000", "loop.command_timeout_us=5000"});
