@@ -51,13 +51,9 @@ void expect_no_watched_allocations() {
 
 TEST(ControlPath, ControlStepWithTheDriveAnswersAsTheLawAtRestTracksASetpointAndAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
-  ControllerSpec spec;  // maxdoa, saturated
-  const auto saturated = make_control_law(m, spec);
-  spec.saturate = false;
-  const auto unsaturated = make_control_law(m, spec);
-  DriveSpec ds;
-  ds.setpoint_timeout_ms = 50;
-  controller::DriveInput drive(m.params(), ds, 1.2);
+  const auto saturated = make_control_law(m, {});  // maxdoa, saturated
+  const auto unsaturated = make_control_law(m, {.saturate = false});
+  controller::DriveInput drive(m.params(), {.setpoint_timeout_ms = 50}, 1.2);
   controller::ControlStep step(*unsaturated, 3, 0, nullptr, &drive, m.params().motor.u0, true);
   msg::PlantState s;
   s.plant_epoch(99);
@@ -360,11 +356,9 @@ void expect_law_thread_set_up(const std::string& dispatch, int domain) {
   unsigned probe = 0;
   std::thread([&] { probe = rt::apply_to_this_thread_noexcept(want); }).join();
   if (probe != 0) GTEST_SKIP() << "SCHED_FIFO or pinning to CPU 0 not permitted here";
-  controller::ControllerOptions options;
-  options.dispatch = controller::parse_dispatch(dispatch);
-  options.rt_priority = want.fifo_priority;
-  options.cpu = want.cpu;
-  options.lock_memory = false;  // not the whole test process
+  const controller::ControllerOptions options{.dispatch = controller::parse_dispatch(dispatch),
+                                             .rt_priority = want.fifo_priority, .cpu = want.cpu,
+                                             .lock_memory = false};  // not the whole test process
   ControllerAndTestPlant p(domain, options);
   ASSERT_TRUE(p.matched());
   EXPECT_EQ(p.publish_lockstep(50, 0, std::chrono::milliseconds(1)), 0) << "states unanswered within 250 ms";

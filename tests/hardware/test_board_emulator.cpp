@@ -15,16 +15,8 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
-BoardOptions with_version(int version) {
-  BoardOptions o;
-  o.protocol_version = version;
-  return o;
-}
-BoardOptions with_burst(std::uint32_t frames) {
-  BoardOptions o;
-  o.corrupt_burst = frames;
-  return o;
-}
+BoardOptions with_version(int version) { return {.protocol_version = version, .rider = std::nullopt}; }
+BoardOptions with_burst(std::uint32_t frames) { return {.corrupt_burst = frames, .rider = std::nullopt}; }
 
 /// A board and what it sent, decoded as the host's bridge decodes it.
 struct Bench {

@@ -14,21 +14,13 @@ namespace {
 constexpr double kTwoPi = 2 * std::numbers::pi;
 
 BoardInfo board(std::uint32_t wcpr = 8192, std::uint32_t jcpr = 16384) {
-  BoardInfo b;
-  b.wheel_counts_per_rev = wcpr;
-  b.joint_counts_per_rev = jcpr;
-  return b;
+  return {.wheel_counts_per_rev = wcpr, .joint_counts_per_rev = jcpr};
 }
 
 TEST(HwBridge, AnglesFromCountsAreExact) {
   SensorBridge br(board(8192, 16384));
-  SensorFrame f;
-  f.board_time_us = 1000;
-  f.imu_angle_urad = 123456;
-  f.imu_rate_urad_s = -654321;
-  f.wheel_counts = -40961;
-  f.joint_counts = 8191;
-  const Vector6 x = br.update(f);
+  const Vector6 x = br.update(
+      {.board_time_us = 1000, .wheel_counts = -40961, .joint_counts = 8191, .imu_angle_urad = 123456, .imu_rate_urad_s = -654321});
   EXPECT_DOUBLE_EQ(x[kPhi1], 0.123456);
   EXPECT_DOUBLE_EQ(x[kOmega1], -0.654321);
   EXPECT_DOUBLE_EQ(x[kPhi0], 0.123456 + kTwoPi * -40961 / 8192.0);
@@ -48,10 +40,9 @@ RampRun ramp(SensorBridge& br, double rate, std::uint32_t cpr, int frames, std::
   std::int32_t last = 0;
   for (int k = 0; k < frames; ++k) {
     const double t = k * 1e-3;
-    SensorFrame f;
-    f.board_time_us = t0_us + static_cast<std::uint32_t>(k) * 1000u;  // wraps when t0 is near 2^32
-    f.wheel_counts = static_cast<std::int32_t>(std::floor(rate * t / kTwoPi * cpr + 0.3));
-    f.joint_counts = f.wheel_counts;
+    const auto counts = static_cast<std::int32_t>(std::floor(rate * t / kTwoPi * cpr + 0.3));
+    const SensorFrame f{.board_time_us = t0_us + static_cast<std::uint32_t>(k) * 1000u,  // wraps when t0 is near 2^32
+                        .wheel_counts = counts, .joint_counts = counts};
     const Vector6 x = br.update(f);
     r.estimate.push_back(x[kOmega0]);
     r.raw.push_back(k == 0 ? 0.0 : (f.wheel_counts - last) * kTwoPi / cpr / 1e-3);
@@ -91,9 +82,7 @@ TEST(HwBridge, UnwrapsCountsAndTimeAcrossU32Wrap) {
 
   // Counts wrapping the i32 range: still a small step, no rate spike.
   SensorBridge b2(board(8192, 8192));
-  SensorFrame f;
-  f.board_time_us = 0;
-  f.wheel_counts = 2147483600;
+  SensorFrame f{.board_time_us = 0, .wheel_counts = 2147483600};
   b2.update(f);
   for (int k = 1; k <= 100; ++k) {
     f.board_time_us = static_cast<std::uint32_t>(k) * 1000u;
@@ -107,9 +96,7 @@ TEST(HwBridge, ResyncsOnAGapAndOnTimeGoingBack) {
   SensorBridge br(board(8192, 8192), BridgeConfig{.rate_bandwidth_hz = 50, .resync_gap_s = 0.05});
   ramp(br, 5.0, 8192, 200);  // t up to 0.199 s, rate estimate ≈ 5
   EXPECT_EQ(br.resyncs(), 1u);
-  SensorFrame f;
-  f.board_time_us = 199'000 + 60'000;  // 60 ms gap, and the counts jumped by a lot
-  f.wheel_counts = 100000;
+  SensorFrame f{.board_time_us = 199'000 + 60'000, .wheel_counts = 100000};  // 60 ms gap, and the counts jumped by a lot
   Vector6 x = br.update(f);
   EXPECT_EQ(br.resyncs(), 2u);
   EXPECT_EQ(x[kOmega0], 0.0);  // no kick from the jump

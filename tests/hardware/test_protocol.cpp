@@ -34,17 +34,9 @@ std::vector<std::uint8_t> wire(const Message& m, std::uint16_t seq) {
 }
 
 SensorFrame sample_sensor() {
-  SensorFrame s;
-  s.board_time_us = 0x12345678;
-  s.wheel_counts = -123456;
-  s.joint_counts = 0;  // zeros in the payload exercise COBS
-  s.imu_angle_urad = 221657;
-  s.imu_rate_urad_s = -1000000;
-  s.imu_time_us = 0x12345600;
-  s.supply_mv = 24000;
-  s.applied_mv = -12345;
-  s.status = kStatusMotorEnabled;
-  return s;
+  return {.board_time_us = 0x12345678, .wheel_counts = -123456, .joint_counts = 0,  // zeros in the payload exercise COBS
+          .imu_angle_urad = 221657, .imu_rate_urad_s = -1000000, .imu_time_us = 0x12345600, .supply_mv = 24000,
+          .applied_mv = -12345, .status = kStatusMotorEnabled};
 }
 
 TEST(HwCrc, CheckValueOf123456789) {

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "control/law_factory.h"
+#include "states.h"
 #include "studies/sensed_loop.h"
 
 namespace segway::hw {
@@ -14,16 +15,9 @@ struct Fixture {
   Simulator sim{model, SimulatorOptions{.rtol = 1e-7, .atol = 1e-9}};
 };
 
-Vector6 start(double phi1, double omega1) {
-  Vector6 x = Vector6::Zero();
-  x[kPhi1] = phi1;
-  x[kOmega1] = omega1;
-  return x;
-}
-
 TEST(HwSensedLoop, AFineBoardCatchesWhatTheIdealLoopCatches) {
   Fixture f;
-  const Vector6 x0 = start(0.1, 0.0);
+  const Vector6 x0 = test::lean(0.1, 0.0);
   double t_ideal = 0;
   ASSERT_EQ(simulate_to_success(f.sim, *f.law, f.success, x0, 20.0, 1.5707963267948966, &t_ideal),
             BasinResult::kSuccess);
@@ -36,13 +30,11 @@ TEST(HwSensedLoop, AFineBoardCatchesWhatTheIdealLoopCatches) {
 
 TEST(HwSensedLoop, CoarseEncodersAndANoisyImuLoseTheSameStart) {
   Fixture f;
-  const Vector6 x0 = start(0.1, 0.0);
+  const Vector6 x0 = test::lean(0.1, 0.0);
   BoardModel bad({.wheel_counts_per_rev = 8, .joint_counts_per_rev = 8, .imu_angle_noise_rad = 0.1,
                   .imu_rate_noise_rad_s = 2.0},
                  1);
-  SensedLoopOptions o;
-  o.horizon = 5.0;
-  const SensedLoopResult r = run_sensed_loop(f.sim, *f.law, f.success, bad, x0, o);
+  const SensedLoopResult r = run_sensed_loop(f.sim, *f.law, f.success, bad, x0, {.horizon = 5.0, .bridge = {}});
   EXPECT_NE(r.result, BasinResult::kSuccess);
 }
 
@@ -50,7 +42,7 @@ TEST(HwSensedLoop, IsDeterministicPerSeed) {
   Fixture f;
   const BoardImperfections imp{.imu_angle_noise_rad = 0.002, .imu_rate_noise_rad_s = 0.02, .pwm_steps = 256};
   BoardModel a(imp, 5), b(imp, 5);
-  const Vector6 x0 = start(0.08, 0.1);
+  const Vector6 x0 = test::lean(0.08, 0.1);
   const auto ra = run_sensed_loop(f.sim, *f.law, f.success, a, x0);
   const auto rb = run_sensed_loop(f.sim, *f.law, f.success, b, x0);
   EXPECT_EQ(ra.result, rb.result);

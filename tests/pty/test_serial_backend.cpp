@@ -99,11 +99,7 @@ struct FakeBoard {
 // The test's board is a normal-priority thread on a machine running other tests: a generous
 // frame timeout, except where the timeout itself is under test.
 config::SerialConfig serial_config(const std::string& device, int frame_timeout_periods = 50) {
-  config::SerialConfig c;
-  c.device = device;
-  c.handshake_timeout_ms = 500;
-  c.frame_timeout_periods = frame_timeout_periods;
-  return c;
+  return {.device = device, .handshake_timeout_ms = 500, .frame_timeout_periods = frame_timeout_periods};
 }
 
 /// Waits (up to 2 s) until pred() holds: the test's board thread may be slow to run.
@@ -113,12 +109,7 @@ bool eventually(Pred pred) {
   return pred();
 }
 
-BackendSetup setup() {
-  BackendSetup s;
-  s.period_ns = kPeriod;
-  s.u0 = 24.0;
-  return s;
-}
+BackendSetup setup() { return {.period_ns = kPeriod, .u0 = 24.0}; }
 }  // namespace
 
 TEST(SerialBackend, HandshakeThenTheBoardPacesReadsAndWritesAllocateNothing) {
@@ -166,9 +157,7 @@ TEST(SerialBackend, TheVoltageIsClampedToTheBoundInTheBoardsMillivolts) {
   FakeBoard board;
   board.start();
   SerialBackend b(serial_config(board.device));
-  BackendSetup s = setup();
-  s.u0 = 12.0;
-  ASSERT_EQ(b.configure(s), BackendError::kNone) << b.error_detail();
+  ASSERT_EQ(b.configure({.period_ns = kPeriod, .u0 = 12.0}), BackendError::kNone) << b.error_detail();
   ASSERT_EQ(b.activate(), BackendError::kNone);
   ASSERT_EQ(b.write(30.0), BackendError::kNone);
   EXPECT_TRUE(eventually([&] { return board.last_mv.load() == 12000; })) << board.last_mv.load();

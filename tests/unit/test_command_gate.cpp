@@ -32,12 +32,7 @@ struct Rig {
   }
 };
 
-GateConfig pair() {
-  GateConfig c;
-  c.controllers = {1, 2};
-  c.failback_states = 5;
-  return c;
-}
+GateConfig pair() { return {.controllers = {1, 2}, .failback_states = 5}; }
 }  // namespace
 
 TEST(CommandGate, EveryRuleInOrderAndEachCounted) {

@@ -12,23 +12,14 @@ constexpr std::int64_t kMs = 1000000;
 segway::config::SupervisorConfig cfg() { return {}; }  // 0.8 / 1.0 / 500 ms / 10 ms
 
 Observation healthy(std::int64_t now) {
-  Observation o;
-  o.now_ns = now;
-  o.any_state = o.any_command = true;
-  o.first_state_ns = 0;
-  o.last_state_ns = now - kMs / 2;
-  o.last_command_ns = now - kMs / 2;
-  o.margin = 0.3;
-  o.abs_phi_max = 0.1;
-  return o;
+  return {.now_ns = now, .any_state = true, .last_state_ns = now - kMs / 2, .margin = 0.3, .abs_phi_max = 0.1,
+          .any_command = true, .last_command_ns = now - kMs / 2, .first_state_ns = 0};
 }
 }  // namespace
 
 TEST(SafetyMonitor, WaitsThenRuns) {
   SafetyMonitor m(cfg(), kMs);
-  Observation o;
-  o.now_ns = 10 * kMs;
-  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.update({.now_ns = 10 * kMs}), Mode::kDegraded);
   EXPECT_EQ(m.reason(), "waiting for the plant");
   EXPECT_EQ(m.update(healthy(20 * kMs)), Mode::kRun);
 }
