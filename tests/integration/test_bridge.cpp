@@ -299,22 +299,13 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
     EXPECT_NE(log.find(file), std::string::npos) << log;
   };
   const std::string whole = read_file(run.loop.path("run.mcap"));
-  {
-    std::ofstream cut(run.loop.path("cut.mcap"), std::ios::binary);
-    cut << whole.substr(0, whole.size() / 2);
-  }
+  std::ofstream(run.loop.path("cut.mcap"), std::ios::binary) << whole.substr(0, whole.size() / 2);
   refused(run.loop.path("cut.mcap"), {}, "truncated");
-  {
-    std::string flipped = whole;
-    flipped[flipped.size() / 3] = static_cast<char>(flipped[flipped.size() / 3] ^ 0x5a);
-    std::ofstream f(run.loop.path("flipped.mcap"), std::ios::binary);
-    f << flipped;
-  }
+  std::string flipped = whole;
+  flipped[flipped.size() / 3] = static_cast<char>(flipped[flipped.size() / 3] ^ 0x5a);
+  std::ofstream(run.loop.path("flipped.mcap"), std::ios::binary) << flipped;
   refused(run.loop.path("flipped.mcap"), {}, "chunk");
-  {
-    std::ofstream f(run.loop.path("not.mcap"));
-    f << "t,phi0\n0,0\n";
-  }
+  std::ofstream(run.loop.path("not.mcap")) << "t,phi0\n0,0\n";
   refused(run.loop.path("not.mcap"), {}, "magic");
   refused(run.loop.path("run.mcap"), {"--epoch", "1234"}, "no plant run of epoch 0000000000001234");
 }

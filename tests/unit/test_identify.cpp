@@ -201,33 +201,18 @@ TEST(Identify, TheTelemetryReaderNamesMissingColumnsAndBadFields) {
   const auto dir = std::filesystem::temp_directory_path() / ("segway_identify_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto csv = (dir / "telemetry.csv").string();
-  {
-    std::ofstream f(csv);
-    f << "t,phi0,phi1,omega0,omega1,omega2,rtt_us,flags\n0,0,0,0,0,0,0,0\n";
-  }
+  std::ofstream(csv) << "t,phi0,phi1,omega0,omega1,omega2,rtt_us,flags\n0,0,0,0,0,0,0,0\n";
   std::string what = test::refusal([&] { identify::read_run(dir.string()); });
   EXPECT_NE(what.find("missing columns phi2, u"), std::string::npos) << what;
-  {
-    std::ofstream f(csv);
-    f << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,x1,0,0,120.5,0\n";
-  }
+  std::ofstream(csv) << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,x1,0,0,120.5,0\n";
   what = test::refusal([&] { identify::read_run(csv); });
   EXPECT_NE(what.find("telemetry.csv:3: column omega1 is not a number ('x1')"), std::string::npos) << what;
-  {
-    std::ofstream f(csv);
-    f << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,1,0,2,120.5,0\n";
-  }
+  std::ofstream(csv) << "t,phi0,phi1,phi2,omega0,omega1,omega2,u,rtt_us,flags\n0,0,0,0,0,0,0,0,nan,0\n0.001,0,0,0,0,1,0,2,120.5,0\n";
   auto run = identify::read_run(dir.string());
   EXPECT_FALSE(run.complete) << "no plant summary beside it: whether rows were lost is not known";
-  {
-    std::ofstream f((dir / "plant.json").string());
-    f << R"({"telemetry_rows_dropped": 0})";
-  }
+  std::ofstream(dir / "plant.json") << R"({"telemetry_rows_dropped": 0})";
   EXPECT_TRUE(identify::read_run(dir.string()).complete);
-  {
-    std::ofstream f((dir / "plant.json").string());
-    f << R"({"telemetry_rows_dropped": 3})";
-  }
+  std::ofstream(dir / "plant.json") << R"({"telemetry_rows_dropped": 3})";
   what = test::refusal([&] { identify::read_run(dir.string()); });
   EXPECT_NE(what.find("the plant's telemetry writer dropped 3 rows"), std::string::npos) << what;
   run = identify::read_telemetry(csv);
