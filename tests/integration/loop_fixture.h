@@ -2,11 +2,14 @@
 /// @file
 /// Starts the three real services on a private domain, as a user would, for one test.
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <thread>
 #include <string>
@@ -101,6 +104,13 @@ struct Loop {
     }
     return false;
   }
+  /// Stops the controller, the backup if one was started, and the supervisor: each exits 0.
+  void stop_peers() {
+    const std::pair<Process*, const char*> peers[] = {
+        {controller.get(), "controller"}, {backup.get(), "controller-backup"}, {supervisor.get(), "supervisor"}};
+    for (const auto& [p, who] : peers)
+      if (p) EXPECT_EQ(p->stop(), 0) << who << ": " << log(who);
+  }
   nlohmann::json summary(const std::string& who) const { return nlohmann::json::parse(read_file(path(who + ".json"))); }
   std::string log(const std::string& who) const { return read_file(path(who + ".log")); }
 
@@ -115,12 +125,19 @@ struct Loop {
     return -1;
   }
 
-  /// The first `event` on `topic` that `who` reported at or after t0 (monotonic ns), or null.
-  nlohmann::json first_event(const std::string& who, const std::string& event, const std::string& topic,
-                             std::int64_t t0) const {
+  /// The first `event` on `topic` ("": any) that `who` reported at or after t0 (monotonic ns), or null.
+  nlohmann::json first_event(const std::string& who, const std::string& event, const std::string& topic = "",
+                             std::int64_t t0 = std::numeric_limits<std::int64_t>::min()) const {
     for (const auto& e : events(who))
-      if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0) return e;
+      if (e["event"] == event && (topic.empty() || e.value("topic", "") == topic) && e["mono_ns"].get<std::int64_t>() >= t0)
+        return e;
     return nullptr;
+  }
+  /// The mono_ns of that event, or -1.
+  std::int64_t first_event_ns(const std::string& who, const std::string& event, const std::string& topic = "",
+                              std::int64_t t0 = std::numeric_limits<std::int64_t>::min()) const {
+    const nlohmann::json e = first_event(who, event, topic, t0);
+    return e.is_null() ? -1 : e["mono_ns"].get<std::int64_t>();
   }
 
   /// Events of one process, parsed.

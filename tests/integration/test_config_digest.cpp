@@ -54,9 +54,7 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
     probe.delete_reader(reader);
   }
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.backup->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
 
   const auto shared = segway::config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", kPair);
   const std::string digest = segway::config::digest_hex(segway::config::model_digest(shared));

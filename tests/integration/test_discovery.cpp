@@ -27,13 +27,6 @@ std::unique_ptr<Process> start_server(const Loop& loop, int port, const std::str
       loop.path(log));
 }
 
-/// mono_ns of a controller's first command, or -1.
-std::int64_t first_command_ns(const Loop& loop, const std::string& who) {
-  for (const auto& e : loop.events(who))
-    if (e["event"] == "first_command") return e["mono_ns"].get<std::int64_t>();
-  return -1;
-}
-
 }  // namespace
 
 TEST(DiscoveryServer, TheLoopRunsThroughAServerRestartAndAParticipantThatJoinedMeanwhileMatchesAfterIt) {
@@ -79,10 +72,10 @@ TEST(DiscoveryServer, TheLoopRunsThroughAServerRestartAndAParticipantThatJoinedM
   EXPECT_EQ(loop.supervisor->stop(), 0);
   EXPECT_EQ(server->stop(), 0) << read_file(loop.path("server-restarted.log"));
 
-  const std::int64_t up_first = first_command_ns(loop, "backup-joined");
+  const std::int64_t up_first = loop.first_event_ns("backup-joined", "first_command");
   ASSERT_GE(up_first, 0) << "a participant joining through the running server answered";
   const double join_ms = double(up_first - joined_up) * 1e-6;
-  const std::int64_t down_first = first_command_ns(loop, "backup-rejoined");
+  const std::int64_t down_first = loop.first_event_ns("backup-rejoined", "first_command");
   ASSERT_GE(down_first, 0) << "the participant that joined while the server was down never matched";
   EXPECT_GT(down_first, restarted) << "it matched only through the restarted server";
   const double rematch_ms = double(down_first - restarted) * 1e-6;

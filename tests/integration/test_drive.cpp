@@ -49,8 +49,7 @@ DriveRun run_drive(const std::string& name, int domain, const std::vector<std::s
   }
   const int rc = loop.plant->wait(120);
   if (kill_after_s <= 0) EXPECT_EQ(drive->wait(30), 0) << loop.log("drive");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   EXPECT_EQ(rc, 0) << loop.log("plant");
   DriveRun r;
   r.plant = loop.summary("plant");

@@ -17,6 +17,7 @@
 #include "fault_support.h"
 #include "garbage_flood.h"
 #include "loop_fixture.h"
+#include "model/segway_model.h"
 #include "segway.h"
 #include "segwayPubSubTypes.h"
 
@@ -26,10 +27,9 @@ using segway::test::Process;
 using segway::test::read_csv;
 using nlohmann::json;
 using namespace segway::test;
+using segway::kDegPerRad;
 
 namespace {
-
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 /// What the telemetry says around a fault at plant time t_fault.
 struct Around {
@@ -44,7 +44,7 @@ Around around(const Loop& loop, double t_fault, double t_switch = NAN) {
   Around a;
   const auto rows = read_csv(loop.path("telemetry.csv"));
   for (std::size_t k = 1; k < rows.size(); ++k) {
-    const double t = rows[k][0], phi1 = std::abs(rows[k][2]) * kRadToDeg, du = std::abs(rows[k][7] - rows[k - 1][7]);
+    const double t = rows[k][0], phi1 = std::abs(rows[k][2]) * kDegPerRad, du = std::abs(rows[k][7] - rows[k - 1][7]);
     if (t >= 1.0 && std::isnan(rows[k][8])) ++a.unanswered;
     if (t <= t_fault) a.tilt_before_deg = phi1;
     if (t > t_fault && t < t_fault + 2.0) a.max_tilt_after_deg = std::max(a.max_tilt_after_deg, phi1);
@@ -155,9 +155,7 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   const std::int64_t continued_at = monotonic_ns();
   loop.controller->signal(SIGCONT);
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.backup->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
 
   const auto s = loop.summary("plant");
   const auto all = switches(loop);
@@ -197,15 +195,6 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
           {{"failback_after_ms", back_after_ms}}});
 }
 
-namespace {
-/// The first_command event of a controller's events file: (mono_ns, since_start_ms).
-std::pair<std::int64_t, double> first_command(const Loop& loop, const std::string& who) {
-  for (const auto& e : loop.events(who))
-    if (e["event"] == "first_command") return {e["mono_ns"].get<std::int64_t>(), e["since_start_ms"].get<double>()};
-  return {-1, NAN};
-}
-}  // namespace
-
 TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
   Loop loop("restart_controller", domains::kRestartController, kPair);
   ASSERT_NO_FATAL_FAILURE(start_pair_and_run(loop, "6", 2500));
@@ -221,8 +210,9 @@ TEST(Restart, PrimaryOfThePairKilledAndRestartedAnswersWithin100ms) {
   EXPECT_EQ(loop.backup->stop(), 0);
   EXPECT_EQ(loop.supervisor->stop(), 0);
 
-  const auto [first_ns, since_start_ms] = first_command(loop, "controller-restarted");
+  const std::int64_t first_ns = loop.first_event_ns("controller-restarted", "first_command");
   ASSERT_GE(first_ns, 0) << loop.log("controller-restarted");
+  const double since_start_ms = loop.first_event("controller-restarted", "first_command")["since_start_ms"].get<double>();
   const double answering_ms = double(first_ns - restarted_at) * 1e-6;
   const auto s = loop.summary("plant");
   const auto sw = switches(loop);
@@ -256,8 +246,7 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
   std::filesystem::rename(loop.path("plant.jsonl"), loop.path("plant-first.jsonl"));
   loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
 
   const auto s = loop.summary("plant");
   const auto c = loop.summary("controller");
@@ -346,9 +335,7 @@ TEST(Restart, PeersKilledAgainAndAgainAtAnyInstantNeverTakeThePlantDown) {
         loop.path(who + ".log"));
   }
   ASSERT_EQ(loop.plant->wait(60), 0) << "the plant ended after " << kills << " kills: " << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.backup->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   EXPECT_GE(kills, 60) << "20 s of kills every 60-200 ms";
   const auto s = loop.summary("plant");
   expect_upright(s);
@@ -389,8 +376,7 @@ RunStats run_udp_loop(const std::string& name, int domain, bool with_flood, std:
   EXPECT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   stop.store(true);
   if (attacker.joinable()) attacker.join();
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   if (flood_sent) *flood_sent = sent;
   const auto s = loop.summary("plant");
   expect_upright(s);
@@ -455,8 +441,7 @@ TEST(Hostile, NonFiniteAndBackwardsStatesAreRefusedAndCounted) {
     for (int i = 0; i < 20; ++i) send(seq++, 0.01);                                      // good again
     sleep_ms(100);
   }
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const auto c = loop.summary("controller");
   const auto sup = loop.summary("supervisor");
   std::cout << "controller: " << c.dump() << "\nsupervisor refused: " << sup["states_refused"].dump() << "\n";
@@ -482,8 +467,7 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   Process twin(loop.args(SEGWAY_CONTROLLER_BIN, "controller-twin", {"--controller-id", "1"}), loop.path("controller-twin.log"));
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   EXPECT_EQ(twin.stop(), 0);
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const json sup = loop.summary("supervisor");
   // How long the twin wrote is timing (its start-up under a sanitizer takes a second or more):
   // the release build's bounds; in every build, that it was seen and DEGRADED.

@@ -29,8 +29,7 @@ TEST(Identify, AnExcitedRunOfTheLoopGivesThePlantWithinThreePercentAndItsConfig)
   for (const auto& a : identify_truth_args()) plant.push_back(a);
   loop.start_plant(plant);
   const int rc = loop.plant->wait(kTimed ? 90 : 600);
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const json p = loop.summary("plant"), c = loop.summary("controller"), s = loop.summary("supervisor");
   // The excitation ran, inside the region's margin, and the loop ended upright once it stopped.
   EXPECT_EQ(rc, 0) << p.dump(1);

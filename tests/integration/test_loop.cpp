@@ -128,8 +128,7 @@ TEST(RealTime, WithHousekeepingNormalOnlyTheLoopsThreadsAreRealTimeAndTheLoopHol
   std::this_thread::sleep_for(std::chrono::seconds(1));
   expect_real_time_only_where_it_belongs(loop, true);
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const auto s = loop.summary("plant");
   expect_upright(s);
   EXPECT_FALSE(s["safe_stop"].get<bool>());
@@ -144,8 +143,7 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   std::this_thread::sleep_for(std::chrono::seconds(1));
   if (!segway::test::rt_prefix().empty()) expect_real_time_only_where_it_belongs(loop);
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const auto s = loop.summary("plant");
   std::cout << "plant summary: " << s.dump() << "\n";
   expect_upright(s);
@@ -190,16 +188,9 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
   const std::int64_t continued_at = segway::test::monotonic_ns();
   loop.controller->signal(SIGCONT);
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
 
   const std::int64_t deadline_ns = 3000000, period_ns = 1000000;
-  auto first_after = [&](const std::string& who, const std::string& event, const std::string& topic, std::int64_t t0) {
-    for (const auto& e : loop.events(who))
-      if (e["event"] == event && e.value("topic", "") == topic && e["mono_ns"].get<std::int64_t>() >= t0)
-        return e["mono_ns"].get<std::int64_t>();
-    return std::int64_t{-1};
-  };
   for (const std::string who : {"plant", "supervisor"}) {
     const nlohmann::json miss = loop.first_event(who, "deadline_missed", "segway/command", stopped_at);
     ASSERT_FALSE(miss.is_null()) << who << " reported no missed command deadline";
@@ -219,7 +210,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
       std::printf("%s: the first miss event after SIGSTOP is number %u of an episode that began before it\n",
                   who.c_str(), miss.value("episode", 0U));
     }
-    EXPECT_GE(first_after(who, "resumed", "segway/command", continued_at), 0) << who << ": the events show the resumption";
+    EXPECT_GE(loop.first_event_ns(who, "resumed", "segway/command", continued_at), 0) << who << ": the events show the resumption";
   }
   // The supervisor went DEGRADED and came back to RUN; the plant never latched SAFE_STOP.
   // DEGRADED during the stall (it may already have been, for a deadline missed just before
@@ -249,8 +240,7 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
                               "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
   loop.start_loop("1.5");
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const auto sup = loop.summary("supervisor");
   EXPECT_EQ(sup["final_mode"], "SAFE_STOP");
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("controllability strip"), std::string::npos) << sup.dump();
@@ -290,8 +280,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   const std::int64_t reset_at = segway::test::monotonic_ns();
   loop.supervisor->signal(SIGUSR1);
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
 
   std::int64_t latched = -1, cleared = -1;
   for (const auto& e : loop.events("plant")) {

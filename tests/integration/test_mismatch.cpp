@@ -31,8 +31,7 @@ json run_mismatched(const std::string& name, int domain, const std::vector<std::
   extra.insert(extra.end(), plant_extra.begin(), plant_extra.end());
   loop.start_plant(extra);
   const int rc = loop.plant->wait(60);
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   json out = {{"plant", loop.summary("plant")}, {"supervisor", loop.summary("supervisor")},
               {"controller", loop.summary("controller")}};
   const auto rows = read_csv(loop.path("telemetry.csv"));

@@ -111,13 +111,6 @@ struct NetLoop {
     if (!why.empty()) GTEST_SKIP() << "network namespaces: " << why; \
   } while (0)
 
-/// The time of Loop::first_event, or -1.
-std::int64_t first_event_after(const Loop& loop, const std::string& who, const std::string& event,
-                               const std::string& topic, std::int64_t t0) {
-  const nlohmann::json e = loop.first_event(who, event, topic, t0);
-  return e.is_null() ? -1 : e["mono_ns"].get<std::int64_t>();
-}
-
 }  // namespace
 
 TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
@@ -127,8 +120,7 @@ TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
   Loop& loop = net.loop;
   net.start("8");
   ASSERT_EQ(loop.plant->wait(90), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0) << loop.log("controller");
-  EXPECT_EQ(loop.supervisor->stop(), 0) << loop.log("supervisor");
+  loop.stop_peers();
   const auto s = loop.summary("plant");
   std::cout << "plant summary (three namespaces): " << s.dump() << "\n";
   expect_upright(s);
@@ -179,8 +171,7 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   ASSERT_EQ(sh(port + "up"), 0);
   const std::int64_t up_at = monotonic_ns();
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   const double down_cmd_ms = double(down_at - down_cmd_at) * 1e-6, up_cmd_ms = double(up_at - up_cmd_at) * 1e-6;
 
   // Detected: the plant's and the supervisor's command deadline (the command topic carries no
@@ -207,10 +198,10 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
     EXPECT_LT(missed, up_at) << who << ": reported while the link was down";
     // The link comes up somewhere inside the `ip ... up` command (12 ms once): the commands
     // may resume, and be reported, before it returns.
-    EXPECT_GE(first_event_after(loop, who, "resumed", "segway/command", up_cmd_at), 0) << who << ": resumption reported";
+    EXPECT_GE(loop.first_event_ns(who, "resumed", "segway/command", up_cmd_at), 0) << who << ": resumption reported";
   }
   EXPECT_FALSE(loop.summary("plant")["safe_stop"].get<bool>()) << "a 200 ms outage is under command_loss_safe_stop_ms";
-  EXPECT_GE(first_event_after(loop, "controller", "deadline_missed", "segway/state", down_cmd_at), 0)
+  EXPECT_GE(loop.first_event_ns("controller", "deadline_missed", "segway/state", down_cmd_at), 0)
       << "the controller's host missed the states too";
 
   // 0 V while stale, stale flagged, and the loop resumes.
@@ -267,8 +258,7 @@ TEST(Netns, DiscoveryServerOnTheSupervisorsHostServesAllThree) {
   sleep_ms(300);
   net.start("4");
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant") << loop.log("server");
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   EXPECT_EQ(ds.stop(), 0);
   const auto s = loop.summary("plant");
   const int published = s["states_published"].get<int>();
@@ -306,8 +296,7 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
                     loop.path("outsider-controller.log"));
   net.start("8");
   ASSERT_EQ(loop.plant->wait(120), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0) << loop.log("controller");
-  EXPECT_EQ(loop.supervisor->stop(), 0) << loop.log("supervisor");
+  loop.stop_peers();
   EXPECT_EQ(spy.stop(), 0) << loop.log("outsider-supervisor");
   EXPECT_EQ(rogue_ctl.stop(), 0) << loop.log("outsider-controller");
 

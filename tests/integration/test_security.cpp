@@ -33,8 +33,7 @@ void secure(Loop& loop, const std::string& pki) {
 
 void stop_all(Loop& loop) {
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  EXPECT_EQ(loop.controller->stop(), 0) << loop.log("controller");
-  EXPECT_EQ(loop.supervisor->stop(), 0) << loop.log("supervisor");
+  loop.stop_peers();
 }
 
 /// The echoing attacker of issue 9: reads segway/state and answers every state with a

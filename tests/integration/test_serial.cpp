@@ -10,8 +10,10 @@
 #include "fault_support.h"
 #include "identify_support.h"
 #include "loop_fixture.h"
+#include "model/segway_model.h"
 
 using namespace segway::test;
+using segway::kDegPerRad;
 using nlohmann::json;
 
 // Under ThreadSanitizer these four cases (three DDS services and the emulator at 1 kHz) now and
@@ -26,7 +28,6 @@ using nlohmann::json;
 #endif
 
 namespace {
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 constexpr int kExitBackendFault = 3;
 
 struct SerialLoop : Loop {
@@ -88,8 +89,7 @@ void start_all(SerialLoop& loop, const std::string& duration, const std::vector<
 }
 
 void stop_rest(SerialLoop& loop) {
-  EXPECT_EQ(loop.controller->stop(), 0);
-  EXPECT_EQ(loop.supervisor->stop(), 0);
+  loop.stop_peers();
   EXPECT_EQ(loop.board->stop(), 0) << loop.log("board-sim");
 }
 }  // namespace
@@ -153,7 +153,7 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   const auto rows = read_csv(loop.path("telemetry.csv"));
   double max_step_deg = 0;
   for (std::size_t k = 1; k < rows.size(); ++k)
-    max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kRadToDeg);
+    max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kDegPerRad);
   EXPECT_LT(max_step_deg, 1.0);
   report({"corrupted sensor frames (1%, segway-board-sim --corrupt-rate 0.01)", s["stabilized"].get<bool>(), NAN, NAN, std::nullopt,
           {{"frames_corrupted", corrupted}, {"refused_by_bridge", refused}, {"max_step_deg", max_step_deg}}});
@@ -336,7 +336,7 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
   double max_after_deg = 0, last_t = 0;
   bool latched_to_the_end = true;
   for (const auto& r : rows) {
-    if (r[0] > t1 && r[0] < t1 + 2.3) max_after_deg = std::max(max_after_deg, std::abs(r[2]) * kRadToDeg);
+    if (r[0] > t1 && r[0] < t1 + 2.3) max_after_deg = std::max(max_after_deg, std::abs(r[2]) * kDegPerRad);
     if (r[0] > rows.back()[0] - 1.0) latched_to_the_end &= (static_cast<unsigned>(r[9]) & 1u) != 0;
     last_t = r[0];
   }
