@@ -94,15 +94,10 @@ TEST(Excitation, BadSpecsAreRefusedNamingWhat) {
   };
   refused(chirp(0), "the amplitude must be in (0, u0");
   refused(chirp(30), "the amplitude must be in (0, u0");
-  auto s = chirp();
-  s.f1 = 0.1;
-  refused(s, "0 < f0 < f1");
-  s = chirp();
-  s.margin = 1.5;
-  refused(s, "the margin must be in (0, 1]");
-  s = chirp();
-  s.duration_s = -1;
-  refused(s, "the duration must be >= 0");
+  constexpr auto kChirp = ExcitationSpec::Kind::kChirp;  // chirp() but for one field
+  refused({.kind = kChirp, .amplitude = 3, .f1 = 0.1}, "0 < f0 < f1");
+  refused({.kind = kChirp, .amplitude = 3, .margin = 1.5}, "the margin must be in (0, 1]");
+  refused({.kind = kChirp, .amplitude = 3, .duration_s = -1}, "the duration must be >= 0");
   EXPECT_THROW(parse_excitation_kind("sine"), std::invalid_argument);
   EXPECT_EQ(parse_excitation_kind("prbs"), ExcitationSpec::Kind::kPrbs);
 }
