@@ -28,6 +28,14 @@ using test::monotonic_ns;
 
 std::string out_path(const std::string& name) { return std::string(SEGWAY_TEST_OUT) + "/board_sim_" + name; }
 
+/// segway-board-sim's argv on the deployed config, then `args` and `extra`.
+std::vector<std::string> board_argv(const std::vector<std::string>& args, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> argv = {SEGWAY_BOARD_SIM_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  return argv;
+}
+
 /// The emulator, started with a --link we wait for.
 struct Board {
   std::string name, link, log, summary, events;
@@ -39,17 +47,7 @@ struct Board {
     summary = out_path(n + ".summary.json");
     events = out_path(n + ".events.jsonl");
     std::filesystem::remove(summary);
-    std::vector<std::string> argv = {SEGWAY_BOARD_SIM_BIN,
-                                     "--config",
-                                     std::string(SEGWAY_SOURCE_DIR) + "/deploy/config/segway.yaml",
-                                     "--link",
-                                     link,
-                                     "--summary",
-                                     summary,
-                                     "--events",
-                                     events};
-    argv.insert(argv.end(), extra.begin(), extra.end());
-    proc = std::make_unique<test::Process>(argv, log);
+    proc = std::make_unique<test::Process>(board_argv({"--link", link, "--summary", summary, "--events", events}, extra), log);
   }
   bool wait_ready(double timeout_s = 10) {
     const std::int64_t until = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
@@ -369,10 +367,7 @@ TEST(BoardSim, RefusesBadOptionsNamingThem) {
   int i = 0;
   for (const auto& [args, option] : cases) {
     const std::string log = out_path("bad" + std::to_string(i++) + ".log");
-    std::vector<std::string> argv = {SEGWAY_BOARD_SIM_BIN, "--config",
-                                     std::string(SEGWAY_SOURCE_DIR) + "/deploy/config/segway.yaml"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    test::Process p(argv, log);
+    test::Process p(board_argv(args), log);
     EXPECT_EQ(p.wait(10), 2) << option;
     EXPECT_NE(test::read_file(log).find(option), std::string::npos) << test::read_file(log);
   }
