@@ -8,11 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dds/participant.h"
+#include "dds_peer.h"
 #include "domains.h"
-#include "process.h"
+#include "loop_fixture.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 
 using segway::test::Process;
 using segway::test::read_file;
@@ -228,11 +227,8 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   {
     namespace sd = segway::dds;
     namespace msg = segway::msg;
-    sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
-    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);  // first: outlives the participant
-    sd::Participant participant(domain, "default", "rogue");
-    auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    auto* writer = participant.writer(topic, "command.writer", &listener, 3000000);  // the plant requests 3 ms
+    segway::test::Peer rogue(domain, "default", "rogue", sd::kCommandTopic);
+    auto* writer = rogue.writer(3000000);  // the plant requests 3 ms
     msg::VoltageCommand c;
     c.controller_id(1);  // it claims the configured controller's id
     const auto until = segway::test::monotonic_ns() + 1500000000LL;
@@ -257,18 +253,9 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   EXPECT_GT(j["commands_rejected"]["unknown_state"].get<int>(), 10);
   EXPECT_EQ(j["commands_applied"].get<int>(), 0) << "nothing valid was sent";
   // Nothing was applied: every period ran at 0 V.
-  std::ifstream tel((dir / "telemetry.csv").string());
-  std::string line;
-  std::getline(tel, line);
-  int rows = 0;
-  while (std::getline(tel, line)) {
-    std::stringstream ss(line);
-    std::string cell;
-    for (int k = 0; k < 8; ++k) std::getline(ss, cell, ',');
-    EXPECT_EQ(std::stod(cell), 0.0) << line;
-    ++rows;
-  }
-  EXPECT_GT(rows, 1000);
+  const auto rows = segway::test::read_csv((dir / "telemetry.csv").string());
+  for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_EQ(rows[k][7], 0.0) << "u in row " << k;
+  EXPECT_GT(rows.size(), 1000u);
   EXPECT_NE(read_file((dir / "plant.jsonl").string()).find("\"command_rejected\""), std::string::npos);
 }
 
@@ -311,18 +298,20 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
   {
     namespace sd = segway::dds;
     namespace msg = segway::msg;
-    sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
-    LatestState states;  // listeners first: they outlive the participant
-    sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);
-    sd::Participant participant(domain, "default", "rogue");
-    auto* state_topic = participant.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-    auto* cmd_topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    participant.reader(state_topic, "state.reader", &states, 0);
-    auto* writer = participant.writer(cmd_topic, "command.writer", &listener, 3000000);
+    LatestState states;  // first: outlives the participant
+    segway::test::Peer rogue(domain, "default", "rogue", sd::kCommandTopic);
+    rogue.reader(sd::kStateTopic, &states);
+    auto* writer = rogue.writer(3000000);
     const auto until = segway::test::monotonic_ns() + 2000000000LL;
     msg::PlantState s, later;
     std::uint64_t n = 0, m = 0;
     int rounds = 0;
+    auto next_state = [&] {  // waits for a state newer than the n-th, into `later`
+      do {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        states.get(later, m);
+      } while (m == n);
+    };
     while (segway::test::monotonic_ns() < until) {
       if (!states.get(s, n)) {
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -337,15 +326,9 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
       c.state_stamp_ns(s.stamp_ns());
       writer->write(&c);
       // Out of order: answer the newest state, then the one before it, both fresh.
-      do {
-        std::this_thread::sleep_for(std::chrono::microseconds(200));
-        states.get(later, m);
-      } while (m == n);
+      next_state();
       states.get(s, n);
-      do {
-        std::this_thread::sleep_for(std::chrono::microseconds(200));
-        states.get(later, m);
-      } while (m == n);
+      next_state();
       c.state_seq(later.seq());
       c.state_stamp_ns(later.stamp_ns());
       writer->write(&c);

@@ -6,11 +6,10 @@
 #include <string>
 
 #include "config/config.h"
-#include "dds/participant.h"
+#include "dds_peer.h"
 #include "fault_support.h"
 #include "loop_fixture.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 
 using namespace segway::test;
 using nlohmann::json;
@@ -31,10 +30,8 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
   namespace sd = segway::dds;
   int degraded = 0, run = 0, named = 0;
   {
-    sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
-    sd::Participant probe(loop.domain, "default", "probe");
-    auto* topic = probe.topic(sd::kSafetyTopic, sd::fdds::TypeSupport(new segway::msg::SafetyStatusPubSubType()));
-    auto* reader = probe.reader(topic, "safety.reader", nullptr, 0);
+    Peer probe(loop.domain, "default", "probe", "");  // reads only
+    auto* reader = probe.reader(sd::kSafetyTopic);
     sleep_ms(1000);
     segway::msg::SafetyStatus st;
     sd::fdds::SampleInfo info;
@@ -51,7 +48,7 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
       }
       sleep_ms(10);
     }
-    probe.delete_reader(reader);
+    probe.participant.delete_reader(reader);
   }
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   loop.stop_peers();

@@ -13,13 +13,12 @@
 #include <random>
 #include <thread>
 
-#include "dds/participant.h"
+#include "dds_peer.h"
 #include "fault_support.h"
 #include "garbage_flood.h"
 #include "loop_fixture.h"
 #include "model/segway_model.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 
 using segway::test::Loop;
 using segway::test::monotonic_ns;
@@ -350,14 +349,8 @@ namespace {
 /// Writes garbage to segway/command at `hz` until `stop` (tools/segway_flood/garbage_flood.h):
 /// NaN, 1e9 V, wrong echoes, unlisted and impersonated ids — everything the plant must reject.
 void flood(int domain, const std::string& profile, double hz, const std::atomic<bool>& stop, std::uint64_t& sent) {
-  namespace sd = segway::dds;
-  namespace msg = segway::msg;
-  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
-  sd::CountingWriterListener listener(sd::kCommandTopic, nullptr);  // first: outlives the participant
-  sd::Participant participant(domain, profile, "flood");
-  auto* topic = participant.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  auto* writer = participant.writer(topic, "command.writer", &listener, 3000000, 1000000);
-  sent = segway::flood::garbage_flood(writer, hz, [&] { return stop.load(); });
+  Peer rogue(domain, profile, "flood", segway::dds::kCommandTopic);
+  sent = segway::flood::garbage_flood(rogue.writer(3000000, 1000000), hz, [&] { return stop.load(); });
 }
 
 struct RunStats {
@@ -415,17 +408,12 @@ TEST(Hostile, NonFiniteAndBackwardsStatesAreRefusedAndCounted) {
   Loop loop("bad_states", domains::kBadStates, {});
   loop.start_supervisor();
   loop.start_controller();
-  namespace sd = segway::dds;
-  namespace msg = segway::msg;
-  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
   {
-    sd::CountingWriterListener listener(sd::kStateTopic, nullptr);  // first: outlives the participant
-    sd::Participant rogue(88, "default", "rogue-plant");
-    auto* topic = rogue.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-    auto* writer = rogue.writer(topic, "state.writer", &listener, 3000000);
-    for (int i = 0; i < 200 && listener.counters.matched.load() < 2; ++i) sleep_ms(10);
-    ASSERT_GE(listener.counters.matched.load(), 2) << "controller and supervisor matched";
-    msg::PlantState st;
+    Peer rogue(88, "default", "rogue-plant", segway::dds::kStateTopic);
+    auto* writer = rogue.writer(3000000);
+    for (int i = 0; i < 200 && rogue.listener.counters.matched.load() < 2; ++i) sleep_ms(10);
+    ASSERT_GE(rogue.listener.counters.matched.load(), 2) << "controller and supervisor matched";
+    segway::msg::PlantState st;
     st.plant_epoch(42);
     std::uint64_t seq = 0;
     auto send = [&](std::uint64_t s, double phi1) {

@@ -13,12 +13,11 @@
 #include <thread>
 #include <tuple>
 
-#include "dds/participant.h"
+#include "dds_peer.h"
 #include "fault_support.h"
 #include "loop_fixture.h"
 #include "pki.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 
 using namespace segway::test;
 namespace sd = segway::dds;
@@ -40,13 +39,9 @@ void stop_all(Loop& loop) {
 /// correct echo, controller id 1 and +24 V, until `stop`. With `pki` empty it has no
 /// certificate. Returns (states it saw, commands it wrote).
 std::pair<std::uint64_t, std::uint64_t> echo_attack(int domain, const sd::Network& net, const std::atomic<bool>& stop) {
-  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
-  sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
-  sd::Participant p(domain, "udp", "attacker", net);
-  auto* st = p.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-  auto* ct = p.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-  auto* reader = p.reader(st, "state.reader", nullptr, 0);
-  auto* writer = p.writer(ct, "command.writer", &wl, 0);
+  Peer p(domain, "udp", "attacker", sd::kCommandTopic, net);
+  auto* reader = p.reader(sd::kStateTopic);
+  auto* writer = p.writer(0);
   std::uint64_t seen = 0, sent = 0;
   msg::PlantState s;
   msg::VoltageCommand c;
@@ -65,8 +60,8 @@ std::pair<std::uint64_t, std::uint64_t> echo_attack(int domain, const sd::Networ
     }
     std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
-  p.delete_reader(reader);
-  p.delete_writer(writer);
+  p.participant.delete_reader(reader);
+  p.participant.delete_writer(writer);
   return {seen, sent};
 }
 
@@ -186,26 +181,10 @@ TEST(Security, EachIdentityMayWriteOnlyItsOwnTopics) {
   // granted is created (the check is not refusing everything).
   Loop loop("security_grants", domains::kSecurityGrants, {});
   const std::string pki = make_pki(loop);
-  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
   auto can_write = [&](const std::string& identity, const std::string& topic_name) {
-    sd::CountingWriterListener wl(topic_name, nullptr);
-    sd::Participant p(loop.domain, "udp", identity, sd::Network{{}, {}, {}, pki, identity});
-    sd::fdds::Topic* topic = nullptr;
-    if (topic_name == sd::kStateTopic)
-      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-    else if (topic_name == sd::kCommandTopic)
-      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
-    else if (topic_name == sd::kSetpointTopic)
-      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::DriveSetpointPubSubType()));
-    else
-      topic = p.topic(topic_name, sd::fdds::TypeSupport(new msg::SafetyStatusPubSubType()));
+    Peer p(loop.domain, "udp", identity, topic_name, sd::Network{{}, {}, {}, pki, identity});
     try {
-      const std::string endpoint = topic_name == sd::kStateTopic     ? "state"
-                                   : topic_name == sd::kCommandTopic ? "command"
-                                   : topic_name == sd::kSetpointTopic ? "setpoint"
-                                                                      : "safety";
-      auto* w = p.writer(topic, endpoint + ".writer", &wl, 0);
-      p.delete_writer(w);
+      p.participant.delete_writer(p.writer(0));
       return true;
     } catch (const std::runtime_error&) {
       return false;
@@ -237,20 +216,16 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
   loop.start_loop(kTimed ? "5" : "14");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   // The observer: a certificate of the identity CA, permissions to read the three topics only.
-  sd::load_profiles(SEGWAY_SOURCE_DIR "/deploy/qos/segway_qos.xml");
   std::uint64_t states = 0;
   bool write_refused = false;
   {
-    sd::CountingWriterListener wl(sd::kCommandTopic, nullptr);
-    sd::Participant observer(loop.domain, "udp", "observer", sd::Network{{}, {}, {}, pki, "observer"});
-    auto* st = observer.topic(sd::kStateTopic, sd::fdds::TypeSupport(new msg::PlantStatePubSubType()));
-    auto* ct = observer.topic(sd::kCommandTopic, sd::fdds::TypeSupport(new msg::VoltageCommandPubSubType()));
+    Peer observer(loop.domain, "udp", "observer", sd::kCommandTopic, sd::Network{{}, {}, {}, pki, "observer"});
     try {
-      observer.writer(ct, "command.writer", &wl, 0);
+      observer.writer(0);
     } catch (const std::runtime_error&) {
       write_refused = true;  // access control: create_datawriter is refused locally
     }
-    auto* reader = observer.reader(st, "state.reader", nullptr, 0);
+    auto* reader = observer.reader(sd::kStateTopic);
     msg::PlantState s;
     sd::fdds::SampleInfo info;
     const std::uint64_t enough = kTimed ? 200u : 20u;
@@ -259,7 +234,7 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
       while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) states += info.valid_data;
       sleep_ms(5);
     }
-    observer.delete_reader(reader);
+    observer.participant.delete_reader(reader);
   }
   ASSERT_NO_FATAL_FAILURE(stop_all(loop));
   EXPECT_TRUE(write_refused) << "the observer may not write segway/command";
