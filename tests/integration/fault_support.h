@@ -16,14 +16,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "loop_fixture.h"
 #include "timed.h"
 
 namespace segway::test {
 using nlohmann::json;
 
 // Near upright (φ1 = 1°), so that the tilt a fault adds is not hidden in the Fig. 4 transient.
-inline const std::vector<std::string> kNearUpright = {"simulation.initial_state.phi1_deg=1", "simulation.initial_state.phi2_deg=0",
-                                               "simulation.initial_state.omega0=0"};
+inline const std::vector<std::string> kNearUpright = initial_lean(1);
 inline const std::vector<std::string> kPair = {"loop.controllers=[1, 2]", kNearUpright[0], kNearUpright[1], kNearUpright[2]};
 
 /// Under a sanitizer the secured round trip does not fit the 1 ms period. Under TSan it was

@@ -34,6 +34,12 @@ inline const std::vector<std::string>& rt_prefix() {
   return prefix;
 }
 
+/// --set overrides for the plant's initial state: φ1 = phi1_deg, φ2 = 0, ω0 = 0.
+inline std::vector<std::string> initial_lean(int phi1_deg) {
+  return {"simulation.initial_state.phi1_deg=" + std::to_string(phi1_deg), "simulation.initial_state.phi2_deg=0",
+          "simulation.initial_state.omega0=0"};
+}
+
 struct Loop {
   fs::path dir;
   int domain;
@@ -90,11 +96,13 @@ struct Loop {
     plant = std::make_unique<Process>(args(SEGWAY_PLANT_BIN, "plant", extra), path("plant.log"));
   }
   /// The three services as launch.sh starts them: supervisor, controller, then the plant,
-  /// which runs `duration` seconds of plant time once both have matched.
-  void start_loop(const std::string& duration) {
+  /// which runs `duration` seconds of plant time once both have matched (with `plant_extra`).
+  void start_loop(const std::string& duration, const std::vector<std::string>& plant_extra = {}) {
     start_supervisor();
     start_controller();
-    start_plant({"--duration", duration, "--wait-for-supervisor"});
+    std::vector<std::string> extra = {"--duration", duration, "--wait-for-supervisor"};
+    extra.insert(extra.end(), plant_extra.begin(), plant_extra.end());
+    start_plant(extra);
   }
   /// Waits (up to 10 s) until the plant reports that its loop runs.
   bool wait_for_loop_start() const {

@@ -20,8 +20,6 @@ using segway::kDegPerRad;
 namespace {
 
 constexpr double kR = 0.2;  // the paper's wheel radius [m]: x_O = −R·φ0, v = −R·ω0
-const std::vector<std::string> kUpright = {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
-                                           "simulation.initial_state.omega0=0"};
 
 struct DriveRun {
   json plant, controller, supervisor, drive;
@@ -34,10 +32,8 @@ struct DriveRun {
 /// kill_after_s > 0: the drive is killed (SIGKILL) that long after it started.
 DriveRun run_drive(const std::string& name, int domain, const std::vector<std::string>& drive_args, const std::string& seconds,
                    double kill_after_s = 0) {
-  Loop loop(name, domain, kUpright);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_plant({"--duration", seconds, "--wait-for-supervisor"});
+  Loop loop(name, domain, initial_lean(0));
+  loop.start_loop(seconds);
   EXPECT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   auto drive = std::make_unique<Process>(loop.args(SEGWAY_DRIVE_BIN, "drive", drive_args), loop.path("drive.log"));
   if (kill_after_s > 0) {

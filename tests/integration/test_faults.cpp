@@ -270,8 +270,7 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
   // Upright at rest (an equilibrium even at 0 V). First the loop runs on while the supervisor
   // is dead and back; then a command loss latches SAFE_STOP, the supervisor is killed and
   // restarted again, and the plant keeps the latch: a new supervisor epoch alone clears nothing.
-  Loop loop("restart_supervisor", domains::kRestartSupervisor, {"simulation.initial_state.phi1_deg=0", "simulation.initial_state.phi2_deg=0",
-                                       "simulation.initial_state.omega0=0"});
+  Loop loop("restart_supervisor", domains::kRestartSupervisor, initial_lean(0));
   loop.start_loop("7");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   sleep_ms(1000);

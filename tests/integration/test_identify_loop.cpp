@@ -17,9 +17,7 @@ using namespace segway::test;
 using nlohmann::json;
 
 TEST(Identify, AnExcitedRunOfTheLoopGivesThePlantWithinThreePercentAndItsConfig) {
-  Loop loop("identify_loop", domains::kIdentifyLoop,
-            {"simulation.initial_state.phi1_deg=3", "simulation.initial_state.phi2_deg=0",
-             "simulation.initial_state.omega0=0"});
+  Loop loop("identify_loop", domains::kIdentifyLoop, initial_lean(3));
   loop.start_supervisor();
   start_excited_controller(loop);
   // In real time in the release build; under a sanitizer the loop overruns too often for a
@@ -60,11 +58,7 @@ TEST(Identify, AnExcitedRunOfTheLoopGivesThePlantWithinThreePercentAndItsConfig)
   // The loop on the identified config: the config's law now designed for the machine it drives.
   Loop again("identify_loop_again", domains::kIdentifyLoop, {"simulation.initial_state.phi1_deg=5"});
   again.common[1] = written;
-  again.start_supervisor();
-  again.start_controller();
-  std::vector<std::string> plant2 = {"--duration", "10", "--wait-for-supervisor"};
-  for (const auto& a : identify_truth_args()) plant2.push_back(a);
-  again.start_plant(plant2);
+  again.start_loop("10", identify_truth_args());
   EXPECT_EQ(again.plant->wait(kTimed ? 60 : 300), 0) << again.log("plant");
   EXPECT_EQ(again.controller->stop(), 0);
   EXPECT_EQ(again.supervisor->stop(), 0);

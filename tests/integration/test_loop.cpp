@@ -21,6 +21,7 @@ using segway::test::read_csv;
 using segway::test::read_file;
 using segway::test::kTimed;
 using segway::test::expect_upright;
+using segway::test::initial_lean;
 
 namespace {
 
@@ -236,8 +237,7 @@ TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
 
 TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
-  Loop loop("safe_stop", domains::kSafeStop, {"simulation.initial_state.phi1_deg=40",
-                              "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
+  Loop loop("safe_stop", domains::kSafeStop, initial_lean(40));
   loop.start_loop("1.5");
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
   loop.stop_peers();
@@ -268,8 +268,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   // Exactly upright (an equilibrium even at 0 V, so nothing falls while latched); the
   // controller stalls for 800 ms (> command_loss_safe_stop_ms = 500): SAFE_STOP latches and
   // stays latched after the controller is back, until SIGUSR1.
-  Loop loop("safe_stop_reset", domains::kSafeStopReset, {"simulation.initial_state.phi1_deg=0",
-                                    "simulation.initial_state.phi2_deg=0", "simulation.initial_state.omega0=0"});
+  Loop loop("safe_stop_reset", domains::kSafeStopReset, initial_lean(0));
   loop.start_loop("6");
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));

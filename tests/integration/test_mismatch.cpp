@@ -21,15 +21,10 @@ int p_exit(const json& plant) { return plant["exit_code"].get<int>(); }
 /// 6 s (or `duration`) from φ1 = 5° (other states zero) with the plant's own parameters on top of the config.
 json run_mismatched(const std::string& name, int domain, const std::vector<std::string>& plant_extra,
                     const std::vector<std::string>& sets = {}, const std::string& duration = "6") {
-  std::vector<std::string> all = {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
-                                  "simulation.initial_state.omega0=0"};
+  std::vector<std::string> all = initial_lean(5);
   all.insert(all.end(), sets.begin(), sets.end());
   Loop loop(name, domain, all);
-  loop.start_supervisor();
-  loop.start_controller();
-  std::vector<std::string> extra = {"--duration", duration, "--wait-for-supervisor"};
-  extra.insert(extra.end(), plant_extra.begin(), plant_extra.end());
-  loop.start_plant(extra);
+  loop.start_loop(duration, plant_extra);
   const int rc = loop.plant->wait(60);
   loop.stop_peers();
   json out = {{"plant", loop.summary("plant")}, {"supervisor", loop.summary("supervisor")},

@@ -265,8 +265,7 @@ TEST(Serial, ANewBoardUnderTheLatchedSafeStopStaysOnItsStandUntilTheOperatorRese
 // see it and the loop falls, docs/controllers.md.)
 TEST(Serial, TheBoardsOwnPhysicsAndARiderSteppingOnAreHeld) {
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_rider_step", domains::kSerialRiderStep, {"simulation.initial_state.phi1_deg=5", "simulation.initial_state.phi2_deg=0",
-                                             "simulation.initial_state.omega0=0"});
+  SerialLoop loop("serial_rider_step", domains::kSerialRiderStep, initial_lean(5));
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "10", {"--plant-set", "plant.link1.mass=23", "--scenario", "rider:t=4,m2=55"}));
   const int rc = loop.plant->wait(60);
   stop_rest(loop);
@@ -427,9 +426,7 @@ TEST(Serial, AnExcitedRunThroughTheBoardsSensorsIdentifiesThePlantWithinTenPerce
   // its sensors imperfect (8192/16384 counts per revolution, IMU noise of 2 mrad and 10 mrad/s),
   // the controller exciting it; identify reads what the bridge measured (telemetry.csv).
   SKIP_UNDER_TSAN();
-  SerialLoop loop("serial_identify", domains::kSerialIdentify,
-                  {"simulation.initial_state.phi1_deg=3", "simulation.initial_state.phi2_deg=0",
-                   "simulation.initial_state.omega0=0"});
+  SerialLoop loop("serial_identify", domains::kSerialIdentify, initial_lean(3));
   std::vector<std::string> board = {"--imu-noise", "0.002", "--imu-rate-noise", "0.01"};
   for (const auto& a : identify_truth_args()) board.push_back(a);
   ASSERT_TRUE(loop.start_board(board)) << loop.log("board-sim");
