@@ -20,12 +20,17 @@ BackendSetup setup(bool lockstep) {
   return {.x0 = (Vector6() << 0.0, 0.05, 0.04, 0.0, 0.0, 0.0).finished(), .period_ns = kPeriod, .u0 = 24.0,
           .lockstep = lockstep};
 }
+
+/// configure(setup(lockstep)) and activate(), each without an error.
+void bring_up(SimulatedPlant& p, bool lockstep = true) {
+  ASSERT_EQ(p.configure(setup(lockstep)), BackendError::kNone);
+  ASSERT_EQ(p.activate(), BackendError::kNone);
+}
 }  // namespace
 
 TEST(SimulatedPlant, LockstepReadIsOneOfflinePeriodWithTheVoltageWritten) {
   SimulatedPlant p(model, {});
-  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
-  ASSERT_EQ(p.activate(), BackendError::kNone);
+  ASSERT_NO_FATAL_FAILURE(bring_up(p));
   Simulator offline(model, {});
   offline.reset(0.0, setup(true).x0);
   Measurement m;
@@ -48,8 +53,7 @@ TEST(SimulatedPlant, RealTimeHoldsEachVoltageFromTheInstantItIsWritten) {
   // later tick: then the attempt says nothing, and a fresh one is made (at most 10).
   for (int attempt = 0; attempt < 10; ++attempt) {
     SimulatedPlant p(model, {});
-    ASSERT_EQ(p.configure(setup(false)), BackendError::kNone);
-    ASSERT_EQ(p.activate(), BackendError::kNone);
+    ASSERT_NO_FATAL_FAILURE(bring_up(p, false));
     Measurement m;
     ASSERT_EQ(p.read(m), BackendError::kNone);
     ASSERT_EQ(p.read(m), BackendError::kNone);  // one period of 0 V
@@ -84,8 +88,7 @@ TEST(SimulatedPlant, RealTimeHoldsEachVoltageFromTheInstantItIsWritten) {
 
 TEST(SimulatedPlant, TheLoopPathDoesNotAllocate) {
   SimulatedPlant p(model, {});
-  ASSERT_EQ(p.configure(setup(false)), BackendError::kNone);
-  ASSERT_EQ(p.activate(), BackendError::kNone);
+  ASSERT_NO_FATAL_FAILURE(bring_up(p, false));
   Measurement m;
   ASSERT_EQ(p.read(m), BackendError::kNone);
   ASSERT_EQ(p.write(1.0), BackendError::kNone);  // the first integration after a reset
@@ -110,8 +113,7 @@ TEST(SimulatedPlant, ARiderStepSwitchesToTheHeavierModelAtItsInstantWithTheState
   // Lockstep, 1 ms periods, the rider 50 -> 80 kg at t = 20.5 ms: inside period 21, so the
   // step splits that period. Offline: the same voltages, model A up to 20.5 ms, model B on.
   SimulatedPlant p(model, {}, parse_scenario("rider:t=0.0205,m2=80"));
-  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
-  ASSERT_EQ(p.activate(), BackendError::kNone);
+  ASSERT_NO_FATAL_FAILURE(bring_up(p));
   const SegwayModel model_b({.m2 = 80.0});
   Simulator a(model, {}), b(model_b, {});
   a.reset(0.0, setup(true).x0);
@@ -147,8 +149,7 @@ TEST(SimulatedPlant, ARiderStepSwitchesToTheHeavierModelAtItsInstantWithTheState
 
 TEST(SimulatedPlant, TheRiderStepOnTheLoopPathDoesNotAllocate) {
   SimulatedPlant p(model, {}, parse_scenario("rider:t=0.05,m2=80"));
-  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
-  ASSERT_EQ(p.activate(), BackendError::kNone);
+  ASSERT_NO_FATAL_FAILURE(bring_up(p));
   Measurement m;
   ASSERT_EQ(p.read(m), BackendError::kNone);
   ASSERT_EQ(p.write(1.0), BackendError::kNone);
@@ -203,8 +204,7 @@ TEST(SimulatedPlant, AScheduledPushIsItsTorqueOnTheLinkOverItsIntervalAndNothing
   // Lockstep, 1 ms periods; a push of 40 N*m on the upper link from 10.5 ms for 5 ms: it splits
   // periods 10 and 15. Offline: the same voltages, the disturbance (0, 0, 40) over the interval.
   SimulatedPlant p(model, {}, parse_scenario("push:t=0.0105,torque=40,ms=5"));
-  ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
-  ASSERT_EQ(p.activate(), BackendError::kNone);
+  ASSERT_NO_FATAL_FAILURE(bring_up(p));
   Simulator offline(model, {}), unpushed(model, {});
   offline.reset(0.0, setup(true).x0);
   unpushed.reset(0.0, setup(true).x0);
@@ -238,10 +238,7 @@ TEST(SimulatedPlant, AScheduledPushIsItsTorqueOnTheLinkOverItsIntervalAndNothing
 TEST(SimulatedPlant, ASignalledPushStartsAtTheNextIntegrationAndAllocatesNothing) {
   SimulatedPlant p(model, {}, parse_scenario("push:torque=-30,ms=20,link=1"));
   SimulatedPlant quiet(model, {});
-  for (SimulatedPlant* q : {&p, &quiet}) {
-    ASSERT_EQ(q->configure(setup(true)), BackendError::kNone);
-    ASSERT_EQ(q->activate(), BackendError::kNone);
-  }
+  for (SimulatedPlant* q : {&p, &quiet}) ASSERT_NO_FATAL_FAILURE(bring_up(*q));
   Measurement m, mq;
   ASSERT_EQ(p.read(m), BackendError::kNone);
   ASSERT_EQ(quiet.read(mq), BackendError::kNone);
@@ -274,8 +271,7 @@ TEST(SimulatedPlant, ARiderStepOnAPeriodsBoundaryIsMadeWhereverRoundingPutsIt) {
     char text[64];
     std::snprintf(text, sizeof text, "rider:t=%.17g,m2=80", t_step);
     SimulatedPlant p(model, {}, parse_scenario(text));
-    ASSERT_EQ(p.configure(setup(true)), BackendError::kNone);
-    ASSERT_EQ(p.activate(), BackendError::kNone);
+    ASSERT_NO_FATAL_FAILURE(bring_up(p));
     Measurement m;
     ASSERT_EQ(p.read(m), BackendError::kNone);
     for (int k = 0; k < 40; ++k) {
