@@ -19,6 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 const std::vector<std::string> kServices = {SEGWAY_PLANT_BIN, SEGWAY_CONTROLLER_BIN, SEGWAY_SUPERVISOR_BIN};
+const char* const kConfig = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
 
 fs::path work_dir(const std::string& name) {
   const fs::path d = fs::path(SEGWAY_TEST_OUT) / name;
@@ -60,37 +61,32 @@ TEST(BadConfig, ImpossibleValueIsRefusedByEveryService) {
 
 TEST(BadConfig, ImpossibleOverrideIsRefusedByEveryService) {
   const auto dir = work_dir("bad_override");
-  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.motor.u0=0"},
-                 "plant.motor.u0");
+  expect_refused(dir, {"--config", kConfig, "--set", "plant.motor.u0=0"}, "plant.motor.u0");
 }
 
 TEST(BadConfig, OverrideIntoAScalarIsRefused) {
   const auto dir = work_dir("bad_override_path");
-  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.gravity.x=1"},
-                 "plant.gravity");
+  expect_refused(dir, {"--config", kConfig, "--set", "plant.gravity.x=1"}, "plant.gravity");
 }
 
 TEST(BadConfig, UnknownQosProfileOrFileIsRefused) {
   const auto dir = work_dir("bad_qos");
-  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--qos-profile", "nope"}, "nope");
-  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--qos-file", (dir / "none.xml").string()},
-                 "dds.qos_file");
+  expect_refused(dir, {"--config", kConfig, "--qos-profile", "nope"}, "nope");
+  expect_refused(dir, {"--config", kConfig, "--qos-file", (dir / "none.xml").string()}, "dds.qos_file");
 }
 
 TEST(BadConfig, BadHostAddressesAreRefused) {
   const auto dir = work_dir("bad_address");
-  const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
-  expect_refused(dir, {"--config", cfg, "--qos-profile", "udp", "--address", "10.77.0.300", "--peer", "10.77.0.1"},
+  expect_refused(dir, {"--config", kConfig, "--qos-profile", "udp", "--address", "10.77.0.300", "--peer", "10.77.0.1"},
                  "dds.address: must be an IPv4 address");
-  expect_refused(dir, {"--config", cfg, "--qos-profile", "udp", "--address", "10.77.0.1"}, "dds.peers: not empty");
-  expect_refused(dir, {"--config", cfg, "--qos-profile", "udp", "--peer", "plant.local"},
+  expect_refused(dir, {"--config", kConfig, "--qos-profile", "udp", "--address", "10.77.0.1"}, "dds.peers: not empty");
+  expect_refused(dir, {"--config", kConfig, "--qos-profile", "udp", "--peer", "plant.local"},
                  "dds.peers[0]: must be an IPv4 address");
 }
 
 TEST(BadConfig, UnwritableOutputIsRefused) {
   const auto dir = work_dir("bad_output");
-  expect_refused(dir, {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--events",
-                       (dir / "no" / "such" / "dir" / "e.jsonl").string()},
+  expect_refused(dir, {"--config", kConfig, "--events", (dir / "no" / "such" / "dir" / "e.jsonl").string()},
                  "--events");
 }
 
@@ -127,7 +123,7 @@ bool wait_for_log(const fs::path& log, const std::string& text) { return segway:
 TEST(NoData, APlantWithNoControllerSaysNoPeerAndClaimsNothing) {
   const auto dir = work_dir("no_peer_plant");
   const std::string summary = (dir / "plant.json").string();
-  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domains::kNoPlantPeer),
+  Process plant({SEGWAY_PLANT_BIN, "--config", kConfig, "--domain", std::to_string(domains::kNoPlantPeer),
                  "--duration", "5", "--match-timeout-ms", "800", "--summary", summary},
                 (dir / "plant.log").string());
   ASSERT_EQ(plant.wait(30), 1) << read_file((dir / "plant.log").string());
@@ -162,8 +158,7 @@ TEST(NoData, ARefusedConfigLeavesASummarySayingSoNotAnOldOne) {
   for (const auto& bin : kServices) {
     const std::string summary = (dir / (fs::path(bin).filename().string() + ".json")).string();
     std::ofstream(summary) << R"({"outcome": "stabilized", "stabilized": true})" << "\n";  // an earlier run's
-    Process p({bin, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--set", "plant.motor.u0=0", "--summary",
-               summary},
+    Process p({bin, "--config", kConfig, "--set", "plant.motor.u0=0", "--summary", summary},
               (dir / "refused.log").string());
     ASSERT_EQ(p.wait(20), 2) << bin;
     const auto j = nlohmann::json::parse(read_file(summary));
@@ -176,8 +171,8 @@ TEST(NoData, ARefusedConfigLeavesASummarySayingSoNotAnOldOne) {
 TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
   const auto dir = work_dir("stopped_plant");
   const std::string summary = (dir / "plant.json").string();
-  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domains::kNoPlantPeer),
-                 "--duration", "5", "--summary", summary},
+  Process plant({SEGWAY_PLANT_BIN, "--config", kConfig, "--domain", std::to_string(domains::kNoPlantPeer), "--duration", "5",
+                 "--summary", summary},
                 (dir / "plant.log").string());
   ASSERT_TRUE(wait_for_log(dir / "plant.log", "waiting for")) << read_file((dir / "plant.log").string());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -191,11 +186,10 @@ TEST(NoData, APlantStoppedBeforeItsLoopStartedSaysStopped) {
 
 TEST(NoData, AControllerAndASupervisorThatSawNoPlantSayNoPeer) {
   const auto dir = work_dir("no_peer_services");
-  const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
-  Process controller({SEGWAY_CONTROLLER_BIN, "--config", cfg, "--domain", std::to_string(domains::kNoDataPeers), "--summary",
+  Process controller({SEGWAY_CONTROLLER_BIN, "--config", kConfig, "--domain", std::to_string(domains::kNoDataPeers), "--summary",
                       (dir / "controller.json").string()},
                      (dir / "controller.log").string());
-  Process supervisor({SEGWAY_SUPERVISOR_BIN, "--config", cfg, "--domain", std::to_string(domains::kNoDataPeers), "--summary",
+  Process supervisor({SEGWAY_SUPERVISOR_BIN, "--config", kConfig, "--domain", std::to_string(domains::kNoDataPeers), "--summary",
                       (dir / "supervisor.json").string()},
                      (dir / "supervisor.log").string());
   ASSERT_TRUE(wait_for_log(dir / "controller.log", "running on domain")) << read_file((dir / "controller.log").string());
@@ -219,7 +213,7 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   const auto dir = work_dir("bad_commands");
   const int domain = domains::kBadCommands;
   const std::string summary = (dir / "plant.json").string();
-  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domain),
+  Process plant({SEGWAY_PLANT_BIN, "--config", kConfig, "--domain", std::to_string(domain),
                  "--no-wait", "--duration", "2", "--summary", summary, "--events", (dir / "plant.jsonl").string(),
                  "--telemetry", (dir / "telemetry.csv").string()},
                 (dir / "plant.log").string());
@@ -292,8 +286,8 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
   const auto dir = work_dir("stale_commands");
   const int domain = domains::kStaleCommands;
   const std::string summary = (dir / "plant.json").string();
-  Process plant({SEGWAY_PLANT_BIN, "--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain",
-                 std::to_string(domain), "--no-wait", "--duration", "3", "--summary", summary},
+  Process plant({SEGWAY_PLANT_BIN, "--config", kConfig, "--domain", std::to_string(domain), "--no-wait", "--duration", "3",
+                 "--summary", summary},
                 (dir / "plant.log").string());
   {
     namespace sd = segway::dds;
@@ -353,7 +347,6 @@ TEST(BadCommands, StaleAndOutOfOrderAnswersAreRejectedAndCounted) {
 // ---------------------------------------------------------------------------- segway-drive
 TEST(BadDrive, EveryRefusedSetpointArgumentIsNamedAndExitsTwo) {
   const auto dir = work_dir("bad_drive");
-  const std::string cfg = SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml";
   struct Case {
     std::vector<std::string> args;
     std::string named;
@@ -372,7 +365,7 @@ TEST(BadDrive, EveryRefusedSetpointArgumentIsNamedAndExitsTwo) {
     const std::string log = (dir / ("drive" + std::to_string(i++) + ".log")).string();
     const std::string summary = (dir / "drive.json").string();
     fs::remove(summary);
-    std::vector<std::string> argv{SEGWAY_DRIVE_BIN, "--config", cfg, "--domain", std::to_string(domains::kBadDrive), "--summary", summary};
+    std::vector<std::string> argv{SEGWAY_DRIVE_BIN, "--config", kConfig, "--domain", std::to_string(domains::kBadDrive), "--summary", summary};
     argv.insert(argv.end(), c.args.begin(), c.args.end());
     Process p(argv, log);
     EXPECT_EQ(p.wait(20), 2) << read_file(log);
