@@ -9,11 +9,15 @@
 
 namespace segway::plant {
 namespace {
+[[noreturn]] void refuse(const std::string& text, const std::string& why) {
+  throw std::invalid_argument("--scenario '" + text + "': " + why);
+}
+
 double number(const std::string& key, const std::string& value, const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(value.c_str(), &end);
   if (value.empty() || end == value.c_str() || *end != '\0' || !std::isfinite(v))
-    throw std::invalid_argument("--scenario '" + text + "': " + key + "=" + value + " is not a number");
+    refuse(text, key + "=" + value + " is not a number");
   return v;
 }
 
@@ -34,8 +38,7 @@ std::vector<std::pair<std::string, std::string>> items(const std::string& rest, 
   std::vector<std::pair<std::string, std::string>> out;
   for (const std::string& item : split(rest, ',')) {
     const auto eq = item.find('=');
-    if (eq == std::string::npos)
-      throw std::invalid_argument("--scenario '" + text + "': '" + item + "' is not key=value");
+    if (eq == std::string::npos) refuse(text, "'" + item + "' is not key=value");
     out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
   }
   return out;
@@ -52,12 +55,12 @@ RiderStep parse_rider(const std::string& rest, const std::string& text) {
       r.m2 = number(key, value, text);
       has_m2 = true;
     } else {
-      throw std::invalid_argument("--scenario '" + text + "': unknown key '" + key + "' for rider (t, m2)");
+      refuse(text, "unknown key '" + key + "' for rider (t, m2)");
     }
   }
-  if (!has_t || !has_m2) throw std::invalid_argument("--scenario '" + text + "': rider needs both t= and m2=");
-  if (r.t < 0) throw std::invalid_argument("--scenario '" + text + "': t must be >= 0 s");
-  if (r.m2 <= 0) throw std::invalid_argument("--scenario '" + text + "': m2 must be > 0 kg");
+  if (!has_t || !has_m2) refuse(text, "rider needs both t= and m2=");
+  if (r.t < 0) refuse(text, "t must be >= 0 s");
+  if (r.m2 <= 0) refuse(text, "m2 must be > 0 kg");
   return r;
 }
 
@@ -78,19 +81,16 @@ Push parse_push(const std::string& rest, const std::string& text, bool& schedule
       has_ms = true;
     } else if (key == "link") {
       const double l = number(key, value, text);
-      if (l != 1 && l != 2) throw std::invalid_argument("--scenario '" + text + "': link must be 1 or 2");
+      if (l != 1 && l != 2) refuse(text, "link must be 1 or 2");
       p.link = static_cast<int>(l);
     } else {
-      throw std::invalid_argument("--scenario '" + text + "': unknown key '" + key + "' for push (t, torque, ms, link)");
+      refuse(text, "unknown key '" + key + "' for push (t, torque, ms, link)");
     }
   }
-  if (!has_torque || !has_ms)
-    throw std::invalid_argument("--scenario '" + text + "': push needs torque= and ms=, e.g. push:t=3,torque=40,ms=100");
-  if (scheduled && p.t < 0) throw std::invalid_argument("--scenario '" + text + "': t must be >= 0 s");
-  if (!(p.duration > 0) || p.duration > 10)
-    throw std::invalid_argument("--scenario '" + text + "': ms must be in (0, 10000]");
-  if (std::abs(p.torque) > 1000)
-    throw std::invalid_argument("--scenario '" + text + "': |torque| must be <= 1000 N·m");
+  if (!has_torque || !has_ms) refuse(text, "push needs torque= and ms=, e.g. push:t=3,torque=40,ms=100");
+  if (scheduled && p.t < 0) refuse(text, "t must be >= 0 s");
+  if (!(p.duration > 0) || p.duration > 10) refuse(text, "ms must be in (0, 10000]");
+  if (std::abs(p.torque) > 1000) refuse(text, "|torque| must be <= 1000 N·m");
   return p;
 }
 }  // namespace
@@ -103,26 +103,23 @@ PlantScenario parse_scenario(const std::string& text) {
     const auto colon = one.find(':');
     const std::string kind = one.substr(0, colon);
     if (kind != "rider" && kind != "push")
-      throw std::invalid_argument("--scenario '" + text + "': unknown kind '" + kind +
-                                  "' (known: rider:t=T,m2=KG; push:[t=T,]torque=NM,ms=MS[,link=1|2])");
+      refuse(text, "unknown kind '" + kind + "' (known: rider:t=T,m2=KG; push:[t=T,]torque=NM,ms=MS[,link=1|2])");
     if (colon == std::string::npos)
-      throw std::invalid_argument("--scenario '" + text + "': " + kind +
-                                  (kind == "rider" ? " needs t= and m2=, e.g. rider:t=4,m2=80"
-                                                   : " needs torque= and ms=, e.g. push:t=3,torque=40,ms=100"));
+      refuse(text, kind + (kind == "rider" ? " needs t= and m2=, e.g. rider:t=4,m2=80"
+                                           : " needs torque= and ms=, e.g. push:t=3,torque=40,ms=100"));
     const std::string rest = one.substr(colon + 1);
     if (kind == "rider") {
-      if (s.rider) throw std::invalid_argument("--scenario '" + text + "': one rider step at most");
+      if (s.rider) refuse(text, "one rider step at most");
       s.rider = parse_rider(rest, text);
     } else {
       bool scheduled = false;
       const Push p = parse_push(rest, text, scheduled);
       if (!scheduled) {
-        if (s.signal_push) throw std::invalid_argument("--scenario '" + text + "': one signalled push (without t=) at most");
+        if (s.signal_push) refuse(text, "one signalled push (without t=) at most");
         s.signal_push = p;
       } else {
         if (s.pushes.size() == kMaxScheduledPushes)
-          throw std::invalid_argument("--scenario '" + text + "': at most " + std::to_string(kMaxScheduledPushes) +
-                                      " scheduled pushes");
+          refuse(text, "at most " + std::to_string(kMaxScheduledPushes) + " scheduled pushes");
         s.pushes.push_back(p);
       }
     }
