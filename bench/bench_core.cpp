@@ -42,23 +42,10 @@ static void BM_RhsEvaluation(benchmark::State& state) {
 }
 BENCHMARK(BM_RhsEvaluation);
 
-static void BM_ControllerStep(benchmark::State& state) {
+// One law's voltage for one state.
+static void law_step(benchmark::State& state, const ControllerSpec& spec) {
   const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
-  Vector6 x = fig4_initial_state();
-  for (auto _ : state) {
-    double u = law.voltage(x);
-    benchmark::DoNotOptimize(u);
-    x[kOmega2] += 1e-12;
-  }
-}
-BENCHMARK(BM_ControllerStep);
-
-// The shipped law (maxdoa) for one state: what the rider online's cost is compared with.
-static void BM_MaxdoaStep(benchmark::State& state) {
-  const SegwayModel m{SegwayParams{}};
-  const auto law = make_control_law(m, ControllerSpec{});
+  const auto law = make_control_law(m, spec);
   Vector6 x = fig4_initial_state();
   for (auto _ : state) {
     double u = law->voltage(x);
@@ -66,6 +53,10 @@ static void BM_MaxdoaStep(benchmark::State& state) {
     x[kOmega2] += 1e-12;
   }
 }
+static void BM_ControllerStep(benchmark::State& state) { law_step(state, pole_placement_spec(2.0, true)); }
+BENCHMARK(BM_ControllerStep);
+// The shipped law (maxdoa) for one state: what the rider online's cost is compared with.
+static void BM_MaxdoaStep(benchmark::State& state) { law_step(state, ControllerSpec{}); }
 BENCHMARK(BM_MaxdoaStep);
 
 // The rider's fit alone, one period (issue 16): the model's residual at m2 = 1 and 2.
