@@ -154,14 +154,10 @@ void run_plot(const std::string& kind, const std::string& csv, const std::string
   std::cerr << "wrote " << png << "\n";
 }
 
-std::string temp_csv_if_empty(const std::string& csv, const std::string& png) {
-  return csv.empty() ? png + ".csv" : csv;
-}
-
-/// The CSV destination: the file, or stdout when neither --csv nor --plot is given.
+/// The CSV destination: the file (--plot alone: PNG.csv beside it), or stdout when neither --csv nor --plot is given.
 class CsvOut {
  public:
-  CsvOut(const std::string& csv, const std::string& png) : path_(csv.empty() && png.empty() ? "" : temp_csv_if_empty(csv, png)) {
+  CsvOut(const std::string& csv, const std::string& png) : path_(!csv.empty() ? csv : png.empty() ? "" : png + ".csv") {
     if (!path_.empty()) {
       file_.open(path_);
       if (!file_) throw std::runtime_error("cannot write " + path_);
