@@ -117,11 +117,7 @@ RecordedRun load(const std::string& path, std::optional<std::uint64_t> epoch) {
       auto [slot, inserted] = run.commands.emplace(c.state_seq(), c);
       if (!inserted && preferred) slot->second = c;
     }
-  } catch (const mcap::FormatError& e) {
-    throw std::invalid_argument(e.what());
-  } catch (const std::invalid_argument&) {
-    throw;
-  } catch (const std::runtime_error& e) {
+  } catch (const std::runtime_error& e) {  // mcap::FormatError is one
     throw std::invalid_argument(e.what());
   }
   return run;
