@@ -315,39 +315,28 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
  private:
   void on_read(beast::error_code ec) {
     if (ec == http::error::end_of_stream || ec == net::error::operation_aborted || ec == beast::error::timeout) return close();
-    if (ec) {
-      bump(s_.counters.bad_requests);
-      return respond(http::status::bad_request, "bad request\n", false);
-    }
+    if (ec) return refuse(s_.counters.bad_requests, http::status::bad_request, "bad request\n", false);
     http::request<http::string_body> req = parser_->release();
     const std::string_view target(req.target().data(), req.target().size());
     if (websocket::is_upgrade(req)) {
-      if (target != "/") {
-        bump(s_.counters.http_refused);
-        return respond(http::status::not_found, "no WebSocket at this path: connect to /\n", false);
-      }
+      if (target != "/")
+        return refuse(s_.counters.http_refused, http::status::not_found, "no WebSocket at this path: connect to /\n",
+                      false);
       const auto offered = req[http::field::sec_websocket_protocol];
       std::string sub = observe::choose_subprotocol(std::string_view(offered.data(), offered.size()));
-      if (sub.empty()) {
-        bump(s_.counters.bad_requests);
-        return respond(http::status::bad_request,
-                       "offer the subprotocol foxglove.websocket.v1 or foxglove.sdk.v1\n", false);
-      }
-      if (s_.counters.clients_now.load(std::memory_order_relaxed) >= s_.options.max_clients) {
-        bump(s_.counters.clients_refused);
-        return respond(http::status::service_unavailable, "too many clients\n", false);
-      }
+      if (sub.empty())
+        return refuse(s_.counters.bad_requests, http::status::bad_request,
+                      "offer the subprotocol foxglove.websocket.v1 or foxglove.sdk.v1\n", false);
+      if (s_.counters.clients_now.load(std::memory_order_relaxed) >= s_.options.max_clients)
+        return refuse(s_.counters.clients_refused, http::status::service_unavailable, "too many clients\n", false);
       std::make_shared<WsSession>(s_, std::move(stream_), std::move(slot_), std::move(sub))->run(std::move(req));
       return;
     }
-    if (req.method() != http::verb::get && req.method() != http::verb::head) {
-      bump(s_.counters.http_refused);
-      return respond(http::status::method_not_allowed, "GET only\n", req.keep_alive());
-    }
-    if (target != "/" && target != "/index.html") {
-      bump(s_.counters.http_refused);
-      return respond(http::status::not_found, "not found: this server has one page, /\n", req.keep_alive());
-    }
+    if (req.method() != http::verb::get && req.method() != http::verb::head)
+      return refuse(s_.counters.http_refused, http::status::method_not_allowed, "GET only\n", req.keep_alive());
+    if (target != "/" && target != "/index.html")
+      return refuse(s_.counters.http_refused, http::status::not_found, "not found: this server has one page, /\n",
+                    req.keep_alive());
     bump(s_.counters.pages_served);
     auto res = std::make_shared<http::response<http::string_body>>(http::status::ok, req.version());
     res->set(http::field::server, s_.options.name);
@@ -363,7 +352,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     write(std::move(res));
   }
 
-  void respond(http::status status, const char* text, bool keep_alive) {
+  /// A request refused, counted under `counter`, with a plain-text answer.
+  void refuse(std::atomic<std::uint64_t>& counter, http::status status, const char* text, bool keep_alive) {
+    bump(counter);
     auto res = std::make_shared<http::response<http::string_body>>(status, 11);
     res->set(http::field::server, s_.options.name);
     res->set(http::field::content_type, "text/plain; charset=utf-8");
