@@ -1,142 +1,73 @@
 #include "hardware/protocol.h"
 
-#include <cstring>
+#include <tuple>
 #include <type_traits>
+#include <utility>
 
 namespace segway::hw {
 namespace {
 
-// Little-endian writers and readers over a byte cursor; bounds are checked by the callers
-// (every payload has a fixed length).
-struct Writer {
-  std::uint8_t* p;
-  void u8(std::uint8_t v) { *p++ = v; }
-  void u16(std::uint16_t v) {
-    *p++ = static_cast<std::uint8_t>(v & 0xFF);
-    *p++ = static_cast<std::uint8_t>(v >> 8);
-  }
-  void u32(std::uint32_t v) {
-    for (int i = 0; i < 4; ++i) *p++ = static_cast<std::uint8_t>((v >> (8 * i)) & 0xFF);
-  }
-  void i16(std::int16_t v) { u16(static_cast<std::uint16_t>(v)); }
-  void i32(std::int32_t v) { u32(static_cast<std::uint32_t>(v)); }
-};
-
-struct Reader {
-  const std::uint8_t* p;
-  std::uint8_t u8() { return *p++; }
-  std::uint16_t u16() {
-    const auto v = static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-    p += 2;
-    return v;
-  }
-  std::uint32_t u32() {
-    const std::uint32_t v = std::uint32_t(p[0]) | (std::uint32_t(p[1]) << 8) | (std::uint32_t(p[2]) << 16) |
-                            (std::uint32_t(p[3]) << 24);
-    p += 4;
-    return v;
-  }
-  std::int16_t i16() { return static_cast<std::int16_t>(u16()); }
-  std::int32_t i32() { return static_cast<std::int32_t>(u32()); }
-};
-
-void write_payload(Writer& w, const Hello& m) {
-  w.u16(m.protocol_version);
-  w.u32(m.period_us);
-  w.u16(m.watchdog_ms);
+// Little-endian put and get over a byte cursor; bounds are checked by the callers (every
+// payload has a fixed length).
+template <class T>
+void put(std::uint8_t*& p, T v) {
+  const auto u = static_cast<std::make_unsigned_t<T>>(v);
+  for (std::size_t i = 0; i < sizeof(T); ++i) *p++ = static_cast<std::uint8_t>(u >> (8 * i));
 }
-void write_payload(Writer& w, const HelloAck& m) {
-  w.u16(m.protocol_version);
-  w.u32(m.period_us);
-  w.u32(m.wheel_counts_per_rev);
-  w.u32(m.joint_counts_per_rev);
-  w.u16(m.max_voltage_mv);
-}
-void write_payload(Writer& w, const Command& m) {
-  w.i16(m.voltage_mv);
-  w.u8(m.flags);
-  w.u16(m.sensor_seq);
-}
-void write_payload(Writer& w, const SensorFrame& m) {
-  w.u32(m.board_time_us);
-  w.i32(m.wheel_counts);
-  w.i32(m.joint_counts);
-  w.i32(m.imu_angle_urad);
-  w.i32(m.imu_rate_urad_s);
-  w.u32(m.imu_time_us);
-  w.u16(m.supply_mv);
-  w.i16(m.applied_mv);
-  w.u8(m.status);
-}
-void write_payload(Writer& w, const Fault& m) {
-  w.u8(m.code);
-  w.u32(m.board_time_us);
-}
-void write_payload(Writer& w, const Heartbeat& m) { w.u32(m.host_time_us); }
-void write_payload(Writer& w, const HeartbeatAck& m) {
-  w.u32(m.host_time_us);
-  w.u32(m.board_time_us);
+template <class T>
+T get(const std::uint8_t*& p) {
+  using U = std::make_unsigned_t<T>;
+  U u = 0;
+  for (std::size_t i = 0; i < sizeof(T); ++i) u = static_cast<U>(u | (U(*p++) << (8 * i)));
+  return static_cast<T>(u);
 }
 
-void read_payload(Reader& r, Hello& m) {
-  m.protocol_version = r.u16();
-  m.period_us = r.u32();
-  m.watchdog_ms = r.u16();
+// Each message's fields in wire order.
+constexpr auto fields(const Hello&) { return std::tuple{&Hello::protocol_version, &Hello::period_us, &Hello::watchdog_ms}; }
+constexpr auto fields(const HelloAck&) {
+  return std::tuple{&HelloAck::protocol_version, &HelloAck::period_us, &HelloAck::wheel_counts_per_rev,
+                    &HelloAck::joint_counts_per_rev, &HelloAck::max_voltage_mv};
 }
-void read_payload(Reader& r, HelloAck& m) {
-  m.protocol_version = r.u16();
-  m.period_us = r.u32();
-  m.wheel_counts_per_rev = r.u32();
-  m.joint_counts_per_rev = r.u32();
-  m.max_voltage_mv = r.u16();
+constexpr auto fields(const Command&) { return std::tuple{&Command::voltage_mv, &Command::flags, &Command::sensor_seq}; }
+constexpr auto fields(const SensorFrame&) {
+  return std::tuple{&SensorFrame::board_time_us,  &SensorFrame::wheel_counts,    &SensorFrame::joint_counts,
+                    &SensorFrame::imu_angle_urad, &SensorFrame::imu_rate_urad_s, &SensorFrame::imu_time_us,
+                    &SensorFrame::supply_mv,      &SensorFrame::applied_mv,      &SensorFrame::status};
 }
-void read_payload(Reader& r, Command& m) {
-  m.voltage_mv = r.i16();
-  m.flags = r.u8();
-  m.sensor_seq = r.u16();
-}
-void read_payload(Reader& r, SensorFrame& m) {
-  m.board_time_us = r.u32();
-  m.wheel_counts = r.i32();
-  m.joint_counts = r.i32();
-  m.imu_angle_urad = r.i32();
-  m.imu_rate_urad_s = r.i32();
-  m.imu_time_us = r.u32();
-  m.supply_mv = r.u16();
-  m.applied_mv = r.i16();
-  m.status = r.u8();
-}
-void read_payload(Reader& r, Fault& m) {
-  m.code = r.u8();
-  m.board_time_us = r.u32();
-}
-void read_payload(Reader& r, Heartbeat& m) { m.host_time_us = r.u32(); }
-void read_payload(Reader& r, HeartbeatAck& m) {
-  m.host_time_us = r.u32();
-  m.board_time_us = r.u32();
-}
+constexpr auto fields(const Fault&) { return std::tuple{&Fault::code, &Fault::board_time_us}; }
+constexpr auto fields(const Heartbeat&) { return std::tuple{&Heartbeat::host_time_us}; }
+constexpr auto fields(const HeartbeatAck&) { return std::tuple{&HeartbeatAck::host_time_us, &HeartbeatAck::board_time_us}; }
 
+// The comma folds run left to right: the fields go in wire order.
 template <class M>
-Message parse_as(const std::uint8_t* payload) {
-  M m;
-  Reader r{payload};
-  read_payload(r, m);
-  return m;
+void write_payload(std::uint8_t*& p, const M& m) {
+  std::apply([&](auto... f) { (put(p, m.*f), ...); }, fields(m));
+}
+template <class M>
+void read_payload(const std::uint8_t* p, M& m) {
+  std::apply([&](auto... f) { ((m.*f = get<std::remove_cvref_t<decltype(m.*f)>>(p)), ...); }, fields(m));
+}
+template <class M>
+constexpr std::size_t wire_size() {
+  return std::apply([](auto... f) { return (sizeof(M{}.*f) + ...); }, fields(M{}));
+}
+
+// Calls f(M{}) for the alternative M of Message whose type byte is `type`; false when none is.
+template <class F>
+bool with_type(std::uint8_t type, F&& f) {
+  return [&]<std::size_t... I>(std::index_sequence<I...>) {
+    return ((static_cast<std::uint8_t>(std::variant_alternative_t<I, Message>::kType) == type &&
+             (f(std::variant_alternative_t<I, Message>{}), true)) ||
+            ...);
+  }(std::make_index_sequence<std::variant_size_v<Message>>{});
 }
 
 }  // namespace
 
 std::optional<std::size_t> payload_length(std::uint8_t type) {
-  switch (static_cast<MsgType>(type)) {
-    case MsgType::kHello: return Hello::kPayload;
-    case MsgType::kHelloAck: return HelloAck::kPayload;
-    case MsgType::kCommand: return Command::kPayload;
-    case MsgType::kSensor: return SensorFrame::kPayload;
-    case MsgType::kFault: return Fault::kPayload;
-    case MsgType::kHeartbeat: return Heartbeat::kPayload;
-    case MsgType::kHeartbeatAck: return HeartbeatAck::kPayload;
-  }
-  return std::nullopt;
+  std::optional<std::size_t> len;
+  with_type(type, [&](const auto& m) { len = std::decay_t<decltype(m)>::kPayload; });
+  return len;
 }
 
 std::uint16_t crc16_ccitt_false(const std::uint8_t* data, std::size_t n) {
@@ -197,13 +128,13 @@ std::size_t serialize(const Message& msg, std::uint16_t seq, std::uint8_t* out, 
       [&](const auto& m) -> std::size_t {
         using M = std::decay_t<decltype(m)>;
         constexpr std::size_t n = M::kPayload + kPacketOverhead;
-        static_assert(n <= kMaxPacket);
+        static_assert(n <= kMaxPacket && wire_size<M>() == M::kPayload);
         if (cap < n) return 0;
-        Writer w{out};
-        w.u8(static_cast<std::uint8_t>(M::kType));
-        w.u16(seq);
+        std::uint8_t* w = out;
+        put(w, static_cast<std::uint8_t>(M::kType));
+        put(w, seq);
         write_payload(w, m);
-        w.u16(crc16_ccitt_false(out, n - 2));
+        put(w, crc16_ccitt_false(out, n - 2));
         return n;
       },
       msg);
@@ -228,24 +159,19 @@ std::optional<Packet> parse_packet(const std::uint8_t* p, std::size_t n, ParseEr
     return std::nullopt;
   };
   if (n < kPacketOverhead) return fail(ParseError::kTooShort);
-  const std::uint16_t crc = static_cast<std::uint16_t>(p[n - 2] | (p[n - 1] << 8));
-  if (crc16_ccitt_false(p, n - 2) != crc) return fail(ParseError::kCrc);
+  const std::uint8_t* at = p + n - 2;
+  if (crc16_ccitt_false(p, n - 2) != get<std::uint16_t>(at)) return fail(ParseError::kCrc);
   const auto len = payload_length(p[0]);
   if (!len) return fail(ParseError::kUnknownType);
   if (*len + kPacketOverhead != n) return fail(ParseError::kWrongLength);
   Packet out;
   out.type = static_cast<MsgType>(p[0]);
-  out.seq = static_cast<std::uint16_t>(p[1] | (p[2] << 8));
-  const std::uint8_t* payload = p + 3;
-  switch (out.type) {
-    case MsgType::kHello: out.msg = parse_as<Hello>(payload); break;
-    case MsgType::kHelloAck: out.msg = parse_as<HelloAck>(payload); break;
-    case MsgType::kCommand: out.msg = parse_as<Command>(payload); break;
-    case MsgType::kSensor: out.msg = parse_as<SensorFrame>(payload); break;
-    case MsgType::kFault: out.msg = parse_as<Fault>(payload); break;
-    case MsgType::kHeartbeat: out.msg = parse_as<Heartbeat>(payload); break;
-    case MsgType::kHeartbeatAck: out.msg = parse_as<HeartbeatAck>(payload); break;
-  }
+  at = p + 1;
+  out.seq = get<std::uint16_t>(at);
+  with_type(p[0], [&](auto m) {
+    read_payload(p + 3, m);
+    out.msg = m;
+  });
   if (error) *error = ParseError::kNone;
   return out;
 }
