@@ -171,171 +171,153 @@ struct Key {
   std::function<void(Draft&)> derive;                      ///< when absent: a default from other keys
 };
 
-Key number(std::string path, Binding<double> b, Interval rule, std::string units, std::string doc) {
-  Key k{{path, "number", std::move(units), "", rule.text(), std::move(doc)}, {}, {}, {}};
-  k.read = [path, b, rule](const YAML::Node& n, Draft& d) {
-    const double v = to_number(n, path);
-    require(rule, v, path);
-    b.set(d, v);
-  };
-  k.value_text = [b](const Draft& d) { return text_of(b.get(d)); };
-  return k;
+/// "a, b, c": each element of r as text(element).
+template <class R, class F>
+std::string joined(const R& r, F text) {
+  std::string s;
+  for (const auto& x : r) {
+    if (!s.empty()) s += ", ";
+    s += text(x);
+  }
+  return s;
 }
 
-Key integer(std::string path, Binding<int> b, Interval rule, std::string units, std::string doc) {
-  Key k{{path, "integer", std::move(units), "", rule.text(), std::move(doc)}, {}, {}, {}};
-  k.read = [path, b, rule](const YAML::Node& n, Draft& d) {
-    const int v = to_integer(n, path);
-    require(rule, v, path);
-    b.set(d, v);
-  };
-  k.value_text = [b](const Draft& d) { return std::to_string(b.get(d)); };
-  return k;
+/// "[a, b, c]".
+template <class R, class F>
+std::string list_text(const R& r, F text) {
+  return std::string("[").append(joined(r, text)).append("]");
+}
+
+/// A number (Binding<double>) or an integer (Binding<int>) obeying the rule.
+template <class T>
+Key number(std::string path, Binding<T> b, Interval rule, std::string units, std::string doc) {
+  constexpr bool whole = std::is_same_v<T, int>;
+  return {{path, whole ? "integer" : "number", std::move(units), "", rule.text(), std::move(doc)},
+          [path, b, rule](const YAML::Node& n, Draft& d) {
+            const T v = static_cast<T>(whole ? to_integer(n, path) : to_number(n, path));
+            require(rule, v, path);
+            b.set(d, v);
+          },
+          [b](const Draft& d) {
+            if constexpr (whole)
+              return std::to_string(b.get(d));
+            else
+              return text_of(b.get(d));
+          },
+          {}};
 }
 
 Key boolean(std::string path, Binding<bool> b, std::string doc) {
-  Key k{{path, "bool", "", "", "", std::move(doc)}, {}, {}, {}};
-  k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_bool(n, path)); };
-  k.value_text = [b](const Draft& d) { return std::string(b.get(d) ? "true" : "false"); };
-  return k;
+  return {{path, "bool", "", "", "", std::move(doc)},
+          [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_bool(n, path)); },
+          [b](const Draft& d) { return std::string(b.get(d) ? "true" : "false"); },
+          {}};
 }
 
 Key text(std::string path, Binding<std::string> b, std::string doc) {
-  Key k{{path, "string", "", "", "", std::move(doc)}, {}, {}, {}};
-  // "key:" with no value is the empty string (the default of the optional text keys).
-  k.read = [path, b](const YAML::Node& n, Draft& d) { b.set(d, n.IsNull() ? std::string() : to_text(n, path)); };
-  k.value_text = [b](const Draft& d) { return b.get(d); };
-  return k;
+  return {{path, "string", "", "", "", std::move(doc)},
+          // "key:" with no value is the empty string (the default of the optional text keys).
+          [path, b](const YAML::Node& n, Draft& d) { b.set(d, n.IsNull() ? std::string() : to_text(n, path)); },
+          [b](const Draft& d) { return b.get(d); },
+          {}};
 }
 
 /// A string from a fixed set; any other is refused as "unknown <noun> 'x' (known: a, b)".
 Key one_of(std::string path, Binding<std::string> b, std::string noun, std::vector<std::string> options,
            std::string doc) {
-  std::string known;
-  for (const auto& o : options) known += (known.empty() ? "" : ", ") + o;
-  Key k{{path, "string", "", "", "one of: " + known, std::move(doc)}, {}, {}, {}};
-  k.read = [path, b, noun, options, known](const YAML::Node& n, Draft& d) {
-    const std::string v = to_text(n, path);
-    bool ok = false;
-    for (const auto& o : options) ok = ok || o == v;
-    if (!ok) throw ConfigError(path, "unknown " + noun + " '" + v + "' (known: " + known + ")");
-    b.set(d, v);
-  };
-  k.value_text = [b](const Draft& d) { return b.get(d); };
-  return k;
+  const std::string known = joined(options, [](const std::string& o) { return o; });
+  return {{path, "string", "", "", "one of: " + known, std::move(doc)},
+          [path, b, noun, options, known](const YAML::Node& n, Draft& d) {
+            const std::string v = to_text(n, path);
+            bool ok = false;
+            for (const auto& o : options) ok = ok || o == v;
+            if (!ok) throw ConfigError(path, "unknown " + noun + " '" + v + "' (known: " + known + ")");
+            b.set(d, v);
+          },
+          [b](const Draft& d) { return b.get(d); },
+          {}};
 }
 
 /// simulation.integrator: the enum of SimulatorOptions, read and shown as its name.
 Key integrator(std::string path, std::string doc) {
-  Key k{{path, "string", "", "", "one of: cvode, rk4", std::move(doc)}, {}, {}, {}};
-  k.read = [path](const YAML::Node& n, Draft& d) {
-    const std::string v = to_text(n, path);
-    if (v == "cvode")
-      d.cfg.simulation.integrator = Integrator::kCvode;
-    else if (v == "rk4")
-      d.cfg.simulation.integrator = Integrator::kRk4;
-    else
-      throw ConfigError(path, "unknown integrator '" + v + "' (known: cvode, rk4)");
-  };
-  k.value_text = [](const Draft& d) {
-    return std::string(d.cfg.simulation.integrator == Integrator::kRk4 ? "rk4" : "cvode");
-  };
-  return k;
+  const Binding<std::string> b{
+      [](const Draft& d) { return std::string(d.cfg.simulation.integrator == Integrator::kRk4 ? "rk4" : "cvode"); },
+      [](Draft& d, const std::string& v) { d.cfg.simulation.integrator = v == "rk4" ? Integrator::kRk4 : Integrator::kCvode; }};
+  return one_of(std::move(path), b, "integrator", {"cvode", "rk4"}, std::move(doc));
 }
 
 /// Exactly N numbers, each obeying the rule; a refusal names the element: key[i].
 template <std::size_t N>
 Key numbers(std::string path, Binding<std::array<double, N>> b, Interval each, std::string units, std::string doc) {
   const std::string rule = each.text().empty() ? "" : "each " + each.text();
-  Key k{{path, "list of " + std::to_string(N) + " numbers", std::move(units), "", rule, std::move(doc)}, {}, {}, {}};
-  k.read = [path, b, each](const YAML::Node& n, Draft& d) {
-    if (!n.IsSequence() || n.size() != N)
-      throw ConfigError(path, "must be a list of exactly " + std::to_string(N) + " numbers" +
-                                  (n.IsSequence() ? " (got " + std::to_string(n.size()) + ")" : ""));
-    std::array<double, N> v{};
-    for (std::size_t i = 0; i < N; ++i) {
-      const std::string where = path + "[" + std::to_string(i) + "]";
-      v[i] = to_number(n[i], where);
-      require(each, v[i], where);
-    }
-    b.set(d, v);
-  };
-  k.value_text = [b](const Draft& d) {
-    std::string s = "[";
-    for (const double x : b.get(d)) s += (s.size() > 1 ? ", " : "") + text_of(x);
-    return s + "]";
-  };
-  return k;
+  return {{path, "list of " + std::to_string(N) + " numbers", std::move(units), "", rule, std::move(doc)},
+          [path, b, each](const YAML::Node& n, Draft& d) {
+            if (!n.IsSequence() || n.size() != N)
+              throw ConfigError(path, "must be a list of exactly " + std::to_string(N) + " numbers" +
+                                          (n.IsSequence() ? " (got " + std::to_string(n.size()) + ")" : ""));
+            std::array<double, N> v{};
+            for (std::size_t i = 0; i < N; ++i) {
+              const std::string where = path + "[" + std::to_string(i) + "]";
+              v[i] = to_number(n[i], where);
+              require(each, v[i], where);
+            }
+            b.set(d, v);
+          },
+          [b](const Draft& d) { return list_text(b.get(d), text_of); },
+          {}};
 }
 
 /// Empty, or exactly six poles, each a number or [re, im], each with Re < 0; a refusal names
 /// the pole: key[i].
 Key poles(std::string path, Binding<std::vector<std::complex<double>>> b, std::string units, std::string doc) {
-  Key k{{path, "list of poles", std::move(units), "", "empty, or 6 poles (x or [re, im]), each Re < 0", std::move(doc)},
-        {}, {}, {}};
-  k.read = [path, b](const YAML::Node& n, Draft& d) {
-    std::vector<std::complex<double>> v;
-    if (!n.IsNull()) {
-      if (!n.IsSequence()) throw ConfigError(path, "must be a list of 6 poles");
-      for (std::size_t i = 0; i < n.size(); ++i) {
-        const std::string where = path + "[" + std::to_string(i) + "]";
-        const YAML::Node p = n[i];
-        if (p.IsSequence()) {
-          if (p.size() != 2) throw ConfigError(where, "a complex pole is [re, im]");
-          v.emplace_back(to_number(p[0], where), to_number(p[1], where));
-        } else {
-          v.emplace_back(to_number(p, where), 0.0);
-        }
-        if (!(v.back().real() < 0)) refuse(where, "in the open left half-plane (Re < 0)", v.back().real());
-      }
-      if (!v.empty() && v.size() != 6) throw ConfigError(path, "must hold exactly 6 poles");
-    }
-    b.set(d, std::move(v));
-  };
-  k.value_text = [b](const Draft& d) {
-    std::string s = "[";
-    for (const auto& p : b.get(d)) {
-      if (s.size() > 1) s += ", ";
-      if (p.imag() == 0) {
-        s += text_of(p.real());
-      } else {
-        s += '[';
-        s += text_of(p.real());
-        s += ", ";
-        s += text_of(p.imag());
-        s += ']';
-      }
-    }
-    return s + "]";
-  };
-  return k;
+  return {{path, "list of poles", std::move(units), "", "empty, or 6 poles (x or [re, im]), each Re < 0", std::move(doc)},
+          [path, b](const YAML::Node& n, Draft& d) {
+            std::vector<std::complex<double>> v;
+            if (!n.IsNull()) {
+              if (!n.IsSequence()) throw ConfigError(path, "must be a list of 6 poles");
+              for (std::size_t i = 0; i < n.size(); ++i) {
+                const std::string where = path + "[" + std::to_string(i) + "]";
+                const YAML::Node p = n[i];
+                if (p.IsSequence()) {
+                  if (p.size() != 2) throw ConfigError(where, "a complex pole is [re, im]");
+                  v.emplace_back(to_number(p[0], where), to_number(p[1], where));
+                } else {
+                  v.emplace_back(to_number(p, where), 0.0);
+                }
+                if (!(v.back().real() < 0)) refuse(where, "in the open left half-plane (Re < 0)", v.back().real());
+              }
+              if (!v.empty() && v.size() != 6) throw ConfigError(path, "must hold exactly 6 poles");
+            }
+            b.set(d, std::move(v));
+          },
+          [b](const Draft& d) {
+            return list_text(b.get(d), [](const std::complex<double>& p) {
+              return p.imag() == 0 ? text_of(p.real()) : list_text(std::array{p.real(), p.imag()}, text_of);
+            });
+          },
+          {}};
 }
 
 /// A list of 1 to max_count distinct positive whole numbers (controller ids, by priority).
 Key ids(std::string path, Binding<std::vector<std::uint32_t>> b, std::size_t max_count, std::string doc) {
-  Key k{{path, "list of ids", "", "",
-         "1 to " + std::to_string(max_count) + " distinct whole numbers in [1, 4294967295]", std::move(doc)},
-        {}, {}, {}};
-  k.read = [path, b, max_count](const YAML::Node& n, Draft& d) {
-    if (!n.IsSequence() || n.size() == 0 || n.size() > max_count)
-      throw ConfigError(path, "must be a list of 1 to " + std::to_string(max_count) + " controller ids");
-    std::vector<std::uint32_t> v;
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      const std::string where = path + "[" + std::to_string(i) + "]";
-      const double x = to_number(n[i], where);
-      if (x != std::floor(x) || x < 1 || x > 4294967295.0) refuse(where, "a whole number in [1, 4294967295]", x);
-      for (const auto prev : v)
-        if (prev == x) throw ConfigError(where, "repeats controller id " + text_of(x));
-      v.push_back(static_cast<std::uint32_t>(x));
-    }
-    b.set(d, std::move(v));
-  };
-  k.value_text = [b](const Draft& d) {
-    std::string s = "[";
-    for (const auto x : b.get(d)) s += (s.size() > 1 ? ", " : "") + std::to_string(x);
-    return s + "]";
-  };
-  return k;
+  return {{path, "list of ids", "", "",
+           "1 to " + std::to_string(max_count) + " distinct whole numbers in [1, 4294967295]", std::move(doc)},
+          [path, b, max_count](const YAML::Node& n, Draft& d) {
+            if (!n.IsSequence() || n.size() == 0 || n.size() > max_count)
+              throw ConfigError(path, "must be a list of 1 to " + std::to_string(max_count) + " controller ids");
+            std::vector<std::uint32_t> v;
+            for (std::size_t i = 0; i < n.size(); ++i) {
+              const std::string where = path + "[" + std::to_string(i) + "]";
+              const double x = to_number(n[i], where);
+              if (x != std::floor(x) || x < 1 || x > 4294967295.0) refuse(where, "a whole number in [1, 4294967295]", x);
+              for (const auto prev : v)
+                if (prev == x) throw ConfigError(where, "repeats controller id " + text_of(x));
+              v.push_back(static_cast<std::uint32_t>(x));
+            }
+            b.set(d, std::move(v));
+          },
+          [b](const Draft& d) { return list_text(b.get(d), [](std::uint32_t x) { return std::to_string(x); }); },
+          {}};
 }
 
 /// True for a dotted-quad IPv4 address ("10.77.0.1").
@@ -346,74 +328,69 @@ bool is_ipv4(const std::string& s) {
 
 /// An IPv4 address, or empty (the profile's own).
 Key ipv4(std::string path, Binding<std::string> b, std::string doc) {
-  Key k{{path, "string", "", "", "empty, or an IPv4 address a.b.c.d", std::move(doc)}, {}, {}, {}};
-  k.read = [path, b](const YAML::Node& n, Draft& d) {
-    const std::string v = n.IsNull() ? std::string() : to_text(n, path);
-    if (!v.empty() && !is_ipv4(v)) throw ConfigError(path, "must be an IPv4 address a.b.c.d (got '" + v + "')");
-    b.set(d, v);
-  };
-  k.value_text = [b](const Draft& d) { return b.get(d); };
-  return k;
+  return {{path, "string", "", "", "empty, or an IPv4 address a.b.c.d", std::move(doc)},
+          [path, b](const YAML::Node& n, Draft& d) {
+            const std::string v = n.IsNull() ? std::string() : to_text(n, path);
+            if (!v.empty() && !is_ipv4(v)) throw ConfigError(path, "must be an IPv4 address a.b.c.d (got '" + v + "')");
+            b.set(d, v);
+          },
+          [b](const Draft& d) { return b.get(d); },
+          {}};
 }
 
 /// Empty, or "A:PORT;B:PORT" (ROS_DISCOVERY_SERVER's form): each entry an IPv4 address with an
 /// optional port in [1, 65535]; an empty entry keeps a server id unused.
 Key servers(std::string path, Binding<std::string> b, std::string doc) {
-  Key k{{path, "string", "", "", "empty, or A:PORT[;B:PORT...] with IPv4 addresses", std::move(doc)}, {}, {}, {}};
-  k.read = [path, b](const YAML::Node& n, Draft& d) {
-    const std::string v = n.IsNull() ? std::string() : to_text(n, path);
-    std::size_t start = 0, count = 0;
-    while (!v.empty() && start <= v.size()) {
-      const std::size_t end = std::min(v.find(';', start), v.size());
-      const std::string entry = v.substr(start, end - start);
-      if (!entry.empty()) {
-        const std::size_t colon = entry.find(':');
-        const std::string addr = entry.substr(0, colon);
-        bool ok = is_ipv4(addr);
-        if (ok && colon != std::string::npos) {
-          const std::string port = entry.substr(colon + 1);
-          ok = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos &&
-               std::stoi(port) >= 1 && std::stoi(port) <= 65535;
-        }
-        if (!ok) throw ConfigError(path, "entry '" + entry + "' must be an IPv4 address with an optional :port");
-        ++count;
-      }
-      start = end + 1;
-    }
-    if (!v.empty() && count == 0) throw ConfigError(path, "names no server (got '" + v + "')");
-    b.set(d, v);
-  };
-  k.value_text = [b](const Draft& d) { return b.get(d); };
-  return k;
+  return {{path, "string", "", "", "empty, or A:PORT[;B:PORT...] with IPv4 addresses", std::move(doc)},
+          [path, b](const YAML::Node& n, Draft& d) {
+            const std::string v = n.IsNull() ? std::string() : to_text(n, path);
+            std::size_t start = 0, count = 0;
+            while (!v.empty() && start <= v.size()) {
+              const std::size_t end = std::min(v.find(';', start), v.size());
+              const std::string entry = v.substr(start, end - start);
+              if (!entry.empty()) {
+                const std::size_t colon = entry.find(':');
+                const std::string addr = entry.substr(0, colon);
+                bool ok = is_ipv4(addr);
+                if (ok && colon != std::string::npos) {
+                  const std::string port = entry.substr(colon + 1);
+                  ok = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos &&
+                       std::stoi(port) >= 1 && std::stoi(port) <= 65535;
+                }
+                if (!ok) throw ConfigError(path, "entry '" + entry + "' must be an IPv4 address with an optional :port");
+                ++count;
+              }
+              start = end + 1;
+            }
+            if (!v.empty() && count == 0) throw ConfigError(path, "names no server (got '" + v + "')");
+            b.set(d, v);
+          },
+          [b](const Draft& d) { return b.get(d); },
+          {}};
 }
 
 /// A list of up to max_count distinct IPv4 addresses; a refusal names the element: key[i].
 Key ipv4_list(std::string path, Binding<std::vector<std::string>> b, std::size_t max_count, std::string doc) {
-  Key k{{path, "list of addresses", "", "", "0 to " + std::to_string(max_count) + " distinct IPv4 addresses",
-         std::move(doc)},
-        {}, {}, {}};
-  k.read = [path, b, max_count](const YAML::Node& n, Draft& d) {
-    std::vector<std::string> v;
-    if (!n.IsNull()) {
-      if (!n.IsSequence() || n.size() > max_count)
-        throw ConfigError(path, "must be a list of 0 to " + std::to_string(max_count) + " IPv4 addresses");
-      for (std::size_t i = 0; i < n.size(); ++i) {
-        const std::string where = path + "[" + std::to_string(i) + "]";
-        const std::string a = to_text(n[i], where);
-        if (!is_ipv4(a)) throw ConfigError(where, "must be an IPv4 address a.b.c.d (got '" + a + "')");
-        for (const auto& prev : v)
-          if (prev == a) throw ConfigError(where, "repeats address " + a);
-        v.push_back(a);
-      }
-    }
-    b.set(d, std::move(v));
-  };
-  k.value_text = [b](const Draft& d) {
-    std::string s = "[";
-    for (const auto& a : b.get(d)) s += (s.size() > 1 ? ", " : "") + a;
-    return s + "]";
-  };
-  return k;
+  return {{path, "list of addresses", "", "", "0 to " + std::to_string(max_count) + " distinct IPv4 addresses",
+           std::move(doc)},
+          [path, b, max_count](const YAML::Node& n, Draft& d) {
+            std::vector<std::string> v;
+            if (!n.IsNull()) {
+              if (!n.IsSequence() || n.size() > max_count)
+                throw ConfigError(path, "must be a list of 0 to " + std::to_string(max_count) + " IPv4 addresses");
+              for (std::size_t i = 0; i < n.size(); ++i) {
+                const std::string where = path + "[" + std::to_string(i) + "]";
+                const std::string a = to_text(n[i], where);
+                if (!is_ipv4(a)) throw ConfigError(where, "must be an IPv4 address a.b.c.d (got '" + a + "')");
+                for (const auto& prev : v)
+                  if (prev == a) throw ConfigError(where, "repeats address " + a);
+                v.push_back(a);
+              }
+            }
+            b.set(d, std::move(v));
+          },
+          [b](const Draft& d) { return list_text(b.get(d), [](const std::string& a) { return a; }); },
+          {}};
 }
 
 /// A key whose default depends on keys declared before it.
@@ -477,7 +454,7 @@ const std::vector<Key>& keys() {
              "waitset: the law runs on a thread the controller owns, woken by a WaitSet; listener: on the Fast "
              "DDS thread that delivers the states, adopted on its first state. Either gets --rt-priority "
              "(SCHED_FIFO, with mlockall) and --cpu"),
-      integer("controller.spin_us", cfg(&C::controller_service, &CS::spin_us), closed_interval(0, 1000), "µs",
+      number("controller.spin_us", cfg(&C::controller_service, &CS::spin_us), closed_interval(0, 1000), "µs",
               "waitset: instead of blocking, poll for the next state this long either side of when it is due (a "
               "busy core for 2·spin_us a period; 0: block)"),
       boolean("controller.saturate", cfg(&C::controller, &Ctl::saturate),
@@ -542,7 +519,7 @@ const std::vector<Key>& keys() {
              greater(0), "m",
              "driving at a speed: the reference position is kept this close to the measured one (a speed loop with a "
              "small position memory: no overshoot to catch up a lag, a stop where the profile says)"),
-      integer("controller.drive.setpoint_timeout_ms", cfg(&C::controller, &Ctl::drive, &DriveSpec::setpoint_timeout_ms),
+      number("controller.drive.setpoint_timeout_ms", cfg(&C::controller, &Ctl::drive, &DriveSpec::setpoint_timeout_ms),
               closed_interval(2, 10000), "ms",
               "driving: a setpoint older than this is lost and the segway comes to a controlled stop; also the "
               "setpoint topic's deadline"),
@@ -567,44 +544,44 @@ const std::vector<Key>& keys() {
              "what segway-plant drives: the CVODE simulation or a motor board on a serial line (docs/hardware.md)"),
       text("plant.serial.device", cfg(&C::plant_io, &B::serial, &Ser::device),
            "the motor board's tty (required with plant.backend serial)"),
-      integer("plant.serial.baud", cfg(&C::plant_io, &B::serial, &Ser::baud), any_value(), "bit/s",
+      number("plant.serial.baud", cfg(&C::plant_io, &B::serial, &Ser::baud), any_value(), "bit/s",
               "line rate; a sensor frame each period must fit (docs/hardware.md)"),
-      integer("plant.serial.watchdog_ms", cfg(&C::plant_io, &B::serial, &Ser::watchdog_ms), closed_interval(1, 1000),
+      number("plant.serial.watchdog_ms", cfg(&C::plant_io, &B::serial, &Ser::watchdog_ms), closed_interval(1, 1000),
               "ms", "the board turns the motor off after this long without a valid command"),
-      integer("plant.serial.handshake_timeout_ms", cfg(&C::plant_io, &B::serial, &Ser::handshake_timeout_ms),
+      number("plant.serial.handshake_timeout_ms", cfg(&C::plant_io, &B::serial, &Ser::handshake_timeout_ms),
               closed_interval(1, 60000), "ms", "the board must answer the handshake within this"),
-      integer("plant.serial.frame_timeout_periods", cfg(&C::plant_io, &B::serial, &Ser::frame_timeout_periods),
+      number("plant.serial.frame_timeout_periods", cfg(&C::plant_io, &B::serial, &Ser::frame_timeout_periods),
               closed_interval(2, 1000), "periods",
               "no sensor frame for this long is a backend fault (a closed line is one at once); the emulator on a "
               "shared machine skips a tick now and then, a board's MCU should not: 2 on hardware"),
       number("plant.serial.rate_bandwidth_hz", cfg(&C::plant_io, &B::serial, &Ser::rate_bandwidth_hz), greater(0), "Hz",
              "bandwidth of the encoder rate estimator (a critically damped tracking loop)"),
 
-      integer("loop.period_us", cfg(&C::loop, &L::period_us), closed_interval(100, 1000000), "µs", "control period"),
-      defaults_to(integer("loop.deadline_us", cfg(&C::loop, &L::deadline_us), any_value(), "µs", "DDS deadline"),
+      number("loop.period_us", cfg(&C::loop, &L::period_us), closed_interval(100, 1000000), "µs", "control period"),
+      defaults_to(number("loop.deadline_us", cfg(&C::loop, &L::deadline_us), any_value(), "µs", "DDS deadline"),
                   "period_us + 2000", [](Draft& d) { d.cfg.loop.deadline_us = d.cfg.loop.period_us + 2000; }),
-      integer("loop.command_timeout_us", cfg(&C::loop, &L::command_timeout_us), any_value(), "µs",
+      number("loop.command_timeout_us", cfg(&C::loop, &L::command_timeout_us), any_value(), "µs",
               "a command answering a state older than this is stale: 0 V"),
       number("loop.max_command_v", cfg(&C::loop, &L::max_command_v), greater(0), "V",
              "a demand beyond this is a fault, rejected (up to it, clamped to u0)"),
       ids("loop.controllers", cfg(&C::loop, &L::controllers), 8,
           "controller ids by priority, the primary first; a command from another id is rejected, and the plant "
           "applies the first listed controller that answers (docs/faults.md)"),
-      integer("loop.cpu_dma_latency_us", cfg(&C::loop, &L::cpu_dma_latency_us), closed_interval(-1, 100000), "µs",
+      number("loop.cpu_dma_latency_us", cfg(&C::loop, &L::cpu_dma_latency_us), closed_interval(-1, 100000), "µs",
               "PM QoS: the plant and the controller ask the CPUs to wake within this while they run "
               "(/dev/cpu_dma_latency, 0: no deep idle states); -1: no request"),
-      integer("loop.failback_states", cfg(&C::loop, &L::failback_states), closed_interval(1, 1000000), "states",
+      number("loop.failback_states", cfg(&C::loop, &L::failback_states), closed_interval(1, 1000000), "states",
               "a higher-priority controller takes command back after answering this many consecutive states"),
 
       number("supervisor.margin_degraded", cfg(&C::supervisor, &V::margin_degraded), greater(0), "",
              "controllability margin |e·q| / (u0|β|/λ1) at which RUN becomes DEGRADED"),
       number("supervisor.margin_safe_stop", cfg(&C::supervisor, &V::margin_safe_stop), greater(0), "",
              "margin at which the state cannot be recovered: SAFE_STOP"),
-      integer("supervisor.command_loss_safe_stop_ms", cfg(&C::supervisor, &V::command_loss_safe_stop_ms), greater(0),
+      number("supervisor.command_loss_safe_stop_ms", cfg(&C::supervisor, &V::command_loss_safe_stop_ms), greater(0),
               "ms", "no valid command this long: SAFE_STOP"),
-      integer("supervisor.status_period_us", cfg(&C::supervisor, &V::status_period_us), at_least(1000), "µs",
+      number("supervisor.status_period_us", cfg(&C::supervisor, &V::status_period_us), at_least(1000), "µs",
               "SafetyStatus publication period"),
-      integer("supervisor.recovery_horizon_ms", cfg(&C::supervisor, &V::recovery_horizon_ms),
+      number("supervisor.recovery_horizon_ms", cfg(&C::supervisor, &V::recovery_horizon_ms),
               closed_interval(0, 5000), "ms",
               "beyond margin_safe_stop, SAFE_STOP only if full voltage cannot bring the margin below 0.95 within "
               "this time on the nonlinear model (0: the linear strip alone decides)"),
@@ -613,7 +590,7 @@ const std::vector<Key>& keys() {
              "corners of +-this relative error on c_u, c_v, m2 and l, and SAFE_STOP comes only when none recovers "
              "(0: the config's model alone)"),
 
-      integer("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
+      number("dds.domain", cfg(&C::dds, &D::domain), closed_interval(0, 232), "", "DDS domain id"),
       text("dds.qos_file", cfg(&C::dds, &D::qos_file), "QoS XML; a relative path is relative to the config file's folder"),
       text("dds.profile", cfg(&C::dds, &D::profile), "QoS/transport profile family in qos_file"),
       boolean("dds.data_sharing", cfg(&C::dds, &D::data_sharing),
