@@ -98,6 +98,8 @@ ControllabilityRegion ControllabilityRegion::from_strip(const ControllabilityStr
   return r;
 }
 
+ControllabilityStrip::operator ControllabilityRegion() const { return ControllabilityRegion::from_strip(*this); }
+
 ControllabilityRegion ControllabilityRegion::seen_from(const SteadyMotion& m) const {
   if (e1.size() != 6) throw std::invalid_argument("seen_from: needs the 6-state segway's region");
   ControllabilityRegion r = *this;

@@ -17,6 +17,8 @@
 
 namespace segway {
 
+struct ControllabilityRegion;
+
 /// With one unstable eigenvalue λ1 and left eigenvector e (eᵀA = λ1 eᵀ), z = e·q obeys
 /// z' = λ1 z + β u, β = e·B. |u| ≤ u0 can bring z back to 0 iff |z| < u0|β|/λ1: the strip
 /// @f[ P = \{ q : |e \cdot q| < u_0 |\beta| / \lambda_1 \} @f]
@@ -31,6 +33,9 @@ struct ControllabilityStrip {
   /// |e·q| / bound: < 1 inside the strip, ≥ 1 where no admissible voltage can recover.
   template <class Derived>
   double margin(const Eigen::MatrixBase<Derived>& q) const { return std::abs(e.dot(q)) / bound; }
+
+  /// ControllabilityRegion::from_strip(*this): a strip serves wherever a region is asked for.
+  operator ControllabilityRegion() const;
 };
 
 /// The linear null-controllable region for one or two unstable modes: the states q from which

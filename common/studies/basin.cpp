@@ -55,10 +55,6 @@ Vector6 start_state(const BasinPoint& p) {
   return q;
 }
 
-BasinGrid BasinGrid::around(const ControllabilityStrip& strip, int n_phi1, int n_omega1, double scale) {
-  return around(ControllabilityRegion::from_strip(strip), n_phi1, n_omega1, scale);
-}
-
 BasinGrid BasinGrid::around(const ControllabilityRegion& region, int n_phi1, int n_omega1, double scale) {
   if (!(std::isfinite(region.limit_angle) && std::isfinite(region.limit_rate)))
     throw std::invalid_argument("basin grid: the region does not cross the phi1 or omega1 axis");
@@ -141,12 +137,6 @@ BasinResult simulate_to_success(Simulator& sim, const ControlLaw& law, const Suc
   return result;
 }
 
-BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityStrip& strip,
-                       const BasinGrid& grid, const SimulatorOptions& sim_options, const Progress& progress,
-                       const SuccessLimits& limits) {
-  return compute_basin(model, law, ControllabilityRegion::from_strip(strip), grid, sim_options, progress, limits);
-}
-
 BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityRegion& region,
                        const BasinGrid& grid, const SimulatorOptions& sim_options, const Progress& progress,
                        const SuccessLimits& limits) {
@@ -164,13 +154,6 @@ BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const Co
     map.inside_and_success += ok && p.inside_strip;
   }
   return map;
-}
-
-DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
-                         const ControllabilityStrip& strip, const BasinGrid& grid, const DomainSearch& search,
-                         const SimulatorOptions& sim_options, const Progress& progress, const SuccessLimits& limits) {
-  return compute_domain(model, finishers, ControllabilityRegion::from_strip(strip), grid, search, sim_options, progress,
-                        limits);
 }
 
 DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,

@@ -51,9 +51,8 @@ struct BasinGrid {
   double fall_angle = kFallAngle;  ///< |φ1| or |φ2| beyond this is a fall [rad]
   int threads = 2;
 
-  /// ±scale·φ1⁰ × ±scale·ω1⁰ around upright: the and the paper's window is scale 1.5.
-  static BasinGrid around(const ControllabilityStrip& strip, int n_phi1, int n_omega1, double scale = 1.5);
-  /// The same window from the null-controllable region's limit angle and rate (one or two modes).
+  /// ±scale·φ1⁰ × ±scale·ω1⁰ around upright, from the null-controllable region's limit angle
+  /// and rate (one or two modes; a strip converts): the and the paper's window is scale 1.5.
   static BasinGrid around(const ControllabilityRegion& region, int n_phi1, int n_omega1, double scale = 1.5);
 };
 
@@ -84,12 +83,9 @@ using Progress = std::function<void(int done, int total)>;
 /// Classifies every grid point (other states zero) by simulating the nonlinear closed loop
 /// with the law as given (saturated or not): success when the run enters the certified set
 /// before the horizon (so at the horizon it is upright, at rest to within the set, and the
-/// wheel within SuccessLimits::wheel of φ0 = 0). Runs on grid.threads threads.
+/// wheel within SuccessLimits::wheel of φ0 = 0). Runs on grid.threads threads. The region is
+/// the null-controllable region of one or two unstable modes (a strip converts).
 /// @param progress  called now and then with (points done, total); may be empty.
-BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityStrip& strip,
-                       const BasinGrid& grid, const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
-                       const Progress& progress = {}, const SuccessLimits& limits = {});
-/// The same against the null-controllable region of one or two unstable modes.
 BasinMap compute_basin(const SegwayModel& model, const ControlLaw& law, const ControllabilityRegion& region,
                        const BasinGrid& grid, const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
                        const Progress& progress = {}, const SuccessLimits& limits = {});
@@ -120,12 +116,8 @@ struct DomainMap {
 };
 
 /// Estimates the nonlinear controllability domain on the grid: an inner estimate, since
-/// every point marked recoverable has an admissible voltage history that recovers it.
-DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
-                         const ControllabilityStrip& strip, const BasinGrid& grid, const DomainSearch& search = {},
-                         const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
-                         const Progress& progress = {}, const SuccessLimits& limits = {});
-/// The same for the null-controllable region of one or two unstable modes.
+/// every point marked recoverable has an admissible voltage history that recovers it. The
+/// region is the null-controllable region of one or two unstable modes (a strip converts).
 DomainMap compute_domain(const SegwayModel& model, const std::vector<const ControlLaw*>& finishers,
                          const ControllabilityRegion& region, const BasinGrid& grid, const DomainSearch& search = {},
                          const SimulatorOptions& sim_options = {.rtol = 1e-7, .atol = 1e-9},
