@@ -1,34 +1,26 @@
 #include "studies/basin.h"
 
-#include <atomic>
 #include <cmath>
 #include <random>
 #include <stdexcept>
-#include <thread>
 
 #include "analysis/lyapunov.h"
 #include "control/law_factory.h"
+#include "studies/parallel.h"
 
 namespace segway {
 namespace {
 
-/// Runs body(index, simulator) for every index in [0, total) on `threads` threads.
+/// Runs body(index, simulator) for every index in [0, total) on `threads` threads; progress
+/// from the caller's thread every 100 points, and at the end.
 template <class Body>
 void parallel_points(const SegwayModel& model, const SimulatorOptions& options, int total, int threads,
                      const Progress& progress, Body&& body) {
-  std::atomic<int> next{0}, done{0};
-  auto worker = [&](bool reports) {
-    Simulator sim(model, options);
-    for (int idx = next++; idx < total; idx = next++) {
-      body(idx, sim);
-      const int d = ++done;
-      if (reports && progress && d % 100 == 0) progress(d, total);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker, false);
-  worker(true);
-  for (auto& th : pool) th.join();
+  parallel_for(
+      total, threads, [&] { return Simulator(model, options); }, body,
+      [&](int done, bool on_caller) {
+        if (on_caller && progress && done % 100 == 0) progress(done, total);
+      });
   if (progress) progress(total, total);
 }
 

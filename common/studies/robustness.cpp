@@ -1,17 +1,16 @@
 #include "studies/robustness.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <numbers>
 #include <mutex>
 #include <stdexcept>
-#include <thread>
 
 #include "analysis/linearization.h"
 #include "control/law_factory.h"
 #include "model/paper_scenarios.h"
 #include "sim/sampled_loop.h"
+#include "studies/parallel.h"
 
 namespace segway {
 
@@ -72,25 +71,20 @@ RobustnessStudy study_mismatch_box(const SegwayModel& model, const ControlLaw& l
   study.nominal.index = -1;
   const int n = 1 << parameters.size();
   study.corners.resize(n);
-  std::atomic<int> next{0}, done{0};
   std::mutex progress_mutex;
-  auto work = [&] {
-    for (int c = next++; c < n; c = next++) {
-      CornerResult r = study_plant_under_law(box_corner(model.params(), parameters, o.fraction, c), law, one, region);
-      r.index = c;
-      if (o.basin && study.nominal.basin_points > 0) r.basin_ratio = double(r.basin_points) / study.nominal.basin_points;
-      study.corners[c] = std::move(r);
-      const int d = ++done;
-      if (progress) {
+  parallel_for(
+      n, o.grid.threads, [] { return 0; },
+      [&](int c, int) {
+        CornerResult r = study_plant_under_law(box_corner(model.params(), parameters, o.fraction, c), law, one, region);
+        r.index = c;
+        if (o.basin && study.nominal.basin_points > 0) r.basin_ratio = double(r.basin_points) / study.nominal.basin_points;
+        study.corners[c] = std::move(r);
+      },
+      [&](int done, bool) {
+        if (!progress) return;
         std::lock_guard<std::mutex> lock(progress_mutex);
-        progress(d, n);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, o.grid.threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+        progress(done, n);
+      });
   auto worst = [&](auto key) {
     std::size_t w = 0;
     for (std::size_t i = 1; i < study.corners.size(); ++i)

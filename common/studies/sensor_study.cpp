@@ -1,27 +1,13 @@
 #include "studies/sensor_study.h"
 
-#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
-#include <thread>
+
+#include "studies/parallel.h"
 
 namespace segway::hw {
 namespace {
-
-/// body(index, simulator) for every index in [0, total) on `threads` threads, one Simulator each.
-template <class Body>
-void parallel_for(const SegwayModel& model, const SimulatorOptions& sim_options, int total, int threads, Body&& body) {
-  std::atomic<int> next{0};
-  auto worker = [&] {
-    Simulator sim(model, sim_options);
-    for (int i = next++; i < total; i = next++) body(i, sim);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(std::max(1, threads), total); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
-}
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
@@ -119,7 +105,7 @@ SensorCell run_sensor_cell(const SegwayModel& model, const ControlLaw& law, cons
   SensorCell c;
   double reach[2] = {0, 0};
   int line_runs[2] = {0, 0};
-  parallel_for(model, o.sim, total + 2, o.threads, [&](int idx, Simulator& sim) {
+  parallel_for(total + 2, o.threads, [&] { return Simulator(model, o.sim); }, [&](int idx, Simulator& sim) {
     if (idx < total) {
       const BasinPoint p = point(idx);
       const Vector6 x0 = start_state(p);
