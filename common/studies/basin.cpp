@@ -28,17 +28,19 @@ std::vector<BasinPoint> grid_points(const ControllabilityRegion& region, const B
   if (grid.n_phi1 < 2 || grid.n_omega1 < 2) throw std::invalid_argument("basin grid needs at least 2x2 points");
   if (!(grid.horizon > 0)) throw std::invalid_argument("basin horizon must be > 0");
   std::vector<BasinPoint> points(static_cast<size_t>(grid.n_phi1 * grid.n_omega1));
-  for (int j = 0; j < grid.n_omega1; ++j)
-    for (int i = 0; i < grid.n_phi1; ++i) {
-      BasinPoint& p = points[static_cast<size_t>(j * grid.n_phi1 + i)];
-      p.phi1 = grid.phi1_min + (grid.phi1_max - grid.phi1_min) * i / (grid.n_phi1 - 1);
-      p.omega1 = grid.omega1_min + (grid.omega1_max - grid.omega1_min) * j / (grid.n_omega1 - 1);
-      p.inside_strip = region.margin(start_state(p)) < 1.0;
-      p.result = BasinResult::kTimeout;
-    }
+  for (std::size_t idx = 0; idx < points.size(); ++idx) {
+    points[idx] = grid.point(int(idx));
+    points[idx].inside_strip = region.margin(start_state(points[idx])) < 1.0;
+  }
   return points;
 }
 }  // namespace
+
+BasinPoint BasinGrid::point(int idx) const {
+  const int i = idx % n_phi1, j = idx / n_phi1;
+  return {phi1_min + (phi1_max - phi1_min) * i / (n_phi1 - 1), omega1_min + (omega1_max - omega1_min) * j / (n_omega1 - 1),
+          false, BasinResult::kTimeout};
+}
 
 Vector6 start_state(const BasinPoint& p) {
   Vector6 q = Vector6::Zero();
@@ -197,15 +199,13 @@ DomainMap compute_domain(const SegwayModel& model, const std::vector<const Contr
     }
     p.result = last;
   });
-  const double cell = (grid.phi1_max - grid.phi1_min) / (grid.n_phi1 - 1) * (grid.omega1_max - grid.omega1_min) /
-                      (grid.n_omega1 - 1);
   for (const BasinPoint& p : map.points) {
     const bool ok = p.result == BasinResult::kSuccess;
     map.recoverable += ok;
     map.inside_strip += p.inside_strip;
     map.inside_and_recoverable += ok && p.inside_strip;
   }
-  map.area = map.recoverable * cell;
+  map.area = map.recoverable * grid.cell();
   return map;
 }
 

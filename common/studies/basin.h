@@ -43,6 +43,15 @@ SuccessSet make_success_set(const SegwayModel& model, const ControlLaw& law, con
 double certify_success_set(const SegwayModel& model, const ControlLaw& law, const SuccessSet& set,
                            int samples = 20000, double fraction = 1.0);
 
+enum class BasinResult : std::uint8_t { kSuccess, kFell, kTimeout, kSolverFailure };
+
+struct BasinPoint {
+  double phi1, omega1;
+  bool inside_strip;  ///< inside the linear null-controllable region (the strip for one mode)
+  BasinResult result;
+  double time = 0;  ///< when the run ended: entering the success set, a fall, or the horizon [s]
+};
+
 struct BasinGrid {
   double phi1_min, phi1_max;      ///< [rad]
   double omega1_min, omega1_max;  ///< [rad/s]
@@ -54,15 +63,11 @@ struct BasinGrid {
   /// ±scale·φ1⁰ × ±scale·ω1⁰ around upright, from the null-controllable region's limit angle
   /// and rate (one or two modes; a strip converts): the and the paper's window is scale 1.5.
   static BasinGrid around(const ControllabilityRegion& region, int n_phi1, int n_omega1, double scale = 1.5);
-};
 
-enum class BasinResult : std::uint8_t { kSuccess, kFell, kTimeout, kSolverFailure };
-
-struct BasinPoint {
-  double phi1, omega1;
-  bool inside_strip;  ///< inside the linear null-controllable region (the strip for one mode)
-  BasinResult result;
-  double time = 0;  ///< when the run ended: entering the success set, a fall, or the horizon [s]
+  /// Grid point idx, row-major (ω1 outer, φ1 inner): its φ1 and ω1, not inside, kTimeout.
+  BasinPoint point(int idx) const;
+  /// The area of one grid cell [rad²/s].
+  double cell() const { return (phi1_max - phi1_min) / (n_phi1 - 1) * (omega1_max - omega1_min) / (n_omega1 - 1); }
 };
 
 struct BasinMap {

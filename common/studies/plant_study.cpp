@@ -12,8 +12,7 @@ PlantStudy study_plant(const SegwayModel& model, const ControllerSpec& base, con
                        const std::vector<std::pair<std::string, ControllerSpec>>& laws, const LeftOut& left_out) {
   PlantStudy st{.region = region_or_throw(model), .grid = {}, .domain = {}, .cell = 0, .rows = {}};
   st.grid = grid_of(st.region);
-  st.cell = (st.grid.phi1_max - st.grid.phi1_min) / (st.grid.n_phi1 - 1) * (st.grid.omega1_max - st.grid.omega1_min) /
-            (st.grid.n_omega1 - 1);
+  st.cell = st.grid.cell();
   st.domain = compute_domain_for(model, base, st.region, st.grid, {}, {}, left_out);
   for (const auto& [name, spec] : laws) {
     StudyRow row;

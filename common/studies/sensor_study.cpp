@@ -94,21 +94,13 @@ SensorCell run_sensor_cell(const SegwayModel& model, const ControlLaw& law, cons
   const int total = g.n_phi1 * g.n_omega1;
   std::vector<BasinResult> results(static_cast<std::size_t>(total), BasinResult::kTimeout);
   std::vector<char> inside(static_cast<std::size_t>(total), 0);
-  auto point = [&](int idx) {
-    const int i = idx % g.n_phi1, j = idx / g.n_phi1;
-    BasinPoint p{};
-    p.phi1 = g.phi1_min + (g.phi1_max - g.phi1_min) * i / (g.n_phi1 - 1);
-    p.omega1 = g.omega1_min + (g.omega1_max - g.omega1_min) * j / (g.n_omega1 - 1);
-    return p;
-  };
   // Tasks: the grid points, then the two sides of the line (each a sequential search).
   SensorCell c;
   double reach[2] = {0, 0};
   int line_runs[2] = {0, 0};
   parallel_for(total + 2, o.threads, [&] { return Simulator(model, o.sim); }, [&](int idx, Simulator& sim) {
     if (idx < total) {
-      const BasinPoint p = point(idx);
-      const Vector6 x0 = start_state(p);
+      const Vector6 x0 = start_state(g.point(idx));
       inside[static_cast<std::size_t>(idx)] = strip.margin(x0) < 1.0;
       BoardModel b(board, sweep_run_seed(o.seed, std::uint64_t(idx)));
       results[static_cast<std::size_t>(idx)] = run_sensed_loop(sim, law, success, b, x0, o.loop).result;
@@ -151,13 +143,7 @@ SensorSweep run_sensor_sweep(const SegwayModel& model, const ControlLaw& law, co
   s.baseline.ideal = true;
   s.baseline.ratio = 1.0;
   s.inside_strip = 0;
-  for (int j = 0; j < o.grid.n_omega1; ++j)
-    for (int i = 0; i < o.grid.n_phi1; ++i) {
-      BasinPoint p{};
-      p.phi1 = o.grid.phi1_min + (o.grid.phi1_max - o.grid.phi1_min) * i / (o.grid.n_phi1 - 1);
-      p.omega1 = o.grid.omega1_min + (o.grid.omega1_max - o.grid.omega1_min) * j / (o.grid.n_omega1 - 1);
-      s.inside_strip += strip.margin(start_state(p)) < 1.0;
-    }
+  for (int idx = 0; idx < s.grid_points; ++idx) s.inside_strip += strip.margin(start_state(o.grid.point(idx))) < 1.0;
   if (progress) progress(s.baseline, 1, total);
   for (std::uint32_t cpr : o.wheel_counts_per_rev)
     for (double sigma : o.imu_angle_noise_rad) {
