@@ -53,7 +53,6 @@ class NullControllableRegion2 {
 
   const Eigen::Matrix2d& Lambda() const noexcept { return Lambda_; }
   const Eigen::Vector2d& b() const noexcept { return b_; }
-  double u0() const noexcept { return u0_; }
   /// True for a complex pair σ ± iω (then infinitely many switches on the extremals).
   bool complex_pair() const noexcept { return complex_; }
 

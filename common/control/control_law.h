@@ -28,10 +28,6 @@ class LinearStateFeedback final : public ControlLaw {
     return saturate_ ? segway::saturate(u, u0_) : u;
   }
 
-  const Eigen::Matrix<double, 1, 6>& gain() const { return K_; }
-  double u0() const { return u0_; }
-  bool saturates() const { return saturate_; }
-
  private:
   Eigen::Matrix<double, 1, 6> K_;
   double u0_;

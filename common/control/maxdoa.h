@@ -46,10 +46,6 @@ class MaxDoaLaw final : public ControlLaw {
 
   /// The unsaturated law as u = −K q.
   Eigen::Matrix<double, 1, 6> linear_gain() const { return k_z_ * e_.transpose() + k_w_ * w_.transpose(); }
-  const Vector6& unstable_direction() const { return e_; }
-  const Vector6& wheel_direction() const { return w_; }
-  double unstable_gain() const { return k_z_; }
-  double wheel_gain() const { return k_w_; }
 
  private:
   Vector6 e_, w_;

@@ -44,12 +44,10 @@ class BoardModel {
   /// ±supply and, with pwm_steps, rounded to the nearest multiple of supply/pwm_steps.
   double actuate(std::int16_t voltage_mv, bool enable);
 
-  const BoardImperfections& imperfections() const { return imp_; }
   /// What this board's HELLO_ACK tells the host's SensorBridge, at the loop's period.
   BoardInfo info(std::uint32_t period_us) const {
     return {kProtocolVersion, period_us, imp_.wheel_counts_per_rev, imp_.joint_counts_per_rev, supply_mv_};
   }
-  double applied_voltage() const { return applied_v_; }
   std::uint16_t supply_mv() const { return supply_mv_; }
 
  private:

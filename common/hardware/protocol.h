@@ -213,7 +213,6 @@ class FrameDecoder {
 class SeqCounter {
  public:
   std::uint16_t next() { return seq_++; }
-  std::uint16_t peek() const { return seq_; }
 
  private:
   std::uint16_t seq_ = 0;

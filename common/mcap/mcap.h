@@ -186,7 +186,6 @@ class Reader {
   Reader& operator=(const Reader&) = delete;
 
   const std::string& library() const { return library_; }
-  const std::string& profile() const { return profile_; }
   const std::map<std::uint16_t, Schema>& schemas() const { return schemas_; }
   const std::map<std::uint16_t, Channel>& channels() const { return channels_; }
   std::optional<std::uint16_t> channel_by_topic(std::string_view topic) const;

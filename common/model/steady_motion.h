@@ -23,8 +23,6 @@ struct SteadyMotion {
     x[kOmega0] = wheel_rate;
     return x;
   }
-  /// The wheel angle at which the wheel centre is at position x_O [m].
-  static double wheel_angle_at(const SegwayParams& p, double position) { return -position / p.R; }
 };
 
 /// The steady motion at `speed` [m/s] (any sign; |speed| ≥ max_steady_speed() cannot be held).

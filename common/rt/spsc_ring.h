@@ -46,7 +46,6 @@ class SpscRing {
   }
 
   std::uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
-  std::size_t capacity() const noexcept { return mask_ + 1; }
 
  private:
   std::unique_ptr<T[]> items_;

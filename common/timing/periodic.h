@@ -51,7 +51,6 @@ class PeriodicTimer {
     return t;
   }
   std::uint64_t overruns() const { return overruns_; }
-  std::int64_t period_ns() const { return period_ns_; }
 
  private:
   std::int64_t period_ns_;
