@@ -1,6 +1,5 @@
 #include "analysis/frobenius.h"
 
-#include <complex>
 #include <stdexcept>
 
 namespace segway {

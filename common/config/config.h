@@ -4,7 +4,6 @@
 /// Unknown keys and impossible values are refused with a ConfigError naming the key; nothing
 /// falls back to a default silently.
 
-#include <complex>
 #include <cstdint>
 #include <stdexcept>
 #include <string>

@@ -1,6 +1,5 @@
 #include "dds/network.h"
 
-#include <cstdio>
 #include <mutex>
 #include <set>
 #include <stdexcept>

@@ -9,8 +9,6 @@
 #include <stdexcept>
 #include <cstdint>
 #include <string>
-#include <string_view>
-#include <vector>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>

@@ -4,7 +4,6 @@
 /// Pure data and pure checks: no I/O. The config layer maps YAML keys onto these fields.
 
 #include <string>
-#include <string_view>
 
 namespace segway {
 
