@@ -58,47 +58,36 @@ void shutdown() {
   keep.reset();
 }
 
+namespace {
+/// The JSON escape of c into esc (at most 6 characters); returns its length.
+std::size_t escape_char(char c, char (&esc)[8]) noexcept {
+  switch (c) {
+    case '"': esc[0] = '\\'; esc[1] = '"'; return 2;
+    case '\\': esc[0] = '\\'; esc[1] = '\\'; return 2;
+    case '\n': esc[0] = '\\'; esc[1] = 'n'; return 2;
+    case '\t': esc[0] = '\\'; esc[1] = 't'; return 2;
+    default:
+      if (static_cast<unsigned char>(c) < 0x20) return static_cast<std::size_t>(std::snprintf(esc, sizeof esc, "\\u%04x", c));
+      esc[0] = c;
+      return 1;
+  }
+}
+}  // namespace
+
 std::string json_escape(std::string_view s) {
   std::string out;
   out.reserve(s.size() + 8);
-  for (const char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
+  char esc[8];
+  for (const char c : s) out.append(esc, escape_char(c, esc));
   return out;
 }
 
 const char* json_escape_to(char* out, std::size_t cap, std::string_view s) noexcept {
   if (cap == 0) return out;
   std::size_t n = 0;
+  char esc[8];
   for (const char c : s) {
-    char esc[8];
-    std::size_t len = 0;
-    switch (c) {
-      case '"': esc[0] = '\\'; esc[1] = '"'; len = 2; break;
-      case '\\': esc[0] = '\\'; esc[1] = '\\'; len = 2; break;
-      case '\n': esc[0] = '\\'; esc[1] = 'n'; len = 2; break;
-      case '\t': esc[0] = '\\'; esc[1] = 't'; len = 2; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          len = static_cast<std::size_t>(std::snprintf(esc, sizeof esc, "\\u%04x", c));
-        } else {
-          esc[0] = c;
-          len = 1;
-        }
-    }
+    const std::size_t len = escape_char(c, esc);
     if (n + len >= cap) break;
     std::memcpy(out + n, esc, len);
     n += len;
