@@ -6,37 +6,18 @@
 
 namespace segway::service {
 
-const char* outcome_name(Outcome o) noexcept {
-  switch (o) {
-    case Outcome::kStabilized: return "stabilized";
-    case Outcome::kUnsettled: return "unsettled";
-    case Outcome::kFell: return "fell";
-    case Outcome::kSafeStop: return "safe_stop";
-    case Outcome::kServed: return "served";
-    case Outcome::kNoPeer: return "no_peer";
-    case Outcome::kStopped: return "stopped";
-    case Outcome::kConfigError: return "config_error";
-    case Outcome::kBackendFault: return "backend_fault";
-    case Outcome::kError: return "error";
-  }
-  return "error";
+namespace {
+/// o's row of kAllOutcomes (kError's for a value outside the enum).
+const OutcomeInfo& info(Outcome o) noexcept {
+  for (const OutcomeInfo& i : kAllOutcomes)
+    if (i.outcome == o) return i;
+  return kAllOutcomes[std::size(kAllOutcomes) - 1];
 }
+}  // namespace
 
-int exit_code(Outcome o) noexcept {
-  switch (o) {
-    case Outcome::kStabilized:
-    case Outcome::kUnsettled:
-    case Outcome::kSafeStop:
-    case Outcome::kServed:
-    case Outcome::kStopped: return kExitOk;
-    case Outcome::kNoPeer:
-    case Outcome::kError: return kExitFailure;
-    case Outcome::kConfigError: return kExitUsage;
-    case Outcome::kBackendFault: return kExitBackendFault;
-    case Outcome::kFell: return kExitFell;
-  }
-  return kExitFailure;
-}
+const char* outcome_name(Outcome o) noexcept { return info(o).name; }
+
+int exit_code(Outcome o) noexcept { return info(o).exit_code; }
 
 void write_common_fields(nlohmann::json& j, std::string_view process, const RunResult& result,
                          const std::string& config_digest_hex, std::uint64_t events_dropped) {

@@ -31,10 +31,29 @@ enum class Outcome {
   kError,         ///< anything else that stopped the run (no lockstep answer, DDS entities refused, ...)
 };
 
-inline constexpr Outcome kAllOutcomes[] = {Outcome::kStabilized, Outcome::kUnsettled,    Outcome::kFell,
-                                           Outcome::kSafeStop,   Outcome::kServed,       Outcome::kNoPeer,
-                                           Outcome::kStopped,    Outcome::kConfigError, Outcome::kBackendFault,
-                                           Outcome::kError};
+/// Exit codes of every executable.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;  ///< bad arguments or configuration
+inline constexpr int kExitBackendFault = 3;  ///< the plant backend failed (device lost, board refused, solver)
+inline constexpr int kExitFell = 4;          ///< the plant's loop ran and a link passed horizontal
+
+/// An outcome, its summary spelling and the exit code of a process whose run ended so.
+struct OutcomeInfo {
+  Outcome outcome;
+  const char* name;
+  int exit_code;
+  constexpr operator Outcome() const noexcept { return outcome; }
+};
+
+/// Every outcome, once: outcome_name() and exit_code() read it.
+inline constexpr OutcomeInfo kAllOutcomes[] = {
+    {Outcome::kStabilized, "stabilized", kExitOk},                {Outcome::kUnsettled, "unsettled", kExitOk},
+    {Outcome::kFell, "fell", kExitFell},                          {Outcome::kSafeStop, "safe_stop", kExitOk},
+    {Outcome::kServed, "served", kExitOk},                        {Outcome::kNoPeer, "no_peer", kExitFailure},
+    {Outcome::kStopped, "stopped", kExitOk},                      {Outcome::kConfigError, "config_error", kExitUsage},
+    {Outcome::kBackendFault, "backend_fault", kExitBackendFault}, {Outcome::kError, "error", kExitFailure},
+};
 
 /// The summary's spelling: "stabilized", "unsettled", "fell", "safe_stop", "served",
 /// "no_peer", "stopped", "config_error", "backend_fault", "error".

@@ -21,13 +21,6 @@
 
 namespace segway::service {
 
-/// Exit codes of every executable.
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailure = 1;
-inline constexpr int kExitUsage = 2;  ///< bad arguments or configuration
-inline constexpr int kExitBackendFault = 3;  ///< the plant backend failed (device lost, board refused, solver)
-inline constexpr int kExitFell = 4;          ///< the plant's loop ran and a link passed horizontal
-
 /// The environment variable that names the config when --config is not given.
 inline constexpr const char* kConfigEnv = "SEGWAY_CONFIG";
 
