@@ -5,17 +5,12 @@
 
 namespace segway {
 
-namespace {
-
-/// SplitMix64: the PRBS level of hold interval i, without a generator's state.
-std::uint64_t mix(std::uint64_t z) {
+std::uint64_t splitmix64(std::uint64_t z) {
   z += 0x9e3779b97f4a7c15ULL;
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
   return z ^ (z >> 31);
 }
-
-}  // namespace
 
 ExcitationSpec::Kind parse_excitation_kind(const std::string& name) {
   if (name == "chirp") return ExcitationSpec::Kind::kChirp;
@@ -75,7 +70,7 @@ double Excitation::voltage(double t, const Vector6& x) noexcept {
   }
   // A hold ends on a period's tick: 0.12 s / 0.04 s is 2.9999999 in floating point.
   const auto i = static_cast<std::uint64_t>(tau / spec_.prbs_hold_s + 1e-6);
-  return (mix(spec_.seed ^ (i * 0x2545F4914F6CDD1DULL)) & 1) ? spec_.amplitude : -spec_.amplitude;
+  return (splitmix64(spec_.seed ^ (i * 0x2545F4914F6CDD1DULL)) & 1) ? spec_.amplitude : -spec_.amplitude;
 }
 
 }  // namespace segway

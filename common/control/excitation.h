@@ -15,6 +15,10 @@
 
 namespace segway {
 
+/// SplitMix64's mix: a well-spread function of z, for draws without a generator's state (the
+/// PRBS level of a hold interval, the sensor study's per-run seeds).
+std::uint64_t splitmix64(std::uint64_t z);
+
 struct ExcitationSpec {
   enum class Kind : std::uint8_t { kNone, kChirp, kPrbs } kind = Kind::kNone;
   double amplitude = 0;     ///< [V]

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "control/excitation.h"
 #include "studies/parallel.h"
 
 namespace segway::hw {
@@ -76,13 +77,7 @@ double line_reach(Simulator& sim, const ControlLaw& law, const SuccessSet& succe
 }  // namespace
 
 std::uint64_t sweep_run_seed(std::uint64_t seed, std::uint64_t run) {
-  auto mix = [](std::uint64_t z) {
-    z += 0x9E3779B97F4A7C15ull;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  };
-  return mix(mix(seed) ^ run);
+  return splitmix64(splitmix64(seed) ^ run);
 }
 
 SensorCell run_sensor_cell(const SegwayModel& model, const ControlLaw& law, const SuccessSet& success,
