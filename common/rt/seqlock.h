@@ -27,13 +27,10 @@ class SeqLock {
 
   /// Returns the number of stores so far (0: never written) and copies the value out.
   std::uint64_t load(T& out) const noexcept {
-    for (;;) {
-      const std::uint64_t v1 = version_.load(std::memory_order_acquire);
-      if (v1 & 1U) continue;
-      copy_out(out);
-      std::atomic_thread_fence(std::memory_order_acquire);
-      if (version_.load(std::memory_order_relaxed) == v1) return v1 / 2;
+    std::uint64_t version = 0;
+    while (!try_load(out, version)) {
     }
+    return version;
   }
 
   /// As load(), but gives up after max_tries attempts that met a write in flight (returns
