@@ -10,9 +10,8 @@ namespace segway {
 
 PlantStudy study_plant(const SegwayModel& model, const ControllerSpec& base, const GridOf& grid_of,
                        const std::vector<std::pair<std::string, ControllerSpec>>& laws, const LeftOut& left_out) {
-  PlantStudy st{.region = region_or_throw(model), .grid = {}, .domain = {}, .cell = 0, .rows = {}};
+  PlantStudy st{.region = region_or_throw(model), .grid = {}, .domain = {}, .rows = {}};
   st.grid = grid_of(st.region);
-  st.cell = st.grid.cell();
   st.domain = compute_domain_for(model, base, st.region, st.grid, {}, {}, left_out);
   for (const auto& [name, spec] : laws) {
     StudyRow row;

@@ -33,7 +33,6 @@ struct PlantStudy {
   ControllabilityRegion region;
   BasinGrid grid;
   DomainMap domain;
-  double cell = 0;  ///< grid cell area [rad²/s]
   std::vector<StudyRow> rows;
 };
 

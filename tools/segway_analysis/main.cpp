@@ -668,11 +668,10 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
                 motion.bias_voltage);
   CsvOut sink(d.csv, d.png);
   write_grid_csv(sink, map.points, "recoverable");
-  const double cell = (g.phi1_max - g.phi1_min) / (g.n_phi1 - 1) * (g.omega1_max - g.omega1_min) / (g.n_omega1 - 1);
   std::printf("%s (%d unstable mode%s): phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f "
               "rad^2/s on the grid)\n",
               region.modes == 1 ? "strip" : "null-controllable region", region.modes, region.modes == 1 ? "" : "s",
-              region.limit_angle * kDegPerRad, region.limit_rate, map.inside_strip, map.inside_strip * cell);
+              region.limit_angle * kDegPerRad, region.limit_rate, map.inside_strip, map.inside_strip * g.cell());
   std::printf("nonlinear domain (bang %s for 0..1 s in 20 ms steps, then maxdoa, LQR or pole placement at -2, "
               "those that can be designed): an inner estimate: %d recoverable grid points (area %.4f rad^2/s) = %.4f "
               "of the linear region's; %d of them inside it (%.4f of it), %d outside\n",
@@ -850,7 +849,7 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
       evs << (k ? ", " : "") << ev[k].real();
       if (ev[k].imag() != 0) evs << (ev[k].imag() > 0 ? "+" : "") << ev[k].imag() << "i";
     }
-    const double region_grid_area = st.domain.inside_strip * st.cell;
+    const double region_grid_area = st.domain.inside_strip * st.grid.cell();
     for (const segway::StudyRow& row : st.rows) {
       out << m2 << ',' << st.region.modes << ',' << ev.back().real() << ',' << ev.back().imag() << ',';
       if (ev.size() == 2) out << ev.front().real() << ',' << ev.front().imag() << ',';
@@ -859,7 +858,7 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
           << st.grid.phi1_max * kDegPerRad << ',' << st.grid.omega1_max << ',' << st.domain.inside_strip << ','
           << region_grid_area << ',' << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ','
           << row.basin_points << ',' << row.coverage_region << ',' << row.coverage_domain << ','
-          << (row.refused ? NAN : row.basin_points * st.cell) << ',' << row.slowest_catch << ",\""
+          << (row.refused ? NAN : row.basin_points * st.grid.cell()) << ',' << row.slowest_catch << ",\""
           << (row.refused ? "refused: " + row.why : "")
           << "\"\n";
       if (row.refused)
