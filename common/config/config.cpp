@@ -1,5 +1,6 @@
 #include "config/config.h"
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -168,7 +169,7 @@ struct Key {
   KeyInfo info;                                            ///< default_value is filled by declared_keys()
   std::function<void(const YAML::Node&, Draft&)> read;     ///< parse, check the rule, store
   std::function<std::string(const Draft&)> value_text;     ///< the current value as YAML text
-  std::function<void(Draft&)> derive;                      ///< when absent: a default from other keys
+  std::function<void(Draft&)> derive = {};                 ///< when absent: a default from other keys
 };
 
 /// "a, b, c": each element of r as text(element).
@@ -203,23 +204,20 @@ Key number(std::string path, Binding<T> b, Interval rule, std::string units, std
               return std::to_string(b.get(d));
             else
               return text_of(b.get(d));
-          },
-          {}};
+          }};
 }
 
 Key boolean(std::string path, Binding<bool> b, std::string doc) {
   return {{path, "bool", "", "", "", std::move(doc)},
           [path, b](const YAML::Node& n, Draft& d) { b.set(d, to_bool(n, path)); },
-          [b](const Draft& d) { return std::string(b.get(d) ? "true" : "false"); },
-          {}};
+          [b](const Draft& d) { return std::string(b.get(d) ? "true" : "false"); }};
 }
 
 Key text(std::string path, Binding<std::string> b, std::string doc) {
   return {{path, "string", "", "", "", std::move(doc)},
           // "key:" with no value is the empty string (the default of the optional text keys).
           [path, b](const YAML::Node& n, Draft& d) { b.set(d, n.IsNull() ? std::string() : to_text(n, path)); },
-          [b](const Draft& d) { return b.get(d); },
-          {}};
+          [b](const Draft& d) { return b.get(d); }};
 }
 
 /// A string from a fixed set; any other is refused as "unknown <noun> 'x' (known: a, b)".
@@ -229,13 +227,11 @@ Key one_of(std::string path, Binding<std::string> b, std::string noun, std::vect
   return {{path, "string", "", "", "one of: " + known, std::move(doc)},
           [path, b, noun, options, known](const YAML::Node& n, Draft& d) {
             const std::string v = to_text(n, path);
-            bool ok = false;
-            for (const auto& o : options) ok = ok || o == v;
-            if (!ok) throw ConfigError(path, "unknown " + noun + " '" + v + "' (known: " + known + ")");
+            if (std::ranges::find(options, v) == options.end())
+              throw ConfigError(path, "unknown " + noun + " '" + v + "' (known: " + known + ")");
             b.set(d, v);
           },
-          [b](const Draft& d) { return b.get(d); },
-          {}};
+          [b](const Draft& d) { return b.get(d); }};
 }
 
 /// simulation.integrator: the enum of SimulatorOptions, read and shown as its name.
@@ -263,8 +259,7 @@ Key numbers(std::string path, Binding<std::array<double, N>> b, Interval each, s
             }
             b.set(d, v);
           },
-          [b](const Draft& d) { return list_text(b.get(d), text_of); },
-          {}};
+          [b](const Draft& d) { return list_text(b.get(d), text_of); }};
 }
 
 /// Empty, or exactly six poles, each a number or [re, im], each with Re < 0; a refusal names
@@ -294,8 +289,7 @@ Key poles(std::string path, Binding<std::vector<std::complex<double>>> b, std::s
             return list_text(b.get(d), [](const std::complex<double>& p) {
               return p.imag() == 0 ? text_of(p.real()) : list_text(std::array{p.real(), p.imag()}, text_of);
             });
-          },
-          {}};
+          }};
 }
 
 /// A list of 1 to max_count distinct positive whole numbers (controller ids, by priority).
@@ -310,14 +304,12 @@ Key ids(std::string path, Binding<std::vector<std::uint32_t>> b, std::size_t max
               const std::string where = path + "[" + std::to_string(i) + "]";
               const double x = to_number(n[i], where);
               if (x != std::floor(x) || x < 1 || x > 4294967295.0) refuse(where, "a whole number in [1, 4294967295]", x);
-              for (const auto prev : v)
-                if (prev == x) throw ConfigError(where, "repeats controller id " + text_of(x));
+              if (std::ranges::find(v, x) != v.end()) throw ConfigError(where, "repeats controller id " + text_of(x));
               v.push_back(static_cast<std::uint32_t>(x));
             }
             b.set(d, std::move(v));
           },
-          [b](const Draft& d) { return list_text(b.get(d), [](std::uint32_t x) { return std::to_string(x); }); },
-          {}};
+          [b](const Draft& d) { return list_text(b.get(d), [](std::uint32_t x) { return std::to_string(x); }); }};
 }
 
 /// True for a dotted-quad IPv4 address ("10.77.0.1").
@@ -334,8 +326,7 @@ Key ipv4(std::string path, Binding<std::string> b, std::string doc) {
             if (!v.empty() && !is_ipv4(v)) throw ConfigError(path, "must be an IPv4 address a.b.c.d (got '" + v + "')");
             b.set(d, v);
           },
-          [b](const Draft& d) { return b.get(d); },
-          {}};
+          [b](const Draft& d) { return b.get(d); }};
 }
 
 /// Empty, or "A:PORT;B:PORT" (ROS_DISCOVERY_SERVER's form): each entry an IPv4 address with an
@@ -344,29 +335,24 @@ Key servers(std::string path, Binding<std::string> b, std::string doc) {
   return {{path, "string", "", "", "empty, or A:PORT[;B:PORT...] with IPv4 addresses", std::move(doc)},
           [path, b](const YAML::Node& n, Draft& d) {
             const std::string v = n.IsNull() ? std::string() : to_text(n, path);
-            std::size_t start = 0, count = 0;
-            while (!v.empty() && start <= v.size()) {
-              const std::size_t end = std::min(v.find(';', start), v.size());
-              const std::string entry = v.substr(start, end - start);
-              if (!entry.empty()) {
-                const std::size_t colon = entry.find(':');
-                const std::string addr = entry.substr(0, colon);
-                bool ok = is_ipv4(addr);
-                if (ok && colon != std::string::npos) {
-                  const std::string port = entry.substr(colon + 1);
-                  ok = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos &&
-                       std::stoi(port) >= 1 && std::stoi(port) <= 65535;
-                }
-                if (!ok) throw ConfigError(path, "entry '" + entry + "' must be an IPv4 address with an optional :port");
-                ++count;
+            std::size_t count = 0;
+            std::stringstream entries(v);
+            for (std::string entry; std::getline(entries, entry, ';');) {
+              if (entry.empty()) continue;
+              const std::size_t colon = entry.find(':');
+              bool ok = is_ipv4(entry.substr(0, colon));
+              if (ok && colon != std::string::npos) {
+                const std::string port = entry.substr(colon + 1);
+                ok = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos &&
+                     std::stoi(port) >= 1 && std::stoi(port) <= 65535;
               }
-              start = end + 1;
+              if (!ok) throw ConfigError(path, "entry '" + entry + "' must be an IPv4 address with an optional :port");
+              ++count;
             }
             if (!v.empty() && count == 0) throw ConfigError(path, "names no server (got '" + v + "')");
             b.set(d, v);
           },
-          [b](const Draft& d) { return b.get(d); },
-          {}};
+          [b](const Draft& d) { return b.get(d); }};
 }
 
 /// A list of up to max_count distinct IPv4 addresses; a refusal names the element: key[i].
@@ -382,15 +368,13 @@ Key ipv4_list(std::string path, Binding<std::vector<std::string>> b, std::size_t
                 const std::string where = path + "[" + std::to_string(i) + "]";
                 const std::string a = to_text(n[i], where);
                 if (!is_ipv4(a)) throw ConfigError(where, "must be an IPv4 address a.b.c.d (got '" + a + "')");
-                for (const auto& prev : v)
-                  if (prev == a) throw ConfigError(where, "repeats address " + a);
+                if (std::ranges::find(v, a) != v.end()) throw ConfigError(where, "repeats address " + a);
                 v.push_back(a);
               }
             }
             b.set(d, std::move(v));
           },
-          [b](const Draft& d) { return list_text(b.get(d), [](const std::string& a) { return a; }); },
-          {}};
+          [b](const Draft& d) { return list_text(b.get(d), [](const std::string& a) { return a; }); }};
 }
 
 /// A key whose default depends on keys declared before it.
@@ -666,10 +650,9 @@ const std::vector<CrossRule>& cross_rules() {
       {{"plant.serial.baud", "a standard rate: 9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, "
                              "921600, 1000000, 1152000, 1500000, 2000000, 3000000 or 4000000"},
        [](const Draft& d) {
-         for (const int b : {9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000,
-                             1152000, 1500000, 2000000, 3000000, 4000000})
-           if (d.cfg.plant_io.serial.baud == b) return true;
-         return false;
+         constexpr int kRates[] = {9600,    19200,   38400,   57600,   115200,  230400,  460800,  500000,
+                                   576000,  921600,  1000000, 1152000, 1500000, 2000000, 3000000, 4000000};
+         return std::ranges::find(kRates, d.cfg.plant_io.serial.baud) != std::end(kRates);
        },
        [](const Draft& d) { return d.cfg.plant_io.serial.baud; }},
       {{"plant.serial.watchdog_ms", ">= 2 control periods (period_us / 500)"},
