@@ -27,20 +27,19 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
   return s;
 }
 
-VectorP physical_of(const SegwayParams& p) {
+/// The seven's fields of p, in kNames' order.
+std::array<double*, kP> fields_of(SegwayParams& p) {
+  return {&p.m2, &p.r2, &p.rho2, &p.c0, &p.b0, &p.motor.c_u, &p.motor.c_v};
+}
+
+VectorP physical_of(SegwayParams p) {
   VectorP v;
-  v << p.m2, p.r2, p.rho2, p.c0, p.b0, p.motor.c_u, p.motor.c_v;
+  for (int j = 0; j < kP; ++j) v[j] = *fields_of(p)[static_cast<std::size_t>(j)];
   return v;
 }
 
 SegwayParams with_physical(SegwayParams p, const VectorP& v) {
-  p.m2 = v[0];
-  p.r2 = v[1];
-  p.rho2 = v[2];
-  p.c0 = v[3];
-  p.b0 = v[4];
-  p.motor.c_u = v[5];
-  p.motor.c_v = v[6];
+  for (int j = 0; j < kP; ++j) *fields_of(p)[static_cast<std::size_t>(j)] = v[j];
   return p;
 }
 
@@ -221,15 +220,12 @@ void check(const Run& run, const Options& o) {
     throw std::invalid_argument(src + ": the run's columns differ in length");
   if (n < 3) throw std::invalid_argument(src + ": too short: " + std::to_string(n) + " samples");
   for (std::size_t k = 0; k < n; ++k) {
-    static const char* cols[] = {"phi0", "phi1", "phi2", "omega0", "omega1", "omega2"};
+    static const char* cols[] = {"phi0", "phi1", "phi2", "omega0", "omega1", "omega2", "u"};
     if (!std::isfinite(run.t[k])) throw std::invalid_argument(src + ": sample " + std::to_string(k) + ": t is not finite");
-    for (int c = 0; c < 6; ++c)
-      if (!std::isfinite(run.x[k][c]))
+    for (int c = 0; c < 7; ++c)
+      if (!std::isfinite(c < 6 ? run.x[k][c] : run.u[k]))
         throw std::invalid_argument(src + ": sample " + std::to_string(k) + " (t = " + fmt("%.6g", run.t[k]) + " s): " +
                                     cols[c] + " is not finite");
-    if (!std::isfinite(run.u[k]))
-      throw std::invalid_argument(src + ": sample " + std::to_string(k) + " (t = " + fmt("%.6g", run.t[k]) +
-                                  " s): u is not finite");
   }
   const double period = median_step(run);
   if (!(period > 0)) throw std::invalid_argument(src + ": time does not increase (median step " + fmt("%g", period) + " s)");
@@ -268,12 +264,8 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
   // Intervals the loop overran (measured more than 1.5 periods after the one before): the
   // voltage's history inside them is not known, so neither stage uses them.
   std::vector<bool> overrun(n, false);  // overrun[k]: the interval ending at sample k
-  std::size_t overruns = 0;
-  for (std::size_t k = 1; k < n; ++k)
-    if (run.t[k] - run.t[k - 1] > 1.5 * res.period) {
-      overrun[k] = true;
-      ++overruns;
-    }
+  for (std::size_t k = 1; k < n; ++k) overrun[k] = run.t[k] - run.t[k - 1] > 1.5 * res.period;
+  const auto overruns = static_cast<std::size_t>(std::count(overrun.begin(), overrun.end(), true));
   if (overruns > 0)
     res.notes.push_back(std::to_string(overruns) + " interval" + (overruns == 1 ? "" : "s") +
                         " where the loop overran (a state measured more than 1.5 periods after the one before) "
@@ -325,14 +317,11 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
   const std::size_t edge = std::min<std::size_t>(m / 4, static_cast<std::size_t>(0.1 * fs));
   std::vector<std::size_t> rows;  // the intervals used (interval i ends at sample i + 1)
   {
-    std::vector<bool> keep(m, true);
-    for (std::size_t i = 0; i < m; ++i)
-      if (i < edge || i + edge >= m) keep[i] = false;
-    for (std::size_t k = 1; k < n; ++k)
-      if (overrun[k]) {
-        const std::size_t i = k - 1;
-        for (std::size_t j = i >= edge ? i - edge : 0; j < std::min(m, i + edge + 1); ++j) keep[j] = false;
-      }
+    std::vector<bool> keep(m, false);
+    for (std::size_t i = edge; i + edge < m; ++i) keep[i] = true;
+    for (std::size_t k = 1; k < n; ++k)  // interval k - 1 ends at an overrun
+      if (overrun[k])
+        for (std::size_t j = k - 1 >= edge ? k - 1 - edge : 0; j < std::min(m, k + edge); ++j) keep[j] = false;
     for (std::size_t i = 0; i < m; ++i)
       if (keep[i]) rows.push_back(i);
   }
