@@ -7,28 +7,17 @@
 namespace segway::plant {
 
 const char* verdict_name(Verdict v) {
-  switch (v) {
-    case Verdict::kApplied: return "applied";
-    case Verdict::kStandby: return "standby";
-    case Verdict::kNonFinite: return "non_finite";
-    case Verdict::kOutOfRange: return "out_of_range";
-    case Verdict::kUnknownController: return "unknown_controller";
-    case Verdict::kConfigMismatch: return "config_mismatch";
-    case Verdict::kUnknownState: return "unknown_state";
-    case Verdict::kStale: return "stale";
-    case Verdict::kOutOfOrder: return "out_of_order";
-  }
-  return "?";
+  static constexpr const char* kNames[kVerdictCount] = {  // in enum order
+      "applied",         "standby",       "non_finite", "out_of_range", "unknown_controller",
+      "config_mismatch", "unknown_state", "stale",      "out_of_order"};
+  const auto i = static_cast<std::size_t>(v);
+  return i < std::size(kNames) ? kNames[i] : "?";
 }
 
 const char* switch_why_name(SwitchWhy w) {
-  switch (w) {
-    case SwitchWhy::kStart: return "start";
-    case SwitchWhy::kPriority: return "priority";
-    case SwitchWhy::kFailover: return "failover";
-    case SwitchWhy::kFailback: return "failback";
-  }
-  return "?";
+  static constexpr const char* kNames[] = {"start", "priority", "failover", "failback"};  // in enum order
+  const auto i = static_cast<std::size_t>(w);
+  return i < std::size(kNames) ? kNames[i] : "?";
 }
 
 PublishedStates::PublishedStates() : stamps_(std::make_unique<std::atomic<std::int64_t>[]>(kRing)) {

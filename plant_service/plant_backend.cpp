@@ -1,20 +1,14 @@
 #include "plant_backend.h"
 
+#include <iterator>
+
 namespace segway::plant {
 
 const char* backend_error_name(BackendError e) noexcept {
-  switch (e) {
-    case BackendError::kNone: return "none";
-    case BackendError::kConfig: return "config";
-    case BackendError::kIo: return "io";
-    case BackendError::kDisconnected: return "disconnected";
-    case BackendError::kTimeout: return "timeout";
-    case BackendError::kProtocol: return "protocol";
-    case BackendError::kVersionMismatch: return "version_mismatch";
-    case BackendError::kBoardFault: return "board_fault";
-    case BackendError::kSolver: return "solver";
-  }
-  return "unknown";
+  static constexpr const char* kNames[] = {"none",     "config",           "io",          "disconnected", "timeout",
+                                           "protocol", "version_mismatch", "board_fault", "solver"};  // in enum order
+  const auto i = static_cast<std::size_t>(e);
+  return i < std::size(kNames) ? kNames[i] : "unknown";
 }
 
 }  // namespace segway::plant

@@ -9,12 +9,9 @@
 namespace segway::supervisor {
 
 const char* mode_name(Mode m) {
-  switch (m) {
-    case Mode::kRun: return "RUN";
-    case Mode::kDegraded: return "DEGRADED";
-    case Mode::kSafeStop: return "SAFE_STOP";
-  }
-  return "?";
+  static constexpr const char* kNames[] = {"RUN", "DEGRADED", "SAFE_STOP"};  // kRun, kDegraded, kSafeStop
+  const auto i = static_cast<std::size_t>(m);
+  return i < std::size(kNames) ? kNames[i] : "?";
 }
 
 namespace {

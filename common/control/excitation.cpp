@@ -20,11 +20,8 @@ ExcitationSpec::Kind parse_excitation_kind(const std::string& name) {
 }
 
 const char* excitation_kind_name(ExcitationSpec::Kind kind) {
-  switch (kind) {
-    case ExcitationSpec::Kind::kChirp: return "chirp";
-    case ExcitationSpec::Kind::kPrbs: return "prbs";
-    default: return "none";
-  }
+  using enum ExcitationSpec::Kind;
+  return kind == kChirp ? "chirp" : kind == kPrbs ? "prbs" : "none";
 }
 
 void validate(const ExcitationSpec& s, double u0) {
