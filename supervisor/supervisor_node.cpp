@@ -190,16 +190,14 @@ Observation SupervisorNode::observe(const StateView& sv, const CommandView& cv) 
   const std::int64_t alive_ns = config::alive_window_ns(cfg_.loop.period_us * 1000LL);
   for (std::size_t i = 0; i < cfg_.loop.controllers.size(); ++i) {
     const std::int64_t t = cv.controller_last_ns[i];
-    if (t > 0 && o.now_ns - t <= alive_ns) ++o.controllers_alive;
-    else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
-  }
-  o.plant_digest_differs = o.any_state && sv.plant_digest != 0 && sv.plant_digest != digest_;
-  for (std::size_t i = 0; i < cfg_.loop.controllers.size() && o.controller_digest_differs == 0; ++i) {
     const std::uint64_t d = cv.controller_digest[i];
-    const std::int64_t t = cv.controller_last_ns[i];
-    if (d != 0 && d != digest_ && t > 0 && o.now_ns - t <= alive_ns)  // only while it answers
+    const bool alive = t > 0 && o.now_ns - t <= alive_ns;
+    if (alive) ++o.controllers_alive;
+    else if (o.silent_controller == 0) o.silent_controller = cfg_.loop.controllers[i];
+    if (alive && d != 0 && d != digest_ && o.controller_digest_differs == 0)  // only while it answers
       o.controller_digest_differs = cfg_.loop.controllers[i];
   }
+  o.plant_digest_differs = o.any_state && sv.plant_digest != 0 && sv.plant_digest != digest_;
   // The rider the controller in command answers for (the plant names it in its states).
   if (const int slot = controller_slot(sv.in_command); slot >= 0 && cv.controller_last_ns[static_cast<std::size_t>(slot)] > 0) {
     o.rider_status = cv.rider_status[static_cast<std::size_t>(slot)];
