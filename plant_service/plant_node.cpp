@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -170,26 +171,25 @@ PlantNode::~PlantNode() {
 
 bool PlantNode::wait_for_peers() {
   const std::int64_t give_up = timing::monotonic_ns() + options_.match_timeout_ms * 1000000LL;
-  auto ready = [&] {
-    const bool controller = !options_.wait_for_controller ||
-                            (command_listener_->counters.matched.load() > 0 && state_listener_->counters.matched.load() > 0);
-    // Its first status, not only the match: a plant that starts while the supervisor holds a
-    // SAFE_STOP (a new plant run after a backend fault) must not drive a single period.
-    const bool supervisor = !options_.wait_for_supervisor || (safety_listener_->counters.matched.load() > 0 &&
-                                                              safety_listener_->status_seen.load(std::memory_order_acquire));
-    return controller && supervisor;
+  auto controller = [&] {
+    return !options_.wait_for_controller ||
+           (command_listener_->counters.matched.load() > 0 && state_listener_->counters.matched.load() > 0);
   };
-  while (!ready()) {
+  // Its first status, not only the match: a plant that starts while the supervisor holds a
+  // SAFE_STOP (a new plant run after a backend fault) must not drive a single period.
+  auto supervisor = [&] {
+    return !options_.wait_for_supervisor || (safety_listener_->counters.matched.load() > 0 &&
+                                             safety_listener_->status_seen.load(std::memory_order_acquire));
+  };
+  while (!(controller() && supervisor())) {
     if (service::stop_requested()) {
       result_ = {service::Outcome::kStopped, "asked to stop while waiting for the peers: the loop never started"};
       return false;
     }
     if (timing::monotonic_ns() > give_up) {
-      const bool controller = !options_.wait_for_controller || (command_listener_->counters.matched.load() > 0 &&
-                                                                state_listener_->counters.matched.load() > 0);
       char why[96];
       std::snprintf(why, sizeof why, "no %s within %d ms",
-                    !controller ? "controller matched"
+                    !controller() ? "controller matched"
                     : safety_listener_->counters.matched.load() > 0 ? "status from the matched supervisor"
                                                                      : "supervisor matched",
                     options_.match_timeout_ms);
@@ -234,10 +234,8 @@ void PlantNode::record(const Measurement& m, double u, double rtt_us, std::uint3
     fell_under_safe_stop_ = latch_.latched();  // the motor was off by the supervisor's order
   }
   last_ = m;
-  if (!options_.telemetry_file.empty()) {
-    TelemetryRow row{m.t, {m.x[0], m.x[1], m.x[2], m.x[3], m.x[4], m.x[5]}, u, rtt_us, flags};
-    telemetry_.push(row);
-  }
+  if (!options_.telemetry_file.empty())
+    telemetry_.push(TelemetryRow{m.t, {m.x[0], m.x[1], m.x[2], m.x[3], m.x[4], m.x[5]}, u, rtt_us, flags});
 }
 
 void PlantNode::telemetry_writer() {
@@ -310,13 +308,10 @@ int PlantNode::run() {
   }
   // End of the stream: readers see the state writer go at once, rather than a run of
   // missed deadlines while this process shuts down.
-  endpoints_->participant().delete_writer(state_writer_);
-  state_writer_ = nullptr;
+  endpoints_->participant().delete_writer(std::exchange(state_writer_, nullptr));
   // And stop listening, so the summary's counters are one consistent snapshot of the run.
-  endpoints_->participant().delete_reader(command_reader_);
-  command_reader_ = nullptr;
-  endpoints_->participant().delete_reader(safety_reader_);
-  safety_reader_ = nullptr;
+  endpoints_->participant().delete_reader(std::exchange(command_reader_, nullptr));
+  endpoints_->participant().delete_reader(std::exchange(safety_reader_, nullptr));
   events_.emit("loop_end", "\"states_published\":" + std::to_string(states_published_) + ",\"outcome\":\"" +
                               service::outcome_name(result_.outcome) + "\"");
   if (result_.outcome != service::Outcome::kStabilized)
