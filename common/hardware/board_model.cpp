@@ -1,5 +1,6 @@
 #include "hardware/board_model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -68,9 +69,7 @@ double BoardModel::actuate(std::int16_t voltage_mv, bool enable) {
     return applied_v_;
   }
   const double supply = supply_mv_ * 1e-3;
-  double v = voltage_mv * 1e-3;
-  if (v > supply) v = supply;
-  if (v < -supply) v = -supply;
+  double v = std::clamp(voltage_mv * 1e-3, -supply, supply);
   if (imp_.pwm_steps > 0) {
     const double step = supply / imp_.pwm_steps;
     v = std::round(v / step) * step;

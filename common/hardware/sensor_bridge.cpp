@@ -1,5 +1,6 @@
 #include "hardware/sensor_bridge.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -81,13 +82,8 @@ Vector6 SensorBridge::update(const SensorFrame& f) {
 
 std::int16_t SensorBridge::voltage_to_board(double u, double u0, std::uint16_t max_mv) {
   if (!std::isfinite(u) || !std::isfinite(u0) || !(u0 > 0)) return 0;
-  double limit = std::floor(u0 * 1000.0);
-  if (limit > max_mv) limit = max_mv;
-  if (limit > 32767) limit = 32767;
-  double mv = u * 1000.0;
-  if (mv > limit) mv = limit;
-  if (mv < -limit) mv = -limit;
-  return static_cast<std::int16_t>(std::lround(mv));
+  const double limit = std::min({std::floor(u0 * 1000.0), double(max_mv), 32767.0});
+  return static_cast<std::int16_t>(std::lround(std::clamp(u * 1000.0, -limit, limit)));
 }
 
 }  // namespace segway::hw
