@@ -23,13 +23,11 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
                             std::to_string(unstable.size()));
   Eigen::Matrix<double, 2, 6> E;
   const Eigen::VectorXcd e0 = left.eigenvectors().col(unstable[0]);
-  if (std::abs(left.eigenvalues()[unstable[0]].imag()) > tol) {  // a complex pair: its real and imaginary parts
-    E.row(0) = e0.real().transpose();
+  E.row(0) = e0.real().transpose();
+  if (std::abs(left.eigenvalues()[unstable[0]].imag()) > tol)  // a complex pair: its real and imaginary parts
     E.row(1) = e0.imag().transpose();
-  } else {
-    E.row(0) = e0.real().transpose();
+  else
     E.row(1) = left.eigenvectors().col(unstable[1]).real().transpose();
-  }
   for (int r = 0; r < 2; ++r) E.row(r).normalize();
   unstable_ << left.eigenvalues()[unstable[0]], left.eigenvalues()[unstable[1]];
   const Eigen::Matrix2d Lambda = E * lin.A * E.transpose() * (E * E.transpose()).inverse();

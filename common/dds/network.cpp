@@ -45,9 +45,7 @@ eprosima::fastrtps::rtps::Locator_t udpv4_locator(const std::string& key, const 
   eprosima::fastrtps::rtps::IPLocator::setIPv4(l, address);
   return l;
 }
-}  // namespace
 
-namespace {
 std::string openssl_error() {
   const unsigned long e = ERR_get_error();
   char buf[256] = "unknown";
