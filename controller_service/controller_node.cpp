@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <cstdio>
 #include <optional>
 
 #include <fastdds/dds/core/condition/WaitSet.hpp>

@@ -1,8 +1,5 @@
 // segway-controller: the stabilizing controller. Answers every PlantState with a
 // VoltageCommand computed by the configured law of common/ (pole placement by default).
-#include <cmath>
-#include <thread>
-
 #include <spdlog/spdlog.h>
 
 #include "analysis/controllability.h"

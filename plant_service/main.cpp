@@ -2,8 +2,6 @@
 // obeys VoltageCommand and SafetyStatus, driving a PlantBackend chosen by plant.backend:
 // the nonlinear model integrated by SUNDIALS CVODE, or a motor board on a serial line.
 #include <csignal>
-#include <cstdio>
-#include <iostream>
 #include <optional>
 
 #include <spdlog/fmt/ranges.h>

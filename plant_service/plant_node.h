@@ -22,7 +22,6 @@
 #include "rt/wakeup.h"
 #include "rt/spsc_ring.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 #include "service/outcome.h"
 #include "service/runtime.h"
 

@@ -6,7 +6,6 @@
 /// The loop path (read, write, safe_state) uses fixed buffers only: no allocation.
 
 #include <optional>
-#include <string>
 
 #include "config/config.h"
 #include "hardware/protocol.h"

@@ -4,13 +4,11 @@
 /// controllability margin of every state, and publishes SafetyStatus periodically and on
 /// every mode change.
 
-#include <atomic>
 #include <cstdint>
 #include <array>
 #include <memory>
 #include <optional>
 #include <string>
-#include <vector>
 
 #include "analysis/controllability.h"
 #include "analysis/envelope.h"
@@ -21,7 +19,6 @@
 #include "rt/seqlock.h"
 #include "safety_monitor.h"
 #include "segway.h"
-#include "segwayPubSubTypes.h"
 #include "service/outcome.h"
 #include "service/runtime.h"
 

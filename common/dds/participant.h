@@ -6,7 +6,6 @@
 
 #include <atomic>
 #include <functional>
-#include <stdexcept>
 #include <cstdint>
 #include <string>
 

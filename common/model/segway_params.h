@@ -3,8 +3,6 @@
 /// Physical parameters of the segway of the paper (eq. 14) and its DC motor (eqs. 5-6).
 /// Pure data and pure checks: no I/O. The config layer maps YAML keys onto these fields.
 
-#include <string>
-
 namespace segway {
 
 /// DC motor, eq. (5) with the dissipative back-EMF sign (see docs/paper-reproduction.md):

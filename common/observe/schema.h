@@ -4,7 +4,6 @@
 /// (idl/segway.idl, built in) under each type's scoped name, for `omgidl` schemas in the
 /// Foxglove protocol and in MCAP recordings.
 
-#include <string>
 #include <string_view>
 
 namespace segway::observe {

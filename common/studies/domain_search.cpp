@@ -4,7 +4,6 @@
 
 #include "control/drive.h"
 #include "control/law_factory.h"
-#include "control/pole_placement.h"
 
 namespace segway {
 
