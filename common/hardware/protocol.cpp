@@ -196,12 +196,8 @@ std::optional<Packet> FrameDecoder::finish_frame() {
   overflow_ = false;
   if (n == 0 && !overflow) return std::nullopt;  // back-to-back delimiters: idle line, no error
   // The longest valid COBS block is cobs_max_encoded(kMaxPacket) = kMaxFrame − 1 bytes.
-  if (overflow || n > kMaxFrame - 1) {
-    ++counters_.framing_errors;
-    return std::nullopt;
-  }
   std::uint8_t packet[kMaxPacket];
-  const auto decoded = cobs_decode(buf_, n, packet, sizeof packet);
+  const auto decoded = overflow || n > kMaxFrame - 1 ? std::nullopt : cobs_decode(buf_, n, packet, sizeof packet);
   if (!decoded) {
     ++counters_.framing_errors;
     return std::nullopt;
@@ -209,10 +205,7 @@ std::optional<Packet> FrameDecoder::finish_frame() {
   ParseError error = ParseError::kNone;
   auto p = parse_packet(packet, *decoded, &error);
   if (!p) {
-    if (error == ParseError::kCrc)
-      ++counters_.crc_errors;
-    else
-      ++counters_.framing_errors;
+    ++(error == ParseError::kCrc ? counters_.crc_errors : counters_.framing_errors);
     return std::nullopt;
   }
   if (have_seq_) {
