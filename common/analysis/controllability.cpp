@@ -172,16 +172,14 @@ ControllabilityAnalysis analyze_controllability(const Eigen::Ref<const Eigen::Ma
     build_two_mode_region(A, B, u0, phi1_index, omega1_index, es.eigenvectors(), unstable_modes[0], unstable_modes[1],
                           out);
   if (out.unstable_count != 1) {
-    std::ostringstream msg;
-    msg << out.unstable_count << " unstable eigenvalues: the strip |e·q| < u0|β|/λ1 needs exactly one";
-    out.reason = msg.str();
+    const std::string count = std::to_string(out.unstable_count) + " unstable eigenvalues";
+    out.reason = count + ": the strip |e·q| < u0|β|/λ1 needs exactly one";
     if (out.unstable_count != 2) {
-      std::ostringstream r;
-      r << out.unstable_count << " unstable eigenvalues";
-      for (std::size_t k = 0; k < unstable_modes.size(); ++k)
-        r << (k ? ", " : " (") << eigenvalue_text(out.eigenvalues[unstable_modes[k]]) << (k + 1 == unstable_modes.size() ? " 1/s)" : "");
-      r << ": the null-controllable region is computed for one or two";
-      out.region_reason = r.str();
+      std::string modes;
+      for (const Eigen::Index k : unstable_modes)
+        modes += (modes.empty() ? " (" : ", ") + eigenvalue_text(out.eigenvalues[k]);
+      out.region_reason =
+          count + modes + (modes.empty() ? "" : " 1/s)") + ": the null-controllable region is computed for one or two";
     }
     return out;
   }

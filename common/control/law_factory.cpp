@@ -26,9 +26,7 @@ Eigen::Matrix<double, 1, 6> pole_placement_gain(const LinearModel& lin, const Po
 }
 
 Eigen::Matrix<double, 1, 6> lqr_gain(const LinearModel& lin, const LqrSpec& s) {
-  Vector6 q;
-  for (int i = 0; i < 6; ++i) q[i] = s.q[static_cast<std::size_t>(i)];
-  return linear_quadratic_regulator(lin, q.asDiagonal().toDenseMatrix(), s.r).K;
+  return linear_quadratic_regulator(lin, Eigen::Map<const Vector6>(s.q.data()).asDiagonal().toDenseMatrix(), s.r).K;
 }
 
 /// maxdoa for the plant's unstable modes: the strip's law for one, its two-mode form for two.

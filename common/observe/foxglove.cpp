@@ -20,16 +20,10 @@ void put_le(std::uint8_t* out, std::uint64_t v, int bytes) noexcept {
 
 /// A JSON number that is an integer in [0, 2^32): the protocol's ids.
 bool as_u32(const nlohmann::json& v, std::uint32_t& out) {
-  if (!v.is_number_integer()) return false;
-  if (v.is_number_unsigned()) {
-    const auto u = v.get<std::uint64_t>();
-    if (u > std::numeric_limits<std::uint32_t>::max()) return false;
-    out = static_cast<std::uint32_t>(u);
-    return true;
-  }
-  const auto i = v.get<std::int64_t>();
-  if (i < 0 || i > std::int64_t(std::numeric_limits<std::uint32_t>::max())) return false;
-  out = static_cast<std::uint32_t>(i);
+  if (!v.is_number_integer() || (!v.is_number_unsigned() && v.get<std::int64_t>() < 0)) return false;
+  const auto u = v.get<std::uint64_t>();  // >= 0 here
+  if (u > std::numeric_limits<std::uint32_t>::max()) return false;
+  out = static_cast<std::uint32_t>(u);
   return true;
 }
 
