@@ -406,12 +406,8 @@ void Writer::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64
   if (!channels_.contains(channel_id))
     throw std::invalid_argument("mcap: " + path_ + ": a message on channel id " + std::to_string(channel_id) +
                                 ", which was not added");
-  if (chunk_.empty()) {
-    chunk_start_time_ = chunk_end_time_ = log_time;
-  } else {
-    chunk_start_time_ = std::min(chunk_start_time_, log_time);
-    chunk_end_time_ = std::max(chunk_end_time_, log_time);
-  }
+  chunk_start_time_ = chunk_.empty() ? log_time : std::min(chunk_start_time_, log_time);
+  chunk_end_time_ = chunk_.empty() ? log_time : std::max(chunk_end_time_, log_time);
   chunk_message_index_[channel_id].emplace_back(log_time, chunk_.size());
   Out out(chunk_);
   const auto r = out.begin_record(kOpMessage);

@@ -89,7 +89,6 @@ void Simulator::release() noexcept {
   cvode_ = ls_ = A_ = y_ = ctx_ = nullptr;
 }
 
-
 int Simulator::evaluate(const double* x_raw, double* dx_raw) const noexcept {
   const Eigen::Map<const Vector6> x(x_raw);
   Eigen::Map<Vector6> dx(dx_raw);
