@@ -59,11 +59,9 @@ static_assert(kRiderConverging == msg::RIDER_CONVERGING && kRiderOutOfRange == m
 
 namespace {
 /// A reason without its numbers: "near the edge of the strip (margin .)" is one kind.
-std::string reason_kind(const std::string& reason) {
-  std::string k;
-  for (const char c : reason)
-    if (!(c >= '0' && c <= '9') && c != '.') k += c;
-  return k;
+std::string reason_kind(std::string reason) {
+  std::erase_if(reason, [](char c) { return (c >= '0' && c <= '9') || c == '.'; });
+  return reason;
 }
 }  // namespace
 

@@ -205,9 +205,7 @@ class SegmentCost {
 
 Parameter make_parameter(const std::string& name, const std::string& key, double value, double se, double prior,
                          double max_rel) {
-  Parameter p{name, key, value, se, prior, false};
-  p.identified = std::isfinite(value) && std::isfinite(se) && se <= max_rel * std::abs(value);
-  return p;
+  return {name, key, value, se, prior, std::isfinite(value) && std::isfinite(se) && se <= max_rel * std::abs(value)};
 }
 
 }  // namespace

@@ -29,11 +29,9 @@ MotorParams motor_from_nameplate(const MotorNameplate& plate) {
   positive(plate.nominal_voltage, "nominal_voltage");
   require(plate.rated_torque <= plate.stall_torque, "rated_torque",
           "<= stall_torque", plate.rated_torque);
-  MotorParams m;
-  m.u0 = plate.nominal_voltage;
-  m.c_u = plate.stall_torque / plate.nominal_voltage;
-  m.c_v = (plate.stall_torque - plate.rated_torque) / plate.nominal_speed;
-  return m;
+  return {.u0 = plate.nominal_voltage,
+          .c_u = plate.stall_torque / plate.nominal_voltage,
+          .c_v = (plate.stall_torque - plate.rated_torque) / plate.nominal_speed};
 }
 
 InertiaCoefficients inertia_coefficients(const SegwayParams& p) {
