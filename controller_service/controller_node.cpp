@@ -183,8 +183,8 @@ ControllerNode::ControllerNode(const config::SegwayConfig& cfg, const ControlLaw
   const dds::EventSink sink = &events_;
   command_listener_ = std::make_unique<dds::CountingWriterListener>(dds::kCommandTopic, sink);
   state_listener_ = std::make_unique<StateListener>(
-      *this, law, options.controller_id, config::model_digest(cfg), options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink,
-      options);
+      *this, law, options.controller_id, digest_,
+      options.process_start_ns ? options.process_start_ns : timing::monotonic_ns(), sink, options);
   command_listener_->gate_on(&state_listener_->counters);  // commands are due only while a plant publishes
   // dds.housekeeping_normal, in listener mode: Fast DDS's own threads at normal scheduling, and
   // the one that delivers the states takes the law's class on its first state. With a WaitSet

@@ -2,6 +2,7 @@
 
 #include "model/parameter_box.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -53,9 +54,8 @@ RecoveryEnvelope::RecoveryEnvelope(const SegwayModel& model, ControllabilityRegi
 }
 
 bool RecoveryEnvelope::recovers(const Vector6& x) const noexcept {
-  for (const SegwayModel& m : models_)
-    if (recovers_under_full_voltage(m, region_, x, test_)) return true;
-  return false;
+  return std::ranges::any_of(models_,
+                             [&](const SegwayModel& m) { return recovers_under_full_voltage(m, region_, x, test_); });
 }
 
 }  // namespace segway

@@ -14,12 +14,6 @@ namespace segway {
 namespace {
 constexpr std::array<std::string_view, 3> kLaws = {"pole_placement", "lqr", "maxdoa"};
 
-std::string known_list() {
-  std::string s;
-  for (const auto n : kLaws) s += (s.empty() ? "" : ", ") + std::string(n);
-  return s;
-}
-
 Eigen::Matrix<double, 1, 6> pole_placement_gain(const LinearModel& lin, const PolePlacementSpec& p) {
   if (p.poles.empty()) return place_poles_at(lin, p.lambda0);
   return place_poles(lin, Eigen::Map<const Eigen::VectorXcd>(p.poles.data(), Eigen::Index(p.poles.size())));
@@ -45,7 +39,9 @@ std::string canonical_law_name(std::string_view name) {
   if (name == "pole") return "pole_placement";
   for (const auto n : kLaws)
     if (n == name) return std::string(n);
-  throw std::invalid_argument("unknown law '" + std::string(name) + "' (known: " + known_list() + ")");
+  std::string known;
+  for (const auto n : kLaws) known += (known.empty() ? "" : ", ") + std::string(n);
+  throw std::invalid_argument("unknown law '" + std::string(name) + "' (known: " + known + ")");
 }
 
 std::unique_ptr<ControlLaw> make_control_law(const SegwayModel& model, const ControllerSpec& spec) {

@@ -1,5 +1,6 @@
 #include "control/rider_envelope.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -25,11 +26,8 @@ RiderEnvelope::RiderEnvelope(const SegwayParams& nominal, const RiderSpec& spec,
 }
 
 std::size_t RiderEnvelope::nearest(double m2) const noexcept {
-  std::size_t best = 0;
-  if (!std::isfinite(m2)) return best;
-  for (std::size_t i = 1; i < grid_.size(); ++i)
-    if (std::abs(grid_[i] - m2) < std::abs(grid_[best] - m2)) best = i;
-  return best;
+  if (!std::isfinite(m2)) return 0;
+  return std::size_t(std::ranges::min_element(grid_, {}, [&](double g) { return std::abs(g - m2); }) - grid_.begin());
 }
 
 }  // namespace segway
