@@ -47,10 +47,7 @@ MaxDoaLaw::MaxDoaLaw(const LinearModel& lin, const ControllabilityStrip& strip, 
   e_ = strip.e;
   k_z_ = (strip.lambda1 + spec.unstable_rate) / strip.beta;
   // A1 = A − B k_z eᵀ keeps every left eigenvector of A but e, and moves λ1 to −α.
-  const WheelLoop wl = wheel_loop(lin, k_z_ * e_, spec, u0);
-  w_ = wl.w;
-  k_w_ = wl.k_w;
-  inner_limit_ = wl.inner_limit;
+  wheel_ = wheel_loop(lin, k_z_ * e_, spec, u0);
 }
 
 }  // namespace segway

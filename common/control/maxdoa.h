@@ -39,17 +39,18 @@ class MaxDoaLaw final : public ControlLaw {
             bool saturate);
 
   double voltage(const Vector6& x) const noexcept override {
-    const double inner = saturate(k_w_ * w_.dot(x), inner_limit_);
+    const double inner = saturate(wheel_.k_w * wheel_.w.dot(x), wheel_.inner_limit);
     const double u = -k_z_ * e_.dot(x) - inner;
     return saturate_ ? segway::saturate(u, u0_) : u;
   }
 
   /// The unsaturated law as u = −K q.
-  Eigen::Matrix<double, 1, 6> linear_gain() const { return k_z_ * e_.transpose() + k_w_ * w_.transpose(); }
+  Eigen::Matrix<double, 1, 6> linear_gain() const { return k_z_ * e_.transpose() + wheel_.k_w * wheel_.w.transpose(); }
 
  private:
-  Vector6 e_, w_;
-  double k_z_ = 0, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
+  Vector6 e_;
+  WheelLoop wheel_;
+  double k_z_ = 0, u0_ = 0;
   bool saturate_ = true;
 };
 

@@ -1,7 +1,6 @@
 #include "control/two_mode_law.h"
 
 #include "analysis/lyapunov.h"
-#include "control/maxdoa.h"
 
 #include <algorithm>
 #include <cmath>
@@ -29,7 +28,6 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
   else
     E.row(1) = left.eigenvectors().col(unstable[1]).real().transpose();
   for (int r = 0; r < 2; ++r) E.row(r).normalize();
-  unstable_ << left.eigenvalues()[unstable[0]], left.eigenvalues()[unstable[1]];
   const Eigen::Matrix2d Lambda = E * lin.A * E.transpose() * (E * E.transpose()).inverse();
   const Eigen::Vector2d beta = E * lin.B;
   Eigen::Matrix2d C;
@@ -61,10 +59,7 @@ TwoModeLaw::TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec
   // P/c*, c* = 4((1 − δ)u0)²/βᵀPβ: the level on which V falls for any κ > 1/2 is 1.
   far_P_ = P * (beta.dot(P * beta) / (4.0 * std::pow((1.0 - spec.wheel_authority) * u0, 2)));
   // The wheel's zero mode on A1 = A − B K_z, as in maxdoa.
-  const WheelLoop wl = wheel_loop(lin, outer_, spec, u0);
-  w_ = wl.w;
-  k_w_ = wl.k_w;
-  inner_limit_ = wl.inner_limit;
+  wheel_ = wheel_loop(lin, outer_, spec, u0);
 }
 
 }  // namespace segway

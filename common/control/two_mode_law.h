@@ -27,6 +27,7 @@
 #include "analysis/linearization.h"
 #include "control/control_law.h"
 #include "control/controller_spec.h"
+#include "control/maxdoa.h"
 
 namespace segway {
 
@@ -38,7 +39,7 @@ class TwoModeLaw final : public ControlLaw {
   TwoModeLaw(const LinearModel& lin, double u0, const MaxDoaSpec& spec, bool saturate);
 
   double voltage(const Vector6& x) const noexcept override {
-    const double inner = saturate(k_w_ * w_.dot(x), inner_limit_);
+    const double inner = saturate(wheel_.k_w * wheel_.w.dot(x), wheel_.inner_limit);
     // The placed gain inside its ellipse, the catching gain κ(z)·F0 beyond twice its level,
     // and in between a blend, so that the law is continuous. κ(z) rises from 1 to κ_c with
     // V = zᵀPz (P = X⁻¹), and beyond as V^0.3: fast near upright, the whole catch far from it.
@@ -52,16 +53,15 @@ class TwoModeLaw final : public ControlLaw {
   }
 
   /// The unsaturated law near upright as u = −K q.
-  Eigen::Matrix<double, 1, 6> linear_gain() const { return outer_.transpose() + k_w_ * w_.transpose(); }
-  /// The unstable eigenvalues (real parts first if a complex pair).
-  const Eigen::Vector2cd& unstable_eigenvalues() const { return unstable_; }
+  Eigen::Matrix<double, 1, 6> linear_gain() const { return outer_.transpose() + wheel_.k_w * wheel_.w.transpose(); }
   /// The catching law's gain far from upright, −far_gain()·q, and its multiple κ_c of the
   /// minimum-energy gain F0.
   Eigen::Matrix<double, 1, 6> far_gain() const { return catch_gain_ * far_.transpose(); }
   double catch_gain() const { return catch_gain_; }
 
  private:
-  Vector6 outer_, far_, w_;
+  Vector6 outer_, far_;
+  WheelLoop wheel_;
   Eigen::Matrix<double, 2, 6> E_;
   Eigen::Matrix2d near_P_, far_P_;  ///< each scaled so that its level of interest is 1
   /// κ is 1 (Λ's eigenvalues mirrored) below a quarter of the level on which V falls for any
@@ -70,8 +70,7 @@ class TwoModeLaw final : public ControlLaw {
   /// Beyond that level κ grows further, as V^0.3, toward the region's edge, where a higher
   /// gain catches more (0, 0.3, 0.5 and 1 tried: docs/controllers.md).
   static constexpr double kEdgeGrowth = 0.3;
-  Eigen::Vector2cd unstable_;
-  double catch_gain_ = 1, k_w_ = 0, inner_limit_ = 0, u0_ = 0;
+  double catch_gain_ = 1, u0_ = 0;
   bool saturate_ = true;
 };
 
