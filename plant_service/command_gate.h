@@ -46,7 +46,6 @@ class PublishedStates {
   void published(std::uint64_t seq, std::int64_t stamp_ns) noexcept;
   /// True when seq is one of the last kRing states published with exactly this stamp.
   bool matches(std::uint64_t seq, std::int64_t stamp_ns) const noexcept;
-  std::uint64_t newest() const noexcept { return newest_.load(std::memory_order_acquire); }
 
  private:
   std::unique_ptr<std::atomic<std::int64_t>[]> stamps_;

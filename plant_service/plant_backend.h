@@ -54,8 +54,6 @@ class PlantBackend {
   virtual ~PlantBackend() = default;
   /// "simulated", "serial", ... (the summary's `backend`).
   virtual const char* name() const noexcept = 0;
-  /// True when plant time is the backend's own (lockstep is possible).
-  virtual bool simulated() const noexcept = 0;
 
   // Lifecycle (off the loop path: may allocate and block).
   /// Opens the device and checks the peer (handshake); a simulation sets its initial state.

@@ -22,7 +22,6 @@ class SerialBackend final : public PlantBackend {
   SerialBackend& operator=(const SerialBackend&) = delete;
 
   const char* name() const noexcept override { return "serial"; }
-  bool simulated() const noexcept override { return false; }
   BackendError configure(const BackendSetup& setup) override;
   BackendError activate() override;
   void deactivate() noexcept override;

@@ -39,7 +39,6 @@ class SimulatedPlant final : public PlantBackend {
   }
 
   const char* name() const noexcept override { return "simulated"; }
-  bool simulated() const noexcept override { return true; }
 
   BackendError configure(const BackendSetup& setup) override {
     setup_ = setup;

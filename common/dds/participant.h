@@ -138,9 +138,6 @@ class Participant {
   /// transport only, as the family's participant profile says): dds.data_sharing.
   void set_data_sharing(bool on) { data_sharing_ = on; }
 
-  fdds::DomainParticipant* get() const { return participant_; }
-  const std::string& family() const { return family_; }
-
  private:
   std::string family_;
   QosOverrides overrides_;

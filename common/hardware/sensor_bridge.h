@@ -46,7 +46,6 @@ class RateTracker {
   }
   /// One measurement dt seconds after the previous one (dt > 0).
   void update(double theta, double dt);
-  double angle() const { return theta_; }
   double rate() const { return rate_; }
 
  private:

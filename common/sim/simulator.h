@@ -53,7 +53,6 @@ class Simulator {
   /// (SegwayModel::derivative's `external`; zero at construction). A change re-initialises
   /// CVODE at the next step, as a change of u does.
   void set_disturbance(const Vector3& q) noexcept;
-  const Vector3& disturbance() const noexcept { return disturbance_; }
 
   /// Runs u = law(x) continuously (the law inside the right-hand side) until t_end, or until
   /// stop(t, x) returns true after an internal step. For analysis, not for the real-time loop.
