@@ -33,10 +33,9 @@ speed_t baud_constant(int baud) {
 constexpr std::size_t kSensorWireBytes = hw::cobs_max_encoded(hw::SensorFrame::kPayload + hw::kPacketOverhead) + 1;
 }  // namespace
 
-SerialBackend::SerialBackend(const config::SerialConfig& cfg) : cfg_(cfg) {
-  // 10 bits a byte on the line (start, 8 data, stop).
-  wire_ns_ = static_cast<std::int64_t>(kSensorWireBytes) * 10 * 1000000000LL / std::max(cfg_.baud, 1);
-}
+// wire_ns_: 10 bits a byte on the line (start, 8 data, stop).
+SerialBackend::SerialBackend(const config::SerialConfig& cfg)
+    : cfg_(cfg), wire_ns_(static_cast<std::int64_t>(kSensorWireBytes) * 10 * 1000000000LL / std::max(cfg.baud, 1)) {}
 
 SerialBackend::~SerialBackend() {
   deactivate();

@@ -24,8 +24,8 @@ void RateTracker::update(double theta, double dt) {
 SensorBridge::SensorBridge(const BoardInfo& board, const BridgeConfig& config)
     : board_(board),
       config_(config),
-      wheel_rad_per_count_(0),
-      joint_rad_per_count_(0),
+      wheel_rad_per_count_(2 * std::numbers::pi / double(board.wheel_counts_per_rev)),
+      joint_rad_per_count_(2 * std::numbers::pi / double(board.joint_counts_per_rev)),
       wheel_(2 * std::numbers::pi * config.rate_bandwidth_hz),
       joint_(2 * std::numbers::pi * config.rate_bandwidth_hz) {
   if (board.wheel_counts_per_rev == 0) throw std::invalid_argument("wheel_counts_per_rev: must be > 0");
@@ -36,8 +36,6 @@ SensorBridge::SensorBridge(const BoardInfo& board, const BridgeConfig& config)
   if (!(std::isfinite(config.resync_gap_s) && config.resync_gap_s > 0))
     throw std::invalid_argument("resync_gap_s: must be finite and > 0 (got " + std::to_string(config.resync_gap_s) +
                                 ")");
-  wheel_rad_per_count_ = 2 * std::numbers::pi / double(board.wheel_counts_per_rev);
-  joint_rad_per_count_ = 2 * std::numbers::pi / double(board.joint_counts_per_rev);
 }
 
 Vector6 SensorBridge::update(const SensorFrame& f) {

@@ -301,11 +301,9 @@ Result identify(const Run& run, const SegwayParams& prior, const Options& o) {
                                  slip,
                                  -(a01k * c1 * a[0] + a11k * a[1] - g * a01k / R * s1)};
     const double row2[kP + 1] = {0, R * c2 * a[0] + l * (c12 * a[1] - s12 * w[1] * w[1]) - g * s2, a[2], -d, -dd, 0, 0, 0};
-    for (int j = 0; j <= kP; ++j) {
-      cols[0][j][i] = row0[j];
-      cols[1][j][i] = row1[j];
-      cols[2][j][i] = row2[j];
-    }
+    const double* equation[3] = {row0, row1, row2};
+    for (int e = 0; e < 3; ++e)
+      for (int j = 0; j <= kP; ++j) cols[e][j][i] = equation[e][j];
   }
   if (o.cutoff_hz > 0)
     for (auto& c : cols)
