@@ -73,13 +73,16 @@ void write_config_from(const std::string& source, const std::string& target, con
   std::cerr << "wrote " << target << "\n";
 }
 
+void write_json(const std::string& path, const nlohmann::json& j) {
+  std::ofstream f(path);
+  f << j.dump(2) << "\n";
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
 int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path, const CommandOptions& o) {
   const Run run = read_run(o.run);
-  Options opt;
-  opt.cutoff_hz = o.cutoff_hz;
-  opt.min_seconds = o.min_seconds;
-  opt.segment_seconds = o.segment_seconds;
-  opt.refine = !o.no_refine;
+  const Options opt{.min_seconds = o.min_seconds, .cutoff_hz = o.cutoff_hz, .refine = !o.no_refine,
+                    .segment_seconds = o.segment_seconds};
   std::fprintf(stderr, "identify %s: %zu samples; stage 1 (linear)%s\n", run.source.c_str(), run.t.size(),
                opt.refine ? ", then stage 2 (output error, Ceres)" : "");
   const auto t0 = std::chrono::steady_clock::now();
@@ -110,19 +113,18 @@ int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path
                 p.identified ? "" : "  not identified from this run");
   for (const auto& n : r.notes) std::printf("note: %s\n", n.c_str());
 
-  json j;
-  j["run"] = run.source;
-  j["samples"] = r.samples;
-  j["seconds"] = r.seconds;
-  j["fit_seconds"] = secs;
-  j["equation_rms"] = r.equation_rms;
-  j["refined"] = r.refined;
-  j["iterations"] = r.iterations;
-  j["phi1_rms_deg"] = r.phi1_rms_deg;
-  j["base"] = to_json(r.base);
-  j["linear"] = to_json(r.linear);
-  j["physical"] = to_json(r.physical);
-  j["notes"] = r.notes;
+  json j = {{"run", run.source},
+            {"samples", r.samples},
+            {"seconds", r.seconds},
+            {"fit_seconds", secs},
+            {"equation_rms", r.equation_rms},
+            {"refined", r.refined},
+            {"iterations", r.iterations},
+            {"phi1_rms_deg", r.phi1_rms_deg},
+            {"base", to_json(r.base)},
+            {"linear", to_json(r.linear)},
+            {"physical", to_json(r.physical)},
+            {"notes", r.notes}};
 
   if (!o.holdout.empty()) {
     const Run held = read_run(o.holdout);
@@ -143,11 +145,7 @@ int cmd_identify(const config::SegwayConfig& cfg, const std::string& config_path
                     {"max_phi1_error_deg", identified},
                     {"prior_max_phi1_error_deg", prior}};
   }
-  if (!o.json_file.empty()) {
-    std::ofstream f(o.json_file);
-    f << j.dump(2) << "\n";
-    if (!f) throw std::runtime_error("cannot write " + o.json_file);
-  }
+  if (!o.json_file.empty()) write_json(o.json_file, j);
   if (!o.write_config.empty()) write_identified_config(config_path, o.write_config, r, run.source, cfg);
   return 0;
 }

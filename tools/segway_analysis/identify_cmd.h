@@ -5,6 +5,7 @@
 #include <functional>
 #include <string>
 
+#include <nlohmann/json_fwd.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include "config/config.h"
@@ -29,6 +30,9 @@ struct CommandOptions {
 /// @throws std::runtime_error when target cannot be written.
 void write_config_from(const std::string& source, const std::string& target, const config::SegwayConfig& cfg,
                        const std::string& written_by, const std::function<void(YAML::Node&)>& edit);
+
+/// A JSON document written to a file, or refused naming it.
+void write_json(const std::string& path, const nlohmann::json& j);
 
 /// Prints the fit (and writes what the options ask). `config_path`: the file cfg came from,
 /// which --write-config copies with the identified values in.

@@ -1,4 +1,5 @@
 // segway-analysis: the paper's results from the command line (linear analysis, Fig. 2-4).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -24,7 +25,6 @@
 #include "analysis/frobenius.h"
 #include "config/config.h"
 #include "service/service.h"
-#include "control/drive.h"
 #include "control/law_factory.h"
 #include "control/pole_placement.h"
 #include "sim/sampled_loop.h"
@@ -48,6 +48,9 @@ using segway::Vector6;
 using segway::kDegPerRad;
 using nlohmann::json;
 
+/// What a subcommand has beyond the options every one has.
+enum : unsigned { kNoSpring = 1, kController = 2, kPlantSet = 4 };
+
 struct CommonOptions {
   mutable std::string config;  // empty: segway::service::find_config() looks for it (load() sets the one found)
   std::vector<std::string> sets;
@@ -56,27 +59,31 @@ struct CommonOptions {
   std::string controller;  // empty: the config's controller.law
   std::vector<std::string> plant_sets;  // --plant-set: the simulated plant's own plant.* (the law keeps the config's)
 
-  void add_to(CLI::App* app, bool spring = true) {
-    app->add_option("--config", config, segway::service::config_search_help());
-    app->add_option("--set", sets, "override any config key: key.path=value (repeatable)");
-    if (spring) {
-      app->add_option("--c0", c0, "inter-link stiffness [N·m/rad]");
-      app->add_option("--b0", b0, "inter-link damping [N·m·s/rad]");
+  /// A subcommand with the options they all have (--c0 and --b0 unless kNoSpring), and `with`'s.
+  CLI::App* subcommand(CLI::App& app, const char* name, const std::string& about, unsigned with = 0) {
+    CLI::App* sub = app.add_subcommand(name, about);
+    sub->add_option("--config", config, segway::service::config_search_help());
+    sub->add_option("--set", sets, "override any config key: key.path=value (repeatable)");
+    if (!(with & kNoSpring)) {
+      sub->add_option("--c0", c0, "inter-link stiffness [N·m/rad]");
+      sub->add_option("--b0", b0, "inter-link damping [N·m·s/rad]");
     }
-    app->add_option("--u0", u0, "voltage bound [V]");
-    app->add_option("--cu", c_u, "motor torque per volt [N·m/V]");
-    app->add_option("--cv", c_v, "back-EMF coefficient [N·m·s]");
-  }
-  void add_controller(CLI::App* app) {
-    app->add_option("--controller", controller, "control law: maxdoa, lqr, pole (= pole_placement); default: the config's controller.law")
-        ->check(CLI::IsMember({"maxdoa", "lqr", "pole", "pole_placement"}));
-    app->add_option("--lambda0", lambda0, "pole placement: all six poles at -lambda0 [1/s] (implies --controller pole)");
-  }
-  void add_plant_set(CLI::App* app) {
-    app->add_option("--plant-set", plant_sets,
-                    "simulate a plant that differs from the controller's model: a plant.* key of the plant only "
-                    "(key.path=value, repeatable), e.g. plant.link2.mass=60; the law is designed from the config "
-                    "with --set, as the controller service designs it");
+    sub->add_option("--u0", u0, "voltage bound [V]");
+    sub->add_option("--cu", c_u, "motor torque per volt [N·m/V]");
+    sub->add_option("--cv", c_v, "back-EMF coefficient [N·m·s]");
+    if (with & kController) {
+      sub->add_option("--controller", controller,
+                      "control law: maxdoa, lqr, pole (= pole_placement); default: the config's controller.law")
+          ->check(CLI::IsMember({"maxdoa", "lqr", "pole", "pole_placement"}));
+      sub->add_option("--lambda0", lambda0,
+                      "pole placement: all six poles at -lambda0 [1/s] (implies --controller pole)");
+    }
+    if (with & kPlantSet)
+      sub->add_option("--plant-set", plant_sets,
+                      "simulate a plant that differs from the controller's model: a plant.* key of the plant only "
+                      "(key.path=value, repeatable), e.g. plant.link2.mass=60; the law is designed from the config "
+                      "with --set, as the controller service designs it");
+    return sub;
   }
   /// The plant simulated: the config's model, or with --plant-set on top (after load()).
   segway::SegwayParams plant(const segway::config::SegwayConfig& cfg) const {
@@ -94,12 +101,9 @@ struct CommonOptions {
   std::vector<std::string> load_overrides() const {
     std::vector<std::string> o = sets;
     auto num = [&](const char* key, double v) {
-      if (!std::isnan(v)) {
-        std::ostringstream s;
-        s.precision(17);
-        s << key << '=' << v;
-        o.push_back(s.str());
-      }
+      char s[96];
+      std::snprintf(s, sizeof s, "%s=%.17g", key, v);
+      if (!std::isnan(v)) o.push_back(s);
     };
     num("plant.spring.stiffness", c0);
     num("plant.spring.damping", b0);
@@ -119,9 +123,10 @@ json mat(const Eigen::Ref<const Eigen::MatrixXd>& m) {
   for (Eigen::Index i = 0; i < m.rows(); ++i) rows.push_back(vec(m.row(i).transpose()));
   return rows;
 }
-json cvec(const Eigen::VectorXcd& v) {
+template <class Complexes>
+json cvec(const Complexes& v) {
   json out = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back({{"re", v[i].real()}, {"im", v[i].imag()}});
+  for (const auto& z : v) out.push_back({{"re", z.real()}, {"im", z.imag()}});
   return out;
 }
 
@@ -154,7 +159,7 @@ void run_plot(const std::string& kind, const std::string& csv, const std::string
   std::cerr << "wrote " << png << "\n";
 }
 
-/// The CSV destination: the file (--plot alone: PNG.csv beside it), or stdout when neither --csv nor --plot is given.
+/// Where `<<` writes the CSV: the file (--plot alone: PNG.csv beside it), else (no --csv, no --plot) stdout.
 class CsvOut {
  public:
   CsvOut(const std::string& csv, const std::string& png) : path_(!csv.empty() ? csv : png.empty() ? "" : png + ".csv") {
@@ -164,7 +169,11 @@ class CsvOut {
     }
     stream().precision(10);
   }
-  std::ostream& stream() { return path_.empty() ? std::cout : file_; }
+  template <class T>
+  CsvOut& operator<<(const T& v) {
+    stream() << v;
+    return *this;
+  }
   const std::string& path() const { return path_; }
   void close() {
     if (file_.is_open()) file_.close();
@@ -172,6 +181,7 @@ class CsvOut {
   }
 
  private:
+  std::ostream& stream() { return path_.empty() ? std::cout : file_; }
   std::string path_;
   std::ofstream file_;
 };
@@ -234,12 +244,10 @@ int cmd_linearize(const CommonOptions& c, double speed) {
   }
   if (ca.region) {
     const auto& r = *ca.region;
-    json ev = json::array();
-    for (const auto& l : r.unstable_eigenvalues) ev.push_back({{"re", l.real()}, {"im", l.imag()}});
     j["limit_angle_deg"] = r.limit_angle * kDegPerRad;
     j["limit_rate"] = r.limit_rate;
     json reg = {{"modes", r.modes},
-                {"unstable_eigenvalues", ev},
+                {"unstable_eigenvalues", cvec(r.unstable_eigenvalues)},
                 {"limit_angle_deg", r.limit_angle * kDegPerRad},
                 {"limit_rate", r.limit_rate},
                 {"e1", vec(r.e1)}};
@@ -258,6 +266,7 @@ int cmd_linearize(const CommonOptions& c, double speed) {
       reg["shape"] = "bounded convex region of z = (e1.q, e2.q), z' = Lambda z + b u, |u| <= u0";
     }
     j["null_controllable_region"] = reg;
+    j["bias_voltage"] = 0.0;
     if (speed != 0) {
       // About the steady motion: the same linearisation (the model is exact in ω0), the
       // region seen from it. limit_angle_deg is the narrow side's.
@@ -267,8 +276,6 @@ int cmd_linearize(const CommonOptions& c, double speed) {
       j["limit_angle_deg"] = sm["limit_angle_narrow_deg"];
       j["limit_angle_positive_deg"] = sm["limit_angle_positive_deg"];
       j["limit_angle_negative_deg"] = sm["limit_angle_negative_deg"];
-    } else {
-      j["bias_voltage"] = 0.0;
     }
   } else {
     j["limit_angle_deg"] = nullptr;
@@ -289,6 +296,12 @@ int cmd_linearize(const CommonOptions& c, double speed) {
   return 0;
 }
 
+/// `p` with the spring c0, b0.
+segway::SegwayParams with_spring(segway::SegwayParams p, double c0, double b0) {
+  p.c0 = c0;
+  p.b0 = b0;
+  return p;
+}
 
 /// limit-angle --speed: the limit angle on each side of the steady motion, against its speed.
 int cmd_limit_angle_speed(const CommonOptions& c, const std::string& speed_spec, std::string csv, const std::string& png) {
@@ -296,8 +309,7 @@ int cmd_limit_angle_speed(const CommonOptions& c, const std::string& speed_spec,
   const auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
   const auto region = segway::region_or_throw(model);
-  CsvOut sink(csv, png);
-  std::ostream& out = sink.stream();
+  CsvOut out(csv, png);
   out << "speed,bias_voltage,limit_positive_deg,limit_negative_deg,narrow_deg,wide_deg\n";
   for (double v : speeds) {
     const segway::SteadyMotion m = segway::steady_motion(cfg.plant, v);
@@ -305,10 +317,10 @@ int cmd_limit_angle_speed(const CommonOptions& c, const std::string& speed_spec,
     out << v << ',' << m.bias_voltage << ',' << s.positive * kDegPerRad << ',' << s.negative * kDegPerRad << ','
         << s.narrow() * kDegPerRad << ',' << s.wide() * kDegPerRad << '\n';
   }
-  sink.close();
+  out.close();
   std::fprintf(stderr, "limit-angle: %d speeds; no steady motion is held beyond %.4f m/s (u* = u0)\n",
                int(speeds.size()), segway::max_steady_speed(cfg.plant));
-  if (!png.empty()) run_plot("limit-speed", sink.path(), png);
+  if (!png.empty()) run_plot("limit-speed", out.path(), png);
   return 0;
 }
 
@@ -317,16 +329,12 @@ int cmd_limit_angle(const CommonOptions& c, const std::string& c0_spec, const st
   const auto c0s = parse_range(c0_spec, "--c0");
   const auto b0s = parse_range(b0_spec, "--b0");
   auto cfg = c.load();
-  CsvOut sink(csv, png);
-  std::ostream& out = sink.stream();
+  CsvOut out(csv, png);
   // lambda1: the largest unstable eigenvalue (real part); lambda2: the second, or nan with one.
   out << "c0,b0,lambda1,limit_angle_deg,unstable_count,lambda2\n";
   for (double b0 : b0s) {
     for (double c0 : c0s) {
-      segway::SegwayParams p = cfg.plant;
-      p.c0 = c0;
-      p.b0 = b0;
-      const auto ca = segway::analyze_controllability(segway::SegwayModel(p));
+      const auto ca = segway::analyze_controllability(segway::SegwayModel(with_spring(cfg.plant, c0, b0)));
       if (ca.region) {
         const auto& ev = ca.region->unstable_eigenvalues;
         out << c0 << ',' << b0 << ',' << ev.back().real() << ',' << ca.region->limit_angle * kDegPerRad << ','
@@ -338,19 +346,17 @@ int cmd_limit_angle(const CommonOptions& c, const std::string& c0_spec, const st
         std::cerr << "c0=" << c0 << " b0=" << b0 << ": " << ca.region_reason << "\n";
       }
     }
-    segway::SegwayParams p = cfg.plant;
-    p.b0 = b0;
-    const auto rigid = segway::analyze_stiff_limit(p);
+    const auto rigid = segway::analyze_stiff_limit(with_spring(cfg.plant, cfg.plant.c0, b0));
     if (rigid.strip)
       out << "inf," << b0 << ',' << rigid.strip->lambda1 << ',' << rigid.strip->limit_angle * kDegPerRad << ",1,nan\n";
   }
-  sink.close();
-  if (!png.empty()) run_plot("limit-angle", sink.path(), png);
+  out.close();
+  if (!png.empty()) run_plot("limit-angle", out.path(), png);
   return 0;
 }
 
 struct TransientOptions {
-  double phi0 = 0, phi1 = 12.7, phi2 = -13.5, omega0 = 6, omega1 = 0, omega2 = 0;
+  double x0[6] = {0, 12.7, -13.5, 6, 0, 0};  ///< phi0, phi1, phi2 [deg], omega0, omega1, omega2 [rad/s]
   double duration = 10, dt = NAN, output_dt = 0.01;
   bool saturate = false;
   std::string csv, png;
@@ -373,9 +379,8 @@ Recorded load_recorded(const TransientOptions& t) {
   Recorded r;
   const double t0 = run.states.front().sim_time();
   for (const auto& s : run.states) {
-    const Vector6 x = segway::loop::state_vector(s);
     r.t.push_back(s.sim_time() - t0);
-    r.x.push_back(x);
+    r.x.push_back(segway::loop::state_vector(s));
     r.u.push_back(s.applied_voltage());
   }
   return r;
@@ -401,9 +406,7 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& topt) {
   Recorded rec;
   if (!t.from.empty()) {
     rec = load_recorded(t);
-    const Vector6& x = rec.x.front();
-    t.phi0 = x[0] * kDegPerRad, t.phi1 = x[1] * kDegPerRad, t.phi2 = x[2] * kDegPerRad;
-    t.omega0 = x[3], t.omega1 = x[4], t.omega2 = x[5];
+    for (int i = 0; i < 6; ++i) t.x0[i] = rec.x.front()[i] * (i < 3 ? kDegPerRad : 1.0);
     t.duration = rec.t.back();
     t.saturate = true;
     if (std::isnan(t.dt)) t.output_dt = cfg.loop.period_us * 1e-6;
@@ -413,17 +416,15 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& topt) {
   const segway::SegwayModel model(cfg.plant);  // the controller's model: the law is designed from it
   const segway::SegwayModel plant(c.plant(cfg));  // the plant simulated (--plant-set: another one)
   cfg.controller.saturate = t.saturate;
-  const auto law_ptr = segway::make_control_law(model, cfg.controller);
-  const segway::ControlLaw& law = *law_ptr;
+  const auto law = segway::make_control_law(model, cfg.controller);
   note_mismatch("transient", c, plant.params());
   const double dt = std::isnan(t.dt) ? cfg.loop.period_us * 1e-6 : t.dt;
   if (!(dt > 0) || !(t.duration > 0) || !(t.output_dt > 0)) throw CLI::ValidationError("--dt/--duration", "must be > 0");
   Vector6 x0;
-  x0 << t.phi0 / kDegPerRad, t.phi1 / kDegPerRad, t.phi2 / kDegPerRad, t.omega0, t.omega1, t.omega2;
+  for (int i = 0; i < 6; ++i) x0[i] = t.x0[i] / (i < 3 ? kDegPerRad : 1.0);
   segway::Simulator sim(plant, cfg.simulation);
   sim.reset(0.0, x0);
-  CsvOut sink(t.csv, t.png);
-  std::ostream& out = sink.stream();
+  CsvOut out(t.csv, t.png);
   out << "t,phi0,phi1_deg,phi2_deg,omega0,omega1,omega2,u";
   if (!rec.t.empty()) out << ",rec_phi0,rec_phi1_deg,rec_phi2_deg,rec_u";
   out << "\n";
@@ -433,7 +434,7 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& topt) {
   std::size_t r = 0;  // the recorded state nearest the sample's time
   double max_dphi1 = 0, at_dphi1 = 0;
   // The plant's bound applies only with --saturate: Fig. 4 is "without the restrictions".
-  const auto status = segway::run_sampled_loop(sim, law, dt, std::lround(t.duration / dt), t.saturate,
+  const auto status = segway::run_sampled_loop(sim, *law, dt, std::lround(t.duration / dt), t.saturate,
                                                [&](const segway::LoopSample& s) {
                                                  max_u = std::max(max_u, std::abs(s.u));
                                                  max_phi1 = std::max(max_phi1, std::abs(s.x[1]));
@@ -459,16 +460,16 @@ int cmd_transient(const CommonOptions& c, const TransientOptions& topt) {
                                                  }
                                                  out << '\n';
                                                });
-  sink.close();
+  out.close();
   const Vector6& xf = sim.state();
   std::cerr << "transient: max|u| = " << max_u << " V (u0 = " << cfg.plant.motor.u0 << " V), max|phi1| = "
             << max_phi1 * kDegPerRad << " deg, final phi1 = " << xf[1] * kDegPerRad << " deg, phi2 = " << xf[2] * kDegPerRad
-            << " deg, u = " << law.voltage(xf) << " V, final |x| = " << xf.norm()
+            << " deg, u = " << law->voltage(xf) << " V, final |x| = " << xf.norm()
             << (status == segway::StepStatus::kOk ? "" : " (solver failure)") << "\n";
   if (!rec.t.empty())
     std::fprintf(stderr, "transient --from: the model against the recording: max |dphi1| = %.4f deg (at t = %.3f s)\n",
                  max_dphi1 * kDegPerRad, at_dphi1);
-  if (!t.png.empty()) run_plot("transient", sink.path(), t.png);
+  if (!t.png.empty()) run_plot("transient", out.path(), t.png);
   return status == segway::StepStatus::kOk ? 0 : 1;
 }
 
@@ -477,9 +478,9 @@ struct DoaOptions {
   bool of_domain = false;  ///< doa: also the nonlinear domain on the same grid, and the basin's share of it
   std::string grid = "101x101";
   double horizon = 20;
-  std::string phi1_range, omega1_range;
+  std::string phi1_range{}, omega1_range{};  // {}: the grids made by designated initializers leave these out
   int threads = 2;
-  std::string csv, png;
+  std::string csv{}, png{};
 };
 
 /// --grid, --horizon, --threads, and (with_output) --phi1-range, --omega1-range, --csv, --plot.
@@ -497,33 +498,11 @@ void add_grid_options(CLI::App* app, DoaOptions& d, bool with_output) {
   app->add_option("--plot", d.png, "PNG output");
 }
 
-DoaOptions grid_options(const std::string& grid) {
-  DoaOptions d;
-  d.grid = grid;
-  return d;
-}
-
-segway::ControllabilityStrip strip_of(const segway::SegwayModel& model) {
-  const auto ca = segway::analyze_controllability(model);
-  if (!ca.strip) throw std::runtime_error("no controllability strip: " + ca.reason);
-  return *ca.strip;
-}
-
-/// "the strip" or "the 2-mode region", for messages.
-std::string region_name(const segway::ControllabilityRegion& r) {
-  return r.modes == 1 ? "the strip" : "the two-mode null-controllable region";
-}
-
-std::pair<int, int> parse_grid(const std::string& spec) {
-  int n = 0, m = 0;
-  if (std::sscanf(spec.c_str(), "%dx%d", &n, &m) != 2 || n < 2 || m < 2 || n > 2001 || m > 2001)
-    throw CLI::ValidationError("--grid", "expects NxM with 2 <= N, M <= 2001, got '" + spec + "'");
-  return {n, m};
-}
-
 /// The grid of doa/domain/tune: ±1.5 φ1⁰ × ±1.5 ω1⁰ unless ranges are given.
 segway::BasinGrid make_grid(const segway::ControllabilityRegion& region, const DoaOptions& d) {
-  const auto [n, m] = parse_grid(d.grid);
+  int n = 0, m = 0;
+  if (std::sscanf(d.grid.c_str(), "%dx%d", &n, &m) != 2 || n < 2 || m < 2 || n > 2001 || m > 2001)
+    throw CLI::ValidationError("--grid", "expects NxM with 2 <= N, M <= 2001, got '" + d.grid + "'");
   segway::BasinGrid g = segway::BasinGrid::around(region, n, m);
   auto range = [](const std::string& spec, double scale, double& lo, double& hi, const char* what) {
     if (spec.empty()) return;
@@ -540,30 +519,35 @@ segway::BasinGrid make_grid(const segway::ControllabilityRegion& region, const D
   return g;
 }
 
+const bool g_tty = isatty(STDERR_FILENO);
+
+/// A progress line on stderr: rewritten in place on a terminal (after `home`), a line each otherwise.
+template <class... Args>
+void progress(bool last, const char* home, const char* format, Args... args) {
+  if (g_tty) std::fputs(home, stderr);
+  std::fprintf(stderr, format, args...);
+  if (!g_tty || last) std::fputc('\n', stderr);
+}
+
 /// Progress on stderr: a live line on a terminal, a line per 10% otherwise.
 segway::Progress progress_line(std::string what, std::string unit = "points") {
-  const bool tty = isatty(STDERR_FILENO);
   auto last_decile = std::make_shared<int>(-1);
   return [=](int done, int total) {
     const int pct = 100 * done / total;
-    if (tty) {
-      std::fprintf(stderr, "\r%s: %d/%d %s (%d%%)%s", what.c_str(), done, total, unit.c_str(), pct, done == total ? "\n" : "");
-    } else if (pct / 10 != *last_decile) {
-      *last_decile = pct / 10;
-      std::fprintf(stderr, "%s: %d/%d %s (%d%%)\n", what.c_str(), done, total, unit.c_str(), pct);
-    }
+    if (!g_tty && pct / 10 == *last_decile) return;
+    *last_decile = pct / 10;
+    progress(done == total, "\r", "%s: %d/%d %s (%d%%)", what.c_str(), done, total, unit.c_str(), pct);
   };
 }
 
 /// A basin or domain map as CSV, one row per grid point: phi1_deg, omega1, inside_strip, and
-/// whether the point succeeds (under the heading `outcome`); closes the sink.
-void write_grid_csv(CsvOut& sink, const std::vector<segway::BasinPoint>& points, const char* outcome) {
-  std::ostream& out = sink.stream();
+/// whether the point succeeds (under the heading `outcome`); closes it.
+void write_grid_csv(CsvOut& out, const std::vector<segway::BasinPoint>& points, const char* outcome) {
   out << "phi1_deg,omega1,inside_strip," << outcome << "\n";
   for (const auto& p : points)
     out << p.phi1 * kDegPerRad << ',' << p.omega1 << ',' << int(p.inside_strip) << ','
         << int(p.result == segway::BasinResult::kSuccess) << '\n';
-  sink.close();
+  out.close();
 }
 
 /// A finishing law of the domain search that cannot be designed for the plant, named on stderr.
@@ -588,13 +572,6 @@ LawList compared_laws(const segway::ControllerSpec& configured, LawList more = {
   return laws;
 }
 
-/// A JSON document written to a file, or refused naming it.
-void write_json(const std::string& path, const json& j) {
-  std::ofstream f(path);
-  f << j.dump(2) << "\n";
-  if (!f) throw std::runtime_error("cannot write " + path);
-}
-
 /// A study's grid on each plant: the options' size and ranges around that plant's region.
 segway::GridOf grid_of(const DoaOptions& d) {
   return [d](const segway::ControllabilityRegion& region) { return make_grid(region, d); };
@@ -615,8 +592,8 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
   const auto law = segway::tracking_law(design, cfg.controller, motion);
   const segway::BasinGrid g = make_grid(rest, d);  // the window at rest holds the region at every speed
   const auto map = segway::compute_basin(model, *law, region, g, {.rtol = 1e-7, .atol = 1e-9}, progress_line("basin map"));
-  CsvOut sink(d.csv, d.png);
-  write_grid_csv(sink, map.points, "success");
+  CsvOut out(d.csv, d.png);
+  write_grid_csv(out, map.points, "success");
   std::printf("law: %s\n", segway::describe_law(design, cfg.controller).c_str());
   if (region.modes == 1)
     std::printf("strip: lambda1 = %.4f 1/s, phi1_0 = %.3f deg, omega1_0 = %.4f rad/s\n",
@@ -637,8 +614,8 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
               "on the nonlinear model with this law (V' < 0 on every sampled level)\n",
               map.success_set.level);
   std::printf("coverage: %d of %d grid points succeed; %d of %d inside %s: coverage = %.4f\n", map.success,
-              int(map.points.size()), map.inside_and_success, map.inside_strip, region_name(region).c_str(),
-              map.coverage());
+              int(map.points.size()), map.inside_and_success, map.inside_strip,
+              region.modes == 1 ? "the strip" : "the two-mode null-controllable region", map.coverage());
   if (d.of_domain) {
     const auto domain = segway::compute_domain_for(model, cfg.controller, region, g, progress_line("domain"), motion, left_out_note);
     std::printf("of domain: %d grid points recoverable (the nonlinear domain's inner estimate); the basin holds %.4f "
@@ -650,7 +627,7 @@ int cmd_doa(const CommonOptions& c, const DoaOptions& d) {
     extra << "--title 'c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0 << ", " << law_label(cfg.controller)
           << ", u0=" << cfg.plant.motor.u0 << " V" << (d.speed != 0 ? ", v=" + std::to_string(d.speed) + " m/s" : "")
           << ", coverage " << map.coverage() << "'";
-    run_plot("doa", sink.path(), d.png, extra.str());
+    run_plot("doa", out.path(), d.png, extra.str());
   }
   return 0;
 }
@@ -666,8 +643,8 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
   if (d.speed != 0)
     std::printf("about the steady motion at %.4g m/s (u* = %.4f V): deviations from it\n", motion.speed,
                 motion.bias_voltage);
-  CsvOut sink(d.csv, d.png);
-  write_grid_csv(sink, map.points, "recoverable");
+  CsvOut out(d.csv, d.png);
+  write_grid_csv(out, map.points, "recoverable");
   std::printf("%s (%d unstable mode%s): phi1_0 = %.3f deg, omega1_0 = %.4f rad/s, %d grid points inside (area %.4f "
               "rad^2/s on the grid)\n",
               region.modes == 1 ? "strip" : "null-controllable region", region.modes, region.modes == 1 ? "" : "s",
@@ -684,12 +661,12 @@ int cmd_domain(const CommonOptions& c, const DoaOptions& d) {
     std::ostringstream extra;
     extra << "--title 'nonlinear controllability domain, c0=" << cfg.plant.c0 << ", b0=" << cfg.plant.b0
           << ", u0=" << cfg.plant.motor.u0 << " V'";
-    run_plot("domain", sink.path(), d.png, extra.str());
+    run_plot("domain", out.path(), d.png, extra.str());
   }
   return 0;
 }
 struct TuneOptions {
-  DoaOptions grid = grid_options("41x41");
+  DoaOptions grid{.grid = "41x41"};
   std::string write_config;
 };
 
@@ -721,11 +698,9 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
   const segway::SegwayModel model(cfg.plant);
   const auto region = segway::region_or_throw(model);
   const segway::BasinGrid g = make_grid(region, t.grid);
-  const bool tty = isatty(STDERR_FILENO);
   const auto r = segway::tune_law(model, cfg.controller, region, g, [&](int done, int total, const segway::TuneResult& best) {
-    std::fprintf(stderr, "%stune %s: %d/%d candidates, best coverage %.4f (%s)%s", tty ? "\r" : "",
-                 cfg.controller.law.c_str(), done, total, best.coverage, law_label(best.best).c_str(),
-                 tty && done < total ? "" : "\n");
+    progress(done >= total, "\r", "tune %s: %d/%d candidates, best coverage %.4f (%s)", cfg.controller.law.c_str(),
+             done, total, best.coverage, law_label(best.best).c_str());
   });
   if (r.coverage < 0)
     throw std::runtime_error("no " + cfg.controller.law + " candidate could be designed for this plant (" +
@@ -738,7 +713,7 @@ int cmd_tune(const CommonOptions& c, const TuneOptions& t) {
 }
 struct StudyOptions {
   std::string c0 = "100,200,300,400,500", b0 = "5,15,25";
-  DoaOptions grid = grid_options("101x101");
+  DoaOptions grid{.grid = "101x101"};
   std::string csv, png;
 };
 
@@ -747,26 +722,21 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
   const auto c0s = parse_range(o.c0, "--c0");
   const auto b0s = parse_range(o.b0, "--b0");
   const auto cfg = c.load();
-  CsvOut sink(o.csv, o.png);
-  std::ostream& out = sink.stream();
+  CsvOut out(o.csv, o.png);
   out << "c0,b0,limit_angle_deg,strip_points,domain_points,domain_area,law,basin_points,coverage_strip,coverage_domain\n";
   std::printf("%6s %4s %8s %7s %8s | %-28s %9s %9s\n", "c0", "b0", "phi1_0", "strip", "domain", "law", "of strip",
               "of domain");
-  const bool tty = isatty(STDERR_FILENO);
   int done = 0;
   const int total = int(c0s.size() * b0s.size());
   for (double b0 : b0s)
     for (double c0 : c0s) {
-      segway::SegwayParams p = cfg.plant;
-      p.c0 = c0;
-      p.b0 = b0;
-      const segway::SegwayModel model(p);
+      const segway::SegwayModel model(with_spring(cfg.plant, c0, b0));
       const auto region = segway::region_or_throw(model);
       // Beside the compared laws: pole placement tuned for this plant.
       segway::ControllerSpec best_spec = segway::pole_placement_spec(2.0);
       double best = -1;
       for (const auto& cand : segway::tuning_candidates(best_spec)) {
-        const double cov = segway::candidate_coverage(model, cand, region, make_grid(region, grid_options("41x41")));
+        const double cov = segway::candidate_coverage(model, cand, region, make_grid(region, {.grid = "41x41"}));
         if (cov > best) best = cov, best_spec = cand;
       }
       std::ostringstream name;
@@ -777,21 +747,17 @@ int cmd_spring_study(const CommonOptions& c, const StudyOptions& o) {
         out << c0 << ',' << b0 << ',' << st.region.limit_angle * kDegPerRad << ',' << st.domain.inside_strip << ','
             << st.domain.recoverable << ',' << st.domain.area << ',' << row.law << ',' << row.basin_points << ','
             << row.coverage_region << ',' << row.coverage_domain << '\n';
-        if (row.refused)
-          std::printf("%6g %4g %8.3f %7d %8d | %-28s refused: %s\n", c0, b0, st.region.limit_angle * kDegPerRad,
-                      st.domain.inside_strip, st.domain.recoverable, row.law.c_str(), row.why.c_str());
-        else
-          std::printf("%6g %4g %8.3f %7d %8d | %-28s %9.4f %9.4f\n", c0, b0, st.region.limit_angle * kDegPerRad,
-                      st.domain.inside_strip, st.domain.recoverable, row.law.c_str(), row.coverage_region,
-                      row.coverage_domain);
+        std::printf("%6g %4g %8.3f %7d %8d | %-28s ", c0, b0, st.region.limit_angle * kDegPerRad,
+                    st.domain.inside_strip, st.domain.recoverable, row.law.c_str());
+        if (row.refused) std::printf("refused: %s\n", row.why.c_str());
+        else std::printf("%9.4f %9.4f\n", row.coverage_region, row.coverage_domain);
       }
       std::fflush(stdout);
       ++done;
-      std::fprintf(stderr, "%sspring study: %d/%d plants%s", tty ? "\r" : "", done, total,
-                   tty && done < total ? "" : "\n");
+      progress(done >= total, "\r", "spring study: %d/%d plants", done, total);
     }
-  sink.close();
-  if (!o.png.empty()) run_plot("spring", sink.path(), o.png);
+  out.close();
+  if (!o.png.empty()) run_plot("spring", out.path(), o.png);
   return 0;
 }
 
@@ -800,11 +766,7 @@ struct RiderOptions {
   /// 10 masses in < 3 min on 2 cores. 40 s rather than 20: a second mode near its onset is slow
   /// (0.58 1/s at 60 kg), and at 20 s the domain's estimate itself was still growing there
   /// (docs/paper-reproduction.md); at 60 s every cell is the same as at 40.
-  DoaOptions grid = [] {
-    DoaOptions d = grid_options("25x25");
-    d.horizon = 40;
-    return d;
-  }();
+  DoaOptions grid{.grid = "25x25", .horizon = 40};
   std::string csv, png;
 };
 
@@ -817,8 +779,7 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
     if (!(m > 0)) throw CLI::ValidationError("--m2", "rider masses must be > 0 kg");
   const auto cfg = c.load();
   const auto t0 = std::chrono::steady_clock::now();
-  CsvOut sink(o.csv, o.png);
-  std::ostream& out = sink.stream();
+  CsvOut out(o.csv, o.png);
   out << "m2,unstable_count,lambda_a_re,lambda_a_im,lambda_b_re,lambda_b_im,limit_angle_deg,limit_rate,region_area,"
          "grid_phi1_deg,grid_omega1,region_points,region_grid_area,domain_points,domain_area,law,basin_points,"
          "coverage_region,coverage_domain,basin_area,slowest_catch_s,note\n";
@@ -826,7 +787,6 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
               "domain", "law", "of region", "of domain", "slowest");
   std::printf("%5s %-22s %8s %9s %10s %9s | %-18s %9s %9s %8s\n", "[kg]", "", "[deg]", "exact", "on grid", "on grid",
               "", "", "", "catch [s]");
-  const bool tty = isatty(STDERR_FILENO);
   int done = 0;
   for (double m2 : m2s) {
     segway::SegwayParams p = cfg.plant;
@@ -861,29 +821,25 @@ int cmd_rider_study(const CommonOptions& c, const RiderOptions& o) {
           << (row.refused ? NAN : row.basin_points * st.grid.cell()) << ',' << row.slowest_catch << ",\""
           << (row.refused ? "refused: " + row.why : "")
           << "\"\n";
-      if (row.refused)
-        std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s refused: %s\n", m2, evs.str().c_str(),
-                    st.region.limit_angle * kDegPerRad, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
-                    row.law.c_str(),
-                    row.why.find("exactly one unstable mode") != std::string::npos ? "a one-mode law, 2 unstable modes"
-                                                                                   : row.why.c_str());
-      else
-        std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s %9.4f %9.4f %8.2f\n", m2, evs.str().c_str(),
-                    st.region.limit_angle * kDegPerRad, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
-                    row.law.c_str(), row.coverage_region, row.coverage_domain, row.slowest_catch);
+      std::printf("%5g %-22s %8.3f %9.3f %10.3f %9.3f | %-18s ", m2, evs.str().c_str(),
+                  st.region.limit_angle * kDegPerRad, st.region.area_phi1_omega1, region_grid_area, st.domain.area,
+                  row.law.c_str());
+      if (!row.refused) std::printf("%9.4f %9.4f %8.2f\n", row.coverage_region, row.coverage_domain, row.slowest_catch);
+      else if (row.why.find("exactly one unstable mode") != std::string::npos)
+        std::printf("refused: a one-mode law, 2 unstable modes\n");
+      else std::printf("refused: %s\n", row.why.c_str());
     }
     std::fflush(stdout);
     ++done;
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::fprintf(stderr, "%srider study: %d/%zu masses, %.0f s%s", tty ? "\r" : "", done, m2s.size(), secs,
-                 tty && done < int(m2s.size()) ? "" : "\n");
+    progress(done >= int(m2s.size()), "\r", "rider study: %d/%zu masses, %.0f s", done, m2s.size(),
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  sink.close();
+  out.close();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("grid %s over +-1.5 phi1_0 x +-1.5 omega1_0 of each plant, horizon %g s, %d thread(s); region exact: the "
               "area of its whole slice (inf: the one-mode strip is a band); on grid: inside the window. Run time %.1f s\n",
               o.grid.grid.c_str(), o.grid.horizon, o.grid.threads, secs);
-  if (!o.png.empty()) run_plot("rider", sink.path(), o.png);
+  if (!o.png.empty()) run_plot("rider", out.path(), o.png);
   return 0;
 }
 // ---- sensors: the basin through the board's encoders and IMU (docs/hardware.md) ----
@@ -910,7 +866,9 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   using segway::hw::SensorCell;
   auto cfg = c.load();
   const segway::SegwayModel model(cfg.plant);
-  const auto strip = strip_of(model);
+  const auto ca = segway::analyze_controllability(model);
+  if (!ca.strip) throw std::runtime_error("no controllability strip: " + ca.reason);
+  const segway::ControllabilityStrip& strip = *ca.strip;
   cfg.controller.saturate = true;
   const auto law = segway::make_control_law(model, cfg.controller);
 
@@ -935,10 +893,8 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   // --grid N (N x N) or NxM; the default sweep is sized for ~3 min on one core, --quick for CI.
   std::string grid = so.grid.empty() ? (so.quick ? "3" : "7") : so.grid;
   if (grid.find('x') == std::string::npos) grid += "x" + grid;
-  DoaOptions d = grid_options(grid);
-  d.horizon = so.horizon;
-  d.threads = so.threads;
-  o.grid = make_grid(segway::ControllabilityRegion::from_strip(strip), d);  // refuses a bad --grid or --horizon, naming it
+  o.grid = make_grid(segway::ControllabilityRegion::from_strip(strip),  // refuses a bad --grid or --horizon, naming it
+                     {.grid = grid, .horizon = so.horizon, .threads = so.threads});
   o.loop.horizon = so.horizon;
   o.loop.fall_angle = o.grid.fall_angle;
   o.loop.period_us = static_cast<std::uint32_t>(cfg.loop.period_us);
@@ -950,16 +906,15 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
   o.seed = so.seed;
   o.threads = so.threads;
 
-  const bool tty = isatty(STDERR_FILENO);
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   std::fprintf(stderr, "sensors: %s, %dx%d grid, %zu wheel resolutions x %zu IMU noise levels + the ideal board\n",
                cfg.controller.law.c_str(), o.grid.n_phi1, o.grid.n_omega1, o.wheel_counts_per_rev.size(),
                o.imu_angle_noise_rad.size());
   const auto sweep = segway::hw::run_sensor_sweep(model, *law, strip, o, [&](const SensorCell& cell, int done, int total) {
-    std::fprintf(stderr, "%ssensors: %d/%d boards (%s): caught %.3f of the grid, phi1 max %.2f deg, %.0f s%s",
-                 tty ? "\r\033[K" : "", done, total, sensor_board_label(cell).c_str(), cell.fraction,
-                 cell.phi1_max() * kDegPerRad, elapsed(), tty && done < total ? "" : "\n");
+    progress(done >= total, "\r\033[K",
+             "sensors: %d/%d boards (%s): caught %.3f of the grid, phi1 max %.2f deg, %.0f s", done, total,
+             sensor_board_label(cell).c_str(), cell.fraction, cell.phi1_max() * kDegPerRad, elapsed());
   });
   const double seconds = elapsed();
 
@@ -1032,12 +987,11 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
     j["baseline"] = cell_json(sweep.baseline);
     j["cells"] = json::array();
     for (const auto& cell : sweep.cells) j["cells"].push_back(cell_json(cell));
-    write_json(so.json, j);
+    segway::identify::write_json(so.json, j);
     std::cerr << "wrote " << so.json << "\n";
   }
   if (!so.csv.empty() || !so.png.empty()) {
-    CsvOut sink(so.csv, so.png);
-    std::ostream& f = sink.stream();
+    CsvOut f(so.csv, so.png);
     f << "ideal,wheel_cpr,joint_cpr,imu_noise_rad,imu_rate_noise_rad_s,caught,held,points,fraction,ratio,phi1_max_deg\n";
     auto line = [&](const SensorCell& cell) {
       f << int(cell.ideal) << ',' << cell.wheel_counts_per_rev << ',' << cell.joint_counts_per_rev << ','
@@ -1047,21 +1001,21 @@ int cmd_sensors(const CommonOptions& c, const SensorsOptions& so) {
     };
     line(sweep.baseline);
     for (const auto& cell : sweep.cells) line(cell);
-    sink.close();
+    f.close();
     if (!so.png.empty()) {
       std::ostringstream extra;
       extra << "--title '" << law_label(cfg.controller) << ", " << o.grid.n_phi1 << "x" << o.grid.n_omega1
             << " grid, seed " << o.seed << ": ideal board catches " << sweep.baseline.caught << " of "
             << sweep.grid_points << ", phi1 max " << std::fixed << std::setprecision(2)
             << sweep.baseline.phi1_max() * kDegPerRad << " deg'";
-      run_plot("sensors", sink.path(), so.png, extra.str());
+      run_plot("sensors", f.path(), so.png, extra.str());
     }
   }
   return 0;
 }
 struct RobustnessCliOptions {
   double box = 0.05;
-  DoaOptions grid = grid_options("41x41");
+  DoaOptions grid{.grid = "41x41"};
   bool no_basin = false;
   double duration = 15;
   std::string csv, json_file;
@@ -1091,8 +1045,7 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
   const segway::RobustnessStudy st = segway::study_mismatch_box(model, *law, ro, params, progress_line("robustness", "corners"));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  CsvOut sink(o.csv, "");
-  std::ostream& out = sink.stream();
+  CsvOut out(o.csv, "");
   out << "corner";
   for (const auto& p : params) out << ',' << p.name;
   out << ",unstable_count,closed_loop_max_real,fell,final_phi1_deg,final_phi2_deg,max_abs_phi1_deg,upright,"
@@ -1107,14 +1060,12 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
   };
   row(st.nominal);
   for (const auto& r : st.corners) row(r);
-  sink.close();
+  out.close();
 
-  int one_mode = 0, stable = 0, upright = 0;
-  for (const auto& r : st.corners) {
-    one_mode += r.unstable_count == 1;
-    stable += r.closed_loop_max_real < 0;
-    upright += r.upright;
-  }
+  auto corners = [&](auto holds) { return int(std::ranges::count_if(st.corners, holds)); };
+  const int one_mode = corners([](const segway::CornerResult& r) { return r.unstable_count == 1; });
+  const int stable = corners([](const segway::CornerResult& r) { return r.closed_loop_max_real < 0; });
+  const int upright = corners([](const segway::CornerResult& r) { return r.upright; });
   const auto& wt = st.corners[st.worst_final_tilt];
   const double worst_tilt = wt.fell ? INFINITY : std::max(std::abs(wt.final_phi1_deg), std::abs(wt.final_phi2_deg));
   const int n = int(st.corners.size());
@@ -1129,23 +1080,21 @@ int cmd_robustness(const CommonOptions& c, const RobustnessCliOptions& o) {
   if (ro.basin)
     std::printf("basin on %s: nominal %d points; worst corner %d: %d points = %.4f of nominal\n", o.grid.grid.c_str(),
                 st.nominal.basin_points, wb.index, wb.basin_points, wb.basin_ratio);
-  if (!o.json_file.empty()) {
-    json j;
-    j["box"] = o.box;
-    j["law"] = cfg.controller.law;
-    j["grid"] = ro.basin ? json(o.grid.grid) : json(nullptr);
-    j["duration_s"] = o.duration;
-    j["run_time_s"] = seconds;
-    j["corners"] = n;
-    j["one_mode"] = one_mode;
-    j["closed_loop_stable"] = stable;
-    j["upright"] = upright;
-    j["worst_closed_loop_max_real"] = wc.closed_loop_max_real;
-    j["worst_final_tilt_deg"] = std::isfinite(worst_tilt) ? json(worst_tilt) : json(nullptr);
-    j["nominal_basin_points"] = ro.basin ? json(st.nominal.basin_points) : json(nullptr);
-    j["worst_basin_ratio"] = ro.basin ? json(wb.basin_ratio) : json(nullptr);
-    write_json(o.json_file, j);
-  }
+  if (!o.json_file.empty())
+    segway::identify::write_json(
+        o.json_file, {{"box", o.box},
+                      {"law", cfg.controller.law},
+                      {"grid", ro.basin ? json(o.grid.grid) : json(nullptr)},
+                      {"duration_s", o.duration},
+                      {"run_time_s", seconds},
+                      {"corners", n},
+                      {"one_mode", one_mode},
+                      {"closed_loop_stable", stable},
+                      {"upright", upright},
+                      {"worst_closed_loop_max_real", wc.closed_loop_max_real},
+                      {"worst_final_tilt_deg", std::isfinite(worst_tilt) ? json(worst_tilt) : json(nullptr)},
+                      {"nominal_basin_points", ro.basin ? json(st.nominal.basin_points) : json(nullptr)},
+                      {"worst_basin_ratio", ro.basin ? json(wb.basin_ratio) : json(nullptr)}});
   return 0;
 }
 }  // namespace
@@ -1155,38 +1104,31 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   CommonOptions common;
 
-  auto* lin = app.add_subcommand("linearize", "A6, B6, eigenvalues, strip, limit angle, controller gain (JSON)");
-  common.add_to(lin);
-  common.add_controller(lin);
+  auto* lin = common.subcommand(app, "linearize", "A6, B6, eigenvalues, strip, limit angle, controller gain (JSON)",
+                                kController);
   bool as_json = true;
   lin->add_flag("--json", as_json, "print JSON (the only format)");
   double lin_speed = 0;
   lin->add_option("--speed", lin_speed, "also about the steady motion at this forward speed [m/s]: bias_voltage, "
                                         "the limit angle on each side (limit_angle_deg: the narrow one)");
 
-  auto* la = app.add_subcommand("limit-angle", "Fig. 3: limit angle phi1_0 against c0 for several b0");
-  common.add_to(la, false);
-  std::string c0_spec = "100:500:10", b0_spec = "5,15,25", la_csv, la_png;
+  auto* la = common.subcommand(app, "limit-angle", "Fig. 3: limit angle phi1_0 against c0 for several b0", kNoSpring);
+  std::string c0_spec = "100:500:10", b0_spec = "5,15,25", speed_spec, la_csv, la_png;
   la->add_option("--c0", c0_spec, "stiffness values FROM:TO:STEP or a comma list [N·m/rad]")->capture_default_str();
   la->add_option("--b0", b0_spec, "damping values, comma separated [N·m·s/rad]")->capture_default_str();
-  std::string speed_spec;
   la->add_option("--speed", speed_spec, "instead of --c0/--b0: the limit angle on each side of the steady motion "
                                         "against its speed, FROM:TO:STEP or a comma list [m/s]");
   la->add_option("--csv", la_csv, "CSV output (default stdout)");
   la->add_option("--plot", la_png, "PNG output");
 
-  auto* tr = app.add_subcommand("transient", "Fig. 4: nonlinear closed-loop transient (sampled loop, ZOH)");
-  common.add_to(tr);
-  common.add_controller(tr);
-  common.add_plant_set(tr);
+  auto* tr = common.subcommand(app, "transient", "Fig. 4: nonlinear closed-loop transient (sampled loop, ZOH)",
+                               kController | kPlantSet);
   TransientOptions topt;
   tr->add_flag("--saturate", topt.saturate, "apply |u| <= u0 (Fig. 4 is without it)");
-  tr->add_option("--phi0", topt.phi0, "initial phi0 [deg]")->capture_default_str();
-  tr->add_option("--phi1", topt.phi1, "initial phi1 [deg]")->capture_default_str();
-  tr->add_option("--phi2", topt.phi2, "initial phi2 [deg]")->capture_default_str();
-  tr->add_option("--omega0", topt.omega0, "initial omega0 [rad/s]")->capture_default_str();
-  tr->add_option("--omega1", topt.omega1, "initial omega1 [rad/s]")->capture_default_str();
-  tr->add_option("--omega2", topt.omega2, "initial omega2 [rad/s]")->capture_default_str();
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = (i < 3 ? "phi" : "omega") + std::to_string(i % 3);
+    tr->add_option("--" + name, topt.x0[i], "initial " + name + (i < 3 ? " [deg]" : " [rad/s]"))->capture_default_str();
+  }
   tr->add_option("--duration", topt.duration, "[s]")->capture_default_str();
   tr->add_option("--dt", topt.dt, "control period [s] (default: loop.period_us)");
   tr->add_option("--output-dt", topt.output_dt, "CSV row spacing [s]")->capture_default_str();
@@ -1196,28 +1138,24 @@ int main(int argc, char** argv) {
                                       "long as it lasts with |u| <= u0, and overlay it (rec_* columns)");
   tr->add_option("--epoch", topt.epoch, "--from: the plant run (hex) when the recording holds several");
 
-  auto* doa = app.add_subcommand("doa", "Fig. 2: controllability strip and simulated basin of attraction");
-  common.add_to(doa);
-  common.add_controller(doa);
-  common.add_plant_set(doa);
+  auto* doa = common.subcommand(app, "doa", "Fig. 2: controllability strip and simulated basin of attraction",
+                                kController | kPlantSet);
   DoaOptions dopt;
   add_grid_options(doa, dopt, true);
   doa->add_flag("--of-domain", dopt.of_domain, "also estimate the nonlinear domain on the same grid: the basin's share of it");
 
-  auto* dom = app.add_subcommand("domain", "the nonlinear controllability domain in the (phi1, omega1) plane");
-  common.add_to(dom);
+  auto* dom = common.subcommand(app, "domain", "the nonlinear controllability domain in the (phi1, omega1) plane");
   DoaOptions domopt;
   add_grid_options(dom, domopt, true);
 
-  auto* tune = app.add_subcommand("tune", "maximise a law's basin coverage of the strip over its parameters");
-  common.add_to(tune);
-  common.add_controller(tune);
+  auto* tune =
+      common.subcommand(app, "tune", "maximise a law's basin coverage of the strip over its parameters", kController);
   TuneOptions tuneopt;
   add_grid_options(tune, tuneopt.grid, false);
   tune->add_option("--write-config", tuneopt.write_config, "write the config with the tuned parameters to FILE");
 
-  auto* study = app.add_subcommand("spring-study", "strip, nonlinear domain and every law's basin over c0 x b0");
-  common.add_to(study, false);
+  auto* study =
+      common.subcommand(app, "spring-study", "strip, nonlinear domain and every law's basin over c0 x b0", kNoSpring);
   StudyOptions studyopt;
   study->add_option("--c0", studyopt.c0, "stiffness values FROM:TO:STEP or a comma list [N·m/rad]")->capture_default_str();
   study->add_option("--b0", studyopt.b0, "damping values, comma separated [N·m·s/rad]")->capture_default_str();
@@ -1225,17 +1163,17 @@ int main(int argc, char** argv) {
   study->add_option("--csv", studyopt.csv, "CSV output (default stdout)");
   study->add_option("--plot", studyopt.png, "PNG output (basin coverage against c0)");
 
-  auto* rider = app.add_subcommand("rider-study", "per rider mass m2: unstable modes, limit angle, region, domain, every law's basin");
-  common.add_to(rider);
+  auto* rider = common.subcommand(app, "rider-study",
+                                  "per rider mass m2: unstable modes, limit angle, region, domain, every law's basin");
   RiderOptions rideropt;
   rider->add_option("--m2", rideropt.m2, "rider masses FROM:TO:STEP or a comma list [kg]")->capture_default_str();
   add_grid_options(rider, rideropt.grid, false);
   rider->add_option("--csv", rideropt.csv, "CSV output (default stdout)");
   rider->add_option("--plot", rideropt.png, "PNG output");
 
-  auto* rob = app.add_subcommand("robustness", "one fixed law on every corner of a box of parameter errors (m2, c0, b0, c_u, c_v, m1, l)");
-  common.add_to(rob);
-  common.add_controller(rob);
+  auto* rob = common.subcommand(
+      app, "robustness", "one fixed law on every corner of a box of parameter errors (m2, c0, b0, c_u, c_v, m1, l)",
+      kController);
   RobustnessCliOptions robopt;
   rob->add_option("--box", robopt.box, "each parameter at (1 +- BOX) x its value, e.g. 0.05 or 0.1")->capture_default_str();
   add_grid_options(rob, robopt.grid, false);
@@ -1244,9 +1182,8 @@ int main(int argc, char** argv) {
   rob->add_option("--csv", robopt.csv, "a row per corner (default stdout), the model itself first (corner -1)");
   rob->add_option("--json", robopt.json_file, "the totals and the worst corners as JSON");
 
-  auto* sens = app.add_subcommand("sensors", "the basin through the board's sensors: wheel-encoder resolution x IMU noise");
-  common.add_to(sens);
-  common.add_controller(sens);
+  auto* sens = common.subcommand(
+      app, "sensors", "the basin through the board's sensors: wheel-encoder resolution x IMU noise", kController);
   SensorsOptions sensopt;
   sens->add_option("--wheel-cpr", sensopt.wheel_cpr, "wheel-encoder counts per wheel revolution, a comma list or FROM:TO:STEP (the joint encoder has 2x; default 256,512,1024,4096, --quick 256,1024)");
   sens->add_option("--imu-noise", sensopt.imu_noise, "IMU angle noise sigma [rad], a comma list or FROM:TO:STEP (default 0,0.003,0.01,0.03, --quick 0,0.03)");
@@ -1261,9 +1198,9 @@ int main(int argc, char** argv) {
   sens->add_option("--csv", sensopt.csv, "write the table as CSV to FILE");
   sens->add_option("--out,--plot", sensopt.png, "PNG output (heat maps of the ratio to the ideal board and of phi1 max)");
 
-  auto* ident = app.add_subcommand("identify", "the plant's parameters from a recorded run (telemetry.csv or run.mcap): "
-                                                "the rider, the joint and the motor, with standard errors");
-  common.add_to(ident, false);
+  auto* ident = common.subcommand(app, "identify",
+                                  "the plant's parameters from a recorded run (telemetry.csv or run.mcap): the rider, "
+                                  "the joint and the motor, with standard errors", kNoSpring);
   segway::identify::CommandOptions idopt;
   ident->add_option("--run", idopt.run, "a run directory (telemetry.csv, else run.mcap), or either file")->required();
   ident->add_option("--holdout", idopt.holdout, "another run: the identified model's free-run prediction of it");
@@ -1279,8 +1216,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
-    if (rc != 0 && sens->parsed()) return 2;  // sensors: a bad option value exits 2 (the message names it)
-    return rc;
+    return rc != 0 && sens->parsed() ? 2 : rc;  // sensors: a bad option value exits 2 (the message names it)
   }
   try {
     if (*lin) return cmd_linearize(common, lin_speed);
@@ -1294,22 +1230,12 @@ int main(int argc, char** argv) {
     if (*rider) return cmd_rider_study(common, rideropt);
     if (*sens) return cmd_sensors(common, sensopt);
     if (*rob) return cmd_robustness(common, robopt);
-    if (*ident) {
-      const auto cfg = common.load();
-      return segway::identify::cmd_identify(cfg, common.config, idopt);
-    }
-  } catch (const segway::config::ConfigError& e) {
-    std::cerr << "segway-analysis: config error: " << e.what() << "\n";
-    return 2;
-  } catch (const CLI::ValidationError& e) {
-    std::cerr << "segway-analysis: " << e.what() << "\n";
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "segway-analysis: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "segway-analysis: " << e.what() << "\n";
-    return 1;
+    if (*ident) return segway::identify::cmd_identify(common.load(), common.config, idopt);  // load() sets config
+  } catch (const std::exception& e) {  // a config error, a bad option value or argument: 2; the rest 1
+    const bool config = dynamic_cast<const segway::config::ConfigError*>(&e) != nullptr;
+    std::cerr << "segway-analysis: " << (config ? "config error: " : "") << e.what() << "\n";
+    const bool usage = dynamic_cast<const CLI::ValidationError*>(&e) || dynamic_cast<const std::invalid_argument*>(&e);
+    return config || usage ? 2 : 1;
   }
   return 0;
 }

@@ -25,8 +25,7 @@ constexpr std::uint32_t kLockstepFlag = 16;  // STATE_LOCKSTEP of idl/segway.idl
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> f;
   std::stringstream s(line);
-  std::string x;
-  while (std::getline(s, x, ',')) f.push_back(x);
+  for (std::string x; std::getline(s, x, ',');) f.push_back(x);
   if (!line.empty() && line.back() == ',') f.emplace_back();
   return f;
 }
@@ -114,11 +113,9 @@ Run read_run(const std::string& path) {
   if (!fs::exists(path)) throw std::invalid_argument(path + ": no such file or directory");
   std::string file = path;
   if (fs::is_directory(path)) {
-    if (fs::exists(fs::path(path) / "telemetry.csv"))
-      file = (fs::path(path) / "telemetry.csv").string();
-    else if (fs::exists(fs::path(path) / "run.mcap"))
-      file = (fs::path(path) / "run.mcap").string();
-    else
+    const fs::path csv = fs::path(path) / "telemetry.csv";
+    file = (fs::exists(csv) ? csv : fs::path(path) / "run.mcap").string();
+    if (!fs::exists(file))
       throw std::invalid_argument(path + ": a run directory holds telemetry.csv (segway-plant --telemetry) or run.mcap "
                                          "(segway-bridge --record): neither is there");
   }
