@@ -110,14 +110,14 @@ class BridgeNode::Listener : public dds::CountingReaderListener {
 
 namespace {
 
-template <class T, class PubSub>
+template <class PubSub>
 class TopicListener : public BridgeNode::Listener {
  public:
   using Listener::Listener;
   void on_data_available(dds::fdds::DataReader* reader) override { take_all(reader, sample_, type_); }
 
  private:
-  T sample_;
+  typename PubSub::type sample_;
   PubSub type_;
 };
 
@@ -141,17 +141,16 @@ void BridgeNode::saw_state(std::uint64_t epoch, std::uint64_t seq) {
 BridgeNode::BridgeNode(const config::SegwayConfig& cfg, const std::string& process, const std::string& identity,
                        std::vector<SampleSink*> sinks, logging::EventLog& events)
     : endpoints_(cfg, process, identity, observer_qos()) {
-  listeners_.push_back(
-      std::make_unique<TopicListener<msg::PlantState, msg::PlantStatePubSubType>>(*this, kStateChannel, sinks, events));
+  listeners_.push_back(std::make_unique<TopicListener<msg::PlantStatePubSubType>>(*this, kStateChannel, sinks, events));
   readers_.push_back(endpoints_.state_reader(listeners_.back().get()));
-  listeners_.push_back(std::make_unique<TopicListener<msg::VoltageCommand, msg::VoltageCommandPubSubType>>(
-      *this, kCommandChannel, sinks, events));
+  listeners_.push_back(
+      std::make_unique<TopicListener<msg::VoltageCommandPubSubType>>(*this, kCommandChannel, sinks, events));
   readers_.push_back(endpoints_.command_reader(listeners_.back().get()));
-  listeners_.push_back(std::make_unique<TopicListener<msg::SafetyStatus, msg::SafetyStatusPubSubType>>(
-      *this, kSafetyChannel, sinks, events));
+  listeners_.push_back(
+      std::make_unique<TopicListener<msg::SafetyStatusPubSubType>>(*this, kSafetyChannel, sinks, events));
   readers_.push_back(endpoints_.safety_reader(listeners_.back().get()));
-  listeners_.push_back(std::make_unique<TopicListener<msg::DriveSetpoint, msg::DriveSetpointPubSubType>>(
-      *this, kSetpointChannel, sinks, events));
+  listeners_.push_back(
+      std::make_unique<TopicListener<msg::DriveSetpointPubSubType>>(*this, kSetpointChannel, sinks, events));
   readers_.push_back(endpoints_.setpoint_reader(listeners_.back().get()));
 }
 

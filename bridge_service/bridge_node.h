@@ -78,7 +78,6 @@ class BridgeNode {
   std::vector<dds::fdds::DataReader*> readers_;
   mutable std::mutex epochs_mutex_;
   std::vector<EpochSeen> epochs_;
-  friend class Listener;
 };
 
 }  // namespace segway::bridge

@@ -26,19 +26,6 @@ namespace {
 
 using namespace segway;
 
-/// The live server as a sink.
-class LiveSink : public bridge::SampleSink {
- public:
-  explicit LiveSink(bridge::Server& s) : s_(s) {}
-  void on_sample(std::uint32_t channel, std::uint32_t, std::uint64_t log_time_ns, std::uint64_t,
-                 const std::uint8_t* data, std::size_t size) override {
-    s_.publish(channel, log_time_ns, data, size);
-  }
-
- private:
-  bridge::Server& s_;
-};
-
 std::string fmt_double(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.9g", v);
@@ -125,7 +112,6 @@ int main(int argc, char** argv) {
   return runtime.run(argc, argv, [&](const config::SegwayConfig& cfg, logging::EventLog& events) {
     const std::vector<observe::ChannelInfo> channels = bridge::loop_channels(cfg);
     std::unique_ptr<bridge::Server> server;
-    std::unique_ptr<LiveSink> live;
     std::vector<bridge::SampleSink*> sinks;
     if (!no_live) {
       server_options.address = bind;
@@ -137,8 +123,7 @@ int main(int argc, char** argv) {
       } catch (const std::runtime_error& e) {
         throw std::invalid_argument(e.what());  // a port taken or an address not ours: the operator's to fix
       }
-      live = std::make_unique<LiveSink>(*server);
-      sinks.push_back(live.get());
+      sinks.push_back(server.get());
       spdlog::info("segway-bridge: live on http://{}:{}/ (Foxglove: ws://{}:{})", bind, server->port(), bind,
                    server->port());
       events.emit("serving", "\"address\":\"" + bind + "\",\"port\":" + std::to_string(server->port()));

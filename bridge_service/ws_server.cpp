@@ -1,5 +1,6 @@
 #include "ws_server.h"
 
+#include <algorithm>
 #include <array>
 #include <deque>
 #include <mutex>
@@ -54,11 +55,8 @@ struct Server::Impl {
   void accept();
   void on_time();
   void drain();
-  void forget_closed();
   bool has_channel(std::uint32_t id) const {
-    for (const auto& c : channels)
-      if (c.id == id) return true;
-    return false;
+    return std::ranges::any_of(channels, [id](const observe::ChannelInfo& c) { return c.id == id; });
   }
 
   ServerOptions options;
@@ -92,18 +90,14 @@ namespace {
 
 /// Keeps Impl::connections_now right for as long as a connection lives, in whichever session
 /// holds it.
-class ConnectionSlot {
- public:
-  explicit ConnectionSlot(Server::Impl& s) : s_(&s) { ++s_->connections_now; }
-  ConnectionSlot(ConnectionSlot&& o) noexcept : s_(std::exchange(o.s_, nullptr)) {}
-  ConnectionSlot& operator=(ConnectionSlot&&) = delete;
-  ~ConnectionSlot() {
-    if (s_) --s_->connections_now;
-  }
-
- private:
-  Server::Impl* s_;
+struct FreeSlot {
+  void operator()(Server::Impl* s) const { --s->connections_now; }
 };
+using ConnectionSlot = std::unique_ptr<Server::Impl, FreeSlot>;
+ConnectionSlot take_slot(Server::Impl& s) {
+  ++s.connections_now;
+  return ConnectionSlot(&s);
+}
 
 }  // namespace
 
@@ -132,17 +126,20 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   /// A sample for every subscription of its channel.
   void deliver(const SamplePtr& sample) {
     if (closed_) return;
-    for (const auto& [sub, channel] : subscriptions_)
-      if (channel == sample->channel) enqueue(Out{sample, nullptr, sub, {}});
+    for (const auto& [sub, channel] : subscriptions_) {
+      if (channel != sample->channel) continue;
+      Out o{sample, nullptr, {}, observe::kMessageHeaderSize};
+      observe::message_data_header(o.header, sub, sample->receive_time_ns);
+      enqueue(std::move(o));
+    }
   }
 
   void send_time(std::uint64_t now_ns) {
     if (closed_ || queue_.size() * 2 > s_.options.client_queue_frames) return;
-    Out o{nullptr, nullptr, 0, {}};
+    Out o{nullptr, nullptr, {}, observe::kTimeFrameSize};
     std::uint8_t frame[observe::kTimeFrameSize];
     observe::time_frame(frame, now_ns);
-    std::copy(std::begin(frame), std::end(frame), o.header.begin());
-    o.header_size = observe::kTimeFrameSize;
+    std::copy(std::begin(frame), std::end(frame), o.header);
     enqueue(std::move(o));
   }
 
@@ -160,8 +157,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   struct Out {
     SamplePtr sample;                        // message data, or
     std::shared_ptr<const std::string> text;  // a JSON message, or (both null) a time frame
-    std::uint32_t subscription = 0;
-    std::array<std::uint8_t, observe::kMessageHeaderSize> header{};
+    std::uint8_t header[observe::kMessageHeaderSize] = {};  // the message data's header, or the time frame
     std::size_t header_size = 0;
   };
 
@@ -230,7 +226,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
   }
 
-  void send_text(const std::string& text) { enqueue(Out{nullptr, std::make_shared<const std::string>(text), 0, {}}); }
+  void send_text(const std::string& text) { enqueue(Out{nullptr, std::make_shared<const std::string>(text)}); }
   void send_status(observe::StatusLevel level, const std::string& message) {
     send_text(observe::status_json(level, message));
   }
@@ -239,12 +235,6 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     if (queue_.size() >= s_.options.client_queue_frames) {
       bump(s_.counters.frames_dropped);
       return;
-    }
-    if (o.sample) {
-      std::uint8_t h[observe::kMessageHeaderSize];
-      observe::message_data_header(h, o.subscription, o.sample->receive_time_ns);
-      std::copy(std::begin(h), std::end(h), o.header.begin());
-      o.header_size = observe::kMessageHeaderSize;
     }
     queue_.push_back(std::move(o));
     if (!writing_) write_next();
@@ -261,14 +251,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     if (o.text) {
       ws_.text(true);
       ws_.async_write(net::buffer(*o.text), std::move(done));
-    } else if (o.sample) {
+    } else {  // the header and the sample's bytes, or the time frame alone
       ws_.binary(true);
-      const std::array<net::const_buffer, 2> parts{net::buffer(o.header.data(), o.header_size),
-                                                   net::buffer(o.sample->bytes)};
+      const std::array<net::const_buffer, 2> parts{net::buffer(o.header, o.header_size),
+                                                   o.sample ? net::buffer(o.sample->bytes) : net::const_buffer()};
       ws_.async_write(parts, std::move(done));
-    } else {
-      ws_.binary(true);
-      ws_.async_write(net::buffer(o.header.data(), o.header_size), std::move(done));
     }
   }
 
@@ -301,7 +288,7 @@ namespace {
 /// One HTTP connection until it upgrades to a WebSocket or closes.
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(Server::Impl& s, tcp::socket&& socket) : s_(s), stream_(std::move(socket)), slot_(s) {}
+  HttpSession(Server::Impl& s, tcp::socket&& socket) : s_(s), stream_(std::move(socket)), slot_(take_slot(s)) {}
 
   void read() {
     parser_.emplace();
@@ -410,15 +397,11 @@ void Server::Impl::accept() {
   });
 }
 
-void Server::Impl::forget_closed() {
-  std::erase_if(sessions, [](const std::weak_ptr<WsSession>& w) {
-    auto s = w.lock();
+void Server::Impl::on_time() {
+  std::erase_if(sessions, [](const std::weak_ptr<WsSession>& w) {  // the closed ones
+    const auto s = w.lock();
     return !s || s->closed();
   });
-}
-
-void Server::Impl::on_time() {
-  forget_closed();
   const auto now = static_cast<std::uint64_t>(timing::realtime_ns());
   for (const auto& w : sessions)
     if (auto s = w.lock()) s->send_time(now);
@@ -498,11 +481,11 @@ std::uint16_t Server::port() const { return impl_->bound_port; }
 
 const ServerCounters& Server::counters() const { return impl_->counters; }
 
-void Server::publish(std::uint32_t channel_id, std::uint64_t receive_time_ns, const std::uint8_t* data,
-                     std::size_t size) {
+void Server::on_sample(std::uint32_t channel, std::uint32_t, std::uint64_t log_time_ns, std::uint64_t,
+                       const std::uint8_t* data, std::size_t size) {
   Impl& s = *impl_;
   if (s.counters.clients_now.load(std::memory_order_relaxed) == 0) return;
-  auto sample = std::make_shared<const Sample>(Sample{channel_id, receive_time_ns, {data, data + size}});
+  auto sample = std::make_shared<const Sample>(Sample{channel, log_time_ns, {data, data + size}});
   std::lock_guard<std::mutex> lock(s.inbox_mutex);
   if (s.inbox.size() >= s.options.inbox_frames) {
     bump(s.counters.inbox_dropped);

@@ -2,7 +2,7 @@
 /// @file
 /// The bridge's server: one port, HTTP for the live page and, on the same port, the Foxglove
 /// WebSocket protocol for the page, Foxglove, Lichtblick and any other client. Boost.Beast on
-/// one I/O thread of its own; the DDS threads only hand it samples (publish()), which never
+/// one I/O thread of its own; the DDS threads only hand it samples (on_sample()), which never
 /// blocks them for longer than a short mutex around a bounded inbox.
 ///
 /// Bounded and hostile-proof: a bounded inbox, a bounded send queue per client (a client that
@@ -18,9 +18,9 @@
 #include <map>
 #include <memory>
 #include <string>
-#include <string_view>
 #include <vector>
 
+#include "bridge_node.h"
 #include "observe/foxglove.h"
 
 namespace segway::bridge {
@@ -64,11 +64,11 @@ struct ServerCounters {
 /// @throws std::invalid_argument "--bind X: not an IPv4 address" unless `address` is one.
 void check_bind_address(const std::string& address);
 
-class Server {
+class Server : public SampleSink {
  public:
   /// `page`: the HTML served at / (and /index.html).
   Server(ServerOptions options, std::vector<observe::ChannelInfo> channels, std::string page);
-  ~Server();
+  ~Server() override;
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
 
@@ -80,10 +80,11 @@ class Server {
   /// The port bound (after start()).
   std::uint16_t port() const;
 
-  /// Hands a sample of `channel_id` to every client subscribed to it: its bytes (the CDR
-  /// payload), received at `receive_time_ns` (CLOCK_REALTIME). Thread-safe; copies the bytes;
-  /// costs nothing but an atomic load while no client is connected.
-  void publish(std::uint32_t channel_id, std::uint64_t receive_time_ns, const std::uint8_t* data, std::size_t size);
+  /// Hands a sample of `channel` to every client subscribed to it: its bytes (the CDR payload),
+  /// received at `log_time_ns` (CLOCK_REALTIME). Thread-safe; copies the bytes; costs nothing
+  /// but an atomic load while no client is connected.
+  void on_sample(std::uint32_t channel, std::uint32_t sequence, std::uint64_t log_time_ns,
+                 std::uint64_t publish_time_ns, const std::uint8_t* data, std::size_t size) override;
 
   const ServerCounters& counters() const;
 
