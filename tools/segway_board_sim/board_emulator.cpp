@@ -127,15 +127,6 @@ std::string BoardEmulator::summary_json() const {
   return s.str();
 }
 
-void BoardEmulator::write_frame(const std::uint8_t* w, std::size_t n) {
-  const std::size_t taken = tx_(w, n);
-  if (taken < n) {  // the link is full or gone: never wait for it
-    c_.tx_bytes_unsent += n - taken;
-    ++c_.tx_short_writes;
-  }
-}
-
-/// Sends a message now; SENSOR frames may be dropped or corrupted (after the CRC) on the way.
 void BoardEmulator::send(const Message& m, bool lossy) {
   std::uint8_t packet[kMaxPacket];
   std::uint8_t wire[kMaxFrame];
@@ -153,7 +144,11 @@ void BoardEmulator::send(const Message& m, bool lossy) {
     ++c_.frames_corrupted;
   }
   const std::size_t k = frame_packet(packet, n, wire, sizeof wire);
-  write_frame(wire, k);
+  const std::size_t taken = tx_(wire, k);
+  if (taken < k) {  // the link is full or gone: never wait for it
+    c_.tx_bytes_unsent += k - taken;
+    ++c_.tx_short_writes;
+  }
   if (lossy) ++c_.frames_sent;
 }
 
@@ -250,8 +245,6 @@ double BoardEmulator::applied_voltage() {
   return board_.actuate(demand_mv_, session_ && enable_ && !tripped_);
 }
 
-/// Integrates from the last physics time to t, splitting at each command's effect and at
-/// a watchdog trip.
 void BoardEmulator::advance_to(std::int64_t t) {
   if (t <= phys_ns_) return;
   for (;;) {

@@ -97,7 +97,6 @@ class BoardEmulator {
   std::uint32_t board_time_us(std::int64_t t_ns) const {
     return static_cast<std::uint32_t>(static_cast<std::uint64_t>((t_ns - start_ns_) / 1000));
   }
-  void write_frame(const std::uint8_t* w, std::size_t n);
   /// Sends a message now; SENSOR frames may be dropped or corrupted (after the CRC) on the way.
   void send(const Message& m, bool lossy);
   void handle(const Packet& p, std::int64_t arrival);

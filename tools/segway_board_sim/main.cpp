@@ -55,12 +55,10 @@ std::atomic<std::uint32_t> g_bursts_requested{0};
 CLI::Validator non_negative() {
   return CLI::Validator(
       [](std::string& v) -> std::string {
-        try {
-          std::size_t used = 0;
-          const double d = std::stod(v, &used);
-          if (used == v.size() && std::isfinite(d) && d >= 0) return {};
-        } catch (const std::exception&) {
-        }
+        char* end = nullptr;
+        errno = 0;
+        const double d = std::strtod(v.c_str(), &end);  // as std::stod, over the whole text
+        if (!v.empty() && end == v.c_str() + v.size() && errno == 0 && std::isfinite(d) && d >= 0) return {};
         return "must be a number >= 0 (got " + v + ")";
       },
       "NUMBER >= 0");
@@ -166,12 +164,6 @@ class PtyBoard {
     return service::kExitOk;
   }
 
-  /// Bytes for the host: never waits for a full or gone pty.
-  static std::size_t transmit(int fd, const std::uint8_t* w, std::size_t n) {
-    const ssize_t r = ::write(fd, w, n);
-    return r > 0 ? static_cast<std::size_t>(r) : 0;
-  }
-
  private:
   /// What the receiver saw: bytes (time-stamped on arrival), or the host opening or closing
   /// the slave.
@@ -188,6 +180,10 @@ class PtyBoard {
   void receive_loop() {
     bool connected = false;
     Rx rx;
+    auto disconnected = [&] {
+      if (connected) push(Rx::kDisconnected);
+      connected = false;
+    };
     while (!stop_.load(std::memory_order_relaxed) && !service::stop_requested()) {
       pollfd p{fd_, POLLIN, 0};
       timespec ts{0, connected ? 100'000'000L : 0L};
@@ -203,18 +199,12 @@ class PtyBoard {
             continue;
           }
           if (n < 0 && errno == EINTR) continue;
-          if (n < 0 && errno == EIO && connected) {
-            connected = false;
-            push(Rx::kDisconnected);
-          }
+          if (n < 0 && errno == EIO) disconnected();
           break;  // EAGAIN, EIO or 0
         }
       }
       if (p.revents & (POLLHUP | POLLERR)) {
-        if (connected) {
-          connected = false;
-          push(Rx::kDisconnected);
-        }
+        disconnected();
         timing::sleep_until_ns(timing::monotonic_ns() + 1'000'000);
         continue;
       }
@@ -358,9 +348,11 @@ int main(int argc, char** argv) {
       spdlog::warn("the board's segway differs from the config's model (--plant-set {}): m2 = {} kg, c0 = {} N*m/rad",
                    fmt::join(plant_sets, " "), physics.m2, physics.c0);
     if (o.rider) spdlog::info("scenario: the rider becomes {} kg at t = {} s of the board's physics", o.rider->m2, o.rider->t);
-    const int fd = pty.fd();
-    BoardEmulator emulator(cfg, physics, o, [fd](const std::uint8_t* w, std::size_t n) { return PtyBoard::transmit(fd, w, n); },
-                           events);
+    auto transmit = [fd = pty.fd()](const std::uint8_t* w, std::size_t n) {  // never waits for a full or gone pty
+      const ssize_t r = ::write(fd, w, n);
+      return r > 0 ? static_cast<std::size_t>(r) : std::size_t{0};
+    };
+    BoardEmulator emulator(cfg, physics, o, transmit, events);
     PtyBoard board(emulator, pty, events);
     spdlog::info("board emulator on {} (protocol v{}, period {} us, wheel {} / joint {} counts per rev)",
                  pty.slave(), o.protocol_version, cfg.loop.period_us, o.wheel_cpr, o.joint_cpr);

@@ -2,8 +2,10 @@
 // controller (another law, a changed build) answers the same states; --compare writes, per
 // state, the recorded voltage beside the new answer: a regression check of a controller change
 // against recorded runs.
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -77,27 +79,20 @@ int main(int argc, char** argv) {
   recording::RecordedRun run;
   double factor = 1;
   runtime.check([&](const config::SegwayConfig&) {
-    if (speed == "max") {
-      factor = 0;
-    } else {
-      std::size_t used = 0;
-      try {
-        factor = std::stod(speed, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != speed.size() || !(factor > 0) || !std::isfinite(factor))
-        throw std::invalid_argument("--speed " + speed + ": a positive number or max");
-    }
+    // strtod's and strtoull's number: the whole text, and in range.
+    char* end = nullptr;
+    auto whole = [&end](const std::string& text) {
+      return !text.empty() && end == text.c_str() + text.size() && errno == 0;
+    };
+    errno = 0;
+    factor = speed == "max" ? 0 : std::strtod(speed.c_str(), &end);
+    if (speed != "max" && (!whole(speed) || !(factor > 0) || !std::isfinite(factor)))
+      throw std::invalid_argument("--speed " + speed + ": a positive number or max");
     std::optional<std::uint64_t> epoch;
     if (!epoch_text.empty()) {
-      std::size_t used = 0;
-      try {
-        epoch = std::stoull(epoch_text, &used, 16);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != epoch_text.size()) throw std::invalid_argument("--epoch " + epoch_text + ": not a hex number");
+      errno = 0;
+      epoch = std::strtoull(epoch_text.c_str(), &end, 16);
+      if (!whole(epoch_text)) throw std::invalid_argument("--epoch " + epoch_text + ": not a hex number");
     }
     run = recording::load(file, epoch);
   });
