@@ -95,20 +95,23 @@ BENCHMARK(BM_RiderOnlineStep);
 static void BM_RiderEkfStep(benchmark::State& state) { rider_online_step(state, "ekf"); }
 BENCHMARK(BM_RiderEkfStep);
 
+// The plant benchmarks' closed loop: pole placement at -2 (saturated), from Fig. 4's state.
+struct ClosedLoop {
+  explicit ClosedLoop(Integrator integrator) : sim(m, {.integrator = integrator}) { reset(); }
+  void reset() { sim.reset(0.0, fig4_initial_state()); }
+  const SegwayModel m{SegwayParams{}};
+  const std::unique_ptr<ControlLaw> law = make_control_law(m, pole_placement_spec(2.0, true));
+  Simulator sim;
+};
+
 // One 1 ms plant step of the closed loop: the voltage changes every step, so CVODE is
 // re-initialised every step, as in the plant service.
 static void plant_step_1ms(benchmark::State& state, Integrator integrator) {
-  const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
-  SimulatorOptions o;
-  o.integrator = integrator;
-  Simulator sim(m, o);
-  sim.reset(0.0, fig4_initial_state());
+  ClosedLoop loop(integrator);
   long k = 0;
   for (auto _ : state) {
-    if (++k % 10000 == 0) sim.reset(0.0, fig4_initial_state());  // stay in the interesting part
-    benchmark::DoNotOptimize(sim.step(law.voltage(sim.state()), 1e-3));
+    if (++k % 10000 == 0) loop.reset();  // stay in the interesting part
+    benchmark::DoNotOptimize(loop.sim.step(loop.law->voltage(loop.sim.state()), 1e-3));
   }
 }
 static void BM_PlantStep1ms(benchmark::State& state) { plant_step_1ms(state, Integrator::kCvode); }
@@ -121,20 +124,14 @@ BENCHMARK(BM_PlantStep1msRk4);
 // At 5 kHz the simulated plant integrates twice a period (to the command's arrival, then to
 // the tick): two 100 µs steps, each a re-initialisation for CVODE.
 static void BM_PlantPeriod5kHz(benchmark::State& state) {
-  const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
-  SimulatorOptions o;
-  o.integrator = state.range(0) ? Integrator::kRk4 : Integrator::kCvode;
-  Simulator sim(m, o);
-  sim.reset(0.0, fig4_initial_state());
+  ClosedLoop loop(state.range(0) ? Integrator::kRk4 : Integrator::kCvode);
   long k = 0;
   double u = 0;
   for (auto _ : state) {
-    if (++k % 50000 == 0) sim.reset(0.0, fig4_initial_state());
-    benchmark::DoNotOptimize(sim.step(u, 3e-5));
-    u = law.voltage(sim.state());
-    benchmark::DoNotOptimize(sim.step(u, 1.7e-4));
+    if (++k % 50000 == 0) loop.reset();
+    benchmark::DoNotOptimize(loop.sim.step(u, 3e-5));
+    u = loop.law->voltage(loop.sim.state());
+    benchmark::DoNotOptimize(loop.sim.step(u, 1.7e-4));
   }
   state.SetLabel(state.range(0) ? "rk4" : "cvode");
 }
@@ -142,12 +139,11 @@ BENCHMARK(BM_PlantPeriod5kHz)->Arg(0)->Arg(1);
 
 static void BM_BasinMap101x101(benchmark::State& state) {
   const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
-  const ControlLaw& law = *law_ptr;
+  const auto law = make_control_law(m, pole_placement_spec(3.0, true));
   const auto strip = *analyze_controllability(m).strip;
   const BasinGrid g = BasinGrid::around(strip, 101, 101);  // 2 threads, 20 s: the defaults
   double coverage = 0;
-  for (auto _ : state) coverage = compute_basin(m, law, strip, g).coverage();
+  for (auto _ : state) coverage = compute_basin(m, *law, strip, g).coverage();
   state.counters["coverage"] = coverage;
 }
 BENCHMARK(BM_BasinMap101x101)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();

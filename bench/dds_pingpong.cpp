@@ -105,7 +105,7 @@ class WaitLoop {
 
 /// The parts of the round trip a run leaves out or changes.
 struct Parts {
-  bool deadline = true, data_sharing = true, shm_transport = false;
+  bool deadline = true, data_sharing = false, shm_transport = false;
   /// profile: the family's (since 2026-12-24 none on the state and command topics); none:
   /// AUTOMATIC, infinite lease; manual: MANUAL_BY_TOPIC, 100 ms (the loop's until then);
   /// automatic: AUTOMATIC, 100 ms.
@@ -122,16 +122,16 @@ sd::QosOverrides overrides(const Parts& parts) {
     // Manual: every write asserts it. Automatic: Fast DDS asserts it from a timer (it wants the
     // announcement period under the lease). Either way a finite lease re-arms the reader's timer
     // on every sample received.
-    o.writer = [automatic, lease](sd::fdds::DataWriterQos& q) {
+    auto both = [automatic, lease](auto& q) {  // the writer's and the reader's
       q.liveliness().kind = automatic ? sd::fdds::AUTOMATIC_LIVELINESS_QOS : sd::fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
       q.liveliness().lease_duration = lease;
+    };
+    o.writer = [both, lease](sd::fdds::DataWriterQos& q) {
+      both(q);
       q.liveliness().announcement_period =
           lease == eprosima::fastrtps::c_TimeInfinite ? lease : sd::duration_ns(lease.to_ns() / 4);
     };
-    o.reader = [automatic, lease](sd::fdds::DataReaderQos& q) {
-      q.liveliness().kind = automatic ? sd::fdds::AUTOMATIC_LIVELINESS_QOS : sd::fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
-      q.liveliness().lease_duration = lease;
-    };
+    o.reader = both;
   }
   if (parts.shm_transport) {
     // User data over Fast DDS's shared-memory transport; discovery stays on loopback UDP.
@@ -252,9 +252,10 @@ int main(int argc, char** argv) {
   app.add_option("--qos-file", qos_file, "QoS XML")->capture_default_str();
   app.add_option("--qos-profile", family, "profile family")->capture_default_str();
   Parts parts;
-  bool data_sharing = false, no_deadline = false, shm = false;
+  bool no_deadline = false;
   std::string waitset = "none";
-  app.add_flag("--data-sharing", data_sharing, "data-sharing on where the family's QoS allow (as dds.data_sharing: true; the loop's default is off)");
+  app.add_flag("--data-sharing", parts.data_sharing,
+               "data-sharing on where the family's QoS allow (as dds.data_sharing: true; the loop's default is off)");
   app.add_flag("--no-deadline", no_deadline, "no deadline QoS on either side (the loop's: period + 2 ms)");
   app.add_option("--liveliness", parts.liveliness,
                  "the state and command topics' liveliness: profile (the family's: none since 2026-12-24), none "
@@ -266,7 +267,7 @@ int main(int argc, char** argv) {
                "under SCHED_FIFO, as dds.housekeeping_normal: create the participant and endpoints at normal "
                "scheduling, so that Fast DDS's threads inherit it, and give the real-time class back only to the "
                "threads that deliver samples, on their first one (rt::HousekeepingScope)");
-  app.add_flag("--shm-transport", shm,
+  app.add_flag("--shm-transport", parts.shm_transport,
                "user data over Fast DDS's shared-memory transport instead of the profile's (discovery stays on UDP); "
                "with --data-sharing, the states still go by data-sharing");
   app.add_option("--waitset", waitset, "which side reads from a WaitSet thread instead of the listener")
@@ -274,8 +275,6 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   parts.deadline = !no_deadline;
-  parts.data_sharing = data_sharing;
-  parts.shm_transport = shm;
   parts.waitset_ping = waitset == "ping" || waitset == "both";
   parts.waitset_pong = waitset == "pong" || waitset == "both";
   try {
