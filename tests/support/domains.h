@@ -13,7 +13,7 @@
 /// the netns discovery-server case's: that case's participants live in network namespaces of
 /// their own, where no other case's traffic reaches.
 
-#include <array>
+#include <iterator>
 
 namespace segway::test::domains {
 
@@ -54,33 +54,30 @@ inline constexpr int kReservedPackage = 229, kReservedSoak = 230, kReservedSoakS
                      kReservedReports = 232, kReservedReportsCyclone = 182;
 
 struct Range {
-  int first, count;
+  int first, count = 1;
 };
-inline constexpr std::array kAll = {
-    Range{kLockstep, 1}, Range{kRealTime, 1}, Range{kDeadline, 1}, Range{kSafeStop, 1}, Range{kSafeStopReset, 1},
-    Range{kRealTimeHousekeeping, 1}, Range{kStandbyKill, 1}, Range{kStandbyStop, 1}, Range{kRestartController, 1},
-    Range{kRestartPlant, 1}, Range{kRestartSupervisor, 1}, Range{kReadersKilled, 1}, Range{kFloodBaseline, 1}, Range{kFlood, 1},
-    Range{kBadStates, 1}, Range{kHostileSecondWriter, 1}, Range{kSerialBoardReplaced, 1}, Range{kSerialFig4, 1},
-    Range{kSerialCorrupt, 1}, Range{kSerialBoardKilled, 1}, Range{kSerialBridgeStalled, 1}, Range{kSerialVersion, 1},
-    Range{kSerialConfig, 1}, Range{kSerialRiderStep, 1}, Range{kSerialIdentify, 1}, Range{kSerialHostStall, 1}, Range{kAllocListener, 1}, Range{kLawThreadWaitSet, 1},
-    Range{kLawThreadListener, 1}, Range{kAllocRiderOnline, 1}, Range{kAllocWaitSet, 1}, Range{kAllocPlantLoop, 1},
-    Range{kAllocDriving, 1}, Range{kAllocPlantCommand, 1}, Range{kMismatchFirst, kMismatchRuns},
-    Range{kRiderOnlineFirst, kMismatchRuns}, Range{kRiderStepOnline, 1}, Range{kRiderStepFixed, 1},
-    Range{kTwoModes80, 1}, Range{kIdentifyLoop, 1}, Range{kRiderOutOfRange, 1}, Range{kRiderBeyondHold, 1}, Range{kNetnsLoop, 1}, Range{kNetnsLinkDown, 1}, Range{kNetnsDiscoveryServer, 1},
-    Range{kNetnsSecure, 1}, Range{kNetnsBridge, 1}, Range{kDiscoveryServer, 1}, Range{kConfigDigest, 1}, Range{kSecurityLoop, 1},
-    Range{kSecurityOutsider, 1}, Range{kSecurityObserver, 1}, Range{kSecurityPermissions, 1},
-    Range{kSecurityOtherCa, 1}, Range{kSecurityIdentity, 1}, Range{kSecurityGrants, 1}, Range{kSecurityBridge, 1},
-    Range{kDriveCruise, 1}, Range{kDriveClipLoss, 1}, Range{kDrivePosition, 1}, Range{kBridgeClients, 1},
-    Range{kRos2, 1}, Range{kBridgeBrowser, 1}, Range{kBridgeHostile, 1}, Range{kReplay, 1}, Range{kBadCommands, 1},
-    Range{kStaleCommands, 1}, Range{kNoPlantPeer, 1}, Range{kNoDataPeers, 1}, Range{kBadDrive, 1},
-    Range{kReservedPackage, 1}, Range{kReservedSoak, 1}, Range{kReservedSoakSerial, 1}, Range{kReservedReports, 1}, Range{kReservedReportsCyclone, 1}};
+inline constexpr Range kAll[] = {
+    {kLockstep}, {kRealTime}, {kDeadline}, {kSafeStop}, {kSafeStopReset}, {kRealTimeHousekeeping}, {kStandbyKill},
+    {kStandbyStop}, {kRestartController}, {kRestartPlant}, {kRestartSupervisor}, {kReadersKilled}, {kFloodBaseline},
+    {kFlood}, {kBadStates}, {kHostileSecondWriter}, {kSerialBoardReplaced}, {kSerialFig4}, {kSerialCorrupt},
+    {kSerialBoardKilled}, {kSerialBridgeStalled}, {kSerialVersion}, {kSerialConfig}, {kSerialRiderStep},
+    {kSerialIdentify}, {kSerialHostStall}, {kAllocListener}, {kLawThreadWaitSet}, {kLawThreadListener},
+    {kAllocRiderOnline}, {kAllocWaitSet}, {kAllocPlantLoop}, {kAllocDriving}, {kAllocPlantCommand},
+    {kMismatchFirst, kMismatchRuns}, {kRiderOnlineFirst, kMismatchRuns}, {kRiderStepOnline}, {kRiderStepFixed},
+    {kTwoModes80}, {kIdentifyLoop}, {kRiderOutOfRange}, {kRiderBeyondHold}, {kNetnsLoop}, {kNetnsLinkDown},
+    {kNetnsDiscoveryServer}, {kNetnsSecure}, {kNetnsBridge}, {kDiscoveryServer}, {kConfigDigest}, {kSecurityLoop},
+    {kSecurityOutsider}, {kSecurityObserver}, {kSecurityPermissions}, {kSecurityOtherCa}, {kSecurityIdentity},
+    {kSecurityGrants}, {kSecurityBridge}, {kDriveCruise}, {kDriveClipLoss}, {kDrivePosition}, {kBridgeClients},
+    {kRos2}, {kBridgeBrowser}, {kBridgeHostile}, {kReplay}, {kBadCommands}, {kStaleCommands}, {kNoPlantPeer},
+    {kNoDataPeers}, {kBadDrive}, {kReservedPackage}, {kReservedSoak}, {kReservedSoakSerial}, {kReservedReports},
+    {kReservedReportsCyclone}};
 
 /// No two ranges overlap, and every domain is one Fast DDS can take (0-232 with the default
 /// port mapping).
 consteval bool all_distinct() {
-  for (std::size_t i = 0; i < kAll.size(); ++i) {
+  for (std::size_t i = 0; i < std::size(kAll); ++i) {
     if (kAll[i].first < 0 || kAll[i].first + kAll[i].count - 1 > 232) return false;
-    for (std::size_t j = i + 1; j < kAll.size(); ++j)
+    for (std::size_t j = i + 1; j < std::size(kAll); ++j)
       if (kAll[i].first < kAll[j].first + kAll[j].count && kAll[j].first < kAll[i].first + kAll[i].count) return false;
   }
   return true;

@@ -23,8 +23,7 @@ struct TaskSched {
 };
 
 inline TaskSched task_sched(pid_t pid, int tid) {
-  TaskSched t;
-  t.tid = tid;
+  TaskSched t{.tid = tid};
   const std::string dir = "/proc/" + std::to_string(pid) + "/task/" + std::to_string(tid);
   std::ifstream comm(dir + "/comm");
   std::getline(comm, t.name);
@@ -33,12 +32,9 @@ inline TaskSched task_sched(pid_t pid, int tid) {
   if (const auto close = all.rfind(')'); close != std::string::npos && close + 2 < all.size()) {
     std::istringstream rest(all.substr(close + 2));  // field 3 on; the name may hold spaces
     std::string f;
-    for (int i = 3; rest >> f; ++i) {
+    for (int i = 3; i <= 41 && rest >> f; ++i) {
       if (i == 40) t.rt_priority = std::stol(f);
-      if (i == 41) {
-        t.policy = std::stol(f);
-        break;
-      }
+      if (i == 41) t.policy = std::stol(f);
     }
   }
   std::ifstream status(dir + "/status");
