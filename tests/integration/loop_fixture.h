@@ -52,15 +52,13 @@ struct Loop {
     fs::remove_all(dir);
     fs::create_directories(dir);
     common = {"--config", SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", "--domain", std::to_string(domain)};
-    for (const auto& s : sets) {
-      common.push_back("--set");
-      common.push_back(s);
-    }
+    for (const auto& s : sets) common.insert(common.end(), {"--set", s});
   }
   std::string path(const std::string& file) const { return (dir / file).string(); }
 
+  /// bin's argv as `who`: the real-time prefix (none for "bridge"), common, its events and summary, extra.
   std::vector<std::string> args(const std::string& bin, const std::string& who, std::vector<std::string> extra = {}) const {
-    std::vector<std::string> a = normal_priority ? std::vector<std::string>{} : rt_prefix();
+    std::vector<std::string> a = normal_priority || who == "bridge" ? std::vector<std::string>{} : rt_prefix();
     // The supervisor watches the loop from outside the real-time class (nice -10, as the
     // units and launch.sh run it): reading a flood of commands costs it half a core on this
     // VM, and as a real-time task that pushed the machine into RT throttling, which stalled
@@ -75,11 +73,7 @@ struct Loop {
   /// segway-bridge's argv on this loop: no real-time prefix (it runs below the loop by design, as
   /// launch.sh starts it), its events and summary beside the others'.
   std::vector<std::string> bridge_args(const std::vector<std::string>& extra) const {
-    std::vector<std::string> a{SEGWAY_BRIDGE_BIN};
-    a.insert(a.end(), common.begin(), common.end());
-    a.insert(a.end(), {"--events", path("bridge.jsonl"), "--summary", path("bridge.json")});
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
+    return args(SEGWAY_BRIDGE_BIN, "bridge", extra);
   }
   void start_supervisor() { supervisor = std::make_unique<Process>(args(SEGWAY_SUPERVISOR_BIN, "supervisor"), path("supervisor.log")); }
   std::unique_ptr<Process> backup;  // the hot-standby controller, id 2
@@ -95,25 +89,32 @@ struct Loop {
     extra.insert(extra.end(), {"--telemetry", path("telemetry.csv")});
     plant = std::make_unique<Process>(args(SEGWAY_PLANT_BIN, "plant", extra), path("plant.log"));
   }
-  /// The three services as launch.sh starts them: supervisor, controller, then the plant,
-  /// which runs `duration` seconds of plant time once both have matched (with `plant_extra`).
-  void start_loop(const std::string& duration, const std::vector<std::string>& plant_extra = {}) {
+  /// The three services as launch.sh starts them: supervisor, controller (and the backup), then
+  /// the plant, which runs `duration` seconds of plant time once both have matched (with `plant_extra`).
+  void start_loop(const std::string& duration, const std::vector<std::string>& plant_extra = {},
+                  bool with_backup = false) {
     start_supervisor();
     start_controller();
+    if (with_backup) start_backup();
     std::vector<std::string> extra = {"--duration", duration, "--wait-for-supervisor"};
     extra.insert(extra.end(), plant_extra.begin(), plant_extra.end());
     start_plant(extra);
   }
   /// Waits (up to 10 s) until the plant reports that its loop runs.
-  bool wait_for_loop_start() const {
-    for (int i = 0; i < 1000; ++i) {
-      if (read_file(path("plant.jsonl")).find("\"loop_start\"") != std::string::npos) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return false;
+  bool wait_for_loop_start() const { return wait_for_text(path("plant.jsonl"), "\"loop_start\""); }
+  /// start_loop, then wait_for_loop_start.
+  bool start_running(const std::string& duration, const std::vector<std::string>& plant_extra = {},
+                     bool with_backup = false) {
+    start_loop(duration, plant_extra, with_backup);
+    return wait_for_loop_start();
+  }
+  /// The plant's end (exit 0 within timeout_s), then stop_peers.
+  void finish(double timeout_s = 60) {
+    ASSERT_EQ(plant->wait(timeout_s), 0) << log("plant");
+    stop_peers();
   }
   /// Stops the controller, the backup if one was started, and the supervisor: each exits 0.
-  void stop_peers() {
+  virtual void stop_peers() {
     const std::pair<Process*, const char*> peers[] = {
         {controller.get(), "controller"}, {backup.get(), "controller-backup"}, {supervisor.get(), "supervisor"}};
     for (const auto& [p, who] : peers)

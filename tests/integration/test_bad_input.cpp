@@ -102,11 +102,9 @@ TEST(BadConfig, HelpExitsZero) {
     Process p({bin, "--help"}, (dir / "help.log").string());
     EXPECT_EQ(p.wait(10), 0) << bin;
     const std::string help = read_file((dir / "help.log").string());
-    EXPECT_NE(help.find("--qos-profile"), std::string::npos);
-    // The config's search order, said once (service::config_search_help).
-    EXPECT_NE(help.find("$SEGWAY_CONFIG"), std::string::npos) << help;
-    EXPECT_NE(help.find("/etc/segway/segway.yaml"), std::string::npos) << help;
-    EXPECT_NE(help.find("Exit codes"), std::string::npos) << help;
+    // The config's search order is said once (service::config_search_help).
+    for (const char* says : {"--qos-profile", "$SEGWAY_CONFIG", "/etc/segway/segway.yaml", "Exit codes"})
+      EXPECT_NE(help.find(says), std::string::npos) << bin << " does not say " << says << ": " << help;
   }
 }
 
@@ -242,9 +240,8 @@ TEST(BadCommands, PlantRejectsAndCountsThemAndAppliesNothing) {
   const auto j = nlohmann::json::parse(read_file(summary));
   EXPECT_EQ(j["outcome"], "fell") << j.dump(2);
   EXPECT_FALSE(j["stabilized"].get<bool>());
-  EXPECT_GT(j["commands_rejected"]["non_finite"].get<int>(), 10);
-  EXPECT_GT(j["commands_rejected"]["out_of_range"].get<int>(), 10);
-  EXPECT_GT(j["commands_rejected"]["unknown_state"].get<int>(), 10);
+  for (const char* kind : {"non_finite", "out_of_range", "unknown_state"})
+    EXPECT_GT(j["commands_rejected"][kind].get<int>(), 10) << kind;
   EXPECT_EQ(j["commands_applied"].get<int>(), 0) << "nothing valid was sent";
   // Nothing was applied: every period ran at 0 V.
   const auto rows = segway::test::read_csv((dir / "telemetry.csv").string());

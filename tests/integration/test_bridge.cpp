@@ -38,8 +38,7 @@ struct BridgeRun {
   void start_all(const std::string& duration, std::vector<std::string> bridge_extra = {}) {
     start_bridge(std::move(bridge_extra));
     ASSERT_TRUE(wait_serving()) << loop.log("bridge");
-    loop.start_loop(duration);
-    ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+    ASSERT_TRUE(loop.start_running(duration)) << loop.log("plant");
   }
   /// Waits for the plant's end, then stops the others.
   void finish() {
@@ -181,13 +180,9 @@ TEST(Bridge, HostileClientsAreRefusedAndCountedWhileTheOthersAreServedAndTheLoop
 
   const auto b = run.loop.summary("bridge");
   const auto& live = b["live"];
-  const auto& refused = live["refused"];
-  EXPECT_EQ(refused["malformed"], 6) << live;
-  EXPECT_EQ(refused["unknown_op"], 1) << live;
-  EXPECT_EQ(refused["unsupported_op"], 2) << live;
-  EXPECT_EQ(refused["unknown_channel"], 1) << live;
-  EXPECT_EQ(refused["binary"], 1) << live;
-  EXPECT_EQ(refused["oversized"], 1) << live;
+  for (const auto& [kind, n] : {std::pair{"malformed", 6}, {"unknown_op", 1}, {"unsupported_op", 2},
+                                {"unknown_channel", 1}, {"binary", 1}, {"oversized", 1}})
+    EXPECT_EQ(live["refused"][kind], n) << kind << ": " << live;
   EXPECT_EQ(live["http_refused"], 5) << live;
   EXPECT_GE(live["bad_requests"].get<int>(), 1) << live;
   // The storm comes 50 at a time: those over --max-clients (32) are answered 503, the rest served.
@@ -215,8 +210,7 @@ TEST(Replay, ARecordedRunReplayedIntoTheSameLawIsAnsweredBitForBitAndAnotherLaws
   run.start_bridge({"--no-live", "--record", run.loop.path("run.mcap")});
   ASSERT_TRUE(read_file(run.loop.path("bridge.log")).find("config error") == std::string::npos);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  run.loop.start_loop("2");
-  ASSERT_TRUE(run.loop.wait_for_loop_start()) << run.loop.log("plant");
+  ASSERT_TRUE(run.loop.start_running("2")) << run.loop.log("plant");
   run.finish();
 
   // The same law, a controller started afresh: every state answered, and with the very voltage

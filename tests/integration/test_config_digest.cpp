@@ -50,8 +50,7 @@ TEST(ConfigDigest, AControllerOnAnotherModelIsRefusedByThePlantAndNamedByTheSupe
     }
     probe.participant.delete_reader(reader);
   }
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
   const auto shared = segway::config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", kPair);
   const std::string digest = segway::config::digest_hex(segway::config::model_digest(shared));

@@ -32,17 +32,12 @@ std::unique_ptr<Process> start_server(const Loop& loop, int port, const std::str
 TEST(DiscoveryServer, TheLoopRunsThroughAServerRestartAndAParticipantThatJoinedMeanwhileMatchesAfterIt) {
   ASSERT_TRUE(std::filesystem::exists(kServerBin)) << kServerBin << " (Debian package fastdds-tools)";
   const int domain = domains::kDiscoveryServer, port = 11800 + domains::kDiscoveryServer;
-  std::vector<std::string> sets = kPair;
-  Loop loop("discovery_server", domain, sets);
+  Loop loop("discovery_server", domain, kPair);
   loop.common.insert(loop.common.end(),
                      {"--qos-profile", "udp", "--discovery-server", "127.0.0.1:" + std::to_string(port)});
   auto server = start_server(loop, port, "server.log");
   sleep_ms(300);
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_backup();
-  loop.start_plant({"--duration", "9", "--wait-for-supervisor"});
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant") << loop.log("server");
+  ASSERT_TRUE(loop.start_running("9", {}, /*with_backup=*/true)) << loop.log("plant") << loop.log("server");
 
   // A participant that joins through a running server (the baseline).
   sleep_ms(1500);

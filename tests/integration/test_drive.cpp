@@ -33,8 +33,7 @@ struct DriveRun {
 DriveRun run_drive(const std::string& name, int domain, const std::vector<std::string>& drive_args, const std::string& seconds,
                    double kill_after_s = 0) {
   Loop loop(name, domain, initial_lean(0));
-  loop.start_loop(seconds);
-  EXPECT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  EXPECT_TRUE(loop.start_running(seconds)) << loop.log("plant");
   auto drive = std::make_unique<Process>(loop.args(SEGWAY_DRIVE_BIN, "drive", drive_args), loop.path("drive.log"));
   if (kill_after_s > 0) {
     // The drive's clock starts when it matched the controller: wait for that, then the time.
@@ -47,12 +46,9 @@ DriveRun run_drive(const std::string& name, int domain, const std::vector<std::s
   if (kill_after_s <= 0) EXPECT_EQ(drive->wait(30), 0) << loop.log("drive");
   loop.stop_peers();
   EXPECT_EQ(rc, 0) << loop.log("plant");
-  DriveRun r;
-  r.plant = loop.summary("plant");
-  r.controller = loop.summary("controller");
-  r.supervisor = loop.summary("supervisor");
-  if (kill_after_s <= 0) r.drive = loop.summary("drive");
-  r.rows = read_csv(loop.path("telemetry.csv"));
+  DriveRun r{.plant = loop.summary("plant"), .controller = loop.summary("controller"),
+             .supervisor = loop.summary("supervisor"), .drive = kill_after_s <= 0 ? loop.summary("drive") : json(),
+             .rows = read_csv(loop.path("telemetry.csv"))};
   const std::int64_t t0 = loop.loop_start_ns();
   for (const auto& e : loop.events("drive")) {
     if (e["event"] == "drive_start") r.drive_start_t = double(e["mono_ns"].get<std::int64_t>() - t0) * 1e-9;

@@ -86,11 +86,7 @@ double plant_time(const Loop& loop, std::int64_t mono_ns) { return double(mono_n
 /// primary is in command (a scheduling glitch may have handed command to the backup for
 /// failback_states periods).
 void start_pair_and_run(Loop& loop, const std::string& duration, int run_ms) {
-  loop.start_supervisor();
-  loop.start_controller();
-  loop.start_backup();
-  loop.start_plant({"--duration", duration, "--wait-for-supervisor"});
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running(duration, {}, /*with_backup=*/true)) << loop.log("plant");
   sleep_ms(run_ms);
   for (int i = 0; i < 60; ++i) {
     const auto sw = switches(loop);
@@ -117,16 +113,14 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   const json k = first_switch_after(all, killed_at);
   ASSERT_FALSE(k.is_null()) << "a switch after the kill";
   EXPECT_EQ(all.back(), k) << "nothing after it: the primary is dead";
-  const std::vector<json> sw = {k};
-  EXPECT_EQ(sw[0]["from"], 1);
-  EXPECT_EQ(sw[0]["to"], 2);
-  const double gap_us = sw[0]["gap_us"].get<double>();
-  const double t_fault = plant_time(loop, killed_at), t_switch = plant_time(loop, sw[0]["mono_ns"].get<std::int64_t>());
+  EXPECT_EQ(k["from"], 1);
+  EXPECT_EQ(k["to"], 2);
+  const double gap_us = k["gap_us"].get<double>();
+  const double t_fault = plant_time(loop, killed_at), t_switch = plant_time(loop, k["mono_ns"].get<std::int64_t>());
   const Around a = around(loop, t_fault, t_switch);
   if (kTimed) EXPECT_LE(gap_us, 3000.0) << "within loop.command_timeout_us of the last primary command";
-  EXPECT_LE(std::abs(sw[0]["voltage_after"].get<double>() - sw[0]["voltage_before"].get<double>()),
-            std::max(a.max_du_before, 1e-3) + 1e-9)
-      << "the switch jumps the voltage no more than a normal step";
+  const double jump = std::abs(k["voltage_after"].get<double>() - k["voltage_before"].get<double>());
+  EXPECT_LE(jump, std::max(a.max_du_before, 1e-3) + 1e-9) << "the switch jumps the voltage no more than a normal step";
   // Each ran about half of the 8 s: 3000 answers each at the release build's rate; under a
   // sanitizer a share of the run's own states.
   const double share = kTimed ? 3000 : 0.2 * s["states_published"].get<double>();
@@ -141,8 +135,7 @@ TEST(HotStandby, PrimaryKilledTheBackupTakesOverWithoutAFall) {
   EXPECT_EQ(loop.summary("supervisor")["safe_stop_reason"], "");
   report({"controller primary SIGKILL (hot standby)", s["stabilized"].get<bool>() && gap_us <= 3000.0, gap_us * 1e-3,
           a.max_tilt_after_deg - a.tilt_before_deg, a.unanswered,
-          {{"voltage_jump_v", std::abs(sw[0]["voltage_after"].get<double>() - sw[0]["voltage_before"].get<double>())},
-           {"normal_step_v", a.max_du_before}}});
+          {{"voltage_jump_v", jump}, {"normal_step_v", a.max_du_before}}});
 }
 
 TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBackOnce) {
@@ -153,8 +146,7 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   sleep_ms(300);
   const std::int64_t continued_at = monotonic_ns();
   loop.controller->signal(SIGCONT);
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
   const auto s = loop.summary("plant");
   const auto all = switches(loop);
@@ -162,30 +154,29 @@ TEST(HotStandby, PrimaryStalledTheBackupTakesOverAndTheReturningPrimaryTakesBack
   const json over = first_switch_after(all, stopped_at), back = first_switch_after(all, continued_at);
   ASSERT_FALSE(over.is_null());
   ASSERT_FALSE(back.is_null()) << "the primary took command back";
-  const std::vector<json> sw = {over, back};
-  EXPECT_EQ(sw[0]["to"], 2);
-  EXPECT_LT(sw[0]["mono_ns"].get<std::int64_t>(), continued_at);
-  EXPECT_EQ(sw[0]["why"], "failover") << sw[0].dump();
-  EXPECT_EQ(sw[1]["to"], 1);
-  const double back_after_ms = double(sw[1]["mono_ns"].get<std::int64_t>() - continued_at) * 1e-6;
+  EXPECT_EQ(over["to"], 2);
+  EXPECT_LT(over["mono_ns"].get<std::int64_t>(), continued_at);
+  EXPECT_EQ(over["why"], "failover") << over.dump();
+  EXPECT_EQ(back["to"], 1);
+  const double back_after_ms = double(back["mono_ns"].get<std::int64_t>() - continued_at) * 1e-6;
   // The primary takes command back after loop.failback_states (500) answers in a row, or at
   // once when the backup in command misses a state meanwhile (a failover: the gate's rule,
   // tests/unit/test_command_gate.cpp). On this 2-core machine a controller answers a state
   // more than a period late about once a second, so both happen; either way once.
-  const std::string why = sw[1].value("why", "");
+  const std::string why = back.value("why", "");
   if (why == "failback") {
     EXPECT_GE(back_after_ms, 500.0 * 0.9) << "only after loop.failback_states (500) answers in a row";
   } else {
-    EXPECT_EQ(why, "failover") << sw[1].dump();
-    EXPECT_GT(sw[1]["gap_us"].get<double>(), 1000.0) << "the backup in command was more than a period late";
+    EXPECT_EQ(why, "failover") << back.dump();
+    EXPECT_GT(back["gap_us"].get<double>(), 1000.0) << "the backup in command was more than a period late";
     std::printf("the backup in command missed a state %.0f ms after the primary returned: failover to the primary\n",
                 back_after_ms);
   }
-  const double gap_us = sw[0]["gap_us"].get<double>();
+  const double gap_us = over["gap_us"].get<double>();
   if (kTimed) EXPECT_LE(gap_us, 3000.0);
   const double t_fault = plant_time(loop, stopped_at);
-  const Around a = around(loop, t_fault, plant_time(loop, sw[1]["mono_ns"].get<std::int64_t>()));
-  EXPECT_LE(std::abs(sw[1]["voltage_after"].get<double>() - sw[1]["voltage_before"].get<double>()),
+  const Around a = around(loop, t_fault, plant_time(loop, back["mono_ns"].get<std::int64_t>()));
+  EXPECT_LE(std::abs(back["voltage_after"].get<double>() - back["voltage_before"].get<double>()),
             std::max(a.max_du_before, 1e-3) + 1e-9)
       << "taking command back jumps the voltage no more than a normal step";
   expect_upright(s);
@@ -236,16 +227,14 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
   GTEST_SKIP() << "known to hang in discovery under TSan (tools/dev/sanitizers/README.md)";
 #endif
   Loop loop("restart_plant", domains::kRestartPlant, kNearUpright);
-  loop.start_loop("30");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("30")) << loop.log("plant");
   sleep_ms(2000);
   loop.plant->signal(SIGKILL);
   loop.plant->wait(5);
   const std::int64_t restarted_at = monotonic_ns();
   std::filesystem::rename(loop.path("plant.jsonl"), loop.path("plant-first.jsonl"));
   loop.start_plant({"--duration", "6", "--wait-for-supervisor"});
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
   const auto s = loop.summary("plant");
   const auto c = loop.summary("controller");
@@ -256,9 +245,7 @@ TEST(Restart, PlantKilledAndRestartedIsANewRunForControllerAndSupervisor) {
   EXPECT_EQ(sup["plant_restarts"].get<int>(), 1);
   EXPECT_GT(s["commands_applied"].get<int>(), int((kTimed ? 0.95 : 0.5) * s["states_published"].get<int>()));
   // From the new plant's start to its first applied command.
-  std::int64_t first_applied = -1;
-  for (const auto& e : loop.events("plant"))
-    if (e["event"] == "controller_switch" && first_applied < 0) first_applied = e["mono_ns"].get<std::int64_t>();
+  const std::int64_t first_applied = loop.first_event_ns("plant", "controller_switch");
   ASSERT_GE(first_applied, 0);
   const double recovery_ms = double(first_applied - restarted_at) * 1e-6;
   const Around a = around(loop, 0.0);
@@ -271,8 +258,7 @@ TEST(Restart, SupervisorKilledAndRestartedTheLoopGoesOnAndALatchStaysLatched) {
   // is dead and back; then a command loss latches SAFE_STOP, the supervisor is killed and
   // restarted again, and the plant keeps the latch: a new supervisor epoch alone clears nothing.
   Loop loop("restart_supervisor", domains::kRestartSupervisor, initial_lean(0));
-  loop.start_loop("7");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("7")) << loop.log("plant");
   sleep_ms(1000);
   loop.supervisor->signal(SIGKILL);
   loop.supervisor->wait(5);
@@ -358,8 +344,7 @@ struct RunStats {
 };
 RunStats run_udp_loop(const std::string& name, int domain, bool with_flood, std::uint64_t* flood_sent = nullptr) {
   Loop loop(name, domain, {});
-  loop.common.push_back("--qos-profile");
-  loop.common.push_back("udp");
+  loop.common.insert(loop.common.end(), {"--qos-profile", "udp"});
   loop.start_loop("8");
   std::atomic<bool> stop{false};
   std::uint64_t sent = 0;
@@ -448,8 +433,7 @@ TEST(Hostile, ASecondWriterWithAListedIdIsSeenAsStatesAnsweredTooOften) {
   // correct echo: the plant's rules cannot tell it from the controller, but the supervisor sees
   // each state answered twice with one controller configured, and says so (DEGRADED).
   Loop loop("hostile_second_writer", domains::kHostileSecondWriter, kNearUpright);
-  loop.start_loop("4");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("4")) << loop.log("plant");
   sleep_ms(1000);
   Process twin(loop.args(SEGWAY_CONTROLLER_BIN, "controller-twin", {"--controller-id", "1"}), loop.path("controller-twin.log"));
   ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");

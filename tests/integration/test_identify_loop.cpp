@@ -59,8 +59,6 @@ TEST(Identify, AnExcitedRunOfTheLoopGivesThePlantWithinThreePercentAndItsConfig)
   Loop again("identify_loop_again", domains::kIdentifyLoop, {"simulation.initial_state.phi1_deg=5"});
   again.common[1] = written;
   again.start_loop("10", identify_truth_args());
-  EXPECT_EQ(again.plant->wait(kTimed ? 60 : 300), 0) << again.log("plant");
-  EXPECT_EQ(again.controller->stop(), 0);
-  EXPECT_EQ(again.supervisor->stop(), 0);
+  ASSERT_NO_FATAL_FAILURE(again.finish(kTimed ? 60 : 300));
   EXPECT_EQ(again.summary("plant")["outcome"], "stabilized") << again.summary("plant").dump(1);
 }

@@ -3,6 +3,7 @@
 // is seen as a missed deadline, a state outside the strip makes the supervisor stop the motor.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -96,12 +97,11 @@ TEST(Lockstep, OverDdsEqualsTheOfflineSimulation) {
   // The same scenario offline: same config, same law, same sampled loop.
   const auto cfg = segway::config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", kDemo);
   const segway::SegwayModel model(cfg.plant);
-  const auto law_ptr = segway::make_control_law(model, cfg.controller);
-  const segway::ControlLaw& law = *law_ptr;
+  const auto law = segway::make_control_law(model, cfg.controller);
   segway::Simulator sim(model, cfg.simulation);
   sim.reset(0.0, cfg.initial_state);
   std::vector<segway::LoopSample> offline;
-  segway::run_sampled_loop(sim, law, cfg.loop.period_us * 1e-6, 3000, true,
+  segway::run_sampled_loop(sim, *law, cfg.loop.period_us * 1e-6, 3000, true,
                            [&](const segway::LoopSample& s) { offline.push_back(s); });
   ASSERT_EQ(offline.size(), rows.size());
   double worst = 0;
@@ -124,12 +124,10 @@ TEST(RealTime, WithHousekeepingNormalOnlyTheLoopsThreadsAreRealTimeAndTheLoopHol
   std::vector<std::string> sets = segway::test::kNearUpright;
   sets.push_back("dds.housekeeping_normal=true");
   Loop loop("real_time_housekeeping", domains::kRealTimeHousekeeping, sets);
-  loop.start_loop("4");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("4")) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::seconds(1));
   expect_real_time_only_where_it_belongs(loop, true);
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const auto s = loop.summary("plant");
   expect_upright(s);
   EXPECT_FALSE(s["safe_stop"].get<bool>());
@@ -139,12 +137,10 @@ TEST(RealTime, WithHousekeepingNormalOnlyTheLoopsThreadsAreRealTimeAndTheLoopHol
 
 TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
   Loop loop("real_time", domains::kRealTime, kDemo);
-  loop.start_loop("10");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("10")) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::seconds(1));
   if (!segway::test::rt_prefix().empty()) expect_real_time_only_where_it_belongs(loop);
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const auto s = loop.summary("plant");
   std::cout << "plant summary: " << s.dump() << "\n";
   expect_upright(s);
@@ -179,17 +175,15 @@ TEST(RealTime, ThreeProcessesStabilizeTheFig4StateWithTheVoltageBound) {
 
 TEST(Deadline, SigstopOfTheControllerIsAMissedDeadlineAndTheLoopResumes) {
   Loop loop("deadline", domains::kDeadline, kDemo);
-  loop.start_loop("10");
+  ASSERT_TRUE(loop.start_running("10")) << loop.log("plant");
   // Let the loop run for 4 s, then stall the controller for 200 ms.
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(4000));
   const std::int64_t stopped_at = segway::test::monotonic_ns();
   loop.controller->signal(SIGSTOP);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const std::int64_t continued_at = segway::test::monotonic_ns();
   loop.controller->signal(SIGCONT);
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
   const std::int64_t deadline_ns = 3000000, period_ns = 1000000;
   for (const std::string who : {"plant", "supervisor"}) {
@@ -239,8 +233,7 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   // φ1 = 40° is beyond φ1⁰ = 28.1°: no admissible voltage can bring it back.
   Loop loop("safe_stop", domains::kSafeStop, initial_lean(40));
   loop.start_loop("1.5");
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const auto sup = loop.summary("supervisor");
   EXPECT_EQ(sup["final_mode"], "SAFE_STOP");
   EXPECT_NE(sup["safe_stop_reason"].get<std::string>().find("controllability strip"), std::string::npos) << sup.dump();
@@ -253,12 +246,9 @@ TEST(Supervisor, StateOutsideTheStripLatchesSafeStopAndThePlantObeys) {
   EXPECT_FALSE(s["stabilized"].get<bool>());
   // From the latch on, the plant applies 0 V.
   const auto rows = read_csv(loop.path("telemetry.csv"));
-  std::size_t first_stop = rows.size();
-  for (std::size_t k = 0; k < rows.size(); ++k)
-    if ((static_cast<int>(rows[k][9]) & 1) != 0) {
-      first_stop = k;
-      break;
-    }
+  const auto latched =
+      std::find_if(rows.begin(), rows.end(), [](const auto& r) { return (static_cast<int>(r[9]) & 1) != 0; });
+  const auto first_stop = static_cast<std::size_t>(latched - rows.begin());
   ASSERT_LT(first_stop, rows.size());
   if (kTimed) EXPECT_LT(first_stop, 200u) << "latched within 200 ms";
   for (std::size_t k = first_stop; k < rows.size(); ++k) ASSERT_EQ(rows[k][7], 0.0) << "row " << k;
@@ -269,8 +259,7 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   // controller stalls for 800 ms (> command_loss_safe_stop_ms = 500): SAFE_STOP latches and
   // stays latched after the controller is back, until SIGUSR1.
   Loop loop("safe_stop_reset", domains::kSafeStopReset, initial_lean(0));
-  loop.start_loop("6");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("6")) << loop.log("plant");
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   loop.controller->signal(SIGSTOP);
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
@@ -278,14 +267,12 @@ TEST(Supervisor, CommandLossLatchesSafeStopUntilTheOperatorResets) {
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // still latched
   const std::int64_t reset_at = segway::test::monotonic_ns();
   loop.supervisor->signal(SIGUSR1);
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
-  std::int64_t latched = -1, cleared = -1;
-  for (const auto& e : loop.events("plant")) {
-    if (e["event"] == "safe_stop_latched" && latched < 0) latched = e["mono_ns"].get<std::int64_t>();
+  const std::int64_t latched = loop.first_event_ns("plant", "safe_stop_latched");
+  std::int64_t cleared = -1;  // the last one
+  for (const auto& e : loop.events("plant"))
     if (e["event"] == "safe_stop_cleared") cleared = e["mono_ns"].get<std::int64_t>();
-  }
   ASSERT_GE(latched, 0) << "the plant latched SAFE_STOP";
   ASSERT_GE(cleared, 0) << "the reset cleared it";
   EXPECT_GE(cleared, reset_at) << "not before the operator's reset, although the controller was back 1 s earlier";

@@ -42,35 +42,26 @@ json run_mismatched(const std::string& name, int domain, const std::vector<std::
 }  // namespace
 
 TEST(Mismatch, APlantOfOtherParametersRunsTheLoopUnderTheConfigsDigest) {
-  struct Case {
-    const char* name;
-    std::vector<std::string> sets;
-  };
-  const std::vector<Case> cases = {{"m2_45", {"plant.link2.mass=45"}},
-                                   {"m2_60", {"plant.link2.mass=60"}},
-                                   {"m2_80", {"plant.link2.mass=80"}},
-                                   {"c0_80", {"plant.spring.stiffness=80"}},
-                                   {"c0_130", {"plant.spring.stiffness=130"}}};
   int domain = domains::kMismatchFirst;
-  for (const auto& c : cases) {
-    std::vector<std::string> extra;
-    for (const auto& s : c.sets) extra.insert(extra.end(), {"--plant-set", s});
-    const json r = run_mismatched(std::string("mismatch_") + c.name, domain++, extra);
+  for (const auto& [name, set] : {std::pair<const char*, std::string>{"m2_45", "plant.link2.mass=45"},
+                                  {"m2_60", "plant.link2.mass=60"}, {"m2_80", "plant.link2.mass=80"},
+                                  {"c0_80", "plant.spring.stiffness=80"}, {"c0_130", "plant.spring.stiffness=130"}}) {
+    const json r = run_mismatched(std::string("mismatch_") + name, domain++, {"--plant-set", set});
     const json& p = r["plant"];
     std::printf("%s: stabilized %d fell %d safe_stop %d final phi1 %.2f deg phi2 %.2f deg phi0 %.2f rad; applied %d of %d; "
                 "model %s; supervisor %s\n",
-                c.name, p["stabilized"].get<bool>(), p["fell"].get<bool>(), p["safe_stop"].get<bool>(),
+                name, p["stabilized"].get<bool>(), p["fell"].get<bool>(), p["safe_stop"].get<bool>(),
                 p["final_state"]["phi1_deg"].get<double>(), p["final_state"]["phi2_deg"].get<double>(),
                 p["final_state"]["phi0"].get<double>(), p["commands_applied"].get<int>(), p["states_published"].get<int>(),
                 p["backend"]["model"].dump().c_str(), r["supervisor"]["final_mode"].dump().c_str());
-    EXPECT_EQ(p["commands_rejected"]["config_mismatch"].get<int>(), 0) << c.name << ": one digest for the loop";
-    EXPECT_EQ(p["config_digest"], r["controller"]["config_digest"]) << c.name << ": the plant announces the config's model";
-    const std::string key = c.sets[0].substr(0, c.sets[0].find('='));
-    const double value = std::stod(c.sets[0].substr(c.sets[0].find('=') + 1));
+    EXPECT_EQ(p["commands_rejected"]["config_mismatch"].get<int>(), 0) << name << ": one digest for the loop";
+    EXPECT_EQ(p["config_digest"], r["controller"]["config_digest"]) << name << ": the plant announces the config's model";
+    const std::string key = set.substr(0, set.find('='));
+    const double value = std::stod(set.substr(set.find('=') + 1));
     EXPECT_EQ(p["backend"]["model"][key == "plant.link2.mass" ? "m2" : "c0"].get<double>(), value)
-        << c.name << ": the simulated plant integrated its own parameters";
+        << name << ": the simulated plant integrated its own parameters";
     // Lighter riders and stiffer joints are within what the nominal law tolerates.
-    if (std::string(c.name) == "m2_45" || std::string(c.name) == "c0_130") expect_upright(p);
+    if (std::string(name) == "m2_45" || std::string(name) == "c0_130") expect_upright(p);
   }
 }
 

@@ -62,10 +62,7 @@ struct Hosts {
   std::string opts() const { return " --prefix " + prefix + " --subnet " + subnet; }
   std::string ns(const std::string& host) const { return prefix + "-" + host; }
   std::string addr(int octet) const { return subnet + "." + std::to_string(octet); }
-  /// Bytes the bridge received from one host's port (what crossed the "wire").
-  long long rx_bytes(const std::string& host) const { return port_bytes(host, "rx_bytes"); }
-  /// Bytes the bridge sent to one host's port.
-  long long tx_bytes(const std::string& host) const { return port_bytes(host, "tx_bytes"); }
+  /// Bytes the bridge received from one host's port (rx_bytes: what crossed the "wire") or sent to it (tx_bytes).
   long long port_bytes(const std::string& host, const std::string& counter) const {
     return std::atoll(sh_out("ip netns exec " + prefix + "-net cat /sys/class/net/" + host + "/statistics/" + counter).c_str());
   }
@@ -87,21 +84,15 @@ struct NetLoop {
     for (int p = 1; p <= 3; ++p) a.insert(a.end(), {"--peer", hosts.addr(p)});
     return a;
   }
-  void start(const std::string& duration, const std::vector<std::string>& plant_extra = {}) {
+  void start(const std::string& duration) {
     loop.supervisor = std::make_unique<Process>(in("sup", 3, loop.args(SEGWAY_SUPERVISOR_BIN, "supervisor")),
                                                 loop.path("supervisor.log"));
     loop.controller = std::make_unique<Process>(
         in("ctl", 2, loop.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"})), loop.path("controller.log"));
-    loop.plant = std::make_unique<Process>(
-        in("plant", 1,
-           loop.args(SEGWAY_PLANT_BIN, "plant",
-                     [&] {
-                       std::vector<std::string> a = {"--duration", duration, "--wait-for-supervisor", "--telemetry",
-                                                     loop.path("telemetry.csv")};
-                       a.insert(a.end(), plant_extra.begin(), plant_extra.end());
-                       return a;
-                     }())),
-        loop.path("plant.log"));
+    const std::vector<std::string> plant = {"--duration", duration, "--wait-for-supervisor", "--telemetry",
+                                            loop.path("telemetry.csv")};
+    loop.plant =
+        std::make_unique<Process>(in("plant", 1, loop.args(SEGWAY_PLANT_BIN, "plant", plant)), loop.path("plant.log"));
   }
 };
 
@@ -119,8 +110,7 @@ TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
   ASSERT_TRUE(net.hosts.up) << "deploy/hosts.sh up failed";
   Loop& loop = net.loop;
   net.start("8");
-  ASSERT_EQ(loop.plant->wait(90), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish(90));
   const auto s = loop.summary("plant");
   std::cout << "plant summary (three namespaces): " << s.dump() << "\n";
   expect_upright(s);
@@ -136,7 +126,7 @@ TEST(Netns, ThreeHostsStabilizeTheFig4StateOverUdp) {
   // Everything crossed the bridge: each host's port carried the loop's traffic (≥ ~100 B per
   // sample at 1 kHz for 8 s), so nothing went by loopback or shared memory.
   for (const std::string h : {"plant", "ctl", "sup"}) {
-    const long long rx = net.hosts.rx_bytes(h);
+    const long long rx = net.hosts.port_bytes(h, "rx_bytes");
     std::cout << "bridge port " << h << ": " << rx << " bytes received from the host\n";
     if (h != "sup") EXPECT_GT(rx, 60LL * published) << h;
     else EXPECT_GT(rx, 10000) << h;
@@ -170,8 +160,7 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   const std::int64_t up_cmd_at = monotonic_ns();
   ASSERT_EQ(sh(port + "up"), 0);
   const std::int64_t up_at = monotonic_ns();
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const double down_cmd_ms = double(down_at - down_cmd_at) * 1e-6, up_cmd_ms = double(up_at - up_cmd_at) * 1e-6;
 
   // Detected: the plant's and the supervisor's command deadline (the command topic carries no
@@ -211,12 +200,10 @@ TEST(Netns, ControllerLinkDown200msIsDetectedThePlantApplies0VAndTheLoopResumes)
   double first_stale = NAN, resumed_t = NAN, max_tilt = 0;
   for (const auto& r : rows) {
     const bool is_stale = (static_cast<int>(r[9]) & 2) != 0;
-    if (r[0] >= t_down - 0.01 && r[0] <= t_up + 0.5) {
-      if (is_stale) {
-        ++stale;
-        if (r[7] != 0.0) ++stale_nonzero;
-        if (std::isnan(first_stale)) first_stale = r[0];
-      }
+    if (is_stale && r[0] >= t_down - 0.01 && r[0] <= t_up + 0.5) {
+      ++stale;
+      if (r[7] != 0.0) ++stale_nonzero;
+      if (std::isnan(first_stale)) first_stale = r[0];
     }
     if (r[0] > t_up && std::isnan(resumed_t) && !is_stale && std::isfinite(r[8])) resumed_t = r[0];
     if (r[0] > t_down) max_tilt = std::max(max_tilt, std::abs(r[2]) * 180.0 / M_PI);
@@ -295,8 +282,7 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
                                   {"--security-pki", rogue, "--controller-id", "1"}),
                     loop.path("outsider-controller.log"));
   net.start("8");
-  ASSERT_EQ(loop.plant->wait(120), 0) << loop.log("plant");
-  loop.stop_peers();
+  ASSERT_NO_FATAL_FAILURE(loop.finish(120));
   EXPECT_EQ(spy.stop(), 0) << loop.log("outsider-supervisor");
   EXPECT_EQ(rogue_ctl.stop(), 0) << loop.log("outsider-controller");
 
@@ -310,7 +296,7 @@ TEST(Netns, TheSecuredLoopAcrossThreeHostsStabilizesAndOutsidersOnAFourthSeeNoth
   if (kTimed) EXPECT_GT(s["commands_applied"].get<int>(), 0.9 * published) << "nearly every state answered";
   // The outsiders were on the wire (their discovery and handshakes out, the loop's
   // announcements in), so "nothing seen" is the security's doing, not a missing link.
-  const long long out_rx = net.hosts.rx_bytes("out"), out_tx = net.hosts.tx_bytes("out");
+  const long long out_rx = net.hosts.port_bytes("out", "rx_bytes"), out_tx = net.hosts.port_bytes("out", "tx_bytes");
   EXPECT_GT(out_rx, 10000) << "the outsiders sent onto the bridge";
   EXPECT_GT(out_tx, 10000) << "the loop's traffic reached the outsiders' host";
   // The outsiders: nothing seen, nothing written that the plant received.
@@ -357,7 +343,7 @@ TEST(Netns, ABrowserOnAnotherHostUsesTheLivePageOfABridgeBoundToThatHostsAddress
   EXPECT_GE(j["live"]["clients"].get<int>(), 1) << j["live"];
   // The page's traffic crossed the wire to the viewer's host: its port on the bridge sent it
   // the page and the states (a WebSocket at ~3 kHz of frames for seconds, not a few bytes).
-  const long long to_viewer = net.hosts.tx_bytes("out");
+  const long long to_viewer = net.hosts.port_bytes("out", "tx_bytes");
   std::cout << "bridge port out: " << to_viewer << " bytes sent to the viewer's host\n";
   EXPECT_GT(to_viewer, 200000);
 }

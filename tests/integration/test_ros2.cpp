@@ -112,8 +112,7 @@ TEST(Ros2, AParticipantThatKnowsOnlyTheRos2NamesReceivesTheLoopsStates) {
   fdds::DataReader* reader = sub->create_datareader(topic, q, &counter);
   ASSERT_NE(reader, nullptr);
 
-  loop.start_loop("3");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("3")) << loop.log("plant");
   EXPECT_EQ(loop.plant->wait(30), 0) << loop.log("plant");
   loop.controller->stop();
   loop.supervisor->stop();

@@ -30,9 +30,16 @@ void secure(Loop& loop, const std::string& pki) {
   loop.common.insert(loop.common.end(), {"--qos-profile", "udp", "--security-pki", pki});
 }
 
-void stop_all(Loop& loop) {
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  loop.stop_peers();
+/// The controller on the PKI `pki` in a loop of its own (`name`): refused at start, exit 2. Its log.
+std::string refused_at_start(const std::string& name, int domain, const fs::path& pki) {
+  Loop l(name, domain, {});
+  secure(l, pki.string());
+  Process controller(l.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}), l.path("controller.log"));
+  EXPECT_EQ(controller.wait(20), 2) << name << ": " << l.log("controller");
+  const std::string log = l.log("controller");
+  const auto at = log.find("config error:");
+  if (at != std::string::npos) std::printf("%s: %s\n", name.c_str(), log.substr(at, log.find('\n', at) - at).c_str());
+  return log;
 }
 
 /// The echoing attacker of issue 9: reads segway/state and answers every state with a
@@ -71,13 +78,13 @@ TEST(Security, TheSecuredLoopStabilizesAndItsRoundTripIsMeasuredBesidePlainUdp) 
   Loop plain("security_plain", domains::kSecurityLoop, {});
   plain.common.insert(plain.common.end(), {"--qos-profile", "udp"});
   plain.start_loop("6");
-  ASSERT_NO_FATAL_FAILURE(stop_all(plain));
+  ASSERT_NO_FATAL_FAILURE(plain.finish());
   // Under a sanitizer it starts near upright, at the secured pace; the release build catches
   // Fig. 4 at 1 kHz.
   Loop loop("security_loop", domains::kSecurityLoop, secured_pace(kTimed ? std::vector<std::string>{} : kNearUpright));
   secure(loop, make_pki(loop));
   loop.start_loop("6");
-  ASSERT_NO_FATAL_FAILURE(stop_all(loop));
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const auto p = plain.summary("plant"), s = loop.summary("plant");
   expect_upright(s);
   EXPECT_FALSE(s["safe_stop"].get<bool>());
@@ -98,12 +105,11 @@ namespace {
 /// applied only the controller's commands.
 void expect_outsider_changes_nothing(Loop& loop, const sd::Network& outsider, const char* who) {
   secure(loop, make_pki(loop));
-  loop.start_loop("5");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running("5")) << loop.log("plant");
   std::atomic<bool> stop{false};
   std::pair<std::uint64_t, std::uint64_t> got{0, 0};
   std::thread attacker([&] { got = echo_attack(loop.domain, outsider, stop); });
-  ASSERT_NO_FATAL_FAILURE(stop_all(loop));
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   stop = true;
   attacker.join();
   const auto s = loop.summary("plant"), c = loop.summary("controller");
@@ -162,16 +168,10 @@ TEST(Security, AServiceWithAnExpiredOrForeignIdentityCertificateIsRefusedAtStart
   for (const auto& [what, dir, reason] :
        {std::tuple{"expired", expired, "expired at Jan  2 00:00:00 2020 GMT"},
         std::tuple{"foreign", foreign, "is not signed by the identity CA"}}) {
-    Loop l(std::string("security_identity_") + what, domains::kSecurityIdentity, {});
-    secure(l, dir.string());
-    Process controller(l.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}), l.path("controller.log"));
-    EXPECT_EQ(controller.wait(20), 2) << what << ": " << l.log("controller");
-    const std::string log = l.log("controller");
+    const std::string log = refused_at_start(std::string("security_identity_") + what, domains::kSecurityIdentity, dir);
     EXPECT_NE(log.find("config error: dds.security.pki: the identity certificate"), std::string::npos) << what << ": " << log;
     EXPECT_NE(log.find((dir / "controller/cert.pem").string()), std::string::npos) << what << ": the file is named: " << log;
     EXPECT_NE(log.find(reason), std::string::npos) << what << ": the reason is named: " << log;
-    const auto at = log.find("config error:");
-    if (at != std::string::npos) std::printf("%s identity: %s\n", what, log.substr(at, log.find('\n', at) - at).c_str());
   }
 }
 
@@ -213,8 +213,7 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
   secure(loop, pki);
   // Under a sanitizer the services (at SCHED_FIFO) run several times slower and leave this
   // process's handshake threads little CPU: the observer gets longer, the loop runs longer.
-  loop.start_loop(kTimed ? "5" : "14");
-  ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
+  ASSERT_TRUE(loop.start_running(kTimed ? "5" : "14")) << loop.log("plant");
   // The observer: a certificate of the identity CA, permissions to read the three topics only.
   std::uint64_t states = 0;
   bool write_refused = false;
@@ -236,7 +235,7 @@ TEST(Security, AValidIdentityWithoutWritePermissionOnCommandIsRefused) {
     }
     observer.participant.delete_reader(reader);
   }
-  ASSERT_NO_FATAL_FAILURE(stop_all(loop));
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   EXPECT_TRUE(write_refused) << "the observer may not write segway/command";
   EXPECT_GT(states, kTimed ? 200u : 20u) << "but it is a valid identity: it reads segway/state (after its handshakes)";
   const auto s = loop.summary("plant"), c = loop.summary("controller");
@@ -271,17 +270,12 @@ TEST(Security, ATamperedOrExpiredPermissionsDocumentStopsTheServiceAtStartWithEx
                             "-signer permissions_ca.pem -inkey permissions_ca.key";
     ASSERT_EQ(std::system(cmd.c_str()), 0);
   }
-  for (const auto& [what, dir] : {std::pair{"tampered", tampered}, std::pair{"expired", expired}}) {
-    Loop l(std::string("security_start_") + what, domains::kSecurityPermissions, {});
-    secure(l, dir.string());
-    Process controller(l.args(SEGWAY_CONTROLLER_BIN, "controller", {"--controller-id", "1"}), l.path("controller.log"));
-    EXPECT_EQ(controller.wait(20), 2) << what << ": " << l.log("controller");
-    const std::string log = l.log("controller");
+  for (const auto& [what, dir, reason] :
+       {std::tuple{"tampered", tampered, "does not verify against the permissions CA"},
+        std::tuple{"expired", expired, "expired at 2020-01-02"}}) {
+    const std::string log = refused_at_start(std::string("security_start_") + what, domains::kSecurityPermissions, dir);
     EXPECT_NE(log.find("config error: dds.security.pki"), std::string::npos) << what << ": " << log;
-    EXPECT_NE(log.find(std::string(what) == "tampered" ? "does not verify against the permissions CA" : "expired at 2020-01-02"),
-              std::string::npos) << what << ": the reason is named: " << log;
-    std::printf("%s permissions: controller exit 2: %s\n", what,
-                log.substr(log.find("config error:"), log.find('\n', log.find("config error:")) - log.find("config error:")).c_str());
+    EXPECT_NE(log.find(reason), std::string::npos) << what << ": the reason is named: " << log;
   }
 }
 
@@ -293,7 +287,7 @@ TEST(Security, TheBridgeOnTheObserverIdentityRecordsTheSecuredLoop) {
   Process bridge(loop.bridge_args({"--no-live", "--record", loop.path("run.mcap")}), loop.path("bridge.log"));
   std::this_thread::sleep_for(std::chrono::seconds(1));
   loop.start_loop("4");
-  ASSERT_NO_FATAL_FAILURE(stop_all(loop));
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   EXPECT_EQ(bridge.stop(), 0) << loop.log("bridge");
   const auto b = loop.summary("bridge");

@@ -53,21 +53,14 @@ struct SerialLoop : Loop {
     std::vector<std::string> a = rt_prefix();
     if (!a.empty()) a.back() = std::to_string(std::stoi(a.back()) + 2);
     a.push_back(SEGWAY_BOARD_SIM_BIN);
-    for (std::size_t i = 0; i < common.size(); ++i) {
-      if (common[i] == "--domain") {  // the board is no DDS participant
-        ++i;
-        continue;
-      }
-      a.push_back(common[i]);
-    }
+    for (std::size_t i = 0; i < common.size(); ++i)
+      if (common[i] == "--domain") ++i;  // the board is no DDS participant: no --domain D
+      else a.push_back(common[i]);
     a.insert(a.end(), {"--link", tty(), "--events", path("board-sim.jsonl"), "--summary", path("board-sim.json")});
     a.insert(a.end(), extra.begin(), extra.end());
     board = std::make_unique<Process>(a, path("board-sim.log"));
-    for (int i = 0; i < 500; ++i) {
-      if (fs::exists(tty())) return true;
-      sleep_ms(10);
-    }
-    return false;
+    for (int i = 0; i < 500 && !fs::exists(tty()); ++i) sleep_ms(10);
+    return fs::exists(tty());
   }
   void start_bridge(std::vector<std::string> extra) {
     extra.insert(extra.end(), {"--backend", "serial", "--device", tty()});
@@ -78,6 +71,11 @@ struct SerialLoop : Loop {
     for (const auto& e : events(who)) n += e["event"] == event;
     return n;
   }
+  /// The peers, then the board.
+  void stop_peers() override {
+    Loop::stop_peers();
+    EXPECT_EQ(board->stop(), 0) << log("board-sim");
+  }
 };
 
 void start_all(SerialLoop& loop, const std::string& duration, const std::vector<std::string>& board_args = {}) {
@@ -87,19 +85,13 @@ void start_all(SerialLoop& loop, const std::string& duration, const std::vector<
   loop.start_bridge({"--duration", duration, "--wait-for-supervisor"});
   ASSERT_TRUE(loop.wait_for_loop_start()) << loop.log("plant");
 }
-
-void stop_rest(SerialLoop& loop) {
-  loop.stop_peers();
-  EXPECT_EQ(loop.board->stop(), 0) << loop.log("board-sim");
-}
 }  // namespace
 
 TEST(Serial, TheFig4StateIsStabilizedThroughTheBridgeAndTheBoardEmulator) {
   SKIP_UNDER_TSAN();
   SerialLoop loop("serial_fig4", domains::kSerialFig4);  // the shipped config: the Fig. 4 state, |u| <= 24 V
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "8"));
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  stop_rest(loop);
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const json s = loop.summary("plant"), b = loop.summary("board-sim");
   expect_upright(s);
   EXPECT_GT(s["max_abs_phi1_deg"].get<double>(), 12.0) << "it started from the Fig. 4 lean";
@@ -137,8 +129,7 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   SKIP_UNDER_TSAN();
   SerialLoop loop("serial_corrupt", domains::kSerialCorrupt);
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "6", {"--corrupt-rate", "0.01", "--seed", "7"}));
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  stop_rest(loop);
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const json s = loop.summary("plant"), b = loop.summary("board-sim");
   expect_upright(s);
   const long corrupted = b["frames_corrupted"].get<long>();
@@ -239,8 +230,7 @@ TEST(Serial, ANewBoardUnderTheLatchedSafeStopStaysOnItsStandUntilTheOperatorRese
   EXPECT_EQ(loop.count_events("board-sim", "released"), 0) << "under SAFE_STOP the board stays on its stand";
   const std::int64_t reset_at = monotonic_ns();
   loop.supervisor->signal(SIGUSR1);  // the operator's reset
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  stop_rest(loop);
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
   const json s = loop.summary("plant");
   expect_upright(s);
@@ -268,7 +258,7 @@ TEST(Serial, TheBoardsOwnPhysicsAndARiderSteppingOnAreHeld) {
   SerialLoop loop("serial_rider_step", domains::kSerialRiderStep, initial_lean(5));
   ASSERT_NO_FATAL_FAILURE(start_all(loop, "10", {"--plant-set", "plant.link1.mass=23", "--scenario", "rider:t=4,m2=55"}));
   const int rc = loop.plant->wait(60);
-  stop_rest(loop);
+  loop.stop_peers();
   const json s = loop.summary("plant"), b = loop.summary("board-sim"), sup = loop.summary("supervisor");
   std::printf("board: m1 23 kg, rider 50 -> 55 kg at %s s: plant exit %d, outcome %s, max |phi1| %.2f deg, final phi1 "
               "%.3f deg\n",
@@ -306,8 +296,7 @@ TEST(Serial, TheBridgeStalledTheBoardWatchdogStopsTheMotorAndTheBridgeResynchron
   loop.plant->signal(SIGSTOP);
   sleep_ms(300);
   loop.plant->signal(SIGCONT);
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  stop_rest(loop);
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
 
   const json s = loop.summary("plant"), b = loop.summary("board-sim");
   EXPECT_TRUE(s["backend_fault"].is_null()) << "a stall of the bridge is not the board's fault";
@@ -376,8 +365,7 @@ TEST(Serial, TheBridgeAndTheBoardStoppedTogetherAsByTheirHostIsNobodysFaultAndTh
     loop.board->signal(SIGCONT);
     sleep_ms(300 + 37 * k % 200);
   }
-  ASSERT_EQ(loop.plant->wait(60), 0) << loop.log("plant");
-  stop_rest(loop);
+  ASSERT_NO_FATAL_FAILURE(loop.finish());
   const json s = loop.summary("plant");
   EXPECT_TRUE(s["backend_fault"].is_null()) << s["backend_fault"].dump();
   expect_upright(s);
@@ -433,8 +421,7 @@ TEST(Serial, AnExcitedRunThroughTheBoardsSensorsIdentifiesThePlantWithinTenPerce
   loop.start_supervisor();
   start_excited_controller(loop);
   loop.start_bridge({"--duration", "24", "--wait-for-supervisor"});
-  ASSERT_EQ(loop.plant->wait(kTimed ? 90 : 300), 0) << loop.log("plant");
-  stop_rest(loop);
+  ASSERT_NO_FATAL_FAILURE(loop.finish(kTimed ? 90 : 300));
   EXPECT_GT(loop.summary("controller")["excitation"]["excited_states"].get<std::uint64_t>(), 15000u);
   // 10 % is the target, asserted where the loop runs in real time (release). Under a sanitizer
   // the slowed services overrun more often and identify leaves those periods out, so the fit has
