@@ -74,7 +74,6 @@ TEST(ControlPath, ControlStepWithTheDriveAnswersAsTheLawAtRestTracksASetpointAnd
   sp.mode(msg::DRIVE_SPEED);
   sp.speed(1.0);
   ASSERT_TRUE(drive.offer(sp, timing::monotonic_ns() + 10'000'000'000LL));  // fresh for the whole loop below
-  std::size_t allocations = 0;
   {
     test::AllocationCounter counter;
     for (int i = 50; i < 1050; ++i) {
@@ -82,9 +81,8 @@ TEST(ControlPath, ControlStepWithTheDriveAnswersAsTheLawAtRestTracksASetpointAnd
       s.sim_time(1e-3 * i);
       ASSERT_TRUE(step(s, c));
     }
-    allocations = counter.count();
+    EXPECT_EQ(counter.count(), 0u);
   }
-  EXPECT_EQ(allocations, 0u);
   EXPECT_GT(c.reference_speed(), 0.2);
   EXPECT_TRUE(drive.driving());
   // Refused setpoints change nothing and are counted.
@@ -116,26 +114,23 @@ TEST(ControlPath, ControlStepWithTheDriveAnswersAsTheLawAtRestTracksASetpointAnd
 
 TEST(ControlPath, ControlStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
-  controller::ControlStep step(law, 7);
+  const auto law = make_control_law(m, pole_placement_spec(2.0, true));
+  controller::ControlStep step(*law, 7);
   msg::PlantState s;
   s.seq(41);
   s.stamp_ns(123456789);
   s.phi() = {0.01, 0.2, -0.2};
   s.omega() = {6.0, 0.0, 0.0};
   msg::VoltageCommand c;
-  std::size_t allocations = 0;
   {
     test::AllocationCounter counter;
     for (int i = 0; i < 1000; ++i) ASSERT_TRUE(step(s, c));
-    allocations = counter.count();
+    EXPECT_EQ(counter.count(), 0u);
   }
-  EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(c.state_seq(), 41u);
   EXPECT_EQ(c.state_stamp_ns(), 123456789);
   EXPECT_EQ(c.controller_id(), 7u);
-  EXPECT_DOUBLE_EQ(c.voltage(), law.voltage((Vector6() << 0.01, 0.2, -0.2, 6.0, 0.0, 0.0).finished()));
+  EXPECT_DOUBLE_EQ(c.voltage(), law->voltage((Vector6() << 0.01, 0.2, -0.2, 6.0, 0.0, 0.0).finished()));
   s.omega()[1] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(step(s, c)) << "a non-finite state is refused";
 }
@@ -200,13 +195,11 @@ TEST(ControlPath, PostingAnEventAllocatesNothingAndItIsWritten) {
   {
     logging::EventLog events("test", path);
     events.post("warm_up");
-    std::size_t allocations = 0;
     {
       test::AllocationCounter counter;
       for (int i = 0; i < 100; ++i) events.post("deadline_missed", R"("topic":"segway/command","count":1)");
-      allocations = counter.count();
+      EXPECT_EQ(counter.count(), 0u);
     }
-    EXPECT_EQ(allocations, 0u);
     EXPECT_EQ(events.dropped(), 0u);
   }  // the destructor writes what is left
   std::ifstream in(path);
@@ -308,19 +301,10 @@ struct ControllerAndTestPlant {
 // path (its own WaitSet thread, or Fast DDS's listener thread) is counted.
 void expect_control_thread_allocates_nothing(const std::string& dispatch, int domain, bool rider_online = false,
                                              bool driving = false) {
-  controller::ControllerOptions options;
-  options.dispatch = controller::parse_dispatch(dispatch);
-  std::unique_ptr<RiderOnline> rider;
-  if (rider_online) {
-    rider = std::make_unique<RiderOnline>(SegwayParams{}, ControllerSpec{});
-    options.rider = rider.get();
-  }
-  std::unique_ptr<controller::DriveInput> drive;
-  if (driving) {
-    drive = std::make_unique<controller::DriveInput>(SegwayParams{}, DriveSpec{}, 1.2);
-    options.drive = drive.get();
-  }
-  ControllerAndTestPlant t(domain, options);
+  const auto rider = rider_online ? std::make_unique<RiderOnline>(SegwayParams{}, ControllerSpec{}) : nullptr;
+  const auto drive = driving ? std::make_unique<controller::DriveInput>(SegwayParams{}, DriveSpec{}, 1.2) : nullptr;
+  ControllerAndTestPlant t(
+      domain, {.dispatch = controller::parse_dispatch(dispatch), .rider = rider.get(), .drive = drive.get()});
   ASSERT_TRUE(t.matched());
   t.publish(300, 0, std::chrono::microseconds(500));
   const int tid = t.node->counters().control_thread_tid.load();
@@ -401,14 +385,11 @@ void expect_plant_thread_allocates_nothing(bool command_thread, int domain) {
   no_intraprocess_shortcut();
   auto cfg = config::load_config(SEGWAY_SOURCE_DIR "/deploy/config/segway.yaml", {"dds.domain=" + std::to_string(domain)});
   const SegwayModel model(cfg.plant);
-  const auto law_ptr = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
-  const ControlLaw& law = *law_ptr;
+  const auto law = make_control_law(model, cfg.controller);  // the shipped law: maxdoa
   logging::EventLog events("test", "");
-  controller::ControllerNode controller(cfg, law, {}, events);
+  controller::ControllerNode controller(cfg, *law, {}, events);
   plant::SimulatedPlant backend(model, cfg.simulation);
-  plant::PlantOptions options;
-  options.duration = 2.5;
-  plant::PlantNode node(cfg, backend, options, events);
+  plant::PlantNode node(cfg, backend, {.duration = 2.5}, events);
   std::atomic<int> loop_tid{0};
   int rc = -1;
   std::thread loop([&] {
@@ -429,8 +410,7 @@ void expect_plant_thread_allocates_nothing(bool command_thread, int domain) {
   std::string wchan;
   std::getline(std::ifstream("/proc/self/task/" + std::to_string(tid) + "/wchan"), wchan);
   std::cout << (command_thread ? "plant command thread " : "plant loop thread ") << tid << " (waits in " << wchan
-            << "): " << allocations
-            << " allocations in 1 s of the 1 kHz loop\n";
+            << "): " << allocations << " allocations in 1 s of the 1 kHz loop\n";
   EXPECT_EQ(allocations, 0u);
   // A rate: the release build's; under a sanitizer the loop only has to have run.
   EXPECT_GT(controller.counters().commands.load(), segway::test::kTimed ? 1500u : 100u) << "the loop really ran";

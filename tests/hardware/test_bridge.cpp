@@ -147,8 +147,7 @@ TEST(HwBridge, VoltageToBoardClampsAndRounds) {
 
 TEST(HwBoardModel, QuantisesByFloorAndRoundTripsThroughTheBridge) {
   BoardModel m({.wheel_counts_per_rev = 1000, .joint_counts_per_rev = 2000}, 1);
-  Vector6 x;
-  x << 1.0, 0.1, -0.2, 3.0, 0.5, -1.0;
+  const Vector6 x = (Vector6() << 1.0, 0.1, -0.2, 3.0, 0.5, -1.0).finished();
   const SensorFrame f = m.sense(x, 777);
   EXPECT_EQ(f.wheel_counts, static_cast<std::int32_t>(std::floor(0.9 / kTwoPi * 1000)));
   EXPECT_EQ(f.joint_counts, static_cast<std::int32_t>(std::floor(-0.3 / kTwoPi * 2000)));  // floor, not trunc

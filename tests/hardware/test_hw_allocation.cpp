@@ -14,8 +14,7 @@ TEST(HwAllocation, PerFramePathsAllocateNothing) {
   BoardModel board({.imu_angle_noise_rad = 0.001, .imu_rate_noise_rad_s = 0.01, .pwm_steps = 100}, 3);
   SensorBridge bridge(BoardInfo{});
   FrameDecoder decoder;
-  Vector6 x;
-  x << 0.3, 0.1, -0.1, 2.0, 0.5, -0.5;
+  Vector6 x = (Vector6() << 0.3, 0.1, -0.1, 2.0, 0.5, -0.5).finished();
   std::uint8_t wire[kMaxFrame];
   std::size_t decoded = 0;
   test::AllocationCounter count;

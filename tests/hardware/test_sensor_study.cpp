@@ -13,20 +13,13 @@ struct Fixture {
   SegwayModel model{SegwayParams{}};
   ControllabilityStrip strip = *analyze_controllability(model).strip;
   std::unique_ptr<ControlLaw> law = make_control_law(model, ControllerSpec{});  // maxdoa, saturated
+  /// A tiny grid inside the strip (a third of the Fig. 2 window): points a good board catches;
+  /// a horizon long enough for the ideal board here, short enough for a unit test; on the line
+  /// two scan points, then a coarse bisection.
   SensorSweepOptions options() const {
-    SensorSweepOptions o;
-    // A tiny grid inside the strip (a third of the Fig. 2 window): points a good board catches.
-    o.grid = BasinGrid::around(strip, 3, 3, 0.5);
-    o.loop.horizon = 6.0;  // long enough for the ideal board here, short enough for a unit test
-    o.line_step = 0.3;     // two scan points, then a coarse bisection
-    o.line_resolution = 0.05;
-    o.line_max = 0.3;
-    o.wheel_counts_per_rev = {64};
-    o.imu_angle_noise_rad = {0.02};
-    o.rate_noise_per_angle = 10;
-    o.seed = 7;
-    o.threads = 2;
-    return o;
+    return {.wheel_counts_per_rev = {64}, .imu_angle_noise_rad = {0.02}, .rate_noise_per_angle = 10,
+            .grid = BasinGrid::around(strip, 3, 3, 0.5), .line_step = 0.3, .line_resolution = 0.05, .line_max = 0.3,
+            .loop = {.horizon = 6.0, .bridge = {}}, .seed = 7, .threads = 2};
   }
 };
 

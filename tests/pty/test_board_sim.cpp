@@ -41,11 +41,9 @@ struct Board {
   std::string name, link, log, summary, events;
   std::unique_ptr<test::Process> proc;
 
-  Board(const std::string& n, std::vector<std::string> extra) : name(n) {
-    link = out_path(n + ".pty");
-    log = out_path(n + ".log");
-    summary = out_path(n + ".summary.json");
-    events = out_path(n + ".events.jsonl");
+  Board(const std::string& n, std::vector<std::string> extra)
+      : name(n), link(out_path(n + ".pty")), log(out_path(n + ".log")), summary(out_path(n + ".summary.json")),
+        events(out_path(n + ".events.jsonl")) {
     std::filesystem::remove(summary);
     proc = std::make_unique<test::Process>(board_argv({"--link", link, "--summary", summary, "--events", events}, extra), log);
   }
@@ -67,6 +65,8 @@ struct Board {
 /// The host side: the slave opened raw, the codec, a seq counter.
 class Host {
  public:
+  /// The host on `b`'s link once the board has made it (else not ok()).
+  explicit Host(Board& b) : Host(b.wait_ready() ? b.link : std::string()) {}
   explicit Host(const std::string& path) {
     fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (fd_ < 0) return;
@@ -206,17 +206,11 @@ TEST(BoardSim, PrintsTheSlavePathFirstAndHandshakes) {
 
 TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   Board b("watchdog", {});
-  ASSERT_TRUE(b.wait_ready()) << test::read_file(b.log);
-  Host h(b.link);
-  ASSERT_TRUE(h.ok());
+  Host h(b);
+  ASSERT_TRUE(h.ok()) << test::read_file(b.log);
   ASSERT_TRUE(h.handshake(kProtocolVersion, 1000, 50));  // 50 ms watchdog from the HELLO
   // Not armed yet: the motor is off until the first enabled COMMAND, so nothing to guard.
-  bool early_fault = false;
-  h.read_until(0.15, [&](const Packet& p, std::int64_t) {
-    early_fault |= p.type == MsgType::kFault;
-    return false;
-  });
-  EXPECT_FALSE(early_fault) << "the watchdog ran before the motor was armed";
+  EXPECT_FALSE(h.wait_for(MsgType::kFault, 0.15)) << "the watchdog ran before the motor was armed";
   const std::int64_t t_hello = monotonic_ns();
   h.send(Command{.voltage_mv = 0, .flags = kCommandEnable, .sensor_seq = 0});  // arms it
 
@@ -233,29 +227,17 @@ TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   ASSERT_TRUE(sensor);
   EXPECT_TRUE(std::get<SensorFrame>(sensor->msg).status & kStatusWatchdogTripped);
 
-  // One FAULT per trip, not one per period.
-  int faults = 0;
-  h.read_until(0.2, [&](const Packet& p, std::int64_t) {
-    faults += p.type == MsgType::kFault;
-    return false;
-  });
-  EXPECT_EQ(faults, 0);
+  EXPECT_FALSE(h.wait_for(MsgType::kFault, 0.2)) << "one FAULT per trip, not one per period";
 
   // A valid command clears it, and the board applies it.
   h.send(Command{.voltage_mv = 1500, .flags = kCommandEnable, .sensor_seq = sensor->seq});
-  bool cleared = false;
-  h.read_until(1.0, [&](const Packet& p, std::int64_t) {
+  EXPECT_TRUE(h.read_until(1.0, [&](const Packet& p, std::int64_t) {
     if (p.type != MsgType::kSensor) return false;
     const auto& s = std::get<SensorFrame>(p.msg);
-    if ((s.status & kStatusWatchdogTripped) == 0 && s.applied_mv == 1500 && (s.status & kStatusMotorEnabled)) {
-      cleared = true;
-      return true;
-    }
-    return false;
-  });
-  EXPECT_TRUE(cleared);
+    return (s.status & kStatusWatchdogTripped) == 0 && s.applied_mv == 1500 && (s.status & kStatusMotorEnabled) != 0;
+  })) << "cleared";
   // Fed every frame for 0.2 s: no trip. ENABLE=0 is the safe state: 0 V.
-  faults = 0;
+  int faults = 0;
   h.read_until(0.2, [&](const Packet& p, std::int64_t) {
     faults += p.type == MsgType::kFault;
     if (p.type == MsgType::kSensor) h.send(Command{.voltage_mv = 1500, .flags = 0, .sensor_seq = p.seq});
@@ -276,16 +258,14 @@ TEST(BoardSim, WatchdogTripsWithoutCommandsAndClearsOnTheNext) {
   const auto s = b.stop_and_summary();
   EXPECT_EQ(s["watchdog_trips"], 2);
   const std::string ev = test::read_file(b.events);
-  EXPECT_NE(ev.find("\"watchdog_trip\""), std::string::npos);
-  EXPECT_NE(ev.find("\"watchdog_clear\""), std::string::npos);
-  EXPECT_NE(ev.find("\"handshake\""), std::string::npos);
+  for (const char* e : {"\"watchdog_trip\"", "\"watchdog_clear\"", "\"handshake\""})
+    EXPECT_NE(ev.find(e), std::string::npos) << e;
 }
 
 TEST(BoardSim, ABoardOfAnotherVersionAcksWithItsOwnAndSendsNothing) {
   Board b("version", {"--protocol-version", "2"});
-  ASSERT_TRUE(b.wait_ready()) << test::read_file(b.log);
-  Host h(b.link);
-  ASSERT_TRUE(h.ok());
+  Host h(b);
+  ASSERT_TRUE(h.ok()) << test::read_file(b.log);
   const auto ack = h.handshake(kProtocolVersion);
   ASSERT_TRUE(ack);
   EXPECT_EQ(ack->protocol_version, 2);
@@ -298,9 +278,8 @@ TEST(BoardSim, ABoardOfAnotherVersionAcksWithItsOwnAndSendsNothing) {
 
 TEST(BoardSim, CorruptedFramesAreCrcErrorsAtTheHostAndNoneIsUsed) {
   Board b("corrupt", {"--corrupt-rate", "0.2", "--seed", "7"});
-  ASSERT_TRUE(b.wait_ready()) << test::read_file(b.log);
-  Host h(b.link);
-  ASSERT_TRUE(h.ok());
+  Host h(b);
+  ASSERT_TRUE(h.ok()) << test::read_file(b.log);
   ASSERT_TRUE(h.handshake(kProtocolVersion, 1000, 60000));  // only SENSOR frames spend seqs
   int sensors = 0;
   bool consistent = true;
@@ -333,10 +312,9 @@ TEST(BoardSim, CorruptedFramesAreCrcErrorsAtTheHostAndNoneIsUsed) {
 
 TEST(BoardSim, AHostMayReconnectWithANewHello) {
   Board b("reconnect", {});
-  ASSERT_TRUE(b.wait_ready()) << test::read_file(b.log);
   {
-    Host h(b.link);
-    ASSERT_TRUE(h.ok());
+    Host h(b);
+    ASSERT_TRUE(h.ok()) << test::read_file(b.log);
     ASSERT_TRUE(h.handshake());
     ASSERT_TRUE(h.wait_for(MsgType::kSensor, 1.0));
   }

@@ -194,30 +194,26 @@ TEST(SerialBackend, ASilentBoardIsATimeoutAfterTheFrameTimeoutAndAClosedLineADis
 }
 
 TEST(SerialBackend, AnotherProtocolVersionOrPeriodOrNoBoardIsRefusedAtTheHandshake) {
-  {
+  // configure() against a board of `version` and `period_us` (or one that never answers): its error and detail.
+  const auto handshake = [](std::uint16_t version, std::uint32_t period_us, bool answers) {
     FakeBoard board;
-    board.version = 3;
-    board.start();
+    board.version = version;
+    board.period_us = period_us;
+    if (answers) board.start();
     SerialBackend b(serial_config(board.device));
-    EXPECT_EQ(b.configure(setup()), BackendError::kVersionMismatch);
-    const std::string d = b.error_detail();
-    EXPECT_NE(d.find("version 3"), std::string::npos) << d;
-    EXPECT_NE(d.find("version 1"), std::string::npos) << d;
-  }
-  {
-    FakeBoard board;
-    board.period_us = 2000;
-    board.start();
-    SerialBackend b(serial_config(board.device));
-    EXPECT_EQ(b.configure(setup()), BackendError::kProtocol);
-    EXPECT_NE(std::string(b.error_detail()).find("2000"), std::string::npos) << b.error_detail();
-  }
-  {
-    FakeBoard board;  // nobody answers
-    SerialBackend b(serial_config(board.device));
-    EXPECT_EQ(b.configure(setup()), BackendError::kTimeout);
-    EXPECT_NE(std::string(b.error_detail()).find("no answer to HELLO"), std::string::npos) << b.error_detail();
-  }
+    const BackendError e = b.configure(setup());
+    return std::pair{e, std::string(b.error_detail())};
+  };
+  const auto [version, d] = handshake(3, 1000, true);
+  EXPECT_EQ(version, BackendError::kVersionMismatch);
+  EXPECT_NE(d.find("version 3"), std::string::npos) << d;
+  EXPECT_NE(d.find("version 1"), std::string::npos) << d;
+  const auto [period, said] = handshake(kProtocolVersion, 2000, true);
+  EXPECT_EQ(period, BackendError::kProtocol);
+  EXPECT_NE(said.find("2000"), std::string::npos) << said;
+  const auto [silent, nothing] = handshake(kProtocolVersion, 1000, false);
+  EXPECT_EQ(silent, BackendError::kTimeout);
+  EXPECT_NE(nothing.find("no answer to HELLO"), std::string::npos) << nothing;
   SerialBackend missing(serial_config("/nonexistent/tty"));
   EXPECT_EQ(missing.configure(setup()), BackendError::kConfig);
   EXPECT_NE(std::string(missing.error_detail()).find("/nonexistent/tty"), std::string::npos);

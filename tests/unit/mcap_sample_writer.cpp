@@ -39,11 +39,9 @@ std::uint64_t le64(const std::vector<char>& b, std::size_t at) {
 
 // Flips a bit in the middle of the k-th chunk record (0-based).
 void flip_byte_in_chunk(const std::string& path, int k) {
-  std::vector<char> b;
-  {
-    std::ifstream in(path, std::ios::binary);
-    b.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> b{std::istreambuf_iterator<char>(in), {}};
+  in.close();
   for (std::size_t at = 8; at + 9 <= b.size() && b[at] != 0x0F; at += 9 + le64(b, at + 1)) {
     if (b[at] == 0x06 && k-- == 0) {
       const std::size_t middle = at + (9 + le64(b, at + 1)) / 2;
@@ -71,15 +69,11 @@ int main(int argc, char** argv) {
   int truncate = 0;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--uncompressed") {
-      options.compress = false;
-    } else if (a == "--chunk-size" && i + 1 < argc) {
-      options.chunk_size = std::stoul(argv[++i]);
-    } else if (a == "--flip-byte-in-chunk" && i + 1 < argc) {
-      flip = std::stoi(argv[++i]);
-    } else if (a == "--truncate" && i + 1 < argc) {
-      truncate = std::stoi(argv[++i]);
-    } else {
+    if (a == "--uncompressed") options.compress = false;
+    else if (a == "--chunk-size" && i + 1 < argc) options.chunk_size = std::stoul(argv[++i]);
+    else if (a == "--flip-byte-in-chunk" && i + 1 < argc) flip = std::stoi(argv[++i]);
+    else if (a == "--truncate" && i + 1 < argc) truncate = std::stoi(argv[++i]);
+    else {
       std::fprintf(stderr, "%s: unknown argument %s\n", argv[0], a.c_str());
       return 2;
     }

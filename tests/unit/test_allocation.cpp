@@ -25,15 +25,13 @@ TEST(Allocation, CounterSeesAllocations) {  // the guard itself works
 TEST(Allocation, ControllerStepAllocatesNothingForEveryLaw) {
   const SegwayModel m{SegwayParams{}};
   for (const auto name : known_laws()) {
-    const auto law_ptr = make_control_law(m, {.law = std::string(name)});
-    const ControlLaw& l = *law_ptr;
-    Vector6 x;
-    x << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2;
+    const auto law = make_control_law(m, {.law = std::string(name)});
+    Vector6 x = (Vector6() << 0.1, 0.2, -0.1, 1.0, 0.3, -0.2).finished();
     double sink = 0;
     test::AllocationCounter c;
     for (int i = 0; i < 1000; ++i) {
       x[kPhi1] = 0.4 * std::sin(0.01 * i);  // through the saturated and the linear regions
-      sink += l.voltage(x);
+      sink += law->voltage(x);
     }
     EXPECT_EQ(c.count(), 0u) << name;
     EXPECT_TRUE(std::isfinite(sink)) << name;
@@ -42,15 +40,12 @@ TEST(Allocation, ControllerStepAllocatesNothingForEveryLaw) {
 
 TEST(Allocation, PlantStepAllocatesNothing) {
   const SegwayModel m{SegwayParams{}};
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
+  const auto law = make_control_law(m, pole_placement_spec(2.0, true));
   Simulator sim(m);
-  Vector6 x0;
-  x0 << 0.0, 0.2, -0.2, 6.0, 0.0, 0.0;
-  sim.reset(0.0, x0);
+  sim.reset(0.0, (Vector6() << 0.0, 0.2, -0.2, 6.0, 0.0, 0.0).finished());
   ASSERT_EQ(sim.step(1.0, 1e-3), StepStatus::kOk);  // first step after reset
   test::AllocationCounter c;
-  for (int i = 0; i < 1000; ++i) ASSERT_EQ(sim.step(law.voltage(sim.state()), 1e-3), StepStatus::kOk);
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(sim.step(law->voltage(sim.state()), 1e-3), StepStatus::kOk);
   EXPECT_EQ(c.count(), 0u);
 }
 

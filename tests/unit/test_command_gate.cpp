@@ -32,7 +32,12 @@ struct Rig {
   }
 };
 
-GateConfig pair() { return {.controllers = {1, 2}, .failback_states = 5}; }
+/// A hot-standby pair (1 the primary, back in command after 5 states in a row), the rest as in `c`.
+GateConfig pair(GateConfig c = {}) {
+  c.controllers = {1, 2};
+  c.failback_states = 5;
+  return c;
+}
 }  // namespace
 
 TEST(CommandGate, EveryRuleInOrderAndEachCounted) {
@@ -189,8 +194,7 @@ TEST(CommandGate, NeverAppliesAnAnswerToAnOlderStateThanOneApplied) {
 }
 
 TEST(CommandGate, WithoutAListAnyIdIsOneControllerAtATime) {
-  GateConfig c;
-  Rig r(c);
+  Rig r({});
   EXPECT_EQ(r.answer(42), Verdict::kApplied);
   EXPECT_EQ(r.answer(43), Verdict::kStandby);
   EXPECT_EQ(r.gate.count(Verdict::kUnknownController), 0u);
@@ -199,16 +203,12 @@ TEST(CommandGate, WithoutAListAnyIdIsOneControllerAtATime) {
 }
 
 TEST(CommandGate, LockstepHasNoStaleRule) {
-  GateConfig c = pair();
-  c.lockstep = true;
-  Rig r(c);
+  Rig r(pair({.lockstep = true}));
   EXPECT_EQ(r.answer(1, 1.0, 10000 * kMs), Verdict::kApplied);
 }
 
 TEST(CommandGate, ACommandFromAnotherModelIsRejectedAndCountedAfterTheIdRule) {
-  GateConfig c = pair();
-  c.config_digest = 0xabcdef;
-  Rig r(c);
+  Rig r(pair({.config_digest = 0xabcdef}));
   const std::int64_t at = r.now + 100000;
   EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 2, 0x123456}, at), Verdict::kConfigMismatch);
   EXPECT_EQ(r.gate.offer({1.0, 0, Rig::stamp(0), 9, 0x123456}, at), Verdict::kUnknownController) << "rule 3 first";
@@ -225,9 +225,7 @@ TEST(CommandGate, ACommandFromAnotherModelIsRejectedAndCountedAfterTheIdRule) {
 }
 
 TEST(CommandGate, AMismatchedPrimaryNeverTakesCommandFromTheBackup) {
-  GateConfig c = pair();
-  c.config_digest = 42;
-  Rig r(c);
+  Rig r(pair({.config_digest = 42}));
   for (int k = 0; k < 20; ++k) {
     EXPECT_EQ(r.gate.offer({1.0, r.seq, Rig::stamp(r.seq), 1, 43}, r.now + 100000), Verdict::kConfigMismatch);
     EXPECT_EQ(r.gate.offer({1.0, r.seq, Rig::stamp(r.seq), 2, 42}, r.now + 150000), Verdict::kApplied);

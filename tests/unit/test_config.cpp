@@ -19,6 +19,17 @@ namespace {
 std::string refusal(const std::string& yaml, const std::vector<std::string>& overrides = {}) {
   return test::refusal<ConfigError>([&] { parse_config(yaml, overrides); });
 }
+
+/// The override `set` is refused by a ConfigError naming exactly `key`, which its message starts with.
+void expect_refused_naming(const std::string& set, const std::string& key) {
+  try {
+    parse_config("", {set});
+    ADD_FAILURE() << "accepted: " << set;
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind(key + ": ", 0), 0u) << e.what();
+  }
+}
 }  // namespace
 
 TEST(Config, ShippedFileLoadsWithThePapersValues) {
@@ -160,15 +171,7 @@ TEST(Config, RefusalNamesTheKeyAndTheRule) {
 
 class ConfigRefusesOverride : public ::testing::TestWithParam<Bad> {};
 
-TEST_P(ConfigRefusesOverride, NamingExactlyTheKey) {
-  try {
-    parse_config("", {GetParam().text});
-    FAIL() << "accepted: " << GetParam().text;
-  } catch (const ConfigError& e) {
-    EXPECT_EQ(e.key(), GetParam().key) << e.what();
-    EXPECT_EQ(std::string(e.what()).rfind(std::string(GetParam().key) + ": ", 0), 0u) << e.what();
-  }
-}
+TEST_P(ConfigRefusesOverride, NamingExactlyTheKey) { expect_refused_naming(GetParam().text, GetParam().key); }
 
 INSTANTIATE_TEST_SUITE_P(
     NewControllerKeys, ConfigRefusesOverride,
@@ -225,15 +228,7 @@ TEST(Config, EveryDeclaredKeyIsInTheShippedFileOrHasADefault) {
 }
 
 TEST(Config, DeclaredKeyRefusalNamesExactlyTheDeclaredPath) {
-  for (const auto& k : config::declared_keys()) {
-    try {
-      parse_config("", {k.path + "={not: a value}"});
-      ADD_FAILURE() << "accepted a map for " << k.path;
-    } catch (const ConfigError& e) {
-      EXPECT_EQ(e.key(), k.path) << e.what();
-      EXPECT_EQ(std::string(e.what()).rfind(k.path + ": ", 0), 0u) << e.what();
-    }
-  }
+  for (const auto& k : config::declared_keys()) expect_refused_naming(k.path + "={not: a value}", k.path);
 }
 
 TEST(Config, EveryDefaultObeysItsRule) {

@@ -6,8 +6,8 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
-#include <sstream>
 
 #include "config_fuzz.h"
 
@@ -17,9 +17,7 @@ std::vector<std::string> seeds() {
   std::vector<std::string> out;
   for (const auto& f : std::filesystem::directory_iterator(SEGWAY_SOURCE_DIR "/tests/fuzz/corpus")) {
     std::ifstream in(f.path());
-    std::stringstream s;
-    s << in.rdbuf();
-    out.push_back(s.str());
+    out.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
   std::sort(out.begin(), out.end());
   return out;

@@ -51,12 +51,11 @@ TEST(PolePlacement, RefusesBadPoles) {
 }
 
 TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
-  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, false));
-  const ControlLaw& law = *law_ptr;
+  const auto law = make_control_law(m, pole_placement_spec(3.0, false));
   Simulator sim(m);
   sim.reset(0.0, fig4_initial_state());
   double max_u = 0;
-  ASSERT_EQ(run_sampled_loop(sim, law, 1e-3, 10000, false, [&](const LoopSample& s) { max_u = std::max(max_u, std::abs(s.u)); }),
+  ASSERT_EQ(run_sampled_loop(sim, *law, 1e-3, 10000, false, [&](const LoopSample& s) { max_u = std::max(max_u, std::abs(s.u)); }),
             StepStatus::kOk);
   EXPECT_LT(sim.state().norm(), 1e-4) << sim.state().transpose();
   EXPECT_GT(max_u, m.params().motor.u0) << "Fig. 4 is the unbounded loop: it exceeds u0";
@@ -65,37 +64,35 @@ TEST(Fig4, UnsaturatedTransientConvergesToUpright) {
 TEST(Fig4, BoundedVoltageWithLambda0ThreeFallsButLambda0TwoCatches) {
   // Documents the demo's choice: the paper's λ0 = 3 needs ~57 V from this state.
   for (const auto& [lambda0, should_catch] : {std::pair{3.0, false}, std::pair{2.0, true}}) {
-    const auto law_ptr = make_control_law(m, pole_placement_spec(lambda0, true));
-    const ControlLaw& law = *law_ptr;
+    const auto law = make_control_law(m, pole_placement_spec(lambda0, true));
     Simulator sim(m);
     sim.reset(0.0, fig4_initial_state());
     double max_phi = 0;
-    run_sampled_loop(sim, law, 1e-3, 10000, true, [&](const LoopSample& s) { max_phi = std::max(max_phi, std::abs(s.x[kPhi1])); });
+    run_sampled_loop(sim, *law, 1e-3, 10000, true,
+                     [&](const LoopSample& s) { max_phi = std::max(max_phi, std::abs(s.x[kPhi1])); });
     EXPECT_EQ(max_phi < M_PI / 2 && sim.state().norm() < 1e-2, should_catch) << "lambda0 = " << lambda0;
   }
 }
 
 TEST(Basin, SuccessSetIsCertifiedOnTheNonlinearModel) {
-  const auto law_ptr = make_control_law(m, pole_placement_spec(3.0, true));
-  const ControlLaw& law = *law_ptr;
-  const SuccessSet set = make_success_set(m, law);
+  const auto law = make_control_law(m, pole_placement_spec(3.0, true));
+  const SuccessSet set = make_success_set(m, *law);
   EXPECT_GT(set.level, 0);
   for (double fraction : {1.0, 0.3, 0.01})
-    EXPECT_LT(certify_success_set(m, law, set, 20000, fraction), 0.0) << "V must decrease at level fraction " << fraction;
+    EXPECT_LT(certify_success_set(m, *law, set, 20000, fraction), 0.0) << "V must decrease at level fraction " << fraction;
   // The check is not vacuous: far beyond the set the bounded voltage cannot make V decrease.
   SuccessSet huge = set;
   huge.level *= 1e4;
-  EXPECT_GT(certify_success_set(m, law, huge, 20000), 0.0);
+  EXPECT_GT(certify_success_set(m, *law, huge, 20000), 0.0);
 }
 
 TEST(Basin, MapIsInsideTheStripAndNotEmpty) {
-  const auto law_ptr = make_control_law(m, pole_placement_spec(2.0, true));
-  const ControlLaw& law = *law_ptr;
+  const auto law = make_control_law(m, pole_placement_spec(2.0, true));
   const auto strip = *analyze_controllability(m).strip;
   BasinGrid g{.phi1_min = -1.5 * strip.limit_angle, .phi1_max = 1.5 * strip.limit_angle,
               .omega1_min = -1.5 * strip.limit_rate, .omega1_max = 1.5 * strip.limit_rate,
               .n_phi1 = 21, .n_omega1 = 21, .horizon = 20.0};
-  const BasinMap map = compute_basin(m, law, strip, g);
+  const BasinMap map = compute_basin(m, *law, strip, g);
   EXPECT_GT(map.coverage(), 0.5);
   // Deep inside the strip everything is caught.
   for (const auto& p : map.points)

@@ -34,8 +34,7 @@ TEST(SteadyMotion, TheDeviationObeysTheModelAtRestWithTheVoltageLessTheBias) {
   const SegwayModel m(p);
   for (double v : {-2.0, -0.7, 0.3, 1.0, 2.3}) {
     const SteadyMotion s = steady_motion(p, v);
-    Vector6 dev;
-    dev << 0.3, 0.25, -0.4, 1.5, -0.8, 2.0;
+    const Vector6 dev = (Vector6() << 0.3, 0.25, -0.4, 1.5, -0.8, 2.0).finished();
     for (double u_dev : {-20.0, 0.0, 7.5}) {
       Vector6 moving = m.derivative(s.state(1.7) + dev, s.bias_voltage + u_dev);
       moving[kPhi0] -= s.wheel_rate;  // d/dt of x*(t)

@@ -60,9 +60,7 @@ TEST(Excitation, APrbsIsTwoLevelsHeldAndTheSameForTheSameSeed) {
 TEST(Excitation, ItHoldsOffBeyondTheMarginAndAfterItsDuration) {
   const auto region = analyze_controllability(model).region;
   ASSERT_TRUE(region);
-  auto spec = chirp();
-  spec.duration_s = 1.0;
-  Excitation e(spec, 24, region);
+  Excitation e({.kind = ExcitationSpec::Kind::kChirp, .amplitude = 3, .duration_s = 1.0}, 24, region);  // chirp(), 1 s
   const Vector6 far = test::lean(0.6 * region->limit_angle);    // margin 0.6 ≥ 0.5
   const Vector6 near = test::lean(0.45 * region->limit_angle);  // under 0.5, above 0.8 · 0.5
   e.voltage(0, Vector6::Zero());

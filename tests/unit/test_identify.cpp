@@ -86,6 +86,15 @@ identify::Run closed_loop_run(const SegwayParams& plant, double seconds, const E
   return run;
 }
 
+/// The run without its samples [from, from + n).
+identify::Run without(identify::Run r, std::ptrdiff_t from, std::ptrdiff_t n = 1) {
+  r.t.erase(r.t.begin() + from, r.t.begin() + from + n);
+  r.x.erase(r.x.begin() + from, r.x.begin() + from + n);
+  r.u.erase(r.u.begin() + from, r.u.begin() + from + n);
+  r.delay_s.erase(r.delay_s.begin() + from, r.delay_s.begin() + from + n);
+  return r;
+}
+
 double rel(double identified, double truth) { return std::abs(identified - truth) / std::abs(truth); }
 
 const identify::Parameter& param(const identify::Result& r, const std::string& name) {
@@ -121,13 +130,7 @@ TEST(Identify, TheLinearStageIsExactOnNoiseFreeData) {
   // A loop that overran: 20 states measured two periods late. Those intervals are left out
   // (when their voltage changed is not known) and said so; the rest fits as well.
   auto late = run;
-  for (int i = 0; i < 20; ++i) {
-    const auto k = static_cast<std::ptrdiff_t>(1000 + 400 * i);
-    late.t.erase(late.t.begin() + k);
-    late.x.erase(late.x.begin() + k);
-    late.u.erase(late.u.begin() + k);
-    late.delay_s.erase(late.delay_s.begin() + k);
-  }
+  for (int i = 0; i < 20; ++i) late = without(late, 1000 + 400 * i);
   const auto rl = identify::identify(late, SegwayParams{}, {.cutoff_hz = 0, .refine = false});
   expect_within(rl, t, 0.005);
   ASSERT_FALSE(rl.notes.empty());
@@ -185,11 +188,7 @@ TEST(Identify, ANonFiniteValueOrAGapIsRefusedNamingWhere) {
   bad.x[1234][kOmega2] = NAN;
   const std::string what = test::refusal([&] { identify::check(bad, {}); });
   EXPECT_NE(what.find("sample 1234 (t = 1.234 s): omega2 is not finite"), std::string::npos) << what;
-  auto gap = run;
-  gap.t.erase(gap.t.begin() + 3000, gap.t.begin() + 3100);
-  gap.x.erase(gap.x.begin() + 3000, gap.x.begin() + 3100);
-  gap.u.erase(gap.u.begin() + 3000, gap.u.begin() + 3100);
-  gap.delay_s.erase(gap.delay_s.begin() + 3000, gap.delay_s.begin() + 3100);
+  auto gap = without(run, 3000, 100);
   const std::string gapped = test::refusal([&] { identify::check(gap, {}); });
   EXPECT_NE(gapped.find("a gap in the samples at t = 2.999 s"), std::string::npos) << gapped;
   EXPECT_NE(gapped.find("101 periods later"), std::string::npos) << gapped;

@@ -13,8 +13,7 @@ using namespace segway;
 TEST(Integrators, Rk4FollowsCvodeOnTheFig4TransientToOneMicroradian) {
   const SegwayModel model{SegwayParams{}};
   const auto law = make_control_law(model, ControllerSpec{});  // maxdoa, saturated
-  SimulatorOptions rk4;
-  rk4.integrator = Integrator::kRk4;
+  SimulatorOptions rk4{.integrator = Integrator::kRk4};
   Simulator ref(model), fast(model, rk4);
   ref.reset(0.0, fig4_initial_state());
   fast.reset(0.0, fig4_initial_state());
@@ -39,8 +38,7 @@ TEST(Integrators, Rk4FollowsCvodeOnTheFig4TransientToOneMicroradian) {
 
 TEST(Integrators, Rk4SplitsAnyIntervalIntoSubStepsAndRefusesBadInput) {
   const SegwayModel model{SegwayParams{}};
-  SimulatorOptions rk4;
-  rk4.integrator = Integrator::kRk4;
+  SimulatorOptions rk4{.integrator = Integrator::kRk4};
   Simulator a(model, rk4), b(model, rk4);
   a.reset(0.0, fig4_initial_state());
   b.reset(0.0, fig4_initial_state());

@@ -31,9 +31,7 @@ using test::nearest;
 TEST(Lqr, SolvesTheRiccatiEquationAndStabilises) {
   const LinearModel lin = linearize(SegwayModel(SegwayParams{}));
   const LqrSpec s;
-  Vector6 q;
-  for (int i = 0; i < 6; ++i) q[i] = s.q[static_cast<std::size_t>(i)];
-  const Matrix6 Q = q.asDiagonal();
+  const Matrix6 Q = Eigen::Map<const Vector6>(s.q.data()).asDiagonal();
   const LqrResult r = linear_quadratic_regulator(lin, Q, s.r);
   const Matrix6 residual = lin.A.transpose() * r.S + r.S * lin.A - r.S * lin.B * lin.B.transpose() * r.S / s.r + Q;
   EXPECT_LT(residual.norm(), 1e-8 * (1.0 + r.S.norm()));

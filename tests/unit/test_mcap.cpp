@@ -216,18 +216,16 @@ TEST(McapWriter, PastItsFirstChunksItAllocatesNothingAndTouchesNoNewPage) {
     getrusage(RUSAGE_THREAD, &u);
     return u.ru_minflt;
   };
-  std::size_t allocations = 0;
   const long faults_before = minor_faults();
   {
     segway::test::AllocationCounter counter;
     while (w.chunks() < kWarmChunks + kChunks) write_one();
-    allocations = counter.count();
+    // 0 here; the slack is for one channel's message index outgrowing its warm capacity. Before
+    // the fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
+    EXPECT_LE(counter.count(), 2u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
   }
   const long faults = minor_faults() - faults_before;
   RecordProperty("minor_faults", static_cast<int>(faults));
-  // 0 here; the slack is for one channel's message index outgrowing its warm capacity. Before
-  // the fix: 40 007 (a chunk index and its map, a scratch buffer, every message index anew).
-  EXPECT_LE(allocations, 2u) << "over " << kChunks << " chunks of " << kChunk << " bytes";
   // 0 here: 1 000 chunks' index records are ~110 KB, 26 new pages when the room was left
   // untouched. A sanitizer's shadow memory has faults of its own.
   if (segway::test::kTimed) EXPECT_LE(faults, 4) << "minor page faults over " << kChunks << " chunks";

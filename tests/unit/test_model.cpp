@@ -105,8 +105,7 @@ TEST(Model, AnExternalTorqueOnALinkDoesTheWorkOfATorqueOnThatLink) {
   for (const int link : {1, 2}) {
     Simulator sim(m, {.rtol = 1e-11, .atol = 1e-13});
     sim.reset(0.0, fig4_initial_state());
-    Vector3 q = Vector3::Zero();
-    q[link] = 40.0;
+    const Vector3 q = 40.0 * Vector3::Unit(link);
     sim.set_disturbance(q);
     const double u = 5.0, dt = 1e-4;
     double work = 0, pushed = 0, lost = 0;
@@ -136,14 +135,13 @@ TEST(Model, LinearizationEqualsCentralDifferenceJacobian) {
     const SegwayModel m({.c0 = c0});
     const LinearModel lin = linearize(m);
     Matrix6 J;
-    Vector6 Bj;
     const double h = 1e-6;
     for (int i = 0; i < 6; ++i) {
       Vector6 e = Vector6::Zero();
       e[i] = h;
       J.col(i) = (m.derivative(e, 0.0) - m.derivative(-e, 0.0)) / (2 * h);
     }
-    Bj = (m.derivative(Vector6::Zero(), h) - m.derivative(Vector6::Zero(), -h)) / (2 * h);
+    const Vector6 Bj = (m.derivative(Vector6::Zero(), h) - m.derivative(Vector6::Zero(), -h)) / (2 * h);
     EXPECT_LT((J - lin.A).norm(), 1e-6 * lin.A.norm()) << "c0 = " << c0;
     EXPECT_LT((Bj - lin.B).norm(), 1e-6 * lin.B.norm()) << "c0 = " << c0;
   }

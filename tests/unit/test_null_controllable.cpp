@@ -24,17 +24,14 @@ struct Case {
   double u0;
 };
 
+Eigen::Matrix2d mat(double a, double b, double c, double d) { return (Eigen::Matrix2d() << a, b, c, d).finished(); }
+
 std::vector<Case> cases() {
-  std::vector<Case> out;
-  Eigen::Matrix2d L;
-  L << 0.5, 0.0, 0.0, 3.0;
-  out.push_back({"real, diagonal", L, Eigen::Vector2d(1.0, -2.0), 24.0});
-  L << 1.2, 0.7, -0.4, 2.5;  // real eigenvalues, not diagonal
-  out.push_back({"real, coupled", L, Eigen::Vector2d(0.3, 1.0), 5.0});
-  L << 1.0, -2.0, 2.0, 1.0;  // 1 ± 2i
-  out.push_back({"complex pair", L, Eigen::Vector2d(1.0, 0.3), 24.0});
-  L << 0.3, -4.0, 1.0, 0.6;  // slow, lightly damped pair
-  out.push_back({"complex, many switches", L, Eigen::Vector2d(-0.2, 0.5), 2.0});
+  std::vector<Case> out = {
+      {"real, diagonal", mat(0.5, 0.0, 0.0, 3.0), Eigen::Vector2d(1.0, -2.0), 24.0},
+      {"real, coupled", mat(1.2, 0.7, -0.4, 2.5), Eigen::Vector2d(0.3, 1.0), 5.0},  // real eigenvalues, not diagonal
+      {"complex pair", mat(1.0, -2.0, 2.0, 1.0), Eigen::Vector2d(1.0, 0.3), 24.0},  // 1 ± 2i
+      {"complex, many switches", mat(0.3, -4.0, 1.0, 0.6), Eigen::Vector2d(-0.2, 0.5), 2.0}};  // slow, lightly damped
   // The segway with a 60 kg rider, its two unstable modes as analyze_controllability has them.
   const auto a = analyze_controllability(SegwayModel({.m2 = 60}));
   if (a.region && a.region->plane) out.push_back({"segway m2 = 60", a.region->plane->Lambda(), a.region->plane->b(), 24.0});
@@ -142,8 +139,7 @@ TEST(NullControllableRegion, JustInsideIsBroughtBackJustOutsideIsNot) {
       return Vec(z + h / 6.0L * (k1 + 2 * k2 + 2 * k3 + k4));
     };
     Mat M;
-    M.col(0) = step(Vec(1, 0), 0);
-    M.col(1) = step(Vec(0, 1), 0);
+    M << step(Vec(1, 0), 0), step(Vec(0, 1), 0);  // column by column
     const Vec N = step(Vec(0, 0), 1);
     const Mat Minv = M.inverse();
     const int steps = int(std::ceil(3.5 / slowest_rate(c.Lambda) / h));
@@ -204,10 +200,8 @@ TEST(NullControllableRegion, JustInsideIsBroughtBackJustOutsideIsNot) {
 }
 
 TEST(NullControllableRegion, RefusesAStableOrUncontrollableSystemSayingWhich) {
-  Eigen::Matrix2d L;
-  L << 1.0, 0.0, 0.0, -2.0;
-  EXPECT_THROW(NullControllableRegion2(L, Eigen::Vector2d(1, 1), 24.0), std::invalid_argument);
-  L << 1.0, 0.0, 0.0, 2.0;
+  EXPECT_THROW(NullControllableRegion2(mat(1, 0, 0, -2), Eigen::Vector2d(1, 1), 24.0), std::invalid_argument);
+  const Eigen::Matrix2d L = mat(1, 0, 0, 2);
   const std::string what = test::refusal([&] { NullControllableRegion2(L, Eigen::Vector2d(1, 0), 24.0); });
   EXPECT_NE(what.find("not controllable"), std::string::npos) << what;
   EXPECT_THROW(NullControllableRegion2(L, Eigen::Vector2d(1, 1), 0.0), std::invalid_argument);

@@ -1,7 +1,7 @@
 // The Foxglove protocol's messages and frames (common/observe), without a socket.
 #include <cstring>
 #include <fstream>
-#include <sstream>
+#include <iterator>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -44,9 +44,7 @@ TEST(Foxglove, ChannelsAreAdvertisedAsCdrAgainstTheOmgIdlSchema) {
 
 TEST(Foxglove, TheBuiltInIdlIsTheProjectsIdl) {
   std::ifstream f(SEGWAY_SOURCE_DIR "/idl/segway.idl");
-  std::stringstream text;
-  text << f.rdbuf();
-  EXPECT_EQ(std::string(segway_idl()), text.str());
+  EXPECT_EQ(std::string(segway_idl()), std::string(std::istreambuf_iterator<char>(f), {}));
 }
 
 TEST(Foxglove, SubscribeAndUnsubscribeAreRead) {

@@ -367,23 +367,18 @@ TEST(TwoModeLaw, FarFromUprightItCatchesTheLinearModelFromFourFifthsOfTheRegion)
 }
 
 namespace {
-struct SensedRun {
-  double final_phi1_deg = NAN, final_phi2_deg = NAN, estimate_at_5s = NAN, final_estimate = NAN;
-  bool fell = false;
-};
-
 /// The controller's whole rider online (RiderOnline: estimator and scheduled law) in the 1 kHz
 /// loop through the board's sensors: 8192/16384 counts per revolution, IMU noise of 0.5 mrad
 /// and 2.5 mrad/s, the host's rate trackers; configured for 50 kg, the plant's rider `truth`,
 /// from phi1 = 5 deg. The law and the estimator see what the bridge measures.
-SensedRun sensed_rider_run(double truth, const std::string& estimator, double seconds = 8.0, double phi1_deg = 5.0) {
+LoopRun sensed_rider_run(double truth, const std::string& estimator, double seconds = 8.0, double phi1_deg = 5.0) {
   RiderOnline online(SegwayParams{}, {.rider = {.online = true, .estimator = estimator}});
   const SegwayModel plant(rider(truth));
   Simulator sim(plant, {});
   sim.reset(0.0, test::lean(phi1_deg * kRadPerDeg));
   hw::BoardModel board({.imu_angle_noise_rad = 5e-4, .imu_rate_noise_rad_s = 2.5e-3}, 3);
   hw::SensorBridge bridge(board.info(1000), hw::BridgeConfig{});
-  SensedRun r;
+  LoopRun r;
   double u = 0;
   const long steps = std::lround(seconds / kPeriod);
   for (long k = 0; k < steps; ++k) {
@@ -408,8 +403,8 @@ TEST(Rider, TheKalmanFilterFollowsTheRiderThroughTheBoardsSensors) {
   // the trackers' lag and the encoders' steps corrupt: through sensors it ends on its range's
   // floor. The filter reads the measured channels only, and the law answers its state.
   for (const double truth : {40.0, 60.0, 80.0}) {
-    const SensedRun e = sensed_rider_run(truth, "ekf");
-    const SensedRun f = sensed_rider_run(truth, "fit");
+    const LoopRun e = sensed_rider_run(truth, "ekf");
+    const LoopRun f = sensed_rider_run(truth, "fit");
     std::printf("rider %5.1f kg through sensors: ekf estimate at 5 s %.2f kg, final %.2f kg, final phi1 %.3f phi2 %.3f "
                 "deg%s; fit: %s estimate %.2f kg\n",
                 truth, e.estimate_at_5s, e.final_estimate, e.final_phi1_deg, e.final_phi2_deg, e.fell ? " FELL" : "",

@@ -31,9 +31,7 @@ TEST(Robustness, TheShippedLawHoldsEveryCornerOfTheFivePercentBox) {
   const SegwayModel model{SegwayParams{}};
   const auto law = make_control_law(model, shipped());
   const ControllabilityRegion region = *analyze_controllability(model).region;
-  RobustnessOptions o;
-  o.fraction = 0.05;
-  o.grid = BasinGrid::around(region, 21, 21);
+  RobustnessOptions o{.fraction = 0.05, .grid = BasinGrid::around(region, 21, 21)};
   o.grid.threads = 2;
   const RobustnessStudy st = study_mismatch_box(model, *law, o, box());
   ASSERT_EQ(st.corners.size(), std::size_t(1) << box().size());

@@ -15,6 +15,13 @@ Observation healthy(std::int64_t now) {
   return {.now_ns = now, .any_state = true, .last_state_ns = now - kMs / 2, .margin = 0.3, .abs_phi_max = 0.1,
           .any_command = true, .last_command_ns = now - kMs / 2, .first_state_ns = 0};
 }
+/// healthy(now), as `change` leaves it.
+template <class F>
+Observation healthy(std::int64_t now, F change) {
+  Observation o = healthy(now);
+  change(o);
+  return o;
+}
 }  // namespace
 
 TEST(SafetyMonitor, WaitsThenRuns) {
@@ -26,21 +33,13 @@ TEST(SafetyMonitor, WaitsThenRuns) {
 
 TEST(SafetyMonitor, DegradedNearTheEdgeAndOnDeadlineMisses) {
   SafetyMonitor m(cfg(), kMs);
-  auto o = healthy(100 * kMs);
-  o.margin = 0.85;
-  EXPECT_EQ(m.update(o), Mode::kDegraded);
-  o = healthy(110 * kMs);
-  EXPECT_EQ(m.update(o), Mode::kRun);
-  o = healthy(120 * kMs);
-  o.deadline_misses = 1;
-  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.update(healthy(100 * kMs, [](Observation& o) { o.margin = 0.85; })), Mode::kDegraded);
+  EXPECT_EQ(m.update(healthy(110 * kMs)), Mode::kRun);
+  const auto missed = [](Observation& o) { o.deadline_misses = 1; };
+  EXPECT_EQ(m.update(healthy(120 * kMs, missed)), Mode::kDegraded);
   EXPECT_EQ(m.reason(), "deadline missed");
-  o = healthy(200 * kMs);
-  o.deadline_misses = 1;
-  EXPECT_EQ(m.update(o), Mode::kDegraded) << "held for 100 ms";
-  o = healthy(230 * kMs);
-  o.deadline_misses = 1;
-  EXPECT_EQ(m.update(o), Mode::kRun);
+  EXPECT_EQ(m.update(healthy(200 * kMs, missed)), Mode::kDegraded) << "held for 100 ms";
+  EXPECT_EQ(m.update(healthy(230 * kMs, missed)), Mode::kRun);
 }
 
 TEST(SafetyMonitor, LateCommandIsDegradedAndLostCommandIsSafeStop) {
@@ -55,9 +54,7 @@ TEST(SafetyMonitor, LateCommandIsDegradedAndLostCommandIsSafeStop) {
 
 TEST(SafetyMonitor, OutsideTheStripLatchesUntilReset) {
   SafetyMonitor m(cfg(), kMs);
-  auto o = healthy(10 * kMs);
-  o.margin = 1.02;
-  EXPECT_EQ(m.update(o), Mode::kSafeStop);
+  EXPECT_EQ(m.update(healthy(10 * kMs, [](Observation& o) { o.margin = 1.02; })), Mode::kSafeStop);
   EXPECT_NE(m.reason().find("controllability strip"), std::string::npos);
   EXPECT_EQ(m.update(healthy(20 * kMs)), Mode::kSafeStop) << "latched";
   EXPECT_EQ(m.reset_count(), 0u);
@@ -124,8 +121,7 @@ TEST(SafetyMonitor, AStateAnsweredMoreOftenThanControllersConfiguredIsDegraded) 
   o.excess_count = 2;
   EXPECT_EQ(m.update(o), Mode::kDegraded);
   EXPECT_NE(m.reason().find("state 42 answered 2 times, 1 controllers configured"), std::string::npos) << m.reason();
-  o = healthy(600 * kMs);  // held for a second after the last one
-  o.excess_answers = 1;
+  o = healthy(600 * kMs, [](Observation& x) { x.excess_answers = 1; });  // held for a second after the last one
   EXPECT_EQ(m.update(o), Mode::kDegraded);
   o.now_ns = 1200 * kMs;
   o.last_state_ns = o.last_command_ns = o.now_ns - kMs / 2;
@@ -134,24 +130,19 @@ TEST(SafetyMonitor, AStateAnsweredMoreOftenThanControllersConfiguredIsDegraded) 
 
 TEST(SafetyMonitor, DegradedWhileTheRiderEstimateIsUnconvergedOrOutOfItsRange) {
   SafetyMonitor m(cfg(), kMs);
-  auto o = healthy(100 * kMs);
-  o.rider_status = 1;  // RIDER_CONVERGING
-  o.rider_kg = 52.4;
-  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  // The estimate of the controller in command: RIDER_CONVERGING (1), RIDER_CONVERGED (2), RIDER_OUT_OF_RANGE (3).
+  const auto rider = [](std::int64_t now, std::uint8_t status, double kg) {
+    Observation o = healthy(now);
+    o.rider_status = status;
+    o.rider_kg = kg;
+    return o;
+  };
+  EXPECT_EQ(m.update(rider(100 * kMs, 1, 52.4)), Mode::kDegraded);
   EXPECT_EQ(m.reason(), "the rider estimate has not converged (52.4 kg)");
-  o = healthy(110 * kMs);
-  o.rider_status = 2;  // RIDER_CONVERGED
-  o.rider_kg = 80;
-  EXPECT_EQ(m.update(o), Mode::kRun);
-  o = healthy(120 * kMs);
-  o.rider_status = 3;  // RIDER_OUT_OF_RANGE
-  o.rider_kg = 125;
-  EXPECT_EQ(m.update(o), Mode::kDegraded);
+  EXPECT_EQ(m.update(rider(110 * kMs, 2, 80)), Mode::kRun);
+  EXPECT_EQ(m.update(rider(120 * kMs, 3, 125)), Mode::kDegraded);
   EXPECT_EQ(m.reason(), "the rider is outside the range the laws were designed for (the law's 125.0 kg)");
-  o = healthy(130 * kMs);  // RIDER_OFF: a fixed law, the configured rider
-  EXPECT_EQ(m.update(o), Mode::kRun);
+  EXPECT_EQ(m.update(healthy(130 * kMs)), Mode::kRun);  // RIDER_OFF: a fixed law, the configured rider
   // Never SAFE_STOP for it: the law answering for the nearest rider it knows still holds.
-  o = healthy(140 * kMs);
-  o.rider_status = 3;
-  EXPECT_NE(m.update(o), Mode::kSafeStop);
+  EXPECT_NE(m.update(rider(140 * kMs, 3, 0)), Mode::kSafeStop);
 }

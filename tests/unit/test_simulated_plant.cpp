@@ -26,6 +26,12 @@ void bring_up(SimulatedPlant& p, bool lockstep = true) {
   ASSERT_EQ(p.configure(setup(lockstep)), BackendError::kNone);
   ASSERT_EQ(p.activate(), BackendError::kNone);
 }
+
+/// write(u), then read(m): the first error, or kNone.
+BackendError cycle(SimulatedPlant& p, double u, Measurement& m) {
+  const BackendError e = p.write(u);
+  return e != BackendError::kNone ? e : p.read(m);
+}
 }  // namespace
 
 TEST(SimulatedPlant, LockstepReadIsOneOfflinePeriodWithTheVoltageWritten) {
@@ -39,8 +45,7 @@ TEST(SimulatedPlant, LockstepReadIsOneOfflinePeriodWithTheVoltageWritten) {
   EXPECT_EQ(m.x, setup(true).x0);
   for (int k = 0; k < 50; ++k) {
     const double u = 3.0 * std::sin(0.3 * k);
-    ASSERT_EQ(p.write(u), BackendError::kNone);
-    ASSERT_EQ(p.read(m), BackendError::kNone);
+    ASSERT_EQ(cycle(p, u, m), BackendError::kNone);
     ASSERT_EQ(offline.step(u, 1e-3), StepStatus::kOk);
     EXPECT_EQ(m.x, offline.state()) << "step " << k;  // the same calls: bit for bit
     EXPECT_DOUBLE_EQ(m.t, offline.time());
@@ -91,13 +96,9 @@ TEST(SimulatedPlant, TheLoopPathDoesNotAllocate) {
   ASSERT_NO_FATAL_FAILURE(bring_up(p, false));
   Measurement m;
   ASSERT_EQ(p.read(m), BackendError::kNone);
-  ASSERT_EQ(p.write(1.0), BackendError::kNone);  // the first integration after a reset
-  ASSERT_EQ(p.read(m), BackendError::kNone);
+  ASSERT_EQ(cycle(p, 1.0, m), BackendError::kNone);  // the first integration after a reset
   test::AllocationCounter guard;
-  for (int k = 0; k < 200; ++k) {
-    ASSERT_EQ(p.write(k % 2 ? 2.0 : -2.0), BackendError::kNone);
-    ASSERT_EQ(p.read(m), BackendError::kNone);
-  }
+  for (int k = 0; k < 200; ++k) ASSERT_EQ(cycle(p, k % 2 ? 2.0 : -2.0, m), BackendError::kNone);
   p.safe_state();
   EXPECT_EQ(guard.count(), 0u);
 }
@@ -122,8 +123,7 @@ TEST(SimulatedPlant, ARiderStepSwitchesToTheHeavierModelAtItsInstantWithTheState
   bool switched = false;
   for (int k = 0; k < 40; ++k) {
     const double u = 2.0 * std::sin(0.2 * k);
-    ASSERT_EQ(p.write(u), BackendError::kNone);
-    ASSERT_EQ(p.read(m), BackendError::kNone);
+    ASSERT_EQ(cycle(p, u, m), BackendError::kNone);
     if (k < 20) {
       ASSERT_EQ(a.step(u, 1e-3), StepStatus::kOk);
       EXPECT_EQ(m.x, a.state()) << "before the step: model A, bit for bit (" << k << ")";
@@ -152,13 +152,10 @@ TEST(SimulatedPlant, TheRiderStepOnTheLoopPathDoesNotAllocate) {
   ASSERT_NO_FATAL_FAILURE(bring_up(p));
   Measurement m;
   ASSERT_EQ(p.read(m), BackendError::kNone);
-  ASSERT_EQ(p.write(1.0), BackendError::kNone);
-  ASSERT_EQ(p.read(m), BackendError::kNone);
+  ASSERT_EQ(cycle(p, 1.0, m), BackendError::kNone);
   test::AllocationCounter guard;
-  for (int k = 0; k < 100; ++k) {  // the step at 50 ms is inside this window
-    ASSERT_EQ(p.write(k % 2 ? 2.0 : -2.0), BackendError::kNone);
-    ASSERT_EQ(p.read(m), BackendError::kNone);
-  }
+  // The step at 50 ms is inside this window.
+  for (int k = 0; k < 100; ++k) ASSERT_EQ(cycle(p, k % 2 ? 2.0 : -2.0, m), BackendError::kNone);
   EXPECT_EQ(guard.count(), 0u);
   EXPECT_NEAR(p.rider_step_at(), 0.05, 1e-12);
 }
@@ -213,8 +210,7 @@ TEST(SimulatedPlant, AScheduledPushIsItsTorqueOnTheLinkOverItsIntervalAndNothing
   const Vector3 push(0.0, 0.0, 40.0);
   for (int k = 0; k < 30; ++k) {
     const double u = 2.0 * std::sin(0.2 * k);
-    ASSERT_EQ(p.write(u), BackendError::kNone);
-    ASSERT_EQ(p.read(m), BackendError::kNone);
+    ASSERT_EQ(cycle(p, u, m), BackendError::kNone);
     ASSERT_EQ(unpushed.step(u, 1e-3), StepStatus::kOk);
     if (k == 10 || k == 15) {  // split at the push's start, then its end
       offline.set_disturbance(k == 10 ? Vector3::Zero() : push);
@@ -242,17 +238,13 @@ TEST(SimulatedPlant, ASignalledPushStartsAtTheNextIntegrationAndAllocatesNothing
   Measurement m, mq;
   ASSERT_EQ(p.read(m), BackendError::kNone);
   ASSERT_EQ(quiet.read(mq), BackendError::kNone);
-  for (SimulatedPlant* q : {&p, &quiet}) {  // CVODE allocates on its first integration
-    ASSERT_EQ(q->write(1.0), BackendError::kNone);
-    ASSERT_EQ(q->read(q == &p ? m : mq), BackendError::kNone);
-  }
+  for (SimulatedPlant* q : {&p, &quiet})  // CVODE allocates on its first integration
+    ASSERT_EQ(cycle(*q, 1.0, q == &p ? m : mq), BackendError::kNone);
   test::AllocationCounter guard;
   for (int k = 1; k < 60; ++k) {
     if (k == 20) p.request_push();  // as the SIGUSR1 handler does
-    ASSERT_EQ(p.write(1.0), BackendError::kNone);
-    ASSERT_EQ(p.read(m), BackendError::kNone);
-    ASSERT_EQ(quiet.write(1.0), BackendError::kNone);
-    ASSERT_EQ(quiet.read(mq), BackendError::kNone);
+    ASSERT_EQ(cycle(p, 1.0, m), BackendError::kNone);
+    ASSERT_EQ(cycle(quiet, 1.0, mq), BackendError::kNone);
     if (k < 20) ASSERT_EQ(m.x, mq.x) << k;
   }
   EXPECT_EQ(guard.count(), 0u);
@@ -274,10 +266,8 @@ TEST(SimulatedPlant, ARiderStepOnAPeriodsBoundaryIsMadeWhereverRoundingPutsIt) {
     ASSERT_NO_FATAL_FAILURE(bring_up(p));
     Measurement m;
     ASSERT_EQ(p.read(m), BackendError::kNone);
-    for (int k = 0; k < 40; ++k) {
-      ASSERT_EQ(p.write(1.0), BackendError::kNone);
-      ASSERT_EQ(p.read(m), BackendError::kNone) << text << " at period " << k << ": " << p.error_detail();
-    }
+    for (int k = 0; k < 40; ++k)
+      ASSERT_EQ(cycle(p, 1.0, m), BackendError::kNone) << text << " at period " << k << ": " << p.error_detail();
     EXPECT_NEAR(p.rider_step_at(), t_step, 1e-9) << text;
     EXPECT_NEAR(m.t, 0.04, 1e-12) << text << ": no plant time lost";
   }
