@@ -7,15 +7,17 @@
 namespace segway::plant {
 
 const char* verdict_name(Verdict v) {
-  static constexpr const char* kNames[kVerdictCount] = {  // in enum order
+  static constexpr const char* kNames[] = {  // in enum order
       "applied",         "standby",       "non_finite", "out_of_range", "unknown_controller",
       "config_mismatch", "unknown_state", "stale",      "out_of_order"};
+  static_assert(std::size(kNames) == static_cast<std::size_t>(kVerdictCount), "a name per verdict");
   const auto i = static_cast<std::size_t>(v);
   return i < std::size(kNames) ? kNames[i] : "?";
 }
 
 const char* switch_why_name(SwitchWhy w) {
   static constexpr const char* kNames[] = {"start", "priority", "failover", "failback"};  // in enum order
+  static_assert(std::size(kNames) == static_cast<std::size_t>(SwitchWhy::kFailback) + 1, "a name per reason");
   const auto i = static_cast<std::size_t>(w);
   return i < std::size(kNames) ? kNames[i] : "?";
 }

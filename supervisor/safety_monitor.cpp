@@ -10,6 +10,7 @@ namespace segway::supervisor {
 
 const char* mode_name(Mode m) {
   static constexpr const char* kNames[] = {"RUN", "DEGRADED", "SAFE_STOP"};  // kRun, kDegraded, kSafeStop
+  static_assert(std::size(kNames) == static_cast<std::size_t>(Mode::kSafeStop) + 1, "a name per mode");
   const auto i = static_cast<std::size_t>(m);
   return i < std::size(kNames) ? kNames[i] : "?";
 }
