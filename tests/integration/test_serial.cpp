@@ -140,11 +140,15 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   // the last one or two may still be on the line when the bridge stops.
   EXPECT_GE(refused, corrupted - 2);
   EXPECT_LE(fr["sensor"].get<long>(), b["frames_sent"].get<long>() - corrupted) << "none of them was used";
-  // And no state jumped: consecutive periods differ by what the dynamics allow.
+  // And no state jumped: consecutive measurements differ by what the dynamics allow in the
+  // time between them, 1 degree a period (1 ms, the shipped config's). A stall of the loop
+  // under load (a sanitizer, a busy machine) spans several periods, and the lean moves on.
   const auto rows = read_csv(loop.path("telemetry.csv"));
-  double max_step_deg = 0;
-  for (std::size_t k = 1; k < rows.size(); ++k)
-    max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kDegPerRad);
+  double max_step_deg = 0;  // per period
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const double periods = std::max(1.0, (rows[k][0] - rows[k - 1][0]) / 1e-3);
+    max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kDegPerRad / periods);
+  }
   EXPECT_LT(max_step_deg, 1.0);
   report({"corrupted sensor frames (1%, segway-board-sim --corrupt-rate 0.01)", s["stabilized"].get<bool>(), NAN, NAN, std::nullopt,
           {{"frames_corrupted", corrupted}, {"refused_by_bridge", refused}, {"max_step_deg", max_step_deg}}});
