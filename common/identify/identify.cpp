@@ -27,19 +27,22 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
   return s;
 }
 
-/// The seven's fields of p, in kNames' order.
-std::array<double*, kP> fields_of(SegwayParams& p) {
-  return {&p.m2, &p.r2, &p.rho2, &p.c0, &p.b0, &p.motor.c_u, &p.motor.c_v};
+/// The seven's fields of p, in kNames' order (const fields for a const p).
+template <class Params>
+auto fields_of(Params& p) {
+  return std::array{&p.m2, &p.r2, &p.rho2, &p.c0, &p.b0, &p.motor.c_u, &p.motor.c_v};
 }
 
-VectorP physical_of(SegwayParams p) {
+VectorP physical_of(const SegwayParams& p) {
+  const auto f = fields_of(p);
   VectorP v;
-  for (int j = 0; j < kP; ++j) v[j] = *fields_of(p)[static_cast<std::size_t>(j)];
+  for (int j = 0; j < kP; ++j) v[j] = *f[static_cast<std::size_t>(j)];
   return v;
 }
 
 SegwayParams with_physical(SegwayParams p, const VectorP& v) {
-  for (int j = 0; j < kP; ++j) *fields_of(p)[static_cast<std::size_t>(j)] = v[j];
+  const auto f = fields_of(p);
+  for (int j = 0; j < kP; ++j) *f[static_cast<std::size_t>(j)] = v[j];
   return p;
 }
 

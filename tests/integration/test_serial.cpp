@@ -141,12 +141,13 @@ TEST(Serial, CorruptedFramesAreCountedAndNeverUsedAndTheLoopHolds) {
   EXPECT_GE(refused, corrupted - 2);
   EXPECT_LE(fr["sensor"].get<long>(), b["frames_sent"].get<long>() - corrupted) << "none of them was used";
   // And no state jumped: consecutive measurements differ by what the dynamics allow in the
-  // time between them, 1 degree a period (1 ms, the shipped config's). A stall of the loop
-  // under load (a sanitizer, a busy machine) spans several periods, and the lean moves on.
+  // time between them, 1 degree a period. A stall of the loop under load (a sanitizer, a busy
+  // machine) spans several periods, and the lean moves on.
   const auto rows = read_csv(loop.path("telemetry.csv"));
+  const double period_s = s["period_us"].get<double>() * 1e-6;
   double max_step_deg = 0;  // per period
   for (std::size_t k = 1; k < rows.size(); ++k) {
-    const double periods = std::max(1.0, (rows[k][0] - rows[k - 1][0]) / 1e-3);
+    const double periods = std::max(1.0, (rows[k][0] - rows[k - 1][0]) / period_s);
     max_step_deg = std::max(max_step_deg, std::abs(rows[k][2] - rows[k - 1][2]) * kDegPerRad / periods);
   }
   EXPECT_LT(max_step_deg, 1.0);

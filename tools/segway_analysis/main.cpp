@@ -101,9 +101,10 @@ struct CommonOptions {
   std::vector<std::string> load_overrides() const {
     std::vector<std::string> o = sets;
     auto num = [&](const char* key, double v) {
+      if (std::isnan(v)) return;  // not given
       char s[96];
       std::snprintf(s, sizeof s, "%s=%.17g", key, v);
-      if (!std::isnan(v)) o.push_back(s);
+      o.push_back(s);
     };
     num("plant.spring.stiffness", c0);
     num("plant.spring.damping", b0);
